@@ -1,0 +1,40 @@
+# AutoPhoto: one venv (.venv) built from environment.txt; every target installs what it needs.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+OUT    ?= out/demo
+
+export MUJOCO_GL ?= egl
+
+.PHONY: install demo test test-fast lab lint clean
+
+install: $(STAMP)
+
+# A no-op when neither the pins nor the package metadata changed.
+$(STAMP): environment.txt pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+demo: install
+	$(VENV)/bin/autophoto demo --out $(OUT)
+
+# Unit tests, then every notebook under nbmake, all with the quick budgets.
+test: install
+	AUTOPHOTO_QUICK=1 $(PY) -m pytest tests/ -q
+	AUTOPHOTO_QUICK=1 $(PY) -m pytest --nbmake --nbmake-kernel=python3 --nbmake-timeout=900 notebooks/ -q
+
+test-fast: install
+	AUTOPHOTO_QUICK=1 $(PY) -m pytest tests/ -q -m "not slow"
+
+lab: install
+	$(VENV)/bin/jupyter lab --ip=127.0.0.1 notebooks/
+
+lint: install
+	$(VENV)/bin/ruff check autophoto tests
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .ruff_cache .hypothesis *.egg-info
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

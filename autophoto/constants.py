@@ -1,0 +1,38 @@
+"""Paper constants, in one place, each with the section of the paper it comes from.
+
+Paper: AlZayer, Lin, Bala, "AutoPhoto: Aesthetic Photo Capture using Reinforcement
+Learning", IROS 2021 (../shared/paper/autophoto-paper.tex); details the paper leaves
+open follow the authors' code as summarised in ../shared/REFERENCE.md.
+"""
+
+from __future__ import annotations
+
+# --- Camera (Sec. 3 "Problem Setup", Sec. 6 "Implementation") -------------------------
+CAMERA_HEIGHT_M = 1.5  # camera mounted 1.5 m above the floor, level (no pitch/roll)
+CAMERA_HFOV_DEG = 90.0  # horizontal field of view
+PAPER_IMAGE_SIZE = 224  # RGB observations were 224x224 in the paper's runs
+
+# --- Actions (Sec. 4 "RL for Aesthetic Image Capture"; indices from the authors' code) --
+FORWARD_STEP_M = 0.25  # forward / backward translation
+ACTION_NAMES = (
+    "forward",  # 0: +0.25 m
+    "left30",  # 1
+    "right30",  # 2
+    "capture",  # 3
+    "backward",  # 4: -0.25 m
+    "left10",  # 5
+    "right10",  # 6
+    "left90",  # 7
+    "right90",  # 8
+)
+CAPTURE_ACTION = 3
+# Yaw change per action in degrees (left = counter-clockwise = positive yaw).
+ACTION_YAW_DEG = (0, 30, -30, 0, 0, 10, -10, 90, -90)
+ACTION_TRANSLATION_M = (FORWARD_STEP_M, 0, 0, 0, -FORWARD_STEP_M, 0, 0, 0, 0)
+N_ACTIONS = 9
+N_ACTIONS_REDUCED = 5  # "w/o 10/90 rotation" ablation keeps indices 0-4 (Sec. 7.5, Table III)
+
+# --- Our world (not in the paper: the lattice makes views cacheable by pose) ------------
+YAW_LATTICE_DEG = 10  # every action turns by a multiple of 10 degrees
+POSITION_LATTICE_M = 0.05  # positions snap to a 5 cm grid (also the occupancy cell)
+AGENT_RADIUS_M = 0.2  # collision radius of the camera platform

@@ -1,0 +1,260 @@
+"""Procedural furnished homes: ``make_scene(family, seed) -> Scene``.
+
+Two families:
+
+* ``apartments`` (our stand-in for Gibson): 2-5 rooms (living room, bedroom,
+  kitchen/dining, office, hallway) joined by doorways, windows on exterior walls, warm,
+  modern or colourful palettes, three lighting moods (daylight, evening, mixed).
+* ``lofts`` (our stand-in for Replica, used for cross-dataset evaluation only): one
+  open-plan space of 3-4 zones with partial partitions forming alcoves, tall ceilings
+  with exposed beams, big steel-framed windows, industrial or Scandinavian materials,
+  other moods (overcast, golden hour, night).
+
+A scene is plain data turned into MJCF text; the same (family, seed) gives
+byte-identical MJCF on every machine, and :attr:`Scene.hash` is a content hash of that
+text plus the texture recipes.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import CATEGORIES, CATEGORY_ID, SceneDescription
+from .layout import FloorPlan, apartment_plan, loft_plan
+from .styles import MOODS, Style, add_lights
+
+FAMILIES = ("apartments", "lofts")
+
+SPLITS = {
+    "apartments/train": ("apartments", tuple(range(0, 61))),
+    "apartments/test": ("apartments", tuple(range(1000, 1020))),
+    "lofts/test": ("lofts", tuple(range(2000, 2018))),
+}
+
+GENERATOR_VERSION = 1  # bump when a change alters the scenes a seed produces
+
+
+def split_seeds(split: str) -> tuple[str, tuple[int, ...]]:
+    """``(family, seeds)`` of a named split such as ``'apartments/train'``."""
+    try:
+        return SPLITS[split]
+    except KeyError:
+        raise ValueError(f"unknown split {split!r}; known splits: {', '.join(SPLITS)}") from None
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'0-7' -> [0..7]; '1,5,9' -> [1, 5, 9]; '3' -> [3]."""
+    out: list[int] = []
+    try:
+        for part in str(text).split(","):
+            part = part.strip()
+            if "-" in part[1:]:
+                a, b = part.split("-", 1) if not part.startswith("-") else (part, part)
+                a, b = int(a), int(b)
+                if b < a:
+                    raise ValueError
+                out.extend(range(a, b + 1))
+            elif part:
+                out.append(int(part))
+    except ValueError:
+        raise ValueError(f"bad seed list {text!r}: use 'A-B', 'A,B,C' or a single integer") from None
+    if not out:
+        raise ValueError(f"bad seed list {text!r}: no seeds")
+    return out
+
+
+@dataclass
+class Scene:
+    family: str
+    seed: int
+    plan: FloorPlan
+    desc: SceneDescription
+    mood: str
+    palette: str
+
+    # -- identity --------------------------------------------------------------------------
+    @functools.cached_property
+    def mjcf(self) -> str:
+        return self.desc.to_mjcf(f"autophoto_{self.family}_{self.seed}")
+
+    @functools.cached_property
+    def hash(self) -> str:
+        h = hashlib.sha256()
+        h.update(self.mjcf.encode())
+        rec = {n: [t.kind, t.params, t.size, t.mjtype] for n, t in self.desc.textures.items()}
+        h.update(json.dumps(rec, sort_keys=True, separators=(",", ":")).encode())
+        return h.hexdigest()[:16]
+
+    @property
+    def name(self) -> str:
+        return f"{self.family}/{self.seed}"
+
+    # -- contents --------------------------------------------------------------------------
+    @property
+    def rooms(self):
+        return self.plan.rooms
+
+    @property
+    def objects(self):
+        return self.desc.objects
+
+    @property
+    def bounds(self) -> tuple:
+        return self.plan.bounds
+
+    @property
+    def height(self) -> float:
+        return self.plan.height
+
+    @functools.cached_property
+    def geom_object_id(self) -> np.ndarray:
+        """Object id of every geom, indexed by MuJoCo geom id."""
+        return np.array([g.object_id for g in self.desc.geoms], dtype=np.int32)
+
+    @functools.cached_property
+    def geom_category_id(self) -> np.ndarray:
+        cat = np.array([o.category_id for o in self.desc.objects], dtype=np.int32)
+        return cat[self.geom_object_id]
+
+    @functools.cached_property
+    def object_category_id(self) -> np.ndarray:
+        return np.array([o.category_id for o in self.desc.objects], dtype=np.int32)
+
+    def assets(self) -> dict[str, bytes]:
+        """PNG bytes of every texture, keyed by the file name used in the MJCF."""
+        return _assets(self)
+
+    def compile(self):
+        """A fresh :class:`mujoco.MjModel` of the scene."""
+        import mujoco
+
+        return mujoco.MjModel.from_xml_string(self.mjcf, assets=self.assets())
+
+    def metadata(self) -> dict:
+        """JSON-serialisable description: rooms, objects with boxes, openings, windows."""
+        return {
+            "family": self.family,
+            "seed": self.seed,
+            "hash": self.hash,
+            "generator_version": GENERATOR_VERSION,
+            "mood": self.mood,
+            "palette": self.palette,
+            "bounds": list(self.bounds),
+            "height": self.height,
+            "rooms": [{"name": r.name, "kind": r.kind, "rect": list(r.rect)} for r in self.rooms],
+            "openings": [
+                {"axis": o.axis, "coord": o.coord, "a": o.a, "b": o.b, "rooms": list(o.rooms), "framed": o.framed}
+                for o in self.plan.openings
+            ],
+            "windows": [
+                {"axis": w.axis, "coord": w.coord, "a": w.a, "b": w.b, "sill": w.sill, "top": w.top, "room": w.room}
+                for w in self.plan.windows
+            ],
+            "categories": list(CATEGORIES),
+            "objects": [
+                {"id": o.id, "name": o.name, "category": o.category, "category_id": o.category_id, "room": o.room,
+                 "aabb": list(o.aabb), "footprint": list(o.footprint) if o.footprint else None}
+                for o in self.objects
+            ],
+        }
+
+    def __repr__(self) -> str:
+        n = sum(1 for o in self.objects if o.category not in ("wall", "floor", "ceiling", "door_frame", "window"))
+        return (f"Scene({self.name}, {len(self.rooms)} rooms, {n} furniture/decor objects, "
+                f"{len(self.desc.geoms)} geoms, mood={self.mood}, palette={self.palette}, hash={self.hash})")
+
+
+def _assets(scene: Scene) -> dict[str, bytes]:
+    key = scene.hash
+    if key in _ASSET_CACHE:
+        return _ASSET_CACHE[key]
+    import cv2
+
+    from . import textures as tx
+
+    out = {}
+    for name, t in scene.desc.textures.items():
+        img = tx.make_texture(t.kind, t.params, t.size)
+        ok, png = cv2.imencode(".png", np.ascontiguousarray(img[:, :, ::-1]))
+        if not ok:
+            raise RuntimeError(f"could not encode texture {name}")
+        out[f"{name}.png"] = png.tobytes()
+    if len(_ASSET_CACHE) > 8:
+        _ASSET_CACHE.pop(next(iter(_ASSET_CACHE)))
+    _ASSET_CACHE[key] = out
+    return out
+
+
+_ASSET_CACHE: dict[str, dict[str, bytes]] = {}
+
+
+@functools.lru_cache(maxsize=16)
+def make_scene(family: str, seed: int) -> Scene:
+    """Generate the scene of ``family`` and ``seed`` (deterministic, cached)."""
+    if family not in FAMILIES:
+        raise ValueError(f"unknown scene family {family!r}; known families: {', '.join(FAMILIES)}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    seed = int(seed)
+
+    ss = np.random.SeedSequence([GENERATOR_VERSION, FAMILIES.index(family), seed])
+    s_plan, s_style, s_furn, s_light = ss.spawn(4)
+    r_plan = np.random.default_rng(s_plan)
+    plan = apartment_plan(r_plan) if family == "apartments" else loft_plan(r_plan)
+    moods = MOODS[family]
+    r_light = np.random.default_rng(s_light)
+    mood_name = sorted(moods)[int(r_light.integers(0, len(moods)))]
+    light_seed = int(r_light.integers(0, 2**31 - 1))
+    # Furnishing is redrawn (same plan, same look) until the home is navigable: every
+    # room reachable and enough free floor. The attempt index is part of the recipe.
+    for attempt, s_f in enumerate(s_furn.spawn(MAX_FURNISH_ATTEMPTS)):
+        scene = _build(family, seed, plan, moods[mood_name], mood_name, np.random.default_rng(s_style),
+                       np.random.default_rng(s_f), np.random.default_rng(light_seed), attempt)
+        if _navigable_enough(scene):
+            return scene
+    raise RuntimeError(f"scene {family}/{seed} is not navigable after {MAX_FURNISH_ATTEMPTS} furnishing attempts "
+                       "(a generator bug: please report the family and seed)")
+
+
+MAX_FURNISH_ATTEMPTS = 12
+MIN_NAVIGABLE_AREA_M2 = 8.0
+MIN_ROOM_NAVIGABLE_M2 = 1.0
+
+
+def _build(family, seed, plan, mood, mood_name, r_style, r_furn, r_light, attempt) -> Scene:
+    from .furnish import add_beams, furnish
+    from .structure import build_structure
+
+    desc = SceneDescription()
+    desc.extent = 20.0  # > the diagonal of the largest home: everything inside the far plane
+    style = Style(desc, family, r_style, mood)
+    wall_mats = {r.name: style.wall(r.kind) for r in plan.rooms}
+    floor_mats = {r.name: style.floor(r.kind) for r in plan.rooms}
+    build_structure(desc, plan, style, wall_mats, floor_mats)
+    if family == "lofts":
+        add_beams(desc, style, plan, r_furn)
+    furnish(desc, style, plan, r_furn, sparse=attempt >= MAX_FURNISH_ATTEMPTS // 2)
+    add_lights(desc, mood, plan.rooms, plan.height, r_light)
+    desc.finalize()
+    return Scene(family, seed, plan, desc, mood_name, style.palette_name)
+
+
+def _navigable_enough(scene: Scene) -> bool:
+    from .navigation import Navigator
+
+    nav = Navigator(scene)
+    if nav.navigable_area < MIN_NAVIGABLE_AREA_M2:
+        return False
+    return all(nav.room_navigable_area(r.name) >= MIN_ROOM_NAVIGABLE_M2 for r in scene.rooms)
+
+
+def category_names() -> tuple[str, ...]:
+    return CATEGORIES
+
+
+__all__ = ["Scene", "make_scene", "split_seeds", "parse_seeds", "SPLITS", "FAMILIES", "CATEGORY_ID"]
