@@ -215,7 +215,7 @@ class Style:
                 else "plaster"
         t = self.texture(kind, {"base": list(base), "accent": list(self.pick("accent"))}, size=128)
         # a little emission stands in for light bounced between walls (no global illumination here)
-        return self.material(texture=t, repeat=(0.6, 0.6), uniform=True, specular=0.05, emission=0.18)
+        return self.material(texture=t, repeat=(0.6, 0.6), uniform=True, specular=0.05, emission=0.25)
 
     def floor(self, room_kind: str) -> str:
         if room_kind in ("kitchen", "kitchen_zone"):

@@ -149,7 +149,6 @@ PAINTING_STYLES: tuple[str, ...] = ("colorfield", "geometric", "landscape", "gra
 MIN_SIZE = 8
 MAX_SIZE = 2048
 
-Color = list[float]
 
 # --------------------------------------------------------------------------------------
 # Default colours
@@ -264,7 +263,13 @@ _LANDSCAPE_PALETTES = [
     [(0.20, 0.42, 0.70), (0.95, 0.85, 0.65), (0.62, 0.55, 0.60), (0.45, 0.32, 0.20), (1.00, 0.92, 0.70)],
     [(0.45, 0.62, 0.80), (0.92, 0.92, 0.86), (0.52, 0.62, 0.58), (0.36, 0.46, 0.22), (1.00, 1.00, 0.92)],
 ]
-_MONDRIAN = [(0.82, 0.15, 0.12), (0.10, 0.25, 0.58), (0.96, 0.82, 0.17), (0.93, 0.92, 0.88), (0.08, 0.08, 0.09)]
+_MONDRIAN = [
+    (0.82, 0.15, 0.12),
+    (0.10, 0.25, 0.58),
+    (0.96, 0.82, 0.17),
+    (0.93, 0.92, 0.88),
+    (0.08, 0.08, 0.09),
+]
 
 # --------------------------------------------------------------------------------------
 # Small helpers
@@ -387,7 +392,9 @@ def _fbm(rng: np.random.Generator, size: int, beta: float, kmax: int, kmin: floa
     return _spectral(rng, size, kmax, kmax, amp)
 
 
-def _oriented(rng: np.random.Generator, size: int, f_along: float, f_across: float, angle: float) -> np.ndarray:
+def _oriented(
+    rng: np.random.Generator, size: int, f_along: float, f_across: float, angle: float
+) -> np.ndarray:
     """Periodic noise stretched along direction ``angle`` (radians): streaks/strokes."""
     ca, sa = math.cos(angle), math.sin(angle)
     k = math.ceil(3 * max(f_along, f_across)) + 1
@@ -458,7 +465,12 @@ class _P:
 
     def int(self, key: str, lo: int, hi: int) -> int:
         v = self.p[key]
-        if isinstance(v, bool) or not isinstance(v, numbers.Real) or float(v) != int(v):
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, numbers.Real)
+            or not math.isfinite(float(v))
+            or float(v) != int(v)
+        ):
             raise self._err(key, "must be an int")
         v = int(v)
         if not lo <= v <= hi:
@@ -573,7 +585,7 @@ def _sample_fabric(rng, base, acc, cols):
         "threads": int(rng.integers(10, 17)) * 4,
         "stripes": int(rng.integers(2, 7)),
         "stripe_width": float(rng.uniform(0.15, 0.5)),
-        "mottle": float(rng.uniform(0.03, 0.08)),
+        "mottle": float(rng.uniform(0.02, 0.05)),
     }
 
 
@@ -673,7 +685,7 @@ def _sample_metal(rng, base, acc, cols):
         "base": base,
         "streak": float(rng.uniform(0.03, 0.07)),
         "direction": str(_pick(rng, ("horizontal", "vertical"))),
-        "sheen": float(rng.uniform(0.04, 0.1)),
+        "sheen": float(rng.uniform(0.03, 0.07)),
     }
 
 
@@ -722,7 +734,7 @@ def _sample_painting(rng, base, acc, cols):
             p["angle"] = float(rng.uniform(0, 180))
             p["strokes"] = float(rng.uniform(0.03, 0.06))
     order = rng.permutation(len(pal)).tolist()
-    if style not in ("landscape",) and not (style == "geometric" and pal[0] == list(_MONDRIAN[0])):
+    if style != "landscape":  # landscape colours have fixed roles
         pal = [pal[i] for i in order]
     if cols is not None:
         pal = list(cols)
@@ -899,7 +911,7 @@ def _render_fabric(q: _P, S: int, rng: np.random.Generator) -> np.ndarray:
     col = np.where(is_acc[..., None], acc, base)
     mott = _blob(rng, S, 3.0)
     fuzz = _wrap_blur(rng.standard_normal((S, S)), 0.5)
-    shade = bright * tone * (1.0 + mottle * mott + 0.03 * fuzz)
+    shade = bright * tone * (1.0 + 0.6 * mottle * mott + 0.03 * fuzz)
     img = col * shade[..., None]
     img = _wrap_blur(img, 0.35 * S / 128.0)
     return img / 0.93  # keep the mean near the base colour
@@ -954,7 +966,7 @@ def _render_carpet(q: _P, S: int, rng: np.random.Generator) -> np.ndarray:
 
     if pattern != "plain":
         de = np.minimum(np.minimum(x, 1 - x), np.minimum(y, 1 - y))  # distance to the tile edge
-        outer = band(de, 0.0 - 1.0, bw)  # whole border zone
+        outer = 1.0 - _smooth(bw - aa, bw + aa, de)  # whole border zone
         if pattern == "border":
             img = _lerp(img, acc, outer)
             img = _lerp(img, mid, band(de, bw * 0.35, bw * 0.5))
@@ -1075,9 +1087,9 @@ def _render_concrete(q: _P, S: int, rng: np.random.Generator) -> np.ndarray:
     sm = np.clip(sm / (sm.max() + 1e-9), 0, 1) if n_spk else sm
     shade = 1.0 + blotch * big + 0.35 * blotch * mid + 0.035 * fine - 0.35 * pm + 0.06 * sm
     gray = np.full(3, float(np.mean(base)))
-    # blotches pull slightly toward neutral grey / warmth to avoid a flat tint
-    warm = _lerp(base, gray, 0.5 + 0.5 * np.clip(big * 0.5, -1, 1))
-    return warm * shade[..., None]
+    # blotches drift slightly toward neutral grey so the tint is not perfectly flat
+    drift = _lerp(base, gray, 0.15 + 0.15 * np.clip(big * 0.5, -1, 1))
+    return drift * shade[..., None]
 
 
 def _render_plaster(q: _P, S: int, rng: np.random.Generator) -> np.ndarray:
@@ -1125,8 +1137,8 @@ def _render_marble(q: _P, S: int, rng: np.random.Generator) -> np.ndarray:
     # a soft stained halo around the main veins
     vein = np.maximum(vein, 0.3 * np.exp(-((d1 / (w_px * 6.0)) ** 2)) * (0.5 + 0.5 * thick))
     # secondary, thinner veins in the perpendicular integer direction
-    d2 = _level_dist_px(turb * (0.6 * warp3 + 0.08 * warp2), (2 * nv + 1) * ky, -(2 * nv + 1) * kx)
-    vein2 = 0.5 * np.exp(-((d2 / max(0.5 * w_px, 0.5)) ** 2)) * np.clip(0.8 * thick, 0, 1)
+    d2 = _level_dist_px(turb * (0.8 * warp3 + 0.08 * warp2), (nv + 1) * ky, -(nv + 1) * kx)
+    vein2 = 0.45 * np.exp(-((d2 / max(0.5 * w_px, 0.7)) ** 2)) * np.clip(0.8 * thick, 0, 1)
     m = np.clip(strength * np.maximum(vein, vein2), 0, 1)
     img = _lerp(base, acc, m)
     lum_dir = 1.0 if _lum(base) > _lum(acc) else -1.0
@@ -1139,7 +1151,13 @@ def _render_metal(q: _P, S: int, rng: np.random.Generator) -> np.ndarray:
     direction = q.choice("direction", ("horizontal", "vertical"))
     sheen = q.float("sheen", 0.0, 0.3)
     fine = _spectral(
-        rng, S, 3, 96, lambda kx, ky: np.exp(-0.5 * (kx / 1.2) ** 2) * (np.abs(ky) >= 8) * np.maximum(np.abs(ky), 1.0) ** -0.3
+        rng,
+        S,
+        3,
+        96,
+        lambda kx, ky: (
+            np.exp(-0.5 * (kx / 1.2) ** 2) * (np.abs(ky) >= 8) * np.maximum(np.abs(ky), 1.0) ** -0.3
+        ),
     )
     coarse = _blob(rng, S, 1.0, 14.0)
     broad = _blob(rng, S, 1.0, 2.0)
@@ -1178,10 +1196,8 @@ def _render_books(q: _P, S: int, rng: np.random.Generator) -> np.ndarray:
     t_pos = rng.uniform(0.12, 0.3, n)
     t_h = rng.uniform(0.04, 0.09, n)
     t_two = rng.random(n) < 0.5
-    label = rng.random(n) < 0.3
-    t_col = np.where(
-        rng.random(n)[:, None] < 0.6, np.array([0.85, 0.72, 0.42]), np.array([0.9, 0.88, 0.82])
-    )
+    label = rng.random(n) < 0.2
+    t_col = np.where(rng.random(n)[:, None] < 0.6, np.array([0.85, 0.72, 0.42]), np.array([0.9, 0.88, 0.82]))
     x, y = _grid(S)
     b = book[None, :]
     spine_top = top[b]
@@ -1197,7 +1213,7 @@ def _render_books(q: _P, S: int, rng: np.random.Generator) -> np.ndarray:
     lab_y = 0.45
     lab = (np.abs(rel - lab_y) < 0.12) & (np.abs(u[None, :] - 0.5) < 0.3)
     tm = (band1 + band2 * t_two[b]) * has_title[b] + lab * label[b] * 0.9
-    tcol = np.where(label[b][..., None] & lab[..., None], np.array([0.92, 0.9, 0.84]), t_col[b])
+    tcol = np.where(label[b][..., None] & lab[..., None], np.array([0.88, 0.84, 0.74]), t_col[b])
     img = img + (tcol - img) * (np.clip(tm, 0, 1) * 0.85)[..., None]
     # rounded spine shading, dark gaps between books, faint cloth/leather grain
     roll = 0.7 + 0.3 * np.sqrt(np.clip(np.sin(np.pi * u), 0, 1))
@@ -1403,7 +1419,11 @@ def _render_sky(q: _P, S: int, rng: np.random.Generator) -> np.ndarray:
     r = np.sqrt((X - gx) ** 2 + (Y + 0.3) ** 2)
     img = img + (1.0 - img) * (0.25 * np.exp(-r / 0.45))[..., None]
     n1 = _spectral(
-        rng, S, 12, 12, lambda kx, ky: (((2.2 * kx) ** 2 + ky * ky + 1.0) ** -0.95) * (kx * kx + ky * ky <= 144)
+        rng,
+        S,
+        12,
+        12,
+        lambda kx, ky: (((2.2 * kx) ** 2 + ky * ky + 1.0) ** -0.95) * (kx * kx + ky * ky <= 144),
     )
     thr = 1.6 - 2.2 * cover
     c = _smooth(thr, thr + 1.1, n1)
@@ -1500,7 +1520,9 @@ def make_texture(kind: str, params: dict, size: int = 128) -> np.ndarray:
     if kind not in _RENDERERS:
         raise ValueError(f"unknown texture kind {kind!r}; {_kinds_hint()}")
     if isinstance(size, bool) or not isinstance(size, numbers.Integral):
-        raise ValueError(f"texture size must be an int in [{MIN_SIZE}, {MAX_SIZE}] (got {size!r}); {_kinds_hint()}")
+        raise ValueError(
+            f"texture size must be an int in [{MIN_SIZE}, {MAX_SIZE}] (got {size!r}); {_kinds_hint()}"
+        )
     size = int(size)
     if not MIN_SIZE <= size <= MAX_SIZE:
         raise ValueError(f"texture size must be in [{MIN_SIZE}, {MAX_SIZE}] (got {size}); {_kinds_hint()}")
@@ -1517,7 +1539,9 @@ def make_texture(kind: str, params: dict, size: int = 128) -> np.ndarray:
         )
     seed = params["seed"]
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= int(seed) < 2**63:
-        raise ValueError(f"params 'seed' for {kind!r} must be a non-negative int (got {seed!r}); {_kinds_hint()}")
+        raise ValueError(
+            f"params 'seed' for {kind!r} must be a non-negative int (got {seed!r}); {_kinds_hint()}"
+        )
     rng = np.random.default_rng(int(seed))
     img = _RENDERERS[kind](_P(kind, params), size, rng)
     return _to_uint8(np.asarray(img, dtype=np.float64))

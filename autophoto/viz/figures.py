@@ -1,0 +1,218 @@
+"""Matplotlib figures: top-down maps with poses and paths, filmstrips, scene galleries."""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..world.geometry import CATEGORIES
+
+# Colours for the top-down map, per category (others fall back to grey).
+CATEGORY_COLORS = {
+    "sofa": "#c0504d", "armchair": "#d07c5a", "coffee_table": "#8c6d46", "dining_table": "#8c6d46",
+    "chair": "#b08d57", "bed": "#4f81bd", "nightstand": "#7f6a4f", "bookshelf": "#6b4f2f", "desk": "#8064a2",
+    "office_chair": "#5f5f5f", "lamp": "#f2c14e", "plant": "#4caf50", "rug": "#e6b8a2", "wall_art": "#9b59b6",
+    "tv": "#222222", "tv_cabinet": "#5a4632", "kitchen_counter": "#95a5a6", "wardrobe": "#7b5e3b",
+    "fridge": "#bdc3c7", "side_table": "#a0785a", "ceiling_light": "#ffe082", "curtain": "#5c7caa",
+    "bench": "#8d6e63", "stool": "#6d4c41", "sideboard": "#795548", "decor": "#e67e22",
+    "kitchen_island": "#7f8c8d", "shelving": "#444444",
+}
+
+
+def _plt():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline") and \
+            "DISPLAY" not in os.environ:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _pose_xyz(p):
+    if hasattr(p, "yaw_deg"):
+        return float(p.x), float(p.y), float(p.yaw_deg)
+    x, y, yaw = p
+    return float(x), float(y), float(yaw)
+
+
+def topdown_map(scene, navigator=None, poses: Sequence | None = None, path: Sequence | None = None, ax=None,
+                show_navigable: bool = True, labels: bool = True, cone_len: float = 0.6, fov_deg: float = 90.0,
+                title: str | None = None, legend: bool = False):
+    """Draw a scene from above: rooms, walls, furniture by category, navigable area.
+
+    ``poses`` get view cones (``fov_deg`` wide); ``path`` (a pose sequence) is drawn as a
+    polyline with its start (circle) and end (star). Returns the matplotlib axes.
+    """
+    plt = _plt()
+    from matplotlib.patches import Polygon, Rectangle
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 6))
+    for r in scene.rooms:
+        x0, y0, x1, y1 = r.line_rect
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor="#f4f1ea", edgecolor="none", zorder=0))
+    if show_navigable and navigator is not None:
+        xmin, xmax, ymin, ymax = navigator.extent()
+        nav = np.ma.masked_where(~navigator.navigable, np.ones(navigator.navigable.shape))
+        ax.imshow(nav, origin="lower", extent=(xmin, xmax, ymin, ymax), cmap="Greens", vmin=0, vmax=3,
+                  alpha=0.55, zorder=1, interpolation="nearest")
+    seen = {}
+    order = sorted(scene.objects, key=lambda o: (o.category != "rug", o.aabb[5] if o.aabb else 0))
+    for o in order:
+        if o.category in ("floor", "ceiling", "window", "wall_art", "ceiling_light", "beam", "door_frame"):
+            continue
+        x0, y0, _, x1, y1, _ = o.aabb
+        if o.category == "wall":
+            continue
+        color = CATEGORY_COLORS.get(o.category, "#999999")
+        alpha = 0.45 if o.footprint is None else 0.9
+        patch = Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor=color, edgecolor="#333333", linewidth=0.3,
+                          alpha=alpha, zorder=2 if o.category == "rug" else 3)
+        ax.add_patch(patch)
+        seen.setdefault(o.category, patch)
+    for g in scene.desc.geoms:
+        o = scene.objects[g.object_id]
+        if o.category == "wall" and g.type == "box" and g.size[2] > 0.3 and g.pos[2] - g.size[2] < 0.5:
+            ax.add_patch(Rectangle((g.pos[0] - g.size[0], g.pos[1] - g.size[1]), 2 * g.size[0], 2 * g.size[1],
+                                   facecolor="#2b2b2b", edgecolor="none", zorder=4))
+    for w in scene.plan.windows:
+        if w.axis == "x":
+            ax.plot([w.a, w.b], [w.coord, w.coord], color="#5dade2", linewidth=3, zorder=5, solid_capstyle="butt")
+        else:
+            ax.plot([w.coord, w.coord], [w.a, w.b], color="#5dade2", linewidth=3, zorder=5, solid_capstyle="butt")
+    if labels:
+        for r in scene.rooms:
+            cx, cy = r.center
+            ax.text(cx, cy, r.name, ha="center", va="center", fontsize=8, color="#222222", zorder=8,
+                    bbox=dict(boxstyle="round,pad=0.2", facecolor="white", alpha=0.7, edgecolor="none"))
+    for p in poses or ():
+        x, y, yaw = _pose_xyz(p)
+        a0, a1 = math.radians(yaw - fov_deg / 2), math.radians(yaw + fov_deg / 2)
+        tri = [(x, y), (x + cone_len * math.cos(a0), y + cone_len * math.sin(a0)),
+               (x + cone_len * math.cos(a1), y + cone_len * math.sin(a1))]
+        ax.add_patch(Polygon(tri, closed=True, facecolor="#ff3366", alpha=0.35, edgecolor="#ff3366", zorder=6))
+        ax.plot([x], [y], "o", color="#ff3366", markersize=3, zorder=7)
+    if path:
+        xy = np.array([_pose_xyz(p)[:2] for p in path])
+        ax.plot(xy[:, 0], xy[:, 1], "-", color="#1f4e79", linewidth=1.5, zorder=7)
+        ax.plot(xy[0, 0], xy[0, 1], "o", color="#1f4e79", markersize=7, zorder=8)
+        ax.plot(xy[-1, 0], xy[-1, 1], "*", color="#e74c3c", markersize=12, zorder=8)
+        for p in (path[0], path[-1]):
+            x, y, yaw = _pose_xyz(p)
+            ax.arrow(x, y, 0.4 * math.cos(math.radians(yaw)), 0.4 * math.sin(math.radians(yaw)), width=0.02,
+                     color="#1f4e79", zorder=8, length_includes_head=True)
+    x0, y0, x1, y1 = scene.bounds
+    ax.set_xlim(x0 - 0.3, x1 + 0.3)
+    ax.set_ylim(y0 - 0.3, y1 + 0.3)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title if title is not None else f"{scene.name} ({scene.mood}, {scene.palette})", fontsize=9)
+    if legend and seen:
+        ax.legend(list(seen.values()), list(seen.keys()), fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    return ax
+
+
+def filmstrip(views: Sequence, captions: Sequence[str] | None = None, ncols: int | None = None,
+              tile: float = 1.8, title: str | None = None):
+    """A grid of views (RGB arrays or Views) with captions; returns the figure."""
+    plt = _plt()
+    imgs = [v.rgb if hasattr(v, "rgb") else np.asarray(v) for v in views]
+    if not imgs:
+        raise ValueError("filmstrip needs at least one view")
+    for i, im in enumerate(imgs):
+        if im.ndim != 3 or im.shape[2] != 3:
+            raise ValueError(f"view {i} has shape {im.shape}; expected (H, W, 3) RGB")
+    n = len(imgs)
+    ncols = ncols or min(n, 8)
+    nrows = int(math.ceil(n / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(tile * ncols, tile * nrows + (0.4 if title else 0)),
+                             squeeze=False)
+    for k, ax in enumerate(axes.ravel()):
+        ax.axis("off")
+        if k < n:
+            ax.imshow(imgs[k])
+            if captions is not None and k < len(captions):
+                ax.set_title(captions[k], fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def furnished_share(view) -> float:
+    """Share of a view's pixels that show furniture or decor (not walls, floors, ceilings)."""
+    from ..world.geometry import CATEGORY_ID, SUBJECT_CATEGORIES
+
+    ids = np.array([CATEGORY_ID[c] for c in SUBJECT_CATEGORIES])
+    return float(np.isin(view.category_id, ids).mean())
+
+
+def scene_gallery(scenes: Sequence, n_views: int = 4, size: int = 160, seed: int = 0, progress: bool = True,
+                  pick: str = "furnished", candidates: int = 3):
+    """One row per scene: ``n_views`` views at random navigable poses and the top-down map.
+
+    ``pick='random'`` shows the first random poses drawn; ``pick='furnished'`` draws
+    ``candidates * n_views`` random poses and shows the ones with the largest share of
+    furniture in view (what a visitor would look at rather than a bare wall).
+    """
+    if pick not in ("random", "furnished"):
+        raise ValueError(f"pick must be 'random' or 'furnished', got {pick!r}")
+    plt = _plt()
+    from tqdm.auto import tqdm
+
+    from ..world.navigation import Navigator
+    from ..world.render import Renderer
+
+    fig, axes = plt.subplots(len(scenes), n_views + 1, figsize=(2.2 * (n_views + 1), 2.3 * len(scenes)),
+                             squeeze=False)
+    for row, scene in enumerate(tqdm(scenes, desc="gallery", disable=not progress)):
+        nav = Navigator(scene)
+        rng = np.random.default_rng([seed, scene.seed])
+        with Renderer(scene, size, size) as r:
+            if pick == "random":
+                poses = [nav.sample_pose(rng) for _ in range(n_views)]
+                imgs = [r.render_rgb(p) for p in poses]
+            else:
+                cands = [nav.sample_pose(rng) for _ in range(n_views * candidates)]
+                views = [r.render(p, depth=False) for p in cands]
+                best = sorted(range(len(cands)), key=lambda i: -furnished_share(views[i]))[:n_views]
+                poses = [cands[i] for i in best]
+                imgs = [views[i].rgb for i in best]
+            for k, p in enumerate(poses):
+                ax = axes[row, k]
+                ax.imshow(imgs[k])
+                ax.axis("off")
+                ax.set_title(f"({p.x:.2f}, {p.y:.2f}, {p.yaw_deg}°)", fontsize=6)
+        topdown_map(scene, nav, poses=poses, ax=axes[row, n_views], labels=True, cone_len=0.8)
+        axes[row, 0].text(-0.05, 0.5, scene.name, transform=axes[row, 0].transAxes, rotation=90, ha="right",
+                          va="center", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def save_figure(fig, path, dpi: int = 110) -> Path:
+    """Save atomically (temp file, then rename); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def category_legend() -> dict:
+    return {c: CATEGORY_COLORS.get(c, "#999999") for c in CATEGORIES}
