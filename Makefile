@@ -7,7 +7,7 @@ OUT    ?= out/demo
 
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-fast lab lint clean
+.PHONY: install demo test test-fast lab lint notebooks clean
 
 install: $(STAMP)
 
@@ -31,6 +31,11 @@ test-fast: install
 
 lab: install
 	$(VENV)/bin/jupyter lab --ip=127.0.0.1 notebooks/
+
+# Notebooks are built from notebooks/src/*.py (the source of truth), without outputs.
+notebooks: install
+	@for src in notebooks/src/*.py; do \
+	  nb=notebooks/$$(basename $$src .py).ipynb; $(PY) tools/nbbuild.py $$src $$nb && echo "built $$nb"; done
 
 lint: install
 	$(VENV)/bin/ruff check autophoto tests

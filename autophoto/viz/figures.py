@@ -216,3 +216,44 @@ def save_figure(fig, path, dpi: int = 110) -> Path:
 
 def category_legend() -> dict:
     return {c: CATEGORY_COLORS.get(c, "#999999") for c in CATEGORIES}
+
+
+def view_panels(view, scene=None, title: str | None = None):
+    """RGB, depth (metres) and category segmentation of one View side by side."""
+    plt = _plt()
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    if view.depth is None or view.category_id is None:
+        raise ValueError("view_panels needs a View rendered with depth=True and segmentation=True")
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.8))
+    axes[0].imshow(view.rgb)
+    axes[0].set_title("RGB")
+    im = axes[1].imshow(view.depth, cmap="magma_r")
+    axes[1].set_title("depth (m)")
+    fig.colorbar(im, ax=axes[1], fraction=0.046, pad=0.04)
+    present = sorted(int(c) for c in np.unique(view.category_id) if c >= 0)
+    palette = ["#2b2b2b"] + [_category_color(CATEGORIES[c]) for c in present]
+    lut = np.zeros(len(CATEGORIES) + 1, dtype=int)
+    for k, c in enumerate(present):
+        lut[c + 1] = k + 1
+    axes[2].imshow(lut[view.category_id + 1], cmap=ListedColormap(palette), vmin=0, vmax=len(palette) - 1,
+                   interpolation="nearest")
+    axes[2].set_title("segmentation (category)")
+    axes[2].legend(handles=[Patch(color=_category_color(CATEGORIES[c]), label=CATEGORIES[c]) for c in present],
+                   fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    for ax in axes:
+        ax.set_xticks([])
+        ax.set_yticks([])
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+_STRUCTURE_COLORS = {"wall": "#d9d4c7", "floor": "#a0785a", "ceiling": "#f5f5f5", "door_frame": "#7f7f7f",
+                     "window": "#5dade2", "beam": "#4a4a4a"}
+
+
+def _category_color(cat: str) -> str:
+    return CATEGORY_COLORS.get(cat) or _STRUCTURE_COLORS.get(cat, "#999999")

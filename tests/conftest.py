@@ -1,0 +1,141 @@
+"""Shared fixtures of the test suite.
+
+The world fixtures build every scene, navigator and renderer once per session: a scene
+takes ~0.1 s to generate, a renderer ~0.5 s to compile and set up GL.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+# import autophoto before mujoco: the package picks the headless MUJOCO_GL backend on import
+import autophoto  # noqa: F401
+
+# A few representative homes: a 5-room and a 4-room apartment, a 4-zone loft.
+APARTMENT_KEYS = (("apartments", 3), ("apartments", 1000))
+LOFT_KEY = ("lofts", 2000)
+WORLD_KEYS = APARTMENT_KEYS + (LOFT_KEY,)
+
+SKIN_OFFSET_M = 0.052  # wall coverings (the visible wall planes) sit this far from the wall line
+
+
+@pytest.fixture(scope="session")
+def split_scenes():
+    """Every scene of every named split, keyed by (family, seed)."""
+    from autophoto.world import SPLITS, make_scene
+
+    return {(fam, s): make_scene(fam, s) for fam, seeds in SPLITS.values() for s in seeds}
+
+
+@pytest.fixture(scope="session")
+def world_scene():
+    """``world_scene(family, seed)``: the scene, generated once per session."""
+    from autophoto.world import make_scene
+
+    cache = {}
+
+    def get(family, seed):
+        if (family, seed) not in cache:
+            cache[family, seed] = make_scene(family, seed)
+        return cache[family, seed]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def world_navigator(world_scene):
+    """``world_navigator(family, seed, radius=AGENT_RADIUS_M)``: a Navigator, built once."""
+    from autophoto.constants import AGENT_RADIUS_M
+    from autophoto.world.navigation import Navigator
+
+    cache = {}
+
+    def get(family, seed, radius=AGENT_RADIUS_M):
+        key = (family, seed, float(radius))
+        if key not in cache:
+            cache[key] = Navigator(world_scene(family, seed), radius=radius)
+        return cache[key]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def world_renderer(world_scene):
+    """``world_renderer(family, seed, width, height)``: a Renderer, created once.
+
+    The renderers are closed at the end of the session in creation order.
+    """
+    from autophoto.world.render import Renderer
+
+    cache = {}
+
+    def get(family, seed, width, height):
+        key = (family, seed, width, height)
+        if key not in cache:
+            cache[key] = Renderer(world_scene(family, seed), width, height)
+        return cache[key]
+
+    yield get
+    for r in cache.values():
+        r.close()
+
+
+def clear_wall_spots(scene, dist, half_width=0.4):
+    """Poses about ``dist`` m in front of a bare stretch of wall, facing it squarely.
+
+    A stretch is bare when the wall line is solid there (no doorway or window within
+    ``half_width`` + 0.1 m) and no object other than wall, floor, ceiling or rug has an
+    axis-aligned box in the corridor between the camera and the wall, at any height.
+    Returns ``[(pose, skin_distance, room_name, side)]`` where ``skin_distance`` is the
+    exact distance from the (snapped) camera to the visible wall plane.
+    """
+    from autophoto.world.navigation import Pose
+
+    plan = scene.plan
+    blockers = [o for o in scene.objects if o.category not in ("wall", "floor", "ceiling", "rug")]
+    out = []
+    for room in scene.rooms:
+        lx0, ly0, lx1, ly1 = room.line_rect
+        x0, y0, x1, y1 = room.rect
+        # side: (line axis, line coord, interior span along it, inward direction, yaw facing the wall)
+        sides = {
+            "N": ("x", ly1, (x0, x1), -1, 90),
+            "S": ("x", ly0, (x0, x1), +1, 270),
+            "E": ("y", lx1, (y0, y1), -1, 0),
+            "W": ("y", lx0, (y0, y1), +1, 180),
+        }
+        for side, (axis, line, (lo, hi), inward, yaw) in sides.items():
+            skin = line + inward * SKIN_OFFSET_M
+            holes = [(o.a, o.b) for o in plan.openings if o.axis == axis and abs(o.coord - line) < 1e-6]
+            holes += [(w.a, w.b) for w in plan.windows if w.axis == axis and abs(w.coord - line) < 1e-6]
+            solid = [(w.a, w.b) for w in plan.walls if w.axis == axis and abs(w.coord - line) < 1e-6]
+            k0 = math.ceil((lo + half_width + 0.1) / 0.05)
+            k1 = math.floor((hi - half_width - 0.1) / 0.05)
+            for k in range(k0, k1 + 1):
+                t = round(k * 0.05, 2)
+                a, b = t - half_width, t + half_width
+                if not any(wa <= a and b <= wb for wa, wb in solid):
+                    continue
+                if any(min(b + 0.1, hb) > max(a - 0.1, ha) for ha, hb in holes):
+                    continue
+                cam = skin + inward * dist
+                pose = Pose(t, cam, yaw) if axis == "x" else Pose(cam, t, yaw)
+                cam = pose.y if axis == "x" else pose.x
+                p0, p1 = sorted((cam - inward * 0.1, skin))
+                if axis == "x":
+                    box = (a, p0, b, p1)
+                else:
+                    box = (p0, a, p1, b)
+                if any(o.aabb[0] < box[2] and box[0] < o.aabb[3] and o.aabb[1] < box[3] and box[1] < o.aabb[4]
+                       for o in blockers):
+                    continue
+                out.append((pose, abs(skin - cam), room.name, side))
+    return out
+
+
+@pytest.fixture(scope="session")
+def wall_spots():
+    """``wall_spots(scene, dist, half_width=0.4)``: see :func:`clear_wall_spots`."""
+    return clear_wall_spots
