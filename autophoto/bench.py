@@ -55,7 +55,7 @@ def bench_render(family: str = "apartments", seed: int = 1, sizes=(128, 224), n_
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE
             cam.distance, cam.elevation = 1e-4, 0.0
 
-            def stock_render(p):
+            def stock_render(p, cam=cam, stock=stock, d=d):
                 cam.lookat[:] = (p.x, p.y, 1.5)
                 cam.azimuth = p.yaw_deg
                 stock.update_scene(d, cam)

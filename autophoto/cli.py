@@ -138,7 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--size", type=int, default=160)
     g.add_argument("--view-seed", type=int, default=0)
     g.add_argument("--pick", choices=["furnished", "random"], default="furnished",
-                   help="furnished: the most furnished of 3x as many random poses; random: the first draws")
+                   help="furnished: the most furnished non-close-up views of 3x as many random poses; random: the first draws")
     g.set_defaults(fn=cmd_gallery)
     s = sc.add_parser("show", help="a standalone meshcat HTML of a scene with a random walk")
     s.add_argument("--family", type=_family, default="lofts")

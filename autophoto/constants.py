@@ -36,3 +36,17 @@ N_ACTIONS_REDUCED = 5  # "w/o 10/90 rotation" ablation keeps indices 0-4 (Sec. 7
 YAW_LATTICE_DEG = 10  # every action turns by a multiple of 10 degrees
 POSITION_LATTICE_M = 0.05  # positions snap to a 5 cm grid (also the occupancy cell)
 AGENT_RADIUS_M = 0.2  # collision radius of the camera platform
+
+# --- Aesthetic model (Sec. 5, 6.1) ------------------------------------------------------
+AES_RANK_MARGIN = 1.0  # Sec. 5 eq. 1: l_rank = max(0, phi(s2) - phi(s1) + 1)
+AES_LAMBDA = 0.6  # Sec. 5 eq. 3: weight of l_rank; (1 - lambda) weighs l_robust
+AES_LAMBDA_SIM = 0.875  # Sec. 5 eq. 2: weight of l_sim inside l_robust
+AES_LAMBDA_EXPO = 0.125  # Sec. 5 eq. 2: weight of l_expo inside l_robust
+MIN_CROP_PX = (1, 5)  # Sec. 6.1: minimal crop removes 1-5 px from each side (inclusive)
+EXPOSURE_OVER = 4.0  # Sec. 6.1: over-exposure multiplies brightness by 4
+EXPOSURE_UNDER = 0.5  # Sec. 6.1: under-exposure multiplies brightness by 0.5
+AES_TRAIN_ITERS = 210_000  # Sec. 6.1: iterations of aesthetic-model training
+AES_BATCH_SIZE = 32  # Sec. 6.1: batch size of aesthetic-model training
+AES_FEATURE_DIM = 960  # Sec. 6.2: pooled outputs of the 4 ResNet18 stages, 64+128+256+512
+IMAGENET_MEAN = (0.485, 0.456, 0.406)  # input normalisation (authors' code, REFERENCE.md)
+IMAGENET_STD = (0.229, 0.224, 0.225)

@@ -155,13 +155,19 @@ def furnished_share(view) -> float:
     return float(np.isin(view.category_id, ids).mean())
 
 
+def _showcase_score(view) -> float:
+    """Furniture in view, but not a close-up: furnished share times the share of pixels
+    farther than 1.2 m."""
+    return furnished_share(view) * float((view.depth > 1.2).mean())
+
+
 def scene_gallery(scenes: Sequence, n_views: int = 4, size: int = 160, seed: int = 0, progress: bool = True,
                   pick: str = "furnished", candidates: int = 3):
     """One row per scene: ``n_views`` views at random navigable poses and the top-down map.
 
     ``pick='random'`` shows the first random poses drawn; ``pick='furnished'`` draws
-    ``candidates * n_views`` random poses and shows the ones with the largest share of
-    furniture in view (what a visitor would look at rather than a bare wall).
+    ``candidates * n_views`` random poses and shows the ones with the most furniture in
+    view that are not close-ups (what a visitor would look at rather than a bare wall).
     """
     if pick not in ("random", "furnished"):
         raise ValueError(f"pick must be 'random' or 'furnished', got {pick!r}")
@@ -182,8 +188,8 @@ def scene_gallery(scenes: Sequence, n_views: int = 4, size: int = 160, seed: int
                 imgs = [r.render_rgb(p) for p in poses]
             else:
                 cands = [nav.sample_pose(rng) for _ in range(n_views * candidates)]
-                views = [r.render(p, depth=False) for p in cands]
-                best = sorted(range(len(cands)), key=lambda i: -furnished_share(views[i]))[:n_views]
+                views = [r.render(p) for p in cands]
+                best = sorted(range(len(cands)), key=lambda i: -_showcase_score(views[i]))[:n_views]
                 poses = [cands[i] for i in best]
                 imgs = [views[i].rgb for i in best]
             for k, p in enumerate(poses):

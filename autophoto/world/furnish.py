@@ -17,6 +17,8 @@ from .geometry import SceneDescription, wall_plane_quat, yaw_quat
 from .layout import FloorPlan, Room, r2
 
 SIDES = ("S", "N", "W", "E")
+# Clearance the navigator demands around obstacles (agent radius + half a cell diagonal).
+AGENT_CLEARANCE = 0.2 + 0.05 * 0.7072
 SIDE_YAW = {"S": 0, "N": 180, "W": 270, "E": 90}  # yaw that turns a piece's front inward
 
 
@@ -122,24 +124,70 @@ class RoomPlacer:
         return sum(b - a for a, b in self.wall_cover[side])
 
     # -- placing -----------------------------------------------------------------------------
+    def _circulation_ok(self, rects) -> bool:
+        """All doorways of the room reachable from each other through free floor, for a
+        disc of the agent's radius (same inflation as the Navigator), and that free
+        floor large enough."""
+        import cv2
+
+        c = 0.05
+        x0, y0, x1, y1 = self.rect
+        nx, ny = int(round((x1 - x0) / c)), int(round((y1 - y0) / c))
+        if nx < 2 or ny < 2:
+            return True
+        occ = np.zeros((ny, nx), dtype=np.uint8)
+        for r in rects:
+            i0 = max(int(np.floor((r[0] - x0) / c)), 0)
+            i1 = min(int(np.ceil((r[2] - x0) / c)), nx)
+            j0 = max(int(np.floor((r[1] - y0) / c)), 0)
+            j1 = min(int(np.ceil((r[3] - y0) / c)), ny)
+            occ[j0:j1, i0:i1] = 1
+        free = np.pad(1 - occ, 1, constant_values=0)  # the room's walls border the grid
+        dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1] * c
+        ok = (dist >= AGENT_CLEARANCE).astype(np.uint8)
+        n, labels = cv2.connectedComponents(ok, connectivity=8)
+        comps = set()
+        for s in SIDES:
+            for a, b in self.openings[s]:
+                lo, hi = self.side_span(s)
+                t = (max(a, lo) + min(b, hi)) / 2
+                px, py = {"S": (t, y0 + AGENT_CLEARANCE + 0.05), "N": (t, y1 - AGENT_CLEARANCE - 0.05),
+                          "W": (x0 + AGENT_CLEARANCE + 0.05, t), "E": (x1 - AGENT_CLEARANCE - 0.05, t)}[s]
+                i = min(max(int((px - x0) / c), 0), nx - 1)
+                j = min(max(int((py - y0) / c), 0), ny - 1)
+                comps.add(int(labels[j, i]))
+        if not comps:
+            return True
+        if 0 in comps or len(comps) > 1:
+            return False
+        area = float((labels == comps.pop()).sum()) * c * c
+        return area >= min(1.5, 0.3 * self.room.area)
+
     def rect_of(self, piece, x, y, yaw):
         ew, ed = F.footprint_extent(piece, yaw)
         return (r2(x - ew / 2), r2(y - ed / 2), r2(x + ew / 2), r2(y + ed / 2))
 
-    def fits(self, rect, margin=0.03, ignore_reserved=False) -> bool:
+    def fits(self, rect, margin=0.03, ignore_reserved=False, host=None) -> bool:
+        """Inside the room, clear of placed pieces (except ``host``: a chair may tuck
+        under its table) and, unless ``ignore_reserved``, of the doorway zones."""
         x0, y0, x1, y1 = self.rect
         if rect[0] < x0 - 1e-6 or rect[1] < y0 - 1e-6 or rect[2] > x1 + 1e-6 or rect[3] > y1 + 1e-6:
             return False
         grown = (rect[0] - margin, rect[1] - margin, rect[2] + margin, rect[3] + margin)
-        if any(_overlaps(grown, t) for t in self.taken):
+        skip = host.rect if host is not None else None
+        if any(_overlaps(grown, t) for t in self.taken if t != skip):
             return False
         if not ignore_reserved and any(_overlaps(rect, t) for t in self.reserved):
             return False
         return True
 
-    def commit(self, piece: F.Piece, x, y, yaw, z=0.0, side=None, blocks=None, role_map=None) -> Placed:
+    def commit(self, piece: F.Piece, x, y, yaw, z=0.0, side=None, blocks=None, role_map=None) -> Placed | None:
+        """Add a piece. A blocking piece that would cut the room's doorways off from each
+        other (or leave too little floor reachable) is rolled back: returns None."""
         blocks = piece.blocks if blocks is None else blocks
         rect = self.rect_of(piece, x, y, yaw)
+        if blocks and not self._circulation_ok(self.taken + [rect]):
+            return None
         oid = self.desc.new_object(piece.category, self.room.name, footprint=rect if blocks else None)
         role_map = role_map or {}
         for part in piece.parts:
@@ -207,7 +255,8 @@ class RoomPlacer:
                 cands = [cands[int(i)] for i in self.rng.permutation(len(cands))]
             for t in cands[:80]:
                 x, y, yaw = self.against(side, piece, t, gap)
-                if self.fits(self.rect_of(piece, x, y, yaw), margin):
+                rect = self.rect_of(piece, x, y, yaw)
+                if self.fits(rect, margin) and (not piece.blocks or self._circulation_ok(self.taken + [rect])):
                     return x, y, yaw, side
         return None
 
@@ -218,9 +267,9 @@ class RoomPlacer:
         x, y, yaw, side = spot
         return self.commit(piece, x, y, yaw, side=side)
 
-    def place_free(self, piece, x, y, yaw, margin=0.03, ignore_reserved=False):
+    def place_free(self, piece, x, y, yaw, margin=0.03, ignore_reserved=False, host=None):
         rect = self.rect_of(piece, x, y, yaw)
-        if not self.fits(rect, margin, ignore_reserved):
+        if not self.fits(rect, margin, ignore_reserved, host):
             return None
         return self.commit(piece, x, y, yaw)
 
@@ -305,7 +354,7 @@ class RoomPlacer:
         if self.plan.family != "apartments" and self.rng.random() < 0.5:
             return
         for s in SIDES:
-            for a, b, sill in self.windows[s]:
+            for a, b, _sill in self.windows[s]:
                 for t in (a - 0.2, b + 0.2):
                     piece = F.make_curtain(F.piece_rng(self.rng), r2(self.plan.height - 0.1))
                     lo, hi = self.side_span(s)
@@ -357,6 +406,7 @@ def furnish_living(p: RoomPlacer, loft=False):
                 spot = p.wall_spot(tvc, sides=[opp], tall=False)
         if spot is not None:
             cab = p.commit(tvc, spot[0], spot[1], spot[2], side=spot[3])
+        if spot is not None and cab is not None:
             tv = p.place_on(cab, F.make_tv(_rng(p), w_max=tvc.w - 0.2), dy=-0.05)
             p.side_items[spot[3]].append((cab.rect[0] if spot[3] in "SN" else cab.rect[1],
                                           cab.rect[2] if spot[3] in "SN" else cab.rect[3], cab.piece.h + tv.piece.h))
@@ -400,7 +450,8 @@ def furnish_bedroom(p: RoomPlacer, loft=False):
         spot = p.wall_spot(probe, sides=[side], tall=False, need_wall=not loft, align="center")
         if spot is not None:
             b = p.commit(bed, spot[0], spot[1], spot[2], side=side)
-            break
+            if b is not None:
+                break
     if b is None:
         b = p.place_wall(bed, tall=False, need_wall=False)
     if b is not None:
@@ -446,8 +497,7 @@ def furnish_kitchen(p: RoomPlacer, loft=False, dining=True):
             lx, ly = F.rotate_local(int(sgn) * (counter.piece.w / 2 + fr.w / 2 + 0.02), -counter.piece.d / 2 + fr.d / 2,
                                     counter.yaw)
             x, y = counter.x + lx, counter.y + ly
-            if p.fits(p.rect_of(fr, x, y, counter.yaw)):
-                p.commit(fr, x, y, counter.yaw, side=counter.side)
+            if p.fits(p.rect_of(fr, x, y, counter.yaw)) and p.commit(fr, x, y, counter.yaw, side=counter.side):
                 break
         else:
             p.place_wall(fr, tall=True)
@@ -462,7 +512,7 @@ def furnish_kitchen(p: RoomPlacer, loft=False, dining=True):
                 for k in (-1, 1):
                     st = F.make_stool(_rng(p))
                     lx, ly = F.rotate_local(k * 0.45, isl.d / 2 + 0.2, island.yaw)
-                    p.place_free(st, island.x + lx, island.y + ly, island.yaw, ignore_reserved=True)
+                    p.place_free(st, island.x + lx, island.y + ly, island.yaw, ignore_reserved=True, host=island)
     if dining:
         _dining_group(p, loft)
     p.corner_plant()
@@ -485,7 +535,9 @@ def _dining_group(p: RoomPlacer, loft=False):
     # test the table together with the chair ring
     ring = F.Piece("dining_table", table.w + 0.3, table.d + 1.0, 0.75)
     for cx, cy in cands:
-        if p.fits(p.rect_of(ring, cx, cy, yaw), margin=0.05):
+        # the chair ring must leave the doorways connected too
+        if p.fits(p.rect_of(ring, cx, cy, yaw), margin=0.05) and p._circulation_ok(
+                p.taken + [p.rect_of(ring, cx, cy, yaw)]):
             t = p.commit(table, cx, cy, yaw)
             break
     else:
@@ -499,12 +551,12 @@ def _dining_group(p: RoomPlacer, loft=False):
                 bench = F.make_bench(_rng(p), w=round(table.w - 0.2, 2))
                 lx, ly = F.rotate_local(0, sgn * (table.d / 2 + 0.12), yaw)
                 p.place_free(bench, cx + lx, cy + ly, (yaw + (180 if sgn > 0 else 0)) % 360, margin=0.0,
-                             ignore_reserved=True)
+                             ignore_reserved=True, host=t)
                 break
             off = (k - (n_side - 1) / 2) * (table.w / n_side)
             lx, ly = F.rotate_local(off, sgn * (table.d / 2 + 0.12), yaw)
             p.place_free(ch, cx + lx, cy + ly, (yaw + (180 if sgn > 0 else 0)) % 360, margin=0.0,
-                         ignore_reserved=True)
+                         ignore_reserved=True, host=t)
     p.place_on(t, F.make_vase(_rng(p)) if p.rng.random() < 0.5 else F.make_bowl(_rng(p)))
     if p.plan.family == "lofts":
         for k in (-1, 1):
@@ -531,7 +583,7 @@ def furnish_office(p: RoomPlacer, loft=False):
     if desk is not None:
         oc = F.make_office_chair(_rng(p))
         x, y = p.in_front(desk, -0.05 + oc.d / 2)
-        p.place_free(oc, x, y, (desk.yaw + 180) % 360, margin=0.0)
+        p.place_free(oc, x, y, (desk.yaw + 180) % 360, margin=0.0, host=desk)
         p.side_items[desk.side].append((desk.rect[0] if desk.side in "SN" else desk.rect[1],
                                         desk.rect[2] if desk.side in "SN" else desk.rect[3], 1.25))
         if p.rng.random() < 0.6:

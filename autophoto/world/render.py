@@ -13,7 +13,6 @@ get a clear error instead; use :func:`mp_context` (``forkserver``) or ``spawn``.
 
 from __future__ import annotations
 
-import ctypes.util
 import math
 import multiprocessing
 import os
@@ -24,6 +23,7 @@ import numpy as np
 import autophoto  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 
 from ..constants import CAMERA_HEIGHT_M, CAMERA_HFOV_DEG
+from ._mujoco import GLBackendError, gl_diagnosis, import_mujoco
 
 _STATE = {"gl_created": False, "forked_after_gl": False}
 
@@ -41,24 +41,8 @@ def mp_context():
     return multiprocessing.get_context("forkserver")
 
 
-class RenderError(RuntimeError):
-    pass
-
-
-def _gl_diagnosis(exc: BaseException) -> str:
-    backend = os.environ.get("MUJOCO_GL", "(unset)")
-    libs = {
-        "egl": ("EGL", "libEGL.so.1", "apt install libegl1 libgl1-mesa-dri"),
-        "osmesa": ("OSMesa", "libOSMesa.so", "apt install libosmesa6"),
-        "glfw": ("glfw", "libglfw.so.3 and a display", "apt install libglfw3, and set DISPLAY"),
-    }
-    name, lib, fix = libs.get(backend, ("EGL", "libEGL.so.1", "apt install libegl1 libgl1-mesa-dri"))
-    found = ctypes.util.find_library(name)
-    missing = f"the system library {lib} was not found" if found is None else f"{lib} is present but failed"
-    return (
-        f"MuJoCo could not create an OpenGL context with MUJOCO_GL={backend}: {missing} ({exc}). "
-        f"Fix: {fix}; or try another backend, e.g. MUJOCO_GL=osmesa (needs libOSMesa.so: apt install libosmesa6)."
-    )
+class RenderError(GLBackendError):
+    """Rendering is impossible here (no GL backend, a forked child, a closed renderer)."""
 
 
 @dataclass
@@ -107,8 +91,10 @@ class Renderer:
                 "here. Start worker processes with the 'forkserver' or 'spawn' method "
                 "(autophoto.world.render.mp_context() or multiprocessing.get_context('spawn'))."
             )
-        import mujoco
-
+        try:
+            mujoco = import_mujoco()
+        except GLBackendError as exc:
+            raise RenderError(str(exc)) from exc
         self._mj = mujoco
         self.scene = scene
         self.width, self.height = int(width), int(height)
@@ -127,7 +113,7 @@ class Renderer:
             _STATE["gl_created"] = True
             self._ctx = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_50)
         except Exception as exc:  # depends on the machine's GL libraries
-            raise RenderError(_gl_diagnosis(exc)) from exc
+            raise RenderError(gl_diagnosis(exc)) from exc
         self._scn = mujoco.MjvScene(self.model, maxgeom=self.model.ngeom + 50)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
         self._cam = mujoco.MjvCamera()
@@ -156,14 +142,7 @@ class Renderer:
 
     def render_rgb(self, pose, exposure: float | None = None) -> np.ndarray:
         """RGB only (the fast path used by environments): uint8 (H, W, 3)."""
-        self._check_open()
-        mj = self._mj
-        self._setup(pose)
-        self._scn.flags[mj.mjtRndFlag.mjRND_SEGMENT] = 0
-        self._scn.flags[mj.mjtRndFlag.mjRND_IDCOLOR] = 0
-        mj.mjr_render(self._rect, self._scn, self._ctx)
-        mj.mjr_readPixels(self._rgb, None, self._rect, self._ctx)
-        return apply_exposure(np.flipud(self._rgb).copy(), self.exposure if exposure is None else exposure)
+        return self.render(pose, depth=False, segmentation=False, exposure=exposure).rgb
 
     def render(self, pose, depth: bool = True, segmentation: bool = True, exposure: float | None = None) -> View:
         """A full :class:`View` of ``pose`` (a Pose or (x, y, yaw_deg))."""

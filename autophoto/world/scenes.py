@@ -131,9 +131,9 @@ class Scene:
 
     def compile(self):
         """A fresh :class:`mujoco.MjModel` of the scene."""
-        import mujoco
+        from ._mujoco import import_mujoco
 
-        return mujoco.MjModel.from_xml_string(self.mjcf, assets=self.assets())
+        return import_mujoco().MjModel.from_xml_string(self.mjcf, assets=self.assets())
 
     def metadata(self) -> dict:
         """JSON-serialisable description: rooms, objects with boxes, openings, windows."""
@@ -193,14 +193,17 @@ def _assets(scene: Scene) -> dict[str, bytes]:
 _ASSET_CACHE: dict[str, dict[str, bytes]] = {}
 
 
-@functools.lru_cache(maxsize=16)
 def make_scene(family: str, seed: int) -> Scene:
     """Generate the scene of ``family`` and ``seed`` (deterministic, cached)."""
     if family not in FAMILIES:
         raise ValueError(f"unknown scene family {family!r}; known families: {', '.join(FAMILIES)}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    seed = int(seed)
+    return _make_scene(family, int(seed))
+
+
+@functools.lru_cache(maxsize=16)
+def _make_scene(family: str, seed: int) -> Scene:
 
     ss = np.random.SeedSequence([GENERATOR_VERSION, FAMILIES.index(family), seed])
     s_plan, s_style, s_furn, s_light = ss.spawn(4)
