@@ -22,11 +22,29 @@ SKIN_OFFSET_M = 0.052  # wall coverings (the visible wall planes) sit this far f
 
 
 @pytest.fixture(scope="session")
-def split_scenes():
-    """Every scene of every named split, keyed by (family, seed)."""
+def split_scene_errors():
+    """``{(family, seed): error text}`` of the split scenes that failed to generate."""
+    return {}
+
+
+@pytest.fixture(scope="session")
+def split_scenes(split_scene_errors):
+    """Every scene of every named split that generates, keyed by (family, seed).
+
+    A scene that raises is left out and recorded in ``split_scene_errors`` (asserted
+    empty by test_world_scenes.py::test_all_split_scenes_generate), so one broken seed
+    does not hide the checks of the others.
+    """
     from autophoto.world import SPLITS, make_scene
 
-    return {(fam, s): make_scene(fam, s) for fam, seeds in SPLITS.values() for s in seeds}
+    out = {}
+    for fam, seeds in SPLITS.values():
+        for s in seeds:
+            try:
+                out[fam, s] = make_scene(fam, s)
+            except Exception as exc:  # noqa: BLE001 - reported by the generation test
+                split_scene_errors[fam, s] = f"{type(exc).__name__}: {exc}"
+    return out
 
 
 @pytest.fixture(scope="session")

@@ -152,8 +152,14 @@ def test_metadata_and_compiled_model_agree_with_the_description():
 
 
 # -------------------------------------------------------------- every split scene
-def test_all_split_scenes_have_the_documented_layout(split_scenes, world_navigator):
+def test_all_split_scenes_generate(split_scenes, split_scene_errors):
+    assert not split_scene_errors, split_scene_errors
     assert len(split_scenes) == 99
+    for (fam, seed), s in split_scenes.items():
+        assert (s.family, s.seed) == (fam, seed)
+
+
+def test_all_split_scenes_have_the_documented_layout(split_scenes, world_navigator):
     for (fam, seed), s in split_scenes.items():
         name = f"{fam}/{seed}"
         kinds = [r.kind for r in s.rooms]
@@ -247,6 +253,10 @@ def test_objects_lie_inside_their_rooms(split_scenes):
     assert not bad, bad[:5]
 
 
+TUCKED_SEATS = {"chair", "office_chair", "bench", "stool"}
+SEAT_HOSTS = {"dining_table", "desk", "kitchen_island"}
+
+
 def test_footprints_clear_walls_and_each_other(split_scenes):
     bad = []
     for (fam, seed), s in split_scenes.items():
@@ -263,6 +273,9 @@ def test_footprints_clear_walls_and_each_other(split_scenes):
         for i, a in enumerate(blocking):
             for b in blocking[i + 1:]:
                 if a.room != b.room:
+                    continue
+                # seats tuck under their table or desk by design (furnish.RoomPlacer.fits(host=...))
+                if {a.category, b.category} & TUCKED_SEATS and {a.category, b.category} & SEAT_HOSTS:
                     continue
                 dx, dy = _inter(a.footprint, b.footprint)
                 if dx > 0.01 and dy > 0.01:

@@ -194,6 +194,9 @@ class Renderer:
             return
         self._closed = True
         try:
+            # free our GL objects in OUR context: freeing while another renderer's
+            # context is current would delete that renderer's objects instead
+            self._gl.make_current()
             self._ctx.free()
         except Exception:
             pass
