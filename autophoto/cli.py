@@ -15,6 +15,10 @@ import sys
 from pathlib import Path
 
 
+def _default_weights() -> Path:
+    return Path(__file__).resolve().parent / "weights" / "aesthetic-cpu.pt"
+
+
 def _family(value: str) -> str:
     from .world.scenes import FAMILIES
 
@@ -125,6 +129,60 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_aes_train(args) -> int:
+    from .aesthetics.recipe import train_recipe
+
+    res = train_recipe(args.preset, args.out, data_root=args.data, resume=args.resume,
+                       modes=("full", "ven") if args.mode == "both" else (args.mode,), iterations=args.iterations,
+                       threads=args.threads)
+    for mode, r in res.items():
+        state = "done" if r.iterations >= (args.iterations or r.iterations) and r.weights.exists() else "interrupted"
+        print(f"{mode}: {r.iterations} iterations, {r.wall_s / 60:.1f} min, {state}: {r.weights.resolve()}")
+    return 0
+
+
+def cmd_aes_evaluate(args) -> int:
+    from .aesthetics.evaluate import format_table, write_json
+    from .aesthetics.recipe import evaluate_weights
+
+    weights = {"ours": args.weights}
+    if args.ven:
+        weights = {"VEN-like": args.ven, **weights}
+    res = evaluate_weights(weights, args.data, preset=args.preset, pixel_baseline=not args.no_pixel_baseline)
+    print(format_table(res))
+    if args.json:
+        print(f"json: {write_json(args.json, res).resolve()}")
+    return 0
+
+
+def _data_run(fn, args, **kw) -> int:
+    try:
+        res = fn(args.out, args.n, args.split, args.seed, max_scenes=args.max_scenes, overwrite=args.overwrite,
+                 progress=not args.quiet, **kw)
+    except FileExistsError as e:
+        print(f"autophoto: error: {e}", file=sys.stderr)
+        return 2
+    if res["skipped"]:
+        print(f"{Path(res['out']).resolve()}: already complete (same arguments); nothing to do")
+    else:
+        rate = res.get("views_per_s", res.get("images_per_s"))
+        print(f"{Path(res['out']).resolve()}: {res['n']} images in {res['seconds']:.1f} s ({rate:.1f}/s)")
+    return 0
+
+
+def cmd_data_ava(args) -> int:
+    from .aesthetics.datagen import make_ava_like
+
+    return _data_run(make_ava_like, args, size=args.size)
+
+
+def cmd_data_cpc(args) -> int:
+    from .aesthetics.datagen import make_cpc_like
+
+    return _data_run(make_cpc_like, args, size=(args.width, args.height), hfov_deg=args.hfov, n_crops=args.crops,
+                     n_annotators=args.annotators)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="autophoto", description="AutoPhoto: aesthetic photo capture in MuJoCo homes")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -162,6 +220,49 @@ def build_parser() -> argparse.ArgumentParser:
     br.add_argument("--min-time", type=float, default=2.0, help="seconds per measurement")
     br.add_argument("--no-baseline", action="store_true")
     br.set_defaults(fn=cmd_bench_render)
+
+    ae = sub.add_parser("aesthetics", help="train and evaluate the aesthetic model").add_subparsers(
+        dest="sub", required=True)
+    at = ae.add_parser("train", help="generate the training sets, train ours and the VEN-like baseline")
+    at.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    at.add_argument("--out", required=True)
+    at.add_argument("--data", default=None, help="where the synthetic sets live (default OUT/data)")
+    at.add_argument("--mode", choices=["both", "full", "ven"], default="both")
+    at.add_argument("--iterations", type=int, default=None, help="override the recipe's iteration count")
+    at.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    at.add_argument("--resume", action="store_true", help="continue from OUT/*/checkpoint.pt")
+    at.set_defaults(fn=cmd_aes_train)
+    ev = ae.add_parser("evaluate", help="Table I on held-out sets (apartments/test)")
+    ev.add_argument("--weights", default=str(_default_weights()), help="our model (default: the shipped weights)")
+    ev.add_argument("--ven", default=None, help="VEN-like baseline weights to compare against")
+    ev.add_argument("--data", default="runs/data", help="where the held-out sets are (generated when missing)")
+    ev.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    ev.add_argument("--json", default=None)
+    ev.add_argument("--no-pixel-baseline", action="store_true")
+    ev.set_defaults(fn=cmd_aes_evaluate)
+
+    da = sub.add_parser("data", help="synthetic AVA-like and CPC-like sets (rated by the simulated panel)"
+                        ).add_subparsers(dest="sub", required=True)
+    for name, helptext in (("ava-like", "rendered views with AVA-style vote counts (AVA.txt, tags.txt, images/)"),
+                           ("cpc-like", "wide views with 24 scored crops each (images/, CollectedAnnotationsRaw/)")):
+        p = da.add_parser(name, help=helptext)
+        p.add_argument("--out", required=True)
+        p.add_argument("--n", type=int, required=True, help="number of images")
+        p.add_argument("--split", default="apartments/train", help="scene split; held-out sets: apartments/test")
+        p.add_argument("--seed", type=int, default=0)
+        p.add_argument("--max-scenes", type=int, default=None, help="use only this many scenes of the split")
+        p.add_argument("--overwrite", action="store_true", help="replace an existing, different set at --out")
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
+        if name == "ava-like":
+            p.add_argument("--size", type=int, default=128, help="square image side (px)")
+            p.set_defaults(fn=cmd_data_ava)
+        else:
+            p.add_argument("--width", type=int, default=192)
+            p.add_argument("--height", type=int, default=144)
+            p.add_argument("--hfov", type=float, default=115.0, help="horizontal field of view of the wide render")
+            p.add_argument("--crops", type=int, default=24)
+            p.add_argument("--annotators", type=int, default=6)
+            p.set_defaults(fn=cmd_data_cpc)
 
     d = sub.add_parser("demo", help="the main job: build a scene, render a tour, write a gallery and an HTML")
     d.add_argument("--out", default="out/demo")

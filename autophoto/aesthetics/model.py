@@ -80,12 +80,16 @@ class ModelPreset:
 PRESETS: dict[str, ModelPreset] = {
     # Sec. 6.1: ResNet18 at 224x224 with ImageNet normalisation, as the authors ran it.
     "paper": ModelPreset("paper", PAPER_WIDTH, PAPER_IMAGE_SIZE),
-    # Chosen by measurement (bench_model, torch 2.13 CPU, torch.set_num_threads(2), AMD EPYC
-    # Zen1, batch 8): width 32 at 112 px runs 5.6 ms/image eager and 4.1 ms/image channels_last
-    # (width 32 at 128 px: 7.4 / 5.3; at 96 px: 4.2 / 3.1; width 64 at 112 px: 15.7 / 13.2).
-    # The budget is <= 5 ms/image at batch 8: width 32, 112 px, channels_last is the largest
-    # input that meets it (128 px misses it by 6 %; 96 px gives away 27 % of the pixels).
-    "cpu": ModelPreset("cpu", 32, 112),
+    # Chosen by measurement: bench_model (eval forward, scores + features), torch 2.13 CPU,
+    # torch.set_num_threads(2), 2-core AMD EPYC Zen1 VM, no other load, median of 3 runs,
+    # ms per image at batch 8, eager / channels_last:
+    #   width 32:  96 px 2.6 / 2.2   112 px 3.9 / 3.0   128 px 4.1 / 3.5   224 px 12.8 / 8.8
+    #   width 64:  96 px 6.5 / 5.8   112 px 8.3 / 6.8   128 px 10.1 / 8.5  224 px 35.8 / 26.1
+    # The budget is <= 5 ms/image at batch 8. Width 64 misses it at every size; width 32 at
+    # 128 px is the largest measured input that meets it, in both memory formats (3.5 ms
+    # channels_last, ~30 % headroom), and 128 px is the renderer's default view size, so
+    # environment views need no resize. At batch 1 the same model costs 6.5 ms channels_last.
+    "cpu": ModelPreset("cpu", 32, 128),
 }
 
 
@@ -282,9 +286,11 @@ def _check_image(img, where: str) -> np.ndarray:
 
 def _check_dtype(arr: np.ndarray, where: str):
     if arr.dtype != np.uint8:
-        hint = "; convert with (img*255).astype(np.uint8)" if np.issubdtype(arr.dtype, np.floating) else \
-            "; convert with np.clip(img, 0, 255).astype(np.uint8)"
-        raise ValueError(f"{where}: expected uint8 0-255, got dtype {arr.dtype}{hint}")
+        if np.issubdtype(arr.dtype, np.floating):
+            hint = "convert with (img*255).astype(np.uint8) (for floats in 0-1)"
+        else:
+            hint = "convert with np.clip(img, 0, 255).astype(np.uint8)"
+        raise ValueError(f"{where}: expected uint8 0-255; {hint}; got dtype {arr.dtype}")
 
 
 def _resize(img: np.ndarray, size: int) -> np.ndarray:
@@ -307,6 +313,9 @@ def _resize(img: np.ndarray, size: int) -> np.ndarray:
 
 def _to_uint8_batch(images, size: int) -> np.ndarray:
     """(B, size, size, 3) uint8 from any accepted image input."""
+    if isinstance(images, torch.Tensor):
+        raise TypeError("got a torch.Tensor; pass uint8 numpy images (H, W, 3) or (B, H, W, 3) RGB, "
+                        "e.g. tensor.cpu().numpy(); preprocessed (B, 3, S, S) tensors go to the model directly")
     if isinstance(images, np.ndarray):
         if images.ndim == 4:
             if images.shape[-1] != 3:
@@ -340,8 +349,10 @@ def preprocess(images, preset: str | ModelPreset, device=None) -> torch.Tensor:
     mean / std.
     """
     p = get_preset(preset)
-    batch = _to_uint8_batch(images, p.input_size)
-    t = torch.from_numpy(np.ascontiguousarray(batch))
+    batch = np.ascontiguousarray(_to_uint8_batch(images, p.input_size))
+    if not batch.flags.writeable:  # torch.from_numpy warns on read-only arrays (cached views)
+        batch = batch.copy()
+    t = torch.from_numpy(batch)
     if device is not None:
         t = t.to(device)
     x = t.permute(0, 3, 1, 2).to(torch.float32).div_(255.0)
@@ -412,6 +423,9 @@ def save_weights(model: AestheticNet, path, card: dict | None = None, fp16: bool
             torch.save(payload, f)
             f.flush()
             os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -468,7 +482,7 @@ def weights_hash(model: nn.Module, preset_name: str | None = None, n_hex: int = 
     for k in sorted(sd):
         v = sd[k].detach().to("cpu").contiguous()
         h.update(f"{k}|{v.dtype}|{tuple(v.shape)}|".encode())
-        h.update(v.view(torch.uint8).numpy().tobytes() if v.numel() else b"")
+        h.update(v.reshape(-1).view(torch.uint8).numpy().tobytes())
     h.update(f"preset={preset_name}".encode())
     return h.hexdigest()[:n_hex]
 
@@ -506,7 +520,7 @@ class Scorer:
     def hash(self) -> str:
         """:func:`weights_hash` of the model (recomputed when a weight changed in place)."""
         try:
-            key = tuple((id(t), t._version) for t in self.model.state_dict().values())
+            key = tuple((id(t), t._version) for t in self.model.state_dict(keep_vars=True).values())
         except RuntimeError:  # inference tensors have no version counter
             key = None
         if key is None or key != self._hash_key:

@@ -263,3 +263,67 @@ _STRUCTURE_COLORS = {"wall": "#d9d4c7", "floor": "#a0785a", "ceiling": "#f5f5f5"
 
 def _category_color(cat: str) -> str:
     return CATEGORY_COLORS.get(cat) or _STRUCTURE_COLORS.get(cat, "#999999")
+
+
+def crops_figure(image, boxes, scores, k: int = 3, ax=None, title: str | None = None):
+    """A wide image with its ``k`` best (green) and ``k`` worst (red) crops outlined."""
+    plt = _plt()
+    from matplotlib.patches import Rectangle
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4.5))
+    ax.imshow(image)
+    order = np.argsort(np.asarray(scores))
+    for idx, color in ((order[::-1][:k], "#2ecc71"), (order[:k], "#e74c3c")):
+        for i in idx:
+            x1, y1, x2, y2 = boxes[i]
+            ax.add_patch(Rectangle((x1, y1), x2 - x1, y2 - y1, fill=False, edgecolor=color, linewidth=1.8))
+            ax.text(x1 + 2, y1 + 8, f"{scores[i]:.2f}", color=color, fontsize=7, weight="bold")
+    ax.axis("off")
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def terms_chart(terms: Sequence[dict], labels: Sequence[str], ax=None, title: str | None = None):
+    """Grouped horizontal bars of rater terms (one group per term, one bar per view)."""
+    plt = _plt()
+    names = list(terms[0])
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 0.35 * len(names) + 1))
+    h = 0.8 / len(terms)
+    y = np.arange(len(names))
+    for k, (t, lab) in enumerate(zip(terms, labels)):
+        ax.barh(y + k * h, [t[n] for n in names], height=h, label=lab)
+    ax.set_yticks(y + 0.4 - h / 2)
+    ax.set_yticklabels(names, fontsize=8)
+    ax.set_xlim(0, 1)
+    ax.invert_yaxis()
+    ax.legend(fontsize=7)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def learning_curves(log: Sequence[dict], keys=("loss", "rank", "sim", "expo"), ax=None, title: str | None = None,
+                    smooth: int = 5):
+    """Loss components against iterations from a training log (list of dicts)."""
+    plt = _plt()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    it = np.array([r["iteration"] for r in log])
+    for k in keys:
+        if not log or k not in log[0]:
+            continue
+        v = np.array([r[k] for r in log], dtype=float)
+        if smooth > 1 and len(v) > smooth:
+            v = np.convolve(v, np.ones(smooth) / smooth, mode="valid")
+            ax.plot(it[smooth - 1:], v, label=k)
+        else:
+            ax.plot(it, v, label=k)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("loss")
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax

@@ -1,0 +1,353 @@
+"""Synthetic AVA-like and CPC-like sets, written in the real datasets' layouts.
+
+``make_ava_like(out, n, split)`` renders ``n`` views at random navigable poses of the split's
+scenes (spread evenly over them), lets a :class:`~autophoto.aesthetics.rater.Panel` vote
+(about 200 votes an image, varied) and writes::
+
+    out/AVA.txt          index, image id, votes for 1..10, tag 1 = room type, tag 2 = 0,
+                         challenge id = scene seed
+    out/tags.txt         the room types with their ids (the same ids in every set)
+    out/images/<id>.jpg  JPEG, quality 95
+    out/views.jsonl      sidecar (ignored by the AVA loader): scene, pose, room, noiseless
+                         score, furniture share and every term of each image
+    out/meta.json        how the set was made (split, seed, size, rater and panel hashes)
+
+``make_cpc_like(out, n, split)`` renders wide views (hfov 115 degrees, 192x144 by default),
+draws 24 crops each (a few near-full, the rest at linear scale 0.5-0.95 and varied aspect
+ratios), has ``n_annotators`` panel raters score each crop on CPC's 1..5 scale, and writes
+``images/<name>.jpg``, ``CollectedAnnotationsRaw/<name>.jpg.txt`` (a JSON string holding
+``{"scores", "bboxes"}``), a ``views.jsonl`` sidecar with the noiseless crop scores, and
+``meta.json``.
+
+Everything is deterministic from ``seed`` (same seed, same machine: byte-identical
+annotation files and images); a set is built in a temporary directory and renamed into
+place, so a crashed run leaves no half set behind. Re-running with the same arguments on a
+complete set returns at once. Held-out sets use ``split='apartments/test'`` (or
+``'lofts/test'`` for cross-family evaluation).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .rater import Panel, compute_terms, crop_view
+
+# Room types as AVA "semantic tags" (fixed ids, so every set shares them).
+ROOM_TAGS = ("living", "bedroom", "kitchen", "office", "hallway", "living_zone", "kitchen_zone", "sleeping_zone",
+             "dining_zone", "work_zone")
+TAG_ID = {k: i + 1 for i, k in enumerate(ROOM_TAGS)}
+AVA_FORMAT = "autophoto-ava-like-v1"
+CPC_FORMAT = "autophoto-cpc-like-v1"
+JPEG_QUALITY = 95
+CPC_ASPECTS = (1.0, 4 / 3, 3 / 4, 3 / 2, 2 / 3, 16 / 9)
+N_NEAR_FULL = 3  # near-full crops per CPC image
+
+
+def _r(x, nd: int = 6):
+    return round(float(x), nd) + 0.0
+
+
+def write_text_atomic(path, text: str) -> Path:
+    """Write a text file through a temporary file and os.replace (never half written)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+        f.write(text)
+    os.replace(tmp, path)
+    return path
+
+
+def _write_jpeg(path: Path, rgb: np.ndarray) -> None:
+    import cv2
+
+    ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[:, :, ::-1]), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+    if not ok:
+        raise RuntimeError(f"could not encode {path}")
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(buf.tobytes())
+    os.replace(tmp, path)
+
+
+def _assign_scenes(n: int, n_scenes: int) -> np.ndarray:
+    """Scene index of each of n items, spread evenly (n < n_scenes: evenly spaced scenes)."""
+    return (np.arange(n) * n_scenes) // n
+
+
+def room_of(scene, navigator, pose) -> tuple[str, str]:
+    """(room name, room kind) of the room a pose stands in (nearest room if on a wall line)."""
+    name = navigator.room_at(pose.x, pose.y)
+    rooms = {r.name: r for r in scene.rooms}
+    if name is None:
+        name = min(scene.rooms, key=lambda r: math.hypot(r.center[0] - pose.x, r.center[1] - pose.y)).name
+    return name, rooms[name].kind
+
+
+def _check_n(n) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    return int(n)
+
+
+def _prepare(out, meta: dict, overwrite: bool):
+    """The temporary build directory, or None when ``out`` already holds this exact set."""
+    out = Path(out)
+    if out.exists():
+        mp = out / "meta.json"
+        if mp.is_file():
+            try:
+                old = json.loads(mp.read_text())
+            except json.JSONDecodeError:
+                old = None
+            if old == meta:
+                return None
+        if not overwrite:
+            raise FileExistsError(f"{out} exists and does not hold this set (different arguments or incomplete); "
+                                  "choose another --out or pass overwrite=True (--overwrite)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".{out.name}.building-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    return tmp
+
+
+def _finish(tmp: Path, out) -> None:
+    out = Path(out)
+    if out.exists():
+        old = out.parent / f".{out.name}.old-{os.getpid()}"
+        os.replace(out, old)
+        os.replace(tmp, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, out)
+
+
+def split_scene_seeds(split: str, max_scenes: int | None = None) -> tuple[str, tuple[int, ...]]:
+    """(family, seeds) of a split; with ``max_scenes``, that many seeds evenly spaced over it."""
+    from ..world import split_seeds
+
+    family, seeds = split_seeds(split)
+    if max_scenes is not None:
+        if isinstance(max_scenes, bool) or not isinstance(max_scenes, (int, np.integer)) or max_scenes < 1:
+            raise ValueError(f"max_scenes must be a positive integer or None, got {max_scenes!r}")
+        if max_scenes < len(seeds):
+            pick = np.unique(np.round(np.linspace(0, len(seeds) - 1, int(max_scenes))).astype(int))
+            seeds = tuple(seeds[i] for i in pick)
+    return family, tuple(seeds)
+
+
+def _iter_scene_poses(split: str, n: int, seed: int, max_scenes: int | None = None):
+    """Yield (item index, scene, navigator, pose), spread evenly over the split's scenes."""
+    from ..world import make_scene
+    from ..world.navigation import Navigator
+
+    family, seeds = split_scene_seeds(split, max_scenes)
+    assign = _assign_scenes(n, len(seeds))
+    for k, s in enumerate(seeds):
+        items = np.flatnonzero(assign == k)
+        if not items.size:
+            continue
+        scene = make_scene(family, s)
+        nav = Navigator(scene)
+        rng = np.random.default_rng([int(seed), int(s), 0xA7A])
+        for i in items:
+            yield int(i), scene, nav, nav.sample_pose(rng)
+
+
+def _panel_meta(panel: Panel) -> dict:
+    return {"hash": panel.hash, "base_rater_hash": panel.base_rater.hash, **panel.params}
+
+
+# ------------------------------------------------------------------------------ AVA-like
+def make_ava_like(out, n: int, split: str = "apartments/train", seed: int = 0, size: int = 128,
+                  panel: Panel | None = None, votes: tuple = (200, 0.35), max_scenes: int | None = None,
+                  overwrite: bool = False, progress: bool = True) -> dict:
+    """Write an AVA-like set of ``n`` rendered views (see the module docstring).
+
+    ``votes = (median, log_sd)``: the number of votes of an image is
+    ``clip(round(median * exp(log_sd * z)), 20, 1000)`` (AVA: about 200 an image, 78-549).
+    ``panel`` defaults to ``Panel()`` (the same simulated population for every set).
+    ``max_scenes`` limits the set to that many scenes evenly spaced over the split (quick sets).
+    Returns a summary with the output path and the generation speed (views/s).
+    """
+    from tqdm.auto import tqdm
+
+    from ..world.render import Renderer
+
+    n = _check_n(n)
+    family, seeds = split_scene_seeds(split, max_scenes)
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not 16 <= size <= 1024:
+        raise ValueError(f"size must be an integer in [16, 1024], got {size!r}")
+    med, lsd = float(votes[0]), float(votes[1])
+    if not (med >= 1 and lsd >= 0):
+        raise ValueError(f"votes must be (median >= 1, log_sd >= 0), got {votes!r}")
+    panel = panel if panel is not None else Panel()
+    meta = {"format": AVA_FORMAT, "split": split, "family": family, "scene_seeds": list(seeds), "n": n, "seed": int(seed), "size": int(size),
+            "votes": [med, lsd], "panel": _panel_meta(panel), "tags": {str(v): k for k, v in TAG_ID.items()},
+            "jpeg_quality": JPEG_QUALITY}
+    t0 = time.perf_counter()
+    tmp = _prepare(out, meta, overwrite)
+    if tmp is None:
+        return {"out": str(out), "n": n, "skipped": True, "seconds": 0.0, "views_per_s": float("nan")}
+    (tmp / "images").mkdir()
+    lines, side = [None] * n, [None] * n
+    renderers: dict = {}
+    try:
+        bar = tqdm(total=n, desc=f"ava-like {split}", disable=not progress)
+        for i, scene, nav, pose in _iter_scene_poses(split, n, seed, max_scenes):
+            if scene.name not in renderers:
+                for r in renderers.values():
+                    r.close()
+                renderers = {scene.name: Renderer(scene, size, size)}
+            view = renderers[scene.name].render(pose)
+            terms = compute_terms(view)
+            score = panel.base_rater.score_from_terms(terms)
+            rng = np.random.default_rng([int(seed), i, 0xB07E])
+            nv = int(np.clip(round(med * math.exp(lsd * rng.normal())), 20, 1000))
+            counts = panel.votes(terms, nv, rng)
+            room, kind = room_of(scene, nav, pose)
+            image_id = i + 1
+            _write_jpeg(tmp / "images" / f"{image_id}.jpg", view.rgb)
+            lines[i] = " ".join(str(int(v)) for v in (i + 1, image_id, *counts, TAG_ID[kind], 0, scene.seed))
+            side[i] = {"image_id": image_id, "index": i + 1, "family": scene.family, "scene_seed": scene.seed,
+                       "scene_hash": scene.hash, "pose": pose.to_dict(), "room": room, "room_kind": kind,
+                       "genre": TAG_ID[kind], "score": _r(score), "subject_share": _r(terms["subject_share"]),
+                       "n_votes": nv, "mean_vote": _r(sum((k + 1) * c for k, c in enumerate(counts)) / nv),
+                       "terms": {k: _r(v) for k, v in terms.items()}}
+            bar.update(1)
+        bar.close()
+    finally:
+        for r in renderers.values():
+            r.close()
+    write_text_atomic(tmp / "AVA.txt", "\n".join(lines) + "\n")
+    write_text_atomic(tmp / "tags.txt", "".join(f"{v} {k}\n" for k, v in TAG_ID.items()))
+    write_text_atomic(tmp / "views.jsonl", "".join(json.dumps(s, sort_keys=True) + "\n" for s in side))
+    write_text_atomic(tmp / "meta.json", json.dumps(meta, sort_keys=True, indent=1) + "\n")
+    _finish(tmp, out)
+    dt = time.perf_counter() - t0
+    return {"out": str(out), "n": n, "skipped": False, "seconds": dt, "views_per_s": n / dt}
+
+
+# ------------------------------------------------------------------------------ CPC-like
+def crop_boxes(width: int, height: int, n_crops: int, rng: np.random.Generator, n_near_full: int = N_NEAR_FULL,
+               scale: tuple = (0.5, 0.95)) -> list[tuple[int, int, int, int]]:
+    """CPC-like candidate crops (x1, y1, x2, y2), x2/y2 exclusive, inside the image.
+
+    ``n_near_full`` crops keep 90-100 % of each side. The others have a linear scale
+    ``s ~ U(scale)`` (area ``s^2`` of the image's) at an aspect ratio drawn from
+    :data:`CPC_ASPECTS`, shrunk to fit when that aspect does not fit, at a uniformly random
+    position."""
+    boxes = []
+    for k in range(n_crops):
+        if k < n_near_full:
+            bw = width * rng.uniform(0.9, 1.0)
+            bh = height * rng.uniform(0.9, 1.0)
+        else:
+            s = rng.uniform(*scale)
+            a = CPC_ASPECTS[int(rng.integers(0, len(CPC_ASPECTS)))]
+            bw, bh = s * math.sqrt(width * height * a), s * math.sqrt(width * height / a)
+            fit = min(1.0, width / bw, height / bh)
+            bw, bh = bw * fit, bh * fit
+        bw, bh = max(8, min(int(round(bw)), width)), max(8, min(int(round(bh)), height))
+        x1 = int(rng.integers(0, width - bw + 1))
+        y1 = int(rng.integers(0, height - bh + 1))
+        boxes.append((x1, y1, x1 + bw, y1 + bh))
+    return boxes
+
+
+def make_cpc_like(out, n: int, split: str = "apartments/train", seed: int = 0, size: tuple = (192, 144),
+                  hfov_deg: float = 115.0, n_crops: int = 24, n_annotators: int = 6, panel: Panel | None = None,
+                  max_scenes: int | None = None, overwrite: bool = False, progress: bool = True) -> dict:
+    """Write a CPC-like set of ``n`` wide rendered views with ``n_crops`` scored crops each.
+
+    ``size = (width, height)`` of the wide render, ``hfov_deg`` its horizontal field of view.
+    Every crop is scored by the same ``n_annotators`` distinct panel raters of that image
+    (:meth:`Panel.crop_scores`, integers 1..5). Returns a summary with images/s.
+    """
+    from tqdm.auto import tqdm
+
+    from ..world.render import Renderer
+
+    n = _check_n(n)
+    family, seeds = split_scene_seeds(split, max_scenes)
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise ValueError(f"size must be (width, height), got {size!r}") from None
+    if not (32 <= w <= 2048 and 32 <= h <= 2048):
+        raise ValueError(f"size must be within 32..2048 pixels a side, got {size!r}")
+    if not 30.0 <= float(hfov_deg) <= 150.0:
+        raise ValueError(f"hfov_deg must be in [30, 150], got {hfov_deg!r}")
+    if isinstance(n_crops, bool) or not isinstance(n_crops, (int, np.integer)) or n_crops < 2:
+        raise ValueError(f"n_crops must be an integer >= 2, got {n_crops!r}")
+    if isinstance(n_annotators, bool) or not isinstance(n_annotators, (int, np.integer)) or n_annotators < 1:
+        raise ValueError(f"n_annotators must be a positive integer, got {n_annotators!r}")
+    panel = panel if panel is not None else Panel()
+    meta = {"format": CPC_FORMAT, "split": split, "family": family, "scene_seeds": list(seeds), "n": n, "seed": int(seed), "size": [w, h],
+            "hfov_deg": float(hfov_deg), "n_crops": int(n_crops), "n_annotators": int(n_annotators),
+            "score_range": [1, 5], "panel": _panel_meta(panel), "jpeg_quality": JPEG_QUALITY}
+    t0 = time.perf_counter()
+    tmp = _prepare(out, meta, overwrite)
+    if tmp is None:
+        return {"out": str(out), "n": n, "skipped": True, "seconds": 0.0, "images_per_s": float("nan")}
+    (tmp / "images").mkdir()
+    (tmp / "CollectedAnnotationsRaw").mkdir()
+    side = [None] * n
+    renderers: dict = {}
+    try:
+        bar = tqdm(total=n, desc=f"cpc-like {split}", disable=not progress)
+        for i, scene, nav, pose in _iter_scene_poses(split, n, seed, max_scenes):
+            if scene.name not in renderers:
+                for r in renderers.values():
+                    r.close()
+                renderers = {scene.name: Renderer(scene, w, h, hfov_deg=float(hfov_deg))}
+            view = renderers[scene.name].render(pose)
+            rng = np.random.default_rng([int(seed), i, 0xC9C])
+            boxes = crop_boxes(w, h, int(n_crops), rng)
+            crop_terms = [compute_terms(crop_view(view, b)) for b in boxes]
+            scores = panel.crop_scores_from_terms(crop_terms, int(n_annotators), rng)
+            crops = []
+            for b, t in zip(boxes, crop_terms):
+                s10 = panel.base_rater.score_from_terms(t)
+                crops.append({"bbox": list(b), "score": _r(s10), "expected_cpc": _r(np.clip(
+                    3 + panel.crop_gain * (s10 - panel.crop_centre), 1, 5)), "subject_share": _r(t["subject_share"]),
+                    "near_share": _r(t["near_share"])})
+            name = f"{i + 1:06d}.jpg"
+            _write_jpeg(tmp / "images" / name, view.rgb)
+            ann = {"scores": scores.tolist(), "bboxes": [list(b) for b in boxes]}
+            write_text_atomic(tmp / "CollectedAnnotationsRaw" / f"{name}.txt", json.dumps(json.dumps(ann)))
+            room, kind = room_of(scene, nav, pose)
+            full = compute_terms(view)
+            side[i] = {"name": name, "index": i + 1, "family": scene.family, "scene_seed": scene.seed,
+                       "scene_hash": scene.hash, "pose": pose.to_dict(), "room": room, "room_kind": kind,
+                       "hfov_deg": float(hfov_deg), "score": _r(panel.base_rater.score_from_terms(full)),
+                       "subject_share": _r(full["subject_share"]), "crops": crops}
+            bar.update(1)
+        bar.close()
+    finally:
+        for r in renderers.values():
+            r.close()
+    write_text_atomic(tmp / "views.jsonl", "".join(json.dumps(s, sort_keys=True) + "\n" for s in side))
+    write_text_atomic(tmp / "meta.json", json.dumps(meta, sort_keys=True, indent=1) + "\n")
+    _finish(tmp, out)
+    dt = time.perf_counter() - t0
+    return {"out": str(out), "n": n, "skipped": False, "seconds": dt, "images_per_s": n / dt}
+
+
+def read_sidecar(root) -> list[dict]:
+    """The ``views.jsonl`` records of a synthetic set (in image order)."""
+    p = Path(root) / "views.jsonl"
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no sidecar (is {root} a synthetic set made by make_ava_like/make_cpc_like?)")
+    return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+
+
+__all__ = ["make_ava_like", "make_cpc_like", "crop_boxes", "room_of", "read_sidecar", "ROOM_TAGS", "TAG_ID",
+           "write_text_atomic"]

@@ -1,0 +1,108 @@
+"""The recipes that make (and re-measure) the shipped aesthetic weights.
+
+    autophoto aesthetics train --preset cpu --out DIR [--resume]
+    autophoto aesthetics evaluate --weights W --json out.json
+
+``train`` generates (or reuses) the synthetic training sets from apartments/train scenes,
+trains our model and the VEN-like baseline, and writes both weights with their cards.
+``evaluate`` generates (or reuses) held-out sets from apartments/test scenes only and
+prints Table I for every model given, plus the pixel-statistics baseline.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from pathlib import Path
+
+from .train import RECIPES, TrainConfig
+
+QUICK = os.environ.get("AUTOPHOTO_QUICK") == "1"
+
+# Held-out sets (apartments/test only; never seen in training).
+HELDOUT = {"ava_n": 1500, "cpc_n": 120}
+HELDOUT_QUICK = {"ava_n": 160, "cpc_n": 12}
+TRAIN_SPLIT, TEST_SPLIT = "apartments/train", "apartments/test"
+DATA_SEED, HELDOUT_SEED = 0, 1
+
+
+def recipe(preset: str, quick: bool = QUICK) -> dict:
+    if preset not in RECIPES:
+        raise ValueError(f"unknown preset {preset!r}; known: {', '.join(RECIPES)}")
+    r = copy.deepcopy(RECIPES[preset])
+    if quick:  # a smoke-sized run: same code path, tiny budgets
+        r["train"].iterations = 30
+        r["train"].warmup = 5
+        r["train"].batch_pairs = 4
+        r["data"].update(ava_n=120, cpc_n=12)
+    return r
+
+
+def data_paths(root) -> dict[str, Path]:
+    root = Path(root)
+    return {k: root / k for k in ("ava-train", "cpc-train", "ava-test", "cpc-test")}
+
+
+def ensure_sets(root, preset: str = "cpu", which=("ava-train", "cpc-train", "ava-test", "cpc-test"),
+                quick: bool = QUICK, progress: bool = True) -> dict[str, Path]:
+    """Generate the synthetic sets a recipe needs under ``root`` (reused when present)."""
+    from .datagen import make_ava_like, make_cpc_like
+
+    r = recipe(preset, quick)["data"]
+    held = HELDOUT_QUICK if quick else HELDOUT
+    paths = data_paths(root)
+    jobs = {
+        "ava-train": lambda p: make_ava_like(p, r["ava_n"], TRAIN_SPLIT, DATA_SEED, r["size"], progress=progress),
+        "cpc-train": lambda p: make_cpc_like(p, r["cpc_n"], TRAIN_SPLIT, DATA_SEED, tuple(r["cpc_size"]),
+                                             progress=progress),
+        "ava-test": lambda p: make_ava_like(p, held["ava_n"], TEST_SPLIT, HELDOUT_SEED, r["size"], progress=progress),
+        "cpc-test": lambda p: make_cpc_like(p, held["cpc_n"], TEST_SPLIT, HELDOUT_SEED, tuple(r["cpc_size"]),
+                                            progress=progress),
+    }
+    for k in which:
+        jobs[k](paths[k])
+    return {k: paths[k] for k in which}
+
+
+def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=("full", "ven"),
+                 iterations: int | None = None, progress: bool = True, device=None, quick: bool = QUICK,
+                 stop_after: int | None = None, threads: int | None = None) -> dict:
+    from .data import AVADataset, CPCDataset
+    from .train import train
+
+    out = Path(out)
+    data_root = Path(data_root) if data_root else out / "data"
+    r = recipe(preset, quick)
+    paths = ensure_sets(data_root, preset, ("ava-train", "cpc-train"), quick=quick, progress=progress)
+    cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
+    ava = AVADataset(paths["ava-train"], cache_images=10**6)
+    results = {}
+    for mode in modes:
+        cfg: TrainConfig = copy.deepcopy(r["train"])
+        cfg.mode = mode
+        if iterations is not None:
+            cfg.iterations = int(iterations)
+        if threads is not None:
+            cfg.threads = threads
+        sub = out / ("ours" if mode == "full" else "ven")
+        extra = {"command": f"autophoto aesthetics train --preset {preset} --out {out}",
+                 "data_sets": {k: str(v) for k, v in paths.items()}, "recipe_data": r["data"]}
+        results[mode] = train(cfg, cpc, ava if mode == "full" else None, sub, resume=resume, progress=progress,
+                              device=device, card_extra=extra, stop_after=stop_after)
+    return results
+
+
+def evaluate_weights(weights: dict[str, str | Path], data_root, preset: str = "cpu", quick: bool = QUICK,
+                     pixel_baseline: bool = True, progress: bool = True, seed: int = 0) -> dict:
+    """Table I for each ``{name: weights path}`` (+ the pixel baseline) on the held-out sets."""
+    from .evaluate import load_heldout, model_score_fn, pixel_baseline_fn, table1
+
+    need = ("ava-test", "cpc-test") + (("ava-train",) if pixel_baseline else ())
+    paths = ensure_sets(data_root, preset, need, quick=quick, progress=progress)
+    held = load_heldout(paths["ava-test"], paths["cpc-test"])
+    res = {}
+    for name, w in weights.items():
+        res[name] = table1(model_score_fn(w), held, seed=seed)
+    if pixel_baseline:
+        res["pixel statistics"] = table1(pixel_baseline_fn(paths["ava-train"]), held, seed=seed)
+    return res

@@ -1,0 +1,256 @@
+"""Training the aesthetic model (paper Sec. 5 and 6.1).
+
+Each iteration draws a batch of pairs from the CPC-like or the AVA-like set with equal
+probability (Sec. 6.1), and minimises
+
+    L = 0.6 l_rank(s1, s2) + 0.4 (0.875 l_sim(s) + 0.125 l_expo(s)),  s uniform in {s1, s2}
+
+(:func:`autophoto.aesthetics.losses.aesthetic_loss_step`). The ``ven`` mode is the
+VEN-like baseline of Table I: the same backbone, CPC-like crops only, ranking loss only.
+
+Optimiser and schedule (the paper gives neither): AdamW, peak learning rate 1e-3, weight
+decay 1e-4, 100 warm-up iterations then cosine decay to 2 % of the peak. We train from
+scratch (no ImageNet weights offline) on a few thousand iterations instead of the paper's
+210 k, so an adaptive optimiser that converges quickly from random init is the right
+tool; the cosine tail lets the scores settle, which the robustness term (small score
+changes under minimal crops) needs.
+
+Checkpoints (model, optimiser, both random generators, the log) are written atomically
+every ``checkpoint_every_s`` seconds and ``checkpoint_every`` iterations; ``resume=True``
+continues from the last one and gives the same weights as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import platform
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..constants import AES_BATCH_SIZE, AES_TRAIN_ITERS
+from .losses import AestheticLoss, aesthetic_loss_step, rank_loss
+from .model import get_preset, make_model, preprocess, save_weights
+
+CKPT_FORMAT = "autophoto-aesthetic-train-v1"
+
+
+@dataclass
+class TrainConfig:
+    preset: str = "cpu"
+    iterations: int = 2000
+    batch_pairs: int = AES_BATCH_SIZE  # Sec. 6.1: batch size 32
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    warmup: int = 100
+    final_lr_frac: float = 0.02
+    seed: int = 0
+    mode: str = "full"  # 'full' (ours) | 'ven' (CPC crops only, rank loss only)
+    p_cpc: float = 0.5  # Sec. 6.1: each batch from CPC or AVA with equal probability
+    checkpoint_every: int = 250
+    checkpoint_every_s: float = 120.0
+    log_every: int = 10
+    threads: int | None = None
+
+    def __post_init__(self):
+        if self.mode not in ("full", "ven"):
+            raise ValueError(f"mode must be 'full' or 'ven', got {self.mode!r}")
+        get_preset(self.preset)
+        if self.iterations < 1 or self.batch_pairs < 1:
+            raise ValueError("iterations and batch_pairs must be >= 1")
+
+
+# Recipes. `cpu`: sized to train in <= 60 minutes on our 2-core machine (measured: see the
+# card of autophoto/weights/aesthetic-cpu.pt). `paper`: the paper's configuration, for a GPU.
+RECIPES = {
+    "cpu": dict(train=TrainConfig(preset="cpu", iterations=2400, batch_pairs=16),
+                data=dict(ava_n=6000, cpc_n=500, size=128, cpc_size=(192, 144))),
+    "paper": dict(train=TrainConfig(preset="paper", iterations=AES_TRAIN_ITERS, batch_pairs=AES_BATCH_SIZE,
+                                    warmup=2000, checkpoint_every=5000),
+                  data=dict(ava_n=50000, cpc_n=5000, size=256, cpc_size=(384, 288))),
+}
+
+
+def lr_at(cfg: TrainConfig, it: int) -> float:
+    if it < cfg.warmup:
+        return cfg.lr * (it + 1) / cfg.warmup
+    t = (it - cfg.warmup) / max(1, cfg.iterations - cfg.warmup)
+    return cfg.lr * (cfg.final_lr_frac + (1 - cfg.final_lr_frac) * 0.5 * (1 + math.cos(math.pi * min(1.0, t))))
+
+
+def _atomic_torch_save(obj, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _rng_state(rng: np.random.Generator) -> dict:
+    st = rng.bit_generator.state
+    return {"bit_generator": st["bit_generator"], "state": str(st["state"]["state"]),
+            "inc": str(st["state"]["inc"]), "has_uint32": int(st["has_uint32"]), "uinteger": int(st["uinteger"])}
+
+
+def _set_rng_state(rng: np.random.Generator, d: dict) -> None:
+    rng.bit_generator.state = {"bit_generator": d["bit_generator"],
+                               "state": {"state": int(d["state"]), "inc": int(d["inc"])},
+                               "has_uint32": int(d["has_uint32"]), "uinteger": int(d["uinteger"])}
+
+
+def load_train_checkpoint(path: Path) -> dict:
+    try:
+        ck = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise
+    except Exception as e:
+        raise ValueError(f"{path} is not a readable training checkpoint ({type(e).__name__}: {e}); delete it "
+                         "and start again without --resume") from None
+    if not isinstance(ck, dict) or ck.get("format") != CKPT_FORMAT:
+        raise ValueError(f"{path} is not an autophoto aesthetic training checkpoint; start without --resume")
+    return ck
+
+
+def versions() -> dict:
+    import mujoco
+
+    # plain str: torch.__version__ is a TorchVersion, which weights_only loading refuses
+    return {"python": platform.python_version(), "torch": str(torch.__version__), "numpy": str(np.__version__),
+            "mujoco": str(mujoco.__version__)}
+
+
+@dataclass
+class TrainResult:
+    out: Path
+    weights: Path
+    iterations: int
+    wall_s: float
+    log: list = field(default_factory=list)
+
+
+def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", resume: bool = False,
+          stop_after: int | None = None, progress: bool = True, device=None, card_extra: dict | None = None,
+          weights_name: str | None = None) -> TrainResult:
+    """Train with ``cfg`` on ``cpc`` (a CPCDataset) and ``ava`` (an AVADataset, not used
+    in 'ven' mode). ``stop_after`` ends this call after that many iterations (a simulated
+    interruption: the checkpoint is written, then the call returns)."""
+    from tqdm.auto import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if cfg.mode == "full" and ava is None:
+        raise ValueError("mode 'full' needs an AVA-like set (ava=...); mode 'ven' trains on CPC crops only")
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    preset = get_preset(cfg.preset)
+    torch.manual_seed(cfg.seed)
+    model = make_model(preset).to(device)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    rng = np.random.default_rng(cfg.seed)
+    loss_fn = AestheticLoss()
+    ck_path = out / "checkpoint.pt"
+    start, log, wall_before = 0, [], 0.0
+    if resume and ck_path.exists():
+        ck = load_train_checkpoint(ck_path)
+        saved = TrainConfig(**ck["config"])
+        if dataclasses.asdict(saved) != dataclasses.asdict(cfg):
+            raise ValueError(f"{ck_path} was written with a different configuration ({ck['config']}); use the same "
+                             "options, or another --out directory")
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        _set_rng_state(rng, ck["numpy_rng"])
+        torch.set_rng_state(ck["torch_rng"])
+        start, log, wall_before = int(ck["iteration"]), list(ck["log"]), float(ck["wall_s"])
+
+    def save_ck(it, wall):
+        _atomic_torch_save({"format": CKPT_FORMAT, "config": dataclasses.asdict(cfg), "iteration": it,
+                            "model": model.state_dict(), "optimizer": opt.state_dict(),
+                            "numpy_rng": _rng_state(rng), "torch_rng": torch.get_rng_state(), "log": log,
+                            "wall_s": wall}, ck_path)
+
+    t0 = time.perf_counter()
+    last_ck = t0
+    end = cfg.iterations if stop_after is None else min(cfg.iterations, start + stop_after)
+    model.train()
+    bar = tqdm(range(start, end), desc=f"train {cfg.mode}/{cfg.preset}", disable=not progress, initial=start,
+               total=cfg.iterations)
+    run = {}
+    for it in bar:
+        for g in opt.param_groups:
+            g["lr"] = lr_at(cfg, it)
+        use_cpc = cfg.mode == "ven" or rng.random() < cfg.p_cpc
+        pairs = (cpc if use_cpc else ava).sample_pairs(cfg.batch_pairs, rng)
+        a = [p[0] for p in pairs]
+        b = [p[1] for p in pairs]
+        if cfg.mode == "ven":
+            x = torch.cat([preprocess(a, preset, device=device), preprocess(b, preset, device=device)])
+            phi1, phi2 = model(x).split(len(a))
+            total = rank_loss(phi1, phi2)
+            parts = {"rank": float(total.detach())}
+        else:
+            total, parts, _ = aesthetic_loss_step(model, a, b, rng=rng, preset=preset, loss_fn=loss_fn, device=device)
+        opt.zero_grad(set_to_none=True)
+        total.backward()
+        opt.step()
+        for k, v in {"loss": float(total.detach()), **{k: float(v) for k, v in parts.items()}}.items():
+            run[k] = run.get(k, 0.0) + v
+        run["n"] = run.get("n", 0) + 1
+        if (it + 1) % cfg.log_every == 0 or it + 1 == end:
+            n = run.pop("n")
+            row = {"iteration": it + 1, "lr": lr_at(cfg, it), "source": "mixed" if cfg.mode == "full" else "cpc",
+                   **{k: v / n for k, v in run.items()}, "wall_s": wall_before + time.perf_counter() - t0}
+            log.append(row)
+            run = {}
+            bar.set_postfix(loss=f"{row['loss']:.3f}")
+        now = time.perf_counter()
+        if (it + 1) % cfg.checkpoint_every == 0 or now - last_ck > cfg.checkpoint_every_s or it + 1 == end:
+            save_ck(it + 1, wall_before + now - t0)
+            last_ck = now
+    bar.close()
+    wall = wall_before + time.perf_counter() - t0
+    _write_log(out / "train_log.csv", log)
+    weights = out / (weights_name or f"aesthetic-{cfg.preset}{'-ven' if cfg.mode == 'ven' else ''}.pt")
+    done = end >= cfg.iterations
+    if done:
+        card = {"kind": "aesthetic-model", "mode": cfg.mode, "config": dataclasses.asdict(cfg), "iterations": end,
+                "train_wall_s": round(wall, 1), "device": str(device), "versions": versions(),
+                "data": {"cpc": getattr(cpc, "describe", lambda: str(cpc))(),
+                         "ava": getattr(ava, "describe", lambda: str(ava))() if ava is not None else None},
+                "final_loss": log[-1] if log else None,
+                "learning_curve": log[:: max(1, len(log) // 200)], **(card_extra or {})}
+        save_weights(model.cpu(), weights, card=card)
+        _atomic_write_text(out / (weights.stem + ".json"), json.dumps(card, indent=1, default=str))
+    return TrainResult(out, weights, end, wall, log)
+
+
+def _write_log(path: Path, log: list) -> None:
+    if not log:
+        return
+    keys = sorted({k for r in log for k in r}, key=lambda k: (k != "iteration", k))
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(log)
+    os.replace(tmp, path)

@@ -1,0 +1,127 @@
+"""Training: the paper's loss mix, atomic checkpoints, resume == uninterrupted, cards, Table I plumbing."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import torch
+
+import autophoto  # noqa: F401
+from autophoto.aesthetics.data import AVADataset, CPCDataset
+from autophoto.aesthetics.datagen import make_ava_like, make_cpc_like
+from autophoto.aesthetics.model import load_weights
+from autophoto.aesthetics.train import TrainConfig, load_train_checkpoint, lr_at, train
+
+
+@pytest.fixture(scope="module")
+def sets(tmp_path_factory):
+    root = tmp_path_factory.mktemp("aes-data")
+    make_ava_like(root / "ava", 24, "apartments/train", seed=3, size=64, progress=False)
+    make_cpc_like(root / "cpc", 4, "apartments/train", seed=3, size=(96, 72), progress=False)
+    return AVADataset(root / "ava", cache_images=1000), CPCDataset(root / "cpc", cache_images=1000), root
+
+
+def _cfg(**kw):
+    base = dict(preset="cpu", iterations=6, batch_pairs=2, warmup=2, seed=5, checkpoint_every=2, log_every=1,
+                threads=1)
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def _state(path):
+    return load_weights(path).state_dict()
+
+
+def test_resume_gives_the_same_weights_as_an_uninterrupted_run(sets, tmp_path):
+    ava, cpc, _ = sets
+    full = train(_cfg(), cpc, ava, tmp_path / "a", progress=False)
+    part = train(_cfg(), cpc, ava, tmp_path / "b", progress=False, stop_after=3)
+    assert part.iterations == 3 and not part.weights.exists()
+    ck = load_train_checkpoint(tmp_path / "b" / "checkpoint.pt")
+    assert ck["iteration"] == 3
+    rest = train(_cfg(), cpc, ava, tmp_path / "b", progress=False, resume=True)
+    assert rest.iterations == 6
+    a, b = _state(full.weights), _state(rest.weights)
+    assert a.keys() == b.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    assert [r["iteration"] for r in rest.log] == list(range(1, 7))
+    # no temp files left behind
+    assert not [p for p in (tmp_path / "b").iterdir() if p.name.startswith(".")]
+
+
+def test_resume_refuses_another_config_and_corrupt_checkpoints(sets, tmp_path):
+    ava, cpc, _ = sets
+    train(_cfg(), cpc, ava, tmp_path, progress=False, stop_after=2)
+    with pytest.raises(ValueError, match="different configuration"):
+        train(_cfg(seed=6), cpc, ava, tmp_path, progress=False, resume=True)
+    (tmp_path / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="without --resume"):
+        train(_cfg(), cpc, ava, tmp_path, progress=False, resume=True)
+
+
+def test_card_is_complete_and_loads_safely(sets, tmp_path):
+    ava, cpc, _ = sets
+    r = train(_cfg(iterations=2), cpc, ava, tmp_path, progress=False, card_extra={"command": "x"})
+    ck = torch.load(r.weights, map_location="cpu", weights_only=True)
+    card = ck["card"]
+    assert card["command"] == "x" and card["config"]["seed"] == 5 and card["iterations"] == 2
+    assert {"torch", "numpy", "mujoco", "python"} <= set(card["versions"])
+    assert json.loads((tmp_path / (r.weights.stem + ".json")).read_text())["mode"] == "full"
+    assert (tmp_path / "train_log.csv").read_text().startswith("iteration")
+
+
+def test_loss_mix_sources_and_ven_mode(sets, tmp_path):
+    ava, cpc, _ = sets
+    calls = {"ava": 0, "cpc": 0}
+
+    class Counting:
+        def __init__(self, ds, key):
+            self.ds, self.key = ds, key
+
+        def sample_pairs(self, n, rng):
+            calls[self.key] += 1
+            return self.ds.sample_pairs(n, rng)
+
+    train(_cfg(iterations=40, checkpoint_every=100), Counting(cpc, "cpc"), Counting(ava, "ava"), tmp_path / "f",
+          progress=False)
+    assert 8 <= calls["cpc"] <= 32 and calls["cpc"] + calls["ava"] == 40  # equal probability (Sec. 6.1)
+    calls.update(ava=0, cpc=0)
+    r = train(_cfg(iterations=4, mode="ven"), Counting(cpc, "cpc"), None, tmp_path / "v", progress=False)
+    assert calls == {"ava": 0, "cpc": 4}
+    assert set(r.log[-1]) >= {"loss", "rank"} and "sim" not in r.log[-1]
+    with pytest.raises(ValueError, match="needs an AVA-like set"):
+        train(_cfg(), cpc, None, tmp_path / "x", progress=False)
+    with pytest.raises(ValueError, match="mode"):
+        _cfg(mode="bogus")
+
+
+def test_schedule_warms_up_then_decays():
+    cfg = _cfg(iterations=100, warmup=10, lr=1e-3)
+    lrs = [lr_at(cfg, i) for i in range(100)]
+    assert lrs[0] < lrs[9] == pytest.approx(1e-3)
+    assert all(a >= b for a, b in zip(lrs[10:], lrs[11:]))
+    assert lrs[-1] == pytest.approx(1e-3 * cfg.final_lr_frac, rel=0.05)
+
+
+def test_table1_metrics_respond_to_the_scorer(sets, tmp_path):
+    from autophoto.aesthetics.evaluate import format_table, load_heldout, table1
+
+    _, _, root = sets
+    held = load_heldout(root / "ava", root / "cpc")
+    truth = {id(im): s["score"] for im, s in zip(held.images, held.ava_side)}
+
+    def oracle(images):  # the noiseless score where known, else brightness (exposure copies)
+        return np.array([truth.get(id(im), float(im.mean()) / 255.0 - 10.0) for im in images])
+
+    res = table1(oracle, held)
+    assert res["spearman"] == pytest.approx(1.0)
+    assert res["exposure"] == 1.0  # originals always beat their re-exposed copies
+    anti = table1(lambda ims: -oracle(ims), held)
+    assert anti["spearman"] == pytest.approx(-1.0)
+    table = format_table({"oracle": res, "anti": anti})
+    assert "| Spearman with the noiseless rater | 1.000 | -1.000 |" in table
+    assert dataclasses.is_dataclass(held)
