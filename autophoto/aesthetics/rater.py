@@ -40,6 +40,22 @@ AVA-like vote histograms, pairwise preferences with ties, and CPC-like integer c
 regression on global pixel statistics. :func:`calibration_report` measures how much of the
 rater such a baseline explains (it should explain clearly less on views with furniture than
 overall: most of the easy signal is "is there furniture in view").
+
+Calibration (``calibration_report`` on apartments/train 0-9, 1500 random views at 128 px,
+seed 0, rater hash cf87187a632b): scores 6.07 +- 0.93 (min 2.0, p5 4.0, p50 6.36, p95 7.04,
+max 7.48), left-skewed (-1.6: a tail of wall and furniture close-ups); scene means
+5.80-6.30, scene std 0.80-1.09 (mean 0.92; the paper's Gibson scenes: 0.6-0.9); 6.1 % of a
+scene's views lie above its mean + std (the paper: ~13 % beat tau). 6.6 % of views are bare
+walls (furniture share < 1 %, score 4.17); 58 % are furnished (share >= 0.15, 6.24 +- 0.82).
+The pixel baseline (fit on 750 views, tested on the other 750): Spearman 0.74 overall, 0.63
+on furnished views; 68.4 % pair accuracy on within-scene furnished pairs 0.3-1.0 apart
+(73.0 % on all views). A small CNN (4 stride-2 stages, global average pool, MSE on the
+score, horizontal flips) trained 5 min on 2 CPU threads on 3600 train views at 96 px reached,
+on 800 views of apartments/test: Spearman 0.86 overall, 0.81 furnished, 87 % on those pairs
+(the baseline fit on the same 3600 views: 0.75, 0.66, 74 %).
+
+Every term is symmetric under a horizontal flip (flips are label-preserving augmentation);
+vertical flips are not (bottom-edge cuts and vertical balance are weighted differently).
 """
 
 from __future__ import annotations
@@ -502,8 +518,13 @@ class Panel:
     * :meth:`compare`: a preference between two views with ties (noise ``compare_noise`` per
       view; a tie when the noisy difference is within ``tie_margin``);
     * :meth:`crop_scores`: CPC-like integer scores 1..5 of crops,
-      ``round(3 + crop_gain * (s_r + b_r - crop_centre) + e)`` with ``e ~ N(0, crop_noise)``.
-      The real CPC raw annotations use 1..5 (Wei et al. 2018); check your copy.
+      ``round(3 + crop_gain * (s_r + b_r - crop_centre) + e)`` with ``e ~ N(0, crop_noise)``,
+      clipped to 1..5. The real CPC raw annotations use 1..5 (Wei et al. 2018); check your copy.
+
+    With the defaults an AVA-like image's votes have a standard deviation of about 1.36
+    (AVA: ~1.4) and their mean correlates 0.97-0.98 (Spearman) with the noiseless score;
+    CPC-like crop means (6 annotators) have a within-image standard deviation of ~0.54 and
+    pairs at least 0.5 apart agree with the noiseless order 94 % of the time.
     """
 
     def __init__(self, n_raters: int = 60, seed: int = 0, base: RaterWeights | None = None,
@@ -821,6 +842,11 @@ def calibration_report(scenes, n_views: int = 1500, size: int = 128, seed: int =
                    "percentiles": {str(p): float(np.percentile(s, p)) for p in (1, 5, 10, 25, 50, 75, 90, 95, 99)}},
         "per_scene": per_scene,
         "scene_std_mean": float(np.mean([v["std"] for v in per_scene.values()])),
+        # share of a scene's views above its mean + std (the paper's tau; Gibson: ~13 % beat
+        # the local tau) and the skewness of the scores (0 = symmetric; < 0: a tail of bad views)
+        "above_scene_mean_plus_std": float(np.mean([np.mean(s[g == k] > s[g == k].mean() + s[g == k].std())
+                                                    for k in np.unique(g)])),
+        "skewness": float(((s - s.mean()) ** 3).mean() / max(s.std(), 1e-12) ** 3),
         "scene_mean_range": [float(min(v["mean"] for v in per_scene.values())),
                              float(max(v["mean"] for v in per_scene.values()))],
         "bare_wall_share": float(bare.mean()),
