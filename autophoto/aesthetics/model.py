@@ -363,7 +363,8 @@ def preprocess(images, preset: str | ModelPreset, device=None) -> torch.Tensor:
 
 # --- Checkpoints -----------------------------------------------------------------------------
 def _check_card(obj, path="card"):
-    if obj is None or isinstance(obj, (bool, int, float, str)):
+    # exact types: subclasses such as torch's TorchVersion (a str) are refused by weights_only loading
+    if obj is None or type(obj) in (bool, int, float, str):
         return
     if isinstance(obj, (list, tuple)):
         for i, v in enumerate(obj):

@@ -106,3 +106,40 @@ def evaluate_weights(weights: dict[str, str | Path], data_root, preset: str = "c
     if pixel_baseline:
         res["pixel statistics"] = table1(pixel_baseline_fn(paths["ava-train"]), held, seed=seed)
     return res
+
+
+def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool = True) -> dict:
+    """Evaluate a finished training run (ours and VEN-like) on the held-out sets, write
+    Table I into both cards, and copy the weights and cards to ``dest`` (the package's
+    ``weights/`` folder by default). Returns the Table I results."""
+    import json
+    import shutil
+
+    from .datagen import write_text_atomic
+    from .evaluate import format_table
+    from .model import load_weights, save_weights
+
+    run_dir = Path(run_dir)
+    data_root = Path(data_root) if data_root else run_dir / "data"
+    dest = Path(dest) if dest else Path(__file__).resolve().parents[1] / "weights"
+    files = {"ours": run_dir / "ours" / f"aesthetic-{preset}.pt", "VEN-like": run_dir / "ven" / f"aesthetic-{preset}-ven.pt"}
+    for f in files.values():
+        if not f.exists():
+            raise FileNotFoundError(f"{f} missing: finish training first (autophoto aesthetics train --preset {preset} "
+                                    f"--out {run_dir} --resume)")
+    res = evaluate_weights({"VEN-like": files["VEN-like"], "ours": files["ours"]}, data_root, preset=preset,
+                           quick=False, progress=progress)
+    table = format_table(res)
+    dest.mkdir(parents=True, exist_ok=True)
+    for f in files.values():
+        model = load_weights(f)
+        card = dict(model.card or {})
+        card["table1"] = {k: res[k] for k in res}
+        card["table1_markdown"] = table
+        card["heldout"] = {"ava": str(data_root / "ava-test"), "cpc": str(data_root / "cpc-test"),
+                           "split": TEST_SPLIT, "sizes": HELDOUT}
+        out = dest / f.name
+        save_weights(model, out, card=card)
+        write_text_atomic(dest / (f.stem + ".json"), json.dumps(card, indent=1) + "\n")
+    shutil.copyfile(run_dir / "ours" / "train_log.csv", dest / f"aesthetic-{preset}-train_log.csv")
+    return res

@@ -37,6 +37,7 @@ import numpy as np
 import torch
 
 from ..constants import AES_BATCH_SIZE, AES_TRAIN_ITERS
+from .datagen import write_text_atomic
 from .losses import AestheticLoss, aesthetic_loss_step, rank_loss
 from .model import get_preset, make_model, preprocess, save_weights
 
@@ -59,6 +60,9 @@ class TrainConfig:
     checkpoint_every_s: float = 120.0
     log_every: int = 10
     threads: int | None = None
+    # Not in the paper: random horizontal flips of each image. The simulated rater is
+    # symmetric under them (label preserving), so they double the effective data.
+    hflip: bool = True
 
     def __post_init__(self):
         if self.mode not in ("full", "ven"):
@@ -71,7 +75,7 @@ class TrainConfig:
 # Recipes. `cpu`: sized to train in <= 60 minutes on our 2-core machine (measured: see the
 # card of autophoto/weights/aesthetic-cpu.pt). `paper`: the paper's configuration, for a GPU.
 RECIPES = {
-    "cpu": dict(train=TrainConfig(preset="cpu", iterations=2400, batch_pairs=16),
+    "cpu": dict(train=TrainConfig(preset="cpu", iterations=3000, batch_pairs=16),
                 data=dict(ava_n=6000, cpc_n=500, size=128, cpc_size=(192, 144))),
     "paper": dict(train=TrainConfig(preset="paper", iterations=AES_TRAIN_ITERS, batch_pairs=AES_BATCH_SIZE,
                                     warmup=2000, checkpoint_every=5000),
@@ -96,14 +100,6 @@ def _atomic_torch_save(obj, path: Path) -> None:
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
 
 
 def _rng_state(rng: np.random.Generator) -> dict:
@@ -203,6 +199,10 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
         pairs = (cpc if use_cpc else ava).sample_pairs(cfg.batch_pairs, rng)
         a = [p[0] for p in pairs]
         b = [p[1] for p in pairs]
+        if cfg.hflip:
+            flips = rng.random(2 * len(a)) < 0.5
+            a = [np.ascontiguousarray(im[:, ::-1]) if f else im for im, f in zip(a, flips[: len(a)])]
+            b = [np.ascontiguousarray(im[:, ::-1]) if f else im for im, f in zip(b, flips[len(a):])]
         if cfg.mode == "ven":
             x = torch.cat([preprocess(a, preset, device=device), preprocess(b, preset, device=device)])
             phi1, phi2 = model(x).split(len(a))
@@ -240,7 +240,7 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
                 "final_loss": log[-1] if log else None,
                 "learning_curve": log[:: max(1, len(log) // 200)], **(card_extra or {})}
         save_weights(model.cpu(), weights, card=card)
-        _atomic_write_text(out / (weights.stem + ".json"), json.dumps(card, indent=1, default=str))
+        write_text_atomic(out / (weights.stem + ".json"), json.dumps(card, indent=1, default=str))
     return TrainResult(out, weights, end, wall, log)
 
 
