@@ -183,6 +183,24 @@ def cmd_data_cpc(args) -> int:
                      n_annotators=args.annotators)
 
 
+def cmd_bank_build(args) -> int:
+    from .aesthetics.model import Scorer, load_weights
+    from .env.threshold import beat_rate, build_bank
+    from .world.scenes import make_scene, split_seeds
+
+    family, seeds = split_seeds(args.split)
+    if args.max_scenes:
+        seeds = seeds[: args.max_scenes]
+    scorer = Scorer(load_weights(args.weights))
+    print("| scene | views | scene mean | scene std | beat tau (knn) | beat tau (radius 2 m) |\n|---|---|---|---|---|---|")
+    for seed in seeds:
+        bank = build_bank(make_scene(family, seed), scorer.score, scorer.hash, n=args.n, cache_dir=args.cache,
+                          progress=not args.quiet)
+        print(f"| {bank.scene} | {len(bank)} | {bank.scene_mean:.3f} | {bank.scene_std:.3f} | "
+              f"{100 * beat_rate(bank):.1f} % | {100 * beat_rate(bank, rule='radius'):.1f} % |", flush=True)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="autophoto", description="AutoPhoto: aesthetic photo capture in MuJoCo homes")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -263,6 +281,16 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--crops", type=int, default=24)
             p.add_argument("--annotators", type=int, default=6)
             p.set_defaults(fn=cmd_data_cpc)
+
+    bk = sub.add_parser("bank", help="view banks and local thresholds").add_subparsers(dest="sub", required=True)
+    bb = bk.add_parser("build", help="build (or reuse) the view banks of a split with the aesthetic model")
+    bb.add_argument("--split", default="apartments/train")
+    bb.add_argument("--n", type=int, default=2000, help="views per scene (paper: 2000)")
+    bb.add_argument("--cache", default="runs/banks")
+    bb.add_argument("--weights", default=str(_default_weights()))
+    bb.add_argument("--max-scenes", type=int, default=None)
+    bb.add_argument("--quiet", action="store_true")
+    bb.set_defaults(fn=cmd_bank_build)
 
     d = sub.add_parser("demo", help="the main job: build a scene, render a tour, write a gallery and an HTML")
     d.add_argument("--out", default="out/demo")

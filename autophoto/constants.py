@@ -50,3 +50,17 @@ AES_BATCH_SIZE = 32  # Sec. 6.1: batch size of aesthetic-model training
 AES_FEATURE_DIM = 960  # Sec. 6.2: pooled outputs of the 4 ResNet18 stages, 64+128+256+512
 IMAGENET_MEAN = (0.485, 0.456, 0.406)  # input normalisation (authors' code, REFERENCE.md)
 IMAGENET_STD = (0.229, 0.224, 0.225)
+
+# --- Environment: reward and threshold (Sec. 4, 6.2; REFERENCE.md "Reward") ------------
+EXPLORATION_SCALE = 0.1  # Sec. 4: exploration bonus 0.1 * Gamma(zeta)
+EXPLORATION_DECAY = 0.9999  # Sec. 4: Gamma(zeta) = 0.9999 ** zeta, zeta = movement steps since training began
+TIME_PENALTY = 0.005  # Sec. 4: beta, the k-th move of an episode is penalised beta * (k - 1)
+CAPTURE_SUCCESS_REWARD = 1.0  # Sec. 4: CAPTURE with phi(s_T) > tau
+CAPTURE_FAILURE_REWARD = -1.0  # Sec. 4: CAPTURE with phi(s_T) <= tau
+TRUNCATION_REWARD = -1.0  # authors' code: running past the action cap in training ends with -1
+MAX_EPISODE_ACTIONS = 100  # authors' code: cap of 100 actions (evaluation forces CAPTURE at the 100th)
+VIEW_BANK_SIZE = 2000  # Sec. 6.2: N = 2000 random views per scene
+TAU_K = 100  # Sec. 6.2: tau = mean + std of the K = 100 nearest sampled views (by position)
+TAU_RADIUS_M = 2.0  # authors' code variant: all samples within 2 m
+SCENE_SWITCH_EPISODES = 250  # authors' code: each environment switches scene every 250 episodes
+RESAMPLE_TRIES = 10  # Sec. 6.2: training starts below (scene mean - std) are re-drawn (up to 10 tries here)

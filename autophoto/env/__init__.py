@@ -1,0 +1,1 @@
+"""The photographer's environment: view banks and thresholds, the paper's reward."""

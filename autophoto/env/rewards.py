@@ -1,0 +1,69 @@
+"""The paper's reward (Sec. 4), each term switchable for the ablations (Table III).
+
+Move (any action but CAPTURE), the k-th move of an episode (t = k - 1):
+
+    r = [phi(s_t+1) - phi(s_t)] + 0.1 * 0.9999**zeta - 0.005 * t
+
+where zeta counts movement steps since training began. CAPTURE: +1 if phi(s_T) > tau,
+else -1, and no other term.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..constants import (
+    CAPTURE_FAILURE_REWARD,
+    CAPTURE_SUCCESS_REWARD,
+    EXPLORATION_DECAY,
+    EXPLORATION_SCALE,
+    TIME_PENALTY,
+    TRUNCATION_REWARD,
+)
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Constants and switches. Table III ablations: ``score_diff=False`` ("w/o score diff"),
+    ``exploration=False`` ("w/o exploration"), both ("w/o score diff and exploration")."""
+
+    score_diff: bool = True
+    exploration: bool = True
+    time_penalty: bool = True
+    exploration_scale: float = EXPLORATION_SCALE
+    exploration_decay: float = EXPLORATION_DECAY
+    time_penalty_coef: float = TIME_PENALTY
+    success: float = CAPTURE_SUCCESS_REWARD
+    failure: float = CAPTURE_FAILURE_REWARD
+    truncation: float = TRUNCATION_REWARD
+
+    def __post_init__(self):
+        if not 0.0 < self.exploration_decay <= 1.0:
+            raise ValueError(f"exploration_decay must be in (0, 1], got {self.exploration_decay}")
+        if self.time_penalty_coef < 0 or self.exploration_scale < 0:
+            raise ValueError("time_penalty_coef and exploration_scale must be >= 0")
+
+    def move_terms(self, phi_prev: float, phi_next: float, zeta: int, t: int) -> dict[str, float]:
+        """The three terms of a move; ``zeta`` = movement steps since training began,
+        ``t`` = moves already made in this episode (0 for the first)."""
+        if zeta < 0 or t < 0:
+            raise ValueError(f"zeta and t must be >= 0, got zeta={zeta}, t={t}")
+        return {
+            "score_diff": float(phi_next - phi_prev) if self.score_diff else 0.0,
+            "exploration": self.exploration_scale * self.exploration_decay**zeta if self.exploration else 0.0,
+            "time_penalty": -self.time_penalty_coef * t if self.time_penalty else 0.0,
+        }
+
+    def move(self, phi_prev: float, phi_next: float, zeta: int, t: int) -> float:
+        return sum(self.move_terms(phi_prev, phi_next, zeta, t).values())
+
+    def capture(self, phi: float, tau: float) -> float:
+        """+1 when the captured view beats the local threshold, else -1 (strictly greater wins)."""
+        return self.success if phi > tau else self.failure
+
+    def exploration_schedule(self, zetas):
+        """The exploration bonus at each zeta (for plots)."""
+        import numpy as np
+
+        z = np.asarray(zetas, dtype=np.float64)
+        return self.exploration_scale * self.exploration_decay**z if self.exploration else np.zeros_like(z)
