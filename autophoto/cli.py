@@ -185,6 +185,7 @@ def cmd_data_cpc(args) -> int:
 
 def cmd_bank_build(args) -> int:
     from .aesthetics.model import Scorer, load_weights
+    from .constants import TAU_K
     from .env.threshold import beat_rate, build_bank
     from .world.scenes import make_scene, split_seeds
 
@@ -196,8 +197,9 @@ def cmd_bank_build(args) -> int:
     for seed in seeds:
         bank = build_bank(make_scene(family, seed), scorer.score, scorer.hash, n=args.n, cache_dir=args.cache,
                           progress=not args.quiet)
+        k = min(TAU_K, len(bank))  # a bank smaller than the paper's K uses all its samples
         print(f"| {bank.scene} | {len(bank)} | {bank.scene_mean:.3f} | {bank.scene_std:.3f} | "
-              f"{100 * beat_rate(bank):.1f} % | {100 * beat_rate(bank, rule='radius'):.1f} % |", flush=True)
+              f"{100 * beat_rate(bank, k=k):.1f} % | {100 * beat_rate(bank, rule='radius', k=k):.1f} % |", flush=True)
     return 0
 
 
