@@ -1,0 +1,200 @@
+"""``AutoPhotoEnv``: the photographer's Gymnasium environment (paper Sec. 4, 6.2).
+
+Observation: the aesthetic model's features of the current view (multi-layer by default,
+last-layer for the ablation), float32. Actions: ``Discrete(9)`` with the authors' indices
+(or 5 for the "w/o 10/90 rotation" ablation). An episode starts at a random navigable pose
+(training re-draws starts scoring below scene mean - std, up to 10 tries) and ends with
+CAPTURE (+1 / -1 against the local threshold tau of the start position). At the 100th
+action training truncates with -1 and evaluation forces a CAPTURE. Collisions leave the
+agent in place. Each environment switches scene every 250 episodes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import gymnasium as gym
+import numpy as np
+
+from ..constants import (
+    CAPTURE_ACTION,
+    MAX_EPISODE_ACTIONS,
+    N_ACTIONS,
+    N_ACTIONS_REDUCED,
+    RESAMPLE_TRIES,
+    SCENE_SWITCH_EPISODES,
+    TAU_K,
+    TAU_RADIUS_M,
+    VIEW_BANK_SIZE,
+)
+from ..world.navigation import Pose, check_action
+from .rewards import RewardConfig
+from .threshold import build_bank, threshold
+
+
+def default_scorer():
+    """The shipped aesthetic model as a Scorer."""
+    from pathlib import Path
+
+    from ..aesthetics.model import Scorer, load_weights
+
+    return Scorer(load_weights(Path(__file__).resolve().parents[1] / "weights" / "aesthetic-cpu.pt"))
+
+
+class Counter:
+    """A mutable step counter that several environments can share (zeta)."""
+
+    def __init__(self, value: int = 0):
+        self.value = int(value)
+
+
+class AutoPhotoEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, split: str | None = "apartments/train", scenes: Sequence[tuple[str, int]] | None = None,
+                 mode: str = "train", scorer=None, features: str = "multi", n_actions: int = N_ACTIONS,
+                 reward: RewardConfig | None = None, bank_size: int = VIEW_BANK_SIZE, bank_cache=None,
+                 tau_rule: str = "knn", tau_k: int = TAU_K, tau_radius: float = TAU_RADIUS_M, size: int = 128,
+                 start_states: Sequence | None = None, scene_switch: int = SCENE_SWITCH_EPISODES,
+                 max_actions: int = MAX_EPISODE_ACTIONS, zeta: Counter | None = None, render_mode: str = "rgb_array",
+                 progress: bool = False):
+        from ..world.scenes import make_scene, split_seeds
+
+        if mode not in ("train", "eval"):
+            raise ValueError(f"mode must be 'train' or 'eval', got {mode!r}")
+        if features not in ("multi", "last"):
+            raise ValueError(f"features must be 'multi' (paper) or 'last' (ablation), got {features!r}")
+        if n_actions not in (N_ACTIONS, N_ACTIONS_REDUCED):
+            raise ValueError(f"n_actions must be {N_ACTIONS} or {N_ACTIONS_REDUCED} (w/o 10/90 rotations), "
+                             f"got {n_actions!r}")
+        if scenes is None:
+            if split is None:
+                raise ValueError("give a split (e.g. 'apartments/train') or a list of (family, seed) scenes")
+            family, seeds = split_seeds(split)
+            scenes = [(family, s) for s in seeds]
+        if not scenes:
+            raise ValueError("no scenes")
+        self.scene_keys = [tuple(s) for s in scenes]
+        self._make_scene = make_scene
+        self.mode, self.features, self.size = mode, features, int(size)
+        self.scorer = scorer if scorer is not None else default_scorer()
+        self.reward_cfg = reward or RewardConfig()
+        self.bank_size, self.bank_cache, self.progress = int(bank_size), bank_cache, progress
+        self.tau_rule, self.tau_k, self.tau_radius = tau_rule, min(int(tau_k), int(bank_size)), float(tau_radius)
+        self.start_states = list(start_states) if start_states is not None else None
+        self.scene_switch, self.max_actions = int(scene_switch), int(max_actions)
+        self.zeta = zeta if zeta is not None else Counter()
+        self.render_mode = render_mode
+        self.action_space = gym.spaces.Discrete(n_actions)
+        dim = int(self.scorer.model.feature_dim(features))
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
+        self._episodes = 0
+        self._scene_idx = -1
+        self._start_idx = 0
+        self._loaded = {}
+        self.scene = self.nav = self.renderer = self.bank = None
+        self.rgb = self._obs = None
+        self._pick_scene = True
+
+    # -- scenes ------------------------------------------------------------------------------
+    def _load_scene(self, idx: int) -> None:
+        from ..world.navigation import Navigator
+        from ..world.render import Renderer
+
+        if idx == self._scene_idx:
+            return
+        if self.renderer is not None:
+            self.renderer.close()
+        family, seed = self.scene_keys[idx]
+        self.scene = self._make_scene(family, seed)
+        self.nav = Navigator(self.scene)
+        self.renderer = Renderer(self.scene, self.size, self.size)
+        self.bank = build_bank(self.scene, self.scorer.score, self.scorer.hash, n=self.bank_size,
+                               cache_dir=self.bank_cache, progress=self.progress, navigator=self.nav, size=self.size)
+        self._scene_idx = idx
+
+    def _observe(self, pose: Pose):
+        rgb = self.renderer.render_rgb(pose)
+        s, f = self.scorer.score_and_features([rgb], layers=self.features)
+        return float(s[0]), np.asarray(f[0], dtype=np.float32), rgb
+
+    # -- gym API ------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            # an explicitly seeded reset starts a new run: the same seed gives the same episode
+            # (scene, start, rewards); zeta, the exploration counter, restarts at 0
+            self.zeta.value, self._episodes, self._start_idx = 0, 0, 0
+            self._pick_scene = True
+        if self.start_states is not None:
+            st = self.start_states[self._start_idx % len(self.start_states)]
+            self._start_idx += 1
+            fam_seed, pose = (st["scene"], st["pose"]) if isinstance(st, dict) else st
+            idx = self.scene_keys.index(tuple(fam_seed))
+            self._load_scene(idx)
+            pose = pose if isinstance(pose, Pose) else Pose(*pose)
+            phi, obs, rgb = self._observe(pose)
+        else:
+            if self._scene_idx < 0 or self._pick_scene:
+                self._load_scene(int(self.np_random.integers(0, len(self.scene_keys))))
+            elif self._episodes > 0 and self._episodes % self.scene_switch == 0:
+                self._load_scene((self._scene_idx + 1) % len(self.scene_keys))
+            self._pick_scene = False
+            low = self.bank.scene_mean - self.bank.scene_std
+            for _ in range(RESAMPLE_TRIES if self.mode == "train" else 1):
+                pose = self.nav.sample_pose(self.np_random)
+                phi, obs, rgb = self._observe(pose)
+                if self.mode != "train" or phi >= low:
+                    break
+        self._episodes += 1
+        self.tau = threshold(self.bank, pose, self.tau_rule, self.tau_k, self.tau_radius, fallback="knn")
+        self.pose, self.phi, self.rgb, self._obs = pose, phi, rgb, obs
+        self.t, self.collisions = 0, 0
+        self.start = {"pose": pose, "score": phi}
+        self.trajectory = [pose]
+        self._pick_scene = False
+        return obs, self._info(done=False)
+
+    def step(self, action):
+        a = check_action(action)
+        if not self.action_space.contains(a):
+            raise ValueError(f"action {a} is outside this environment's {self.action_space.n} actions")
+        if self.scene is None:
+            raise RuntimeError("call reset() before step()")
+        forced = self.mode == "eval" and self.t + 1 >= self.max_actions
+        if a == CAPTURE_ACTION or forced:
+            self.t += 1
+            r = self.reward_cfg.capture(self.phi, self.tau)
+            return self._obs.copy(), r, True, False, self._info(done=True, forced=forced and a != CAPTURE_ACTION)
+        new, hit = self.nav.move(self.pose, a)
+        self.collisions += int(hit)
+        phi, obs, rgb = self._observe(new)
+        r = self.reward_cfg.move(self.phi, phi, self.zeta.value, self.t)
+        self.zeta.value += 1
+        self.t += 1
+        self.pose, self.phi, self.rgb = new, phi, rgb
+        self.trajectory.append(new)
+        self._obs = obs
+        truncated = self.mode == "train" and self.t >= self.max_actions
+        if truncated:
+            r = self.reward_cfg.truncation
+        return obs, r, False, truncated, self._info(done=truncated)
+
+    def _info(self, done: bool, forced: bool = False) -> dict:
+        info = {"scene": self.scene.name, "start_pose": self.start["pose"], "start_score": self.start["score"],
+                "pose": self.pose, "score": self.phi, "tau": self.tau, "steps": self.t, "collisions": self.collisions,
+                "trajectory": list(self.trajectory)}
+        if done:
+            info.update(final_pose=self.pose, final_score=self.phi, success=bool(self.phi > self.tau),
+                        better_than_init=bool(self.phi > self.start["score"]), forced_capture=forced)
+        return info
+
+    def render(self):
+        return None if self.rgb is None else self.rgb.copy()
+
+    def close(self):
+        if self.renderer is not None:
+            self.renderer.close()
+            self.renderer = None
+
+
