@@ -86,6 +86,17 @@ def cmd_bench_render(args) -> int:
     return 0
 
 
+def cmd_bench_env(args) -> int:
+    from .env import photo_env
+    from .env.vector import bench_env, format_env_table
+
+    res = bench_env(n_envs=args.n_envs, steps=args.steps, split=args.split, n_scenes=args.n_scenes,
+                    bank_size=args.bank_size, bank_cache=args.bank_cache, size=args.size,
+                    scorer=photo_env.default_scorer(), seed=args.seed, cache_size=args.cache_size)
+    print(format_env_table(res))
+    return 0
+
+
 def cmd_demo(args) -> int:
     import numpy as np
 
@@ -240,6 +251,17 @@ def build_parser() -> argparse.ArgumentParser:
     br.add_argument("--min-time", type=float, default=2.0, help="seconds per measurement")
     br.add_argument("--no-baseline", action="store_true")
     br.set_defaults(fn=cmd_bench_render)
+    be = b.add_parser("env", help="env-steps/s: naive loop vs batched env (no cache / cache) vs bare CNN forward")
+    be.add_argument("--n-envs", type=int, default=8)
+    be.add_argument("--steps", type=int, default=200, help="vector steps per configuration")
+    be.add_argument("--split", default="apartments/train")
+    be.add_argument("--n-scenes", type=int, default=2, help="first scenes of the split to use")
+    be.add_argument("--bank-size", type=int, default=200)
+    be.add_argument("--bank-cache", default="runs/banks")
+    be.add_argument("--size", type=int, default=128, help="rendered view size in pixels")
+    be.add_argument("--cache-size", type=int, default=50_000)
+    be.add_argument("--seed", type=int, default=0)
+    be.set_defaults(fn=cmd_bench_env)
 
     ae = sub.add_parser("aesthetics", help="train and evaluate the aesthetic model").add_subparsers(
         dest="sub", required=True)
