@@ -100,7 +100,7 @@ def test_truncation_sets_timelimit_flag(scorer, bank_dir):
     vec = _vec(scorer, bank_dir, n=2, max_actions=3, cache_size=0)
     vec.seed(0)
     vec.reset()
-    for k in range(3):
+    for _k in range(3):
         _, r, d, infos = vec.step(np.array([5, 6]))
     assert d.all() and np.all(r == -1.0)
     assert all(inf["TimeLimit.truncated"] is True and "terminal_observation" in inf for inf in infos)
@@ -166,8 +166,13 @@ def test_bad_input(scorer, bank_dir):
         vec.step(np.array([0, 1, 2]))
     with pytest.raises(ValueError, match="expected 2 actions"):
         vec.step(np.array(0))
-    with pytest.raises(ValueError, match="outside"):
+    with pytest.raises(ValueError, match="environment 1: invalid action 11"):
         vec.step(np.array([0, 11]))
+    small = _vec(scorer, bank_dir, n=2, n_actions=5)
+    small.reset()
+    with pytest.raises(ValueError, match="outside"):
+        small.step(np.array([7, 0]))
+    small.close()
     assert vec.get_attr("size") == [32, 32] and vec.env_method("render", indices=0)[0] is not None
     vec.set_attr("progress", False)
     import gymnasium as gym
@@ -193,4 +198,5 @@ def test_bench_env_cli_runs(scorer, bank_dir, capsys, monkeypatch):
     rc = cli.main(["bench", "env", "--n-envs", "2", "--steps", "3", "--size", "32", "--bank-size", "60",
                    "--n-scenes", "1", "--bank-cache", str(bank_dir)])
     out = capsys.readouterr().out
-    assert rc == 0 and "naive" in out and "cached" in out and "hit rate" in out and "x" in out
+    assert rc == 0 and "naive" in out and "(c) batched env + pose cache" in out and "hit rate" in out
+    assert "vs naive" in out and "1.0x" in out and "(d) bare batched CNN forward" in out

@@ -161,7 +161,10 @@ class BatchedAutoPhotoVecEnv(VecEnv):
         for i, a in enumerate(acts[:, 0]):
             if isinstance(a, np.floating) and float(a).is_integer():
                 a = int(a)
-            a = check_action(a)
+            try:
+                a = check_action(a)
+            except ValueError as e:
+                raise ValueError(f"environment {i}: {e}") from None
             if not self.envs[i].action_space.contains(a):
                 raise ValueError(f"action {a} of environment {i} is outside its {self.envs[i].action_space.n} actions")
             checked.append(a)
