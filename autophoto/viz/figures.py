@@ -327,3 +327,19 @@ def learning_curves(log: Sequence[dict], keys=("loss", "rank", "sim", "expo"), a
     if title:
         ax.set_title(title, fontsize=9)
     return ax
+
+
+def bank_map(scene, bank, navigator=None, start=None, region=None, ax=None, title: str | None = None):
+    """A view bank on the top-down map: each sample a dot coloured by its score; optional
+    start pose and its local region (indices) circled."""
+    plt = _plt()
+    ax = topdown_map(scene, navigator, ax=ax, show_navigable=False, labels=True, title=title or "")
+    sc = ax.scatter(bank.poses[:, 0], bank.poses[:, 1], c=bank.scores, s=6, cmap="viridis", zorder=9)
+    plt.colorbar(sc, ax=ax, fraction=0.046, pad=0.02, label="score")
+    if region is not None:
+        ax.scatter(bank.poses[region, 0], bank.poses[region, 1], s=14, facecolors="none", edgecolors="#e74c3c",
+                   linewidths=0.7, zorder=10)
+    if start is not None:
+        x, y, _ = _pose_xyz(start)
+        ax.plot([x], [y], marker="*", color="#e74c3c", markersize=14, zorder=11)
+    return ax
