@@ -168,7 +168,11 @@ class AutoPhotoEnv(gym.Env):
             return self._obs.copy(), r, True, False, self._info(done=True, forced=forced and a != CAPTURE_ACTION)
         new, hit = self.nav.move(self.pose, a)
         self.collisions += int(hit)
-        phi, obs, rgb = self._observe(new)
+        return self._finish_move(new, *self._observe(new))
+
+    def _finish_move(self, new: Pose, phi: float, obs, rgb):
+        """Reward, counters and truncation of a move to ``new`` whose view is already scored
+        (shared with the batched vector env, which scores all views in one pass)."""
         r = self.reward_cfg.move(self.phi, phi, self.zeta.value, self.t)
         self.zeta.value += 1
         self.t += 1

@@ -203,16 +203,7 @@ class BatchedAutoPhotoVecEnv(VecEnv):
         for i, env in enumerate(self.envs):
             if results[i] is None:
                 new, (phi, o, rgb) = view_of[i]
-                r = env.reward_cfg.move(env.phi, phi, self.zeta.value, env.t)
-                self.zeta.value += 1
-                env.t += 1
-                env.pose, env.phi, env.rgb = new, phi, rgb
-                env.trajectory.append(new)
-                env._obs = o
-                truncated = env.mode == "train" and env.t >= env.max_actions
-                if truncated:
-                    r = env.reward_cfg.truncation
-                results[i] = (o, r, False, truncated, env._info(done=truncated))
+                results[i] = env._finish_move(new, phi, o, rgb)
             o, r, term, trunc, info = results[i]
             done = bool(term or trunc)
             if done:
