@@ -64,3 +64,29 @@ TAU_K = 100  # Sec. 6.2: tau = mean + std of the K = 100 nearest sampled views (
 TAU_RADIUS_M = 2.0  # authors' code variant: all samples within 2 m
 SCENE_SWITCH_EPISODES = 250  # authors' code: each environment switches scene every 250 episodes
 RESAMPLE_TRIES = 10  # Sec. 6.2: training starts below (scene mean - std) are re-drawn (up to 10 tries here)
+
+# --- Agents, baselines and evaluation (Sec. 4, 6.2, 7; REFERENCE.md "Policy", "Evaluation") ---
+BASELINE_BUDGET_STEPS = 16  # Sec. 6.2: baselines get 16 steps, the learned agent's median episode length
+EVAL_EPISODES_PER_SCENE = 100  # Sec. 6.2: 100 episodes per unseen scene
+PPO_N_ENVS = 8  # Sec. 6.2: a batch of 8 environments
+PPO_TOTAL_STEPS_PAPER = 1_500_000  # Sec. 6.2: 1.5 M training steps
+PPO_MILESTONES = (50_000, 100_000, 200_000, 500_000, 1_000_000, 1_500_000)  # authors' checkpoints
+PPO_GAMMA = 0.99  # REFERENCE.md: library defaults of the time (TF stable-baselines PPO2)
+PPO_N_STEPS = 128
+PPO_LEARNING_RATE = 2.5e-4
+PPO_ENT_COEF = 0.01
+PPO_GAE_LAMBDA = 0.95
+PPO_N_EPOCHS = 4
+PPO_CLIP_RANGE = 0.2
+PPO_VF_COEF = 0.5
+PPO_MAX_GRAD_NORM = 0.5
+PPO_N_MINIBATCHES = 8  # authors: minibatches = number of environments
+POLICY_PRE_LSTM = 512  # authors' net: features -> FC 512 -> LSTM 256 -> FC 256 -> FC 256 -> heads FC 128
+POLICY_LSTM = 256
+POLICY_TRUNK = (256, 256)
+POLICY_HEAD = 128
+IMITATION_DEMOS_PAPER = 17_000  # Sec. 6.2: 17K demonstrations from the training scenes
+IMITATION_LR = 1e-4  # Sec. 6.2: Adam 1e-4
+IMITATION_LR_DECAY = 0.95  # Sec. 6.2: exponential decay 0.95 (per epoch)
+IMITATION_EPOCHS = 50  # Sec. 6.2: 50 epochs
+STUDY_SENTINELS = 3  # Sec. 7: three sentinel pairs of identical views per participant

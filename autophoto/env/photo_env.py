@@ -93,7 +93,7 @@ class AutoPhotoEnv(gym.Env):
         self._start_idx = 0
         self._loaded = {}
         self.scene = self.nav = self.renderer = self.bank = None
-        self.rgb = self._obs = None
+        self.rgb = self._obs = self.pose = None
         self._pick_scene = True
 
     # -- scenes ------------------------------------------------------------------------------
@@ -193,7 +193,25 @@ class AutoPhotoEnv(gym.Env):
                         better_than_init=bool(self.phi > self.start["score"]), forced_capture=forced)
         return info
 
+    def peek(self, action) -> tuple[Pose, float, bool]:
+        """``(pose, score, collided)`` of what ``action`` would lead to, WITHOUT taking it (no
+        state change, no reward, not counted). Baselines use it for probes (Greedy's try and
+        undo); budgets count probes themselves. CAPTURE peeks at the current view."""
+        a = check_action(action)
+        if not self.action_space.contains(a):
+            raise ValueError(f"action {a} is outside this environment's {self.action_space.n} actions")
+        if self.scene is None:
+            raise RuntimeError("call reset() before peek()")
+        new, hit = self.nav.move(self.pose, a)
+        if new == self.pose:
+            return new, self.phi, hit
+        phi, _, _ = self._observe(new)
+        return new, phi, hit
+
     def render(self):
+        """The current RGB view (rendered now when a cached observation skipped the render)."""
+        if self.rgb is None and self.pose is not None and self.renderer is not None:
+            self.rgb = self.renderer.render_rgb(self.pose)
         return None if self.rgb is None else self.rgb.copy()
 
     def close(self):
