@@ -1,0 +1,477 @@
+"""The AutoPhoto agent: RecurrentPPO (sb3-contrib) on the batched photographer environment.
+
+The authors' network (REFERENCE.md "Policy and training")::
+
+    features (960) -> FC 512 -> LSTM 256 -> FC 256 -> FC 256 -> { policy FC 128 -> 9 logits
+                                                                  value  FC 128 -> 1 }     (tanh)
+
+What sb3-contrib 2.9 allows, and what we chose:
+
+* FC 512 before the LSTM is a features extractor (:class:`PreLSTM`), tanh.
+* One LSTM of 256 for actor and critic (``shared_lstm=True, enable_critic_lstm=False``), as the
+  authors. sb3-contrib stops the value loss's gradient at the shared LSTM (it detaches the
+  critic's copy of the LSTM output), so only the policy loss trains the LSTM and the FC 512.
+* SB3 2.x has no shared MLP layers after the recurrent core: the two FC 256 layers are
+  duplicated per head (``net_arch = dict(pi=[256, 256, 128], vf=[256, 256, 128])``).
+* PPO hyper-parameters are the library defaults of the authors' time (constants.PPO_*):
+  gamma 0.99, n_steps 128, lr 2.5e-4, entropy 0.01, GAE 0.95, 4 epochs, clip 0.2, value 0.5,
+  grad norm 0.5, 8 minibatches (= envs), i.e. minibatches of 128 steps.
+
+Presets: ``paper`` (1.5 M steps; for a GPU) and ``cpu`` (the budget that fits <= 90 minutes of
+our 2-core machine, measured; see :data:`PRESETS`). Training checkpoints atomically at the
+paper's milestones and every few minutes, and resumes (``resume=True``): weights, optimiser,
+step count, the exploration counter zeta and the learning-rate schedule continue; the
+environments restart their episodes (SB3 resets the env at the start of ``learn``), so a
+resumed run is statistically, not bitwise, the same as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import torch.nn as nn
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+from ..constants import (
+    MAX_EPISODE_ACTIONS,
+    N_ACTIONS,
+    POLICY_HEAD,
+    POLICY_LSTM,
+    POLICY_PRE_LSTM,
+    POLICY_TRUNK,
+    PPO_CLIP_RANGE,
+    PPO_ENT_COEF,
+    PPO_GAE_LAMBDA,
+    PPO_GAMMA,
+    PPO_LEARNING_RATE,
+    PPO_MAX_GRAD_NORM,
+    PPO_MILESTONES,
+    PPO_N_ENVS,
+    PPO_N_EPOCHS,
+    PPO_N_MINIBATCHES,
+    PPO_N_STEPS,
+    PPO_TOTAL_STEPS_PAPER,
+    PPO_VF_COEF,
+    VIEW_BANK_SIZE,
+)
+
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
+SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.zip"
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Everything that defines a training run (stored in checkpoints and cards)."""
+
+    preset: str = "cpu"
+    total_steps: int = 300_000
+    n_envs: int = PPO_N_ENVS
+    n_steps: int = PPO_N_STEPS
+    n_minibatches: int = PPO_N_MINIBATCHES
+    n_epochs: int = PPO_N_EPOCHS
+    learning_rate: float = PPO_LEARNING_RATE
+    gamma: float = PPO_GAMMA
+    gae_lambda: float = PPO_GAE_LAMBDA
+    ent_coef: float = PPO_ENT_COEF
+    clip_range: float = PPO_CLIP_RANGE
+    vf_coef: float = PPO_VF_COEF
+    max_grad_norm: float = PPO_MAX_GRAD_NORM
+    split: str = "apartments/train"
+    scenes: tuple = ()  # (family, seed) pairs; empty: the whole split
+    features: str = "multi"
+    n_actions: int = N_ACTIONS
+    lstm: bool = True  # False: the "w/o LSTM" ablation (an MLP policy of the same widths)
+    score_diff: bool = True
+    exploration: bool = True
+    time_penalty: bool = True
+    bank_size: int = VIEW_BANK_SIZE
+    size: int = 128
+    max_actions: int = MAX_EPISODE_ACTIONS
+    seed: int = 0
+    checkpoint_minutes: float = 5.0
+    milestones: tuple = PPO_MILESTONES
+
+    def __post_init__(self):
+        if self.n_envs < 1 or self.n_steps < 1 or self.total_steps < 1:
+            raise ValueError("n_envs, n_steps and total_steps must be >= 1")
+        if (self.n_envs * self.n_steps) % self.n_minibatches:
+            raise ValueError(f"n_envs * n_steps = {self.n_envs * self.n_steps} must divide into "
+                             f"{self.n_minibatches} minibatches")
+
+    @property
+    def batch_size(self) -> int:
+        return self.n_envs * self.n_steps // self.n_minibatches
+
+    def scene_keys(self) -> list[tuple[str, int]]:
+        from ..world.scenes import split_seeds
+
+        if self.scenes:
+            return [tuple(s) for s in self.scenes]
+        family, seeds = split_seeds(self.split)
+        return [(family, s) for s in seeds]
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["batch_size"] = self.batch_size
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> AgentConfig:
+        d = {k: v for k, v in d.items() if k in cls.__dataclass_fields__}
+        for k in ("scenes", "milestones"):
+            if k in d:
+                d[k] = tuple(tuple(x) if isinstance(x, list) else x for x in d[k])
+        return cls(**d)
+
+
+PRESETS = {
+    # the paper's run: 1.5 M steps, 8 envs, library-default PPO; for a GPU machine
+    "paper": AgentConfig(preset="paper", total_steps=PPO_TOTAL_STEPS_PAPER),
+    # our 2-core CPU: the env (render + CNN) runs ~100-120 steps/s and PPO's update adds ~25 %;
+    # 32 of the 61 training scenes keep the one-time view-bank cost at ~9 minutes
+    "cpu": AgentConfig(preset="cpu", total_steps=400_000, scenes=tuple(("apartments", s) for s in range(32)),
+                       checkpoint_minutes=5.0),
+}
+
+
+def preset(name: str, **overrides) -> AgentConfig:
+    if name not in PRESETS:
+        raise ValueError(f"unknown agent preset {name!r}; known presets: {', '.join(PRESETS)}")
+    return replace(PRESETS[name], **overrides)
+
+
+# -- the network ------------------------------------------------------------------------------
+class PreLSTM(BaseFeaturesExtractor):
+    """The authors' FC 512 + tanh between the aesthetic features and the LSTM."""
+
+    def __init__(self, observation_space, features_dim: int = POLICY_PRE_LSTM):
+        super().__init__(observation_space, features_dim)
+        self.net = nn.Sequential(nn.Linear(int(np.prod(observation_space.shape)), features_dim), nn.Tanh())
+
+    def forward(self, obs):
+        return self.net(obs)
+
+
+def policy_kwargs(lstm: bool = True) -> dict:
+    arch = [*POLICY_TRUNK, POLICY_HEAD]
+    kw = dict(features_extractor_class=PreLSTM, features_extractor_kwargs=dict(features_dim=POLICY_PRE_LSTM),
+              net_arch=dict(pi=list(arch), vf=list(arch)), activation_fn=nn.Tanh)
+    if lstm:
+        kw.update(lstm_hidden_size=POLICY_LSTM, n_lstm_layers=1, shared_lstm=True, enable_critic_lstm=False)
+    else:
+        # "w/o LSTM" ablation: the LSTM's place is taken by an FC of the same width
+        kw["net_arch"] = dict(pi=[POLICY_LSTM, *arch], vf=[POLICY_LSTM, *arch])
+    return kw
+
+
+def make_env(cfg: AgentConfig, scorer=None, bank_cache="runs/banks", mode: str = "train", progress: bool = False,
+             **kw):
+    """The batched vector env of a config (wrapped in SB3's VecMonitor for episode stats)."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from ..env.rewards import RewardConfig
+    from ..env.vector import BatchedAutoPhotoVecEnv
+
+    reward = RewardConfig(score_diff=cfg.score_diff, exploration=cfg.exploration, time_penalty=cfg.time_penalty)
+    vec = BatchedAutoPhotoVecEnv(cfg.n_envs, scorer=scorer, scenes=cfg.scene_keys(), mode=mode, features=cfg.features,
+                                 n_actions=cfg.n_actions, reward=reward, bank_size=cfg.bank_size, bank_cache=bank_cache,
+                                 size=cfg.size, max_actions=cfg.max_actions, progress=progress, **kw)
+    vec.seed(cfg.seed)
+    return VecMonitor(vec, info_keywords=("success", "steps", "collisions"))
+
+
+def make_model(cfg: AgentConfig, env, device: str = "auto", tensorboard_log=None):
+    from sb3_contrib import RecurrentPPO
+    from stable_baselines3 import PPO
+
+    common = dict(learning_rate=cfg.learning_rate, n_steps=cfg.n_steps, batch_size=cfg.batch_size,
+                  n_epochs=cfg.n_epochs, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, clip_range=cfg.clip_range,
+                  ent_coef=cfg.ent_coef, vf_coef=cfg.vf_coef, max_grad_norm=cfg.max_grad_norm,
+                  policy_kwargs=policy_kwargs(cfg.lstm), seed=cfg.seed, device=device, verbose=0,
+                  tensorboard_log=tensorboard_log)
+    if cfg.lstm:
+        return RecurrentPPO("MlpLstmPolicy", env, **common)
+    return PPO("MlpPolicy", env, **common)
+
+
+def algo_class(lstm: bool):
+    from sb3_contrib import RecurrentPPO
+    from stable_baselines3 import PPO
+
+    return RecurrentPPO if lstm else PPO
+
+
+# -- checkpoints --------------------------------------------------------------------------------
+def _atomic_save_model(model, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.zip")
+    model.save(tmp)
+    os.replace(tmp, path)
+
+
+def _write_json_atomic(path: Path, obj) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=1, default=str))
+    os.replace(tmp, path)
+
+
+class CheckpointError(RuntimeError):
+    pass
+
+
+class TrainCallback(BaseCallback):
+    """Progress bar, success-rate logging, milestone and periodic atomic checkpoints
+    (taken at rollout starts, i.e. right after a PPO update)."""
+
+    def __init__(self, out: Path, cfg: AgentConfig, zeta, state: dict, progress: bool = True):
+        super().__init__()
+        self.out, self.cfg, self.zeta, self.state, self.progress = out, cfg, zeta, state, progress
+        self.last_save = time.monotonic()
+        self.t0 = time.monotonic()
+        self.pbar = None
+        self.recent: list[dict] = []
+
+    def _on_training_start(self) -> None:
+        from tqdm.auto import tqdm
+
+        # SB3's learn() starts with a seeded env.reset(), which restarts zeta: restore it
+        self.zeta.value = int(self.state["zeta"])
+        self.pbar = tqdm(total=self.cfg.total_steps, initial=self.model.num_timesteps, desc="PPO-LSTM",
+                         unit="step", disable=not self.progress, smoothing=0.05)
+
+    def _on_step(self) -> bool:
+        if self.pbar is not None:
+            self.pbar.update(self.model.num_timesteps - self.pbar.n)
+        for done, info in zip(self.locals["dones"], self.locals["infos"]):
+            if done and "success" in info:
+                self.recent.append(info)
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self.recent:
+            eps = self.recent[-200:]
+            self.logger.record("autophoto/success_rate", float(np.mean([e["success"] for e in eps])))
+            self.logger.record("autophoto/ep_steps", float(np.mean([e["steps"] for e in eps])))
+            self.logger.record("autophoto/better_than_init", float(np.mean([e["better_than_init"] for e in eps])))
+            self.logger.record("autophoto/zeta", int(self.zeta.value))
+            self.logger.record("time/wall_minutes", (self.state["wall_s"] + time.monotonic() - self.t0) / 60)
+            self.recent = self.recent[-200:]
+
+    def _on_rollout_start(self) -> None:
+        n = self.model.num_timesteps
+        due = [m for m in self.cfg.milestones if m <= n and m not in self.state["milestones_saved"]]
+        periodic = time.monotonic() - self.last_save >= 60 * self.cfg.checkpoint_minutes
+        if due or periodic:
+            self.save(milestones=due)
+
+    def save(self, milestones=()) -> None:
+        n = self.model.num_timesteps
+        self.state.update(num_timesteps=int(n), zeta=int(self.zeta.value),
+                          wall_s=self.state["wall_s"] + time.monotonic() - self.t0)
+        self.t0 = time.monotonic()
+        _atomic_save_model(self.model, self.out / "checkpoints" / "latest.zip")
+        for m in milestones:
+            shutil.copyfile(self.out / "checkpoints" / "latest.zip", self.out / "checkpoints" / f"step_{m}.zip")
+            self.state["milestones_saved"].append(int(m))
+        _write_json_atomic(self.out / "checkpoints" / "state.json", self.state)
+        self.last_save = time.monotonic()
+
+    def _on_training_end(self) -> None:
+        if self.pbar is not None:
+            self.pbar.close()
+
+
+
+def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="runs/banks", device: str = "auto",
+          progress: bool = True):
+    """Train (or resume) a run into ``out``: ``checkpoints/latest.zip`` (+ milestones and
+    ``state.json``), ``progress.csv`` (SB3 logger), ``final.zip`` and ``config.json``."""
+    import torch
+    from stable_baselines3.common.logger import configure
+
+    out = Path(out)
+    ck = out / "checkpoints"
+    state = {"num_timesteps": 0, "zeta": 0, "wall_s": 0.0, "milestones_saved": [], "config": cfg.to_json()}
+    if resume and (ck / "latest.zip").exists():
+        try:
+            saved = json.loads((ck / "state.json").read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise CheckpointError(f"{ck / 'state.json'} is missing or corrupt ({e}); delete {ck} to start over") from e
+        if AgentConfig.from_json(saved["config"]) != replace(cfg, total_steps=AgentConfig.from_json(
+                saved["config"]).total_steps):
+            raise CheckpointError(f"the checkpoint in {ck} was made with another config; use another --out "
+                                  "or delete it to start over")
+        state.update(saved, config=cfg.to_json())
+    elif (ck / "latest.zip").exists() and not resume:
+        raise CheckpointError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json_atomic(out / "config.json", cfg.to_json())
+
+    env = make_env(cfg, scorer=scorer, bank_cache=bank_cache, progress=progress)
+    zeta = env.venv.zeta
+    tb = None
+    try:
+        import tensorboard  # noqa: F401
+
+        tb = str(out / "tb")
+    except ImportError:
+        pass
+    if state["num_timesteps"] > 0:
+        try:
+            model = algo_class(cfg.lstm).load(ck / "latest.zip", env=env, device=device)
+        except Exception as e:  # noqa: BLE001 - SB3 raises many types on a broken zip
+            raise CheckpointError(f"cannot load {ck / 'latest.zip'} ({type(e).__name__}: {e}); it may be corrupt: "
+                                  "delete it to restart from the last milestone copy or from scratch") from e
+        env.venv.seed(cfg.seed + int(state["num_timesteps"]))  # new episodes, not a replay of the first
+    else:
+        model = make_model(cfg, env, device=device)
+    fmt = ["csv"] + (["tensorboard"] if tb else [])
+    model.set_logger(configure(str(out), fmt))
+    torch.manual_seed(cfg.seed + state["num_timesteps"])
+    cb = TrainCallback(out, cfg, zeta, state, progress=progress)
+    remaining = cfg.total_steps - model.num_timesteps
+    if remaining > 0:
+        try:
+            model.learn(remaining, callback=cb, reset_num_timesteps=False, log_interval=1)
+        except KeyboardInterrupt:
+            cb.save()
+            raise
+        cb.save(milestones=[m for m in cfg.milestones if m <= model.num_timesteps
+                            and m not in state["milestones_saved"]])
+    _atomic_save_model(model, out / "final.zip")
+    env.close()
+    return model, state
+
+
+# -- acting -------------------------------------------------------------------------------------
+class PPOAgent:
+    """A trained (Recurrent)PPO policy as a photographer: ``run_vec`` for batched evaluation,
+    ``run_episode`` for the single-env API. The LSTM state and ``episode_start`` are passed on
+    every call (forgetting either makes RecurrentPPO act on a stale or zero memory)."""
+
+    def __init__(self, model, name: str = "autophoto", deterministic: bool = False):
+        self.model, self.name, self.deterministic = model, name, bool(deterministic)
+        self.recurrent = hasattr(model.policy, "lstm_actor")
+
+    def act(self, obs, state, episode_start):
+        """One batched decision: ``(actions, new_state)``; obs (N, D), episode_start (N,) bool."""
+        obs = np.asarray(obs, dtype=np.float32)
+        if self.recurrent:
+            a, st = self.model.predict(obs, state=state, episode_start=np.asarray(episode_start, dtype=bool),
+                                       deterministic=self.deterministic)
+            return a, st
+        a, _ = self.model.predict(obs, deterministic=self.deterministic)
+        return a, None
+
+    def run_episode(self, env, budget=None, rng=None) -> dict:
+        """Photograph one episode of an already reset ``env`` (budget ignored: the agent decides
+        when to CAPTURE; the env's 100-action cap forces it in evaluation mode)."""
+        from ..constants import CAPTURE_ACTION
+
+        obs = env._obs
+        state, start = None, np.ones(1, dtype=bool)
+        while True:
+            a, state = self.act(obs[None], state, start)
+            start = np.zeros(1, dtype=bool)
+            obs, _, term, trunc, info = env.step(int(a[0]))
+            if term or trunc:
+                info = dict(info)
+                info.update(probes=0, budget_actions=info["steps"] - 1 if int(a[0]) == CAPTURE_ACTION else
+                            info["steps"], budget_rule="agent", budget_limit=env.max_actions)
+                return info
+
+    def run_vec(self, vec, starts) -> list[dict]:
+        """Run one episode per start state on a ``BatchedAutoPhotoVecEnv`` in eval mode, the N
+        sub-environments in parallel (one CNN and one policy forward per step); infos in the
+        order of ``starts``."""
+        n = vec.num_envs
+        assign = [list(range(i, len(starts), n)) for i in range(n)]
+        for i, env in enumerate(vec.envs):
+            env.start_states = [starts[j] for j in assign[i]] or [starts[0]]
+            env._start_idx = 0
+        obs = np.stack([env.reset()[0] for env in vec.envs])
+        done_count = [0] * n
+        results: list = [None] * len(starts)
+        state, start = None, np.ones(n, dtype=bool)
+        while any(done_count[i] < len(assign[i]) for i in range(n)):
+            a, state = self.act(obs, state, start)
+            obs, _, dones, infos = vec.step(a)
+            start = np.asarray(dones, dtype=bool)
+            for i in range(n):
+                if dones[i] and done_count[i] < len(assign[i]):
+                    info = dict(infos[i])
+                    info.pop("terminal_observation", None)
+                    info.update(probes=0, budget_actions=info["steps"] - (0 if info.get("forced_capture") else 1),
+                                budget_rule="agent", budget_limit=vec.envs[i].max_actions)
+                    results[assign[i][done_count[i]]] = info
+                    done_count[i] += 1
+        return results
+
+
+def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name: str = "autophoto") -> PPOAgent:
+    """Load a saved agent (default: the shipped ``weights/agent-cpu.zip``) with a clear error for
+    a missing or corrupt file. The card beside a shipped zip says whether it is recurrent."""
+    path = Path(path) if path is not None else SHIPPED_AGENT
+    if not path.exists():
+        raise FileNotFoundError(f"no agent at {path}; train one with `autophoto train --preset cpu --out DIR` "
+                                "or pass --agent PATH")
+    card = path.with_suffix(".json")
+    lstm = True
+    if card.exists():
+        lstm = bool(json.loads(card.read_text()).get("config", {}).get("lstm", True))
+    else:
+        cfg_file = path.parent.parent / "config.json" if path.parent.name == "checkpoints" else path.parent / "config.json"
+        if cfg_file.exists():
+            lstm = bool(json.loads(cfg_file.read_text()).get("lstm", True))
+    policy_kw = policy_kwargs(lstm)
+    try:
+        model = algo_class(lstm).load(path, device=device, custom_objects={"policy_kwargs": policy_kw})
+    except Exception as e:  # noqa: BLE001
+        raise CheckpointError(f"cannot load the agent {path} ({type(e).__name__}: {e}); the file may be corrupt or "
+                              "from another library version (see its .json card for the versions)") from e
+    return PPOAgent(model, name=name, deterministic=deterministic)
+
+
+def export_small(model, path) -> Path:
+    """Write ``model`` as an SB3 zip without optimiser moments and with fp16 weights (~3 MB):
+    loads with ``RecurrentPPO.load`` like any SB3 zip (weights are cast back to fp32)."""
+    import io
+    import zipfile
+
+    import torch
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    opt = model.policy.optimizer
+    model.policy.optimizer = type(opt)(model.policy.parameters(), **opt.defaults)  # fresh, empty moments
+    tmp = path.with_name(path.name + ".tmp.zip")
+    try:
+        model.save(tmp)
+    finally:
+        model.policy.optimizer = opt
+    out = path.with_name(path.name + ".tmp2.zip")
+    with zipfile.ZipFile(tmp) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "policy.pth":
+                sd = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+                sd = {k: (v.half() if v.is_floating_point() else v) for k, v in sd.items()}
+                buf = io.BytesIO()
+                torch.save(sd, buf)
+                data = buf.getvalue()
+            zout.writestr(item, data)
+    tmp.unlink()
+    os.replace(out, path)
+    return path
+
+
+__all__ = ["AgentConfig", "PRESETS", "preset", "policy_kwargs", "make_env", "make_model", "train", "PPOAgent",
+           "load_agent", "export_small", "CheckpointError", "SHIPPED_AGENT"]

@@ -1,0 +1,29 @@
+"""Evaluation: the paper's Table II protocol (Sec. 6.2, 7) and the simulated user study (Sec. 7).
+
+* :mod:`.protocol`: seeded start states shared by every method, :func:`evaluate` with
+  checkpoint/resume, :func:`summarize` (success rate with its binomial standard error),
+  :func:`table2_markdown` and :func:`merge_results`;
+* :mod:`.study`: :func:`preference_study`, the "initial view vs captured photo" study with
+  simulated participants drawn from the aesthetics :class:`~autophoto.aesthetics.rater.Panel`.
+"""
+
+from __future__ import annotations
+
+from .protocol import (
+    FAMILY_LABELS,
+    METHOD_LABELS,
+    METHOD_ORDER,
+    PAPER_TABLE_II,
+    evaluate,
+    load_results,
+    merge_results,
+    save_results,
+    start_states,
+    summarize,
+    table2_markdown,
+)
+from .study import PAPER_STUDY, pairs_from_records, preference_study
+
+__all__ = ["evaluate", "start_states", "summarize", "table2_markdown", "merge_results", "save_results",
+           "load_results", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS", "FAMILY_LABELS",
+           "preference_study", "pairs_from_records", "PAPER_STUDY"]

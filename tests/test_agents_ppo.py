@@ -1,0 +1,180 @@
+"""The AutoPhoto agent: network shape, training with checkpoints and resume, acting with state."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import autophoto  # noqa: F401
+from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
+from autophoto.agents import ppo
+from autophoto.agents.ppo import AgentConfig, CheckpointError, PPOAgent
+
+SCENES = (("apartments", 1000), ("apartments", 1001))
+
+
+@pytest.fixture(scope="module")
+def scorer():
+    import torch
+
+    torch.manual_seed(0)
+    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
+
+
+def _cfg(**kw):
+    base = dict(preset="test", total_steps=64, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1, scenes=SCENES,
+                bank_size=60, size=32, max_actions=12, milestones=(32,), checkpoint_minutes=60.0)
+    base.update(kw)
+    return AgentConfig(**base)
+
+
+def test_network_is_the_authors_shape(scorer, tmp_path):
+    env = ppo.make_env(_cfg(), scorer=scorer, bank_cache=tmp_path)
+    model = ppo.make_model(_cfg(), env, device="cpu")
+    pol = model.policy
+    lin = pol.features_extractor.net[0]
+    assert (lin.in_features, lin.out_features) == (env.observation_space.shape[0], 512)
+    assert pol.lstm_actor.hidden_size == 256 and pol.lstm_actor.input_size == 512
+    assert pol.lstm_critic is None and pol.shared_lstm  # one LSTM for actor and critic, as the authors
+    widths = [m.out_features for m in pol.mlp_extractor.policy_net if hasattr(m, "out_features")]
+    assert widths == [256, 256, 128]
+    assert pol.action_net.out_features == 9 and pol.value_net.out_features == 1
+    assert model.batch_size == 16 and model.n_epochs == 1
+    env.close()
+
+
+def test_paper_preset_holds_reference_hyperparameters():
+    p = ppo.preset("paper")
+    assert (p.total_steps, p.n_envs, p.n_steps, p.learning_rate, p.ent_coef, p.gae_lambda) == (
+        1_500_000, 8, 128, 2.5e-4, 0.01, 0.95)
+    assert (p.n_epochs, p.clip_range, p.vf_coef, p.max_grad_norm, p.batch_size) == (4, 0.2, 0.5, 0.5, 128)
+    with pytest.raises(ValueError, match="known presets"):
+        ppo.preset("gpu-huge")
+    with pytest.raises(ValueError, match="minibatches"):
+        AgentConfig(n_envs=3, n_steps=5, n_minibatches=2)
+
+
+def test_train_checkpoints_and_resumes(scorer, tmp_path):
+    out = tmp_path / "run"
+    cfg = _cfg()
+    model, state = ppo.train(cfg, out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
+    assert (out / "final.zip").exists() and (out / "checkpoints" / "latest.zip").exists()
+    assert (out / "checkpoints" / "step_32.zip").exists() and state["milestones_saved"] == [32]
+    saved = json.loads((out / "checkpoints" / "state.json").read_text())
+    assert saved["num_timesteps"] == 64 and saved["zeta"] > 0
+    rows = (out / "progress.csv").read_text().splitlines()
+    assert len(rows) >= 2 and "time/total_timesteps" in rows[0]
+    # a run already there is not overwritten silently
+    with pytest.raises(CheckpointError, match="--resume"):
+        ppo.train(cfg, out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
+    # another config cannot resume it
+    with pytest.raises(CheckpointError, match="another config"):
+        ppo.train(_cfg(ent_coef=0.5), out, resume=True, scorer=scorer, bank_cache=tmp_path, progress=False)
+    # resuming with a larger budget continues from the checkpoint: steps and zeta go on
+    model2, state2 = ppo.train(_cfg(total_steps=96), out, resume=True, scorer=scorer, bank_cache=tmp_path,
+                               device="cpu", progress=False)
+    assert model2.num_timesteps == 96 and state2["zeta"] > saved["zeta"]
+    assert state2["wall_s"] > saved["wall_s"]
+
+
+def test_corrupt_checkpoint_gives_a_clear_error(scorer, tmp_path):
+    out = tmp_path / "run"
+    ppo.train(_cfg(total_steps=32), out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
+    (out / "checkpoints" / "latest.zip").write_bytes(b"not a zip")
+    with pytest.raises(CheckpointError, match="corrupt"):
+        ppo.train(_cfg(total_steps=64), out, resume=True, scorer=scorer, bank_cache=tmp_path, progress=False)
+    with pytest.raises(CheckpointError, match="corrupt"):
+        ppo.load_agent(out / "checkpoints" / "latest.zip")
+    with pytest.raises(FileNotFoundError, match="autophoto train"):
+        ppo.load_agent(tmp_path / "nope.zip")
+
+
+class _RecordingModel:
+    """Stands in for RecurrentPPO: records the state and episode_start it is given."""
+
+    class policy:  # noqa: N801 - mimics model.policy
+        lstm_actor = object()
+
+    def __init__(self, actions):
+        self.actions, self.calls, self.k = list(actions), [], 0
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=False):
+        self.calls.append((None if state is None else state[0].copy(), np.array(episode_start)))
+        a = np.array([self.actions[min(self.k, len(self.actions) - 1)]] * len(obs))
+        self.k += 1
+        new = (np.full((1, len(obs), 4), float(self.k)), np.full((1, len(obs), 4), float(self.k)))
+        return a, new
+
+
+def test_run_episode_passes_state_and_episode_start(scorer, tmp_path):
+    from autophoto.env.photo_env import AutoPhotoEnv
+
+    env = AutoPhotoEnv(scenes=SCENES, scorer=scorer, bank_size=60, bank_cache=tmp_path, size=32, mode="eval")
+    env.reset(seed=0)
+    m = _RecordingModel([5, 6, 5, 3])
+    info = PPOAgent(m).run_episode(env)
+    assert info["steps"] == 4 and "success" in info
+    states = [c[0] for c in m.calls]
+    starts = [bool(c[1][0]) for c in m.calls]
+    assert starts == [True, False, False, False]
+    assert states[0] is None and all(s is not None and s[0, 0, 0] == k + 1 for k, s in enumerate(states[1:]))
+    env.close()
+
+
+def test_run_vec_marks_new_episodes_and_keeps_start_order(scorer, tmp_path):
+    from autophoto.env.vector import BatchedAutoPhotoVecEnv
+    from autophoto.evaluation.protocol import start_states
+
+    vec = BatchedAutoPhotoVecEnv(2, scorer=scorer, scenes=[SCENES[0]], bank_size=60, bank_cache=tmp_path, size=32,
+                                 mode="eval")
+    starts = start_states(SCENES[0], 5, seed=0)
+    m = _RecordingModel([0, 3])  # move forward once, then capture: every episode lasts 2 actions
+    infos = PPOAgent(m).run_vec(vec, starts)
+    assert [tuple(i["start_pose"]) for i in infos] == [tuple(s["pose"]) for s in starts]
+    assert all(i["steps"] == 2 for i in infos)
+    # episode_start is True exactly on the step after an episode ended (and at the very first)
+    flags = [c[1].tolist() for c in m.calls]
+    assert flags[0] == [True, True] and flags[1] == [False, False] and flags[2] == [True, True]
+    vec.close()
+
+
+def test_a_wrapper_that_drops_the_state_acts_differently(scorer, tmp_path):
+    """With a real (random) recurrent policy, feeding the LSTM state back changes the action
+    distribution versus a wrapper that forgets it: the test that state handling matters."""
+    env = ppo.make_env(_cfg(n_envs=1, n_minibatches=1), scorer=scorer, bank_cache=tmp_path)
+    model = ppo.make_model(_cfg(n_envs=1, n_minibatches=1), env, device="cpu")
+    obs = env.reset()
+    import torch as th
+
+    def probs(state, start):
+        o = th.as_tensor(obs)
+        st = model.policy.initial_state if state is None else state
+        dist, new = model.policy.get_distribution(o, st, th.as_tensor(start, dtype=th.float32))
+        return dist.distribution.probs.detach().numpy(), new
+
+    from sb3_contrib.common.recurrent.type_aliases import RNNStates  # noqa: F401
+
+    h0 = (th.zeros(1, 1, 256), th.zeros(1, 1, 256))
+    p1, s1 = probs(h0, [1.0])
+    for _ in range(3):
+        p_keep, s1 = probs(s1, [0.0])
+    p_drop, _ = probs(h0, [1.0])
+    assert not np.allclose(p_keep, p_drop, atol=1e-6)
+    env.close()
+
+
+def test_export_small_loads_and_matches(scorer, tmp_path):
+    env = ppo.make_env(_cfg(), scorer=scorer, bank_cache=tmp_path)
+    model = ppo.make_model(_cfg(), env, device="cpu")
+    full = tmp_path / "full.zip"
+    model.save(full)
+    small = ppo.export_small(model, tmp_path / "small.zip")
+    assert small.stat().st_size < 0.6 * full.stat().st_size  # fp16 (and no Adam moments once trained)
+    agent = ppo.load_agent(small)
+    obs = env.reset()
+    a1, _ = model.predict(obs, state=None, episode_start=np.ones(2, bool), deterministic=True)
+    a2, _ = agent.model.predict(obs, state=None, episode_start=np.ones(2, bool), deterministic=True)
+    assert (a1 == a2).all()
+    env.close()
