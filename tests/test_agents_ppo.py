@@ -97,12 +97,15 @@ class _RecordingModel:
     class policy:  # noqa: N801 - mimics model.policy
         lstm_actor = object()
 
-    def __init__(self, actions):
-        self.actions, self.calls, self.k = list(actions), [], 0
+    def __init__(self, actions, by_start: bool = False):
+        self.actions, self.calls, self.k, self.by_start = list(actions), [], 0, by_start
 
     def predict(self, obs, state=None, episode_start=None, deterministic=False):
         self.calls.append((None if state is None else state[0].copy(), np.array(episode_start)))
-        a = np.array([self.actions[min(self.k, len(self.actions) - 1)]] * len(obs))
+        if self.by_start:  # first action of an episode actions[0], then actions[1]
+            a = np.where(np.asarray(episode_start, bool), self.actions[0], self.actions[1])
+        else:
+            a = np.array([self.actions[min(self.k, len(self.actions) - 1)]] * len(obs))
         self.k += 1
         new = (np.full((1, len(obs), 4), float(self.k)), np.full((1, len(obs), 4), float(self.k)))
         return a, new
@@ -130,7 +133,7 @@ def test_run_vec_marks_new_episodes_and_keeps_start_order(scorer, tmp_path):
     vec = BatchedAutoPhotoVecEnv(2, scorer=scorer, scenes=[SCENES[0]], bank_size=60, bank_cache=tmp_path, size=32,
                                  mode="eval")
     starts = start_states(SCENES[0], 5, seed=0)
-    m = _RecordingModel([0, 3])  # move forward once, then capture: every episode lasts 2 actions
+    m = _RecordingModel([0, 3], by_start=True)  # move forward once, then capture: every episode lasts 2 actions
     infos = PPOAgent(m).run_vec(vec, starts)
     assert [tuple(i["start_pose"]) for i in infos] == [tuple(s["pose"]) for s in starts]
     assert all(i["steps"] == 2 for i in infos)

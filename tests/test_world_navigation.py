@@ -124,8 +124,12 @@ def test_move_semantics_in_free_space(world_navigator, key, start_yaw):
             assert (new.x, new.y) == (pose.x, pose.y), ACTION_NAMES[a]
         else:
             th = math.radians(pose.yaw_deg)
-            expected = Pose(pose.x + step * math.cos(th), pose.y + step * math.sin(th), pose.yaw_deg)
-            assert new == expected, ACTION_NAMES[a]
+            # within half a cell of the exact target on each axis
+            assert abs(new.x - (pose.x + step * math.cos(th))) <= 0.025 + 1e-9, ACTION_NAMES[a]
+            assert abs(new.y - (pose.y + step * math.sin(th))) <= 0.025 + 1e-9, ACTION_NAMES[a]
+            # forward and backward undo each other exactly
+            back, hit = nav.move(new, 4 if a == 0 else 0)
+            assert not hit and back == pose
             moved = math.hypot(new.x - pose.x, new.y - pose.y)
             assert abs(moved - abs(step)) <= 0.05 * math.sqrt(0.5) + 1e-9
             # the move goes along the heading (forward) or against it (backward)

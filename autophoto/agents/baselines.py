@@ -26,7 +26,10 @@ Our deviations and choices (the paper leaves them open or we cannot follow it):
   categories, i.e. furniture and decor, weighted by the rater's category interest): an upper
   bound on what a perfect saliency detector could give this heuristic.
 * The dominant salient blob is the 8-connected component of the thresholded saliency map with
-  the largest saliency mass; its (unweighted) centroid is what the rule aligns.
+  the largest saliency mass; its (unweighted) centroid is what the rule aligns. The spectral
+  residual is relative (threshold 3 x its mean), so it finds a blob in nearly every textured
+  view; the large exploring turn fires on featureless views (a bare wall) and, with the oracle,
+  when no furniture or decor is in view. ``saliency_hits`` counts the views that had a blob.
 * A level camera cannot pitch, so the blob's image height is changed by walking: for a point
   below the camera (below the horizon, image row > H/2) the row is ``H/2 + f * dh / depth``
   with ``dh`` its height below the camera, so walking *forward* (smaller depth) moves it *down*
@@ -69,6 +72,8 @@ THIRDS_ROW = 2.0 / 3.0  # the lower third line (image rows grow downward)
 THIRDS_COLUMNS = (1.0 / 3.0, 2.0 / 3.0)  # the left and right third lines
 SR_SIZE = 64  # spectral residual works on a 64x64 grey image (Hou & Zhang 2007)
 SR_AVG = 3  # side of the (circular) box filter that averages the log spectrum
+SR_LOG_EPS = 0.1  # floor added to the amplitude before the log (grey in [0, 1], 64x64 sums): exact
+# spectral nulls (synthetic or flat-shaded renders) would otherwise give log ~ -20 and dominate the residual
 SR_BLUR_SIGMA = 2.5  # Gaussian smoothing of the saliency map, in pixels of the 64x64 map
 SR_THRESHOLD = 3.0  # salient pixels: saliency >= 3 x the map's mean (Hou & Zhang's object maps)
 FLAT_STD = 2.0 / 255.0  # a grey image with less contrast than this has nothing salient (a bare wall)
@@ -153,7 +158,7 @@ def spectral_residual_saliency(rgb: np.ndarray, size: int = SR_SIZE) -> np.ndarr
         return np.zeros((h, w), dtype=np.float32)
     small = cv2.resize(grey, (size, size), interpolation=cv2.INTER_AREA).astype(np.float64)
     spec = np.fft.fft2(small)
-    log_amp = np.log(np.abs(spec) + 1e-9)
+    log_amp = np.log(np.abs(spec) + SR_LOG_EPS)
     phase = np.angle(spec)
     # the spectrum is periodic: average over a circular SR_AVG x SR_AVG neighbourhood
     k = SR_AVG // 2
@@ -234,7 +239,7 @@ def thirds_decision(blob, width: int, height: int, n_actions: int = N_ACTIONS,
     if thirds_satisfied(blob, width, height, tolerance):
         return CAPTURE_ACTION
     u, v = blob[0] / width, blob[1] / height
-    target = min(THIRDS_COLUMNS, key=lambda c: abs(u - c))  # ties: the left third
+    target = THIRDS_COLUMNS[0] if u <= 0.5 else THIRDS_COLUMNS[1]  # the nearer third; the centre: left
     if abs(u - target) > tolerance:
         return small[0] if u < target else small[1]
     if v > THIRDS_ROW:

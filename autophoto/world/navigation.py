@@ -65,6 +65,11 @@ class Pose:
         return cls(d["x"], d["y"], d["yaw_deg"])
 
 
+def _cells(v: float) -> int:
+    """Round to the nearest integer, halves away from zero (symmetric under negation)."""
+    return int(math.copysign(math.floor(abs(v) + 0.5 + 1e-9), v))
+
+
 def check_action(action) -> int:
     if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
         if isinstance(action, np.ndarray) and action.size == 1 and np.issubdtype(action.dtype, np.integer):
@@ -192,7 +197,10 @@ class Navigator:
         if step == 0:
             return Pose(pose.x, pose.y, pose.yaw_deg + ACTION_YAW_DEG[a]), False
         th = math.radians(pose.yaw_deg)
-        target = Pose(pose.x + step * math.cos(th), pose.y + step * math.sin(th), pose.yaw_deg)
+        # the displacement is rounded to whole lattice cells half AWAY from zero, so forward and
+        # backward undo each other exactly (rounding the target half-to-even did not at 30 deg)
+        dx, dy = _cells(step * math.cos(th) / _Q), _cells(step * math.sin(th) / _Q)
+        target = Pose((pose.key[0] + dx) * _Q, (pose.key[1] + dy) * _Q, pose.yaw_deg)
         # the straight path, sampled every 2.5 cm, must stay in navigable cells
         n = max(2, int(math.ceil(abs(step) / (self.cell / 2))))
         for k in range(1, n + 1):

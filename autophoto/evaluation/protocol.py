@@ -1,0 +1,507 @@
+"""The evaluation protocol of Table II (paper Sec. 6.2, 7; REFERENCE.md "Evaluation protocol").
+
+Every method photographs the SAME seeded start poses of every unseen scene (paper: 100 per
+scene, 20 Gibson and 18 Replica scenes; here ``apartments/test`` and ``lofts/test``), in
+``AutoPhotoEnv(mode='eval')``: no start re-sampling, CAPTURE forced at the 100th action.
+Success is ``phi(s_T) > tau`` with tau the local threshold of the start position; the
+paper's +- is the binomial standard error ``sqrt(p (1 - p) / N)``.
+
+One :class:`~autophoto.env.vector.BatchedAutoPhotoVecEnv` per scene is shared by all
+methods, so they share its pose-keyed view cache (a view is rendered and scored once, and
+every method sees exactly the same scores). A method is
+
+* a *baseline*, ``method.run_episode(env, budget, rng) -> info`` (see
+  :mod:`autophoto.agents.common`): run episode by episode in ``vec.envs[0]`` with a fresh
+  :class:`~autophoto.agents.common.Budget` and one seeded rng per (method, scene);
+* or a *learned agent* with ``method.run_vec(vec, starts) -> [info]``, which runs the start
+  states itself on all sub-environments in parallel (its own CAPTURE decides; no budget).
+
+A method may carry ``env_kwargs`` (e.g. ``{'features': 'last'}`` or ``{'n_actions': 5}``
+for the ablations): it then gets its own vector env at each scene.
+
+Results are plain JSON (see :func:`evaluate`); the same inputs and seed give byte-identical
+JSON on one machine (no timestamps), and a checkpoint lets an interrupted run resume.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import zlib
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..constants import BASELINE_BUDGET_STEPS, EVAL_EPISODES_PER_SCENE, VIEW_BANK_SIZE
+
+PROTOCOL = "autophoto-eval-v1"
+CHECKPOINT_FORMAT = "autophoto-eval-checkpoint-v1"
+
+# Keys of the config that must agree to resume a checkpoint (and, except 'scenes', to merge).
+MATCH_KEYS = ("protocol", "scenes", "episodes_per_scene", "seed", "budget_rule", "budget_limit", "scorer_hash",
+              "bank_size", "size", "env_kwargs")
+
+# Display order of Table II and the labels of the paper's rows.
+METHOD_ORDER = ("random", "rule-of-thirds", "greedy", "keyframe", "imitation", "autophoto")
+METHOD_LABELS = {"random": "Random", "rule-of-thirds": "Rule of Thirds", "greedy": "Greedy",
+                 "keyframe": "Key Frame", "imitation": "Imitation", "autophoto": "AutoPhoto"}
+_ALIASES = {"rule-thirds": "rule-of-thirds", "thirds": "rule-of-thirds", "rot": "rule-of-thirds",
+            "key-frame": "keyframe", "key-frame-selection": "keyframe", "keyframes": "keyframe",
+            "imitation-learning": "imitation", "il": "imitation", "bc": "imitation",
+            "ours": "autophoto", "ppo": "autophoto", "auto-photo": "autophoto"}
+FAMILY_ORDER = ("apartments", "lofts")
+FAMILY_LABELS = {"apartments": "apartments (Gibson stand-in)", "lofts": "lofts (Replica stand-in)"}
+
+PAPER_TABLE_II = {
+    "citation": "AlZayer, Lin, Bala. AutoPhoto: Aesthetic Photo Capture using Reinforcement Learning. "
+                "IROS 2021, Table II (success phi(s_T) > tau, %, +- binomial standard error; "
+                "N = 2000 Gibson and 1800 Replica episodes)",
+    "datasets": {"apartments": "Gibson", "lofts": "Replica"},  # our family -> the paper's dataset
+    # method -> family -> (success %, standard error %)
+    "success_pct": {
+        "random": {"apartments": (13.3, 0.8), "lofts": (14.3, 0.8)},
+        "rule-of-thirds": {"apartments": (19.1, 0.9), "lofts": (17.3, 0.9)},
+        "greedy": {"apartments": (56.6, 1.1), "lofts": (56.2, 1.2)},
+        "keyframe": {"apartments": (56.8, 1.1), "lofts": (56.6, 1.2)},
+        "imitation": {"apartments": (57.8, 1.2), "lofts": (51.9, 1.1)},
+        "autophoto": {"apartments": (81.7, 0.9), "lofts": (77.8, 1.0)},
+    },
+}
+
+
+def canonical_method(name: str) -> str:
+    """'Rule_of_Thirds' -> 'rule-of-thirds', 'key frame' -> 'keyframe' (unknown names lowered)."""
+    c = str(name).strip().lower().replace("_", "-").replace(" ", "-")
+    return _ALIASES.get(c, c)
+
+
+def method_sort_key(name: str):
+    c = canonical_method(name)
+    return (METHOD_ORDER.index(c), "") if c in METHOD_ORDER else (len(METHOD_ORDER), str(name))
+
+
+def family_sort_key(family: str):
+    return (FAMILY_ORDER.index(family), "") if family in FAMILY_ORDER else (len(FAMILY_ORDER), family)
+
+
+# ------------------------------------------------------------------------------ scenes and starts
+def scene_name(key) -> str:
+    return f"{key[0]}/{int(key[1])}"
+
+
+def _parse_scene(text: str) -> list[tuple[str, int]]:
+    from ..world.scenes import SPLITS, parse_seeds, split_seeds
+
+    if text in SPLITS:
+        fam, seeds = split_seeds(text)
+        return [(fam, int(s)) for s in seeds]
+    fam, sep, seeds = text.partition("/")
+    if not sep:
+        raise ValueError(f"bad scene {text!r}: use a split ({', '.join(SPLITS)}), 'family/seed' or 'family/A-B'")
+    return [(fam, s) for s in parse_seeds(seeds)]
+
+
+def scene_keys(scenes) -> list[tuple[str, int]]:
+    """``[(family, seed)]`` from a split name, 'family/seeds' strings or (family, seed) pairs."""
+    if isinstance(scenes, str):
+        out = _parse_scene(scenes)
+    else:
+        out = []
+        for s in scenes:
+            out.extend(_parse_scene(s) if isinstance(s, str) else [(str(s[0]), int(s[1]))])
+    if not out:
+        raise ValueError("no scenes to evaluate")
+    if len(set(out)) != len(out):
+        raise ValueError(f"duplicate scenes in {out}")
+    return out
+
+
+def start_states(scene_key, n: int, seed: int = 0) -> list[dict]:
+    """``n`` seeded start states ``{'scene': (family, seed), 'pose': Pose}`` of one scene:
+    uniformly random navigable poses with random headings (no re-sampling, paper Sec. 6.2),
+    drawn with ``default_rng([seed, family index, scene seed])``: the same for every method."""
+    from ..world.navigation import Navigator
+    from ..world.scenes import FAMILIES, make_scene
+
+    family, s = str(scene_key[0]), int(scene_key[1])
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    nav = Navigator(make_scene(family, s))
+    rng = np.random.default_rng([int(seed), FAMILIES.index(family), s])
+    return [{"scene": (family, s), "pose": nav.sample_pose(rng)} for _ in range(int(n))]
+
+
+# ------------------------------------------------------------------------------ records and summaries
+def _pose_list(p) -> list:
+    x, y, yaw = (p.x, p.y, p.yaw_deg) if hasattr(p, "yaw_deg") else p
+    return [float(x), float(y), int(round(float(yaw)))]
+
+
+def episode_record(info: Mapping, start: Mapping, episode: int, method: str = "?") -> dict:
+    """The JSON record of one episode from the env's final ``info`` (trajectory as [x, y, yaw])."""
+    if "final_pose" not in info:
+        raise RuntimeError(f"method {method!r} returned an info without 'final_pose': an episode must end with "
+                           "CAPTURE (the env's final info)")
+    family, s = start["scene"]
+    sp = _pose_list(info["start_pose"])
+    if sp != _pose_list(start["pose"]):
+        raise RuntimeError(f"method {method!r}, episode {episode} of {family}/{s} started at {sp}, not at the "
+                           f"protocol's start {_pose_list(start['pose'])}: do not reset with a seed, and consume "
+                           "the start states in order")
+    return {
+        "scene": f"{family}/{int(s)}", "family": str(family), "scene_seed": int(s), "episode": int(episode),
+        "start_pose": sp, "final_pose": _pose_list(info["final_pose"]),
+        "start_score": float(info["start_score"]), "final_score": float(info["final_score"]),
+        "tau": float(info["tau"]), "success": bool(info["success"]),
+        "better_than_init": bool(info["better_than_init"]), "steps": int(info["steps"]),
+        "probes": int(info.get("probes", 0)), "collisions": int(info.get("collisions", 0)),
+        "forced_capture": bool(info.get("forced_capture", False)),
+        "trajectory": [_pose_list(p) for p in info.get("trajectory", ())],
+    }
+
+
+def summarize(records: Sequence[Mapping]) -> dict:
+    """Success rate and its binomial standard error ``sqrt(p (1 - p) / N)``, the
+    better-than-initial rate, median / mean steps (the final CAPTURE counts as a step),
+    mean score gain (final - start), mean collisions and probes, forced-capture rate, N.
+    With no records every statistic is None."""
+    n = len(records)
+    keys = ("success_rate", "success_se", "better_than_init_rate", "median_steps", "mean_steps", "mean_score_gain",
+            "mean_start_score", "mean_final_score", "mean_collisions", "mean_probes", "forced_capture_rate")
+    if n == 0:
+        return {"n": 0, **{k: None for k in keys}}
+
+    def col(k, default=0):
+        return np.array([float(r.get(k, default)) for r in records], dtype=np.float64)
+
+    p = float(col("success").mean())
+    steps = col("steps")
+    start, final = col("start_score"), col("final_score")
+    return {
+        "n": n,
+        "success_rate": p,
+        "success_se": math.sqrt(p * (1.0 - p) / n),
+        "better_than_init_rate": float(col("better_than_init").mean()),
+        "median_steps": float(np.median(steps)),
+        "mean_steps": float(steps.mean()),
+        "mean_score_gain": float((final - start).mean()),
+        "mean_start_score": float(start.mean()),
+        "mean_final_score": float(final.mean()),
+        "mean_collisions": float(col("collisions").mean()),
+        "mean_probes": float(col("probes").mean()),
+        "forced_capture_rate": float(col("forced_capture").mean()),
+    }
+
+
+def versions() -> dict:
+    """Versions of the software that produced a result (None where not installed)."""
+    import platform
+    from importlib import metadata
+
+    from .. import __version__
+
+    out = {"python": platform.python_version()}
+    for key, dist in (("torch", "torch"), ("mujoco", "mujoco"), ("gymnasium", "gymnasium"),
+                      ("stable_baselines3", "stable-baselines3"), ("sb3_contrib", "sb3-contrib")):
+        try:
+            out[key] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[key] = None
+    out["autophoto"] = __version__
+    return out
+
+
+def _assemble(config: dict, vers: dict, blocks: Mapping, method_names: Sequence[str],
+              scene_names: Sequence[str]) -> dict:
+    """The results dict from per-(scene, method) record blocks, in config order."""
+    methods, episodes = {}, {}
+    for m in method_names:
+        recs = [r for s in scene_names for r in blocks.get((s, m), ())]
+        fams = sorted({r["family"] for r in recs}, key=family_sort_key)
+        methods[m] = {"families": {f: summarize([r for r in recs if r["family"] == f]) for f in fams},
+                      "scenes": {s: summarize(blocks[(s, m)]) for s in scene_names if (s, m) in blocks},
+                      "all": summarize(recs)}
+        episodes[m] = recs
+    return {"config": config, "versions": vers, "methods": methods, "episodes": episodes}
+
+
+def dumps_results(results: Mapping) -> str:
+    """Results as JSON text: indented, one line per episode record (strict JSON, no NaN)."""
+    parts = []
+    for k, v in results.items():
+        if k == "episodes":
+            ms = []
+            for m, recs in v.items():
+                body = ",\n".join("   " + json.dumps(r, separators=(",", ":"), allow_nan=False) for r in recs)
+                ms.append(f"  {json.dumps(m)}: [\n{body}\n  ]" if recs else f"  {json.dumps(m)}: []")
+            text = "{\n" + ",\n".join(ms) + "\n }" if ms else "{}"
+        else:
+            text = json.dumps(v, indent=1, allow_nan=False).replace("\n", "\n ")
+        parts.append(f" {json.dumps(k)}: {text}")
+    return "{\n" + ",\n".join(parts) + "\n}\n"
+
+
+def save_results(results: Mapping, path) -> Path:
+    """Write results JSON atomically (temporary file, then ``os.replace``)."""
+    from ..aesthetics.datagen import write_text_atomic
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return write_text_atomic(path, dumps_results(results))
+
+
+def load_results(path) -> dict:
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path} is not a readable results file ({e})") from None
+
+
+# ------------------------------------------------------------------------------ evaluate
+def _method_info(method) -> dict:
+    t = type(method)
+    info = {"class": f"{t.__module__}.{t.__qualname__}",
+            "api": "run_vec" if callable(getattr(method, "run_vec", None)) else "run_episode"}
+    kw = getattr(method, "env_kwargs", None)
+    if kw:
+        info["env_kwargs"] = dict(kw)
+    describe = getattr(method, "describe", None)
+    if callable(describe):
+        d = describe()
+        if isinstance(d, Mapping):
+            info["describe"] = dict(d)
+    return json.loads(json.dumps(info, default=str))
+
+
+def _rng_for(seed: int, method: str, key) -> np.random.Generator:
+    from ..world.scenes import FAMILIES
+
+    fam = FAMILIES.index(key[0]) if key[0] in FAMILIES else zlib.crc32(key[0].encode())
+    return np.random.default_rng([int(seed), zlib.crc32(str(method).encode()), fam, int(key[1])])
+
+
+def _run_block(name: str, method, vec, starts: list, rule: str, limit: int, seed: int, key, bar) -> list[dict]:
+    from ..agents.common import Budget
+
+    if callable(getattr(method, "run_vec", None)):
+        infos = list(method.run_vec(vec, starts))
+        if len(infos) != len(starts):
+            raise RuntimeError(f"method {name!r}: run_vec returned {len(infos)} infos for {len(starts)} start states")
+        bar.update(len(starts))
+    else:
+        if not callable(getattr(method, "run_episode", None)):
+            raise TypeError(f"method {name!r} has neither run_episode(env, budget, rng) nor run_vec(vec, starts)")
+        env = vec.envs[0]
+        env.start_states, env._start_idx = list(starts), 0
+        rng = _rng_for(seed, name, key)
+        infos = []
+        for _ in starts:
+            env.reset()
+            infos.append(method.run_episode(env, Budget(rule, limit), rng))
+            bar.update(1)
+    return [episode_record(info, st, i, name) for i, (info, st) in enumerate(zip(infos, starts))]
+
+
+def _normalise(obj):
+    return json.loads(json.dumps(obj))
+
+
+def _config_diff(a: Mapping, b: Mapping, keys: Sequence[str]) -> list[str]:
+    return [k for k in keys if _normalise(a.get(k)) != _normalise(b.get(k))]
+
+
+def _load_checkpoint(path: Path, config: dict, method_info: dict) -> tuple[dict, dict]:
+    """Completed blocks of a matching checkpoint, ``{(scene, method): records}``, and the
+    checkpoint's ``{method: info}``."""
+    hint = f"delete {path} or pass another checkpoint path to start afresh"
+    try:
+        ck = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"checkpoint {path} is not readable ({type(e).__name__}: {e}); {hint}") from None
+    if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{path} is not an evaluation checkpoint (format {ck.get('format') if isinstance(ck, dict) else None!r}); "
+                         f"{hint}")
+    diff = _config_diff(ck.get("config", {}), config, MATCH_KEYS)
+    if diff:
+        old, new = ck.get("config", {}), _normalise(config)
+        what = "; ".join(f"{k}: checkpoint {old.get(k)!r} vs now {new.get(k)!r}" for k in diff)
+        raise ValueError(f"checkpoint {path} was written by a different evaluation ({what}); {hint}")
+    old_methods = ck["config"].get("methods", {})
+    for m, info in method_info.items():
+        if m in old_methods and _normalise(old_methods[m]) != _normalise(info):
+            raise ValueError(f"checkpoint {path}: method {m!r} was {old_methods[m]} there but is {info} now; {hint}")
+    done = {(s, m) for s, m in ck.get("completed", [])}
+    blocks: dict = {}
+    for m, recs in ck.get("episodes", {}).items():
+        for r in recs:
+            if (r["scene"], m) in done:
+                blocks.setdefault((r["scene"], m), []).append(r)
+    for s, m in done:
+        blocks.setdefault((s, m), [])
+    return blocks, old_methods
+
+
+def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EVAL_EPISODES_PER_SCENE,
+             seed: int = 0, budget_rule: str = "moves", budget_limit: int = BASELINE_BUDGET_STEPS, scorer=None,
+             bank_cache="runs/banks", bank_size: int = VIEW_BANK_SIZE, size: int = 128, n_envs: int = 8,
+             checkpoint=None, progress: bool = True, env_kwargs: Mapping | None = None) -> dict:
+    """Run every method on the same seeded start states of every scene (Table II protocol).
+
+    ``methods``: ``{name: method}`` (see the module docstring); ``scenes``: ``[(family, seed)]``,
+    'family/seeds' strings or a split name. Per scene (outer loop) ONE vector env of
+    ``n_envs`` sub-envs (``mode='eval'``) serves every method. Baselines get a fresh
+    ``Budget(budget_rule, budget_limit)`` per episode. ``bank_cache``: the view-bank folder
+    (None rebuilds every bank in every sub-env: slow). ``env_kwargs`` go to every env.
+
+    With ``checkpoint`` (a JSON path) the partial results are written atomically after each
+    (scene, method) block, and a run finds a matching checkpoint and skips its completed
+    blocks; a checkpoint of another configuration raises ``ValueError``.
+
+    Returns ``{"config", "versions", "methods": {name: {"families": {family: summary},
+    "scenes": {scene: summary}, "all": summary}}, "episodes": {name: [record]}}``.
+    """
+    from tqdm.auto import tqdm
+
+    from ..agents.common import Budget
+    from ..env.photo_env import default_scorer
+    from ..env.vector import BatchedAutoPhotoVecEnv
+
+    if not methods:
+        raise ValueError("no methods to evaluate")
+    methods = dict(methods)
+    keys = scene_keys(scenes)
+    Budget(budget_rule, budget_limit)  # validates the rule and limit
+    for n, v, lo in (("episodes_per_scene", episodes_per_scene, 1), ("seed", seed, 0), ("n_envs", n_envs, 1)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise ValueError(f"{n} must be an integer >= {lo}, got {v!r}")
+    scorer = scorer if scorer is not None else default_scorer()
+    env_kwargs = dict(env_kwargs or {})
+    method_info = {m: _method_info(meth) for m, meth in methods.items()}
+    config = _normalise({
+        "protocol": PROTOCOL, "scenes": [list(k) for k in keys], "episodes_per_scene": int(episodes_per_scene),
+        "seed": int(seed), "budget_rule": budget_rule, "budget_limit": int(budget_limit),
+        "scorer_hash": str(scorer.hash), "bank_size": int(bank_size), "size": int(size), "env_kwargs": env_kwargs,
+        "n_envs": int(n_envs), "methods": method_info,
+    })
+    vers = versions()
+    names = [scene_name(k) for k in keys]
+    ck_path = Path(checkpoint) if checkpoint is not None else None
+    blocks, ck_methods = {}, {}
+    if ck_path is not None and ck_path.exists():
+        blocks, ck_methods = _load_checkpoint(ck_path, config, method_info)
+    # blocks of methods not in this run stay in the checkpoint (but not in the results)
+    ck_config = {**config, "methods": {**ck_methods, **method_info}}
+    ck_names = list(methods) + [m for m in ck_methods if m not in methods]
+
+    def write_checkpoint():
+        res = _assemble(ck_config, vers, blocks, ck_names, names)
+        res["format"] = CHECKPOINT_FORMAT
+        res["completed"] = [[s, m] for s in names for m in ck_names if (s, m) in blocks]
+        save_results(res, ck_path)
+
+    total = len(keys) * len(methods) * int(episodes_per_scene)
+    with tqdm(total=total, desc="evaluate", unit="ep", disable=not progress) as bar:
+        bar.update(sum(len(r) for b, r in blocks.items() if b[1] in methods))
+        for key, sname in zip(keys, names):
+            todo = [m for m in methods if (sname, m) not in blocks]
+            if not todo:
+                continue
+            starts = start_states(key, int(episodes_per_scene), int(seed))
+            vecs: dict = {}
+            try:
+                for m in todo:
+                    kw = {**env_kwargs, **dict(getattr(methods[m], "env_kwargs", None) or {})}
+                    vk = json.dumps(kw, sort_keys=True, default=str)
+                    if vk not in vecs:
+                        vecs[vk] = BatchedAutoPhotoVecEnv(int(n_envs), scorer=scorer, mode="eval", scenes=[key],
+                                                          bank_cache=bank_cache, bank_size=int(bank_size),
+                                                          size=int(size), **kw)
+                    bar.set_postfix_str(f"{sname} {m}")
+                    blocks[(sname, m)] = _run_block(m, methods[m], vecs[vk], starts, budget_rule, int(budget_limit),
+                                                    int(seed), key, bar)
+                    if ck_path is not None:
+                        write_checkpoint()
+            finally:
+                for v in vecs.values():
+                    v.close()
+    return _assemble(config, vers, {b: r for b, r in blocks.items() if b[1] in methods}, list(methods), names)
+
+
+# ------------------------------------------------------------------------------ combine and report
+def merge_results(a: Mapping, b: Mapping) -> dict:
+    """Combine two results of the same protocol (e.g. one per split, or other methods): every
+    config key but the scenes and methods must agree; a (scene, method) block present in both
+    must be identical. Summaries are recomputed."""
+    ca, cb = a["config"], b["config"]
+    diff = _config_diff(ca, cb, [k for k in MATCH_KEYS if k != "scenes"])
+    if diff:
+        raise ValueError("cannot merge results of different protocols: " +
+                         "; ".join(f"{k}: {ca.get(k)!r} vs {cb.get(k)!r}" for k in diff))
+    scenes = [list(s) for s in ca["scenes"]]
+    scenes += [list(s) for s in cb["scenes"] if list(s) not in scenes]
+    minfo = dict(ca.get("methods", {}))
+    for m, info in cb.get("methods", {}).items():
+        if m in minfo and _normalise(minfo[m]) != _normalise(info):
+            raise ValueError(f"method {m!r} differs between the results: {minfo[m]} vs {info}")
+        minfo.setdefault(m, info)
+    method_names = list(a["episodes"]) + [m for m in b["episodes"] if m not in a["episodes"]]
+    blocks: dict = {}
+    for res in (a, b):
+        own: dict = {}
+        for m, recs in res["episodes"].items():
+            for r in recs:
+                own.setdefault((r["scene"], m), []).append(r)
+        for blk, recs in own.items():
+            if blk in blocks and _normalise(blocks[blk]) != _normalise(recs):
+                raise ValueError(f"scene {blk[0]}, method {blk[1]!r} is in both results with different episodes")
+            blocks[blk] = recs
+    va, vb = a.get("versions", {}), b.get("versions", {})
+    vers = {k: va.get(k) if va.get(k) == vb.get(k) else sorted({str(va.get(k)), str(vb.get(k))})
+            for k in list(va) + [k for k in vb if k not in va]}
+    config = {**_normalise(ca), "scenes": scenes, "methods": minfo}
+    return _assemble(config, vers, blocks, method_names, [f"{f}/{int(s)}" for f, s in scenes])
+
+
+def _cell(summary: Mapping | None) -> str:
+    if not summary or not summary.get("n"):
+        return "—"
+    return f"{100 * summary['success_rate']:.1f} ± {100 * summary['success_se']:.1f}"
+
+
+def table2_markdown(results: Mapping, paper: bool = True) -> str:
+    """A markdown table shaped like the paper's Table II: one row per method (paper order,
+    unknown names after), one column per family ("81.7 ± 0.9": success %, binomial SE),
+    and (``paper=True``) the paper's numbers for reference (:data:`PAPER_TABLE_II`)."""
+    methods = results["methods"]
+    names = sorted(methods, key=method_sort_key)
+    fams = sorted({f for m in methods.values() for f in m["families"]}, key=family_sort_key)
+    head = ["Method"] + [FAMILY_LABELS.get(f, f) for f in fams]
+    pfams = list(FAMILY_ORDER)
+    if paper:
+        head.append("paper: " + " / ".join(PAPER_TABLE_II["datasets"][f] for f in pfams))
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join([":---"] + [":---:"] * (len(head) - 1)) + "|"]
+    for m in names:
+        c = canonical_method(m)
+        row = [METHOD_LABELS.get(c, m)] + [_cell(methods[m]["families"].get(f)) for f in fams]
+        if paper:
+            ref = PAPER_TABLE_II["success_pct"].get(c)
+            row.append(" / ".join(f"{ref[f][0]:.1f} ± {ref[f][1]:.1f}" for f in pfams) if ref else "—")
+        lines.append("| " + " | ".join(row) + " |")
+    cfg = results.get("config", {})
+    ns = ", ".join(f"{f}: N = {max((methods[m]['families'].get(f) or {}).get('n') or 0 for m in names)}"
+                   for f in fams)
+    note = (f"Success rate phi(s_T) > tau (%) ± binomial standard error; {ns}; baselines' budget: "
+            f"{cfg.get('budget_limit', '?')} {cfg.get('budget_rule', '?')}; seed {cfg.get('seed', '?')}.")
+    if paper:
+        note += " Paper: " + PAPER_TABLE_II["citation"] + "."
+    return "\n".join(lines) + "\n\n" + note + "\n"
+
+
+__all__ = ["evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
+           "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
+           "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
+           "FAMILY_ORDER", "FAMILY_LABELS", "MATCH_KEYS", "PROTOCOL", "CHECKPOINT_FORMAT"]

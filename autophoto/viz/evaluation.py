@@ -1,0 +1,165 @@
+"""Figures of the evaluation: Table II as bars, episode lengths, initial vs captured views."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+
+from .figures import _plt, filmstrip
+
+FAMILY_COLORS = {"apartments": "#4f81bd", "lofts": "#c0504d"}
+_OTHER_COLORS = ("#9bbb59", "#8064a2", "#f79646", "#4bacc6", "#7f7f7f")
+
+
+def _family_color(family: str, k: int) -> str:
+    return FAMILY_COLORS.get(family, _OTHER_COLORS[k % len(_OTHER_COLORS)])
+
+
+def table2_bars(results: Mapping, ax=None, paper: bool = True, title: str | None = None):
+    """Grouped bars of the success rate (%) per method x family with binomial-SE error bars;
+    the paper's Table II numbers (Gibson for apartments, Replica for lofts) as black
+    diamonds. Returns the figure."""
+    from ..evaluation import protocol as ep
+
+    plt = _plt()
+    methods = results["methods"]
+    names = sorted(methods, key=ep.method_sort_key)
+    fams = sorted({f for m in methods.values() for f in m["families"]}, key=ep.family_sort_key)
+    if ax is None:
+        _, ax = plt.subplots(figsize=(max(5.0, 1.1 * len(names) + 1.5), 3.6))
+    fig = ax.figure
+    width = 0.8 / max(len(fams), 1)
+    x = np.arange(len(names))
+    marked = False
+    for k, fam in enumerate(fams):
+        off = (k - (len(fams) - 1) / 2) * width
+        vals, errs = [], []
+        for m in names:
+            s = methods[m]["families"].get(fam) or {}
+            ok = bool(s.get("n"))
+            vals.append(100 * s["success_rate"] if ok else np.nan)
+            errs.append(100 * s["success_se"] if ok else 0.0)
+        ax.bar(x + off, vals, width * 0.95, yerr=errs, capsize=2, color=_family_color(fam, k),
+               label=ep.FAMILY_LABELS.get(fam, fam), error_kw=dict(linewidth=0.8))
+        if paper:
+            ref = [ep.PAPER_TABLE_II["success_pct"].get(ep.canonical_method(m), {}).get(fam) for m in names]
+            px = [xi + off for xi, r in zip(x, ref) if r is not None]
+            py = [r[0] for r in ref if r is not None]
+            if px:
+                ax.plot(px, py, "D", color="black", markersize=4, zorder=5,
+                        label=None if marked else "paper (Gibson / Replica)")
+                marked = True
+    ax.set_xticks(x)
+    ax.set_xticklabels([ep.METHOD_LABELS.get(ep.canonical_method(m), m) for m in names], rotation=20, ha="right", fontsize=8)
+    ax.set_ylabel("success  phi(s_T) > tau  (%)", fontsize=8)
+    ax.set_ylim(0, 100)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    cfg = results.get("config", {})
+    ax.set_title(title if title is not None else
+                 f"Table II: success rate (baselines: {cfg.get('budget_limit', '?')} {cfg.get('budget_rule', '?')})",
+                 fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def episode_length_hist(results: Mapping, methods: Sequence[str] | None = None, ax=None, bins=None,
+                        title: str | None = None):
+    """Histograms (step outlines) of the episode length in actions (the final CAPTURE
+    included) per method, with each median marked and the baselines' budget as a dashed
+    line. Returns the figure."""
+    from ..evaluation.protocol import METHOD_LABELS, canonical_method, method_sort_key
+
+    plt = _plt()
+    names = list(methods) if methods is not None else sorted(results["episodes"], key=method_sort_key)
+    missing = [m for m in names if m not in results["episodes"]]
+    if missing:
+        raise ValueError(f"no episodes of {missing} in these results (have: {', '.join(results['episodes'])})")
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5.5, 3.4))
+    fig = ax.figure
+    steps = {m: np.array([r["steps"] for r in results["episodes"][m]], dtype=np.int64) for m in names}
+    top = max([int(s.max()) for s in steps.values() if s.size] + [1])
+    bins = bins if bins is not None else np.arange(0.5, top + 1.5, 1 if top <= 40 else max(1, top // 40))
+    cmap = plt.get_cmap("tab10")
+    for k, m in enumerate(names):
+        s = steps[m]
+        if not s.size:
+            continue
+        label = f"{METHOD_LABELS.get(canonical_method(m), m)} (median {np.median(s):g})"
+        ax.hist(s, bins=bins, histtype="step", linewidth=1.4, color=cmap(k % 10), label=label)
+        ax.axvline(float(np.median(s)), color=cmap(k % 10), linewidth=0.8, linestyle=":")
+    limit = results.get("config", {}).get("budget_limit")
+    if limit is not None:
+        ax.axvline(limit + 1, color="#444444", linestyle="--", linewidth=0.9,
+                   label=f"budget: {limit} + CAPTURE = {limit + 1}")
+    ax.set_xlabel("episode length (actions, CAPTURE included)", fontsize=8)
+    ax.set_ylabel("episodes", fontsize=8)
+    ax.legend(fontsize=7)
+    ax.set_title(title if title is not None else "Episode lengths", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def _render(renderer, pose):
+    from ..world.navigation import Pose
+
+    pose = pose if isinstance(pose, Pose) else Pose(*pose)
+    if hasattr(renderer, "render_rgb"):
+        return renderer.render_rgb(pose)
+    v = renderer.render(pose)
+    return v.rgb if hasattr(v, "rgb") else np.asarray(v)
+
+
+def initial_vs_captured(records: Sequence[Mapping], renderer_for: Callable | None = None, k: int = 4,
+                        size: int = 160, title: str | None = None, pick: str = "spread"):
+    """A filmstrip of ``k`` episodes: the initial views on the top row, the captured photos
+    below, captioned with scene, scores and tau. ``pick``: 'spread' (evenly over the records)
+    or 'first'. ``renderer_for(scene_key)`` gives an object with ``render_rgb(pose)`` (or
+    ``render``); default: a ``Renderer(scene, size, size)`` per scene, closed afterwards.
+    Returns the figure."""
+    recs = list(records)
+    if not recs:
+        raise ValueError("no episode records to show")
+    if k < 1:
+        raise ValueError(f"k must be >= 1, got {k}")
+    k = min(int(k), len(recs))
+    if pick == "spread":
+        idx = np.unique(np.linspace(0, len(recs) - 1, k).round().astype(int))
+    elif pick == "first":
+        idx = np.arange(k)
+    else:
+        raise ValueError(f"pick must be 'spread' or 'first', got {pick!r}")
+    chosen = [recs[i] for i in idx]
+    own: dict = {}
+
+    def renderer(key):
+        if renderer_for is not None:
+            return renderer_for(key)
+        if key not in own:
+            from ..world.render import Renderer
+            from ..world.scenes import make_scene
+
+            own[key] = Renderer(make_scene(*key), int(size), int(size))
+        return own[key]
+
+    try:
+        top, bottom, cap_top, cap_bottom = [], [], [], []
+        for r in chosen:
+            fam, _, seed = str(r["scene"]).partition("/")
+            key = (r.get("family", fam), int(r.get("scene_seed", seed)))
+            rend = renderer(key)
+            top.append(_render(rend, r["start_pose"]))
+            bottom.append(_render(rend, r["final_pose"]))
+            cap_top.append(f"{r['scene']} #{r.get('episode', '?')}\ninitial {r['start_score']:.2f} (tau {r['tau']:.2f})")
+            mark = "success" if r["success"] else "below tau"
+            cap_bottom.append(f"captured {r['final_score']:.2f}, {mark}\n{r['steps']} steps")
+    finally:
+        for rd in own.values():
+            rd.close()
+    return filmstrip(top + bottom, cap_top + cap_bottom, ncols=len(chosen),
+                     title=title if title is not None else "initial view (top) vs captured photo (bottom)")
+
+
+__all__ = ["table2_bars", "episode_length_hist", "initial_vs_captured"]

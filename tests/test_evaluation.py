@@ -1,0 +1,284 @@
+"""Evaluation protocol (Table II), the simulated user study, and the evaluation figures."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import autophoto  # noqa: F401,E402
+from autophoto.agents.common import capture, move  # noqa: E402
+from autophoto.evaluation import protocol as P  # noqa: E402
+from autophoto.evaluation.study import pairs_from_records, preference_study  # noqa: E402
+from autophoto.world.navigation import Pose  # noqa: E402
+
+SCENE = ("apartments", 1000)
+
+
+@pytest.fixture(scope="module")
+def scorer():
+    import torch
+
+    from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
+
+    torch.manual_seed(0)
+    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
+
+
+@pytest.fixture(scope="module")
+def banks(tmp_path_factory):
+    return tmp_path_factory.mktemp("banks")
+
+
+class CaptureNow:
+    def __init__(self):
+        self.calls = 0
+
+    def run_episode(self, env, budget, rng):
+        self.calls += 1
+        return capture(env, budget)
+
+
+class ForwardThenCapture:
+    """Moves forward (and, at random, turns): uses the rng, so determinism is tested."""
+
+    def __init__(self, fail_at: int | None = None):
+        self.calls, self.fail_at = 0, fail_at
+
+    def run_episode(self, env, budget, rng):
+        self.calls += 1
+        if self.fail_at is not None and self.calls >= self.fail_at:
+            raise RuntimeError("interrupted")  # an interrupted run
+        move(env, 0, budget)
+        if rng.random() < 0.5:
+            move(env, 1, budget)
+        return capture(env, budget)
+
+
+class VecMethod:
+    """A learned-agent stand-in: spreads the start states over all sub-envs."""
+
+    def run_vec(self, vec, starts):
+        n = len(vec.envs)
+        out = [None] * len(starts)
+        for i, env in enumerate(vec.envs):
+            idx = list(range(i, len(starts), n))
+            env.start_states, env._start_idx = [starts[j] for j in idx], 0
+            for j in idx:
+                env.reset()
+                env.step(2)
+                out[j] = env.step(3)[4]
+        return out
+
+
+def _run(scorer, banks, methods, **kw):
+    base = dict(scenes=[SCENE], episodes_per_scene=3, seed=0, scorer=scorer, bank_cache=banks, bank_size=60, size=32,
+                n_envs=2, progress=False)
+    base.update(kw)
+    return P.evaluate(methods, **base)
+
+
+# ------------------------------------------------------------------------------ summaries
+def test_summarize_maths():
+    recs = [dict(success=s, better_than_init=b, steps=st, start_score=5.0, final_score=f, collisions=c, probes=p)
+            for s, b, st, f, c, p in [(True, True, 3, 6.0, 0, 2), (False, True, 1, 5.5, 1, 0),
+                                      (False, False, 5, 4.0, 0, 0), (False, False, 7, 5.0, 3, 2)]]
+    s = P.summarize(recs)
+    assert s["n"] == 4 and s["success_rate"] == 0.25
+    assert s["success_se"] == pytest.approx(math.sqrt(0.25 * 0.75 / 4))
+    assert s["better_than_init_rate"] == 0.5 and s["median_steps"] == 4.0 and s["mean_steps"] == 4.0
+    assert s["mean_score_gain"] == pytest.approx((1.0 + 0.5 - 1.0 + 0.0) / 4)
+    assert s["mean_collisions"] == 1.0 and s["mean_probes"] == 1.0
+    assert P.summarize([])["n"] == 0 and P.summarize([])["success_rate"] is None
+
+
+# ------------------------------------------------------------------------------ evaluate
+def test_evaluate_schema_shared_starts_and_determinism(scorer, banks):
+    res = _run(scorer, banks, {"random": CaptureNow(), "greedy": ForwardThenCapture(), "autophoto": VecMethod()})
+    assert set(res) == {"config", "versions", "methods", "episodes"}
+    assert {"python", "torch", "mujoco", "gymnasium", "stable_baselines3", "sb3_contrib", "autophoto"} <= set(
+        res["versions"])
+    cfg = res["config"]
+    assert cfg["scenes"] == [list(SCENE)] and cfg["episodes_per_scene"] == 3 and cfg["scorer_hash"] == scorer.hash
+    assert cfg["methods"]["autophoto"]["api"] == "run_vec" and cfg["methods"]["random"]["api"] == "run_episode"
+    for m in ("random", "greedy", "autophoto"):
+        assert set(res["methods"][m]) == {"families", "scenes", "all"}
+        assert res["methods"][m]["families"]["apartments"]["n"] == 3
+        rec = res["episodes"][m][0]
+        for k in ("scene", "start_pose", "final_pose", "start_score", "final_score", "tau", "success",
+                  "better_than_init", "steps", "probes", "collisions", "forced_capture", "trajectory"):
+            assert k in rec
+    # every method started from the protocol's start poses, with the same start scores
+    want = [list(st["pose"]) for st in P.start_states(SCENE, 3, 0)]
+    for m in res["episodes"]:
+        assert [r["start_pose"] for r in res["episodes"][m]] == want
+        assert [r["start_score"] for r in res["episodes"][m]] == [r["start_score"] for r in res["episodes"]["random"]]
+    assert all(r["steps"] == 1 and r["final_pose"] == r["start_pose"] for r in res["episodes"]["random"])
+    assert all(r["steps"] >= 2 and len(r["trajectory"]) == r["steps"] for r in res["episodes"]["greedy"])
+    json.loads(P.dumps_results(res))  # strict JSON
+    again = _run(scorer, banks, {"random": CaptureNow(), "greedy": ForwardThenCapture(), "autophoto": VecMethod()})
+    assert P.dumps_results(again) == P.dumps_results(res)
+    other = [list(st["pose"]) for st in P.start_states(SCENE, 3, 1)]
+    assert other != want
+
+
+def test_checkpoint_resume_and_mismatch(scorer, banks, tmp_path):
+    ck = tmp_path / "ck.json"
+    with pytest.raises(RuntimeError, match="interrupted"):  # during the second method's block
+        _run(scorer, banks, {"random": CaptureNow(), "greedy": ForwardThenCapture(fail_at=2)}, checkpoint=ck)
+    saved = json.loads(ck.read_text())
+    assert saved["completed"] == [["apartments/1000", "random"]]
+    a, b = CaptureNow(), ForwardThenCapture()
+    res = _run(scorer, banks, {"random": a, "greedy": b}, checkpoint=ck)
+    assert a.calls == 0 and b.calls == 3  # the completed block was skipped
+    fresh = _run(scorer, banks, {"random": CaptureNow(), "greedy": ForwardThenCapture()})
+    assert P.dumps_results(res) == P.dumps_results(fresh)
+    c = CaptureNow()
+    _run(scorer, banks, {"random": c, "greedy": ForwardThenCapture()}, checkpoint=ck)
+    assert c.calls == 0
+    with pytest.raises(ValueError, match="delete"):
+        _run(scorer, banks, {"random": CaptureNow()}, checkpoint=ck, episodes_per_scene=2)
+    with pytest.raises(ValueError, match="budget_limit"):
+        _run(scorer, banks, {"random": CaptureNow()}, checkpoint=ck, budget_limit=8)
+
+
+# ------------------------------------------------------------------------------ tables and merge
+def _synthetic_results():
+    rng = np.random.default_rng(0)
+    blocks = {}
+    scenes = ["apartments/1000", "lofts/2000"]
+    for m, p in (("autophoto", 0.8), ("random", 0.13), ("my-variant", 0.5), ("greedy", 0.56)):
+        for s in scenes:
+            fam, seed = s.split("/")
+            blocks[(s, m)] = [dict(scene=s, family=fam, scene_seed=int(seed), episode=i, start_pose=[0.0, 0.0, 0],
+                                   final_pose=[0.5, 0.0, 10], start_score=5.0, final_score=5.0 + rng.normal(),
+                                   tau=5.5, success=bool(rng.random() < p), better_than_init=bool(rng.random() < p),
+                                   steps=int(rng.integers(1, 30)), probes=0, collisions=0, forced_capture=False,
+                                   trajectory=[[0.0, 0.0, 0], [0.5, 0.0, 10]]) for i in range(20)]
+    cfg = dict(protocol=P.PROTOCOL, scenes=[["apartments", 1000], ["lofts", 2000]], episodes_per_scene=20, seed=0,
+               budget_rule="moves", budget_limit=16, scorer_hash="x", bank_size=60, size=32, env_kwargs={},
+               n_envs=1, methods={})
+    return P._assemble(cfg, {"python": "3"}, blocks, ["autophoto", "random", "my-variant", "greedy"], scenes), blocks
+
+
+def test_table2_markdown_and_merge():
+    res, blocks = _synthetic_results()
+    md = P.table2_markdown(res)
+    rows = [ln for ln in md.splitlines() if ln.startswith("| ") and not ln.startswith("| Method")]
+    assert [r.split("|")[1].strip() for r in rows] == ["Random", "Greedy", "AutoPhoto", "my-variant"]
+    assert "apartments (Gibson stand-in)" in md and "lofts (Replica stand-in)" in md and "±" in md
+    assert "81.7 ± 0.9 / 77.8 ± 1.0" in md and "IROS 2021" in md
+    s = res["methods"]["random"]["families"]["apartments"]
+    assert f"{100 * s['success_rate']:.1f} ± {100 * s['success_se']:.1f}" in rows[0]
+    assert "paper" not in P.table2_markdown(res, paper=False).splitlines()[0]
+    # split by family, merge back
+    parts = []
+    for fam, sc in (("apartments", "apartments/1000"), ("lofts", "lofts/2000")):
+        r = json.loads(json.dumps(res))
+        r["config"]["scenes"] = [[fam, int(sc.split("/")[1])]]
+        r["episodes"] = {m: [x for x in v if x["scene"] == sc] for m, v in r["episodes"].items()}
+        parts.append(r)
+    merged = P.merge_results(*parts)
+    assert merged["methods"] == json.loads(json.dumps(res["methods"]))
+    bad = json.loads(json.dumps(parts[1]))
+    bad["config"]["seed"] = 1
+    with pytest.raises(ValueError, match="seed"):
+        P.merge_results(parts[0], bad)
+
+
+# ------------------------------------------------------------------------------ user study
+class StubView:
+    def __init__(self, value):
+        self.value = value
+
+
+class StubRenderer:
+    def render(self, pose):
+        return StubView(pose.x)
+
+    def render_rgb(self, pose):
+        return np.full((16, 16, 3), int(pose.x * 40) % 255, dtype=np.uint8)
+
+
+class StubPanel:
+    """Rater 0 prefers the higher value (tie when equal); rater 1 always answers 'a'."""
+
+    def __len__(self):
+        return 2
+
+    def compare(self, a, b, rng, rater=None):
+        if rater == 1:
+            return "a"
+        return "a" if a.value > b.value else "b" if a.value < b.value else "tie"
+
+
+PAIRS = [(SCENE, Pose(1.0, 1.0, 0), Pose(2.0, 1.0, 0)),  # captured better -> 1
+         (SCENE, Pose(1.0, 1.0, 10), Pose(3.0, 1.0, 0)),  # -> 1
+         (SCENE, Pose(2.0, 1.0, 20), Pose(1.0, 1.0, 20)),  # captured worse -> 0
+         (SCENE, Pose(1.0, 2.0, 0), Pose(1.0, 2.0, 90))]  # same value -> tie 0.5
+
+
+def test_study_scores_sentinels_and_ttest():
+    from scipy import stats
+
+    res = preference_study(PAIRS, renderer_for=lambda k: StubRenderer(), panel=StubPanel(), n_participants=2,
+                           careless_rate=0.0, seed=0)
+    assert res["n_kept"] == 1 and res["n_dropped"] == 1  # rater 1 says 'left' on the sentinels
+    kept = [p for p in res["participants"] if p["kept"]]
+    assert kept[0]["rater"] == 0 and kept[0]["sentinel_answers"] == ["tie"] * 3
+    x = np.array([1.0, 1.0, 0.0, 0.5])
+    assert res["n_judgements"] == 4 and res["mean"] == pytest.approx(x.mean())
+    assert res["se"] == pytest.approx(x.std(ddof=1) / 2)
+    t = stats.ttest_1samp(x, 0.5)
+    assert res["t"] == pytest.approx(t.statistic) and res["p"] == pytest.approx(t.pvalue)
+    assert res["counts"] == {"captured": 2, "initial": 1, "tie": 1}
+    # careless participants answer at random and nearly always fail the sentinels
+    careless = preference_study(PAIRS, renderer_for=lambda k: StubRenderer(), panel=StubPanel(), n_participants=20,
+                                careless_rate=1.0, seed=1)
+    assert careless["n_careless"] == 20 and careless["n_kept"] == careless["n_careless_kept"] < 5
+    # the tie-band rule: a panel with noiseless raters answers identical views 'tie'
+    class Always(StubPanel):
+        tie_margin = 0.25
+        raters = [None, None]
+
+        def compare(self, a, b, rng, rater=None):
+            return "a"
+
+    assert preference_study(PAIRS, lambda k: StubRenderer(), Always(), 2, careless_rate=0.0)["n_kept"] == 2
+    assert preference_study(PAIRS, lambda k: StubRenderer(), Always(), 2, careless_rate=0.0,
+                            sentinel_rule="compare")["n_kept"] == 0
+
+
+def test_study_real_panel_smoke(world_renderer):
+    from autophoto.aesthetics.rater import Panel
+
+    recs = [{"scene": "apartments/1000", "start_pose": list(st["pose"]),
+             "final_pose": list(Pose(st["pose"].x, st["pose"].y, st["pose"].yaw_deg + 90))}
+            for st in P.start_states(SCENE, 3, 0)]
+    pairs = pairs_from_records(recs)
+    res = preference_study(pairs, renderer_for=lambda k: world_renderer(*k, 32, 32), panel=Panel(n_raters=4),
+                           n_participants=4, careless_rate=0.0, seed=0)
+    assert res["n_kept"] == 4 and res["n_judgements"] == 12 and 0.0 <= res["mean"] <= 1.0
+
+
+# ------------------------------------------------------------------------------ figures
+def test_figures_return_figures():
+    from matplotlib.figure import Figure
+
+    from autophoto.viz.evaluation import episode_length_hist, initial_vs_captured, table2_bars
+
+    res, _ = _synthetic_results()
+    for fig in (table2_bars(res), episode_length_hist(res), episode_length_hist(res, methods=["random"]),
+                initial_vs_captured(res["episodes"]["autophoto"], renderer_for=lambda k: StubRenderer(), k=3)):
+        assert isinstance(fig, Figure)
+    with pytest.raises(ValueError):
+        episode_length_hist(res, methods=["nope"])
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
