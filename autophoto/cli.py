@@ -194,6 +194,32 @@ def cmd_data_cpc(args) -> int:
                      n_annotators=args.annotators)
 
 
+def cmd_train(args) -> int:
+    from .agents import ppo
+
+    over = {}
+    if args.steps is not None:
+        over["total_steps"] = args.steps
+    if args.seed is not None:
+        over["seed"] = args.seed
+    for k in ("features", "n_actions"):
+        if getattr(args, k) is not None:
+            over[k] = getattr(args, k)
+    for flag, key in (("no_lstm", "lstm"), ("no_score_diff", "score_diff"), ("no_exploration", "exploration")):
+        if getattr(args, flag):
+            over[key] = False
+    cfg = ppo.preset(args.preset, **over)
+    scorer = None
+    if args.weights:
+        from .aesthetics.model import Scorer, load_weights
+
+        scorer = Scorer(load_weights(args.weights))
+    model, state = ppo.train(cfg, args.out, resume=args.resume, scorer=scorer, bank_cache=args.bank_cache,
+                             device=args.device)
+    print(f"trained {model.num_timesteps} steps in {state['wall_s'] / 60:.1f} min -> {Path(args.out) / 'final.zip'}")
+    return 0
+
+
 def cmd_bank_build(args) -> int:
     from .aesthetics.model import Scorer, load_weights
     from .constants import TAU_K
@@ -315,6 +341,22 @@ def build_parser() -> argparse.ArgumentParser:
     bb.add_argument("--max-scenes", type=int, default=None)
     bb.add_argument("--quiet", action="store_true")
     bb.set_defaults(fn=cmd_bank_build)
+
+    tr = sub.add_parser("train", help="train the AutoPhoto agent (RecurrentPPO on the batched env)")
+    tr.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    tr.add_argument("--out", required=True)
+    tr.add_argument("--steps", type=int, default=None, help="override the preset's total steps")
+    tr.add_argument("--seed", type=int, default=None)
+    tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/latest.zip")
+    tr.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
+    tr.add_argument("--bank-cache", default="runs/banks")
+    tr.add_argument("--device", default="auto")
+    tr.add_argument("--features", choices=["multi", "last"], default=None, help="last: the w/o multi-layer ablation")
+    tr.add_argument("--n-actions", type=int, choices=[9, 5], default=None, help="5: the w/o 10/90 rotations ablation")
+    tr.add_argument("--no-lstm", action="store_true", help="ablation: MLP policy")
+    tr.add_argument("--no-score-diff", action="store_true", help="ablation: no score-difference reward")
+    tr.add_argument("--no-exploration", action="store_true", help="ablation: no exploration bonus")
+    tr.set_defaults(fn=cmd_train)
 
     d = sub.add_parser("demo", help="the main job: build a scene, render a tour, write a gallery and an HTML")
     d.add_argument("--out", default="out/demo")

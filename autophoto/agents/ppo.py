@@ -134,10 +134,17 @@ class AgentConfig:
 PRESETS = {
     # the paper's run: 1.5 M steps, 8 envs, library-default PPO; for a GPU machine
     "paper": AgentConfig(preset="paper", total_steps=PPO_TOTAL_STEPS_PAPER),
-    # our 2-core CPU: the env (render + CNN) runs ~100-120 steps/s and PPO's update adds ~25 %;
-    # 32 of the 61 training scenes keep the one-time view-bank cost at ~9 minutes
-    "cpu": AgentConfig(preset="cpu", total_steps=400_000, scenes=tuple(("apartments", s) for s in range(32)),
-                       checkpoint_minutes=5.0),
+    # our 2-core CPU, measured (8 envs, real scorer, 1024-step rollouts): collecting takes ~8.3 s,
+    # the update 16 s with the paper's 8 minibatches of 128 but 1.3-2.0 s with 2 of 512, so the
+    # cpu recipe uses minibatches of 512 (same 4 epochs); 450k steps at ~100 steps/s plus the
+    # one-time view banks of its 32 training scenes (~17 s each) fit in 90 minutes
+    "cpu": AgentConfig(
+        preset="cpu",
+        total_steps=450_000,
+        n_minibatches=2,
+        scenes=tuple(("apartments", s) for s in range(32)),
+        checkpoint_minutes=5.0,
+    ),
 }
 
 
