@@ -5,6 +5,10 @@
     autophoto scenes info --family apartments --seed 3
     autophoto bench render
     autophoto demo --out out/demo
+    autophoto train --preset cpu --out runs/agent-cpu [--resume]
+    autophoto evaluate --split apartments/test --split lofts/test --json out.json
+    autophoto study --split lofts/test --json study.json
+    autophoto capture --family lofts --seed 2003 --out out/capture
 """
 
 from __future__ import annotations
@@ -220,6 +224,119 @@ def cmd_train(args) -> int:
     return 0
 
 
+def _eval_scenes(args) -> list:
+    from .evaluation.protocol import scene_keys
+
+    if args.family is not None or args.seeds is not None:
+        if args.family is None or args.seeds is None:
+            raise ValueError("give --family and --seeds together (or --split)")
+        return [(args.family, s) for s in args.seeds]
+    return scene_keys(args.split or ["apartments/test"])
+
+
+def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
+    from .evaluation import protocol as P
+    from .evaluation.methods import is_learned, make_method
+
+    rules = ["moves", "actions"] if args.budget == "both" else [args.budget]
+    by_rule = {}
+    for k, rule in enumerate(rules):
+        run_names = [m for m in names if k == 0 or not is_learned(m)]
+        if not run_names:
+            continue
+        methods = {m: make_method(m, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic)
+                   for m in run_names}
+        ck = None
+        if args.checkpoint:
+            ck = Path(f"{args.checkpoint}.{rule}.json")
+        print(f"budget rule {rule!r}: {', '.join(run_names)} on {len(scenes)} scenes x {args.episodes_per_scene} "
+              "episodes", flush=True)
+        by_rule[rule] = P.evaluate(methods, scenes, episodes_per_scene=args.episodes_per_scene, seed=args.seed,
+                                   budget_rule=rule, budget_limit=args.budget_limit, bank_cache=args.bank_cache,
+                                   n_envs=args.n_envs, checkpoint=ck)
+    return P.combine_budget_rules(by_rule) if len(by_rule) > 1 else next(iter(by_rule.values()))
+
+
+def cmd_evaluate(args) -> int:
+    from .evaluation import protocol as P
+    from .evaluation.methods import known_methods
+
+    names = [m.strip() for m in args.methods.split(",") if m.strip()]
+    known = known_methods()
+    bad = [m for m in names if P.canonical_method(m) not in known]
+    if bad:
+        raise ValueError(f"unknown method(s) {', '.join(bad)}; known methods: {', '.join(known)}")
+    names = [P.canonical_method(m) for m in names]
+    res = _run_evaluation(args, names, _eval_scenes(args))
+    if args.json:
+        P.save_results(res, args.json)
+    print(P.table2_markdown(res))
+    if args.figures:
+        from .viz.evaluation import episode_length_hist, table2_bars
+        from .viz.figures import save_figure
+
+        out = Path(args.figures)
+        save_figure(table2_bars(res), out / "table2.png")
+        save_figure(episode_length_hist(res), out / "episode_lengths.png")
+        print(f"figures in {out.resolve()}")
+    if args.json:
+        print(f"results: {Path(args.json).resolve()}")
+    return 0
+
+
+def cmd_study(args) -> int:
+    from .evaluation import protocol as P
+    from .evaluation.study import format_study, pairs_from_records, preference_study
+
+    method = P.canonical_method(args.method)
+    if args.results:
+        res = P.load_results(args.results)
+        if method not in res["episodes"]:
+            raise ValueError(f"{args.results} holds no episodes of {method!r} (it has: {', '.join(res['episodes'])})")
+    else:
+        args.budget = "moves"
+        res = _run_evaluation(args, [method], _eval_scenes(args))
+    pairs = pairs_from_records(res["episodes"][method], n=args.photos, seed=args.seed)
+    out = preference_study(pairs, n_participants=args.participants, seed=args.seed)
+    out["method"], out["scenes"] = method, res["config"]["scenes"]
+    print(format_study(out))
+    if args.json:
+        from .aesthetics.datagen import write_text_atomic
+
+        write_text_atomic(Path(args.json), json.dumps(out, indent=1, default=str))
+        print(f"results: {Path(args.json).resolve()}")
+    return 0
+
+
+def cmd_capture(args) -> int:
+    from .agents.ppo import load_agent
+    from .evaluation.capture import capture
+    from .evaluation.methods import make_method
+
+    pose = None
+    if args.pose:
+        try:
+            pose = tuple(float(v) for v in args.pose.split(","))
+            assert len(pose) == 3
+        except (ValueError, AssertionError):
+            raise ValueError(f"--pose must be x,y,yaw (metres, metres, degrees), got {args.pose!r}") from None
+    if args.method == "autophoto":
+        agent = load_agent(args.agent, deterministic=args.deterministic)
+    else:
+        agent = make_method(args.method, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic)
+        if not hasattr(agent, "act"):
+            raise ValueError(f"capture runs a learned agent (autophoto or imitation), not {args.method!r}")
+    res = capture(args.family, args.seed, args.out, agent=agent, start=args.start, start_seed=args.start_seed,
+                  pose=pose, bank_cache=args.bank_cache, photo_size=args.photo_size, html=not args.no_html)
+    verdict = "beats" if res["success"] else "does not beat"
+    print(f"{res['scene']}: {res['agent']} took {res['steps']} actions; score {res['initial_score']:.3f} -> "
+          f"{res['final_score']:.3f}, which {verdict} the local threshold tau = {res['tau']:.3f}")
+    for label, p in res["files"].items():
+        print(f"{label:10s} {Path(p).resolve()}")
+    print(f"{'result':10s} {(Path(args.out) / 'result.json').resolve()}")
+    return 0
+
+
 def cmd_bank_build(args) -> int:
     from .aesthetics.model import Scorer, load_weights
     from .constants import TAU_K
@@ -357,6 +474,52 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--no-score-diff", action="store_true", help="ablation: no score-difference reward")
     tr.add_argument("--no-exploration", action="store_true", help="ablation: no exploration bonus")
     tr.set_defaults(fn=cmd_train)
+
+    def eval_common(p, episodes: int):
+        p.add_argument("--split", action="append", default=None,
+                       help="scene split (repeatable; default apartments/test); or --family/--seeds")
+        p.add_argument("--family", type=_family, default=None)
+        p.add_argument("--seeds", type=_seeds, default=None, help="e.g. 1000-1004")
+        p.add_argument("--episodes-per-scene", type=int, default=episodes)
+        p.add_argument("--seed", type=int, default=0, help="seed of the start states")
+        p.add_argument("--budget-limit", type=int, default=16, help="baselines' budget (paper: 16)")
+        p.add_argument("--agent", default=None, help="PPO agent zip (default: the shipped agent)")
+        p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one)")
+        p.add_argument("--deterministic", action="store_true", help="learned agents act greedily (default: sample)")
+        p.add_argument("--bank-cache", default="runs/banks")
+        p.add_argument("--n-envs", type=int, default=8)
+        p.add_argument("--checkpoint", default=None, help="resumable partial results (PATH.<rule>.json)")
+        p.add_argument("--json", default=None)
+
+    ev2 = sub.add_parser("evaluate", help="Table II: every method from the same seeded starts")
+    ev2.add_argument("--methods", default="autophoto,random,rule-of-thirds,greedy,keyframe,imitation")
+    ev2.add_argument("--budget", choices=["moves", "actions", "both"], default="both",
+                     help="baselines' budget rule: 16 effective moves (probes free) or 16 actions in all")
+    ev2.add_argument("--figures", default=None, help="folder for the Table II bar chart and episode lengths")
+    eval_common(ev2, 100)
+    ev2.set_defaults(fn=cmd_evaluate)
+    st = sub.add_parser("study", help="simulated preference study: initial view vs captured photo")
+    st.add_argument("--method", default="autophoto")
+    st.add_argument("--results", default=None, help="an evaluate --json file to take the episodes from")
+    st.add_argument("--photos", type=int, default=64, help="pairs shown (paper: 64 photos)")
+    st.add_argument("--participants", type=int, default=46)
+    eval_common(st, 4)
+    st.set_defaults(fn=cmd_study)
+    cp = sub.add_parser("capture", help="the main job: the agent photographs a scene; pictures and a replay")
+    cp.add_argument("--family", type=_family, default="lofts")
+    cp.add_argument("--seed", type=int, default=2003)
+    cp.add_argument("--out", default="out/capture")
+    cp.add_argument("--start", type=int, default=0, help="index into the scene's seeded start states")
+    cp.add_argument("--start-seed", type=int, default=0, help="seed of the start states (as in evaluate)")
+    cp.add_argument("--pose", default=None, help="explicit start pose x,y,yaw instead of --start")
+    cp.add_argument("--method", default="autophoto", help="autophoto or imitation")
+    cp.add_argument("--agent", default=None)
+    cp.add_argument("--imitation", default=None)
+    cp.add_argument("--deterministic", action="store_true")
+    cp.add_argument("--bank-cache", default="runs/banks")
+    cp.add_argument("--photo-size", type=int, default=512)
+    cp.add_argument("--no-html", action="store_true")
+    cp.set_defaults(fn=cmd_capture)
 
     d = sub.add_parser("demo", help="the main job: build a scene, render a tour, write a gallery and an HTML")
     d.add_argument("--out", default="out/demo")

@@ -358,6 +358,36 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="
     return model, state
 
 
+# -- logs ---------------------------------------------------------------------------------------
+CURVE_KEYS = {"time/total_timesteps": "steps", "autophoto/success_rate": "success_rate",
+              "rollout/ep_rew_mean": "ep_reward", "rollout/ep_len_mean": "ep_length",
+              "autophoto/better_than_init": "better_than_init", "time/wall_minutes": "wall_minutes",
+              "train/entropy_loss": "entropy_loss", "train/value_loss": "value_loss"}
+
+
+def read_progress(path) -> list[dict]:
+    """The learning curve of a run from SB3's ``progress.csv``: one dict per PPO iteration with
+    ``steps``, ``success_rate``, ``ep_reward``, ``ep_length``, ... (missing values left out)."""
+    import csv
+
+    path = Path(path)
+    if path.is_dir():
+        path = path / "progress.csv"
+    if not path.exists():
+        raise FileNotFoundError(f"no training log at {path}")
+    rows = []
+    with open(path, newline="") as f:
+        for rec in csv.DictReader(f):
+            row = {}
+            for k, short in CURVE_KEYS.items():
+                v = rec.get(k)
+                if v not in (None, ""):
+                    row[short] = float(v)
+            if "steps" in row:
+                rows.append(row)
+    return rows
+
+
 # -- acting -------------------------------------------------------------------------------------
 class PPOAgent:
     """A trained (Recurrent)PPO policy as a photographer: ``run_vec`` for batched evaluation,

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..constants import BASELINE_BUDGET_STEPS, EVAL_EPISODES_PER_SCENE, VIEW_BANK_SIZE
+from ..constants import BASELINE_BUDGET_STEPS, EVAL_EPISODES_PER_SCENE, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
 
 PROTOCOL = "autophoto-eval-v1"
 CHECKPOINT_FORMAT = "autophoto-eval-checkpoint-v1"
@@ -70,15 +70,58 @@ PAPER_TABLE_II = {
 }
 
 
+RULE_SEP = "@"  # 'greedy@actions': a baseline run under another budget rule (one Table II row each)
+
+
+def split_rule(name: str) -> tuple[str, str | None]:
+    """'greedy@actions' -> ('greedy', 'actions'); 'greedy' -> ('greedy', None)."""
+    base, sep, rule = str(name).partition(RULE_SEP)
+    return base, (rule if sep else None)
+
+
 def canonical_method(name: str) -> str:
-    """'Rule_of_Thirds' -> 'rule-of-thirds', 'key frame' -> 'keyframe' (unknown names lowered)."""
-    c = str(name).strip().lower().replace("_", "-").replace(" ", "-")
+    """'Rule_of_Thirds' -> 'rule-of-thirds', 'key frame' -> 'keyframe' (unknown names lowered;
+    a budget-rule suffix is dropped)."""
+    c = split_rule(name)[0].strip().lower().replace("_", "-").replace(" ", "-")
     return _ALIASES.get(c, c)
+
+
+def method_label(name: str, limit: int | None = None) -> str:
+    """The Table II label: 'Greedy', or 'Greedy (16 actions)' for a suffixed name."""
+    c = canonical_method(name)
+    label = METHOD_LABELS.get(c, split_rule(name)[0])
+    rule = split_rule(name)[1]
+    return label if rule is None else f"{label} ({limit if limit is not None else '?'} {rule})"
 
 
 def method_sort_key(name: str):
     c = canonical_method(name)
-    return (METHOD_ORDER.index(c), "") if c in METHOD_ORDER else (len(METHOD_ORDER), str(name))
+    rule = split_rule(name)[1] or ""
+    return (METHOD_ORDER.index(c), rule) if c in METHOD_ORDER else (len(METHOD_ORDER), str(name))
+
+
+def combine_budget_rules(by_rule: Mapping[str, Mapping]) -> dict:
+    """One results dict from runs of the same scenes under different budget rules (e.g.
+    ``{'moves': res_a, 'actions': res_b}``): the first run's methods keep their names, the
+    others' get ``@rule`` (learned agents, which ignore the budget, should be in the first
+    run only). ``config['budget_rules']`` lists the rules in order."""
+    rules = list(by_rule)
+    if not rules:
+        raise ValueError("no results to combine")
+    first = by_rule[rules[0]]
+    out = {"config": {**first["config"], "budget_rules": rules}, "versions": first.get("versions", {}),
+           "methods": {}, "episodes": {}}
+    for k, rule in enumerate(rules):
+        res = by_rule[rule]
+        if res["config"].get("budget_rule") != rule:
+            raise ValueError(f"results given as {rule!r} were run with budget rule {res['config'].get('budget_rule')!r}")
+        if res["config"]["scenes"] != first["config"]["scenes"]:
+            raise ValueError("results of different scenes cannot be combined by budget rule; use merge_results")
+        for m in res["methods"]:
+            name = m if k == 0 else f"{m}{RULE_SEP}{rule}"
+            out["methods"][name] = res["methods"][m]
+            out["episodes"][name] = res["episodes"][m]
+    return out
 
 
 def family_sort_key(family: str):
@@ -477,6 +520,7 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
     unknown names after), one column per family ("81.7 ± 0.9": success %, binomial SE),
     and (``paper=True``) the paper's numbers for reference (:data:`PAPER_TABLE_II`)."""
     methods = results["methods"]
+    cfg = results.get("config", {})
     names = sorted(methods, key=method_sort_key)
     fams = sorted({f for m in methods.values() for f in m["families"]}, key=family_sort_key)
     head = ["Method"] + [FAMILY_LABELS.get(f, f) for f in fams]
@@ -486,22 +530,24 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join([":---"] + [":---:"] * (len(head) - 1)) + "|"]
     for m in names:
         c = canonical_method(m)
-        row = [METHOD_LABELS.get(c, m)] + [_cell(methods[m]["families"].get(f)) for f in fams]
+        row = [method_label(m, cfg.get("budget_limit"))] + [_cell(methods[m]["families"].get(f)) for f in fams]
         if paper:
             ref = PAPER_TABLE_II["success_pct"].get(c)
             row.append(" / ".join(f"{ref[f][0]:.1f} ± {ref[f][1]:.1f}" for f in pfams) if ref else "—")
         lines.append("| " + " | ".join(row) + " |")
-    cfg = results.get("config", {})
     ns = ", ".join(f"{f}: N = {max((methods[m]['families'].get(f) or {}).get('n') or 0 for m in names)}"
                    for f in fams)
+    rules = cfg.get("budget_rules") or [cfg.get("budget_rule", "?")]
     note = (f"Success rate phi(s_T) > tau (%) ± binomial standard error; {ns}; baselines' budget: "
-            f"{cfg.get('budget_limit', '?')} {cfg.get('budget_rule', '?')}; seed {cfg.get('seed', '?')}.")
+            f"{cfg.get('budget_limit', '?')} {rules[0]} (unmarked rows)"
+            + "".join(f", {cfg.get('budget_limit', '?')} {r} (marked)" for r in rules[1:])
+            + f"; learned agents capture on their own (cap {MAX_EPISODE_ACTIONS} actions); seed {cfg.get('seed', '?')}.")
     if paper:
         note += " Paper: " + PAPER_TABLE_II["citation"] + "."
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
-__all__ = ["evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
+__all__ = ["combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
            "FAMILY_ORDER", "FAMILY_LABELS", "MATCH_KEYS", "PROTOCOL", "CHECKPOINT_FORMAT"]

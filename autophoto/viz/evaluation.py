@@ -162,4 +162,26 @@ def initial_vs_captured(records: Sequence[Mapping], renderer_for: Callable | Non
                      title=title if title is not None else "initial view (top) vs captured photo (bottom)")
 
 
-__all__ = ["table2_bars", "episode_length_hist", "initial_vs_captured"]
+def agent_learning_curves(rows: Sequence[Mapping], title: str | None = None, paper_steps: int | None = None):
+    """Success rate, episode reward and episode length against training steps (rows from
+    :func:`autophoto.agents.ppo.read_progress` or a shipped card's ``learning_curve``)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.4))
+    for ax, key, label in zip(axes, ("success_rate", "ep_reward", "ep_length"),
+                              ("training success rate (last 200 episodes)", "episode reward", "episode length")):
+        pts = [(r["steps"], r[key]) for r in rows if key in r]
+        if pts:
+            x, y = np.array(pts).T
+            ax.plot(x, y, color="#4f81bd")
+        ax.set_xlabel("environment steps")
+        ax.set_title(label, fontsize=9)
+        if paper_steps:
+            ax.axvline(paper_steps, color="#999999", ls=":", lw=1)
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+__all__ = ["table2_bars", "episode_length_hist", "initial_vs_captured", "agent_learning_curves"]

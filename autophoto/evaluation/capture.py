@@ -1,0 +1,134 @@
+"""The main job: one photographer in one scene, from one start pose, and every picture of it.
+
+``capture(family, seed, out)`` runs the agent (the shipped one by default) from a seeded start
+pose of a scene and writes, in ``out``:
+
+* ``initial.png`` and ``captured.png``: the first and the captured view, re-rendered sharp at
+  ``photo_size`` (the agent itself sees ``size`` px);
+* ``filmstrip.png``: every step, with its action and score (and tau);
+* ``topdown.png``: the floor plan with the path, start and capture marked;
+* ``replay.html``: a standalone meshcat replay of the episode (offline, no external URL);
+* ``result.json``: scores, tau, success, steps, the poses and actions.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..constants import ACTION_NAMES, CAPTURE_ACTION, VIEW_BANK_SIZE
+
+
+def run_recorded(agent, env) -> dict:
+    """Run ``agent`` (a :class:`~autophoto.agents.ppo.PPOAgent`-like object with ``act``) for one
+    episode of an already reset eval-mode ``env``, recording every step."""
+    obs = env._obs
+    steps = [{"pose": list(env.pose), "score": float(env.phi), "action": None, "reward": 0.0, "collided": False}]
+    views = [env.render()]
+    state, start = None, np.ones(1, dtype=bool)
+    while True:
+        a, state = agent.act(obs[None], state, start)
+        a = int(np.asarray(a).reshape(-1)[0])
+        start = np.zeros(1, dtype=bool)
+        before = env.collisions
+        obs, r, term, trunc, info = env.step(a)
+        forced = bool(info.get("forced_capture"))
+        if term or trunc:
+            steps.append({"pose": list(env.pose), "score": float(env.phi), "action": CAPTURE_ACTION if not forced
+                          else a, "reward": float(r), "collided": False, "forced": forced})
+            return {"steps": steps, "views": views, "info": info}
+        steps.append({"pose": list(env.pose), "score": float(env.phi), "action": a, "reward": float(r),
+                      "collided": env.collisions > before})
+        views.append(env.render())
+
+
+def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=None, start: int = 0,
+            start_seed: int = 0, pose=None, scorer=None, bank_cache="runs/banks", photo_size: int = 512,
+            size: int = 128, html: bool = True, bank_size: int = VIEW_BANK_SIZE) -> dict:
+    """Photograph scene ``family/seed`` from start ``start`` of the evaluation protocol's seeded
+    start states (or from ``pose`` = (x, y, yaw)); returns the result dict (also result.json)."""
+    import matplotlib.pyplot as plt
+
+    from ..agents.ppo import load_agent
+    from ..env.photo_env import AutoPhotoEnv, default_scorer
+    from ..viz.figures import filmstrip, save_figure, topdown_map
+    from ..world.navigation import Pose
+    from ..world.render import Renderer
+    from .protocol import start_states
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    agent = agent if agent is not None else load_agent()
+    scorer = scorer if scorer is not None else default_scorer()
+    key = (family, int(seed))
+    if pose is not None:
+        st = {"scene": key, "pose": pose if isinstance(pose, Pose) else Pose(*pose)}
+    else:
+        if start < 0:
+            raise ValueError(f"start must be >= 0, got {start}")
+        st = start_states(key, start + 1, seed=start_seed)[start]
+    env = AutoPhotoEnv(scenes=[key], mode="eval", scorer=scorer, bank_cache=bank_cache, size=size, bank_size=bank_size,
+                       start_states=[st], progress=True)
+    env.reset()
+    if not env.nav.is_navigable(env.pose.x, env.pose.y):
+        raise ValueError(f"start pose {env.pose} is not navigable in {env.scene.name}; pick another --pose")
+    rec = run_recorded(agent, env)
+    info, steps, views = rec["info"], rec["steps"], rec["views"]
+    tau = float(info["tau"])
+    poses = [Pose(*s["pose"]) for s in steps]
+    with Renderer(env.scene, photo_size, photo_size) as r:
+        initial, captured = r.render_rgb(poses[0]), r.render_rgb(poses[-1])
+    _save_png(out / "initial.png", initial)
+    _save_png(out / "captured.png", captured)
+    caps = [f"start  {steps[0]['score']:.2f}"]
+    for k, s in enumerate(steps[1:len(views)], 1):
+        caps.append(f"{k}: {ACTION_NAMES[s['action']]}{' (blocked)' if s['collided'] else ''}  {s['score']:.2f}")
+    strip_views = list(views) + [views[-1]]
+    caps.append(f"CAPTURE  {info['final_score']:.2f} {'>' if info['success'] else '<='} tau {tau:.2f}")
+    strip = save_figure(filmstrip(strip_views, caps, ncols=min(8, len(strip_views)),
+                                  title=f"{agent.name} in {env.scene.name}: {len(steps) - 1} actions, "
+                                        f"{'success' if info['success'] else 'no success'}"),
+                        out / "filmstrip.png")
+    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    topdown_map(env.scene, env.nav, path=poses, ax=ax, legend=True,
+                title=f"{env.scene.name}: start {steps[0]['score']:.2f} -> captured {info['final_score']:.2f} "
+                      f"(tau {tau:.2f})")
+    top = save_figure(fig, out / "topdown.png")
+    files = {"initial": str(out / "initial.png"), "captured": str(out / "captured.png"), "filmstrip": str(strip),
+             "topdown": str(top)}
+    if html:
+        from ..viz import meshcat_viz as mv
+        from ..viz.scene3d import show_scene
+
+        with mv.open_visualizer() as session:
+            show_scene(session.vis, env.scene)
+            mv.show_trajectory(session.vis, poses, views=[views[-1]])
+            mv.animate_trajectory(session.vis, poses, views=strip_views[: len(poses)], fps=2)
+            files["replay"] = str(mv.save_html(session.vis, out / "replay.html"))
+    result = {"scene": env.scene.name, "agent": agent.name, "start": steps[0]["pose"], "captured": steps[-1]["pose"],
+              "initial_score": steps[0]["score"], "final_score": float(info["final_score"]), "tau": tau,
+              "success": bool(info["success"]), "better_than_init": bool(info["better_than_init"]),
+              "steps": int(info["steps"]), "collisions": int(info["collisions"]),
+              "forced_capture": bool(info.get("forced_capture")),
+              "trajectory": [{k: v for k, v in s.items()} | {"action_name": None if s["action"] is None else
+                              ACTION_NAMES[s["action"]]} for s in steps], "files": files}
+    tmp = out / "result.json.tmp"
+    tmp.write_text(json.dumps(result, indent=1))
+    tmp.replace(out / "result.json")
+    files["result"] = str(out / "result.json")
+    env.close()
+    return result
+
+
+def _save_png(path: Path, rgb: np.ndarray) -> None:
+    import cv2
+
+    tmp = path.with_name(path.stem + ".tmp.png")
+    if not cv2.imwrite(str(tmp), np.ascontiguousarray(rgb[..., ::-1])):
+        raise OSError(f"could not write {path}")
+    tmp.replace(path)
+
+
+__all__ = ["capture", "run_recorded"]

@@ -1,0 +1,48 @@
+"""Methods by name, for the CLI and the notebooks: the learned agents and the baselines."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..agents.baselines import BASELINES, make_baseline
+
+WEIGHTS = Path(__file__).resolve().parents[1] / "weights"
+SHIPPED_IMITATION = WEIGHTS / "imitation-cpu.pt"
+LEARNED = ("autophoto", "imitation")
+ALL_METHODS = ("autophoto", "random", "rule-of-thirds", "greedy", "keyframe", "imitation")
+
+
+def known_methods() -> list[str]:
+    return list(LEARNED) + [b for b in BASELINES if b not in LEARNED]
+
+
+def make_method(name: str, agent=None, imitation=None, deterministic: bool = False):
+    """``'autophoto'`` (the PPO agent at ``agent``, default: shipped), ``'imitation'`` (the
+    behaviour-cloned policy at ``imitation``, default: shipped) or a baseline name."""
+    from .protocol import canonical_method
+
+    c = canonical_method(name)
+    if c == "autophoto":
+        from ..agents.ppo import load_agent
+
+        return load_agent(agent, deterministic=deterministic)
+    if c == "imitation":
+        from ..agents.imitation import ImitationAgent, load_policy
+
+        path = Path(imitation) if imitation is not None else SHIPPED_IMITATION
+        if not path.exists():
+            raise FileNotFoundError(f"no imitation policy at {path}; make one with `autophoto imitation train "
+                                    "--out DIR` or pass --imitation PATH")
+        return ImitationAgent(load_policy(path), deterministic=deterministic)
+    if c in BASELINES:
+        return make_baseline(c)
+    raise ValueError(f"unknown method {name!r}; known methods: {', '.join(known_methods())}")
+
+
+def is_learned(name: str) -> bool:
+    from .protocol import canonical_method
+
+    return canonical_method(name) in LEARNED
+
+
+__all__ = ["make_method", "known_methods", "is_learned", "ALL_METHODS", "SHIPPED_IMITATION"]

@@ -1,0 +1,91 @@
+"""The main job (capture), the evaluate/study/capture CLI, and Table II across budget rules."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import autophoto  # noqa: F401
+from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
+from autophoto.cli import main
+
+KEY = ("apartments", 1000)
+
+
+@pytest.fixture(scope="module")
+def scorer():
+    import torch
+
+    torch.manual_seed(0)
+    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
+
+
+class _ScriptedAgent:
+    """Turns left 10 twice, moves forward, then captures (the PPOAgent ``act`` API)."""
+
+    name = "scripted"
+
+    def act(self, obs, state, episode_start):
+        k = 0 if episode_start[0] else state + 1
+        return np.array([[5, 5, 0, 3][min(k, 3)]]), k
+
+
+def test_capture_writes_every_output(scorer, tmp_path):
+    from autophoto.evaluation.capture import capture
+
+    res = capture(*KEY, out=tmp_path / "cap", agent=_ScriptedAgent(), scorer=scorer, bank_cache=tmp_path,
+                  bank_size=60, size=32, photo_size=64, html=True)
+    for f in ("initial.png", "captured.png", "filmstrip.png", "topdown.png", "replay.html", "result.json"):
+        assert (tmp_path / "cap" / f).stat().st_size > 0, f
+    saved = json.loads((tmp_path / "cap" / "result.json").read_text())
+    assert saved["steps"] == 4 and saved["success"] == (saved["final_score"] > saved["tau"])
+    names = [s["action_name"] for s in saved["trajectory"]]
+    assert names[0] is None and names[-1] == "capture" and len(names) == 5
+    assert res["start"] == saved["trajectory"][0]["pose"]
+    # the start is the protocol's first seeded start of the scene
+    from autophoto.evaluation.protocol import start_states
+
+    assert tuple(res["start"]) == tuple(start_states(KEY, 1, seed=0)[0]["pose"])
+    import cv2
+
+    assert cv2.imread(str(tmp_path / "cap" / "captured.png")).shape == (64, 64, 3)
+
+
+def test_capture_rejects_a_bad_pose(scorer, tmp_path):
+    from autophoto.evaluation.capture import capture
+
+    with pytest.raises(ValueError, match="not navigable"):
+        capture(*KEY, out=tmp_path / "c", agent=_ScriptedAgent(), scorer=scorer, bank_cache=tmp_path, bank_size=60,
+                size=32, photo_size=32, html=False, pose=(-50.0, -50.0, 0))
+
+
+def test_cli_reports_bad_input(capsys):
+    assert main(["evaluate", "--methods", "random,magic"]) == 2
+    err = capsys.readouterr().err
+    assert "magic" in err and "known methods" in err
+    assert main(["capture", "--pose", "1,2", "--out", "/tmp/x"]) == 2
+    assert "x,y,yaw" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["capture", "--family", "castles"])
+    assert main(["evaluate", "--methods", "random", "--family", "apartments"]) == 2
+    assert "--seeds" in capsys.readouterr().err
+
+
+def test_table2_rows_for_both_budget_rules(scorer, tmp_path):
+    from autophoto.agents.baselines import make_baseline
+    from autophoto.evaluation import protocol as P
+
+    kw = dict(scenes=[KEY], episodes_per_scene=2, scorer=scorer, bank_cache=tmp_path, bank_size=60, size=32,
+              n_envs=1, progress=False)
+    moves = P.evaluate({"greedy": make_baseline("greedy")}, budget_rule="moves", **kw)
+    acts = P.evaluate({"greedy": make_baseline("greedy")}, budget_rule="actions", **kw)
+    both = P.combine_budget_rules({"moves": moves, "actions": acts})
+    assert set(both["methods"]) == {"greedy", "greedy@actions"}
+    # under 16 actions Greedy cannot afford one round of 8 probes + undos: it captures at once
+    assert all(r["steps"] == 1 for r in both["episodes"]["greedy@actions"])
+    md = P.table2_markdown(both)
+    assert "| Greedy |" in md and "| Greedy (16 actions) |" in md and "16 actions (marked)" in md
+    with pytest.raises(ValueError, match="budget rule"):
+        P.combine_budget_rules({"actions": moves})
