@@ -18,8 +18,9 @@ $(STAMP): environment.txt pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
+# The main job: the shipped agent photographs a loft it never saw (pictures, map, meshcat replay).
 demo: install
-	$(VENV)/bin/autophoto demo --out $(OUT)
+	$(VENV)/bin/autophoto capture --family lofts --seed 2003 --out $(OUT)
 
 # Unit tests, then every notebook under nbmake, all with the quick budgets.
 test: install

@@ -4,7 +4,7 @@
     autophoto scenes show --family lofts --seed 2003 --html out.html
     autophoto scenes info --family apartments --seed 3
     autophoto bench render
-    autophoto demo --out out/demo
+    autophoto tour --out out/tour
     autophoto train --preset cpu --out runs/agent-cpu [--resume]
     autophoto evaluate --split apartments/test --split lofts/test --json out.json
     autophoto study --split lofts/test --json study.json
@@ -101,7 +101,7 @@ def cmd_bench_env(args) -> int:
     return 0
 
 
-def cmd_demo(args) -> int:
+def cmd_tour(args) -> int:
     import numpy as np
 
     from .constants import ACTION_NAMES
@@ -333,7 +333,26 @@ def cmd_capture(args) -> int:
           f"{res['final_score']:.3f}, which {verdict} the local threshold tau = {res['tau']:.3f}")
     for label, p in res["files"].items():
         print(f"{label:10s} {Path(p).resolve()}")
-    print(f"{'result':10s} {(Path(args.out) / 'result.json').resolve()}")
+    return 0
+
+
+def cmd_imitation_train(args) -> int:
+    from .agents.imitation import imitation_recipe
+
+    over = {}
+    if args.demos is not None:
+        over["n_demos"] = args.demos
+    if args.epochs is not None:
+        over["epochs"] = args.epochs
+    scorer = None
+    if args.weights:
+        from .aesthetics.model import Scorer, load_weights
+
+        scorer = Scorer(load_weights(args.weights))
+    cmd = f"autophoto imitation train --preset {args.preset} --out {args.out}"
+    path = imitation_recipe(args.out, preset=args.preset, scorer=scorer, bank_cache=args.bank_cache, command=cmd,
+                            **over)
+    print(f"imitation policy: {Path(path).resolve()} (card beside it)")
     return 0
 
 
@@ -475,6 +494,16 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--no-exploration", action="store_true", help="ablation: no exploration bonus")
     tr.set_defaults(fn=cmd_train)
 
+    im = sub.add_parser("imitation", help="the Imitation Learning baseline").add_subparsers(dest="sub", required=True)
+    it = im.add_parser("train", help="Greedy demonstrations that beat tau, then behaviour cloning (resumable)")
+    it.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    it.add_argument("--out", required=True)
+    it.add_argument("--demos", type=int, default=None, help="override the preset's number of demonstrations")
+    it.add_argument("--epochs", type=int, default=None)
+    it.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
+    it.add_argument("--bank-cache", default="runs/banks")
+    it.set_defaults(fn=cmd_imitation_train)
+
     def eval_common(p, episodes: int):
         p.add_argument("--split", action="append", default=None,
                        help="scene split (repeatable; default apartments/test); or --family/--seeds")
@@ -505,7 +534,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--participants", type=int, default=46)
     eval_common(st, 4)
     st.set_defaults(fn=cmd_study)
-    cp = sub.add_parser("capture", help="the main job: the agent photographs a scene; pictures and a replay")
+    cp = sub.add_parser("capture", aliases=["demo"],
+                        help="the main job: the agent photographs a scene; pictures and a replay")
     cp.add_argument("--family", type=_family, default="lofts")
     cp.add_argument("--seed", type=int, default=2003)
     cp.add_argument("--out", default="out/capture")
@@ -521,12 +551,12 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--no-html", action="store_true")
     cp.set_defaults(fn=cmd_capture)
 
-    d = sub.add_parser("demo", help="the main job: build a scene, render a tour, write a gallery and an HTML")
+    d = sub.add_parser("tour", help="a scene's random tour: filmstrip, map, gallery and a meshcat HTML")
     d.add_argument("--out", default="out/demo")
     d.add_argument("--family", type=_family, default="apartments")
     d.add_argument("--seed", type=int, default=3)
     d.add_argument("--steps", type=int, default=23)
-    d.set_defaults(fn=cmd_demo)
+    d.set_defaults(fn=cmd_tour)
     return ap
 
 

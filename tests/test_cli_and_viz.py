@@ -78,7 +78,7 @@ def test_bad_seed_list_is_a_clear_usage_error():
 
 
 def test_demo_writes_everything(tmp_path, capsys):
-    assert cli.main(["demo", "--out", str(tmp_path), "--steps", "4"]) == 0
+    assert cli.main(["tour", "--out", str(tmp_path), "--steps", "4"]) == 0
     printed = capsys.readouterr().out
     for name in ("gallery.png", "tour_filmstrip.png", "tour_map.png", "tour.html"):
         assert (tmp_path / name).stat().st_size > 1000

@@ -33,6 +33,10 @@ def build(src: str):
         else:
             buf.append(line)
     flush()
+    import hashlib
+
+    for i, c in enumerate(cells):  # stable cell ids: rebuilding an unchanged source changes nothing
+        c["id"] = hashlib.sha1(f"{i}:{c['cell_type']}:{c['source']}".encode()).hexdigest()[:8]
     nb = nbformat.v4.new_notebook(cells=cells)
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     nb.metadata["language_info"] = {"name": "python"}

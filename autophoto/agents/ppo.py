@@ -510,5 +510,52 @@ def export_small(model, path) -> Path:
     return path
 
 
+def package_versions() -> dict:
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for pkg in ("torch", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "numpy", "autophoto"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = None
+    return out
+
+
+def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str | None = None) -> Path:
+    """Export ``run_dir/final.zip`` small (fp16, no optimiser moments) to ``dest`` with a JSON card:
+    command, config, seed, steps, wall time, learning curve, metrics (Table II), versions."""
+    run_dir, dest = Path(run_dir), Path(dest)
+    cfg = AgentConfig.from_json(json.loads((run_dir / "config.json").read_text()))
+    state = json.loads((run_dir / "checkpoints" / "state.json").read_text())
+    model = algo_class(cfg.lstm).load(run_dir / "final.zip", device="cpu")
+    export_small(model, dest)
+    curve = read_progress(run_dir)
+    step = max(1, len(curve) // 150)
+    card_path = dest.with_suffix(".json")
+    old = json.loads(card_path.read_text()) if card_path.exists() else {}
+    card = {
+        "artifact": dest.name,
+        "what": "AutoPhoto agent: RecurrentPPO (sb3-contrib) policy, features -> FC 512 -> LSTM 256 -> FC 256 x2 "
+                "-> heads FC 128; fp16 weights in an SB3 zip (load with autophoto.agents.ppo.load_agent)",
+        "command": command or f"autophoto train --preset {cfg.preset} --out {run_dir}",
+        "config": cfg.to_json(),
+        "seed": cfg.seed,
+        "steps": int(state["num_timesteps"]),
+        "wall_minutes": round(state["wall_s"] / 60, 1),
+        "data": {"scenes": [list(k) for k in cfg.scene_keys()], "bank_size": cfg.bank_size},
+        "aesthetic_model": "autophoto/weights/aesthetic-cpu.pt",
+        "learning_curve": curve[::step] + ([curve[-1]] if curve and (len(curve) - 1) % step else []),
+        "metrics": metrics if metrics is not None else old.get("metrics", {}),
+        "versions": package_versions(),
+    }
+    tmp = card_path.with_name(card_path.name + ".tmp")
+    tmp.write_text(json.dumps(card, indent=1))
+    os.replace(tmp, card_path)
+    return dest
+
+
 __all__ = ["AgentConfig", "PRESETS", "preset", "policy_kwargs", "make_env", "make_model", "train", "PPOAgent",
-           "load_agent", "export_small", "CheckpointError", "SHIPPED_AGENT"]
+           "load_agent", "export_small", "CheckpointError", "SHIPPED_AGENT", "ship", "package_versions",
+           "read_progress"]

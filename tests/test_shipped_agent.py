@@ -1,0 +1,50 @@
+"""The shipped AutoPhoto agent loads, its card says how it was made, and it still beats Random
+by a wide margin on start states it never saw (a seed the shipped evaluation did not use)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import autophoto  # noqa: F401
+from autophoto.agents.baselines import make_baseline
+from autophoto.agents.ppo import SHIPPED_AGENT, load_agent
+from autophoto.evaluation import protocol as P
+
+# two unseen apartments and one unseen loft; 16 fresh starts each (seed 777 is not the
+# protocol's seed 0); banks are the paper's 2000 views (built once, ~17 s a scene)
+FRESH_SCENES = [("apartments", 1017), ("apartments", 1018), ("lofts", 2016)]
+FRESH_SEED = 777
+EPISODES = 16
+
+
+def test_card_describes_how_the_agent_was_made():
+    card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
+    assert card["command"].startswith("autophoto train --preset cpu")
+    assert card["config"]["preset"] == "cpu" and card["seed"] == card["config"]["seed"]
+    assert card["steps"] >= 100_000 and card["wall_minutes"] <= 90
+    assert {"torch", "stable-baselines3", "sb3-contrib", "mujoco"} <= set(card["versions"])
+    assert len(card["learning_curve"]) > 10 and "success_rate" in card["learning_curve"][-1]
+    assert SHIPPED_AGENT.stat().st_size < 8_000_000  # fp16, no optimiser moments
+
+
+@pytest.fixture(scope="module")
+def fresh_results():
+    agent = load_agent()
+    methods = {"autophoto": agent, "random": make_baseline("random")}
+    return P.evaluate(methods, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED, progress=False)
+
+
+def test_shipped_agent_beats_random_by_a_wide_margin(fresh_results):
+    ours = fresh_results["methods"]["autophoto"]["all"]
+    rnd = fresh_results["methods"]["random"]["all"]
+    n = ours["n"]
+    assert n == len(FRESH_SCENES) * EPISODES
+    # a gap of 20 points is > 3 standard errors of the difference at N = 48 for these rates
+    assert ours["success_rate"] - rnd["success_rate"] >= 0.20, (ours, rnd)
+    assert ours["better_than_init_rate"] >= 0.6
+    card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
+    ref = card["metrics"].get("table2", {}).get("autophoto", {}).get("all", {}).get("success_rate")
+    if ref is not None:  # and it is in line with its card's Table II (within 4 SE of N = 48)
+        assert abs(ours["success_rate"] - ref) <= 4 * max(ours["success_se"], 0.05)
