@@ -236,12 +236,14 @@ def _eval_scenes(args) -> list:
 
 def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
     from .evaluation import protocol as P
-    from .evaluation.methods import is_learned, make_method
+    from .evaluation.methods import PROBING, make_method
 
     rules = ["moves", "actions"] if args.budget == "both" else [args.budget]
     by_rule = {}
     for k, rule in enumerate(rules):
-        run_names = [m for m in names if k == 0 or not is_learned(m)]
+        # the rule only changes what probes cost: Random, Rule of Thirds and Key Frame never
+        # probe (the same episodes under both rules) and the learned agents have no budget
+        run_names = [m for m in names if k == 0 or m in PROBING]
         if not run_names:
             continue
         methods = {m: make_method(m, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic)

@@ -200,3 +200,29 @@ def test_bench_env_cli_runs(scorer, bank_dir, capsys, monkeypatch):
     out = capsys.readouterr().out
     assert rc == 0 and "naive" in out and "(c) batched env + pose cache" in out and "hit rate" in out
     assert "vs naive" in out and "1.0x" in out and "(d) bare batched CNN forward" in out
+
+
+def test_prefetch_fills_the_cache_so_peeks_hit(tmp_path):
+    import torch
+
+    from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
+    from autophoto.env.vector import BatchedAutoPhotoVecEnv
+
+    torch.manual_seed(0)
+    sc = Scorer(make_model(ModelPreset("tiny", 8, 32)))
+    vec = BatchedAutoPhotoVecEnv(1, scorer=sc, scenes=[("apartments", 1000)], bank_size=60, bank_cache=tmp_path,
+                                 size=32, mode="eval")
+    vec.reset()
+    env = vec.envs[0]
+    calls = vec.forward_calls
+    env.prefetch([0, 1, 2, 4, 5, 6, 7, 8])
+    assert vec.forward_calls == calls + 1  # one batched forward for all neighbours
+    before = dict(vec.cache_info())
+    peeks = [env.peek(a) for a in (0, 1, 2, 4, 5, 6, 7, 8)]
+    after = vec.cache_info()
+    assert vec.forward_calls == calls + 1 and after["misses"] == before["misses"]
+    # a peek answers what a real step would see
+    pose, phi, _ = peeks[1]
+    _, _, _, _, info = env.step(1)
+    assert info["pose"] == pose and info["score"] == phi
+    vec.close()

@@ -332,6 +332,8 @@ class Greedy:
             if budget.rule == "actions" and budget.spent + 2 * k + 1 > budget.limit:
                 break  # the round would leave no room for its move
             best_a, best_s = None, -math.inf
+            if hasattr(env, "prefetch"):
+                env.prefetch(actions)  # one batched forward for the round (a batched env's cache)
             for a in actions:
                 _, s, _ = common.probe(env, a, budget)
                 if s > best_s:  # strict: the lowest index wins ties

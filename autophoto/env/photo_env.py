@@ -208,6 +208,21 @@ class AutoPhotoEnv(gym.Env):
         phi, _, _ = self._observe(new)
         return new, phi, hit
 
+    def prefetch(self, actions) -> None:
+        """Score the views ``actions`` would lead to in one batched forward when this env belongs
+        to a batched vector env (its cache then answers the following :meth:`peek` calls);
+        a no-op for a standalone env. Changes no state."""
+        batch = getattr(self, "_observe_batch", None)
+        if batch is None or self.scene is None:
+            return
+        poses = []
+        for a in actions:
+            new, _ = self.nav.move(self.pose, check_action(a))
+            if new != self.pose and new not in poses:
+                poses.append(new)
+        if poses:
+            batch(poses)
+
     def render(self):
         """The current RGB view (rendered now when a cached observation skipped the render)."""
         if self.rgb is None and self.pose is not None and self.renderer is not None:

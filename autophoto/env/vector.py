@@ -103,6 +103,7 @@ class BatchedAutoPhotoVecEnv(VecEnv):
         for env in self.envs:
             # resets (start sampling) go through the batched/cached observation path too
             env._observe = self._make_observe(env)
+            env._observe_batch = self._make_observe_batch(env)
         e0 = self.envs[0]
         super().__init__(int(n_envs), e0.observation_space, e0.action_space)
         self._actions = None
@@ -133,6 +134,11 @@ class BatchedAutoPhotoVecEnv(VecEnv):
                 self.cache.put(keys[n], phi, obs)
                 out[j] = (phi, obs, views[n])
         return out
+
+    def _make_observe_batch(self, env):
+        def observe_batch(poses):
+            return self._observe_many([(env, p) for p in poses])
+        return observe_batch
 
     def _make_observe(self, env):
         def observe(pose):

@@ -9,6 +9,8 @@ from ..agents.baselines import BASELINES, make_baseline
 WEIGHTS = Path(__file__).resolve().parents[1] / "weights"
 SHIPPED_IMITATION = WEIGHTS / "imitation-cpu.pt"
 LEARNED = ("autophoto", "imitation")
+# the baselines that look ahead (probe and undo): the only ones the budget rule changes
+PROBING = ("greedy",)
 ALL_METHODS = ("autophoto", "random", "rule-of-thirds", "greedy", "keyframe", "imitation")
 
 
@@ -45,4 +47,4 @@ def is_learned(name: str) -> bool:
     return canonical_method(name) in LEARNED
 
 
-__all__ = ["make_method", "known_methods", "is_learned", "ALL_METHODS", "SHIPPED_IMITATION"]
+__all__ = ["PROBING", "make_method", "known_methods", "is_learned", "ALL_METHODS", "SHIPPED_IMITATION"]

@@ -540,7 +540,8 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
     rules = cfg.get("budget_rules") or [cfg.get("budget_rule", "?")]
     note = (f"Success rate phi(s_T) > tau (%) ± binomial standard error; {ns}; baselines' budget: "
             f"{cfg.get('budget_limit', '?')} {rules[0]} (unmarked rows)"
-            + "".join(f", {cfg.get('budget_limit', '?')} {r} (marked)" for r in rules[1:])
+            + "".join(f", {cfg.get('budget_limit', '?')} {r} (marked; only methods that probe differ)"
+                      for r in rules[1:])
             + f"; learned agents capture on their own (cap {MAX_EPISODE_ACTIONS} actions); seed {cfg.get('seed', '?')}.")
     if paper:
         note += " Paper: " + PAPER_TABLE_II["citation"] + "."
