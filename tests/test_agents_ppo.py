@@ -181,3 +181,24 @@ def test_export_small_loads_and_matches(scorer, tmp_path):
     a2, _ = agent.model.predict(obs, state=None, episode_start=np.ones(2, bool), deterministic=True)
     assert (a1 == a2).all()
     env.close()
+
+
+def test_run_vec_is_reproducible_with_a_sampling_policy(scorer, tmp_path):
+    import torch
+
+    from autophoto.env.vector import BatchedAutoPhotoVecEnv
+    from autophoto.evaluation.protocol import start_states
+
+    env = ppo.make_env(_cfg(), scorer=scorer, bank_cache=tmp_path)
+    model = ppo.make_model(_cfg(max_actions=12), env, device="cpu")
+    env.close()
+    starts = start_states(SCENES[0], 4, seed=1)
+    runs = []
+    for _ in range(2):
+        torch.manual_seed(len(runs) * 99)  # whatever the global RNG was before
+        vec = BatchedAutoPhotoVecEnv(2, scorer=scorer, scenes=[SCENES[0]], bank_size=60, bank_cache=tmp_path,
+                                     size=32, mode="eval", max_actions=12)
+        infos = PPOAgent(model, deterministic=False).run_vec(vec, starts)
+        runs.append([(i["steps"], tuple(i["final_pose"])) for i in infos])
+        vec.close()
+    assert runs[0] == runs[1]

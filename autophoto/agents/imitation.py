@@ -706,6 +706,9 @@ class ImitationAgent(PPOAgent):
         self.device = next(policy.parameters()).device
         self._gen = torch.Generator(device=self.device).manual_seed(int(seed))
 
+    def reseed(self, seed: int) -> None:
+        self._gen.manual_seed(int(seed))
+
     def act(self, obs, state, episode_start):
         """``(actions (N,) int64, state)``; ``state`` is the (h, c) LSTM state (None: zeros)."""
         obs = torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device)

@@ -398,6 +398,12 @@ class PPOAgent:
         self.model, self.name, self.deterministic = model, name, bool(deterministic)
         self.recurrent = hasattr(model.policy, "lstm_actor")
 
+    def reseed(self, seed: int) -> None:
+        """Seed the RNG that sampled actions come from (SB3 samples with torch's global RNG)."""
+        import torch
+
+        torch.manual_seed(int(seed))
+
     def act(self, obs, state, episode_start):
         """One batched decision: ``(actions, new_state)``; obs (N, D), episode_start (N,) bool."""
         obs = np.asarray(obs, dtype=np.float32)
@@ -429,6 +435,11 @@ class PPOAgent:
         """Run one episode per start state on a ``BatchedAutoPhotoVecEnv`` in eval mode, the N
         sub-environments in parallel (one CNN and one policy forward per step); infos in the
         order of ``starts``."""
+        import zlib
+
+        # sampled actions come from an RNG: seed it from the start states, so the same starts
+        # give the same episodes (evaluation JSON is reproducible, resumed or not)
+        self.reseed(zlib.crc32(repr([(tuple(s["scene"]), tuple(s["pose"])) for s in starts]).encode()))
         n = vec.num_envs
         assign = [list(range(i, len(starts), n)) for i in range(n)]
         for i, env in enumerate(vec.envs):
