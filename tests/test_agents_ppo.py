@@ -77,6 +77,10 @@ def test_train_checkpoints_and_resumes(scorer, tmp_path):
                                device="cpu", progress=False)
     assert model2.num_timesteps == 96 and state2["zeta"] > saved["zeta"]
     assert state2["wall_s"] > saved["wall_s"]
+    # the learning curve keeps both parts (SB3's CSV logger would truncate the first)
+    assert (out / "progress.part1.csv").exists()
+    steps = [r["steps"] for r in ppo.read_progress(out)]
+    assert steps == sorted(steps) and steps[0] <= 32 and steps[-1] == 96
 
 
 def test_corrupt_checkpoint_gives_a_clear_error(scorer, tmp_path):

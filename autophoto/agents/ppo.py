@@ -136,11 +136,11 @@ PRESETS = {
     "paper": AgentConfig(preset="paper", total_steps=PPO_TOTAL_STEPS_PAPER),
     # our 2-core CPU, measured (8 envs, real scorer, 1024-step rollouts): collecting takes ~8.3 s,
     # the update 16 s with the paper's 8 minibatches of 128 but 1.3-2.0 s with 2 of 512, so the
-    # cpu recipe uses minibatches of 512 (same 4 epochs); 450k steps at ~100 steps/s plus the
+    # cpu recipe uses minibatches of 512 (same 4 epochs); 400k steps at ~95 steps/s plus the
     # one-time view banks of its 32 training scenes (~17 s each) fit in 90 minutes
     "cpu": AgentConfig(
         preset="cpu",
-        total_steps=450_000,
+        total_steps=400_000,
         n_minibatches=2,
         scenes=tuple(("apartments", s) for s in range(32)),
         checkpoint_minutes=5.0,
@@ -340,6 +340,10 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="
         env.venv.seed(cfg.seed + int(state["num_timesteps"]))  # new episodes, not a replay of the first
     else:
         model = make_model(cfg, env, device=device)
+    if (out / "progress.csv").exists():
+        # SB3's CSV logger truncates its file: keep the earlier part(s) of the learning curve
+        k = 1 + len(list(out.glob("progress.part*.csv")))
+        os.replace(out / "progress.csv", out / f"progress.part{k}.csv")
     fmt = ["csv"] + (["tensorboard"] if tb else [])
     model.set_logger(configure(str(out), fmt))
     torch.manual_seed(cfg.seed + state["num_timesteps"])
@@ -366,25 +370,28 @@ CURVE_KEYS = {"time/total_timesteps": "steps", "autophoto/success_rate": "succes
 
 
 def read_progress(path) -> list[dict]:
-    """The learning curve of a run from SB3's ``progress.csv``: one dict per PPO iteration with
-    ``steps``, ``success_rate``, ``ep_reward``, ``ep_length``, ... (missing values left out)."""
+    """The learning curve of a run from SB3's ``progress.csv`` (and the ``progress.partK.csv`` of
+    earlier parts of a resumed run): one dict per PPO iteration with ``steps``,
+    ``success_rate``, ``ep_reward``, ``ep_length``, ... (missing values left out), by steps."""
     import csv
 
     path = Path(path)
     if path.is_dir():
+        parts = sorted(path.glob("progress.part*.csv"), key=lambda p: int(p.stem[len("progress.part"):]))
         path = path / "progress.csv"
-    if not path.exists():
+        files = [*parts, path] if path.exists() else parts
+    else:
+        files = [path] if path.exists() else []
+    if not files:
         raise FileNotFoundError(f"no training log at {path}")
     rows = []
-    with open(path, newline="") as f:
-        for rec in csv.DictReader(f):
-            row = {}
-            for k, short in CURVE_KEYS.items():
-                v = rec.get(k)
-                if v not in (None, ""):
-                    row[short] = float(v)
-            if "steps" in row:
-                rows.append(row)
+    for f in files:
+        with open(f, newline="") as fh:
+            for rec in csv.DictReader(fh):
+                row = {short: float(rec[k]) for k, short in CURVE_KEYS.items() if rec.get(k) not in (None, "")}
+                if "steps" in row:
+                    rows.append(row)
+    rows.sort(key=lambda r: r["steps"])
     return rows
 
 
