@@ -18,9 +18,10 @@ $(STAMP): environment.txt pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
-# The main job: the shipped agent photographs a loft it never saw (pictures, map, meshcat replay).
+# The main job: the shipped agent photographs a loft it never saw (pictures, map, meshcat replay),
+# from start 1 of the scene's seeded evaluation starts.
 demo: install
-	$(VENV)/bin/autophoto capture --family lofts --seed 2003 --out $(OUT)
+	$(VENV)/bin/autophoto capture --family lofts --seed 2003 --start 1 --out $(OUT)
 
 # Unit tests, then every notebook under nbmake, all with the quick budgets.
 test: install

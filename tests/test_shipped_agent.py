@@ -31,8 +31,10 @@ def test_card_describes_how_the_agent_was_made():
 
 @pytest.fixture(scope="module")
 def fresh_results():
+    from autophoto.evaluation.methods import make_method
+
     agent = load_agent()
-    methods = {"autophoto": agent, "random": make_baseline("random")}
+    methods = {"autophoto": agent, "imitation": make_method("imitation"), "random": make_baseline("random")}
     return P.evaluate(methods, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED, progress=False)
 
 
@@ -41,10 +43,23 @@ def test_shipped_agent_beats_random_by_a_wide_margin(fresh_results):
     rnd = fresh_results["methods"]["random"]["all"]
     n = ours["n"]
     assert n == len(FRESH_SCENES) * EPISODES
-    # a gap of 20 points is > 3 standard errors of the difference at N = 48 for these rates
-    assert ours["success_rate"] - rnd["success_rate"] >= 0.20, (ours, rnd)
+    # a gap of 30 points is > 3.5 standard errors of the difference at N = 48 for these rates
+    # (shipped card, 20 episodes a scene: 94.5 / 73.6 % against Random's 15.0 / 17.8 %)
+    assert ours["success_rate"] - rnd["success_rate"] >= 0.30, (ours, rnd)
     assert ours["better_than_init_rate"] >= 0.6
     card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
-    ref = card["metrics"].get("table2", {}).get("autophoto", {}).get("all", {}).get("success_rate")
-    if ref is not None:  # and it is in line with its card's Table II (within 4 SE of N = 48)
-        assert abs(ours["success_rate"] - ref) <= 4 * max(ours["success_se"], 0.05)
+    ref = card["metrics"]["table2"]["autophoto"]["all"]["success_rate"]
+    # and in line with its card's Table II (within 4 SE at N = 48)
+    assert abs(ours["success_rate"] - ref) <= 4 * max(ours["success_se"], 0.05)
+
+
+def test_shipped_imitation_policy_still_beats_random(fresh_results):
+    il = fresh_results["methods"]["imitation"]["all"]
+    rnd = fresh_results["methods"]["random"]["all"]
+    # its card: 64.8 / 53.1 % against Random's 15.0 / 17.8 %
+    assert il["success_rate"] - rnd["success_rate"] >= 0.20, (il, rnd)
+    card = json.loads((SHIPPED_AGENT.parent / "imitation-cpu.json").read_text())
+    assert card["command"].startswith("autophoto imitation train --preset cpu")
+    assert card["data"]["n_demos"] >= 1000 and card["epochs"] == 50
+    ref = card["metrics"]["table2"]["imitation"]["all"]["success_rate"]
+    assert abs(il["success_rate"] - ref) <= 4 * max(il["success_se"], 0.05)

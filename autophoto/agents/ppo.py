@@ -568,12 +568,24 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
         "metrics": metrics if metrics is not None else old.get("metrics", {}),
         "versions": package_versions(),
     }
+    if old.get("notes"):
+        card["notes"] = old["notes"]
     tmp = card_path.with_name(card_path.name + ".tmp")
     tmp.write_text(json.dumps(card, indent=1))
     os.replace(tmp, card_path)
     return dest
 
 
-__all__ = ["AgentConfig", "PRESETS", "preset", "policy_kwargs", "make_env", "make_model", "train", "PPOAgent",
+def record_metrics(card_path, metrics: dict) -> None:
+    """Merge ``metrics`` (e.g. ``{'table2': ...}`` from ``autophoto evaluate``) into a card, atomically."""
+    card_path = Path(card_path)
+    card = json.loads(card_path.read_text())
+    card.setdefault("metrics", {}).update(metrics)
+    tmp = card_path.with_name(card_path.name + ".tmp")
+    tmp.write_text(json.dumps(card, indent=1))
+    os.replace(tmp, card_path)
+
+
+__all__ = ["record_metrics", "AgentConfig", "PRESETS", "preset", "policy_kwargs", "make_env", "make_model", "train", "PPOAgent",
            "load_agent", "export_small", "CheckpointError", "SHIPPED_AGENT", "ship", "package_versions",
            "read_progress"]

@@ -5,7 +5,8 @@ pose of a scene and writes, in ``out``:
 
 * ``initial.png`` and ``captured.png``: the first and the captured view, re-rendered sharp at
   ``photo_size`` (the agent itself sees ``size`` px);
-* ``filmstrip.png``: every step, with its action and score (and tau);
+* ``filmstrip.png``: every step (evenly spaced ones, at most 32, for a long episode), with its
+  action and score (and tau);
 * ``topdown.png``: the floor plan with the path, start and capture marked;
 * ``replay.html``: a standalone meshcat replay of the episode (offline, no external URL);
 * ``result.json``: scores, tau, success, steps, the poses and actions.
@@ -19,6 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import ACTION_NAMES, CAPTURE_ACTION, VIEW_BANK_SIZE
+
+MAX_STRIP = 32  # frames in the filmstrip of a long episode
 
 
 def run_recorded(agent, env) -> dict:
@@ -74,6 +77,10 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
     env.reset()
     if not env.nav.is_navigable(env.pose.x, env.pose.y):
         raise ValueError(f"start pose {env.pose} is not navigable in {env.scene.name}; pick another --pose")
+    if hasattr(agent, "reseed"):  # a sampling policy: the same scene and start give the same episode
+        import zlib
+
+        agent.reseed(zlib.crc32(repr((key, tuple(env.pose))).encode()))
     rec = run_recorded(agent, env)
     info, steps, views = rec["info"], rec["steps"], rec["views"]
     tau = float(info["tau"])
@@ -87,9 +94,13 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
         caps.append(f"{k}: {ACTION_NAMES[s['action']]}{' (blocked)' if s['collided'] else ''}  {s['score']:.2f}")
     strip_views = list(views) + [views[-1]]
     caps.append(f"CAPTURE  {info['final_score']:.2f} {'>' if info['success'] else '<='} tau {tau:.2f}")
-    strip = save_figure(filmstrip(strip_views, caps, ncols=min(8, len(strip_views)),
+    idx = list(range(len(strip_views)))
+    if len(idx) > MAX_STRIP:  # a long episode: evenly spaced steps, always the start and the capture
+        idx = sorted(set(np.linspace(0, len(idx) - 1, MAX_STRIP).round().astype(int).tolist()))
+    shown = "every step" if len(idx) == len(strip_views) else f"{len(idx)} of {len(strip_views)} frames"
+    strip = save_figure(filmstrip([strip_views[i] for i in idx], [caps[i] for i in idx], ncols=min(8, len(idx)),
                                   title=f"{agent.name} in {env.scene.name}: {len(steps) - 1} actions, "
-                                        f"{'success' if info['success'] else 'no success'}"),
+                                        f"{'success' if info['success'] else 'no success'} ({shown})"),
                         out / "filmstrip.png")
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
     topdown_map(env.scene, env.nav, path=poses, ax=ax, legend=True,
