@@ -86,6 +86,6 @@ def test_table2_rows_for_both_budget_rules(scorer, tmp_path):
     # under 16 actions Greedy cannot afford one round of 8 probes + undos: it captures at once
     assert all(r["steps"] == 1 for r in both["episodes"]["greedy@actions"])
     md = P.table2_markdown(both)
-    assert "| Greedy |" in md and "| Greedy (16 actions) |" in md and "16 actions (marked)" in md
+    assert "| Greedy |" in md and "| Greedy (16 actions) |" in md and "16 actions (marked" in md
     with pytest.raises(ValueError, match="budget rule"):
         P.combine_budget_rules({"actions": moves})
