@@ -44,8 +44,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -55,6 +53,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .._io import atomic_write as _atomic_write
 from ..constants import (
     CAPTURE_ACTION,
     IMITATION_DEMOS_PAPER,
@@ -80,27 +79,6 @@ CHECKPOINT_EVERY = 250  # demonstrations between partial saves of a generation
 
 
 # --- small helpers --------------------------------------------------------------------------
-def _atomic_write(path: Path, write) -> Path:
-    """``write(file object)`` into a temporary file beside ``path``, then ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 def _json_clean(obj, what: str = "card"):
     """``obj`` as plain JSON values (tuples become lists); TypeError when not serialisable."""
     try:
