@@ -72,6 +72,10 @@ def test_card_is_complete_and_loads_safely(sets, tmp_path):
     assert {"torch", "numpy", "mujoco", "python"} <= set(card["versions"])
     assert json.loads((tmp_path / (r.weights.stem + ".json")).read_text())["mode"] == "full"
     assert (tmp_path / "train_log.csv").read_text().startswith("iteration")
+    # the card names the data it was trained on (not an object's repr)
+    assert card["data"]["ava"]["format"] == "AVA" and card["data"]["ava"]["images"] == len(ava)
+    assert card["data"]["cpc"]["crops"] == sum(len(r.bboxes) for r in cpc.records)
+    assert "object at 0x" not in json.dumps(card)
 
 
 def test_loss_mix_sources_and_ven_mode(sets, tmp_path):

@@ -292,6 +292,12 @@ class AVADataset:
     def genre_name(self, tag: int) -> str:
         return "(none)" if tag == 0 else self.tags[tag]
 
+    def describe(self) -> dict:
+        """What a model card records of this set: where, how many images, genres, margin."""
+        return {"format": "AVA", "root": str(self.root), "images": len(self.records), "skipped": len(self.skipped),
+                "genres": {self.genre_name(int(g)): int((self.genres == g).sum()) for g in np.unique(self.genres)},
+                "margin": self.margin, "mean_score": round(float(self.means.mean()), 4)}
+
     def sample_pair_indices(self, n: int, rng: np.random.Generator, max_tries: int = 100) -> np.ndarray:
         """(n, 2) record indices (preferred, other): same genre, means at least ``margin`` apart.
 
@@ -442,6 +448,12 @@ class CPCDataset:
 
     def image(self, i: int) -> np.ndarray:
         return self._cache.get(self.images_dir / self.records[i].name)
+
+    def describe(self) -> dict:
+        """What a model card records of this set: where, how many images and crops, margin."""
+        return {"format": "CPC", "root": str(self.root), "images": len(self.records), "skipped": len(self.skipped),
+                "crops": int(sum(len(r.bboxes) for r in self.records)), "margin": self.margin,
+                "score_range": list(self.score_range)}
 
     def crop(self, i: int, k: int) -> np.ndarray:
         """Crop ``k`` of image ``i`` (RGB uint8)."""
