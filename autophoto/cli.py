@@ -259,6 +259,24 @@ def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
     return P.combine_budget_rules(by_rule) if len(by_rule) > 1 else next(iter(by_rule.values()))
 
 
+def _invocation(args, drop=("--record-cards", "--record-card")) -> str:
+    """The command line that is running, as a card records it (without the recording flags)."""
+    return " ".join(["autophoto"] + [a for a in getattr(args, "argv", sys.argv[1:]) if a not in drop])
+
+
+def _artifact_card(method: str, args) -> Path:
+    """The JSON card beside the artifact a learned method was loaded from."""
+    from .agents.ppo import SHIPPED_AGENT
+    from .evaluation.methods import SHIPPED_IMITATION
+
+    path = Path((args.agent or SHIPPED_AGENT) if method == "autophoto" else (args.imitation or SHIPPED_IMITATION))
+    card = path.with_suffix(".json")
+    if not card.exists():
+        raise FileNotFoundError(f"{card}: no card beside {path} to record the metrics in; write one first or drop "
+                                "--record-cards")
+    return card
+
+
 def cmd_evaluate(args) -> int:
     from .evaluation import protocol as P
     from .evaluation.methods import known_methods
@@ -283,6 +301,14 @@ def cmd_evaluate(args) -> int:
         print(f"figures in {out.resolve()}")
     if args.json:
         print(f"results: {Path(args.json).resolve()}")
+    if args.record_cards:
+        from .agents.ppo import record_metrics
+        from .evaluation.methods import is_learned
+
+        for m in (m for m in names if is_learned(m)):
+            card = _artifact_card(m, args)
+            record_metrics(card, {"table2": P.card_table2(res, m, _invocation(args))})
+            print(f"recorded {m}'s Table II in {card}")
     return 0
 
 
@@ -307,6 +333,16 @@ def cmd_study(args) -> int:
 
         write_text_atomic(Path(args.json), json.dumps(out, indent=1, default=str))
         print(f"results: {Path(args.json).resolve()}")
+    if args.record_card:
+        from .agents.ppo import record_metrics
+        from .evaluation.methods import is_learned
+
+        if not is_learned(method):
+            raise ValueError(f"--record-card records into a learned method's card; {method!r} has none")
+        card = _artifact_card(method, args)
+        keep = ("mean", "se", "n_judgements", "n_kept", "t", "p")
+        record_metrics(card, {"preference_study": {**{k: out.get(k) for k in keep}, "command": _invocation(args)}})
+        print(f"recorded the study in {card}")
     return 0
 
 
@@ -527,6 +563,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev2.add_argument("--budget", choices=["moves", "actions", "both"], default="both",
                      help="baselines' budget rule: 16 effective moves (probes free) or 16 actions in all")
     ev2.add_argument("--figures", default=None, help="folder for the Table II bar chart and episode lengths")
+    ev2.add_argument("--record-cards", action="store_true",
+                     help="write each learned method's Table II into the card beside its artifact")
     eval_common(ev2, 100)
     ev2.set_defaults(fn=cmd_evaluate)
     st = sub.add_parser("study", help="simulated preference study: initial view vs captured photo")
@@ -534,6 +572,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--results", default=None, help="an evaluate --json file to take the episodes from")
     st.add_argument("--photos", type=int, default=64, help="pairs shown (paper: 64 photos)")
     st.add_argument("--participants", type=int, default=46)
+    st.add_argument("--record-card", action="store_true", help="write the result into the method's artifact card")
     eval_common(st, 4)
     st.set_defaults(fn=cmd_study)
     cp = sub.add_parser("capture", aliases=["demo"],
@@ -563,7 +602,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv  # what cards record as the command
     try:
         return int(args.fn(args) or 0)
     except (ValueError, FileNotFoundError, RuntimeError) as e:

@@ -282,3 +282,60 @@ def test_figures_return_figures():
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+def test_card_table2_keeps_headline_numbers():
+    res, blocks = _synthetic_results()
+    c = P.card_table2(res, "autophoto", "autophoto evaluate --x")
+    assert c["command"] == "autophoto evaluate --x" and c["episodes_per_scene"] == 20 and c["scorer_hash"] == "x"
+    assert list(c["autophoto"]) == ["apartments", "lofts", "all"]
+    apt = c["autophoto"]["apartments"]
+    assert set(apt) == set(P.CARD_KEYS) and apt["n"] == 20
+    pooled = np.mean([r["success"] for r in res["episodes"]["autophoto"]])
+    assert c["autophoto"]["all"]["n"] == 40 and c["autophoto"]["all"]["success_rate"] == pytest.approx(pooled)
+    with pytest.raises(ValueError, match="no method 'keyframe'"):
+        P.card_table2(res, "keyframe", "x")
+
+
+def test_study_cli_records_into_the_artifact_card(tmp_path):
+    from autophoto.cli import main
+
+    res, _ = _synthetic_results()
+    for r in res["episodes"]["autophoto"]:  # a pose inside apartments/1000, and a different one captured
+        r["start_pose"], r["final_pose"] = [2.0, 2.0, 0], [2.0, 2.0, 90]
+    P.save_results(res, tmp_path / "res.json")
+    card = tmp_path / "agent.json"
+    card.write_text(json.dumps({"artifact": "agent.zip", "metrics": {"table2": {"kept": 1}}}))
+    rc = main(["study", "--results", str(tmp_path / "res.json"), "--photos", "4", "--participants", "3",
+               "--agent", str(tmp_path / "agent.zip"), "--record-card"])
+    assert rc == 0
+    got = json.loads(card.read_text())
+    st = got["metrics"]["preference_study"]
+    assert got["metrics"]["table2"] == {"kept": 1}  # merged, not replaced
+    assert st["n_judgements"] > 0 and 0 <= st["mean"] <= 1 and "--record-card" not in st["command"]
+    assert st["command"].startswith("autophoto study --results")
+    card.unlink()
+    assert main(["study", "--results", str(tmp_path / "res.json"), "--photos", "4", "--participants", "3",
+                 "--agent", str(tmp_path / "agent.zip"), "--record-card"]) == 2
+
+
+def test_figures_name_both_budget_rules():
+    from autophoto.viz.evaluation import _labels, table2_bars
+
+    res, _ = _synthetic_results()
+    acts = json.loads(json.dumps(res))  # as the CLI does: only the probing method is re-run
+    acts["methods"] = {"greedy": acts["methods"]["greedy"]}
+    acts["episodes"] = {"greedy": acts["episodes"]["greedy"]}
+    acts["config"]["budget_rule"] = "actions"
+    both = P.combine_budget_rules({"moves": res, "actions": acts})
+    names = sorted(both["methods"], key=P.method_sort_key)
+    labels = dict(zip(names, _labels(both, names)))
+    assert labels["greedy"] == "Greedy (16 moves)" and labels["greedy@actions"] == "Greedy (16 actions)"
+    assert labels["random"] == "Random"
+    fig = table2_bars(both)
+    ticks = [t.get_text() for t in fig.axes[0].get_xticklabels()]
+    assert "Greedy (16 moves)" in ticks and "Greedy (16 actions)" in ticks
+    assert "moves or actions" in fig.axes[0].get_title()
+    import matplotlib.pyplot as plt
+
+    plt.close("all")

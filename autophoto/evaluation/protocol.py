@@ -239,6 +239,27 @@ def summarize(records: Sequence[Mapping]) -> dict:
     }
 
 
+CARD_KEYS = ("n", "success_rate", "success_se", "better_than_init_rate", "median_steps", "mean_score_gain",
+             "forced_capture_rate")
+
+
+def card_table2(results: Mapping, method: str, command: str) -> dict:
+    """What a shipped artifact's card keeps of an evaluation of ``method``: per family (and
+    pooled over all families, ``'all'``) the headline statistics (:data:`CARD_KEYS`), with the
+    command, episodes per scene, seed and scorer hash that made them."""
+    method = canonical_method(method)
+    if method not in results.get("methods", {}):
+        raise ValueError(f"the results hold no method {method!r} (they have: {', '.join(results.get('methods', {}))})")
+    fams = results["methods"][method]["families"]
+    block = {fam: {k: s.get(k) for k in CARD_KEYS} for fam, s in sorted(fams.items(), key=lambda kv: family_sort_key(kv[0]))}
+    pooled = summarize(results["episodes"][method]) if results.get("episodes", {}).get(method) else None
+    if pooled is not None:
+        block["all"] = {k: pooled[k] for k in ("n", "success_rate", "success_se")}
+    cfg = results.get("config", {})
+    return {"command": command, "episodes_per_scene": cfg.get("episodes_per_scene"), "seed": cfg.get("seed"),
+            "scorer_hash": cfg.get("scorer_hash"), method: block}
+
+
 def versions() -> dict:
     """Versions of the software that produced a result (None where not installed)."""
     import platform
@@ -548,7 +569,7 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
-__all__ = ["combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
+__all__ = ["card_table2", "CARD_KEYS", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
            "FAMILY_ORDER", "FAMILY_LABELS", "MATCH_KEYS", "PROTOCOL", "CHECKPOINT_FORMAT"]

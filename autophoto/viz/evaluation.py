@@ -16,6 +16,24 @@ def _family_color(family: str, k: int) -> str:
     return FAMILY_COLORS.get(family, _OTHER_COLORS[k % len(_OTHER_COLORS)])
 
 
+def _labels(results: Mapping, names: Sequence[str]) -> list[str]:
+    """Axis labels of methods; where two budget rules are in the results, the probing methods
+    name theirs ('Greedy (16 moves)', 'Greedy (16 actions)')."""
+    from ..evaluation import protocol as ep
+
+    cfg = results.get("config", {})
+    limit, rules = cfg.get("budget_limit"), cfg.get("budget_rules") or [cfg.get("budget_rule")]
+    suffixed = {ep.split_rule(m)[0] for m in names if ep.split_rule(m)[1]}
+    out = []
+    for m in names:
+        base, rule = ep.split_rule(m)
+        if rule is None and base in suffixed:
+            out.append(f"{ep.method_label(m)} ({limit} {rules[0]})")
+        else:
+            out.append(ep.method_label(m, limit))
+    return out
+
+
 def table2_bars(results: Mapping, ax=None, paper: bool = True, title: str | None = None):
     """Grouped bars of the success rate (%) per method x family with binomial-SE error bars;
     the paper's Table II numbers (Gibson for apartments, Replica for lofts) as black
@@ -51,14 +69,14 @@ def table2_bars(results: Mapping, ax=None, paper: bool = True, title: str | None
                         label=None if marked else "paper (Gibson / Replica)")
                 marked = True
     ax.set_xticks(x)
-    ax.set_xticklabels([ep.METHOD_LABELS.get(ep.canonical_method(m), m) for m in names], rotation=20, ha="right", fontsize=8)
+    ax.set_xticklabels(_labels(results, names), rotation=20, ha="right", fontsize=8)
     ax.set_ylabel("success  phi(s_T) > tau  (%)", fontsize=8)
     ax.set_ylim(0, 100)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left")
     cfg = results.get("config", {})
-    ax.set_title(title if title is not None else
-                 f"Table II: success rate (baselines: {cfg.get('budget_limit', '?')} {cfg.get('budget_rule', '?')})",
+    rules = " or ".join(cfg.get("budget_rules") or [str(cfg.get("budget_rule", "?"))])
+    ax.set_title(title if title is not None else f"Table II: success rate (baselines: {cfg.get('budget_limit', '?')} {rules})",
                  fontsize=9)
     fig.tight_layout()
     return fig
@@ -69,7 +87,7 @@ def episode_length_hist(results: Mapping, methods: Sequence[str] | None = None, 
     """Histograms (step outlines) of the episode length in actions (the final CAPTURE
     included) per method, with each median marked and the baselines' budget as a dashed
     line. Returns the figure."""
-    from ..evaluation.protocol import METHOD_LABELS, canonical_method, method_sort_key
+    from ..evaluation.protocol import method_sort_key
 
     plt = _plt()
     names = list(methods) if methods is not None else sorted(results["episodes"], key=method_sort_key)
@@ -83,11 +101,12 @@ def episode_length_hist(results: Mapping, methods: Sequence[str] | None = None, 
     top = max([int(s.max()) for s in steps.values() if s.size] + [1])
     bins = bins if bins is not None else np.arange(0.5, top + 1.5, 1 if top <= 40 else max(1, top // 40))
     cmap = plt.get_cmap("tab10")
+    labels = dict(zip(names, _labels(results, names)))
     for k, m in enumerate(names):
         s = steps[m]
         if not s.size:
             continue
-        label = f"{METHOD_LABELS.get(canonical_method(m), m)} (median {np.median(s):g})"
+        label = f"{labels[m]} (median {np.median(s):g})"
         ax.hist(s, bins=bins, histtype="step", linewidth=1.4, color=cmap(k % 10), label=label)
         ax.axvline(float(np.median(s)), color=cmap(k % 10), linewidth=0.8, linestyle=":")
     limit = results.get("config", {}).get("budget_limit")
