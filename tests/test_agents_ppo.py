@@ -64,6 +64,7 @@ def test_train_checkpoints_and_resumes(scorer, tmp_path):
     assert (out / "checkpoints" / "step_32.zip").exists() and state["milestones_saved"] == [32]
     saved = json.loads((out / "checkpoints" / "state.json").read_text())
     assert saved["num_timesteps"] == 64 and saved["zeta"] > 0
+    assert saved["scorer_hash"] == scorer.hash  # the features the policy learned on
     rows = (out / "progress.csv").read_text().splitlines()
     assert len(rows) >= 2 and "time/total_timesteps" in rows[0]
     # a run already there is not overwritten silently
@@ -206,3 +207,31 @@ def test_run_vec_is_reproducible_with_a_sampling_policy(scorer, tmp_path):
         runs.append([(i["steps"], tuple(i["final_pose"])) for i in infos])
         vec.close()
     assert runs[0] == runs[1]
+
+
+def test_an_agent_refuses_another_aesthetic_model(scorer, tmp_path):
+    import torch
+
+    from autophoto.agents.baselines import make_baseline
+    from autophoto.agents.common import check_scorer
+    from autophoto.evaluation import protocol as P
+
+    out = tmp_path / "run"
+    ppo.train(_cfg(total_steps=32, milestones=()), out, scorer=scorer, bank_cache=tmp_path, device="cpu",
+              progress=False)
+    torch.manual_seed(1)
+    other = Scorer(make_model(ModelPreset("tiny", 8, 32)))
+    assert other.hash != scorer.hash
+    # resuming on another model's features is refused, naming both models
+    with pytest.raises(CheckpointError, match=f"aesthetic model {scorer.hash}"):
+        ppo.train(_cfg(total_steps=64, milestones=()), out, resume=True, scorer=other, bank_cache=tmp_path,
+                  progress=False)
+    agent = ppo.load_agent(out / "final.zip")  # no card: the run's state.json says which model
+    assert agent.scorer_hash == scorer.hash
+    check_scorer(agent, scorer)
+    check_scorer(make_baseline("random"), other)  # methods without features pass
+    with pytest.raises(ValueError, match="retrain"):
+        check_scorer(agent, other)
+    with pytest.raises(ValueError, match=other.hash):
+        P.evaluate({"autophoto": agent}, [SCENES[0]], episodes_per_scene=1, scorer=other, bank_cache=tmp_path,
+                   bank_size=60, size=32, n_envs=1, progress=False)

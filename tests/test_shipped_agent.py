@@ -29,6 +29,16 @@ def test_card_describes_how_the_agent_was_made():
     assert SHIPPED_AGENT.stat().st_size < 8_000_000  # fp16, no optimiser moments
 
 
+def test_shipped_agent_matches_the_shipped_aesthetic_model():
+    # the agent sees the aesthetic model's features: shipping new aesthetic weights without
+    # retraining the agent (or the other way round) must fail here
+    from autophoto.env.photo_env import default_scorer
+
+    card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
+    assert load_agent().scorer_hash == card["aesthetic_hash"] == default_scorer().hash
+    assert card["metrics"]["table2"]["scorer_hash"] == card["aesthetic_hash"]
+
+
 @pytest.fixture(scope="module")
 def fresh_results():
     from autophoto.evaluation.methods import make_method

@@ -90,4 +90,14 @@ def capture(env, budget: Budget) -> dict:
     return info
 
 
-__all__ = ["Budget", "BUDGET_RULES", "move", "probe", "capture"]
+def check_scorer(agent, scorer) -> None:
+    """Refuse to run ``agent`` on features of another aesthetic model than the one it was
+    trained on (its observations would mean something else). Agents of unknown origin pass."""
+    want = getattr(agent, "scorer_hash", None)
+    if want is not None and str(want) != str(scorer.hash):
+        raise ValueError(f"the agent {getattr(agent, 'name', '?')!r} was trained on the features of aesthetic model "
+                         f"{want}, but this run scores with {scorer.hash}; use the aesthetic weights it was trained "
+                         "with, or retrain it on these (`autophoto train --preset cpu --out DIR`)")
+
+
+__all__ = ["Budget", "BUDGET_RULES", "move", "probe", "capture", "check_scorer"]

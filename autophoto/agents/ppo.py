@@ -322,6 +322,12 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="
     _write_json_atomic(out / "config.json", cfg.to_json())
 
     env = make_env(cfg, scorer=scorer, bank_cache=bank_cache, progress=progress)
+    scorer_hash = str(env.venv.scorer.hash)
+    if state.get("scorer_hash") not in (None, scorer_hash):
+        raise CheckpointError(f"the run in {out} was trained on the features of aesthetic model "
+                              f"{state['scorer_hash']}, not of the one loaded now ({scorer_hash}); resume with that "
+                              "model, or train a new run in another --out")
+    state["scorer_hash"] = scorer_hash
     zeta = env.venv.zeta
     tb = None
     try:
@@ -400,9 +406,11 @@ class PPOAgent:
     ``run_episode`` for the single-env API. The LSTM state and ``episode_start`` are passed on
     every call (forgetting either makes RecurrentPPO act on a stale or zero memory)."""
 
-    def __init__(self, model, name: str = "autophoto", deterministic: bool = False):
+    def __init__(self, model, name: str = "autophoto", deterministic: bool = False, scorer_hash: str | None = None):
         self.model, self.name, self.deterministic = model, name, bool(deterministic)
         self.recurrent = hasattr(model.policy, "lstm_actor")
+        # the aesthetic model whose features the policy was trained on (None: unknown)
+        self.scorer_hash = scorer_hash
 
     def reseed(self, seed: int) -> None:
         """Seed the RNG that sampled actions come from (SB3 samples with torch's global RNG)."""
@@ -478,20 +486,23 @@ def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name
         raise FileNotFoundError(f"no agent at {path}; train one with `autophoto train --preset cpu --out DIR` "
                                 "or pass --agent PATH")
     card = path.with_suffix(".json")
-    lstm = True
+    lstm, scorer_hash = True, None
     if card.exists():
-        lstm = bool(json.loads(card.read_text()).get("config", {}).get("lstm", True))
+        c = json.loads(card.read_text())
+        lstm, scorer_hash = bool(c.get("config", {}).get("lstm", True)), c.get("aesthetic_hash")
     else:
-        cfg_file = path.parent.parent / "config.json" if path.parent.name == "checkpoints" else path.parent / "config.json"
-        if cfg_file.exists():
-            lstm = bool(json.loads(cfg_file.read_text()).get("lstm", True))
+        run = path.parent.parent if path.parent.name == "checkpoints" else path.parent
+        if (run / "config.json").exists():
+            lstm = bool(json.loads((run / "config.json").read_text()).get("lstm", True))
+        if (run / "checkpoints" / "state.json").exists():
+            scorer_hash = json.loads((run / "checkpoints" / "state.json").read_text()).get("scorer_hash")
     policy_kw = policy_kwargs(lstm)
     try:
         model = algo_class(lstm).load(path, device=device, custom_objects={"policy_kwargs": policy_kw})
     except Exception as e:  # noqa: BLE001
         raise CheckpointError(f"cannot load the agent {path} ({type(e).__name__}: {e}); the file may be corrupt or "
                               "from another library version (see its .json card for the versions)") from e
-    return PPOAgent(model, name=name, deterministic=deterministic)
+    return PPOAgent(model, name=name, deterministic=deterministic, scorer_hash=scorer_hash)
 
 
 def export_small(model, path) -> Path:
@@ -563,6 +574,7 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
         "wall_minutes": round(state["wall_s"] / 60, 1),
         "data": {"scenes": [list(k) for k in cfg.scene_keys()], "bank_size": cfg.bank_size},
         "aesthetic_model": "autophoto/weights/aesthetic-cpu.pt",
+        "aesthetic_hash": state.get("scorer_hash", old.get("aesthetic_hash")),
         "learning_curve": curve[::step] + ([curve[-1]] if curve and (len(curve) - 1) % step else []),
         "metrics": metrics if metrics is not None else old.get("metrics", {}),
         "versions": package_versions(),

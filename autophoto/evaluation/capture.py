@@ -65,6 +65,9 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
     out.mkdir(parents=True, exist_ok=True)
     agent = agent if agent is not None else load_agent()
     scorer = scorer if scorer is not None else default_scorer()
+    from ..agents.common import check_scorer
+
+    check_scorer(agent, scorer)
     key = (family, int(seed))
     if pose is not None:
         st = {"scene": key, "pose": pose if isinstance(pose, Pose) else Pose(*pose)}

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..agents.common import check_scorer
 from ..constants import BASELINE_BUDGET_STEPS, EVAL_EPISODES_PER_SCENE, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
 
 PROTOCOL = "autophoto-eval-v1"
@@ -443,6 +444,8 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise ValueError(f"{n} must be an integer >= {lo}, got {v!r}")
     scorer = scorer if scorer is not None else default_scorer()
+    for meth in methods.values():
+        check_scorer(meth, scorer)
     env_kwargs = dict(env_kwargs or {})
     method_info = {m: _method_info(meth) for m, meth in methods.items()}
     config = _normalise({
