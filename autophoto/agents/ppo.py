@@ -581,9 +581,7 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
     }
     if old.get("notes"):
         card["notes"] = old["notes"]
-    tmp = card_path.with_name(card_path.name + ".tmp")
-    tmp.write_text(json.dumps(card, indent=1))
-    os.replace(tmp, card_path)
+    _write_json_atomic(card_path, card)
     return dest
 
 
@@ -592,9 +590,7 @@ def record_metrics(card_path, metrics: dict) -> None:
     card_path = Path(card_path)
     card = json.loads(card_path.read_text())
     card.setdefault("metrics", {}).update(metrics)
-    tmp = card_path.with_name(card_path.name + ".tmp")
-    tmp.write_text(json.dumps(card, indent=1))
-    os.replace(tmp, card_path)
+    _write_json_atomic(card_path, card)
 
 
 __all__ = ["record_metrics", "AgentConfig", "PRESETS", "preset", "policy_kwargs", "make_env", "make_model", "train", "PPOAgent",

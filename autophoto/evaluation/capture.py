@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..agents.common import check_scorer
 from ..constants import ACTION_NAMES, CAPTURE_ACTION, VIEW_BANK_SIZE
 
 MAX_STRIP = 32  # frames in the filmstrip of a long episode
@@ -65,8 +66,6 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
     out.mkdir(parents=True, exist_ok=True)
     agent = agent if agent is not None else load_agent()
     scorer = scorer if scorer is not None else default_scorer()
-    from ..agents.common import check_scorer
-
     check_scorer(agent, scorer)
     key = (family, int(seed))
     if pose is not None:
