@@ -129,3 +129,39 @@ def test_table1_metrics_respond_to_the_scorer(sets, tmp_path):
     table = format_table({"oracle": res, "anti": anti})
     assert "| Spearman with the noiseless rater | 1.000 | -1.000 |" in table
     assert dataclasses.is_dataclass(held)
+
+
+def test_ship_writes_table1_and_notes_into_the_cards(sets, tmp_path, monkeypatch):
+    from autophoto.aesthetics import recipe as R
+
+    ava, cpc, _ = sets
+    run = tmp_path / "run"
+    train(_cfg(iterations=2), cpc, ava, run / "ours", progress=False)
+    other = train(_cfg(iterations=2, mode="ven", seed=9), cpc, None, tmp_path / "elsewhere", progress=False)
+    seen = {}
+
+    def fake_eval(weights, data_root, **kw):  # Table I itself is tested above; here only the plumbing
+        seen.update(weights)
+        return {name: {"ava_cross_view": 0.5 + i / 10, "n_views": 3} for i, name in enumerate(list(weights) +
+                                                                                            ["pixel statistics"])}
+
+    monkeypatch.setattr(R, "evaluate_weights", fake_eval)
+    with pytest.raises(FileNotFoundError, match="finish training first"):
+        R.ship(run, data_root=tmp_path / "data", dest=tmp_path / "w")  # no run/ven
+    with pytest.raises(ValueError, match="notes are for"):
+        R.ship(run, data_root=tmp_path / "data", dest=tmp_path / "w", ven=other.weights, notes={"bogus": "x"})
+    res = R.ship(run, data_root=tmp_path / "data", dest=tmp_path / "w", ven=other.weights,
+                 notes={"ours": "trained on a shared CPU"})
+    assert seen == {"VEN-like": other.weights, "ours": run / "ours" / "aesthetic-cpu.pt"}
+    assert set(res) == {"VEN-like", "ours", "pixel statistics"}
+    for name, key in (("aesthetic-cpu", "ours"), ("aesthetic-cpu-ven", "VEN-like")):
+        card = json.loads((tmp_path / "w" / f"{name}.json").read_text())
+        assert card["table1"] == res and "| VEN-like | ours | pixel statistics |" in card["table1_markdown"]
+        assert card["heldout"]["split"] == R.TEST_SPLIT
+        assert load_weights(tmp_path / "w" / f"{name}.pt").card == card
+        assert card["mode"] == ("full" if key == "ours" else "ven")
+        assert ("notes" in card) == (key == "ours")
+    assert (tmp_path / "w" / "aesthetic-cpu-train_log.csv").exists()
+    # the shipped files hold the very weights that were trained (fp16 rounding aside)
+    a, b = _state(run / "ours" / "aesthetic-cpu.pt"), _state(tmp_path / "w" / "aesthetic-cpu.pt")
+    assert all(torch.equal(a[k], b[k]) for k in a)

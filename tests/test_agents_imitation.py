@@ -265,5 +265,17 @@ def test_recipe_writes_a_policy_the_evaluation_loads(scorer, banks, tmp_path):
     assert card["metrics"]["train_loss"] > 0 and card["seed"] == 0
     method = make_method("imitation", imitation=path)
     assert isinstance(method, ImitationAgent) and method.policy.obs_dim == 120
+    # it knows the aesthetic model its demonstrations were recorded with, and the evaluation
+    # refuses it on another model's features
+    from autophoto.agents.common import check_scorer
+
+    assert method.scorer_hash == card["data"]["scorer"] == scorer.hash
+    check_scorer(method, scorer)
+    torch.manual_seed(1)
+    other = Scorer(make_model(ModelPreset("tiny", 8, 32)))
+    with pytest.raises(ValueError, match="trained on the features"):
+        check_scorer(method, other)
+    assert ImitationAgent(method.policy, scorer_hash="abc").scorer_hash == "abc"
+    assert ImitationAgent(BCPolicy(6)).scorer_hash is None  # unknown origin: not checked
     with pytest.raises(ValueError, match="known presets"):
         IM.imitation_recipe(tmp_path, preset="huge")

@@ -235,3 +235,23 @@ def test_an_agent_refuses_another_aesthetic_model(scorer, tmp_path):
     with pytest.raises(ValueError, match=other.hash):
         P.evaluate({"autophoto": agent}, [SCENES[0]], episodes_per_scene=1, scorer=other, bank_cache=tmp_path,
                    bank_size=60, size=32, n_envs=1, progress=False)
+
+
+def test_ship_writes_a_card_and_does_not_inherit_another_runs_metrics(scorer, tmp_path):
+    out = tmp_path / "run"
+    ppo.train(_cfg(total_steps=32, milestones=()), out, scorer=scorer, bank_cache=tmp_path, device="cpu",
+              progress=False)
+    dest = tmp_path / "w" / "agent.zip"
+    dest.parent.mkdir()
+    ppo.ship(out, dest=dest, notes="first")
+    card = json.loads(dest.with_suffix(".json").read_text())
+    assert card["aesthetic_hash"] == scorer.hash and card["steps"] == 32 and card["metrics"] == {}
+    assert card["command"] == f"autophoto train --preset test --out {out}" and card["notes"] == "first"
+    assert ppo.load_agent(dest).scorer_hash == scorer.hash
+    ppo.record_metrics(dest.with_suffix(".json"), {"table2": {"x": 1}})
+    ppo.ship(out, dest=dest)  # the same run again: its recorded metrics and notes stay
+    card = json.loads(dest.with_suffix(".json").read_text())
+    assert card["metrics"] == {"table2": {"x": 1}} and card["notes"] == "first"
+    ppo.ship(out, dest=dest, command="autophoto train --preset test --out elsewhere")  # another run: nothing stale
+    card = json.loads(dest.with_suffix(".json").read_text())
+    assert card["metrics"] == {} and "notes" not in card

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -10,11 +11,11 @@ import pytest
 
 import autophoto
 from autophoto.aesthetics.data import AVADataset
-from autophoto.aesthetics.datagen import make_ava_like
+from autophoto.aesthetics.datagen import make_ava_like, read_sidecar
 from autophoto.aesthetics.evaluate import AVA_MARGIN, _pairs_by_margin, model_score_fn
 from autophoto.aesthetics.losses import exposure
 from autophoto.aesthetics.model import load_weights
-from autophoto.aesthetics.rater import pair_accuracy
+from autophoto.aesthetics.rater import FURNISHED_SHARE, pair_accuracy, spearman
 
 WEIGHTS = Path(autophoto.__file__).parent / "weights"
 OURS = WEIGHTS / "aesthetic-cpu.pt"
@@ -31,15 +32,30 @@ def test_cards_describe_how_the_weights_were_made():
         assert load_weights(WEIGHTS / f"{name}.pt").card["table1"] == card["table1"]
 
 
+def test_shipped_model_is_the_recipe_and_its_card_meets_the_targets():
+    from autophoto.aesthetics.train import RECIPES
+
+    card = json.loads((WEIGHTS / "aesthetic-cpu.json").read_text())
+    assert card["config"] == {**card["config"], **dataclasses.asdict(RECIPES["cpu"]["train"])}  # the recipe, as is
+    t = card["table1"]
+    ours, pix = t["ours"], t["pixel statistics"]
+    # issue 3's targets on the held-out furnished subset and on the full held-out set
+    assert ours["furnished_small_margin_acc"] >= 0.85 and ours["furnished_spearman"] >= 0.85, ours
+    assert ours["furnished_small_margin_acc"] - pix["furnished_small_margin_acc"] >= 0.05
+    assert ours["furnished_spearman"] - pix["furnished_spearman"] >= 0.08
+    assert ours["exposure"] >= 0.95 and ours["min_crop_mse_z"] <= 0.05
+
+
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
     """A small held-out AVA-like set drawn with a seed the shipped card never saw."""
     root = tmp_path_factory.mktemp("fresh") / "ava"
     make_ava_like(root, 160, "apartments/test", seed=12345, size=128, max_scenes=8, progress=False)
-    return AVADataset(root)
+    return AVADataset(root), root
 
 
 def test_shipped_model_still_ranks_exposure_and_views(fresh):
+    fresh, root = fresh
     score = model_score_fn(OURS)
     imgs = [fresh.image(i) for i in range(len(fresh))]
     phi = score(imgs)
@@ -52,3 +68,9 @@ def test_shipped_model_still_ranks_exposure_and_views(fresh):
     # a small fresh set is noisier than the card's 1500 views: allow 6 points
     assert cross >= card["ava_cross_view"] - 0.06, (cross, card["ava_cross_view"])
     assert len(pairs) > 500
+    # furnished views, against the noiseless rater: ~100 views here, so allow 0.08
+    side = {r["image_id"]: r for r in read_sidecar(root)}
+    rows = [side[r.image_id] for r in fresh.records]
+    fm = np.array([r["subject_share"] for r in rows]) >= FURNISHED_SHARE
+    rho = spearman(phi[fm], np.array([r["score"] for r in rows])[fm])
+    assert fm.sum() >= 60 and rho >= card["furnished_spearman"] - 0.08, (rho, int(fm.sum()))

@@ -37,6 +37,10 @@ def test_shipped_agent_matches_the_shipped_aesthetic_model():
     card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
     assert load_agent().scorer_hash == card["aesthetic_hash"] == default_scorer().hash
     assert card["metrics"]["table2"]["scorer_hash"] == card["aesthetic_hash"]
+    # and the imitation baseline's demonstrations were recorded on the same model's features
+    from autophoto.evaluation.methods import make_method
+
+    assert make_method("imitation").scorer_hash == card["aesthetic_hash"]
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +58,7 @@ def test_shipped_agent_beats_random_by_a_wide_margin(fresh_results):
     n = ours["n"]
     assert n == len(FRESH_SCENES) * EPISODES
     # a gap of 30 points is > 3.5 standard errors of the difference at N = 48 for these rates
-    # (shipped card, 100 episodes a scene: 94.7 / 72.8 % against Random's 16.2 / 16.1 %)
+    # (shipped card, 20 episodes a scene: 95.8 / 80.3 % against Random's 15.2 / 16.4 %)
     assert ours["success_rate"] - rnd["success_rate"] >= 0.30, (ours, rnd)
     assert ours["better_than_init_rate"] >= 0.6
     card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
@@ -66,7 +70,7 @@ def test_shipped_agent_beats_random_by_a_wide_margin(fresh_results):
 def test_shipped_imitation_policy_still_beats_random(fresh_results):
     il = fresh_results["methods"]["imitation"]["all"]
     rnd = fresh_results["methods"]["random"]["all"]
-    # its card (100 episodes a scene): 64.8 / 51.6 % against Random's 16.2 / 16.1 %
+    # its card (20 episodes a scene): 59.8 / 45.3 % against Random's 15.2 / 16.4 %
     assert il["success_rate"] - rnd["success_rate"] >= 0.20, (il, rnd)
     card = json.loads((SHIPPED_AGENT.parent / "imitation-cpu.json").read_text())
     assert card["command"].startswith("autophoto imitation train --preset cpu")

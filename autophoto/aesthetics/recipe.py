@@ -108,10 +108,15 @@ def evaluate_weights(weights: dict[str, str | Path], data_root, preset: str = "c
     return res
 
 
-def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool = True) -> dict:
+def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool = True, ven=None,
+         notes: dict | None = None) -> dict:
     """Evaluate a finished training run (ours and VEN-like) on the held-out sets, write
     Table I into both cards, and copy the weights and cards to ``dest`` (the package's
-    ``weights/`` folder by default). Returns the Table I results."""
+    ``weights/`` folder by default). Returns the Table I results.
+
+    ``ven``: the VEN-like weights to ship beside ours when they come from another run
+    (default ``run_dir/ven``). ``notes``: ``{"ours": text, "VEN-like": text}`` added to the
+    cards as ``notes`` (how the run went, e.g. a wall time measured on a shared CPU)."""
     import json
     import shutil
 
@@ -122,7 +127,11 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
     run_dir = Path(run_dir)
     data_root = Path(data_root) if data_root else run_dir / "data"
     dest = Path(dest) if dest else Path(__file__).resolve().parents[1] / "weights"
-    files = {"ours": run_dir / "ours" / f"aesthetic-{preset}.pt", "VEN-like": run_dir / "ven" / f"aesthetic-{preset}-ven.pt"}
+    files = {"ours": run_dir / "ours" / f"aesthetic-{preset}.pt",
+             "VEN-like": Path(ven) if ven else run_dir / "ven" / f"aesthetic-{preset}-ven.pt"}
+    notes = dict(notes or {})
+    if set(notes) - set(files):
+        raise ValueError(f"notes are for {sorted(files)}, got {sorted(notes)}")
     for f in files.values():
         if not f.exists():
             raise FileNotFoundError(f"{f} missing: finish training first (autophoto aesthetics train --preset {preset} "
@@ -131,9 +140,11 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
                            quick=False, progress=progress)
     table = format_table(res)
     dest.mkdir(parents=True, exist_ok=True)
-    for f in files.values():
+    for name, f in files.items():
         model = load_weights(f)
         card = dict(model.card or {})
+        if name in notes:
+            card["notes"] = str(notes[name])
         card["table1"] = {k: res[k] for k in res}
         card["table1_markdown"] = table
         card["heldout"] = {"ava": str(data_root / "ava-test"), "cpc": str(data_root / "cpc-test"),

@@ -72,10 +72,13 @@ class TrainConfig:
             raise ValueError("iterations and batch_pairs must be >= 1")
 
 
-# Recipes. `cpu`: sized to train in <= 60 minutes on our 2-core machine (measured: see the
-# card of autophoto/weights/aesthetic-cpu.pt). `paper`: the paper's configuration, for a GPU.
+# Recipes. `cpu`: sized to train in <= 60 minutes on our 2-core machine (measured: 0.72 s an
+# iteration alone on the machine, so 4500 iterations take ~54 min; see the card of
+# autophoto/weights/aesthetic-cpu.pt). 4500 rather than 3000 iterations: at 3000 the furnished-view
+# Spearman stopped at 0.825, and neither a linear probe nor constant-lr fine-tuning moved it; the
+# longer cosine schedule reaches 0.853 (issue 3). `paper`: the paper's configuration, for a GPU.
 RECIPES = {
-    "cpu": dict(train=TrainConfig(preset="cpu", iterations=3000, batch_pairs=16),
+    "cpu": dict(train=TrainConfig(preset="cpu", iterations=4500, batch_pairs=16),
                 data=dict(ava_n=6000, cpc_n=500, size=128, cpc_size=(192, 144))),
     "paper": dict(train=TrainConfig(preset="paper", iterations=AES_TRAIN_ITERS, batch_pairs=AES_BATCH_SIZE,
                                     warmup=2000, checkpoint_every=5000),

@@ -672,11 +672,18 @@ def load_policy(path, map_location="cpu") -> BCPolicy:
 class ImitationAgent(PPOAgent):
     """A :class:`BCPolicy` as a photographer, with PPOAgent's ``run_episode`` and ``run_vec``.
     ``deterministic=False`` (default) samples from the softmax (seeded by ``seed``), True takes
-    the argmax; see the module notes."""
+    the argmax; see the module notes. ``scorer_hash`` is the aesthetic model whose features the
+    demonstrations were recorded with (default: the policy card's ``data.scorer``), so that
+    :func:`~autophoto.agents.common.check_scorer` refuses it on another model's features."""
 
-    def __init__(self, policy: BCPolicy, name: str = "imitation", deterministic: bool = False, seed: int = 0):
+    def __init__(self, policy: BCPolicy, name: str = "imitation", deterministic: bool = False, seed: int = 0,
+                 scorer_hash: str | None = None):
         if not isinstance(policy, BCPolicy):
             raise TypeError(f"expected a BCPolicy, got {type(policy).__name__}")
+        if scorer_hash is None:
+            data = (getattr(policy, "card", None) or {}).get("data")
+            scorer_hash = data.get("scorer") if isinstance(data, dict) else None
+        self.scorer_hash = None if scorer_hash is None else str(scorer_hash)
         self.policy = policy.eval()
         self.model = policy
         self.name, self.deterministic = name, bool(deterministic)

@@ -551,9 +551,14 @@ def package_versions() -> dict:
     return out
 
 
-def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str | None = None) -> Path:
+def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str | None = None,
+         notes: str | None = None) -> Path:
     """Export ``run_dir/final.zip`` small (fp16, no optimiser moments) to ``dest`` with a JSON card:
-    command, config, seed, steps, wall time, learning curve, metrics (Table II), versions."""
+    command, config, seed, steps, wall time, learning curve, metrics (Table II), versions.
+
+    Re-shipping the same run (same command, steps and aesthetic model) keeps the metrics and
+    notes already recorded in ``dest``'s card; a new run starts with ``metrics`` (default none:
+    record its Table II with ``autophoto evaluate --record-cards``) and ``notes``."""
     run_dir, dest = Path(run_dir), Path(dest)
     cfg = AgentConfig.from_json(json.loads((run_dir / "config.json").read_text()))
     state = json.loads((run_dir / "checkpoints" / "state.json").read_text())
@@ -563,11 +568,16 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
     step = max(1, len(curve) // 150)
     card_path = dest.with_suffix(".json")
     old = json.loads(card_path.read_text()) if card_path.exists() else {}
+    command = command or f"autophoto train --preset {cfg.preset} --out {run_dir}"
+    same_run = (old.get("command"), old.get("steps"), old.get("aesthetic_hash")) == (
+        command, int(state["num_timesteps"]), state.get("scorer_hash"))
+    if not same_run:
+        old = {}
     card = {
         "artifact": dest.name,
         "what": "AutoPhoto agent: RecurrentPPO (sb3-contrib) policy, features -> FC 512 -> LSTM 256 -> FC 256 x2 "
                 "-> heads FC 128; fp16 weights in an SB3 zip (load with autophoto.agents.ppo.load_agent)",
-        "command": command or f"autophoto train --preset {cfg.preset} --out {run_dir}",
+        "command": command,
         "config": cfg.to_json(),
         "seed": cfg.seed,
         "steps": int(state["num_timesteps"]),
@@ -579,8 +589,8 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
         "metrics": metrics if metrics is not None else old.get("metrics", {}),
         "versions": package_versions(),
     }
-    if old.get("notes"):
-        card["notes"] = old["notes"]
+    if notes or old.get("notes"):
+        card["notes"] = str(notes or old["notes"])
     _write_json_atomic(card_path, card)
     return dest
 

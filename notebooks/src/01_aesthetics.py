@@ -136,7 +136,8 @@ plt.show()
 # `autophoto aesthetics train --preset cpu --out DIR` generates the sets, then trains our
 # model (all three losses, AVA-like and CPC-like batches) and the VEN-like baseline (same
 # backbone, CPC-like crops only, ranking loss only). The `cpu` preset is ResNet18 with blur
-# pooling at width 32 and 112 px (chosen by measurement: about 4 ms an image on our CPU).
+# pooling at width 32 and 128 px (chosen by measurement: about 3.5 ms an image on our CPU),
+# trained for 4500 iterations (about 54 minutes alone on our 2-core CPU).
 # In quick mode we run a few iterations to show the mechanics; otherwise we load the
 # shipped weights, whose card records how they were made.
 
@@ -152,6 +153,7 @@ else:
     card = json.loads((WEIGHTS / "aesthetic-cpu.json").read_text())
     log = card["learning_curve"]
     print(json.dumps({k: card[k] for k in ("command", "iterations", "train_wall_s")}, indent=1))
+    print(card.get("notes", ""))
 figures.learning_curves(log, title="training loss (ours)")
 plt.show()
 
