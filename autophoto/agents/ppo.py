@@ -584,7 +584,7 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
         "wall_minutes": round(state["wall_s"] / 60, 1),
         "data": {"scenes": [list(k) for k in cfg.scene_keys()], "bank_size": cfg.bank_size},
         "aesthetic_model": "autophoto/weights/aesthetic-cpu.pt",
-        "aesthetic_hash": state.get("scorer_hash", old.get("aesthetic_hash")),
+        "aesthetic_hash": state.get("scorer_hash"),
         "learning_curve": curve[::step] + ([curve[-1]] if curve and (len(curve) - 1) % step else []),
         "metrics": metrics if metrics is not None else old.get("metrics", {}),
         "versions": package_versions(),
