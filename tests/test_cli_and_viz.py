@@ -26,7 +26,7 @@ def _server_pids():
                 cmd = open(f"/proc/{pid}/cmdline", "rb").read().replace(b"\0", b" ")
             except OSError:
                 continue
-            if b"meshcat-server" in cmd or b"meshcat.servers" in cmd:
+            if b"meshcat-server" in cmd or b"meshcat.servers" in cmd or b"_meshcat_server" in cmd:
                 out.append(int(pid))
     return set(out)
 

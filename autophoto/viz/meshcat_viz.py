@@ -4,6 +4,15 @@ The browser viewer (three.js) is driven through a local meshcat server, and
 :func:`save_html` writes a self-contained, offline HTML snapshot of the scene
 (animations included) that can be opened later without any server.
 
+The server (:mod:`autophoto.viz._meshcat_server`, upstream meshcat's bridge
+with its sockets bound explicitly) listens on 127.0.0.1 only: zmq on
+tcp://127.0.0.1:6000+, the web viewer and its websocket on
+http://127.0.0.1:7000+; nothing is reachable from another address of the host.
+It dies with the process that started it: :meth:`MeshcatSession.close` (also
+run at exit) stops it, and when the parent is killed (SIGTERM, SIGKILL, a
+crash) Linux's parent-death signal, or on any platform the server's watch of
+its parent pid (every 0.5 s), ends it within about a second.
+
 Typical use::
 
     from autophoto.viz import meshcat_viz as mv
@@ -27,15 +36,20 @@ yaw 0 looks along +x, 90 along +y, and the camera sits at ``camera_height``.
 from __future__ import annotations
 
 import atexit
+import collections
 import contextlib
 import io
 import logging
 import math
 import os
+import queue
 import re
 import signal
 import subprocess
+import sys
 import tempfile
+import threading
+import time
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -69,6 +83,10 @@ INFINITE_PLANE_EXTENT = 20.0
 FRUSTUM_DEPTH = 0.3
 #: Seconds to wait for the server to exit after SIGTERM before SIGKILL.
 _TERMINATE_TIMEOUT_S = 5.0
+#: Seconds to wait for a starting server to report its URLs.
+_START_TIMEOUT_S = 60.0
+#: Lines of the server's output kept for error messages.
+_OUTPUT_TAIL_LINES = 40
 #: Timeout for a reply from the meshcat server; without it a dead server would
 #: hang the caller forever (zmq REQ socket).
 _ZMQ_RCV_TIMEOUT_MS = 120_000
@@ -133,9 +151,10 @@ def _downscale(img: np.ndarray, max_px: int) -> np.ndarray:
 def _terminate_process_tree(proc: subprocess.Popen, timeout: float = _TERMINATE_TIMEOUT_S) -> None:
     """SIGTERM (then SIGKILL) ``proc`` and the rest of its own process group, and reap it.
 
-    meshcat starts its server with ``start_new_session=True``, so the server is
-    the leader of its own process group; the group is only signalled when that
-    is verifiably the case (never our own group).
+    :func:`_start_server` (like upstream meshcat) starts the server with
+    ``start_new_session=True``, so the server is the leader of its own process
+    group; the group is only signalled when that is verifiably the case (never
+    our own group).
     """
     pid = proc.pid
     own_group = False
@@ -172,11 +191,90 @@ def _terminate_process_tree(proc: subprocess.Popen, timeout: float = _TERMINATE_
                 stream.close()
 
 
+def _drain(stream, tail: collections.deque, lines: queue.Queue | None) -> None:
+    """Read a server pipe to its end (so the server never blocks on a full pipe), keeping its tail."""
+    with contextlib.suppress(Exception):
+        for raw in iter(stream.readline, b""):
+            line = raw.decode("utf-8", "replace").rstrip()
+            tail.append(line)
+            if lines is not None:
+                lines.put(line)
+    if lines is not None:
+        lines.put(None)  # end of output
+
+
+def _server_command() -> tuple[list[str], dict[str, str]]:
+    """Command line and environment of :mod:`autophoto.viz._meshcat_server` for this process."""
+    # -P: the working directory is not put on the server's sys.path (no stray ./meshcat or ./autophoto)
+    args = [sys.executable, "-u", "-P", "-m", "autophoto.viz._meshcat_server", "--parent-pid", str(os.getpid())]
+    # Linux's death signal fires when the *thread* that started the server exits: arm it only from the
+    # main thread (which lives as long as the process); the parent-pid watch covers the other cases.
+    if sys.platform.startswith("linux") and threading.current_thread() is threading.main_thread():
+        args.append("--death-signal")
+    env = dict(os.environ)
+    roots = [str(Path(__file__).resolve().parents[2])]  # autophoto and meshcat importable as here
+    roots.append(str(Path(_meshcat().__file__).resolve().parents[1]))
+    env["PYTHONPATH"] = os.pathsep.join(roots + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    return args, env
+
+
+def _read_urls(proc: subprocess.Popen, lines: queue.Queue, tail, timeout: float) -> tuple[str, str]:
+    """The ``zmq_url=`` and ``web_url=`` lines a starting server prints, or RuntimeError naming its output."""
+    urls: dict[str, str] = {}
+    deadline = time.monotonic() + timeout
+    while len(urls) < 2:
+        try:
+            line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
+        except queue.Empty:
+            line = "<timeout>"
+        if line is None or line == "<timeout>":
+            what = (f"did not report its URLs within {timeout:.0f} s" if line else
+                    f"exited with code {proc.wait(timeout=_TERMINATE_TIMEOUT_S)}")
+            time.sleep(0.1)  # let the stderr reader catch up
+            output = "\n".join(tail) or "(no output)"
+            raise RuntimeError(f"the meshcat server {what}; its output:\n{output}\n"
+                               "Check that meshcat is installed (pip install meshcat) and that ports "
+                               "6000+ and 7000+ on 127.0.0.1 can be bound.")
+        key, sep, value = line.partition("=")
+        if sep and key in ("zmq_url", "web_url"):
+            urls[key] = value
+    return urls["zmq_url"], urls["web_url"]
+
+
+def _start_server(timeout: float = _START_TIMEOUT_S) -> tuple[subprocess.Popen, str, str]:
+    """Start a loopback-only meshcat server that dies with this process; ``(proc, zmq_url, web_url)``.
+
+    The server runs in its own session and process group (a Ctrl-C in the terminal reaches only us;
+    :func:`_terminate_process_tree` stops the whole group).
+    """
+    args, env = _server_command()
+    proc = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=env, start_new_session=True)
+    tail: collections.deque = collections.deque(maxlen=_OUTPUT_TAIL_LINES)
+    lines: queue.Queue = queue.Queue()
+    for stream, q in ((proc.stdout, lines), (proc.stderr, None)):
+        threading.Thread(target=_drain, args=(stream, tail, q), name="meshcat-server-output", daemon=True).start()
+    try:
+        zmq_url, web_url = _read_urls(proc, lines, tail, timeout)
+    except BaseException:
+        _terminate_process_tree(proc)
+        raise
+    return proc, zmq_url, web_url
+
+
 class MeshcatSession:
     """A meshcat visualizer plus the lifetime of the server it started.
 
-    ``MeshcatSession()`` starts a local meshcat server subprocess (bound to
-    127.0.0.1; zmq on tcp://127.0.0.1:6000+, web on http://127.0.0.1:7000+);
+    ``MeshcatSession()`` starts a local meshcat server subprocess
+    (:mod:`autophoto.viz._meshcat_server`) whose every socket is bound to
+    127.0.0.1 only: zmq on tcp://127.0.0.1:6000+, the web viewer and its
+    websocket on http://127.0.0.1:7000+ (upstream meshcat's server listens on
+    0.0.0.0 and [::]). The server runs in its own process group and dies with
+    this process: :meth:`close` stops it (SIGTERM, then SIGKILL, of its group),
+    and if this process is killed instead (SIGTERM, SIGKILL) the server gets
+    Linux's parent-death SIGTERM (armed when the session is made in the main
+    thread) or, on any platform, notices within 0.5 s that its parent pid
+    changed, and exits; its ports are closed within about a second.
     ``MeshcatSession(zmq_url)`` connects to an already running server instead
     and never stops it. Use as a context manager or call :meth:`close`
     (idempotent, also registered with :mod:`atexit`).
@@ -189,12 +287,18 @@ class MeshcatSession:
         mc = _meshcat()
         self._closed = False
         self.server_proc: subprocess.Popen | None = None
-        # meshcat prints "You can open the visualizer ..." to stdout: keep it quiet.
-        with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
-            warnings.simplefilter("ignore", DeprecationWarning)
-            self.vis = mc.Visualizer(zmq_url=zmq_url)
+        if zmq_url is None:
+            self.server_proc, zmq_url, _ = _start_server()
+        atexit.register(self.close)
+        try:
+            # meshcat prints "You can open the visualizer ..." to stdout: keep it quiet.
+            with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+                warnings.simplefilter("ignore", DeprecationWarning)
+                self.vis = mc.Visualizer(zmq_url=zmq_url)  # connects; never starts upstream's server
+        except BaseException:
+            self.close()
+            raise
         window = self.vis.window
-        self.server_proc = getattr(window, "server_proc", None)
         self.zmq_url: str = window.zmq_url
         self.web_url: str = window.web_url
         try:
@@ -204,7 +308,6 @@ class MeshcatSession:
             window.zmq_socket.setsockopt(zmq.LINGER, 0)
         except Exception:  # pragma: no cover - best effort
             log.debug("could not set zmq socket options", exc_info=True)
-        atexit.register(self.close)
         log.info("meshcat viewer at %s (zmq %s)", self.web_url, self.zmq_url)
 
     @property
