@@ -60,8 +60,9 @@ def test_train_checkpoints_and_resumes(scorer, tmp_path):
     out = tmp_path / "run"
     cfg = _cfg()
     model, state = ppo.train(cfg, out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
-    assert (out / "final.zip").exists() and (out / "checkpoints" / "latest.zip").exists()
-    assert (out / "checkpoints" / "step_32.zip").exists() and state["milestones_saved"] == [32]
+    assert (out / "final.pt").exists() and (out / "checkpoints" / "latest.pt").exists()
+    assert (out / "checkpoints" / "step_32.pt").exists() and state["milestones_saved"] == [32]
+    assert not list(out.rglob("*.zip"))  # no pickled SB3 zips: tensors and JSON only
     saved = json.loads((out / "checkpoints" / "state.json").read_text())
     assert saved["num_timesteps"] == 64 and saved["zeta"] > 0
     assert saved["scorer_hash"] == scorer.hash  # the features the policy learned on
@@ -87,13 +88,13 @@ def test_train_checkpoints_and_resumes(scorer, tmp_path):
 def test_corrupt_checkpoint_gives_a_clear_error(scorer, tmp_path):
     out = tmp_path / "run"
     ppo.train(_cfg(total_steps=32), out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
-    (out / "checkpoints" / "latest.zip").write_bytes(b"not a zip")
+    (out / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="corrupt"):
         ppo.train(_cfg(total_steps=64), out, resume=True, scorer=scorer, bank_cache=tmp_path, progress=False)
     with pytest.raises(CheckpointError, match="corrupt"):
-        ppo.load_agent(out / "checkpoints" / "latest.zip")
+        ppo.load_agent(out / "checkpoints" / "latest.pt")
     with pytest.raises(FileNotFoundError, match="autophoto train"):
-        ppo.load_agent(tmp_path / "nope.zip")
+        ppo.load_agent(tmp_path / "nope.pt")
 
 
 class _RecordingModel:
@@ -173,19 +174,23 @@ def test_a_wrapper_that_drops_the_state_acts_differently(scorer, tmp_path):
     env.close()
 
 
-def test_export_small_loads_and_matches(scorer, tmp_path):
-    env = ppo.make_env(_cfg(), scorer=scorer, bank_cache=tmp_path)
-    model = ppo.make_model(_cfg(), env, device="cpu")
-    full = tmp_path / "full.zip"
-    model.save(full)
-    small = ppo.export_small(model, tmp_path / "small.zip")
-    assert small.stat().st_size < 0.6 * full.stat().st_size  # fp16 (and no Adam moments once trained)
-    agent = ppo.load_agent(small)
-    obs = env.reset()
-    a1, _ = model.predict(obs, state=None, episode_start=np.ones(2, bool), deterministic=True)
-    a2, _ = agent.model.predict(obs, state=None, episode_start=np.ones(2, bool), deterministic=True)
-    assert (a1 == a2).all()
-    env.close()
+def test_export_sb3_loads_with_recurrent_ppo_and_acts_the_same(scorer, tmp_path):
+    from sb3_contrib import RecurrentPPO
+
+    out = tmp_path / "run"
+    ppo.train(_cfg(total_steps=32, milestones=()), out, scorer=scorer, bank_cache=tmp_path, device="cpu",
+              progress=False)
+    agent = ppo.load_agent(out / "final.pt")
+    z = ppo.export_sb3(agent, tmp_path / "exported.zip")
+    model = RecurrentPPO.load(z, device="cpu")  # our own file: SB3's loader is fine here
+    obs = np.random.default_rng(0).normal(size=(3, agent.model.observation_space.shape[0])).astype(np.float32)
+    a1, s1 = model.predict(obs, state=None, episode_start=np.ones(3, bool), deterministic=True)
+    a2, s2 = agent.model.predict(obs, state=None, episode_start=np.ones(3, bool), deterministic=True)
+    assert (a1 == a2).all() and np.allclose(s1[0], s2[0])
+    # and autophoto reads the exported zip back through its policy.pth tensors alone
+    back = ppo.load_agent(z)
+    a3, _ = back.model.predict(obs, state=None, episode_start=np.ones(3, bool), deterministic=True)
+    assert (a3 == a1).all()
 
 
 def test_run_vec_is_reproducible_with_a_sampling_policy(scorer, tmp_path):
@@ -226,7 +231,7 @@ def test_an_agent_refuses_another_aesthetic_model(scorer, tmp_path):
     with pytest.raises(CheckpointError, match=f"aesthetic model {scorer.hash}"):
         ppo.train(_cfg(total_steps=64, milestones=()), out, resume=True, scorer=other, bank_cache=tmp_path,
                   progress=False)
-    agent = ppo.load_agent(out / "final.zip")  # no card: the run's state.json says which model
+    agent = ppo.load_agent(out / "final.pt")  # no card: the checkpoint says which model
     assert agent.scorer_hash == scorer.hash
     check_scorer(agent, scorer)
     check_scorer(make_baseline("random"), other)  # methods without features pass
@@ -241,7 +246,7 @@ def test_ship_writes_a_card_and_does_not_inherit_another_runs_metrics(scorer, tm
     out = tmp_path / "run"
     ppo.train(_cfg(total_steps=32, milestones=()), out, scorer=scorer, bank_cache=tmp_path, device="cpu",
               progress=False)
-    dest = tmp_path / "w" / "agent.zip"
+    dest = tmp_path / "w" / "agent.pt"
     dest.parent.mkdir()
     ppo.ship(out, dest=dest, notes="first")
     card = json.loads(dest.with_suffix(".json").read_text())

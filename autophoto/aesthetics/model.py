@@ -31,6 +31,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .._io import verify_artifact
 from ..constants import IMAGENET_MEAN, IMAGENET_STD, PAPER_IMAGE_SIZE
 
 # --- Architecture constants (Sec. 6.1; REFERENCE.md "Aesthetic model") -------------------
@@ -428,6 +429,7 @@ def load_checkpoint(path, map_location="cpu") -> dict:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no aesthetic checkpoint at {path}; {REGENERATE_HINT}")
+    verify_artifact(path)  # against the SHA-256 of its card, when it has one (shipped files always)
     try:
         ck = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as e:  # truncated zip, random bytes, foreign pickles ...

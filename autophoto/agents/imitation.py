@@ -54,6 +54,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from .._io import atomic_write as _atomic_write
+from .._io import verify_artifact, write_card
 from ..constants import (
     CAPTURE_ACTION,
     IMITATION_DEMOS_PAPER,
@@ -638,7 +639,7 @@ def save_policy(policy: BCPolicy, path, card: dict | None = None) -> Path:
                "state_dict": sd, "card": card}
     path = Path(path)
     _atomic_write(path, lambda f: torch.save(payload, f))
-    _atomic_write(path.with_suffix(".json"), lambda f: f.write(json.dumps(card, indent=1).encode()))
+    write_card(path, card)  # the JSON card beside it, with the file's SHA-256
     return path
 
 
@@ -648,6 +649,7 @@ def load_policy(path, map_location="cpu") -> BCPolicy:
     if not path.is_file():
         raise FileNotFoundError(f"no imitation policy at {path}; make one with "
                                 "autophoto.agents.imitation.imitation_recipe(OUT)")
+    verify_artifact(path)  # against its card's SHA-256 (shipped policies always have one)
     try:
         ck = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as e:  # noqa: BLE001

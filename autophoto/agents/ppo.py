@@ -29,23 +29,16 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
-import torch.nn as nn
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from ..constants import (
     MAX_EPISODE_ACTIONS,
     N_ACTIONS,
-    POLICY_HEAD,
-    POLICY_LSTM,
-    POLICY_PRE_LSTM,
-    POLICY_TRUNK,
     PPO_CLIP_RANGE,
     PPO_ENT_COEF,
     PPO_GAE_LAMBDA,
@@ -61,9 +54,11 @@ from ..constants import (
     PPO_VF_COEF,
     VIEW_BANK_SIZE,
 )
+from . import network
+from .network import CheckpointError, PreLSTM, policy_kwargs  # noqa: F401 - re-exported
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
-SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.zip"
+SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.pt"
 
 
 @dataclass(frozen=True)
@@ -154,30 +149,7 @@ def preset(name: str, **overrides) -> AgentConfig:
     return replace(PRESETS[name], **overrides)
 
 
-# -- the network ------------------------------------------------------------------------------
-class PreLSTM(BaseFeaturesExtractor):
-    """The authors' FC 512 + tanh between the aesthetic features and the LSTM."""
-
-    def __init__(self, observation_space, features_dim: int = POLICY_PRE_LSTM):
-        super().__init__(observation_space, features_dim)
-        self.net = nn.Sequential(nn.Linear(int(np.prod(observation_space.shape)), features_dim), nn.Tanh())
-
-    def forward(self, obs):
-        return self.net(obs)
-
-
-def policy_kwargs(lstm: bool = True) -> dict:
-    arch = [*POLICY_TRUNK, POLICY_HEAD]
-    kw = dict(features_extractor_class=PreLSTM, features_extractor_kwargs=dict(features_dim=POLICY_PRE_LSTM),
-              net_arch=dict(pi=list(arch), vf=list(arch)), activation_fn=nn.Tanh)
-    if lstm:
-        kw.update(lstm_hidden_size=POLICY_LSTM, n_lstm_layers=1, shared_lstm=True, enable_critic_lstm=False)
-    else:
-        # "w/o LSTM" ablation: the LSTM's place is taken by an FC of the same width
-        kw["net_arch"] = dict(pi=[POLICY_LSTM, *arch], vf=[POLICY_LSTM, *arch])
-    return kw
-
-
+# -- environments and models -------------------------------------------------------------------
 def make_env(cfg: AgentConfig, scorer=None, bank_cache="runs/banks", mode: str = "train", progress: bool = False,
              **kw):
     """The batched vector env of a config (wrapped in SB3's VecMonitor for episode stats)."""
@@ -216,21 +188,10 @@ def algo_class(lstm: bool):
 
 
 # -- checkpoints --------------------------------------------------------------------------------
-def _atomic_save_model(model, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp.zip")
-    model.save(tmp)
-    os.replace(tmp, path)
-
-
 def _write_json_atomic(path: Path, obj) -> None:
     from .._io import atomic_write
 
     atomic_write(path, lambda f: f.write(json.dumps(obj, indent=1, default=str).encode()))
-
-
-class CheckpointError(RuntimeError):
-    pass
 
 
 class TrainCallback(BaseCallback):
@@ -279,15 +240,19 @@ class TrainCallback(BaseCallback):
             self.save(milestones=due)
 
     def save(self, milestones=()) -> None:
+        """Checkpoint atomically: ``latest.pt`` holds the weights, the optimiser, the RNG states
+        and the run's state (steps, zeta, wall time, milestones), so it is complete by itself;
+        ``state.json`` mirrors the state for people and is written after it."""
         n = self.model.num_timesteps
         self.state.update(num_timesteps=int(n), zeta=int(self.zeta.value),
                           wall_s=self.state["wall_s"] + time.monotonic() - self.t0)
+        self.state["milestones_saved"] = sorted({*self.state["milestones_saved"], *map(int, milestones)})
         self.t0 = time.monotonic()
-        _atomic_save_model(self.model, self.out / "checkpoints" / "latest.zip")
+        ck = self.out / "checkpoints"
+        network.save_checkpoint(self.model, ck / "latest.pt", self.state)
         for m in milestones:
-            shutil.copyfile(self.out / "checkpoints" / "latest.zip", self.out / "checkpoints" / f"step_{m}.zip")
-            self.state["milestones_saved"].append(int(m))
-        _write_json_atomic(self.out / "checkpoints" / "state.json", self.state)
+            _copy_atomic(ck / "latest.pt", ck / f"step_{m}.pt")
+        _write_json_atomic(ck / "state.json", self.state)
         self.last_save = time.monotonic()
 
     def _on_training_end(self) -> None:
@@ -296,27 +261,74 @@ class TrainCallback(BaseCallback):
 
 
 
+def _copy_atomic(src: Path, dest: Path) -> None:
+    from .._io import atomic_write
+
+    atomic_write(dest, lambda f: f.write(src.read_bytes()))
+
+
+def _saved_state(ck: Path) -> tuple[dict, dict | None]:
+    """``(state, checkpoint payload)`` of a run's checkpoint folder. ``latest.pt`` is the
+    authority (it carries its own state); a run saved as ``latest.zip`` by autophoto < 0.2 is
+    read through its ``policy.pth`` / ``policy.optimizer.pth`` tensors and ``state.json``."""
+    if (ck / "latest.pt").exists():
+        payload = network.read_checkpoint(ck / "latest.pt")
+        try:
+            return json.loads(payload["counters"]["state_json"]), payload
+        except (KeyError, TypeError, json.JSONDecodeError) as e:
+            raise CheckpointError(f"{ck / 'latest.pt'} holds no run state ({e}); delete it to restart from a "
+                                  "milestone copy or from scratch") from None
+    try:
+        return json.loads((ck / "state.json").read_text()), None
+    except (OSError, json.JSONDecodeError) as e:
+        raise CheckpointError(f"{ck / 'state.json'} is missing or corrupt ({e}); delete {ck} to start over") from e
+
+
+def _restore(model, ck: Path, payload: dict | None, state: dict) -> None:
+    if payload is not None:
+        network.restore_checkpoint(model, payload, ck / "latest.pt")
+        return
+    sd, opt = network.read_sb3_members(ck / "latest.zip")  # a run of autophoto < 0.2
+    try:
+        model.policy.load_state_dict(sd, strict=True)
+        if opt is not None:
+            model.policy.optimizer.load_state_dict(opt)
+    except (RuntimeError, ValueError, KeyError) as e:
+        raise CheckpointError(f"{ck / 'latest.zip'} does not fit the configured policy ({e}); it may be "
+                              "corrupt") from None
+    model.num_timesteps = int(state["num_timesteps"])
+
+
+def _has_checkpoint(ck: Path) -> bool:
+    return (ck / "latest.pt").exists() or (ck / "latest.zip").exists()
+
+
 def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="runs/banks", device: str = "auto",
           progress: bool = True):
-    """Train (or resume) a run into ``out``: ``checkpoints/latest.zip`` (+ milestones and
-    ``state.json``), ``progress.csv`` (SB3 logger), ``final.zip`` and ``config.json``."""
+    """Train (or resume) a run into ``out``: ``checkpoints/latest.pt`` (+ milestone copies
+    ``step_N.pt`` and ``state.json``), ``progress.csv`` (SB3 logger), ``final.pt`` and
+    ``config.json``. Checkpoints are tensors plus JSON (:mod:`autophoto.agents.network`); a
+    resumed run restores weights, optimiser, counters and RNG states, and restarts the
+    environments' episodes (statistically, not bitwise, the uninterrupted run)."""
     import torch
     from stable_baselines3.common.logger import configure
 
     out = Path(out)
     ck = out / "checkpoints"
     state = {"num_timesteps": 0, "zeta": 0, "wall_s": 0.0, "milestones_saved": [], "config": cfg.to_json()}
-    if resume and (ck / "latest.zip").exists():
+    payload = None
+    if resume and _has_checkpoint(ck):
+        saved, payload = _saved_state(ck)
         try:
-            saved = json.loads((ck / "state.json").read_text())
-        except (OSError, json.JSONDecodeError) as e:
-            raise CheckpointError(f"{ck / 'state.json'} is missing or corrupt ({e}); delete {ck} to start over") from e
-        if AgentConfig.from_json(saved["config"]) != replace(cfg, total_steps=AgentConfig.from_json(
-                saved["config"]).total_steps):
+            same = AgentConfig.from_json(saved["config"]) == replace(
+                cfg, total_steps=AgentConfig.from_json(saved["config"]).total_steps)
+        except (KeyError, TypeError, ValueError) as e:
+            raise CheckpointError(f"the run state in {ck} is corrupt ({e}); delete {ck} to start over") from None
+        if not same:
             raise CheckpointError(f"the checkpoint in {ck} was made with another config; use another --out "
                                   "or delete it to start over")
         state.update(saved, config=cfg.to_json())
-    elif (ck / "latest.zip").exists() and not resume:
+    elif _has_checkpoint(ck) and not resume:
         raise CheckpointError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
     out.mkdir(parents=True, exist_ok=True)
     _write_json_atomic(out / "config.json", cfg.to_json())
@@ -324,6 +336,7 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="
     env = make_env(cfg, scorer=scorer, bank_cache=bank_cache, progress=progress)
     scorer_hash = str(env.venv.scorer.hash)
     if state.get("scorer_hash") not in (None, scorer_hash):
+        env.close()
         raise CheckpointError(f"the run in {out} was trained on the features of aesthetic model "
                               f"{state['scorer_hash']}, not of the one loaded now ({scorer_hash}); resume with that "
                               "model, or train a new run in another --out")
@@ -336,22 +349,18 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="
         tb = str(out / "tb")
     except ImportError:
         pass
+    model = make_model(cfg, env, device=device)
     if state["num_timesteps"] > 0:
-        try:
-            model = algo_class(cfg.lstm).load(ck / "latest.zip", env=env, device=device)
-        except Exception as e:  # noqa: BLE001 - SB3 raises many types on a broken zip
-            raise CheckpointError(f"cannot load {ck / 'latest.zip'} ({type(e).__name__}: {e}); it may be corrupt: "
-                                  "delete it to restart from the last milestone copy or from scratch") from e
+        _restore(model, ck, payload, state)  # weights, optimiser, counters and (latest.pt) RNG states
         env.venv.seed(cfg.seed + int(state["num_timesteps"]))  # new episodes, not a replay of the first
-    else:
-        model = make_model(cfg, env, device=device)
+    if payload is None:  # a fresh run (or one saved without RNG states)
+        torch.manual_seed(cfg.seed + state["num_timesteps"])
     if (out / "progress.csv").exists():
         # SB3's CSV logger truncates its file: keep the earlier part(s) of the learning curve
         k = 1 + len(list(out.glob("progress.part*.csv")))
         os.replace(out / "progress.csv", out / f"progress.part{k}.csv")
     fmt = ["csv"] + (["tensorboard"] if tb else [])
     model.set_logger(configure(str(out), fmt))
-    torch.manual_seed(cfg.seed + state["num_timesteps"])
     cb = TrainCallback(out, cfg, zeta, state, progress=progress)
     remaining = cfg.total_steps - model.num_timesteps
     if remaining > 0:
@@ -362,7 +371,7 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="
             raise
         cb.save(milestones=[m for m in cfg.milestones if m <= model.num_timesteps
                             and m not in state["milestones_saved"]])
-    _atomic_save_model(model, out / "final.zip")
+    network.save_checkpoint(model, out / "final.pt", state)
     env.close()
     return model, state
 
@@ -403,12 +412,14 @@ def read_progress(path) -> list[dict]:
 # -- acting -------------------------------------------------------------------------------------
 class PPOAgent:
     """A trained (Recurrent)PPO policy as a photographer: ``run_vec`` for batched evaluation,
-    ``run_episode`` for the single-env API. The LSTM state and ``episode_start`` are passed on
-    every call (forgetting either makes RecurrentPPO act on a stale or zero memory)."""
+    ``run_episode`` for the single-env API. ``model`` is an SB3 policy (what :func:`load_agent`
+    rebuilds from a file) or an SB3 algorithm (anything with ``predict``). The LSTM state and
+    ``episode_start`` are passed on every call (forgetting either makes RecurrentPPO act on a
+    stale or zero memory)."""
 
     def __init__(self, model, name: str = "autophoto", deterministic: bool = False, scorer_hash: str | None = None):
         self.model, self.name, self.deterministic = model, name, bool(deterministic)
-        self.recurrent = hasattr(model.policy, "lstm_actor")
+        self.recurrent = hasattr(getattr(model, "policy", model), "lstm_actor")
         # the aesthetic model whose features the policy was trained on (None: unknown)
         self.scorer_hash = scorer_hash
 
@@ -478,64 +489,41 @@ class PPOAgent:
         return results
 
 
+def _run_scorer_hash(path: Path) -> str | None:
+    """The aesthetic model recorded by the training run a checkpoint file belongs to."""
+    run = path.parent.parent if path.parent.name == "checkpoints" else path.parent
+    state = run / "checkpoints" / "state.json"
+    if not state.exists():
+        return None
+    try:
+        return json.loads(state.read_text()).get("scorer_hash")
+    except (OSError, json.JSONDecodeError, AttributeError) as e:
+        raise CheckpointError(f"{state} is corrupt ({e}); delete it or restore it") from None
+
+
 def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name: str = "autophoto") -> PPOAgent:
-    """Load a saved agent (default: the shipped ``weights/agent-cpu.zip``) with a clear error for
-    a missing or corrupt file. The card beside a shipped zip says whether it is recurrent."""
+    """Load an agent (default: the shipped ``weights/agent-cpu.pt``): an agent file, a training
+    checkpoint (``latest.pt``, ``final.pt``) or an SB3 zip, which is read through its
+    ``policy.pth`` tensors only. Nothing is unpickled; a file with a card is first checked
+    against the card's SHA-256. Clear errors for a missing, corrupt or foreign file."""
+    from .._io import read_card
+
     path = Path(path) if path is not None else SHIPPED_AGENT
-    if not path.exists():
+    if not path.is_file():
         raise FileNotFoundError(f"no agent at {path}; train one with `autophoto train --preset cpu --out DIR` "
                                 "or pass --agent PATH")
-    card = path.with_suffix(".json")
-    lstm, scorer_hash = True, None
-    if card.exists():
-        c = json.loads(card.read_text())
-        lstm, scorer_hash = bool(c.get("config", {}).get("lstm", True)), c.get("aesthetic_hash")
-    else:
-        run = path.parent.parent if path.parent.name == "checkpoints" else path.parent
-        if (run / "config.json").exists():
-            lstm = bool(json.loads((run / "config.json").read_text()).get("lstm", True))
-        if (run / "checkpoints" / "state.json").exists():
-            scorer_hash = json.loads((run / "checkpoints" / "state.json").read_text()).get("scorer_hash")
-    policy_kw = policy_kwargs(lstm)
-    try:
-        model = algo_class(lstm).load(path, device=device, custom_objects={"policy_kwargs": policy_kw})
-    except Exception as e:  # noqa: BLE001
-        raise CheckpointError(f"cannot load the agent {path} ({type(e).__name__}: {e}); the file may be corrupt or "
-                              "from another library version (see its .json card for the versions)") from e
-    return PPOAgent(model, name=name, deterministic=deterministic, scorer_hash=scorer_hash)
+    policy, scorer_hash = network.read_agent_file(path)
+    if scorer_hash is None:
+        card = read_card(path)
+        scorer_hash = card.get("aesthetic_hash") if card else _run_scorer_hash(path)
+    return PPOAgent(policy.to(device), name=name, deterministic=deterministic, scorer_hash=scorer_hash)
 
 
-def export_small(model, path) -> Path:
-    """Write ``model`` as an SB3 zip without optimiser moments and with fp16 weights (~3 MB):
-    loads with ``RecurrentPPO.load`` like any SB3 zip (weights are cast back to fp32)."""
-    import io
-    import zipfile
-
-    import torch
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    opt = model.policy.optimizer
-    model.policy.optimizer = type(opt)(model.policy.parameters(), **opt.defaults)  # fresh, empty moments
-    tmp = path.with_name(path.name + ".tmp.zip")
-    try:
-        model.save(tmp)
-    finally:
-        model.policy.optimizer = opt
-    out = path.with_name(path.name + ".tmp2.zip")
-    with zipfile.ZipFile(tmp) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "policy.pth":
-                sd = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
-                sd = {k: (v.half() if v.is_floating_point() else v) for k, v in sd.items()}
-                buf = io.BytesIO()
-                torch.save(sd, buf)
-                data = buf.getvalue()
-            zout.writestr(item, data)
-    tmp.unlink()
-    os.replace(out, path)
-    return path
+def export_sb3(agent, path) -> Path:
+    """Write an agent (a :class:`PPOAgent`, or a path :func:`load_agent` reads) as an SB3 zip for
+    ``RecurrentPPO.load`` (fp32). autophoto itself never loads such zips' pickled members."""
+    agent = agent if isinstance(agent, PPOAgent) else load_agent(agent)
+    return network.export_sb3(getattr(agent.model, "policy", agent.model), path)
 
 
 def package_versions() -> dict:
@@ -553,30 +541,38 @@ def package_versions() -> dict:
 
 def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str | None = None,
          notes: str | None = None) -> Path:
-    """Export ``run_dir/final.zip`` small (fp16, no optimiser moments) to ``dest`` with a JSON card:
-    command, config, seed, steps, wall time, learning curve, metrics (Table II), versions.
+    """Write ``run_dir/final.pt`` as an agent file (fp16 weights, no optimiser; tensors plus
+    JSON) to ``dest`` with a JSON card: command, config, seed, steps, wall time, learning curve,
+    metrics (Table II), versions and the file's SHA-256.
 
     Re-shipping the same run (same command, steps and aesthetic model) keeps the metrics and
     notes already recorded in ``dest``'s card; a new run starts with ``metrics`` (default none:
     record its Table II with ``autophoto evaluate --record-cards``) and ``notes``."""
+    from .._io import read_card, write_card
+
     run_dir, dest = Path(run_dir), Path(dest)
     cfg = AgentConfig.from_json(json.loads((run_dir / "config.json").read_text()))
-    state = json.loads((run_dir / "checkpoints" / "state.json").read_text())
-    model = algo_class(cfg.lstm).load(run_dir / "final.zip", device="cpu")
-    export_small(model, dest)
+    final = run_dir / "final.pt"
+    if not final.exists():
+        raise FileNotFoundError(f"{final} missing: finish the run first (autophoto train ... --out {run_dir} --resume)")
+    state = json.loads(network.read_checkpoint(final)["counters"]["state_json"])
+    policy, _ = network.read_agent_file(final)
     curve = read_progress(run_dir)
     step = max(1, len(curve) // 150)
-    card_path = dest.with_suffix(".json")
-    old = json.loads(card_path.read_text()) if card_path.exists() else {}
+    old = read_card(dest) or {}
     command = command or f"autophoto train --preset {cfg.preset} --out {run_dir}"
     same_run = (old.get("command"), old.get("steps"), old.get("aesthetic_hash")) == (
         command, int(state["num_timesteps"]), state.get("scorer_hash"))
     if not same_run:
         old = {}
+    network.save_agent_file(policy, dest, scorer_hash=state.get("scorer_hash"))
     card = {
         "artifact": dest.name,
         "what": "AutoPhoto agent: RecurrentPPO (sb3-contrib) policy, features -> FC 512 -> LSTM 256 -> FC 256 x2 "
-                "-> heads FC 128; fp16 weights in an SB3 zip (load with autophoto.agents.ppo.load_agent)",
+                "-> heads FC 128; fp16 weights and a policy spec, tensors only (load with "
+                "autophoto.agents.ppo.load_agent; autophoto.agents.ppo.export_sb3 writes an SB3 zip)",
+        "format": network.AGENT_FORMAT,
+        "policy": network.spec_of(policy).to_json(),
         "command": command,
         "config": cfg.to_json(),
         "seed": cfg.seed,
@@ -591,7 +587,7 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
     }
     if notes or old.get("notes"):
         card["notes"] = str(notes or old["notes"])
-    _write_json_atomic(card_path, card)
+    write_card(dest, card)
     return dest
 
 
@@ -604,5 +600,5 @@ def record_metrics(card_path, metrics: dict) -> None:
 
 
 __all__ = ["record_metrics", "AgentConfig", "PRESETS", "preset", "policy_kwargs", "make_env", "make_model", "train", "PPOAgent",
-           "load_agent", "export_small", "CheckpointError", "SHIPPED_AGENT", "ship", "package_versions",
+           "load_agent", "export_sb3", "CheckpointError", "SHIPPED_AGENT", "ship", "package_versions",
            "read_progress"]
