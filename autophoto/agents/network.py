@@ -266,10 +266,10 @@ def read_agent_file(path) -> tuple[object, str | None]:
 
 
 def _is_sb3_zip(path) -> bool:
-    # torch.save files are zips too; SB3's hold a policy.pth member
+    # torch.save files are zips too (members under one folder); SB3's have these at the top
     try:
         with zipfile.ZipFile(path) as z:
-            return "policy.pth" in z.namelist()
+            return bool({"policy.pth", "data", "_stable_baselines3_version"} & set(z.namelist()))
     except (zipfile.BadZipFile, OSError):
         return False
 

@@ -72,7 +72,8 @@ print(f"{len(rows)} PPO iterations logged; last: {rows[-1]}")
 
 # %% [markdown]
 # ## 3. Learning curves of the shipped agent
-# The shipped agent (`autophoto/weights/agent-cpu.zip`) was trained by the `cpu` recipe; its
+# The shipped agent (`autophoto/weights/agent-cpu.pt`: fp16 tensors and a JSON policy spec,
+# nothing pickled, so loading it runs no code) was trained by the `cpu` recipe; its
 # card holds the command, configuration, wall time, learning curve and the Table II it scored.
 # The training success rate counts captures that beat $\tau$ over the last 200 training
 # episodes (training starts are re-drawn when they score low, so it is not Table II).
