@@ -213,3 +213,19 @@ def test_cli_exports_and_imports_sb3_zips_without_unpickling(tmp_path, capsys):
     assert not marker.exists()
     agent = ppo.load_agent(back)
     assert agent.scorer_hash == "abc" and agent.recurrent
+
+
+def test_no_loading_path_of_the_package_can_unpickle():
+    # every torch.load passes weights_only=True, np.load never allows pickles, and nothing
+    # calls pickle / cloudpickle / SB3's BaseAlgorithm.load on a file
+    import re
+
+    pkg = Path(autophoto.__file__).parent
+    bad = []
+    for f in pkg.rglob("*.py"):
+        for n, line in enumerate(f.read_text().splitlines(), 1):
+            code = line.split("#")[0]
+            if ("torch.load(" in code and "weights_only=True" not in code) or "allow_pickle=True" in code \
+                    or re.search(r"\b(cloud)?pickle\.loads?\(", code) or re.search(r"(PPO|algo_class\([^)]*\))\.load\(", code):
+                bad.append(f"{f.relative_to(pkg)}:{n}: {line.strip()}")
+    assert not bad, bad

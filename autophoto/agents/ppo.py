@@ -19,8 +19,9 @@ What sb3-contrib 2.9 allows, and what we chose:
 
 Presets: ``paper`` (1.5 M steps; for a GPU) and ``cpu`` (the budget that fits <= 90 minutes of
 our 2-core machine, measured; see :data:`PRESETS`). Training checkpoints atomically at the
-paper's milestones and every few minutes, and resumes (``resume=True``): weights, optimiser,
-step count, the exploration counter zeta and the learning-rate schedule continue; the
+paper's milestones and every few minutes, as tensors plus JSON (:mod:`.network`: nothing that
+is loaded is ever unpickled), and resumes (``resume=True``): weights, optimiser, step and
+update counts, RNG states, the exploration counter zeta and the learning-rate schedule continue; the
 environments restart their episodes (SB3 resets the env at the start of ``learn``), so a
 resumed run is statistically, not bitwise, the same as an uninterrupted one.
 """
@@ -178,13 +179,6 @@ def make_model(cfg: AgentConfig, env, device: str = "auto", tensorboard_log=None
     if cfg.lstm:
         return RecurrentPPO("MlpLstmPolicy", env, **common)
     return PPO("MlpPolicy", env, **common)
-
-
-def algo_class(lstm: bool):
-    from sb3_contrib import RecurrentPPO
-    from stable_baselines3 import PPO
-
-    return RecurrentPPO if lstm else PPO
 
 
 # -- checkpoints --------------------------------------------------------------------------------
