@@ -235,7 +235,8 @@ def test_save_load_policy_round_trip(tmp_path):
     card = json.loads((tmp_path / "imitation.json").read_text())
     assert card["command"] == "test" and "torch" in card["versions"]
     back = IM.load_policy(p)
-    assert back.card == card and (back.obs_dim, back.n_actions) == (6, N_ACTIONS)
+    # the JSON card adds the file's SHA-256 (the copy inside the file cannot hold its own hash)
+    assert {**back.card, "sha256": card["sha256"]} == card and (back.obs_dim, back.n_actions) == (6, N_ACTIONS)
     for (k, a), b in zip(pol.state_dict().items(), back.state_dict().values()):
         assert b.dtype == torch.float32 and torch.equal(a.half().float(), b), k
     raw = torch.load(p, weights_only=True)
