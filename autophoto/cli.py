@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -38,6 +39,170 @@ def _seeds(value: str) -> list[int]:
         return parse_seeds(value)
     except ValueError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _number(kind, lo=None, hi=None):
+    """An argparse type: a ``kind`` (int or float) in [lo, hi]; the error states the range, and
+    argparse prefixes the flag the user typed ('argument --n: must be an integer >= 2, got 1')."""
+    noun = "an integer" if kind is int else "a number"
+    bound = (f" in [{lo}, {hi}]" if lo is not None and hi is not None else f" >= {lo}" if lo is not None
+             else f" <= {hi}" if hi is not None else "")
+
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            v = None
+        if v is None or v != v or (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise argparse.ArgumentTypeError(f"must be {noun}{bound}, got {text!r}")
+        return v
+
+    parse.__name__ = noun
+    return parse
+
+
+def _int_range(lo=None, hi=None):
+    return _number(int, lo, hi)
+
+
+def _float_range(lo=None, hi=None):
+    return _number(float, lo, hi)
+
+
+SEED = _int_range(0)  # every seed of the project is an integer >= 0
+IMAGE_SIDE = _int_range(8, 4096)  # what the renderer accepts (pixels a side)
+N_ENVS = _int_range(1, 256)
+MAX_WALK_STEPS = 10_000
+EVAL_OUTPUTS = (("--bank-cache", "dir"), ("--checkpoint", "prefix"), ("--json", "file"))
+
+
+def _join_pose(argv: list[str]) -> list[str]:
+    """``--pose -1,-1,0`` -> ``--pose=-1,-1,0``: argparse would take the negative value for an option."""
+    out = list(argv)
+    for i, a in enumerate(out[:-1]):
+        if a == "--pose" and out[i + 1].startswith("-"):
+            out[i:i + 2] = [f"--pose={out[i + 1]}"]
+            break
+    return out
+
+
+def _parse_pose(text: str) -> tuple[float, float, float]:
+    import math
+
+    try:
+        pose = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        pose = ()
+    if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
+        raise ValueError(f"--pose must be x,y,yaw (metres, metres, degrees; finite numbers), got {text!r}")
+    return pose
+
+
+# ------------------------------------------------------------------------------ paths, checked first
+def _nearest_existing(path: Path) -> Path:
+    """The nearest existing ancestor of ``path`` (or itself)."""
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _why_not_writable(path: Path, kind: str) -> str | None:
+    """Why ``path`` cannot be written as a ``kind`` ('file' or 'dir'), or None when it can (nothing is created)."""
+    if path.is_dir() and kind == "file":
+        return "is a folder; give a file name"
+    if path.exists() and not path.is_dir() and kind == "dir":
+        return "is a file, not a folder"
+    if path.exists():
+        return None if os.access(path, os.W_OK) else "no write permission"
+    base = _nearest_existing(path)
+    if not base.is_dir():
+        return f"cannot be created: {base} is a file, not a folder"
+    if not os.access(base, os.W_OK | os.X_OK):
+        return f"cannot be created: no write permission in {base}"
+    return None
+
+
+def _check_out(value, flag: str, kind: str) -> None:
+    """Raise ``ValueError('--out PATH: why')`` when an output path cannot be written."""
+    path = Path(value).expanduser()
+    if kind == "image":
+        from matplotlib.backend_bases import FigureCanvasBase
+
+        if not path.is_dir() and path.suffix.lstrip(".").lower() not in FigureCanvasBase.get_supported_filetypes():
+            what = f"unknown image type {path.suffix!r}" if path.suffix else "no image extension"
+            raise ValueError(f"{flag} {value}: {what}; end the name in .png, .pdf, .svg or .jpg")
+        kind = "file"
+    elif kind == "prefix":  # --checkpoint PATH writes PATH.<rule>.json
+        path, kind = Path(f"{path}.moves.json"), "file"
+    try:
+        why = _why_not_writable(path, kind)
+    except OSError as e:  # a name too long, a loop of links...
+        why = e.strerror or str(e)
+    if why:
+        raise ValueError(f"{flag} {value}: {why}")
+
+
+def _check_outputs(args) -> None:
+    """Check every output path a command declared (``outputs``) before it does any work."""
+    for flag, kind in getattr(args, "outputs", ()):
+        value = getattr(args, flag.lstrip("-").replace("-", "_"), None)
+        if value:
+            _check_out(value, flag, kind)
+
+
+# ------------------------------------------------------------------------------ input artifacts, checked first
+def _read_json(path, what: str):
+    """The JSON of ``path``; a clear error naming the file (and the line of a syntax error)."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder, not a {what}")
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such {what}")
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e.msg} at line {e.lineno}, column {e.colno}); "
+                         f"is it a {what}?") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text file; is it a {what}?") from None
+
+
+def _check_card(card: Path) -> None:
+    """A card that can take recorded metrics: a JSON object whose ``metrics`` (if any) is an object."""
+    c = _read_json(card, "JSON card")
+    if not isinstance(c, dict):
+        raise ValueError(f"{card}: a card must be a JSON object, got a {type(c).__name__}")
+    if not isinstance(c.get("metrics", {}), dict):
+        raise ValueError(f"{card}: its 'metrics' must be an object (name -> value), got a "
+                         f"{type(c['metrics']).__name__}; fix or delete that entry, or drop the recording flag")
+
+
+def _study_results(path, method: str) -> dict:
+    """An ``evaluate --json`` file checked for what the study reads: config.scenes and the
+    method's episodes with scene, start_pose and final_pose."""
+    res = _read_json(path, "results file (autophoto evaluate --json)")
+    hint = "; give a file written by `autophoto evaluate --json`"
+    if not isinstance(res, dict) or not isinstance(res.get("episodes"), dict):
+        raise ValueError(f"{path}: no 'episodes' object{hint}")
+    if not isinstance(res.get("config"), dict) or "scenes" not in res["config"]:
+        raise ValueError(f"{path}: no 'config' with 'scenes'{hint}")
+    if method not in res["episodes"]:
+        raise ValueError(f"{path} holds no episodes of {method!r} (it has: {', '.join(res['episodes']) or 'none'})")
+    recs = res["episodes"][method]
+    if not isinstance(recs, list) or not recs:
+        raise ValueError(f"{path}: episodes.{method} must be a non-empty list of episode records{hint}")
+    for i, r in enumerate(recs):
+        bad = [k for k in ("scene", "start_pose", "final_pose") if not isinstance(r, dict) or k not in r]
+        if not bad and not all(_is_pose(r[k]) for k in ("start_pose", "final_pose")):
+            bad = ["a pose of three numbers"]
+        if bad:
+            raise ValueError(f"{path}: episode {i} of {method!r} lacks {', '.join(bad)}{hint}")
+    return res
+
+
+def _is_pose(p) -> bool:
+    return (isinstance(p, list) and len(p) == 3
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p))
 
 
 def cmd_gallery(args) -> int:
@@ -149,7 +314,7 @@ def cmd_aes_train(args) -> int:
 
     res = train_recipe(args.preset, args.out, data_root=args.data, resume=args.resume,
                        modes=("full", "ven") if args.mode == "both" else (args.mode,), iterations=args.iterations,
-                       threads=args.threads)
+                       threads=args.threads, overwrite=args.overwrite)
     for mode, r in res.items():
         state = "done" if r.iterations >= (args.iterations or r.iterations) and r.weights.exists() else "interrupted"
         print(f"{mode}: {r.iterations} iterations, {r.wall_s / 60:.1f} min, {state}: {r.weights.resolve()}")
@@ -158,11 +323,14 @@ def cmd_aes_train(args) -> int:
 
 def cmd_aes_evaluate(args) -> int:
     from .aesthetics.evaluate import format_table, write_json
+    from .aesthetics.model import load_weights
     from .aesthetics.recipe import evaluate_weights
 
     weights = {"ours": args.weights}
     if args.ven:
         weights = {"VEN-like": args.ven, **weights}
+    for w in weights.values():  # a missing or corrupt file fails now, not after the held-out sets are made
+        load_weights(w)
     res = evaluate_weights(weights, args.data, preset=args.preset, pixel_baseline=not args.no_pixel_baseline)
     print(format_table(res))
     if args.json:
@@ -220,7 +388,7 @@ def cmd_train(args) -> int:
         scorer = Scorer(load_weights(args.weights))
     model, state = ppo.train(cfg, args.out, resume=args.resume, scorer=scorer, bank_cache=args.bank_cache,
                              device=args.device)
-    print(f"trained {model.num_timesteps} steps in {state['wall_s'] / 60:.1f} min -> {Path(args.out) / 'final.zip'}")
+    print(f"trained {model.num_timesteps} steps in {state['wall_s'] / 60:.1f} min -> {Path(args.out) / 'final.pt'}")
     return 0
 
 
@@ -259,7 +427,10 @@ def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
     return P.combine_budget_rules(by_rule) if len(by_rule) > 1 else next(iter(by_rule.values()))
 
 
-def _invocation(args, drop=("--record-cards", "--record-card")) -> str:
+RECORD_FLAGS = ("--record-cards", "--record-card", "--into-package", "--record-nonstandard")
+
+
+def _invocation(args, drop=RECORD_FLAGS) -> str:
     """The command line that is running, as a card records it (without the recording flags)."""
     return " ".join(["autophoto"] + [a for a in getattr(args, "argv", sys.argv[1:]) if a not in drop])
 
@@ -277,6 +448,24 @@ def _artifact_card(method: str, args) -> Path:
     return card
 
 
+def _record_targets(args, methods, config) -> dict:
+    """``{method: card}`` of the learned ``methods``, each checked (before any work) to accept the
+    protocol ``config`` (see :func:`autophoto.evaluation.protocol.check_card_record`)."""
+    from .evaluation.methods import is_learned
+    from .evaluation.protocol import check_card_record
+
+    cards = {m: _artifact_card(m, args) for m in methods if is_learned(m)}
+    for card in cards.values():
+        _check_card(card)  # a broken card or one whose metrics is not an object: said now, naming the file
+        check_card_record(card, config, into_package=args.into_package, nonstandard=args.record_nonstandard)
+    return cards
+
+
+def _protocol_of(args, scenes) -> dict:
+    return {"scenes": [list(k) for k in scenes], "episodes_per_scene": args.episodes_per_scene,
+            "seed": args.seed}
+
+
 def cmd_evaluate(args) -> int:
     from .evaluation import protocol as P
     from .evaluation.methods import known_methods
@@ -287,7 +476,9 @@ def cmd_evaluate(args) -> int:
     if bad:
         raise ValueError(f"unknown method(s) {', '.join(bad)}; known methods: {', '.join(known)}")
     names = [P.canonical_method(m) for m in names]
-    res = _run_evaluation(args, names, _eval_scenes(args))
+    scenes = _eval_scenes(args)
+    cards = _record_targets(args, names, _protocol_of(args, scenes)) if args.record_cards else {}
+    res = _run_evaluation(args, names, scenes)
     if args.json:
         P.save_results(res, args.json)
     print(P.table2_markdown(res))
@@ -301,12 +492,10 @@ def cmd_evaluate(args) -> int:
         print(f"figures in {out.resolve()}")
     if args.json:
         print(f"results: {Path(args.json).resolve()}")
-    if args.record_cards:
+    if cards:
         from .agents.ppo import record_metrics
-        from .evaluation.methods import is_learned
 
-        for m in (m for m in names if is_learned(m)):
-            card = _artifact_card(m, args)
+        for m, card in cards.items():
             record_metrics(card, {"table2": P.card_table2(res, m, _invocation(args))})
             print(f"recorded {m}'s Table II in {card}")
     return 0
@@ -317,11 +506,18 @@ def cmd_study(args) -> int:
     from .evaluation.study import format_study, pairs_from_records, preference_study
 
     method = P.canonical_method(args.method)
+    res = None
     if args.results:
-        res = P.load_results(args.results)
-        if method not in res["episodes"]:
-            raise ValueError(f"{args.results} holds no episodes of {method!r} (it has: {', '.join(res['episodes'])})")
-    else:
+        res = _study_results(args.results, method)
+    card = None
+    if args.record_card:
+        from .evaluation.methods import is_learned
+
+        if not is_learned(method):
+            raise ValueError(f"--record-card records into a learned method's card; {method!r} has none")
+        config = res["config"] if res is not None else _protocol_of(args, _eval_scenes(args))
+        card = _record_targets(args, [method], config)[method]
+    if res is None:
         args.budget = "moves"
         res = _run_evaluation(args, [method], _eval_scenes(args))
     pairs = pairs_from_records(res["episodes"][method], n=args.photos, seed=args.seed)
@@ -333,13 +529,9 @@ def cmd_study(args) -> int:
 
         write_text_atomic(Path(args.json), json.dumps(out, indent=1, default=str))
         print(f"results: {Path(args.json).resolve()}")
-    if args.record_card:
+    if card is not None:
         from .agents.ppo import record_metrics
-        from .evaluation.methods import is_learned
 
-        if not is_learned(method):
-            raise ValueError(f"--record-card records into a learned method's card; {method!r} has none")
-        card = _artifact_card(method, args)
         keep = ("mean", "se", "n_judgements", "n_kept", "t", "p")
         record_metrics(card, {"preference_study": {**{k: out.get(k) for k in keep}, "command": _invocation(args)}})
         print(f"recorded the study in {card}")
@@ -351,13 +543,7 @@ def cmd_capture(args) -> int:
     from .evaluation.capture import capture
     from .evaluation.methods import make_method
 
-    pose = None
-    if args.pose:
-        try:
-            pose = tuple(float(v) for v in args.pose.split(","))
-            assert len(pose) == 3
-        except (ValueError, AssertionError):
-            raise ValueError(f"--pose must be x,y,yaw (metres, metres, degrees), got {args.pose!r}") from None
+    pose = _parse_pose(args.pose) if args.pose else None
     if args.method == "autophoto":
         agent = load_agent(args.agent, deterministic=args.deterministic)
     else:
@@ -371,6 +557,29 @@ def cmd_capture(args) -> int:
           f"{res['final_score']:.3f}, which {verdict} the local threshold tau = {res['tau']:.3f}")
     for label, p in res["files"].items():
         print(f"{label:10s} {Path(p).resolve()}")
+    return 0
+
+
+def _refuse_existing(path, flag: str = "--out") -> None:
+    if Path(path).exists():
+        raise ValueError(f"{flag} {path} exists; choose another path or delete it first (nothing is overwritten)")
+
+
+def cmd_agent_export(args) -> int:
+    from .agents.ppo import export_sb3
+
+    _refuse_existing(args.out)
+    out = export_sb3(args.agent, args.out)
+    print(f"SB3 zip for RecurrentPPO.load: {Path(out).resolve()} (autophoto itself reads agent files, not zips)")
+    return 0
+
+
+def cmd_agent_import(args) -> int:
+    from .agents.network import read_sb3_policy, save_agent_file
+
+    _refuse_existing(args.out)
+    out = save_agent_file(read_sb3_policy(args.zip), args.out, scorer_hash=args.scorer_hash)
+    print(f"agent file (tensors + JSON spec): {Path(out).resolve()}")
     return 0
 
 
@@ -415,6 +624,9 @@ def cmd_bank_build(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .constants import MAX_EPISODE_ACTIONS
+    from .evaluation.protocol import MAX_START_STATES
+
     ap = argparse.ArgumentParser(prog="autophoto", description="AutoPhoto: aesthetic photo capture in MuJoCo homes")
     sub = ap.add_subparsers(dest="command", required=True)
 
@@ -423,45 +635,45 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--family", type=_family, default="apartments")
     g.add_argument("--seeds", type=_seeds, default=_seeds("0-7"))
     g.add_argument("--out", default="gallery.png")
-    g.add_argument("--views", type=int, default=4)
-    g.add_argument("--size", type=int, default=160)
-    g.add_argument("--view-seed", type=int, default=0)
+    g.add_argument("--views", type=_int_range(1, 64), default=4)
+    g.add_argument("--size", type=IMAGE_SIDE, default=160)
+    g.add_argument("--view-seed", type=SEED, default=0)
     g.add_argument("--pick", choices=["furnished", "random"], default="furnished",
                    help="furnished: the most furnished non-close-up views of 3x as many random poses; random: the first draws")
-    g.set_defaults(fn=cmd_gallery)
+    g.set_defaults(fn=cmd_gallery, outputs=(("--out", "image"),))
     s = sc.add_parser("show", help="a standalone meshcat HTML of a scene with a random walk")
     s.add_argument("--family", type=_family, default="lofts")
-    s.add_argument("--seed", type=int, default=2003)
+    s.add_argument("--seed", type=SEED, default=2003)
     s.add_argument("--html", default="scene.html")
-    s.add_argument("--steps", type=int, default=40)
-    s.add_argument("--walk-seed", type=int, default=0)
+    s.add_argument("--steps", type=_int_range(0, MAX_WALK_STEPS), default=40)
+    s.add_argument("--walk-seed", type=SEED, default=0)
     s.add_argument("--textures", action="store_true", help="upload textures (much larger HTML)")
-    s.set_defaults(fn=cmd_show)
+    s.set_defaults(fn=cmd_show, outputs=(("--html", "file"),))
     i = sc.add_parser("info", help="rooms, furniture and navigable area of a scene")
     i.add_argument("--family", type=_family, default="apartments")
-    i.add_argument("--seed", type=int, default=0)
+    i.add_argument("--seed", type=SEED, default=0)
     i.add_argument("--json", action="store_true", help="print the full metadata as JSON")
     i.set_defaults(fn=cmd_info)
 
     b = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="sub", required=True)
     br = b.add_parser("render", help="frames/s of the renderer vs stock mujoco.Renderer quality")
     br.add_argument("--family", type=_family, default="apartments")
-    br.add_argument("--seed", type=int, default=1)
-    br.add_argument("--sizes", type=int, nargs="+", default=[128, 224])
-    br.add_argument("--min-time", type=float, default=2.0, help="seconds per measurement")
+    br.add_argument("--seed", type=SEED, default=1)
+    br.add_argument("--sizes", type=IMAGE_SIDE, nargs="+", default=[128, 224])
+    br.add_argument("--min-time", type=_float_range(0.01, 3600), default=2.0, help="seconds per measurement")
     br.add_argument("--no-baseline", action="store_true")
     br.set_defaults(fn=cmd_bench_render)
     be = b.add_parser("env", help="env-steps/s: naive loop vs batched env (no cache / cache) vs bare CNN forward")
-    be.add_argument("--n-envs", type=int, default=8)
-    be.add_argument("--steps", type=int, default=200, help="vector steps per configuration")
+    be.add_argument("--n-envs", type=N_ENVS, default=8)
+    be.add_argument("--steps", type=_int_range(1, 10**6), default=200, help="vector steps per configuration")
     be.add_argument("--split", default="apartments/train")
-    be.add_argument("--n-scenes", type=int, default=2, help="first scenes of the split to use")
-    be.add_argument("--bank-size", type=int, default=200)
+    be.add_argument("--n-scenes", type=_int_range(1, 1000), default=2, help="first scenes of the split to use")
+    be.add_argument("--bank-size", type=_int_range(2, 100_000), default=200)
     be.add_argument("--bank-cache", default="runs/banks")
-    be.add_argument("--size", type=int, default=128, help="rendered view size in pixels")
-    be.add_argument("--cache-size", type=int, default=50_000)
-    be.add_argument("--seed", type=int, default=0)
-    be.set_defaults(fn=cmd_bench_env)
+    be.add_argument("--size", type=IMAGE_SIDE, default=128, help="rendered view size in pixels")
+    be.add_argument("--cache-size", type=_int_range(0, 10**7), default=50_000)
+    be.add_argument("--seed", type=SEED, default=0)
+    be.set_defaults(fn=cmd_bench_env, outputs=(("--bank-cache", "dir"),))
 
     ae = sub.add_parser("aesthetics", help="train and evaluate the aesthetic model").add_subparsers(
         dest="sub", required=True)
@@ -470,10 +682,11 @@ def build_parser() -> argparse.ArgumentParser:
     at.add_argument("--out", required=True)
     at.add_argument("--data", default=None, help="where the synthetic sets live (default OUT/data)")
     at.add_argument("--mode", choices=["both", "full", "ven"], default="both")
-    at.add_argument("--iterations", type=int, default=None, help="override the recipe's iteration count")
-    at.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    at.add_argument("--iterations", type=_int_range(1, 10**8), default=None, help="override the recipe's iteration count")
+    at.add_argument("--threads", type=_int_range(1, 1024), default=None, help="torch CPU threads")
     at.add_argument("--resume", action="store_true", help="continue from OUT/*/checkpoint.pt")
-    at.set_defaults(fn=cmd_aes_train)
+    at.add_argument("--overwrite", action="store_true", help="delete the run already in OUT and train afresh")
+    at.set_defaults(fn=cmd_aes_train, outputs=(("--out", "dir"), ("--data", "dir")))
     ev = ae.add_parser("evaluate", help="Table I on held-out sets (apartments/test)")
     ev.add_argument("--weights", default=str(_default_weights()), help="our model (default: the shipped weights)")
     ev.add_argument("--ven", default=None, help="VEN-like baseline weights to compare against")
@@ -481,7 +694,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
     ev.add_argument("--json", default=None)
     ev.add_argument("--no-pixel-baseline", action="store_true")
-    ev.set_defaults(fn=cmd_aes_evaluate)
+    ev.set_defaults(fn=cmd_aes_evaluate, outputs=(("--data", "dir"), ("--json", "file")))
 
     da = sub.add_parser("data", help="synthetic AVA-like and CPC-like sets (rated by the simulated panel)"
                         ).add_subparsers(dest="sub", required=True)
@@ -489,39 +702,39 @@ def build_parser() -> argparse.ArgumentParser:
                            ("cpc-like", "wide views with 24 scored crops each (images/, CollectedAnnotationsRaw/)")):
         p = da.add_parser(name, help=helptext)
         p.add_argument("--out", required=True)
-        p.add_argument("--n", type=int, required=True, help="number of images")
+        p.add_argument("--n", type=_int_range(1, 10**7), required=True, help="number of images")
         p.add_argument("--split", default="apartments/train", help="scene split; held-out sets: apartments/test")
-        p.add_argument("--seed", type=int, default=0)
-        p.add_argument("--max-scenes", type=int, default=None, help="use only this many scenes of the split")
+        p.add_argument("--seed", type=SEED, default=0)
+        p.add_argument("--max-scenes", type=_int_range(1), default=None, help="use only this many scenes of the split")
         p.add_argument("--overwrite", action="store_true", help="replace an existing, different set at --out")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         if name == "ava-like":
-            p.add_argument("--size", type=int, default=128, help="square image side (px)")
-            p.set_defaults(fn=cmd_data_ava)
+            p.add_argument("--size", type=_int_range(16, 1024), default=128, help="square image side (px)")
+            p.set_defaults(fn=cmd_data_ava, outputs=(("--out", "dir"),))
         else:
-            p.add_argument("--width", type=int, default=192)
-            p.add_argument("--height", type=int, default=144)
-            p.add_argument("--hfov", type=float, default=115.0, help="horizontal field of view of the wide render")
-            p.add_argument("--crops", type=int, default=24)
-            p.add_argument("--annotators", type=int, default=6)
-            p.set_defaults(fn=cmd_data_cpc)
+            p.add_argument("--width", type=_int_range(32, 2048), default=192)
+            p.add_argument("--height", type=_int_range(32, 2048), default=144)
+            p.add_argument("--hfov", type=_float_range(30, 150), default=115.0, help="horizontal field of view of the wide render")
+            p.add_argument("--crops", type=_int_range(2, 1000), default=24)
+            p.add_argument("--annotators", type=_int_range(1, 1000), default=6)
+            p.set_defaults(fn=cmd_data_cpc, outputs=(("--out", "dir"),))
 
     bk = sub.add_parser("bank", help="view banks and local thresholds").add_subparsers(dest="sub", required=True)
     bb = bk.add_parser("build", help="build (or reuse) the view banks of a split with the aesthetic model")
     bb.add_argument("--split", default="apartments/train")
-    bb.add_argument("--n", type=int, default=2000, help="views per scene (paper: 2000)")
+    bb.add_argument("--n", type=_int_range(2, 100_000), default=2000, help="views per scene (paper: 2000)")
     bb.add_argument("--cache", default="runs/banks")
     bb.add_argument("--weights", default=str(_default_weights()))
-    bb.add_argument("--max-scenes", type=int, default=None)
+    bb.add_argument("--max-scenes", type=_int_range(1), default=None)
     bb.add_argument("--quiet", action="store_true")
-    bb.set_defaults(fn=cmd_bank_build)
+    bb.set_defaults(fn=cmd_bank_build, outputs=(("--cache", "dir"),))
 
     tr = sub.add_parser("train", help="train the AutoPhoto agent (RecurrentPPO on the batched env)")
     tr.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
     tr.add_argument("--out", required=True)
-    tr.add_argument("--steps", type=int, default=None, help="override the preset's total steps")
-    tr.add_argument("--seed", type=int, default=None)
-    tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/latest.zip")
+    tr.add_argument("--steps", type=_int_range(1, 10**10), default=None, help="override the preset's total steps")
+    tr.add_argument("--seed", type=SEED, default=None)
+    tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/latest.pt")
     tr.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
     tr.add_argument("--bank-cache", default="runs/banks")
     tr.add_argument("--device", default="auto")
@@ -530,33 +743,49 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--no-lstm", action="store_true", help="ablation: MLP policy")
     tr.add_argument("--no-score-diff", action="store_true", help="ablation: no score-difference reward")
     tr.add_argument("--no-exploration", action="store_true", help="ablation: no exploration bonus")
-    tr.set_defaults(fn=cmd_train)
+    tr.set_defaults(fn=cmd_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
+
+    ag = sub.add_parser("agent", help="agent files: export to / import from SB3 zips").add_subparsers(
+        dest="sub", required=True)
+    ax = ag.add_parser("export", help="write an agent as an SB3 zip that RecurrentPPO.load opens")
+    ax.add_argument("--agent", default=None, help="agent file (default: the shipped agent)")
+    ax.add_argument("--out", required=True, help="the .zip to write")
+    ax.set_defaults(fn=cmd_agent_export, outputs=(("--out", "file"),))
+    ai = ag.add_parser("import", help="an SB3 zip's policy (read through its policy.pth tensors only) as an agent file")
+    ai.add_argument("--zip", required=True)
+    ai.add_argument("--out", required=True, help="the .pt agent file to write")
+    ai.add_argument("--scorer-hash", default=None, help="the aesthetic model whose features it was trained on")
+    ai.set_defaults(fn=cmd_agent_import, outputs=(("--out", "file"),))
 
     im = sub.add_parser("imitation", help="the Imitation Learning baseline").add_subparsers(dest="sub", required=True)
     it = im.add_parser("train", help="Greedy demonstrations that beat tau, then behaviour cloning (resumable)")
     it.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
     it.add_argument("--out", required=True)
-    it.add_argument("--demos", type=int, default=None, help="override the preset's number of demonstrations")
-    it.add_argument("--epochs", type=int, default=None)
+    it.add_argument("--demos", type=_int_range(1, 10**7), default=None, help="override the preset's number of demonstrations")
+    it.add_argument("--epochs", type=_int_range(1, 10**5), default=None)
     it.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
     it.add_argument("--bank-cache", default="runs/banks")
-    it.set_defaults(fn=cmd_imitation_train)
+    it.set_defaults(fn=cmd_imitation_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
     def eval_common(p, episodes: int):
         p.add_argument("--split", action="append", default=None,
                        help="scene split (repeatable; default apartments/test); or --family/--seeds")
         p.add_argument("--family", type=_family, default=None)
         p.add_argument("--seeds", type=_seeds, default=None, help="e.g. 1000-1004")
-        p.add_argument("--episodes-per-scene", type=int, default=episodes)
-        p.add_argument("--seed", type=int, default=0, help="seed of the start states")
-        p.add_argument("--budget-limit", type=int, default=16, help="baselines' budget (paper: 16)")
-        p.add_argument("--agent", default=None, help="PPO agent zip (default: the shipped agent)")
+        p.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=episodes)
+        p.add_argument("--seed", type=SEED, default=0, help="seed of the start states")
+        p.add_argument("--budget-limit", type=_int_range(0, MAX_EPISODE_ACTIONS), default=16, help="baselines' budget (paper: 16)")
+        p.add_argument("--agent", default=None, help="PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent)")
         p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one)")
         p.add_argument("--deterministic", action="store_true", help="learned agents act greedily (default: sample)")
         p.add_argument("--bank-cache", default="runs/banks")
-        p.add_argument("--n-envs", type=int, default=8)
+        p.add_argument("--n-envs", type=N_ENVS, default=8)
         p.add_argument("--checkpoint", default=None, help="resumable partial results (PATH.<rule>.json)")
         p.add_argument("--json", default=None)
+        p.add_argument("--into-package", action="store_true",
+                       help="let the recording flag write into a card shipped inside the package")
+        p.add_argument("--record-nonstandard", action="store_true",
+                       help="record a protocol other than the card's (both test splits, its episodes and seed)")
 
     ev2 = sub.add_parser("evaluate", help="Table II: every method from the same seeded starts")
     ev2.add_argument("--methods", default="autophoto,random,rule-of-thirds,greedy,keyframe,imitation")
@@ -566,50 +795,58 @@ def build_parser() -> argparse.ArgumentParser:
     ev2.add_argument("--record-cards", action="store_true",
                      help="write each learned method's Table II into the card beside its artifact")
     eval_common(ev2, 100)
-    ev2.set_defaults(fn=cmd_evaluate)
+    ev2.set_defaults(fn=cmd_evaluate, outputs=EVAL_OUTPUTS + (("--figures", "dir"),))
     st = sub.add_parser("study", help="simulated preference study: initial view vs captured photo")
     st.add_argument("--method", default="autophoto")
     st.add_argument("--results", default=None, help="an evaluate --json file to take the episodes from")
-    st.add_argument("--photos", type=int, default=64, help="pairs shown (paper: 64 photos)")
-    st.add_argument("--participants", type=int, default=46)
+    st.add_argument("--photos", type=_int_range(1, 100_000), default=64, help="pairs shown (paper: 64 photos)")
+    st.add_argument("--participants", type=_int_range(1, 100_000), default=46)
     st.add_argument("--record-card", action="store_true", help="write the result into the method's artifact card")
     eval_common(st, 4)
-    st.set_defaults(fn=cmd_study)
+    st.set_defaults(fn=cmd_study, outputs=EVAL_OUTPUTS)
     cp = sub.add_parser("capture", aliases=["demo"],
                         help="the main job: the agent photographs a scene; pictures and a replay")
     cp.add_argument("--family", type=_family, default="lofts")
-    cp.add_argument("--seed", type=int, default=2003)
+    cp.add_argument("--seed", type=SEED, default=2003)
     cp.add_argument("--out", default="out/capture")
-    cp.add_argument("--start", type=int, default=0, help="index into the scene's seeded start states")
-    cp.add_argument("--start-seed", type=int, default=0, help="seed of the start states (as in evaluate)")
+    cp.add_argument("--start", type=_int_range(0, MAX_START_STATES - 1), default=0, help="index into the scene's seeded start states")
+    cp.add_argument("--start-seed", type=SEED, default=0, help="seed of the start states (as in evaluate)")
     cp.add_argument("--pose", default=None, help="explicit start pose x,y,yaw instead of --start")
     cp.add_argument("--method", default="autophoto", help="autophoto or imitation")
     cp.add_argument("--agent", default=None)
     cp.add_argument("--imitation", default=None)
     cp.add_argument("--deterministic", action="store_true")
     cp.add_argument("--bank-cache", default="runs/banks")
-    cp.add_argument("--photo-size", type=int, default=512)
+    cp.add_argument("--photo-size", type=IMAGE_SIDE, default=512)
     cp.add_argument("--no-html", action="store_true")
-    cp.set_defaults(fn=cmd_capture)
+    cp.set_defaults(fn=cmd_capture, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
     d = sub.add_parser("tour", help="a scene's random tour: filmstrip, map, gallery and a meshcat HTML")
     d.add_argument("--out", default="out/demo")
     d.add_argument("--family", type=_family, default="apartments")
-    d.add_argument("--seed", type=int, default=3)
-    d.add_argument("--steps", type=int, default=23)
-    d.set_defaults(fn=cmd_tour)
+    d.add_argument("--seed", type=SEED, default=3)
+    d.add_argument("--steps", type=_int_range(1, MAX_WALK_STEPS), default=23)
+    d.set_defaults(fn=cmd_tour, outputs=(("--out", "dir"),))
     return ap
 
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(_join_pose(argv))
     args.argv = argv  # what cards record as the command
     try:
+        _check_outputs(args)  # an unwritable path fails now, not after the work
         return int(args.fn(args) or 0)
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"autophoto: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # a disk full, a path that changed under the run...: one line, no traceback
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"autophoto: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # Ctrl-C: the command saved what it saves on interrupt; no traceback
+        print("\nautophoto: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

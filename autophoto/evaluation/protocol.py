@@ -38,6 +38,7 @@ from ..constants import BASELINE_BUDGET_STEPS, EVAL_EPISODES_PER_SCENE, MAX_EPIS
 
 PROTOCOL = "autophoto-eval-v1"
 CHECKPOINT_FORMAT = "autophoto-eval-checkpoint-v1"
+MAX_START_STATES = 10_000  # most seeded starts per scene (capture --start, --episodes-per-scene; paper: 100)
 
 # Keys of the config that must agree to resume a checkpoint (and, except 'scenes', to merge).
 MATCH_KEYS = ("protocol", "scenes", "episodes_per_scene", "seed", "budget_rule", "budget_limit", "scorer_hash",
@@ -171,6 +172,8 @@ def start_states(scene_key, n: int, seed: int = 0) -> list[dict]:
     family, s = str(scene_key[0]), int(scene_key[1])
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n must be a positive integer, got {n!r}")
+    if n > MAX_START_STATES:
+        raise ValueError(f"at most {MAX_START_STATES} start states per scene, asked for {n}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     nav = Navigator(make_scene(family, s))

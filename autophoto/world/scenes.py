@@ -36,6 +36,7 @@ SPLITS = {
     "lofts/test": ("lofts", tuple(range(2000, 2018))),
 }
 
+MAX_SEEDS = 1000  # most seeds one list may name (a typo such as 1-99999999 would queue 10^8 scenes)
 GENERATOR_VERSION = 1  # bump when a change alters the scenes a seed produces
 
 
@@ -47,25 +48,36 @@ def split_seeds(split: str) -> tuple[str, tuple[int, ...]]:
         raise ValueError(f"unknown split {split!r}; known splits: {', '.join(SPLITS)}") from None
 
 
-def parse_seeds(text: str) -> list[int]:
-    """'0-7' -> [0..7]; '1,5,9' -> [1, 5, 9]; '3' -> [3]."""
-    out: list[int] = []
+def _seed_ranges(text: str) -> list[tuple[int, int]]:
+    """'0-7,9' -> [(0, 7), (9, 9)] (ValueError on anything else)."""
+    out = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if "-" in part[1:] and not part.startswith("-"):
+            a, b = (int(v) for v in part.split("-", 1))
+            if b < a:
+                raise ValueError(part)
+            out.append((a, b))
+        elif part:
+            out.append((int(part), int(part)))
+    return out
+
+
+def parse_seeds(text: str, max_seeds: int = MAX_SEEDS) -> list[int]:
+    """'0-7' -> [0..7]; '1,5,9' -> [1, 5, 9]; '3' -> [3]. Seeds are integers >= 0 (what
+    :func:`make_scene` accepts), at most ``max_seeds`` of them."""
     try:
-        for part in str(text).split(","):
-            part = part.strip()
-            if "-" in part[1:]:
-                a, b = part.split("-", 1) if not part.startswith("-") else (part, part)
-                a, b = int(a), int(b)
-                if b < a:
-                    raise ValueError
-                out.extend(range(a, b + 1))
-            elif part:
-                out.append(int(part))
+        ranges = _seed_ranges(text)
     except ValueError:
         raise ValueError(f"bad seed list {text!r}: use 'A-B', 'A,B,C' or a single integer") from None
-    if not out:
+    n = sum(b - a + 1 for a, b in ranges)
+    if not n:
         raise ValueError(f"bad seed list {text!r}: no seeds")
-    return out
+    if n > max_seeds:
+        raise ValueError(f"seed list {text!r} names {n} seeds; at most {max_seeds} at a time (split the run)")
+    if min(a for a, _ in ranges) < 0:
+        raise ValueError(f"bad seed list {text!r}: seeds are integers >= 0")
+    return [s for a, b in ranges for s in range(a, b + 1)]
 
 
 @dataclass
@@ -260,4 +272,4 @@ def category_names() -> tuple[str, ...]:
     return CATEGORIES
 
 
-__all__ = ["Scene", "make_scene", "split_seeds", "parse_seeds", "SPLITS", "FAMILIES", "CATEGORY_ID"]
+__all__ = ["Scene", "make_scene", "split_seeds", "parse_seeds", "MAX_SEEDS", "SPLITS", "FAMILIES", "CATEGORY_ID"]
