@@ -7,11 +7,16 @@ last-layer for the ablation), float32. Actions: ``Discrete(9)`` with the authors
 CAPTURE (+1 / -1 against the local threshold tau of the start position). At the 100th
 action training truncates with -1 and evaluation forces a CAPTURE. Collisions leave the
 agent in place. Each environment switches scene every 250 episodes.
+
+The Gymnasium contract is enforced: ``step`` before the first ``reset`` or after the
+episode ended (termination or truncation) raises :class:`ResetNeeded`; ``step``, ``peek``
+and ``reset`` after ``close()`` raise :class:`EnvClosedError` (``close`` itself may be called
+any number of times); ``reset(options=...)`` takes a start scene and pose (see :meth:`reset`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -39,6 +44,20 @@ def default_scorer():
     from ..aesthetics.model import Scorer, load_weights
 
     return Scorer(load_weights(Path(__file__).resolve().parents[1] / "weights" / "aesthetic-cpu.pt"))
+
+
+class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
+    """``step`` before the first ``reset()`` or after the episode ended: call ``reset()``."""
+
+
+class EnvClosedError(gym.error.ClosedEnvironmentError, RuntimeError):
+    """The environment was closed: make a new one."""
+
+
+RESET_OPTIONS = {
+    "scene": "(family, seed): one of this env's scenes",
+    "pose": "a Pose, (x, y, yaw_deg) or {'x', 'y', 'yaw_deg'}: a navigable start pose",
+}
 
 
 class Counter:
@@ -95,6 +114,8 @@ class AutoPhotoEnv(gym.Env):
         self.scene = self.nav = self.renderer = self.bank = None
         self.rgb = self._obs = self.pose = None
         self._pick_scene = True
+        self._needs_reset = "call reset() before step()"  # why step() is refused; None during an episode
+        self._closed = False
 
     # -- scenes ------------------------------------------------------------------------------
     def _load_scene(self, idx: int) -> None:
@@ -120,13 +141,34 @@ class AutoPhotoEnv(gym.Env):
 
     # -- gym API ------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode; returns ``(observation, info)``.
+
+        ``seed``: an explicitly seeded reset starts a new run (the same seed gives the same
+        episode: scene, start, rewards); zeta, the exploration counter, restarts at 0.
+
+        ``options`` (a dict; ``None`` or ``{}`` is a plain reset) with the keys
+
+        * ``"scene"``: ``(family, seed)``, one of this env's scenes: start there (at a random
+          start as usual unless ``"pose"`` is given);
+        * ``"pose"``: a :class:`~autophoto.world.navigation.Pose`, ``(x, y, yaw_deg)`` or
+          ``{"x", "y", "yaw_deg"}``: start exactly there (no re-sampling of low starts) in the
+          ``"scene"`` given, else in the scene a plain reset would use. A pose that is not
+          navigable (inside an obstacle, too close to one, or outside the walls) is refused.
+
+        A start state of :func:`autophoto.evaluation.protocol.start_states` (``{"scene", "pose"}``)
+        is a valid ``options``. A reset with options overrides ``start_states`` for this episode
+        and does not consume one. Unknown keys raise ``ValueError``.
+        """
+        self._check_open()
+        start = self._parse_options(options)
         super().reset(seed=seed)
+        self._needs_reset = "the last reset() failed: call reset() again before step()"
         if seed is not None:
-            # an explicitly seeded reset starts a new run: the same seed gives the same episode
-            # (scene, start, rewards); zeta, the exploration counter, restarts at 0
             self.zeta.value, self._episodes, self._start_idx = 0, 0, 0
             self._pick_scene = True
-        if self.start_states is not None:
+        if start:
+            pose, phi, obs, rgb = self._start_from_options(start)
+        elif self.start_states is not None:
             st = self.start_states[self._start_idx % len(self.start_states)]
             self._start_idx += 1
             fam_seed, pose = (st["scene"], st["pose"]) if isinstance(st, dict) else st
@@ -135,17 +177,8 @@ class AutoPhotoEnv(gym.Env):
             pose = pose if isinstance(pose, Pose) else Pose(*pose)
             phi, obs, rgb = self._observe(pose)
         else:
-            if self._scene_idx < 0 or self._pick_scene:
-                self._load_scene(int(self.np_random.integers(0, len(self.scene_keys))))
-            elif self._episodes > 0 and self._episodes % self.scene_switch == 0:
-                self._load_scene((self._scene_idx + 1) % len(self.scene_keys))
-            self._pick_scene = False
-            low = self.bank.scene_mean - self.bank.scene_std
-            for _ in range(RESAMPLE_TRIES if self.mode == "train" else 1):
-                pose = self.nav.sample_pose(self.np_random)
-                phi, obs, rgb = self._observe(pose)
-                if self.mode != "train" or phi >= low:
-                    break
+            self._choose_scene()
+            pose, phi, obs, rgb = self._sample_start()
         self._episodes += 1
         self.tau = threshold(self.bank, pose, self.tau_rule, self.tau_k, self.tau_radius, fallback="knn")
         self.pose, self.phi, self.rgb, self._obs = pose, phi, rgb, obs
@@ -153,17 +186,92 @@ class AutoPhotoEnv(gym.Env):
         self.start = {"pose": pose, "score": phi}
         self.trajectory = [pose]
         self._pick_scene = False
+        self._needs_reset = None
         return obs, self._info(done=False)
 
+    def _choose_scene(self) -> None:
+        """The scene of a reset without start states: a random pick on the first (or a seeded)
+        reset, then the same scene, switching to the next every ``scene_switch`` episodes."""
+        if self._scene_idx < 0 or self._pick_scene:
+            self._load_scene(int(self.np_random.integers(0, len(self.scene_keys))))
+        elif self._episodes > 0 and self._episodes % self.scene_switch == 0:
+            self._load_scene((self._scene_idx + 1) % len(self.scene_keys))
+        self._pick_scene = False
+
+    def _sample_start(self):
+        """``(pose, phi, obs, rgb)`` of a random start in the loaded scene; training re-draws
+        starts scoring below scene mean - std (up to ``RESAMPLE_TRIES``)."""
+        low = self.bank.scene_mean - self.bank.scene_std
+        for _ in range(RESAMPLE_TRIES if self.mode == "train" else 1):
+            pose = self.nav.sample_pose(self.np_random)
+            phi, obs, rgb = self._observe(pose)
+            if self.mode != "train" or phi >= low:
+                break
+        return pose, phi, obs, rgb
+
+    def _parse_options(self, options) -> dict:
+        """``{"scene": index, "pose": Pose}`` (either may be missing) of reset ``options``."""
+        if options is None:
+            return {}
+        if not isinstance(options, Mapping):
+            raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
+        accepted = "; ".join(f"{k!r}: {v}" for k, v in RESET_OPTIONS.items())
+        unknown = sorted(map(repr, set(options) - set(RESET_OPTIONS)))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {', '.join(unknown)}; accepted keys are {accepted}")
+        out = {}
+        if "scene" in options:
+            out["scene"] = self._scene_index(options["scene"])
+        if "pose" in options:
+            out["pose"] = _as_pose(options["pose"])
+        return out
+
+    def _scene_index(self, key) -> int:
+        try:
+            family, seed = key
+            want = (str(family), int(seed))
+        except (TypeError, ValueError):
+            raise ValueError(f"reset option 'scene' must be (family, seed), got {key!r}") from None
+        for i, (f, s) in enumerate(self.scene_keys):
+            if (str(f), int(s)) == want:
+                return i
+        names = ", ".join(f"{f}/{s}" for f, s in self.scene_keys[:10])
+        more = f" (and {len(self.scene_keys) - 10} more)" if len(self.scene_keys) > 10 else ""
+        raise ValueError(f"reset option 'scene' {want[0]}/{want[1]} is not one of this env's scenes: {names}{more}")
+
+    def _start_from_options(self, start: dict):
+        """``(pose, phi, obs, rgb)`` of a reset with options (already parsed)."""
+        if "scene" in start:
+            self._load_scene(start["scene"])
+            self._pick_scene = False
+        else:
+            self._choose_scene()
+        if "pose" not in start:
+            return self._sample_start()
+        pose = start["pose"]
+        if not self.nav.is_navigable(pose.x, pose.y):
+            raise ValueError(f"start pose ({pose.x}, {pose.y}, {pose.yaw_deg}) is not navigable in {self.scene.name} "
+                             "(inside or too close to an obstacle, or outside the walls); pick a pose where "
+                             "env.nav.is_navigable(x, y) holds, e.g. env.nav.sample_pose(rng)")
+        return (pose, *self._observe(pose))
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise EnvClosedError("this AutoPhotoEnv was closed (close() released its renderer); make a new "
+                                 "environment to go on")
+
     def step(self, action):
+        self._check_open()
         a = check_action(action)
         if not self.action_space.contains(a):
             raise ValueError(f"action {a} is outside this environment's {self.action_space.n} actions")
-        if self.scene is None:
-            raise RuntimeError("call reset() before step()")
+        if self._needs_reset:
+            raise ResetNeeded(self._needs_reset)
         forced = self.mode == "eval" and self.t + 1 >= self.max_actions
         if a == CAPTURE_ACTION or forced:
             self.t += 1
+            self._needs_reset = ("the episode ended with CAPTURE" + (" (forced at the action limit)" if forced else "")
+                                 + ": call reset() before step()")
             r = self.reward_cfg.capture(self.phi, self.tau)
             return self._obs.copy(), r, True, False, self._info(done=True, forced=forced and a != CAPTURE_ACTION)
         new, hit = self.nav.move(self.pose, a)
@@ -182,6 +290,7 @@ class AutoPhotoEnv(gym.Env):
         truncated = self.mode == "train" and self.t >= self.max_actions
         if truncated:
             r = self.reward_cfg.truncation
+            self._needs_reset = f"the episode was truncated at {self.max_actions} actions: call reset() before step()"
         return obs, r, False, truncated, self._info(done=truncated)
 
     def _info(self, done: bool, forced: bool = False) -> dict:
@@ -197,11 +306,12 @@ class AutoPhotoEnv(gym.Env):
         """``(pose, score, collided)`` of what ``action`` would lead to, WITHOUT taking it (no
         state change, no reward, not counted). Baselines use it for probes (Greedy's try and
         undo); budgets count probes themselves. CAPTURE peeks at the current view."""
+        self._check_open()
         a = check_action(action)
         if not self.action_space.contains(a):
             raise ValueError(f"action {a} is outside this environment's {self.action_space.n} actions")
         if self.scene is None:
-            raise RuntimeError("call reset() before peek()")
+            raise ResetNeeded("call reset() before peek()")
         new, hit = self.nav.move(self.pose, a)
         if new == self.pose:
             return new, self.phi, hit
@@ -212,6 +322,7 @@ class AutoPhotoEnv(gym.Env):
         """Score the views ``actions`` would lead to in one batched forward when this env belongs
         to a batched vector env (its cache then answers the following :meth:`peek` calls);
         a no-op for a standalone env. Changes no state."""
+        self._check_open()
         batch = getattr(self, "_observe_batch", None)
         if batch is None or self.scene is None:
             return
@@ -230,8 +341,25 @@ class AutoPhotoEnv(gym.Env):
         return None if self.rgb is None else self.rgb.copy()
 
     def close(self):
+        """Release the renderer; idempotent. A closed env refuses ``step``, ``peek`` and ``reset``."""
+        self._closed = True
         if self.renderer is not None:
             self.renderer.close()
             self.renderer = None
+
+
+def _as_pose(p) -> Pose:
+    """A Pose from a Pose, ``(x, y, yaw_deg)`` or ``{"x", "y", "yaw_deg"}`` (reset option 'pose')."""
+    if isinstance(p, Pose):
+        return p
+    try:
+        if isinstance(p, Mapping):
+            return Pose.from_dict(p)
+        if len(p) != 3:
+            raise ValueError(f"{len(p)} numbers")
+        return Pose(*p)
+    except (TypeError, KeyError, ValueError) as e:
+        raise ValueError(f"reset option 'pose' must be a Pose, (x, y, yaw_deg) or {{'x', 'y', 'yaw_deg'}} of finite "
+                         f"numbers, got {p!r} ({e})") from None
 
 

@@ -26,7 +26,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from ..constants import CAPTURE_ACTION
 from ..world.navigation import check_action
-from .photo_env import AutoPhotoEnv, Counter, default_scorer
+from .photo_env import AutoPhotoEnv, Counter, EnvClosedError, default_scorer
 
 DEFAULT_CACHE_SIZE = 50_000
 
@@ -174,6 +174,9 @@ class BatchedAutoPhotoVecEnv(VecEnv):
             if not self.envs[i].action_space.contains(a):
                 raise ValueError(f"action {a} of environment {i} is outside its {self.envs[i].action_space.n} actions")
             checked.append(a)
+        if any(env._closed for env in self.envs):
+            raise EnvClosedError("this BatchedAutoPhotoVecEnv was closed (close() released its renderers); make a "
+                                 "new one to go on")
         if any(env.scene is None for env in self.envs):
             raise RuntimeError("call reset() before step()")
         self._actions = checked
