@@ -793,7 +793,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="baselines' budget rule: 16 effective moves (probes free) or 16 actions in all")
     ev2.add_argument("--figures", default=None, help="folder for the Table II bar chart and episode lengths")
     ev2.add_argument("--record-cards", action="store_true",
-                     help="write each learned method's Table II into the card beside its artifact")
+                     help="write each learned method's Table II into the card beside its artifact (the card's "
+                          "standard protocol only, never a shipped card: see --record-nonstandard, --into-package)")
     eval_common(ev2, 100)
     ev2.set_defaults(fn=cmd_evaluate, outputs=EVAL_OUTPUTS + (("--figures", "dir"),))
     st = sub.add_parser("study", help="simulated preference study: initial view vs captured photo")

@@ -307,7 +307,7 @@ def test_study_cli_records_into_the_artifact_card(tmp_path):
     card = tmp_path / "agent.json"
     card.write_text(json.dumps({"artifact": "agent.zip", "metrics": {"table2": {"kept": 1}}}))
     rc = main(["study", "--results", str(tmp_path / "res.json"), "--photos", "4", "--participants", "3",
-               "--agent", str(tmp_path / "agent.zip"), "--record-card"])
+               "--agent", str(tmp_path / "agent.zip"), "--record-card", "--record-nonstandard"])
     assert rc == 0
     got = json.loads(card.read_text())
     st = got["metrics"]["preference_study"]
@@ -316,7 +316,7 @@ def test_study_cli_records_into_the_artifact_card(tmp_path):
     assert st["command"].startswith("autophoto study --results")
     card.unlink()
     assert main(["study", "--results", str(tmp_path / "res.json"), "--photos", "4", "--participants", "3",
-                 "--agent", str(tmp_path / "agent.zip"), "--record-card"]) == 2
+                 "--agent", str(tmp_path / "agent.zip"), "--record-card", "--record-nonstandard"]) == 2
 
 
 def test_figures_name_both_budget_rules():

@@ -66,17 +66,16 @@ def ensure_sets(root, preset: str = "cpu", which=("ava-train", "cpc-train", "ava
 
 def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=("full", "ven"),
                  iterations: int | None = None, progress: bool = True, device=None, quick: bool = QUICK,
-                 stop_after: int | None = None, threads: int | None = None) -> dict:
+                 stop_after: int | None = None, threads: int | None = None, overwrite: bool = False) -> dict:
+    """Train ``modes`` into ``out/ours`` and ``out/ven``. A folder that holds a run needs
+    ``resume`` or ``overwrite``; that is checked for every mode before any set is generated."""
     from .data import AVADataset, CPCDataset
-    from .train import train
+    from .train import check_run_dir, train, weights_file
 
     out = Path(out)
     data_root = Path(data_root) if data_root else out / "data"
     r = recipe(preset, quick)
-    paths = ensure_sets(data_root, preset, ("ava-train", "cpc-train"), quick=quick, progress=progress)
-    cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
-    ava = AVADataset(paths["ava-train"], cache_images=10**6)
-    results = {}
+    cfgs = {}
     for mode in modes:
         cfg: TrainConfig = copy.deepcopy(r["train"])
         cfg.mode = mode
@@ -84,11 +83,18 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
             cfg.iterations = int(iterations)
         if threads is not None:
             cfg.threads = threads
+        cfgs[mode] = cfg
+        check_run_dir(weights_file(cfg, out / ("ours" if mode == "full" else "ven")), resume, overwrite)
+    paths = ensure_sets(data_root, preset, ("ava-train", "cpc-train"), quick=quick, progress=progress)
+    cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
+    ava = AVADataset(paths["ava-train"], cache_images=10**6)
+    results = {}
+    for mode, cfg in cfgs.items():
         sub = out / ("ours" if mode == "full" else "ven")
         extra = {"command": f"autophoto aesthetics train --preset {preset} --out {out}",
                  "data_sets": {k: str(v) for k, v in paths.items()}, "recipe_data": r["data"]}
         results[mode] = train(cfg, cpc, ava if mode == "full" else None, sub, resume=resume, progress=progress,
-                              device=device, card_extra=extra, stop_after=stop_after)
+                              device=device, card_extra=extra, stop_after=stop_after, overwrite=overwrite)
     return results
 
 

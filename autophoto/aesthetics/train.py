@@ -17,7 +17,9 @@ changes under minimal crops) needs.
 
 Checkpoints (model, optimiser, both random generators, the log) are written atomically
 every ``checkpoint_every_s`` seconds and ``checkpoint_every`` iterations; ``resume=True``
-continues from the last one and gives the same weights as an uninterrupted run.
+continues from the last one and gives the same weights as an uninterrupted run. A folder that
+already holds a run is never trained over silently: without ``resume`` it is refused
+(:class:`RunExistsError`) unless ``overwrite=True``, which deletes the old run first.
 """
 
 from __future__ import annotations
@@ -37,11 +39,15 @@ import numpy as np
 import torch
 
 from ..constants import AES_BATCH_SIZE, AES_TRAIN_ITERS
-from .datagen import write_text_atomic
+from .datagen import reclaim_stale, write_text_atomic
 from .losses import AestheticLoss, aesthetic_loss_step, rank_loss
 from .model import get_preset, make_model, preprocess, save_weights
 
 CKPT_FORMAT = "autophoto-aesthetic-train-v1"
+
+
+class RunExistsError(RuntimeError):
+    """The output folder already holds a training run (resume it or overwrite it explicitly)."""
 
 
 @dataclass
@@ -123,10 +129,11 @@ def load_train_checkpoint(path: Path) -> dict:
     except FileNotFoundError:
         raise
     except Exception as e:
-        raise ValueError(f"{path} is not a readable training checkpoint ({type(e).__name__}: {e}); delete it "
-                         "and start again without --resume") from None
+        raise ValueError(f"{path} is not a readable training checkpoint ({type(e).__name__}: {e}); start "
+                         "again with --overwrite (without --resume)") from None
     if not isinstance(ck, dict) or ck.get("format") != CKPT_FORMAT:
-        raise ValueError(f"{path} is not an autophoto aesthetic training checkpoint; start without --resume")
+        raise ValueError(f"{path} is not an autophoto aesthetic training checkpoint; start again with "
+                         "--overwrite (without --resume)")
     return ck
 
 
@@ -136,6 +143,34 @@ def versions() -> dict:
     # plain str: torch.__version__ is a TorchVersion, which weights_only loading refuses
     return {"python": platform.python_version(), "torch": str(torch.__version__), "numpy": str(np.__version__),
             "mujoco": str(mujoco.__version__)}
+
+
+def weights_file(cfg: TrainConfig, out, weights_name: str | None = None) -> Path:
+    """Where :func:`train` writes the weights of ``cfg`` in ``out`` (its card: the same stem, .json)."""
+    return Path(out) / (weights_name or f"aesthetic-{cfg.preset}{'-ven' if cfg.mode == 'ven' else ''}.pt")
+
+
+def run_files(weights: Path) -> list[Path]:
+    """The files of a training run in ``weights.parent``: checkpoint, log, weights and card."""
+    out = weights.parent
+    return [out / "checkpoint.pt", out / "train_log.csv", weights, weights.with_suffix(".json")]
+
+
+def check_run_dir(weights: Path, resume: bool = False, overwrite: bool = False) -> list[Path]:
+    """Refuse to train over an existing run in ``weights.parent`` (like ``autophoto train``):
+    without ``resume`` an existing run raises :class:`RunExistsError` unless ``overwrite``;
+    ``resume`` needs its checkpoint. Returns the old run's files (those ``overwrite`` replaces)."""
+    if resume and overwrite:
+        raise ValueError("give --resume (continue the run) or --overwrite (replace it), not both")
+    out, found = weights.parent, [f for f in run_files(weights) if f.exists()]
+    if not found or overwrite or (resume and (out / "checkpoint.pt").exists()):
+        return found
+    names = ", ".join(f.name for f in found)
+    if resume:
+        raise RunExistsError(f"{out} holds a training run ({names}) but no checkpoint.pt to resume from; "
+                             "pass --overwrite (without --resume) to replace it, or choose another --out")
+    raise RunExistsError(f"{out} already holds a training run ({names}); pass --resume to continue it, "
+                         "--overwrite to replace it, or choose another --out")
 
 
 @dataclass
@@ -149,16 +184,23 @@ class TrainResult:
 
 def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", resume: bool = False,
           stop_after: int | None = None, progress: bool = True, device=None, card_extra: dict | None = None,
-          weights_name: str | None = None) -> TrainResult:
+          weights_name: str | None = None, overwrite: bool = False) -> TrainResult:
     """Train with ``cfg`` on ``cpc`` (a CPCDataset) and ``ava`` (an AVADataset, not used
     in 'ven' mode). ``stop_after`` ends this call after that many iterations (a simulated
-    interruption: the checkpoint is written, then the call returns)."""
+    interruption: the checkpoint is written, then the call returns). An existing run in
+    ``out`` needs ``resume`` or ``overwrite`` (see :func:`check_run_dir`)."""
     from tqdm.auto import tqdm
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     if cfg.mode == "full" and ava is None:
         raise ValueError("mode 'full' needs an AVA-like set (ava=...); mode 'ven' trains on CPC crops only")
+    weights = weights_file(cfg, out, weights_name)
+    old = check_run_dir(weights, resume, overwrite)
+    out.mkdir(parents=True, exist_ok=True)
+    reclaim_stale(out)  # temporary files of a killed run
+    if overwrite:
+        for f in old:
+            f.unlink()
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
@@ -233,7 +275,6 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
     bar.close()
     wall = wall_before + time.perf_counter() - t0
     _write_log(out / "train_log.csv", log)
-    weights = out / (weights_name or f"aesthetic-{cfg.preset}{'-ven' if cfg.mode == 'ven' else ''}.pt")
     done = end >= cfg.iterations
     if done:
         card = {"kind": "aesthetic-model", "mode": cfg.mode, "config": dataclasses.asdict(cfg), "iterations": end,

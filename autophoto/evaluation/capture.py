@@ -10,11 +10,18 @@ pose of a scene and writes, in ``out``:
 * ``topdown.png``: the floor plan with the path, start and capture marked;
 * ``replay.html``: a standalone meshcat replay of the episode (offline, no external URL);
 * ``result.json``: scores, tau, success, steps, the poses and actions.
+
+The set is written into a staging folder beside ``out`` (``.NAME.staging-PID``) and moved in
+at the end, replacing the previous set in two renames: a reader finds the old complete set or
+the new one, never pictures of one run beside the result.json of another. A killed run's
+staging folder is deleted by the next run (``autophoto.aesthetics.datagen.reclaim_stale``).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +30,41 @@ from ..agents.common import check_scorer
 from ..constants import ACTION_NAMES, CAPTURE_ACTION, VIEW_BANK_SIZE
 
 MAX_STRIP = 32  # frames in the filmstrip of a long episode
+OUTPUTS = ("initial.png", "captured.png", "filmstrip.png", "topdown.png", "replay.html", "result.json")
+
+
+def _staging(out: Path) -> Path:
+    """A fresh staging folder beside ``out``; refuses an ``out`` that holds anything but a capture
+    set (the whole folder is replaced)."""
+    from ..aesthetics.datagen import reclaim_stale
+
+    real = out.resolve()
+    if out.exists():
+        if not out.is_dir():
+            raise ValueError(f"--out {out} is a file, not a folder; choose a folder for the capture set")
+        other = sorted(p.name for p in out.iterdir() if p.name not in OUTPUTS and ".tmp" not in p.name)
+        if other:
+            raise ValueError(f"--out {out} holds other files ({', '.join(other[:5])}): a capture replaces "
+                             "the whole folder, so choose a new or empty folder (or one of an earlier capture)")
+    real.parent.mkdir(parents=True, exist_ok=True)
+    reclaim_stale(real.parent)  # the staging folders of killed runs
+    stage = real.parent / f".{real.name}.staging-{os.getpid()}"
+    shutil.rmtree(stage, ignore_errors=True)
+    stage.mkdir()
+    return stage
+
+
+def _move_in(stage: Path, out: Path) -> None:
+    """Replace ``out`` by ``stage`` (old set renamed away, new one renamed in, old one deleted)."""
+    real = out.resolve()
+    if real.exists():
+        old = real.parent / f".{real.name}.old-{os.getpid()}"
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(real, old)
+        os.replace(stage, real)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(stage, real)
 
 
 def run_recorded(agent, env) -> dict:
@@ -52,7 +94,28 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
             start_seed: int = 0, pose=None, scorer=None, bank_cache="runs/banks", photo_size: int = 512,
             size: int = 128, html: bool = True, bank_size: int = VIEW_BANK_SIZE) -> dict:
     """Photograph scene ``family/seed`` from start ``start`` of the evaluation protocol's seeded
-    start states (or from ``pose`` = (x, y, yaw)); returns the result dict (also result.json)."""
+    start states (or from ``pose`` = (x, y, yaw)); returns the result dict (also result.json).
+    ``out`` is replaced as a whole at the end (see the module docstring)."""
+    from ..aesthetics.datagen import reclaim_stale
+
+    out = Path(out)
+    stage = _staging(out)
+    if bank_cache:
+        reclaim_stale(bank_cache)  # a killed run's half-written view banks
+    try:
+        result = _capture(out, stage, family=family, seed=seed, agent=agent, start=start,
+                          start_seed=start_seed, pose=pose, scorer=scorer, bank_cache=bank_cache,
+                          photo_size=photo_size, size=size, html=html, bank_size=bank_size)
+        _move_in(stage, out)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    return result
+
+
+def _capture(out: Path, stage: Path, *, family, seed, agent, start, start_seed, pose, scorer, bank_cache,
+             photo_size, size, html, bank_size) -> dict:
+    """:func:`capture`, writing every file into ``stage`` (the result names them in ``out``)."""
     import matplotlib.pyplot as plt
 
     from ..agents.ppo import load_agent
@@ -62,8 +125,6 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
     from ..world.render import Renderer
     from .protocol import start_states
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     agent = agent if agent is not None else load_agent()
     scorer = scorer if scorer is not None else default_scorer()
     check_scorer(agent, scorer)
@@ -89,8 +150,8 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
     poses = [Pose(*s["pose"]) for s in steps]
     with Renderer(env.scene, photo_size, photo_size) as r:
         initial, captured = r.render_rgb(poses[0]), r.render_rgb(poses[-1])
-    _save_png(out / "initial.png", initial)
-    _save_png(out / "captured.png", captured)
+    _save_png(stage / "initial.png", initial)
+    _save_png(stage / "captured.png", captured)
     caps = [f"start  {steps[0]['score']:.2f}"]
     for k, s in enumerate(steps[1:len(views)], 1):
         caps.append(f"{k}: {ACTION_NAMES[s['action']]}{' (blocked)' if s['collided'] else ''}  {s['score']:.2f}")
@@ -100,17 +161,16 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
     if len(idx) > MAX_STRIP:  # a long episode: evenly spaced steps, always the start and the capture
         idx = sorted(set(np.linspace(0, len(idx) - 1, MAX_STRIP).round().astype(int).tolist()))
     shown = "every step" if len(idx) == len(strip_views) else f"{len(idx)} of {len(strip_views)} frames"
-    strip = save_figure(filmstrip([strip_views[i] for i in idx], [caps[i] for i in idx], ncols=min(8, len(idx)),
-                                  title=f"{agent.name} in {env.scene.name}: {len(steps) - 1} actions, "
-                                        f"{'success' if info['success'] else 'no success'} ({shown})"),
-                        out / "filmstrip.png")
+    title = (f"{agent.name} in {env.scene.name}: {len(steps) - 1} actions, "
+             f"{'success' if info['success'] else 'no success'} ({shown})")
+    save_figure(filmstrip([strip_views[i] for i in idx], [caps[i] for i in idx], ncols=min(8, len(idx)),
+                          title=title), stage / "filmstrip.png")
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
     topdown_map(env.scene, env.nav, path=poses, ax=ax, legend=True,
                 title=f"{env.scene.name}: start {steps[0]['score']:.2f} -> captured {info['final_score']:.2f} "
                       f"(tau {tau:.2f})")
-    top = save_figure(fig, out / "topdown.png")
-    files = {"initial": str(out / "initial.png"), "captured": str(out / "captured.png"), "filmstrip": str(strip),
-             "topdown": str(top)}
+    save_figure(fig, stage / "topdown.png")
+    files = {k: str(out / f"{k}.png") for k in ("initial", "captured", "filmstrip", "topdown")}
     if html:
         from ..viz import meshcat_viz as mv
         from ..viz.scene3d import show_scene
@@ -119,7 +179,8 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
             show_scene(session.vis, env.scene)
             mv.show_trajectory(session.vis, poses, views=[views[-1]])
             mv.animate_trajectory(session.vis, poses, views=strip_views[: len(poses)], fps=2)
-            files["replay"] = str(mv.save_html(session.vis, out / "replay.html"))
+            mv.save_html(session.vis, stage / "replay.html")
+            files["replay"] = str(out / "replay.html")
     result = {"scene": env.scene.name, "agent": agent.name, "start": steps[0]["pose"], "captured": steps[-1]["pose"],
               "initial_score": steps[0]["score"], "final_score": float(info["final_score"]), "tau": tau,
               "success": bool(info["success"]), "better_than_init": bool(info["better_than_init"]),
@@ -127,9 +188,7 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
               "forced_capture": bool(info.get("forced_capture")),
               "trajectory": [{k: v for k, v in s.items()} | {"action_name": None if s["action"] is None else
                               ACTION_NAMES[s["action"]]} for s in steps], "files": files}
-    tmp = out / "result.json.tmp"
-    tmp.write_text(json.dumps(result, indent=1))
-    tmp.replace(out / "result.json")
+    (stage / "result.json").write_text(json.dumps(result, indent=1))
     files["result"] = str(out / "result.json")
     env.close()
     return result
@@ -138,10 +197,8 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
 def _save_png(path: Path, rgb: np.ndarray) -> None:
     import cv2
 
-    tmp = path.with_name(path.stem + ".tmp.png")
-    if not cv2.imwrite(str(tmp), np.ascontiguousarray(rgb[..., ::-1])):
+    if not cv2.imwrite(str(path), np.ascontiguousarray(rgb[..., ::-1])):
         raise OSError(f"could not write {path}")
-    tmp.replace(path)
 
 
 __all__ = ["capture", "run_recorded"]

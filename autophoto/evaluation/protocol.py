@@ -20,7 +20,11 @@ A method may carry ``env_kwargs`` (e.g. ``{'features': 'last'}`` or ``{'n_action
 for the ablations): it then gets its own vector env at each scene.
 
 Results are plain JSON (see :func:`evaluate`); the same inputs and seed give byte-identical
-JSON on one machine (no timestamps), and a checkpoint lets an interrupted run resume.
+JSON on one machine (no timestamps), and a checkpoint lets an interrupted run resume, with
+byte-identical JSON too. For that the vector envs score each view in a forward pass of its own
+(:class:`PerViewScorer`): a batched forward's float sums depend on the batch size in the last
+bits (measured: up to 2.4e-7 on a score), and which views share a batch depends on which
+methods ran before at that scene (the shared view cache), so a resumed run would differ.
 """
 
 from __future__ import annotations
@@ -43,6 +47,10 @@ MAX_START_STATES = 10_000  # most seeded starts per scene (capture --start, --ep
 # Keys of the config that must agree to resume a checkpoint (and, except 'scenes', to merge).
 MATCH_KEYS = ("protocol", "scenes", "episodes_per_scene", "seed", "budget_rule", "budget_limit", "scorer_hash",
               "bank_size", "size", "env_kwargs")
+# ... and, to resume, how views were scored: blocks scored in batches (before PerViewScorer)
+# differ in the last bits, so they are not mixed with per-view ones.
+SCORING = "per-view"
+RESUME_KEYS = MATCH_KEYS + ("scoring",)
 
 # Display order of Table II and the labels of the paper's rows.
 METHOD_ORDER = ("random", "rule-of-thirds", "greedy", "keyframe", "imitation", "autophoto")
@@ -264,6 +272,71 @@ def card_table2(results: Mapping, method: str, command: str) -> dict:
             "scorer_hash": cfg.get("scorer_hash"), method: block}
 
 
+# The protocol a shipped card's Table II follows: both test splits, at the episodes per scene and
+# seed its table2 records (the paper's 100 and seed 0 for a card without one).
+STANDARD_SPLITS = ("apartments/test", "lofts/test")
+PACKAGE_DIR = Path(__file__).resolve().parents[1]  # the installed autophoto package
+
+
+def _read_card(path: Path) -> dict:
+    try:
+        card = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path}: not a readable JSON card ({type(e).__name__}: {e})") from None
+    if not isinstance(card, dict):
+        raise ValueError(f"{path}: a card must be a JSON object, got {type(card).__name__}")
+    return card
+
+
+def standard_protocol(card: Mapping, path="card") -> dict:
+    """``{'scenes', 'episodes_per_scene', 'seed'}`` of the protocol whose numbers ``card`` keeps
+    (see :data:`STANDARD_SPLITS`)."""
+    metrics = card.get("metrics")
+    t2 = metrics.get("table2") if isinstance(metrics, Mapping) else None
+    t2 = t2 if isinstance(t2, Mapping) else {}
+    eps, seed = t2.get("episodes_per_scene", EVAL_EPISODES_PER_SCENE), t2.get("seed", 0)
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (eps, seed)):
+        raise ValueError(f"{path}: metrics.table2 must record integer episodes_per_scene and seed, "
+                         f"got {eps!r}, {seed!r}")
+    scenes = [list(k) for k in scene_keys(list(STANDARD_SPLITS))]
+    return {"scenes": scenes, "episodes_per_scene": eps, "seed": seed}
+
+
+def _protocol_diff(got: Mapping, want: Mapping) -> list[str]:
+    out = []
+    scenes = sorted(list(s) for s in got.get("scenes") or [])
+    if scenes != sorted(want["scenes"]):
+        shown = ", ".join(f"{f}/{s}" for f, s in scenes[:3]) + (", ..." if len(scenes) > 3 else "")
+        out.append(f"{len(scenes)} scenes ({shown}) instead of the {len(want['scenes'])} of "
+                   f"{' + '.join(STANDARD_SPLITS)}")
+    for k in ("episodes_per_scene", "seed"):
+        if got.get(k) != want[k]:
+            out.append(f"{k} {got.get(k)!r} instead of {want[k]!r}")
+    return out
+
+
+def check_card_record(card_path, config: Mapping, into_package: bool = False,
+                      nonstandard: bool = False) -> None:
+    """Refuse to record an evaluation of ``config`` (``{'scenes', 'episodes_per_scene', 'seed'}``,
+    as in a results config) into ``card_path`` when the card is inside the installed package
+    (unless ``into_package``) or the evaluation is not the card's :func:`standard_protocol`
+    (unless ``nonstandard``). Raises ``ValueError`` saying which flag would allow it."""
+    card_path = Path(card_path)
+    if card_path.resolve().is_relative_to(PACKAGE_DIR) and not into_package:
+        raise ValueError(f"{card_path} is the card of an artifact shipped inside the autophoto package, "
+                         "and recording would replace its published numbers; record into the card of your own "
+                         "run (--agent / --imitation PATH, its card beside it), or pass --into-package to "
+                         "update the shipped card")
+    want = standard_protocol(_read_card(card_path), card_path)
+    diff = _protocol_diff(config, want)
+    if diff and not nonstandard:
+        raise ValueError(f"{card_path} keeps the numbers of the standard protocol "
+                         f"({' + '.join(STANDARD_SPLITS)}, {want['episodes_per_scene']} episodes per scene, "
+                         f"seed {want['seed']}), but this "
+                         f"evaluation has {'; '.join(diff)}; run the standard protocol, or pass "
+                         "--record-nonstandard to record it anyway")
+
+
 def versions() -> dict:
     """Versions of the software that produced a result (None where not installed)."""
     import platform
@@ -345,6 +418,27 @@ def _method_info(method) -> dict:
     return json.loads(json.dumps(info, default=str))
 
 
+class PerViewScorer:
+    """A scorer whose ``score_and_features`` runs one forward pass per view, so a view's score
+    and features do not depend on the other views of the call (the single-env result, bit for
+    bit); every other attribute (``score``, ``hash``, ``model``...) is the wrapped scorer's."""
+
+    def __init__(self, scorer):
+        self.scorer = scorer
+
+    def __getattr__(self, name):
+        if name == "scorer":  # not set yet (e.g. while unpickling): no recursion
+            raise AttributeError(name)
+        return getattr(self.scorer, name)
+
+    def score_and_features(self, images, layers: str = "multi") -> tuple[np.ndarray, np.ndarray]:
+        views = [images] if isinstance(images, np.ndarray) and images.ndim == 3 else list(images)
+        if not views:
+            return self.scorer.score_and_features(views, layers=layers)  # the wrapped scorer's error
+        out = [self.scorer.score_and_features([v], layers=layers) for v in views]
+        return np.concatenate([s for s, _ in out]), np.concatenate([f for _, f in out])
+
+
 def _rng_for(seed: int, method: str, key) -> np.random.Generator:
     from ..world.scenes import FAMILIES
 
@@ -393,7 +487,7 @@ def _load_checkpoint(path: Path, config: dict, method_info: dict) -> tuple[dict,
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path} is not an evaluation checkpoint (format {ck.get('format') if isinstance(ck, dict) else None!r}); "
                          f"{hint}")
-    diff = _config_diff(ck.get("config", {}), config, MATCH_KEYS)
+    diff = _config_diff(ck.get("config", {}), config, RESUME_KEYS)
     if diff:
         old, new = ck.get("config", {}), _normalise(config)
         what = "; ".join(f"{k}: checkpoint {old.get(k)!r} vs now {new.get(k)!r}" for k in diff)
@@ -423,11 +517,13 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     'family/seeds' strings or a split name. Per scene (outer loop) ONE vector env of
     ``n_envs`` sub-envs (``mode='eval'``) serves every method. Baselines get a fresh
     ``Budget(budget_rule, budget_limit)`` per episode. ``bank_cache``: the view-bank folder
-    (None rebuilds every bank in every sub-env: slow). ``env_kwargs`` go to every env.
+    (None rebuilds every bank in every sub-env: slow). ``env_kwargs`` go to every env. Views are
+    scored one per forward pass (:class:`PerViewScorer`).
 
     With ``checkpoint`` (a JSON path) the partial results are written atomically after each
     (scene, method) block, and a run finds a matching checkpoint and skips its completed
-    blocks; a checkpoint of another configuration raises ``ValueError``.
+    blocks (the resumed JSON is byte-identical to an uninterrupted run's); a checkpoint of
+    another configuration raises ``ValueError``.
 
     Returns ``{"config", "versions", "methods": {name: {"families": {family: summary},
     "scenes": {scene: summary}, "all": summary}}, "episodes": {name: [record]}}``.
@@ -449,18 +545,24 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     scorer = scorer if scorer is not None else default_scorer()
     for meth in methods.values():
         check_scorer(meth, scorer)
+    view_scorer = PerViewScorer(scorer)
     env_kwargs = dict(env_kwargs or {})
     method_info = {m: _method_info(meth) for m, meth in methods.items()}
     config = _normalise({
         "protocol": PROTOCOL, "scenes": [list(k) for k in keys], "episodes_per_scene": int(episodes_per_scene),
         "seed": int(seed), "budget_rule": budget_rule, "budget_limit": int(budget_limit),
         "scorer_hash": str(scorer.hash), "bank_size": int(bank_size), "size": int(size), "env_kwargs": env_kwargs,
-        "n_envs": int(n_envs), "methods": method_info,
+        "n_envs": int(n_envs), "scoring": SCORING, "methods": method_info,
     })
     vers = versions()
     names = [scene_name(k) for k in keys]
     ck_path = Path(checkpoint) if checkpoint is not None else None
     blocks, ck_methods = {}, {}
+    from ..aesthetics.datagen import reclaim_stale
+
+    for folder in (ck_path.parent if ck_path is not None else None, bank_cache):
+        if folder:
+            reclaim_stale(folder)  # temporary files of a killed run (checkpoint, view banks)
     if ck_path is not None and ck_path.exists():
         blocks, ck_methods = _load_checkpoint(ck_path, config, method_info)
     # blocks of methods not in this run stay in the checkpoint (but not in the results)
@@ -487,9 +589,9 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
                     kw = {**env_kwargs, **dict(getattr(methods[m], "env_kwargs", None) or {})}
                     vk = json.dumps(kw, sort_keys=True, default=str)
                     if vk not in vecs:
-                        vecs[vk] = BatchedAutoPhotoVecEnv(int(n_envs), scorer=scorer, mode="eval", scenes=[key],
-                                                          bank_cache=bank_cache, bank_size=int(bank_size),
-                                                          size=int(size), **kw)
+                        vecs[vk] = BatchedAutoPhotoVecEnv(int(n_envs), scorer=view_scorer, mode="eval",
+                                                          scenes=[key], bank_cache=bank_cache,
+                                                          bank_size=int(bank_size), size=int(size), **kw)
                     bar.set_postfix_str(f"{sname} {m}")
                     blocks[(sname, m)] = _run_block(m, methods[m], vecs[vk], starts, budget_rule, int(budget_limit),
                                                     int(seed), key, bar)
@@ -575,7 +677,8 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
-__all__ = ["card_table2", "CARD_KEYS", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
+__all__ = ["PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
+           "card_table2", "CARD_KEYS", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
            "FAMILY_ORDER", "FAMILY_LABELS", "MATCH_KEYS", "PROTOCOL", "CHECKPOINT_FORMAT"]
