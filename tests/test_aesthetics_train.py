@@ -10,6 +10,7 @@ import pytest
 import torch
 
 import autophoto  # noqa: F401
+from autophoto._io import sha256_file
 from autophoto.aesthetics.data import AVADataset, CPCDataset
 from autophoto.aesthetics.datagen import make_ava_like, make_cpc_like
 from autophoto.aesthetics.model import load_weights
@@ -158,7 +159,9 @@ def test_ship_writes_table1_and_notes_into_the_cards(sets, tmp_path, monkeypatch
         card = json.loads((tmp_path / "w" / f"{name}.json").read_text())
         assert card["table1"] == res and "| VEN-like | ours | pixel statistics |" in card["table1_markdown"]
         assert card["heldout"]["split"] == R.TEST_SPLIT
-        assert load_weights(tmp_path / "w" / f"{name}.pt").card == card
+        # the JSON card adds the file's SHA-256 (which the card inside the file cannot hold)
+        assert card["sha256"] == sha256_file(tmp_path / "w" / f"{name}.pt")
+        assert {**load_weights(tmp_path / "w" / f"{name}.pt").card, "sha256": card["sha256"]} == card
         assert card["mode"] == ("full" if key == "ours" else "ven")
         assert ("notes" in card) == (key == "ours")
     assert (tmp_path / "w" / "aesthetic-cpu-train_log.csv").exists()

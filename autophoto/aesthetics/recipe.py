@@ -123,10 +123,9 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
     ``ven``: the VEN-like weights to ship beside ours when they come from another run
     (default ``run_dir/ven``). ``notes``: ``{"ours": text, "VEN-like": text}`` added to the
     cards as ``notes`` (how the run went, e.g. a wall time measured on a shared CPU)."""
-    import json
     import shutil
 
-    from .datagen import write_text_atomic
+    from .._io import write_card
     from .evaluate import format_table
     from .model import load_weights, save_weights
 
@@ -157,6 +156,6 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
                            "split": TEST_SPLIT, "sizes": HELDOUT}
         out = dest / f.name
         save_weights(model, out, card=card)
-        write_text_atomic(dest / (f.stem + ".json"), json.dumps(card, indent=1) + "\n")
+        write_card(out, card)  # the JSON card, with the file's SHA-256
     shutil.copyfile(run_dir / "ours" / "train_log.csv", dest / f"aesthetic-{preset}-train_log.csv")
     return res
