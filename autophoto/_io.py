@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import os
+import re
+import shutil
 import tempfile
+import time
 from pathlib import Path
 
 
@@ -50,22 +53,37 @@ def card_path(path) -> Path:
     return Path(path).with_suffix(".json")
 
 
-def read_card(path) -> dict | None:
-    """The card of artifact ``path`` as a dict, None when it has none; a card that is not a
-    JSON object raises a ValueError naming the card."""
+def read_json(path, what: str = "JSON file"):
+    """The JSON of ``path``, with a clear error naming the file (and the line and column of a
+    syntax error): ``what`` says what the file should have been."""
     import json
 
-    card = card_path(path)
-    if not card.is_file():
-        return None
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder, not a {what}")
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such {what}")
     try:
-        obj = json.loads(card.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"{card}: the card of {Path(path).name} is not valid JSON ({e}); restore it "
-                         f"(`git checkout -- {card}` for a shipped one) or delete it") from e
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e.msg} at line {e.lineno}, column {e.colno}); "
+                         f"is it a {what}?") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text file; is it a {what}?") from None
+
+
+def load_card(card) -> dict:
+    """A JSON card (the file itself): a JSON object, or a ValueError naming the file."""
+    obj = read_json(card, "JSON card")
     if not isinstance(obj, dict):
-        raise ValueError(f"{card}: the card of {Path(path).name} must be a JSON object, got {type(obj).__name__}")
+        raise ValueError(f"{card}: a card must be a JSON object, got {type(obj).__name__}")
     return obj
+
+
+def read_card(path) -> dict | None:
+    """The card of artifact ``path`` (see :func:`card_path`) as a dict, None when it has none."""
+    card = card_path(path)
+    return load_card(card) if card.is_file() else None
 
 
 #: the folder of the artifacts shipped inside the package (autophoto/weights)
@@ -109,3 +127,59 @@ def write_card(path, card: dict) -> Path:
 
     card = {**card, "sha256": sha256_file(path)}
     return atomic_write(card_path(path), lambda f: f.write((json.dumps(card, indent=1, default=str) + "\n").encode()))
+
+
+# -- leftovers of killed runs ------------------------------------------------------------------
+# Tagged with the writer's process id: the '.NAME.building-PID' and '.NAME.old-PID' folders of
+# the synthetic sets (aesthetics.datagen), '.NAME.staging-PID' of a capture, '.NAME.tmp-PID' of
+# older text writes. Untagged: tempfile.mkstemp's '.NAME.XXXXXXXX.tmp' (and '.tmp.npz') of
+# atomic_write (cards, checkpoints, view banks, results).
+_TAGGED = re.compile(r"^\..+\.(building|old|staging|tmp)-(\d+)$")
+_UNTAGGED = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp(\.npz)?$")
+STALE_AFTER_S = 3600.0  # an untagged temporary file this old has no writer left
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists on this machine (``os.kill(pid, 0)``)."""
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    except (OverflowError, ValueError):
+        return False
+    return True
+
+
+def reclaim_stale(folder, max_age_s: float = STALE_AFTER_S) -> list[Path]:
+    """Delete what killed runs left in ``folder``: the PID-tagged temporary files and folders
+    whose process is gone (tagged files also once older than ``max_age_s``), and untagged
+    temporary files older than ``max_age_s``. Only those names are touched; a live run's
+    temporaries stay. Returns the removed paths (a missing folder: none)."""
+    folder = Path(folder)
+    try:
+        entries = list(os.scandir(folder))
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+    now, removed = time.time(), []
+    for e in entries:
+        tagged, untagged = _TAGGED.match(e.name), _UNTAGGED.match(e.name)
+        if not (tagged or untagged):
+            continue
+        try:
+            is_dir = e.is_dir(follow_symlinks=False)
+            old = now - e.stat(follow_symlinks=False).st_mtime > max_age_s
+        except FileNotFoundError:
+            continue
+        gone = bool(tagged) and not pid_alive(int(tagged.group(2)))
+        if not (gone or (old and not is_dir)):
+            continue
+        if is_dir:
+            shutil.rmtree(e.path, ignore_errors=True)
+        else:
+            Path(e.path).unlink(missing_ok=True)
+        removed.append(Path(e.path))
+    return removed

@@ -19,6 +19,8 @@ import os
 import sys
 from pathlib import Path
 
+from ._io import load_card, read_json
+
 
 def _default_weights() -> Path:
     return Path(__file__).resolve().parent / "weights" / "aesthetic-cpu.pt"
@@ -151,27 +153,9 @@ def _check_outputs(args) -> None:
 
 
 # ------------------------------------------------------------------------------ input artifacts, checked first
-def _read_json(path, what: str):
-    """The JSON of ``path``; a clear error naming the file (and the line of a syntax error)."""
-    path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"{path} is a folder, not a {what}")
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such {what}")
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not valid JSON ({e.msg} at line {e.lineno}, column {e.colno}); "
-                         f"is it a {what}?") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text file; is it a {what}?") from None
-
-
 def _check_card(card: Path) -> None:
     """A card that can take recorded metrics: a JSON object whose ``metrics`` (if any) is an object."""
-    c = _read_json(card, "JSON card")
-    if not isinstance(c, dict):
-        raise ValueError(f"{card}: a card must be a JSON object, got a {type(c).__name__}")
+    c = load_card(card)
     if not isinstance(c.get("metrics", {}), dict):
         raise ValueError(f"{card}: its 'metrics' must be an object (name -> value), got a "
                          f"{type(c['metrics']).__name__}; fix or delete that entry, or drop the recording flag")
@@ -180,7 +164,7 @@ def _check_card(card: Path) -> None:
 def _study_results(path, method: str) -> dict:
     """An ``evaluate --json`` file checked for what the study reads: config.scenes and the
     method's episodes with scene, start_pose and final_pose."""
-    res = _read_json(path, "results file (autophoto evaluate --json)")
+    res = read_json(path, "results file (autophoto evaluate --json)")
     hint = "; give a file written by `autophoto evaluate --json`"
     if not isinstance(res, dict) or not isinstance(res.get("episodes"), dict):
         raise ValueError(f"{path}: no 'episodes' object{hint}")
@@ -823,7 +807,7 @@ def build_parser() -> argparse.ArgumentParser:
     cp.set_defaults(fn=cmd_capture, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
     d = sub.add_parser("tour", help="a scene's random tour: filmstrip, map, gallery and a meshcat HTML")
-    d.add_argument("--out", default="out/demo")
+    d.add_argument("--out", default="out/tour")
     d.add_argument("--family", type=_family, default="apartments")
     d.add_argument("--seed", type=SEED, default=3)
     d.add_argument("--steps", type=_int_range(1, MAX_WALK_STEPS), default=23)

@@ -285,7 +285,7 @@ def test_sigint_of_a_data_run_then_the_next_run_reclaims_its_folder(tmp_path):
 
 
 def test_reclaim_stale_deletes_only_dead_runs_temporaries(tmp_path):
-    from autophoto.aesthetics.datagen import reclaim_stale
+    from autophoto._io import reclaim_stale
 
     dead, live = _dead_pid(), os.getpid()
     dirs = [f".set.building-{dead}", f".set.old-{dead}", f".cap.staging-{dead}"]

@@ -31,13 +31,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 
+from .._io import atomic_write, pid_alive, reclaim_stale  # noqa: F401 - re-exported
 from .rater import Panel, compute_terms, crop_view
 
 # Room types as AVA "semantic tags" (fixed ids, so every set shares them).
@@ -57,71 +57,7 @@ def _r(x, nd: int = 6):
 
 def write_text_atomic(path, text: str) -> Path:
     """Write a text file through a temporary file and os.replace (never half written)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
-
-
-# Leftovers of killed runs. Tagged with the writer's process id: the '.NAME.building-PID' and
-# '.NAME.old-PID' folders of the sets here, '.NAME.staging-PID' of a capture, '.NAME.tmp-PID' of
-# write_text_atomic. Untagged: tempfile.mkstemp's '.NAME.XXXXXXXX.tmp' (and '.tmp.npz') of
-# autophoto._io.atomic_write, the training checkpoints and the view banks.
-_TAGGED = re.compile(r"^\..+\.(building|old|staging|tmp)-(\d+)$")
-_UNTAGGED = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp(\.npz)?$")
-STALE_AFTER_S = 3600.0  # an untagged temporary file this old has no writer left
-
-
-def pid_alive(pid: int) -> bool:
-    """Whether process ``pid`` exists on this machine (``os.kill(pid, 0)``)."""
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's live process
-        return True
-    except (OverflowError, ValueError):
-        return False
-    return True
-
-
-def reclaim_stale(folder, max_age_s: float = STALE_AFTER_S) -> list[Path]:
-    """Delete what killed runs left in ``folder``: the PID-tagged temporary files and folders
-    whose process is gone (tagged files also once older than ``max_age_s``), and untagged
-    temporary files older than ``max_age_s``. Only those names are touched; a live run's
-    temporaries stay. Returns the removed paths (a missing folder: none)."""
-    folder = Path(folder)
-    try:
-        entries = list(os.scandir(folder))
-    except (FileNotFoundError, NotADirectoryError):
-        return []
-    now, removed = time.time(), []
-    for e in entries:
-        tagged, untagged = _TAGGED.match(e.name), _UNTAGGED.match(e.name)
-        if not (tagged or untagged):
-            continue
-        try:
-            is_dir = e.is_dir(follow_symlinks=False)
-            old = now - e.stat(follow_symlinks=False).st_mtime > max_age_s
-        except FileNotFoundError:
-            continue
-        gone = bool(tagged) and not pid_alive(int(tagged.group(2)))
-        if not (gone or (old and not is_dir)):
-            continue
-        if is_dir:
-            shutil.rmtree(e.path, ignore_errors=True)
-        else:
-            Path(e.path).unlink(missing_ok=True)
-        removed.append(Path(e.path))
-    return removed
+    return atomic_write(path, lambda f: f.write(text.encode("utf-8")))
 
 
 def _write_jpeg(path: Path, rgb: np.ndarray) -> None:

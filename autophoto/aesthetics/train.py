@@ -38,8 +38,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .._io import reclaim_stale
 from ..constants import AES_BATCH_SIZE, AES_TRAIN_ITERS
-from .datagen import reclaim_stale, write_text_atomic
+from .datagen import write_text_atomic
 from .losses import AestheticLoss, aesthetic_loss_step, rank_loss
 from .model import get_preset, make_model, preprocess, save_weights
 

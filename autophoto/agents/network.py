@@ -18,6 +18,7 @@ through its pickled members; :func:`export_sb3` writes an SB3 zip for ``Recurren
 from __future__ import annotations
 
 import io
+import os
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -300,7 +301,10 @@ def export_sb3(policy, path, lstm: bool | None = None) -> Path:
     model.policy.load_state_dict({k: v.float() for k, v in policy.state_dict().items()})
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.zip")
-    model.save(tmp)
-    tmp.replace(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")  # a killed export's leftover is reclaimable
+    try:
+        model.save(tmp)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path

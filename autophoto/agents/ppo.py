@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from .._io import reclaim_stale
 from ..constants import (
     MAX_EPISODE_ACTIONS,
     N_ACTIONS,
@@ -309,6 +310,7 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="
 
     out = Path(out)
     ck = out / "checkpoints"
+    reclaim_stale(ck)  # temporary files of a killed run
     state = {"num_timesteps": 0, "zeta": 0, "wall_s": 0.0, "milestones_saved": [], "config": cfg.to_json()}
     payload = None
     if resume and _has_checkpoint(ck):

@@ -14,7 +14,7 @@ pose of a scene and writes, in ``out``:
 The set is written into a staging folder beside ``out`` (``.NAME.staging-PID``) and moved in
 at the end, replacing the previous set in two renames: a reader finds the old complete set or
 the new one, never pictures of one run beside the result.json of another. A killed run's
-staging folder is deleted by the next run (``autophoto.aesthetics.datagen.reclaim_stale``).
+staging folder is deleted by the next run (``autophoto._io.reclaim_stale``).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ OUTPUTS = ("initial.png", "captured.png", "filmstrip.png", "topdown.png", "repla
 def _staging(out: Path) -> Path:
     """A fresh staging folder beside ``out``; refuses an ``out`` that holds anything but a capture
     set (the whole folder is replaced)."""
-    from ..aesthetics.datagen import reclaim_stale
+    from .._io import reclaim_stale
 
     real = out.resolve()
     if out.exists():
@@ -96,7 +96,7 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
     """Photograph scene ``family/seed`` from start ``start`` of the evaluation protocol's seeded
     start states (or from ``pose`` = (x, y, yaw)); returns the result dict (also result.json).
     ``out`` is replaced as a whole at the end (see the module docstring)."""
-    from ..aesthetics.datagen import reclaim_stale
+    from .._io import reclaim_stale
 
     out = Path(out)
     stage = _staging(out)

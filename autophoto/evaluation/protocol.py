@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._io import load_card
 from ..agents.common import check_scorer
 from ..constants import BASELINE_BUDGET_STEPS, EVAL_EPISODES_PER_SCENE, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
 
@@ -278,16 +279,6 @@ STANDARD_SPLITS = ("apartments/test", "lofts/test")
 PACKAGE_DIR = Path(__file__).resolve().parents[1]  # the installed autophoto package
 
 
-def _read_card(path: Path) -> dict:
-    try:
-        card = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"{path}: not a readable JSON card ({type(e).__name__}: {e})") from None
-    if not isinstance(card, dict):
-        raise ValueError(f"{path}: a card must be a JSON object, got {type(card).__name__}")
-    return card
-
-
 def standard_protocol(card: Mapping, path="card") -> dict:
     """``{'scenes', 'episodes_per_scene', 'seed'}`` of the protocol whose numbers ``card`` keeps
     (see :data:`STANDARD_SPLITS`)."""
@@ -327,7 +318,7 @@ def check_card_record(card_path, config: Mapping, into_package: bool = False,
                          "and recording would replace its published numbers; record into the card of your own "
                          "run (--agent / --imitation PATH, its card beside it), or pass --into-package to "
                          "update the shipped card")
-    want = standard_protocol(_read_card(card_path), card_path)
+    want = standard_protocol(load_card(card_path), card_path)
     diff = _protocol_diff(config, want)
     if diff and not nonstandard:
         raise ValueError(f"{card_path} keeps the numbers of the standard protocol "
@@ -558,7 +549,7 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     names = [scene_name(k) for k in keys]
     ck_path = Path(checkpoint) if checkpoint is not None else None
     blocks, ck_methods = {}, {}
-    from ..aesthetics.datagen import reclaim_stale
+    from .._io import reclaim_stale
 
     for folder in (ck_path.parent if ck_path is not None else None, bank_cache):
         if folder:
