@@ -42,12 +42,13 @@ def test_soak_quick(scorer, family):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(QUICK, reason="the longer soak (1-2 minutes); README has the full 10^4 x 50 x 2 figures")
 @pytest.mark.parametrize("family", ["apartments", "lofts"])
 def test_soak_longer(scorer, family):
-    res = soak(family, 10, n_actions=2000, seed=1, full_actions=50, scorer=scorer)
+    # quick mode: 3 scenes x 1000 actions; otherwise 10 x 2000 (README has the full 10^4 x 50 x 2)
+    n_scenes, n_actions = (3, 1000) if QUICK else (10, 2000)
+    res = soak(family, n_scenes, n_actions=n_actions, seed=1, full_actions=50, scorer=scorer)
     _clean(res)
-    assert res["actions"] == 20_000
+    assert res["actions"] == n_scenes * n_actions and res["collisions"] > 0
 
 
 def test_soak_catches_a_navigator_that_walks_through_walls(scorer, monkeypatch):
