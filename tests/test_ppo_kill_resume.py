@@ -84,11 +84,13 @@ def test_training_killed_three_times_resumes_and_finishes(tmp_path):
     out = tmp_path / "killed"
     rnd = random.Random(11)
     resumed_from = 0
-    for _ in range(3):
+    for part in range(3):
         proc = _start(script, out, cache)
         deadline = time.monotonic() + 300
-        # wait until this part has trained past where it started, then a random moment more
-        while _logged_steps(out) < resumed_from + ROLLOUT and proc.poll() is None:
+        # wait until this part has trained past where it started (its own log: a resumed part
+        # first moves the killed part's progress.csv aside), then a random moment more
+        while (len(list(out.glob("progress.part*.csv"))) < part
+               or _logged_steps(out) < resumed_from + ROLLOUT) and proc.poll() is None:
             assert time.monotonic() < deadline, "training made no progress"
             time.sleep(0.05)
         time.sleep(rnd.uniform(0.0, 1.0))
