@@ -7,7 +7,7 @@ OUT    ?= out/demo
 
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-fast lab lint notebooks clean
+.PHONY: install demo test test-fast lab lint notebooks mutants clean
 
 install: $(STAMP)
 
@@ -41,6 +41,11 @@ notebooks: install
 
 lint: install
 	$(VENV)/bin/ruff check autophoto tests
+
+# Single mutations of the core logic, each in a temporary copy, against the tests that must catch
+# them (tools/mutants.py; --list, --only NAME); fails if one is missed. Not part of `make test`.
+mutants: install
+	$(PY) tools/mutants.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache .hypothesis *.egg-info

@@ -196,13 +196,16 @@ def test_exposure_pairs(sofa_shot, world_renderer):
 def test_exposure_penalised_on_random_views(world_navigator, world_renderer):
     rater = Rater()
     views = _random_views(world_navigator, world_renderer, KEY2, n=30, seed=3)
+    checked = 0
     for v in views:
         s1 = rater.score(v)
-        if s1 < 5.0:
+        if s1 < 5.0:  # a poor view has little to lose
             continue
+        checked += 1
         for gain in (4.0, 0.5):
             w = View(apply_exposure(v.rgb, gain), v.depth, v.object_id, v.category_id)
             assert rater.score(w) < s1 - 0.8, (gain, s1)
+    assert checked >= 10, f"only {checked} of {len(views)} views scored >= 5"
 
 
 def test_truncated_sofa_below_framed_sofa(sofa_shot, world_renderer):

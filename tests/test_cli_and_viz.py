@@ -124,11 +124,24 @@ def test_gallery_pick_furnished_prefers_furniture():
 
     scene = make_scene("apartments", 6)
     nav = Navigator(scene)
-    with Renderer(scene, 48, 48) as r:
+
+    def _showcase(v):  # furniture in view, not a close-up (the picker's documented rule)
+        return figures.furnished_share(v) * float((v.depth > 1.2).mean())
+
+    def shown(fig):  # the poses a gallery shows, from its titles "(x, y, yaw°)"
+        titles = [ax.get_title() for ax in fig.axes[:2]]
+        return [tuple(float(v) for v in t.strip("()°").replace("°", "").split(", ")) for t in titles]
+
+    picked = shown(figures.scene_gallery([scene], n_views=2, size=48, progress=False, candidates=3))
+    first = shown(figures.scene_gallery([scene], n_views=2, size=48, progress=False, pick="random"))
+    with Renderer(scene, 48, 48) as r:  # the 6 candidates the furnished pick drew, best first
         rng = np.random.default_rng([0, scene.seed])
-        views = [r.render(nav.sample_pose(rng), depth=False) for _ in range(6)]
-    shares = sorted((figures.furnished_share(v) for v in views), reverse=True)
-    assert shares[0] >= shares[-1]
+        cands = [nav.sample_pose(rng) for _ in range(6)]
+        score = {(p.x, p.y, float(p.yaw_deg)): _showcase(r.render(p)) for p in cands}
+    ranked = sorted(score, key=lambda k: -score[k])
+    assert first == list(score)[:2]  # random shows the first draws
+    assert picked == ranked[:2] and score[picked[-1]] > score[ranked[-1]]
+    assert sum(score[p] for p in picked) > sum(score[p] for p in first)
     with pytest.raises(ValueError, match="pick"):
         figures.scene_gallery([scene], pick="best")
     plt.close("all")

@@ -264,7 +264,14 @@ def test_study_real_panel_smoke(world_renderer):
     pairs = pairs_from_records(recs)
     res = preference_study(pairs, renderer_for=lambda k: world_renderer(*k, 32, 32), panel=Panel(n_raters=4),
                            n_participants=4, careless_rate=0.0, seed=0)
-    assert res["n_kept"] == 4 and res["n_judgements"] == 12 and 0.0 <= res["mean"] <= 1.0
+    assert res["n_kept"] == 4 and res["n_judgements"] == 12
+    # the mean and its standard error by hand, from the answers counted
+    c = res["counts"]
+    x = np.array([1.0] * c["captured"] + [0.5] * c["tie"] + [0.0] * c["initial"])
+    assert len(x) == 12 and res["mean"] == pytest.approx(x.mean(), abs=1e-12)
+    assert res["se"] == pytest.approx(x.std(ddof=1) / np.sqrt(12), abs=1e-12)
+    kept = [p["mean_score"] for p in res["participants"] if p["kept"]]
+    assert res["mean"] == pytest.approx(np.mean(kept), abs=1e-12)  # 3 judgements each
 
 
 # ------------------------------------------------------------------------------ figures
@@ -312,7 +319,12 @@ def test_study_cli_records_into_the_artifact_card(tmp_path):
     got = json.loads(card.read_text())
     st = got["metrics"]["preference_study"]
     assert got["metrics"]["table2"] == {"kept": 1}  # merged, not replaced
-    assert st["n_judgements"] > 0 and 0 <= st["mean"] <= 1 and "--record-card" not in st["command"]
+    assert st["n_judgements"] > 0 and "--record-card" not in st["command"]
+    from autophoto.evaluation.study import pairs_from_records, preference_study
+
+    again = preference_study(pairs_from_records(res["episodes"]["autophoto"], 4, 0), n_participants=3, seed=0)
+    assert {k: st[k] for k in ("mean", "se", "n_judgements", "n_kept")} == {
+        k: again[k] for k in ("mean", "se", "n_judgements", "n_kept")}  # the study's own numbers, recorded
     assert st["command"].startswith("autophoto study --results")
     card.unlink()
     assert main(["study", "--results", str(tmp_path / "res.json"), "--photos", "4", "--participants", "3",
