@@ -258,7 +258,7 @@ class _Recorder:
         return getattr(self.env, name)
 
     def step(self, action):
-        self.obs.append(np.array(self.env._obs, dtype=np.float32, copy=True))
+        self.obs.append(np.array(self.env.obs, dtype=np.float32, copy=True))
         self.actions.append(int(action))
         self.scores.append(float(self.env.phi))
         return self.env.step(action)
@@ -266,13 +266,7 @@ class _Recorder:
     def peek(self, action):
         env = self.env
         if self.vec is not None and self._prefetched != env.pose:
-            poses = []
-            for a in self.movement:
-                new, _ = env.nav.move(env.pose, a)
-                if new != env.pose and new not in poses:
-                    poses.append(new)
-            if poses:
-                self.vec._observe_many([(env, p) for p in poses])  # fills the shared cache
+            env.prefetch(self.movement)  # the vector env's observer fills the shared cache
             self._prefetched = env.pose
         return env.peek(action)
 
@@ -360,7 +354,7 @@ def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=
             if kept[j] >= quotas[j]:
                 continue
             vec.cache.clear()  # views of other scenes never come back
-            env._load_scene(j)
+            env.load_scene(j)
             cap = MAX_ATTEMPTS_FACTOR * quotas[j]
             while kept[j] < quotas[j]:
                 if attempts[j] >= cap:
@@ -372,7 +366,7 @@ def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=
                         f"{len(episodes)} of {n_demos} demonstrations found in all")
                 rng = np.random.default_rng([int(seed), j, int(attempts[j])])
                 pose = env.nav.sample_pose(rng)
-                env.start_states, env._start_idx = [{"scene": key, "pose": pose}], 0
+                env.set_start_states([{"scene": key, "pose": pose}])
                 env.reset()
                 rec = _Recorder(env, vec if batch_probes else None, movement)
                 info = greedy.run_episode(rec, Budget("moves", int(max_moves)), rng)

@@ -114,6 +114,19 @@ class AgentConfig:
         family, seeds = split_seeds(self.split)
         return [(family, s) for s in seeds]
 
+    def env_config(self, mode: str = "train", bank_cache="runs/banks", progress: bool = False):
+        """The :class:`~autophoto.env.config.EnvConfig` of this run's environments (its scenes,
+        features, actions, reward switches, bank size, view size and action cap; every other
+        environment knob at the paper's default)."""
+        from ..env.config import EnvConfig
+        from ..env.rewards import RewardConfig
+
+        reward = RewardConfig(score_diff=self.score_diff, exploration=self.exploration,
+                              time_penalty=self.time_penalty)
+        return EnvConfig(scenes=tuple(self.scene_keys()), mode=mode, features=self.features,
+                         n_actions=self.n_actions, reward=reward, bank_size=self.bank_size, bank_cache=bank_cache,
+                         size=self.size, max_actions=self.max_actions, progress=progress)
+
     def to_json(self) -> dict:
         d = asdict(self)
         d["batch_size"] = self.batch_size
@@ -157,13 +170,10 @@ def make_env(cfg: AgentConfig, scorer=None, bank_cache="runs/banks", mode: str =
     """The batched vector env of a config (wrapped in SB3's VecMonitor for episode stats)."""
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from ..env.rewards import RewardConfig
     from ..env.vector import BatchedAutoPhotoVecEnv
 
-    reward = RewardConfig(score_diff=cfg.score_diff, exploration=cfg.exploration, time_penalty=cfg.time_penalty)
-    vec = BatchedAutoPhotoVecEnv(cfg.n_envs, scorer=scorer, scenes=cfg.scene_keys(), mode=mode, features=cfg.features,
-                                 n_actions=cfg.n_actions, reward=reward, bank_size=cfg.bank_size, bank_cache=bank_cache,
-                                 size=cfg.size, max_actions=cfg.max_actions, progress=progress, **kw)
+    env_cfg = cfg.env_config(mode=mode, bank_cache=bank_cache, progress=progress)
+    vec = BatchedAutoPhotoVecEnv(cfg.n_envs, scorer=scorer, config=env_cfg, **kw)
     vec.seed(cfg.seed)
     return VecMonitor(vec, info_keywords=("success", "steps", "collisions"))
 
@@ -440,7 +450,7 @@ class PPOAgent:
         when to CAPTURE; the env's 100-action cap forces it in evaluation mode)."""
         from ..constants import CAPTURE_ACTION
 
-        obs = env._obs
+        obs = env.obs
         state, start = None, np.ones(1, dtype=bool)
         while True:
             a, state = self.act(obs[None], state, start)
@@ -464,8 +474,7 @@ class PPOAgent:
         n = vec.num_envs
         assign = [list(range(i, len(starts), n)) for i in range(n)]
         for i, env in enumerate(vec.envs):
-            env.start_states = [starts[j] for j in assign[i]] or [starts[0]]
-            env._start_idx = 0
+            env.set_start_states([starts[j] for j in assign[i]] or [starts[0]])
         obs = np.stack([env.reset()[0] for env in vec.envs])
         done_count = [0] * n
         results: list = [None] * len(starts)

@@ -12,6 +12,14 @@ The Gymnasium contract is enforced: ``step`` before the first ``reset`` or after
 episode ended (termination or truncation) raises :class:`ResetNeeded`; ``step``, ``peek``
 and ``reset`` after ``close()`` raise :class:`EnvClosedError` (``close`` itself may be called
 any number of times); ``reset(options=...)`` takes a start scene and pose (see :meth:`reset`).
+
+The public contract: ``AutoPhotoEnv(config, observer)`` with an
+:class:`~autophoto.env.config.EnvConfig` (every knob, the paper's defaults; the old keyword
+arguments still build one) and an :class:`~autophoto.env.observe.Observer` (pose -> score,
+features, view; the batched vector env injects its batched, cached one); ``obs`` (the current
+observation), ``closed``, :meth:`set_start_states`, :meth:`load_scene`; a step is
+:meth:`capture_due` -> :meth:`finish_capture`, or :meth:`apply_move` -> observe ->
+:meth:`finish_move`, the one path :meth:`step` and the vector env both take.
 """
 
 from __future__ import annotations
@@ -23,17 +31,13 @@ import numpy as np
 
 from ..constants import (
     CAPTURE_ACTION,
-    MAX_EPISODE_ACTIONS,
-    N_ACTIONS,
-    N_ACTIONS_REDUCED,
     RESAMPLE_TRIES,
-    SCENE_SWITCH_EPISODES,
-    TAU_K,
-    TAU_RADIUS_M,
-    VIEW_BANK_SIZE,
 )
 from ..world.navigation import Pose, check_action
-from .rewards import RewardConfig
+from .config import EnvConfig
+from .config import build as build_config
+from .observe import Observer, ViewObserver
+from .rewards import RewardConfig  # noqa: F401 - re-exported (importable from here before EnvConfig)
 from .threshold import build_bank, threshold
 
 
@@ -70,42 +74,36 @@ class Counter:
 class AutoPhotoEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, split: str | None = "apartments/train", scenes: Sequence[tuple[str, int]] | None = None,
-                 mode: str = "train", scorer=None, features: str = "multi", n_actions: int = N_ACTIONS,
-                 reward: RewardConfig | None = None, bank_size: int = VIEW_BANK_SIZE, bank_cache=None,
-                 tau_rule: str = "knn", tau_k: int = TAU_K, tau_radius: float = TAU_RADIUS_M, size: int = 128,
-                 start_states: Sequence | None = None, scene_switch: int = SCENE_SWITCH_EPISODES,
-                 max_actions: int = MAX_EPISODE_ACTIONS, zeta: Counter | None = None, render_mode: str = "rgb_array",
-                 progress: bool = False):
-        from ..world.scenes import make_scene, split_seeds
+    def __init__(self, config: EnvConfig | str | None = None, observer: Observer | None = None, *, scorer=None,
+                 zeta: Counter | None = None, start_states: Sequence | None = None, **legacy_kwargs):
+        """``config``: an :class:`~autophoto.env.config.EnvConfig` (default: the paper's); the
+        keyword arguments of earlier versions (``split=``, ``scenes=``, ``mode=``, ... any
+        EnvConfig field) still work and override ``config``'s fields (a string ``config`` is
+        the split, as the first positional argument was). ``observer``: an
+        :class:`~autophoto.env.observe.Observer` (default: :class:`ViewObserver`, one view at a
+        time); ``scorer``: a :class:`~autophoto.env.observe.Scorer` (default: the shipped
+        weights); ``zeta``: a :class:`Counter` shared by several envs; ``start_states``: see
+        :meth:`set_start_states`."""
+        from ..world.scenes import make_scene
 
-        if mode not in ("train", "eval"):
-            raise ValueError(f"mode must be 'train' or 'eval', got {mode!r}")
-        if features not in ("multi", "last"):
-            raise ValueError(f"features must be 'multi' (paper) or 'last' (ablation), got {features!r}")
-        if n_actions not in (N_ACTIONS, N_ACTIONS_REDUCED):
-            raise ValueError(f"n_actions must be {N_ACTIONS} or {N_ACTIONS_REDUCED} (w/o 10/90 rotations), "
-                             f"got {n_actions!r}")
-        if scenes is None:
-            if split is None:
-                raise ValueError("give a split (e.g. 'apartments/train') or a list of (family, seed) scenes")
-            family, seeds = split_seeds(split)
-            scenes = [(family, s) for s in seeds]
-        if not scenes:
-            raise ValueError("no scenes")
-        self.scene_keys = [tuple(s) for s in scenes]
+        if isinstance(config, str):
+            config, legacy_kwargs = None, {"split": config, **legacy_kwargs}
+        self.config = cfg = build_config(config, **legacy_kwargs)
+        self.scene_keys = cfg.scene_keys()
         self._make_scene = make_scene
-        self.mode, self.features, self.size = mode, features, int(size)
+        self.mode, self.features, self.size = cfg.mode, cfg.features, int(cfg.size)
         self.scorer = scorer if scorer is not None else default_scorer()
-        self.reward_cfg = reward or RewardConfig()
-        self.bank_size, self.bank_cache, self.progress = int(bank_size), bank_cache, progress
-        self.tau_rule, self.tau_k, self.tau_radius = tau_rule, min(int(tau_k), int(bank_size)), float(tau_radius)
+        self.observer = observer if observer is not None else ViewObserver()
+        self.reward_cfg = cfg.reward
+        self.bank_size, self.bank_cache, self.progress = int(cfg.bank_size), cfg.bank_cache, cfg.progress
+        self.tau_rule, self.tau_k = cfg.tau_rule, min(int(cfg.tau_k), int(cfg.bank_size))
+        self.tau_radius = float(cfg.tau_radius)
         self.start_states = list(start_states) if start_states is not None else None
-        self.scene_switch, self.max_actions = int(scene_switch), int(max_actions)
+        self.scene_switch, self.max_actions = int(cfg.scene_switch), int(cfg.max_actions)
         self.zeta = zeta if zeta is not None else Counter()
-        self.render_mode = render_mode
-        self.action_space = gym.spaces.Discrete(n_actions)
-        dim = int(self.scorer.model.feature_dim(features))
+        self.render_mode = cfg.render_mode
+        self.action_space = gym.spaces.Discrete(cfg.n_actions)
+        dim = int(self.scorer.model.feature_dim(cfg.features))
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
         self._episodes = 0
         self._scene_idx = -1
@@ -116,6 +114,28 @@ class AutoPhotoEnv(gym.Env):
         self._pick_scene = True
         self._needs_reset = "call reset() before step()"  # why step() is refused; None during an episode
         self._closed = False
+
+    @property
+    def obs(self) -> np.ndarray | None:
+        """The current observation (a float32 copy; None before the first reset)."""
+        return None if self._obs is None else self._obs.copy()
+
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`close` was called."""
+        return self._closed
+
+    def set_start_states(self, states: Sequence | None) -> None:
+        """The start states of the following plain resets, used in order and cycled (each a
+        ``{"scene", "pose"}`` dict of :func:`autophoto.evaluation.protocol.start_states` or a
+        ``((family, seed), pose)`` pair); None: random starts again. Restarts at the first."""
+        self.start_states = list(states) if states is not None else None
+        self._start_idx = 0
+
+    def load_scene(self, scene) -> None:
+        """Load one of this env's scenes now (an index into ``scene_keys`` or ``(family, seed)``),
+        e.g. to sample start poses from ``env.nav`` before a reset."""
+        self._load_scene(scene if isinstance(scene, (int, np.integer)) else self._scene_index(scene))
 
     # -- scenes ------------------------------------------------------------------------------
     def _load_scene(self, idx: int) -> None:
@@ -135,9 +155,7 @@ class AutoPhotoEnv(gym.Env):
         self._scene_idx = idx
 
     def _observe(self, pose: Pose):
-        rgb = self.renderer.render_rgb(pose)
-        s, f = self.scorer.score_and_features([rgb], layers=self.features)
-        return float(s[0]), np.asarray(f[0], dtype=np.float32), rgb
+        return self.observer.observe(self, pose)
 
     # -- gym API ------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -267,18 +285,35 @@ class AutoPhotoEnv(gym.Env):
             raise ValueError(f"action {a} is outside this environment's {self.action_space.n} actions")
         if self._needs_reset:
             raise ResetNeeded(self._needs_reset)
-        forced = self.mode == "eval" and self.t + 1 >= self.max_actions
-        if a == CAPTURE_ACTION or forced:
-            self.t += 1
-            self._needs_reset = ("the episode ended with CAPTURE" + (" (forced at the action limit)" if forced else "")
-                                 + ": call reset() before step()")
-            r = self.reward_cfg.capture(self.phi, self.tau)
-            return self._obs.copy(), r, True, False, self._info(done=True, forced=forced and a != CAPTURE_ACTION)
-        new, hit = self.nav.move(self.pose, a)
-        self.collisions += int(hit)
-        return self._finish_move(new, *self._observe(new))
+        if self.capture_due(a):
+            return self.finish_capture(a)
+        new = self.apply_move(a)
+        return self.finish_move(new, *self._observe(new))
 
-    def _finish_move(self, new: Pose, phi: float, obs, rgb):
+    # -- the two halves of a step (shared with the batched vector env) ------------------------
+    def capture_due(self, action: int) -> bool:
+        """Whether ``action`` (already checked) ends the episode with a CAPTURE: CAPTURE itself,
+        or any action at the action cap in evaluation mode (a forced CAPTURE)."""
+        return action == CAPTURE_ACTION or (self.mode == "eval" and self.t + 1 >= self.max_actions)
+
+    def finish_capture(self, action: int):
+        """The step tuple of a CAPTURE (see :meth:`capture_due`): +1 / -1 judged on the current
+        view's score against tau; the episode ends."""
+        at_cap = self.mode == "eval" and self.t + 1 >= self.max_actions
+        self.t += 1
+        self._needs_reset = ("the episode ended with CAPTURE" + (" (forced at the action limit)" if at_cap else "")
+                             + ": call reset() before step()")
+        r = self.reward_cfg.capture(self.phi, self.tau)
+        return self._obs.copy(), r, True, False, self._info(done=True, forced=at_cap and action != CAPTURE_ACTION)
+
+    def apply_move(self, action: int) -> Pose:
+        """The pose a move ``action`` leads to (a collision keeps the pose and is counted); its
+        view is observed next and passed to :meth:`finish_move`."""
+        new, hit = self.nav.move(self.pose, action)
+        self.collisions += int(hit)
+        return new
+
+    def finish_move(self, new: Pose, phi: float, obs, rgb):
         """Reward, counters and truncation of a move to ``new`` whose view is already scored
         (shared with the batched vector env, which scores all views in one pass)."""
         r = self.reward_cfg.move(self.phi, phi, self.zeta.value, self.t)
@@ -319,12 +354,11 @@ class AutoPhotoEnv(gym.Env):
         return new, phi, hit
 
     def prefetch(self, actions) -> None:
-        """Score the views ``actions`` would lead to in one batched forward when this env belongs
-        to a batched vector env (its cache then answers the following :meth:`peek` calls);
-        a no-op for a standalone env. Changes no state."""
+        """Hand the views ``actions`` would lead to to the observer's ``prefetch`` (the batched
+        vector env's observer scores them in one forward and its cache answers the following
+        :meth:`peek` calls; the default observer ignores them). Changes no state."""
         self._check_open()
-        batch = getattr(self, "_observe_batch", None)
-        if batch is None or self.scene is None:
+        if self.scene is None:
             return
         poses = []
         for a in actions:
@@ -332,7 +366,7 @@ class AutoPhotoEnv(gym.Env):
             if new != self.pose and new not in poses:
                 poses.append(new)
         if poses:
-            batch(poses)
+            self.observer.prefetch(self, poses)
 
     def render(self):
         """The current RGB view (rendered now when a cached observation skipped the render)."""

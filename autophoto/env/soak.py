@@ -68,6 +68,26 @@ def pose_observation(dim: int):
     return observe
 
 
+class SoakObserver:
+    """The soak's :class:`~autophoto.env.observe.Observer`: the real render + CNN
+    (:class:`~autophoto.env.observe.ViewObserver`) until :meth:`go_cheap`, then
+    :func:`pose_observation`."""
+
+    def __init__(self):
+        from .observe import ViewObserver
+
+        self._real, self._cheap = ViewObserver(), None
+
+    def go_cheap(self, dim: int) -> None:
+        self._cheap = pose_observation(dim)
+
+    def observe(self, env, pose):
+        return self._real.observe(env, pose) if self._cheap is None else self._cheap(pose)
+
+    def prefetch(self, env, poses) -> None:
+        return None
+
+
 class _Checker:
     """Counts and the first problems of one soak run."""
 
@@ -118,7 +138,8 @@ def _soak_scene(key, n_actions: int, seed: int, full_actions: int, env_kw: dict,
 
     family, s = key
     rng = np.random.default_rng([int(seed), FAMILIES.index(family), int(s)])
-    env = AutoPhotoEnv(scenes=[key], bank_cache=None, **env_kw)
+    observer = SoakObserver()
+    env = AutoPhotoEnv(scenes=[key], bank_cache=None, observer=observer, **env_kw)
     name = f"{family}/{s}"
     try:
         obs, info = env.reset(seed=int(rng.integers(0, 2**31 - 1)))
@@ -126,7 +147,7 @@ def _soak_scene(key, n_actions: int, seed: int, full_actions: int, env_kw: dict,
         chk.pose(env.nav, env.pose, f"{name} reset")
         for i in range(n_actions):
             if i == full_actions:
-                env._observe = pose_observation(env.observation_space.shape[0])
+                observer.go_cheap(env.observation_space.shape[0])
             a = int(rng.integers(0, env.action_space.n))
             where = f"{name} action {i} ({a})"
             before, hits = env.pose, env.collisions

@@ -24,8 +24,8 @@ from collections.abc import Sequence
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
-from ..constants import CAPTURE_ACTION
 from ..world.navigation import check_action
+from .config import EnvConfig
 from .photo_env import AutoPhotoEnv, Counter, EnvClosedError, default_scorer
 
 DEFAULT_CACHE_SIZE = 50_000
@@ -82,38 +82,24 @@ class ViewCache:
                 "maxsize": self.maxsize}
 
 
-class BatchedAutoPhotoVecEnv(VecEnv):
-    """N AutoPhoto environments with one batched CNN forward per step (an SB3 ``VecEnv``).
+class BatchedObserver:
+    """The vector env's :class:`~autophoto.env.observe.Observer`: views of several
+    environments rendered and scored+featurised in ONE batched forward, through a shared
+    :class:`ViewCache` (a hit returns ``rgb`` None: rendered lazily by ``env.render()``)."""
 
-    ``n_envs``: number of sub-environments; ``scorer``: shared by all (default: the shipped
-    weights); ``cache_size``: LRU entries of the view cache (0 disables it); ``zeta``: the shared
-    exploration counter (default: a new one); every other keyword goes to ``AutoPhotoEnv``.
-    """
+    def __init__(self, scorer, cache: ViewCache):
+        self.scorer, self.cache = scorer, cache
+        self.forward_calls = 0  # batched CNN calls made (steps, resets, prefetches)
 
-    def __init__(self, n_envs: int, scorer=None, cache_size: int = DEFAULT_CACHE_SIZE, zeta: Counter | None = None,
-                 **env_kwargs):
-        if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
-            raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
-        for k in ("zeta", "scorer"):
-            env_kwargs.pop(k, None)
-        self.scorer = scorer if scorer is not None else default_scorer()
-        self.zeta = zeta if zeta is not None else Counter()
-        self.cache = ViewCache(cache_size)
-        self.envs = [AutoPhotoEnv(scorer=self.scorer, zeta=self.zeta, **env_kwargs) for _ in range(int(n_envs))]
-        for env in self.envs:
-            # resets (start sampling) go through the batched/cached observation path too
-            env._observe = self._make_observe(env)
-            env._observe_batch = self._make_observe_batch(env)
-        e0 = self.envs[0]
-        super().__init__(int(n_envs), e0.observation_space, e0.action_space)
-        self._actions = None
-        self.forward_calls = 0  # batched CNN calls made by this env (steps and resets)
+    def observe(self, env, pose):
+        return self.observe_many([(env, pose)])[0]
 
-    # -- observation ----------------------------------------------------------------------------
-    def _observe_many(self, pairs: Sequence[tuple[AutoPhotoEnv, object]]):
+    def prefetch(self, env, poses) -> None:
+        self.observe_many([(env, p) for p in poses])
+
+    def observe_many(self, pairs: Sequence[tuple[AutoPhotoEnv, object]]):
         """``[(phi, features, rgb or None)]`` for ``(env, pose)`` pairs; cache misses are rendered
-        and scored+featurised in ONE batched forward pass. A hit leaves ``rgb`` None (rendered
-        lazily by :meth:`get_images`)."""
+        and scored+featurised in ONE batched forward pass."""
         out: list = [None] * len(pairs)
         miss, keys, views = [], [], []
         for j, (env, pose) in enumerate(pairs):
@@ -135,21 +121,44 @@ class BatchedAutoPhotoVecEnv(VecEnv):
                 out[j] = (phi, obs, views[n])
         return out
 
-    def _make_observe_batch(self, env):
-        def observe_batch(poses):
-            return self._observe_many([(env, p) for p in poses])
-        return observe_batch
 
-    def _make_observe(self, env):
-        def observe(pose):
-            return self._observe_many([(env, pose)])[0]
-        return observe
+class BatchedAutoPhotoVecEnv(VecEnv):
+    """N AutoPhoto environments with one batched CNN forward per step (an SB3 ``VecEnv``).
+
+    ``n_envs``: number of sub-environments; ``scorer``: shared by all (default: the shipped
+    weights); ``cache_size``: LRU entries of the view cache (0 disables it); ``zeta``: the shared
+    exploration counter (default: a new one); ``config``: the sub-environments'
+    :class:`~autophoto.env.config.EnvConfig`; every other keyword goes to ``AutoPhotoEnv`` (an
+    EnvConfig field overrides ``config``'s).
+    """
+
+    def __init__(self, n_envs: int, scorer=None, cache_size: int = DEFAULT_CACHE_SIZE, zeta: Counter | None = None,
+                 config: EnvConfig | None = None, **env_kwargs):
+        if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
+            raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+        for k in ("zeta", "scorer"):
+            env_kwargs.pop(k, None)
+        self.scorer = scorer if scorer is not None else default_scorer()
+        self.zeta = zeta if zeta is not None else Counter()
+        self.cache = ViewCache(cache_size)
+        # resets (start sampling), steps and peeks all go through the batched, cached observer
+        self.observer = BatchedObserver(self.scorer, self.cache)
+        self.envs = [AutoPhotoEnv(config, self.observer, scorer=self.scorer, zeta=self.zeta, **env_kwargs)
+                     for _ in range(int(n_envs))]
+        e0 = self.envs[0]
+        super().__init__(int(n_envs), e0.observation_space, e0.action_space)
+        self._actions = None
+
+    @property
+    def forward_calls(self) -> int:
+        """Batched CNN calls made by this env (steps and resets)."""
+        return self.observer.forward_calls
 
     # -- VecEnv API -----------------------------------------------------------------------------
     def reset(self):
         obs = np.zeros((self.num_envs,) + self.observation_space.shape, dtype=np.float32)
         for i, env in enumerate(self.envs):
-            o, _ = env.reset(seed=self._seeds[i], options=self._options[i] or None)
+            o, self.reset_infos[i] = env.reset(seed=self._seeds[i], options=self._options[i] or None)
             obs[i] = o
         self._reset_seeds()
         self._reset_options()
@@ -174,7 +183,7 @@ class BatchedAutoPhotoVecEnv(VecEnv):
             if not self.envs[i].action_space.contains(a):
                 raise ValueError(f"action {a} of environment {i} is outside its {self.envs[i].action_space.n} actions")
             checked.append(a)
-        if any(env._closed for env in self.envs):
+        if any(env.closed for env in self.envs):
             raise EnvClosedError("this BatchedAutoPhotoVecEnv was closed (close() released its renderers); make a "
                                  "new one to go on")
         if any(env.scene is None for env in self.envs):
@@ -190,19 +199,14 @@ class BatchedAutoPhotoVecEnv(VecEnv):
         moving, pairs = [], []
         # phase 1: captures finish at once; moves change the pose (collisions keep it)
         for i, (env, a) in enumerate(zip(self.envs, actions)):
-            forced = env.mode == "eval" and env.t + 1 >= env.max_actions
-            if a == CAPTURE_ACTION or forced:
-                env.t += 1
-                r = env.reward_cfg.capture(env.phi, env.tau)
-                results[i] = (env._obs.copy(), r, True, False,
-                              env._info(done=True, forced=forced and a != CAPTURE_ACTION))
+            if env.capture_due(a):
+                results[i] = env.finish_capture(a)
             else:
-                new, hit = env.nav.move(env.pose, a)
-                env.collisions += int(hit)
+                new = env.apply_move(a)
                 moving.append((i, new))
                 pairs.append((env, new))
         # phase 2: one batched render+score+features of the moved views
-        views = self._observe_many(pairs) if pairs else []
+        views = self.observer.observe_many(pairs) if pairs else []
         # phase 3: rewards and auto-reset, in environment order (zeta as under DummyVecEnv)
         view_of = {i: (new, v) for (i, new), v in zip(moving, views)}
         obs = np.zeros((n,) + self.observation_space.shape, dtype=np.float32)
@@ -212,13 +216,13 @@ class BatchedAutoPhotoVecEnv(VecEnv):
         for i, env in enumerate(self.envs):
             if results[i] is None:
                 new, (phi, o, rgb) = view_of[i]
-                results[i] = env._finish_move(new, phi, o, rgb)
+                results[i] = env.finish_move(new, phi, o, rgb)
             o, r, term, trunc, info = results[i]
             done = bool(term or trunc)
             if done:
                 info["terminal_observation"] = o
                 info["TimeLimit.truncated"] = bool(trunc and not term)
-                o, _ = env.reset()
+                o, self.reset_infos[i] = env.reset()
             obs[i], rews[i], dones[i], infos[i] = o, r, done, info
         return obs, rews, dones, infos
 
@@ -230,12 +234,7 @@ class BatchedAutoPhotoVecEnv(VecEnv):
             env.close()
 
     def get_images(self) -> Sequence[np.ndarray | None]:
-        imgs = []
-        for env in self.envs:
-            if env.rgb is None and env.pose is not None and env.renderer is not None:
-                env.rgb = env.renderer.render_rgb(env.pose)  # a cache hit skipped the render
-            imgs.append(None if env.rgb is None else env.rgb.copy())
-        return imgs
+        return [env.render() for env in self.envs]  # renders the views a cache hit skipped
 
     def render(self, mode: str | None = None):
         """The N current RGB views, (N, H, W, 3) uint8 (``mode='tiled'``: one tiled image)."""
@@ -266,25 +265,31 @@ class BatchedAutoPhotoVecEnv(VecEnv):
         return self.cache.info()
 
 
-__all__ = ["BatchedAutoPhotoVecEnv", "ViewCache", "DEFAULT_CACHE_SIZE", "bench_env", "format_env_table"]
+__all__ = ["BatchedAutoPhotoVecEnv", "BatchedObserver", "NaiveObserver", "ViewCache", "DEFAULT_CACHE_SIZE", "bench_env", "format_env_table"]
 
 
 # --- Benchmark -------------------------------------------------------------------------------
-def _naive_observe(env):
-    """The authors' loop: batch-1 forward, separate passes for the score and the features."""
-    import torch
+class NaiveObserver:
+    """The authors' loop as an observer: batch-1 forward, separate passes for the score and the
+    features (the benchmark's baseline)."""
 
-    scorer = env.scorer
+    def observe(self, env, pose):
+        import torch
 
-    def observe(pose):
+        from ..aesthetics.model import preprocess
+
+        scorer = env.scorer
         rgb = env.renderer.render_rgb(pose)
         s = scorer.score([rgb])
         with torch.inference_mode():
-            x = next(scorer._chunks([rgb]))
+            x = preprocess([rgb], scorer.preset, device=scorer.device)
+            if scorer.channels_last:
+                x = x.contiguous(memory_format=torch.channels_last)
             f = scorer.model.features(x, env.features).float().cpu().numpy()
         return float(s[0]), np.asarray(f[0], dtype=np.float32), rgb
 
-    return observe
+    def prefetch(self, env, poses) -> None:
+        return None
 
 
 def bench_env(n_envs: int = 8, steps: int = 200, split: str = "apartments/train", n_scenes: int = 2,
@@ -309,10 +314,9 @@ def bench_env(n_envs: int = 8, steps: int = 200, split: str = "apartments/train"
 
     # (a) naive
     zeta = Counter()
-    envs = [AutoPhotoEnv(scorer=scorer, zeta=zeta, **kw) for _ in range(n_envs)]
+    envs = [AutoPhotoEnv(scorer=scorer, zeta=zeta, observer=NaiveObserver(), **kw) for _ in range(n_envs)]
     for i, e in enumerate(envs):
-        e.reset(seed=seed + i)  # builds / loads the banks outside the timing
-        e._observe = _naive_observe(e)
+        e.reset(seed=seed + i)  # builds / loads the banks outside the timing (the naive path: ~the same cost)
     t0 = time.perf_counter()
     for acts in actions:
         for e, a in zip(envs, acts):

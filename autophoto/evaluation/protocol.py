@@ -449,7 +449,7 @@ def _run_block(name: str, method, vec, starts: list, rule: str, limit: int, seed
         if not callable(getattr(method, "run_episode", None)):
             raise TypeError(f"method {name!r} has neither run_episode(env, budget, rng) nor run_vec(vec, starts)")
         env = vec.envs[0]
-        env.start_states, env._start_idx = list(starts), 0
+        env.set_start_states(starts)
         rng = _rng_for(seed, name, key)
         infos = []
         for _ in starts:
