@@ -23,8 +23,8 @@ $(STAMP): environment.txt pyproject.toml
 demo: install
 	$(VENV)/bin/autophoto capture --family lofts --seed 2003 --start 1 --out $(OUT)
 
-# Unit tests, then every notebook under nbmake, all with the quick budgets.
-test: install
+# Lint, the unit tests, then every notebook under nbmake, all with the quick budgets.
+test: install lint
 	AUTOPHOTO_QUICK=1 $(PY) -m pytest tests/ -q
 	AUTOPHOTO_QUICK=1 $(PY) -m pytest --nbmake --nbmake-kernel=python3 --nbmake-timeout=900 notebooks/ -q
 
@@ -39,8 +39,10 @@ notebooks: install
 	@for src in notebooks/src/*.py; do \
 	  nb=notebooks/$$(basename $$src .py).ipynb; $(PY) tools/nbbuild.py $$src $$nb && echo "built $$nb"; done
 
+# ruff, then the layers contract of pyproject.toml ([tool.importlinter]); make test runs it first.
 lint: install
-	$(VENV)/bin/ruff check autophoto tests
+	$(VENV)/bin/ruff check autophoto tests tools
+	$(VENV)/bin/lint-imports --no-cache
 
 # Single mutations of the core logic, each in a temporary copy, against the tests that must catch
 # them (tools/mutants.py; --list, --only NAME); fails if one is missed. Not part of `make test`.

@@ -78,3 +78,98 @@ def format_render_table(rows) -> str:
             f"{r.get('stock_fps', float('nan')):.0f} | {r.get('speedup', float('nan')):.1f}x |"
         )
     return "\n".join(out)
+
+
+def _interleaved(fns: dict, items, min_time: float, warmup: int = 3) -> dict:
+    """ms per call of each of ``fns`` over ``items``, measured in interleaved rounds (each round
+    calls every fn on every item) so that a load that comes and goes hits them alike:
+    ``{name: (median over calls, fastest call)}``."""
+    for fn in fns.values():
+        for it in items[:warmup]:
+            fn(it)
+    times = {k: [] for k in fns}
+    t0 = time.perf_counter()
+    while True:
+        for k, fn in fns.items():
+            for it in items:
+                t1 = time.perf_counter()
+                fn(it)
+                times[k].append(time.perf_counter() - t1)
+        if time.perf_counter() - t0 >= min_time * len(fns):
+            break
+    return {k: (1000 * float(np.median(v)), 1000 * float(np.min(v))) for k, v in times.items()}
+
+
+def bench_decide(family: str = "apartments", seed: int = 1, n_frames: int = 16, min_time: float = 1.0,
+                 threads: int = 1, agent=None, scorer=None) -> dict:
+    """One decision at batch 1 on ``threads`` torch threads (frame -> action: preprocess, CNN,
+    LSTM): today's step path (the env's single-view observe, ``Scorer.score_and_features``, then
+    ``PPOAgent.act``) vs the runtime's :class:`~autophoto.runtime.PolicyPhotographer`
+    (reference and ``fast``), and the render of the view for context, in this process, on
+    ``n_frames`` frames of random poses of scene ``family/seed`` at the scorer's input size.
+    Also checks that the fast path's actions are the reference's on those frames (same seed)."""
+    import torch
+
+    from .agents.ppo import load_agent
+    from .env.photo_env import default_scorer
+    from .runtime import PolicyPhotographer
+    from .world.navigation import Navigator
+    from .world.render import Renderer
+    from .world.scenes import make_scene
+
+    old = torch.get_num_threads()
+    torch.set_num_threads(int(threads))
+    try:
+        agent = agent if agent is not None else load_agent()
+        scorer = scorer if scorer is not None else default_scorer()
+        size = scorer.preset.input_size
+        scene = make_scene(family, seed)
+        nav = Navigator(scene)
+        rng = np.random.default_rng(0)
+        poses = [nav.sample_pose(rng) for _ in range(n_frames)]
+        with Renderer(scene, size, size) as r:
+            frames = [r.render_rgb(p) for p in poses]
+            t_render = _interleaved({"render": r.render_rgb}, poses, min_time)["render"]
+        ref, fast = PolicyPhotographer(agent, scorer), PolicyPhotographer(agent, scorer, fast=True)
+        same = _same_actions(ref, fast, frames)
+        held = {"state": None, "start": np.ones(1, dtype=bool)}
+
+        def step_path(rgb):  # what AutoPhotoEnv.step + PPOAgent.act do per decision, minus the render
+            _, f = scorer.score_and_features([rgb], layers="multi")
+            _, held["state"] = agent.act(f, held["state"], held["start"])
+            held["start"] = np.zeros(1, dtype=bool)
+
+        t = _interleaved({"step_path": step_path, "runtime": ref.act, "runtime_fast": fast.act}, frames, min_time)
+        return {"scene": scene.name, "size": size, "threads": torch.get_num_threads(), "frames": len(frames),
+                "render_ms": t_render, **{f"{k}_ms": v for k, v in t.items()},
+                "speedup": t["step_path"][0] / t["runtime_fast"][0], "identical_actions": same}
+    finally:
+        torch.set_num_threads(old)
+
+
+def _same_actions(ref, fast, frames, seeds=(0, 1, 2)) -> bool:
+    """The two photographers choose the same actions on ``frames`` (one episode per seed)."""
+    for s in seeds:
+        ref.reset(seed=s)
+        a = [ref.act(f) for f in frames]
+        fast.reset(seed=s)
+        if a != [fast.act(f) for f in frames]:
+            return False
+    return True
+
+
+def format_decide(res: dict) -> str:
+    def row(name, key):
+        med, low = res[key]
+        return f"| {name} | {med:.2f} | {low:.2f} | {res['step_path_ms'][0] / med:.2f}x |"
+
+    lines = [f"one decision at batch 1, {res['threads']} torch thread(s), {res['frames']} frames of {res['scene']} "
+             f"at {res['size']} px", "", "| path | ms (median) | ms (fastest) | ratio vs today's step path |",
+             "|---|---|---|---|", row("today's step path (env observe + PPOAgent.act)", "step_path_ms"),
+             row("runtime, reference (Scorer + PPOAgent.act)", "runtime_ms"),
+             row("runtime, fast (folded + frozen CNN, lean LSTM step)", "runtime_fast_ms"),
+             f"| render of the {res['size']} px view (context) | {res['render_ms'][0]:.2f} | {res['render_ms'][1]:.2f} "
+             "| |", "",
+             f"decide: {res['runtime_fast_ms'][0]:.2f} ms vs today's {res['step_path_ms'][0]:.2f} ms: "
+             f"{res['speedup']:.2f}x; identical actions on these frames: {'yes' if res['identical_actions'] else 'NO'}"]
+    return "\n".join(lines)

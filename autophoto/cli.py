@@ -250,6 +250,14 @@ def cmd_bench_env(args) -> int:
     return 0
 
 
+def cmd_bench_decide(args) -> int:
+    from .bench import bench_decide, format_decide
+
+    print(format_decide(bench_decide(args.family, args.seed, n_frames=args.frames, min_time=args.min_time,
+                                     threads=args.threads)))
+    return 0
+
+
 def cmd_tour(args) -> int:
     import numpy as np
 
@@ -658,6 +666,13 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--cache-size", type=_int_range(0, 10**7), default=50_000)
     be.add_argument("--seed", type=SEED, default=0)
     be.set_defaults(fn=cmd_bench_env, outputs=(("--bank-cache", "dir"),))
+    bd = b.add_parser("decide", help="ms per decision (frame -> action, batch 1) vs today's step path")
+    bd.add_argument("--family", type=_family, default="apartments")
+    bd.add_argument("--seed", type=SEED, default=1)
+    bd.add_argument("--frames", type=_int_range(1, 1000), default=16)
+    bd.add_argument("--threads", type=_int_range(1, 256), default=1, help="torch threads (the issue's: 1)")
+    bd.add_argument("--min-time", type=_float_range(0.01, 3600), default=2.0, help="seconds per measurement")
+    bd.set_defaults(fn=cmd_bench_decide)
 
     ae = sub.add_parser("aesthetics", help="train and evaluate the aesthetic model").add_subparsers(
         dest="sub", required=True)

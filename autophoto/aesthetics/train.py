@@ -29,7 +29,6 @@ import dataclasses
 import json
 import math
 import os
-import platform
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -40,6 +39,7 @@ import torch
 
 from .._io import reclaim_stale
 from ..constants import AES_BATCH_SIZE, AES_TRAIN_ITERS
+from ..versions import versions
 from .datagen import write_text_atomic
 from .losses import AestheticLoss, aesthetic_loss_step, rank_loss
 from .model import get_preset, make_model, preprocess, save_weights
@@ -136,14 +136,6 @@ def load_train_checkpoint(path: Path) -> dict:
         raise ValueError(f"{path} is not an autophoto aesthetic training checkpoint; start again with "
                          "--overwrite (without --resume)")
     return ck
-
-
-def versions() -> dict:
-    import mujoco
-
-    # plain str: torch.__version__ is a TorchVersion, which weights_only loading refuses
-    return {"python": platform.python_version(), "torch": str(torch.__version__), "numpy": str(np.__version__),
-            "mujoco": str(mujoco.__version__)}
 
 
 def weights_file(cfg: TrainConfig, out, weights_name: str | None = None) -> Path:

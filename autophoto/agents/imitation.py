@@ -69,6 +69,7 @@ from ..constants import (
     POLICY_TRUNK,
     VIEW_BANK_SIZE,
 )
+from ..versions import versions
 from .ppo import CheckpointError, PPOAgent
 
 DEMOS_FORMAT = "autophoto-demos-v1"
@@ -623,8 +624,6 @@ def save_policy(policy: BCPolicy, path, card: dict | None = None) -> Path:
         raise TypeError(f"card must be a dict or None, got {type(card).__name__}")
     card = dict(card or {})
     if "versions" not in card:
-        from ..evaluation.protocol import versions
-
         card["versions"] = versions()
     card = _json_clean(card)
     sd = {k: (v.detach().cpu().half() if v.is_floating_point() else v.detach().cpu()).clone().contiguous()

@@ -56,6 +56,7 @@ from ..constants import (
     PPO_VF_COEF,
     VIEW_BANK_SIZE,
 )
+from ..versions import versions
 from . import network
 from .network import CheckpointError, PreLSTM, policy_kwargs  # noqa: F401 - re-exported
 
@@ -531,17 +532,7 @@ def export_sb3(agent, path) -> Path:
     return network.export_sb3(getattr(agent.model, "policy", agent.model), path)
 
 
-def package_versions() -> dict:
-    import platform
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": platform.python_version()}
-    for pkg in ("torch", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "numpy", "autophoto"):
-        try:
-            out[pkg] = version(pkg)
-        except PackageNotFoundError:
-            out[pkg] = None
-    return out
+package_versions = versions  # the old name (autophoto.versions holds the one record)
 
 
 def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str | None = None,

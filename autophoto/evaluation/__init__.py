@@ -1,5 +1,6 @@
 """Evaluation: the paper's Table II protocol (Sec. 6.2, 7) and the simulated user study (Sec. 7).
 
+* :mod:`.names`: the methods' names, display order and labels, and the paper's rows (a leaf);
 * :mod:`.protocol`: seeded start states shared by every method, :func:`evaluate` with
   checkpoint/resume, :func:`summarize` (success rate with its binomial standard error),
   :func:`table2_markdown` and :func:`merge_results`;
@@ -9,11 +10,8 @@
 
 from __future__ import annotations
 
+from .names import FAMILY_LABELS, METHOD_LABELS, METHOD_ORDER, PAPER_TABLE_II
 from .protocol import (
-    FAMILY_LABELS,
-    METHOD_LABELS,
-    METHOD_ORDER,
-    PAPER_TABLE_II,
     evaluate,
     load_results,
     merge_results,

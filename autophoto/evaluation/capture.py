@@ -22,12 +22,14 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import zlib
 from pathlib import Path
 
 import numpy as np
 
 from ..agents.common import check_scorer
-from ..constants import ACTION_NAMES, CAPTURE_ACTION, VIEW_BANK_SIZE
+from ..constants import ACTION_NAMES, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
+from ..runtime import EnvBody, PolicyPhotographer, run
 
 MAX_STRIP = 32  # frames in the filmstrip of a long episode
 OUTPUTS = ("initial.png", "captured.png", "filmstrip.png", "topdown.png", "replay.html", "result.json")
@@ -67,27 +69,31 @@ def _move_in(stage: Path, out: Path) -> None:
         os.replace(stage, real)
 
 
-def run_recorded(agent, env) -> dict:
+def run_recorded(agent, env, seed: int | None = None) -> dict:
     """Run ``agent`` (a :class:`~autophoto.agents.ppo.PPOAgent`-like object with ``act``) for one
-    episode of an already reset eval-mode ``env``, recording every step."""
-    obs = env._obs
-    steps = [{"pose": list(env.pose), "score": float(env.phi), "action": None, "reward": 0.0, "collided": False}]
-    views = [env.render()]
-    state, start = None, np.ones(1, dtype=bool)
-    while True:
-        a, state = agent.act(obs[None], state, start)
-        a = int(np.asarray(a).reshape(-1)[0])
-        start = np.zeros(1, dtype=bool)
-        before = env.collisions
-        obs, r, term, trunc, info = env.step(a)
-        forced = bool(info.get("forced_capture"))
-        if term or trunc:
-            steps.append({"pose": list(env.pose), "score": float(env.phi), "action": CAPTURE_ACTION if not forced
-                          else a, "reward": float(r), "collided": False, "forced": forced})
-            return {"steps": steps, "views": views, "info": info}
-        steps.append({"pose": list(env.pose), "score": float(env.phi), "action": a, "reward": float(r),
-                      "collided": env.collisions > before})
-        views.append(env.render())
+    episode of an already reset eval-mode ``env``, recording every step: the decisions come
+    from a :class:`~autophoto.runtime.PolicyPhotographer` fed the env's frames
+    (:class:`~autophoto.runtime.EnvBody`), as a robot's would. ``seed`` reseeds a sampling agent.
+    Returns ``{"steps", "views", "info"}`` (views: the frames the agent decided on)."""
+    body = EnvBody(env)
+    n_actions = int(env.action_space.n)
+    photographer = PolicyPhotographer(agent, env.scorer, features=_feature_mode(env), n_actions=n_actions)
+    ep = run(photographer, body, max_actions=_max_actions(env), keep_frames=True, seed=seed)
+    info = body.finish(ep.actions[-1])
+    return {"steps": body.steps, "views": ep.frames, "info": info}
+
+
+def _feature_mode(env) -> str:
+    """'multi' or 'last': the features whose size the env's observations have."""
+    dim = int(env.observation_space.shape[0])
+    return "multi" if dim == int(env.scorer.model.feature_dim("multi")) else "last"
+
+
+def _max_actions(env) -> int:
+    cap = getattr(env, "max_actions", None)
+    if cap is None:
+        cap = getattr(getattr(env, "config", None), "max_actions", MAX_EPISODE_ACTIONS)
+    return int(cap)
 
 
 def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=None, start: int = 0,
@@ -140,11 +146,8 @@ def _capture(out: Path, stage: Path, *, family, seed, agent, start, start_seed, 
     env.reset()
     if not env.nav.is_navigable(env.pose.x, env.pose.y):
         raise ValueError(f"start pose {env.pose} is not navigable in {env.scene.name}; pick another --pose")
-    if hasattr(agent, "reseed"):  # a sampling policy: the same scene and start give the same episode
-        import zlib
-
-        agent.reseed(zlib.crc32(repr((key, tuple(env.pose))).encode()))
-    rec = run_recorded(agent, env)
+    # a sampling policy: the same scene and start give the same episode
+    rec = run_recorded(agent, env, seed=zlib.crc32(repr((key, tuple(env.pose))).encode()))
     info, steps, views = rec["info"], rec["steps"], rec["views"]
     tau = float(info["tau"])
     poses = [Pose(*s["pose"]) for s in steps]

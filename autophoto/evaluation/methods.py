@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..agents.baselines import BASELINES, make_baseline
+from .names import canonical_method
 
 WEIGHTS = Path(__file__).resolve().parents[1] / "weights"
 SHIPPED_IMITATION = WEIGHTS / "imitation-cpu.pt"
@@ -21,8 +22,6 @@ def known_methods() -> list[str]:
 def make_method(name: str, agent=None, imitation=None, deterministic: bool = False):
     """``'autophoto'`` (the PPO agent at ``agent``, default: shipped), ``'imitation'`` (the
     behaviour-cloned policy at ``imitation``, default: shipped) or a baseline name."""
-    from .protocol import canonical_method
-
     c = canonical_method(name)
     if c == "autophoto":
         from ..agents.ppo import load_agent
@@ -42,8 +41,6 @@ def make_method(name: str, agent=None, imitation=None, deterministic: bool = Fal
 
 
 def is_learned(name: str) -> bool:
-    from .protocol import canonical_method
-
     return canonical_method(name) in LEARNED
 
 

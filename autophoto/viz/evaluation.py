@@ -6,6 +6,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..evaluation import names as ep
 from .figures import _plt, filmstrip
 
 FAMILY_COLORS = {"apartments": "#4f81bd", "lofts": "#c0504d"}
@@ -19,8 +20,6 @@ def _family_color(family: str, k: int) -> str:
 def _labels(results: Mapping, names: Sequence[str]) -> list[str]:
     """Axis labels of methods; where two budget rules are in the results, the probing methods
     name theirs ('Greedy (16 moves)', 'Greedy (16 actions)')."""
-    from ..evaluation import protocol as ep
-
     cfg = results.get("config", {})
     limit, rules = cfg.get("budget_limit"), cfg.get("budget_rules") or [cfg.get("budget_rule")]
     suffixed = {ep.split_rule(m)[0] for m in names if ep.split_rule(m)[1]}
@@ -38,8 +37,6 @@ def table2_bars(results: Mapping, ax=None, paper: bool = True, title: str | None
     """Grouped bars of the success rate (%) per method x family with binomial-SE error bars;
     the paper's Table II numbers (Gibson for apartments, Replica for lofts) as black
     diamonds. Returns the figure."""
-    from ..evaluation import protocol as ep
-
     plt = _plt()
     methods = results["methods"]
     names = sorted(methods, key=ep.method_sort_key)
@@ -87,10 +84,8 @@ def episode_length_hist(results: Mapping, methods: Sequence[str] | None = None, 
     """Histograms (step outlines) of the episode length in actions (the final CAPTURE
     included) per method, with each median marked and the baselines' budget as a dashed
     line. Returns the figure."""
-    from ..evaluation.protocol import method_sort_key
-
     plt = _plt()
-    names = list(methods) if methods is not None else sorted(results["episodes"], key=method_sort_key)
+    names = list(methods) if methods is not None else sorted(results["episodes"], key=ep.method_sort_key)
     missing = [m for m in names if m not in results["episodes"]]
     if missing:
         raise ValueError(f"no episodes of {missing} in these results (have: {', '.join(results['episodes'])})")
