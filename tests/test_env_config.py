@@ -108,6 +108,15 @@ def test_agent_config_derives_the_env_config():
         77, 40, cfg.size, cfg.features, cfg.n_actions)
     assert env_cfg.tau_k == 100 and env_cfg.scene_switch == 250  # not in AgentConfig: the paper's
     assert AgentConfig.from_json(PRESETS["cpu"].to_json()) == PRESETS["cpu"]
+    # the shipped agent's card still loads, equals the cpu preset and derives the paper's env
+    import json
+
+    from autophoto.agents.ppo import SHIPPED_AGENT
+
+    card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text(encoding="utf-8"))
+    shipped = AgentConfig.from_json(card["config"])
+    assert shipped == PRESETS["cpu"]
+    assert shipped.env_config() == EnvConfig(scenes=tuple(shipped.scene_keys()), bank_cache="runs/banks")
 
 
 # --- Observer and Scorer protocols ---------------------------------------------------------------
