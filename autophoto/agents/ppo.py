@@ -128,19 +128,6 @@ class AgentConfig:
                          n_actions=self.n_actions, reward=reward, bank_size=self.bank_size, bank_cache=bank_cache,
                          size=self.size, max_actions=self.max_actions, progress=progress)
 
-    def env_config(self, mode: str = "train", bank_cache="runs/banks", progress: bool = False):
-        """The :class:`~autophoto.env.config.EnvConfig` of this run's environments (its scenes,
-        features, actions, reward switches, bank size, view size and action cap; every other
-        environment knob at the paper's default)."""
-        from ..env.config import EnvConfig
-        from ..env.rewards import RewardConfig
-
-        reward = RewardConfig(score_diff=self.score_diff, exploration=self.exploration,
-                              time_penalty=self.time_penalty)
-        return EnvConfig(scenes=tuple(self.scene_keys()), mode=mode, features=self.features,
-                         n_actions=self.n_actions, reward=reward, bank_size=self.bank_size, bank_cache=bank_cache,
-                         size=self.size, max_actions=self.max_actions, progress=progress)
-
     def to_json(self) -> dict:
         d = asdict(self)
         d["batch_size"] = self.batch_size
