@@ -360,6 +360,8 @@ class Params:
             f"texture {self.kind!r}: param {key!r} {what} (got {self.p.get(key)!r}); {kinds_hint()}"
         )
 
+    error = _err  # public: the kinds' modules (materials.py, ...) raise their own param errors with it
+
     def int(self, key: str, lo: int, hi: int) -> int:
         v = self.p[key]
         if (

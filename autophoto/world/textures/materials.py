@@ -242,7 +242,7 @@ def render_fabric(q: Params, S: int, rng: np.random.Generator) -> np.ndarray:
     weave = q.choice("weave", ("plain", "twill"))
     n = q.int("threads", 8, 128)
     if n % 4:
-        raise q._err("threads", "must be a multiple of 4")
+        raise q.error("threads", "must be a multiple of 4")
     stripes = q.int("stripes", 1, 16)
     sw = q.float("stripe_width", 0.05, 0.9)
     mottle = q.float("mottle", 0.0, 0.3)
@@ -284,7 +284,7 @@ def render_tiles(q: Params, S: int, rng: np.random.Generator) -> np.ndarray:
     var = q.float("variation", 0.0, 0.3)
     checker = q.bool("checker")
     if checker and n % 2:
-        raise q._err("count", "must be even for a checkerboard to tile")
+        raise q.error("count", "must be even for a checkerboard to tile")
     x, y = uv_grid(S)
     i = np.floor(x * n).astype(np.int64) % n
     j = np.floor(y * n).astype(np.int64) % n
@@ -479,7 +479,7 @@ def render_marble(q: Params, S: int, rng: np.random.Generator) -> np.ndarray:
         or not any(dirn)
         or max(abs(int(v)) for v in dirn) > 4
     ):
-        raise q._err("direction", "must be [kx, ky] with small ints (|k| <= 4), not both 0")
+        raise q.error("direction", "must be [kx, ky] with small ints (|k| <= 4), not both 0")
     kx, ky = int(dirn[0]), int(dirn[1])
     turb = q.float("turbulence", 0.0, 3.0)
     width = q.float("width", 0.001, 0.05)
