@@ -22,11 +22,9 @@ ALLOWED = {
     ("aesthetics/model.py", "t._version"): "torch: a tensor's in-place version counter (no public API); "
                                            "Scorer.hash uses it to notice changed weights",
     ("agents/network.py", "model._n_updates"): "stable-baselines3: the update counter a resumed run restores "
-                                               "(no public setter)",
-    ("runtime/fast.py", "mod._modules"): "torch: nn.Module's child registry (walked to fuse / export layers)",
-    ("viz/_meshcat_server.py", "os._exit"): "stdlib: exit a forked server process without running the "
-                                            "parent's atexit handlers",
-    ("evaluation/capture.py", "env._obs"): "capture.py: being moved onto the runtime",
+                                               "(saved and restored by checkpoints; no public API)",
+    ("viz/_meshcat_server.py", "os._exit"): "stdlib: the viewer server process exits at once when its event "
+                                            "loop did not stop in time",
 }
 
 
@@ -75,7 +73,10 @@ def _package_accesses() -> dict[tuple[str, str], list[int]]:
 
 
 def test_no_module_touches_another_modules_privates():
-    bad = {k: v for k, v in _package_accesses().items() if k not in ALLOWED}
+    found = _package_accesses()
+    stale = sorted(set(ALLOWED) - set(found))
+    assert not stale, f"allow-listed accesses no longer in the code (remove them from ALLOWED): {stale}"
+    bad = {k: v for k, v in found.items() if k not in ALLOWED}
     assert not bad, "private attributes of other modules accessed (use or add a public API):\n" + "\n".join(
         f"  autophoto/{rel}:{','.join(map(str, lines))}: {expr}" for (rel, expr), lines in sorted(bad.items()))
 
@@ -107,6 +108,4 @@ def test_env_users_go_through_the_public_api():
     env_privates = ("_obs", "_start_idx", "_finish_move", "_info", "_observe", "_observe_batch", "_observe_many",
                     "_load_scene", "_closed")
     for (rel, expr), lines in found.items():
-        if rel == "evaluation/capture.py":
-            continue  # capture.py: being moved onto the runtime (allow-listed above)
         assert not expr.endswith(env_privates), f"autophoto/{rel}:{lines}: {expr}"
