@@ -39,7 +39,6 @@ LIBRARIES = ("torch", "numpy", "mujoco", "scipy", "opencv-python-headless", "gym
 
 def machine() -> dict:
     """The CPU, the thread count and the library versions the results' last bits depend on."""
-    import torch
 
     cpu = next((line.split(":", 1)[1].strip() for line in _cpuinfo() if line.startswith("model name")), None)
     libs = {}
@@ -49,7 +48,15 @@ def machine() -> dict:
         except metadata.PackageNotFoundError:
             libs[dist] = None
     return {"cpu": cpu, "arch": platform.machine(), "python": platform.python_version(),
-            "torch_threads": torch.get_num_threads(), "libraries": libs}
+            "torch_threads": _fresh_torch_threads(), "libraries": libs}
+
+
+def _fresh_torch_threads() -> int:
+    """torch's thread count in a new process, as the CLI rerun gets it (tests in this process may
+    have changed their own with torch.set_num_threads)."""
+    r = subprocess.run([sys.executable, "-c", "import torch; print(torch.get_num_threads())"],
+                       capture_output=True, text=True, timeout=120, check=True)
+    return int(r.stdout.strip())
 
 
 def _cpuinfo() -> list[str]:
