@@ -109,3 +109,19 @@ def test_env_users_go_through_the_public_api():
                     "_load_scene", "_closed")
     for (rel, expr), lines in found.items():
         assert not expr.endswith(env_privates), f"autophoto/{rel}:{lines}: {expr}"
+
+
+def private_imports(source: str) -> list[tuple[int, str]]:
+    """``from M import _name`` lines: a private name taken from another module."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            out += [(node.lineno, a.name) for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
+    return out
+
+
+def test_no_module_imports_another_modules_privates():
+    found = {str(f.relative_to(PACKAGE)): private_imports(f.read_text()) for f in sorted(PACKAGE.rglob("*.py"))}
+    found = {k: v for k, v in found.items() if v}
+    assert not found, found
+    assert private_imports("from .layout import _room_side_of, WALL_T\nimport os\n") == [(1, "_room_side_of")]

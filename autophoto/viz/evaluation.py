@@ -7,7 +7,7 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 
 from ..evaluation import names as ep
-from .figures import _plt, filmstrip
+from .figures import filmstrip, pyplot
 
 FAMILY_COLORS = {"apartments": "#4f81bd", "lofts": "#c0504d"}
 _OTHER_COLORS = ("#9bbb59", "#8064a2", "#f79646", "#4bacc6", "#7f7f7f")
@@ -37,7 +37,7 @@ def table2_bars(results: Mapping, ax=None, paper: bool = True, title: str | None
     """Grouped bars of the success rate (%) per method x family with binomial-SE error bars;
     the paper's Table II numbers (Gibson for apartments, Replica for lofts) as black
     diamonds. Returns the figure."""
-    plt = _plt()
+    plt = pyplot()
     methods = results["methods"]
     names = sorted(methods, key=ep.method_sort_key)
     fams = sorted({f for m in methods.values() for f in m["families"]}, key=ep.family_sort_key)
@@ -84,7 +84,7 @@ def episode_length_hist(results: Mapping, methods: Sequence[str] | None = None, 
     """Histograms (step outlines) of the episode length in actions (the final CAPTURE
     included) per method, with each median marked and the baselines' budget as a dashed
     line. Returns the figure."""
-    plt = _plt()
+    plt = pyplot()
     names = list(methods) if methods is not None else sorted(results["episodes"], key=ep.method_sort_key)
     missing = [m for m in names if m not in results["episodes"]]
     if missing:
@@ -179,7 +179,7 @@ def initial_vs_captured(records: Sequence[Mapping], renderer_for: Callable | Non
 def agent_learning_curves(rows: Sequence[Mapping], title: str | None = None, paper_steps: int | None = None):
     """Success rate, episode reward and episode length against training steps (rows from
     :func:`autophoto.agents.ppo.read_progress` or a shipped card's ``learning_curve``)."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.4))
     for ax, key, label in zip(axes, ("success_rate", "ep_reward", "ep_length"),
                               ("training success rate (last 200 episodes)", "episode reward", "episode length")):

@@ -24,7 +24,8 @@ CATEGORY_COLORS = {
 }
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot, on the Agg backend when there is no display (imported on first use)."""
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline") and \
@@ -50,7 +51,7 @@ def topdown_map(scene, navigator=None, poses: Sequence | None = None, path: Sequ
     ``poses`` get view cones (``fov_deg`` wide); ``path`` (a pose sequence) is drawn as a
     polyline with its start (circle) and end (star). Returns the matplotlib axes.
     """
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.patches import Polygon, Rectangle
 
     if ax is None:
@@ -123,7 +124,7 @@ def topdown_map(scene, navigator=None, poses: Sequence | None = None, path: Sequ
 def filmstrip(views: Sequence, captions: Sequence[str] | None = None, ncols: int | None = None,
               tile: float = 1.8, title: str | None = None):
     """A grid of views (RGB arrays or Views) with captions; returns the figure."""
-    plt = _plt()
+    plt = pyplot()
     imgs = [v.rgb if hasattr(v, "rgb") else np.asarray(v) for v in views]
     if not imgs:
         raise ValueError("filmstrip needs at least one view")
@@ -171,7 +172,7 @@ def scene_gallery(scenes: Sequence, n_views: int = 4, size: int = 160, seed: int
     """
     if pick not in ("random", "furnished"):
         raise ValueError(f"pick must be 'random' or 'furnished', got {pick!r}")
-    plt = _plt()
+    plt = pyplot()
     from tqdm.auto import tqdm
 
     from ..world.navigation import Navigator
@@ -226,7 +227,7 @@ def category_legend() -> dict:
 
 def view_panels(view, scene=None, title: str | None = None):
     """RGB, depth (metres) and category segmentation of one View side by side."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
@@ -267,7 +268,7 @@ def _category_color(cat: str) -> str:
 
 def crops_figure(image, boxes, scores, k: int = 3, ax=None, title: str | None = None):
     """A wide image with its ``k`` best (green) and ``k`` worst (red) crops outlined."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.patches import Rectangle
 
     if ax is None:
@@ -287,7 +288,7 @@ def crops_figure(image, boxes, scores, k: int = 3, ax=None, title: str | None = 
 
 def terms_chart(terms: Sequence[dict], labels: Sequence[str], ax=None, title: str | None = None):
     """Grouped horizontal bars of rater terms (one group per term, one bar per view)."""
-    plt = _plt()
+    plt = pyplot()
     names = list(terms[0])
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 0.35 * len(names) + 1))
@@ -308,7 +309,7 @@ def terms_chart(terms: Sequence[dict], labels: Sequence[str], ax=None, title: st
 def learning_curves(log: Sequence[dict], keys=("loss", "rank", "sim", "expo"), ax=None, title: str | None = None,
                     smooth: int = 5):
     """Loss components against iterations from a training log (list of dicts)."""
-    plt = _plt()
+    plt = pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 3.5))
     it = np.array([r["iteration"] for r in log])
@@ -332,7 +333,7 @@ def learning_curves(log: Sequence[dict], keys=("loss", "rank", "sim", "expo"), a
 def bank_map(scene, bank, navigator=None, start=None, region=None, ax=None, title: str | None = None):
     """A view bank on the top-down map: each sample a dot coloured by its score; optional
     start pose and its local region (indices) circled."""
-    plt = _plt()
+    plt = pyplot()
     ax = topdown_map(scene, navigator, ax=ax, show_navigable=False, labels=True, title=title or "")
     sc = ax.scatter(bank.poses[:, 0], bank.poses[:, 1], c=bank.scores, s=6, cmap="viridis", zorder=9)
     plt.colorbar(sc, ax=ax, fraction=0.046, pad=0.02, label="score")

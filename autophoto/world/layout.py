@@ -221,7 +221,7 @@ def _spanning_doors(rng, rooms, extra_door_p=0.3):
     return doors
 
 
-def _room_side_of(room: Room, axis: str, coord: float):
+def room_side_of(room: Room, axis: str, coord: float):
     """+1 if the room lies on the + side of the line, -1 on the - side, None if not on it."""
     x0, y0, x1, y1 = room.line_rect
     if axis == "x":

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from .geometry import DOWN_QUAT, SceneDescription, wall_plane_quat
-from .layout import WALL_T, FloorPlan, Room, _room_side_of, holes_on_line
+from .layout import WALL_T, FloorPlan, Room, holes_on_line, room_side_of
 
 SKIN_OFFSET = WALL_T / 2 + 0.002  # wall coverings sit just in front of the wall core
 SKIRT_H = 0.08
@@ -52,7 +52,7 @@ def build_structure(desc: SceneDescription, plan: FloorPlan, style, wall_mats: d
     # -- wall cores, one object per wall line ----------------------------------------------
     for wl in plan.walls:
         ops, wins = holes_on_line(plan, wl.axis, wl.coord)
-        adj = [r.name for r in plan.rooms if _room_side_of(r, wl.axis, wl.coord) is not None
+        adj = [r.name for r in plan.rooms if room_side_of(r, wl.axis, wl.coord) is not None
                and _overlap(r, wl.axis, wl.a, wl.b)]
         oid = desc.new_object("wall", adj[0] if len(adj) == 1 else "", name=f"wall_{wl.axis}{wl.coord}_{wl.a}")
         for s, e, z0, z1 in _pieces(wl.a, wl.b, H, ops, wins):
@@ -62,7 +62,7 @@ def build_structure(desc: SceneDescription, plan: FloorPlan, style, wall_mats: d
             desc.add_geom(oid, "box", size, pos, material=style.resolve("wall_core"))
         # -- coverings (skins) and skirting on each room side of the line ------------------
         for room in plan.rooms:
-            side = _room_side_of(room, wl.axis, wl.coord)
+            side = room_side_of(room, wl.axis, wl.coord)
             if side is None:
                 continue
             x0, y0, x1, y1 = room.rect
