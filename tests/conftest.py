@@ -157,3 +157,22 @@ def clear_wall_spots(scene, dist, half_width=0.4):
 def wall_spots():
     """``wall_spots(scene, dist, half_width=0.4)``: see :func:`clear_wall_spots`."""
     return clear_wall_spots
+
+
+# -- the tiny aesthetic model and a bank folder, shared by the env, agent and evaluation tests --
+@pytest.fixture(scope="module")
+def scorer():
+    """A tiny, randomly initialised aesthetic model (seeded: the same weights in every module,
+    made afresh per module as the modules' own fixtures were, so the torch RNG they leave is too)."""
+    import torch
+
+    from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
+
+    torch.manual_seed(0)
+    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
+
+
+@pytest.fixture(scope="module")
+def bank_dir(tmp_path_factory):
+    """A view-bank cache folder per test module."""
+    return tmp_path_factory.mktemp("banks")

@@ -25,12 +25,6 @@ TINY = dict(bank_size=60, size=32, progress=False)
 
 
 @pytest.fixture(scope="module")
-def scorer():
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
-
-
-@pytest.fixture(scope="module")
 def banks(tmp_path_factory):
     return tmp_path_factory.mktemp("banks")
 

@@ -15,14 +15,6 @@ from autophoto.agents.ppo import AgentConfig, CheckpointError, PPOAgent
 SCENES = (("apartments", 1000), ("apartments", 1001))
 
 
-@pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
-
-
 def _cfg(**kw):
     base = dict(preset="test", total_steps=64, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1, scenes=SCENES,
                 bank_size=60, size=32, max_actions=12, milestones=(32,), checkpoint_minutes=60.0)

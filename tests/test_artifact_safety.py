@@ -20,7 +20,7 @@ import torch
 
 import autophoto  # noqa: F401
 from autophoto._io import SHIPPED_DIR, ArtifactError, sha256_file, verify_artifact
-from autophoto.aesthetics.model import ModelPreset, Scorer, load_weights, make_model
+from autophoto.aesthetics.model import load_weights
 from autophoto.agents import network, ppo
 from autophoto.agents.imitation import load_policy
 from autophoto.agents.ppo import CheckpointError
@@ -156,10 +156,6 @@ def test_a_shipped_artifact_whose_card_lost_its_checksum_is_refused(tmp_path, mo
 
 
 # -- training checkpoints ------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def scorer():
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
 
 
 def _cfg(**kw):

@@ -8,18 +8,9 @@ import numpy as np
 import pytest
 
 import autophoto  # noqa: F401
-from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
 from autophoto.cli import main
 
 KEY = ("apartments", 1000)
-
-
-@pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
 
 
 class _ScriptedAgent:

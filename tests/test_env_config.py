@@ -9,7 +9,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
 from autophoto.constants import CAPTURE_ACTION
 from autophoto.env.config import EnvConfig
 from autophoto.env.observe import Observer, ViewObserver
@@ -19,19 +18,6 @@ from autophoto.env.rewards import RewardConfig
 from autophoto.env.vector import BatchedAutoPhotoVecEnv, BatchedObserver
 
 SCENE = ("apartments", 1000)
-
-
-@pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
-
-
-@pytest.fixture(scope="module")
-def bank_dir(tmp_path_factory):
-    return tmp_path_factory.mktemp("banks")
 
 
 def _kw(bank_dir, **kw):

@@ -9,25 +9,11 @@ import pytest
 from gymnasium.error import ClosedEnvironmentError, ResetNeeded
 
 import autophoto  # noqa: F401
-from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
 from autophoto.env.photo_env import AutoPhotoEnv, EnvClosedError
 from autophoto.env.vector import BatchedAutoPhotoVecEnv
 from autophoto.world.navigation import Pose
 
 SCENES = [("apartments", 1000), ("apartments", 1001)]
-
-
-@pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
-
-
-@pytest.fixture(scope="module")
-def bank_dir(tmp_path_factory):
-    return tmp_path_factory.mktemp("banks")
 
 
 def _env(scorer, bank_dir, **kw):

@@ -7,19 +7,10 @@ import pytest
 
 import autophoto  # noqa: F401
 import autophoto.env  # noqa: F401  (registers AutoPhoto-v0)
-from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
 from autophoto.env.photo_env import AutoPhotoEnv, Counter
 from autophoto.world.navigation import Pose
 
 SCENES = [("apartments", 1000), ("apartments", 1001)]
-
-
-@pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
 
 
 def _env(scorer, tmp_path, **kw):

@@ -10,19 +10,10 @@ import numpy as np
 import pytest
 
 import autophoto  # noqa: F401
-from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
 from autophoto.env.soak import VIOLATIONS, format_soak, main, soak, soak_seeds
 from autophoto.world.navigation import Navigator, Pose
 
 QUICK = os.environ.get("AUTOPHOTO_QUICK") == "1"
-
-
-@pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
 
 
 def _clean(res):

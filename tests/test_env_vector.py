@@ -18,19 +18,6 @@ ACTIONS = np.array([
 ])
 
 
-@pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
-
-
-@pytest.fixture(scope="module")
-def bank_dir(tmp_path_factory):
-    return tmp_path_factory.mktemp("banks")
-
-
 def _kw(scorer, bank_dir, **kw):
     base = dict(scenes=SCENES, scorer=scorer, bank_size=60, bank_cache=bank_dir, size=32)
     base.update(kw)
@@ -205,7 +192,6 @@ def test_bench_env_cli_runs(scorer, bank_dir, capsys, monkeypatch):
 def test_prefetch_fills_the_cache_so_peeks_hit(tmp_path):
     import torch
 
-    from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
     from autophoto.env.vector import BatchedAutoPhotoVecEnv
 
     torch.manual_seed(0)

@@ -22,16 +22,6 @@ SCENE = ("apartments", 1000)
 
 
 @pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
-
-
-@pytest.fixture(scope="module")
 def banks(tmp_path_factory):
     return tmp_path_factory.mktemp("banks")
 

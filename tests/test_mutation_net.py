@@ -17,7 +17,7 @@ import pytest
 
 import autophoto  # noqa: F401
 from autophoto import constants as C
-from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
+from autophoto.aesthetics.model import ModelPreset, make_model
 from autophoto.env.photo_env import AutoPhotoEnv, Counter
 from autophoto.env.threshold import build_bank
 from autophoto.world.navigation import Pose
@@ -37,19 +37,6 @@ def _one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(old)
-
-
-@pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
-
-
-@pytest.fixture(scope="module")
-def bank_dir(tmp_path_factory):
-    return tmp_path_factory.mktemp("banks")
 
 
 def _env(scorer, bank_dir, **kw):

@@ -22,16 +22,6 @@ from autophoto.cli import main
 KEY = ("apartments", 1000)
 
 
-@pytest.fixture(scope="module")
-def scorer():
-    import torch
-
-    from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
-
-    torch.manual_seed(0)
-    return Scorer(make_model(ModelPreset("tiny", 8, 32)))
-
-
 def _dead_pid() -> int:
     """The id of a process that has exited."""
     p = subprocess.Popen([sys.executable, "-c", "pass"])
