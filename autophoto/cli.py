@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -845,6 +846,9 @@ def main(argv=None) -> int:
         print(f"autophoto: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C: the command saved what it saves on interrupt; no traceback
+        # a second Ctrl-C (or one still pending) while the process winds down must not turn the
+        # exit into a death by SIGINT: we have answered the first one
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         print("\nautophoto: interrupted", file=sys.stderr)
         return 130
 

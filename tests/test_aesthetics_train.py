@@ -36,6 +36,7 @@ def _state(path):
     return load_weights(path).state_dict()
 
 
+@pytest.mark.slow
 def test_resume_gives_the_same_weights_as_an_uninterrupted_run(sets, tmp_path):
     ava, cpc, _ = sets
     full = train(_cfg(), cpc, ava, tmp_path / "a", progress=False)
@@ -79,6 +80,7 @@ def test_card_is_complete_and_loads_safely(sets, tmp_path):
     assert "object at 0x" not in json.dumps(card)
 
 
+@pytest.mark.slow
 def test_loss_mix_sources_and_ven_mode(sets, tmp_path):
     ava, cpc, _ = sets
     calls = {"ava": 0, "cpc": 0}

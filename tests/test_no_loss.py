@@ -255,7 +255,9 @@ def test_sigint_of_a_data_run_then_the_next_run_reclaims_its_folder(tmp_path):
     deletes the half-built set the (now dead) process left."""
     out = tmp_path / "ava"
     p = subprocess.Popen([sys.executable, "-m", "autophoto.cli", "data", "ava-like", "--out", str(out), "--n", "400",
-                          "--size", "32", "--max-scenes", "1"], stderr=subprocess.PIPE, stdout=subprocess.PIPE)
+                          "--size", "32", "--max-scenes", "1"], stderr=subprocess.PIPE, stdout=subprocess.PIPE,
+                         # as from a terminal: a shell's background job would have SIGINT ignored
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     err, t0 = b"", time.monotonic()
     while b"ava-like" not in err and time.monotonic() - t0 < 60 and p.poll() is None:
         err += os.read(p.stderr.fileno(), 4096)

@@ -54,6 +54,7 @@ def fresh(tmp_path_factory):
     return AVADataset(root), root
 
 
+@pytest.mark.slow
 def test_shipped_model_still_ranks_exposure_and_views(fresh):
     fresh, root = fresh
     score = model_score_fn(OURS)

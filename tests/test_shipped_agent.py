@@ -52,6 +52,7 @@ def fresh_results():
     return P.evaluate(methods, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED, progress=False)
 
 
+@pytest.mark.slow
 def test_shipped_agent_beats_random_by_a_wide_margin(fresh_results):
     ours = fresh_results["methods"]["autophoto"]["all"]
     rnd = fresh_results["methods"]["random"]["all"]
@@ -67,6 +68,7 @@ def test_shipped_agent_beats_random_by_a_wide_margin(fresh_results):
     assert abs(ours["success_rate"] - ref) <= 4 * max(ours["success_se"], 0.05)
 
 
+@pytest.mark.slow
 def test_shipped_imitation_policy_still_beats_random(fresh_results):
     il = fresh_results["methods"]["imitation"]["all"]
     rnd = fresh_results["methods"]["random"]["all"]
