@@ -9,6 +9,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from .paths import WEIGHTS_DIR
+
 
 def atomic_write(path, write) -> Path:
     """``write(binary file object)`` into a temporary file beside ``path``, fsync, then
@@ -87,7 +89,7 @@ def read_card(path) -> dict | None:
 
 
 #: the folder of the artifacts shipped inside the package (autophoto/weights)
-SHIPPED_DIR = Path(__file__).resolve().parent / "weights"
+SHIPPED_DIR = WEIGHTS_DIR
 
 
 def is_shipped(path) -> bool:

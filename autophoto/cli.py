@@ -21,10 +21,11 @@ import sys
 from pathlib import Path
 
 from ._io import load_card, read_json
+from .paths import BANK_CACHE, SHIPPED_AESTHETIC
 
 
 def _default_weights() -> Path:
-    return Path(__file__).resolve().parent / "weights" / "aesthetic-cpu.pt"
+    return SHIPPED_AESTHETIC
 
 
 def _family(value: str) -> str:
@@ -662,7 +663,7 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--split", default="apartments/train")
     be.add_argument("--n-scenes", type=_int_range(1, 1000), default=2, help="first scenes of the split to use")
     be.add_argument("--bank-size", type=_int_range(2, 100_000), default=200)
-    be.add_argument("--bank-cache", default="runs/banks")
+    be.add_argument("--bank-cache", default=BANK_CACHE)
     be.add_argument("--size", type=IMAGE_SIDE, default=128, help="rendered view size in pixels")
     be.add_argument("--cache-size", type=_int_range(0, 10**7), default=50_000)
     be.add_argument("--seed", type=SEED, default=0)
@@ -723,7 +724,7 @@ def build_parser() -> argparse.ArgumentParser:
     bb = bk.add_parser("build", help="build (or reuse) the view banks of a split with the aesthetic model")
     bb.add_argument("--split", default="apartments/train")
     bb.add_argument("--n", type=_int_range(2, 100_000), default=2000, help="views per scene (paper: 2000)")
-    bb.add_argument("--cache", default="runs/banks")
+    bb.add_argument("--cache", default=BANK_CACHE)
     bb.add_argument("--weights", default=str(_default_weights()))
     bb.add_argument("--max-scenes", type=_int_range(1), default=None)
     bb.add_argument("--quiet", action="store_true")
@@ -736,7 +737,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=SEED, default=None)
     tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/latest.pt")
     tr.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
-    tr.add_argument("--bank-cache", default="runs/banks")
+    tr.add_argument("--bank-cache", default=BANK_CACHE)
     tr.add_argument("--device", default="auto")
     tr.add_argument("--features", choices=["multi", "last"], default=None, help="last: the w/o multi-layer ablation")
     tr.add_argument("--n-actions", type=int, choices=[9, 5], default=None, help="5: the w/o 10/90 rotations ablation")
@@ -764,7 +765,7 @@ def build_parser() -> argparse.ArgumentParser:
     it.add_argument("--demos", type=_int_range(1, 10**7), default=None, help="override the preset's number of demonstrations")
     it.add_argument("--epochs", type=_int_range(1, 10**5), default=None)
     it.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
-    it.add_argument("--bank-cache", default="runs/banks")
+    it.add_argument("--bank-cache", default=BANK_CACHE)
     it.set_defaults(fn=cmd_imitation_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
     def eval_common(p, episodes: int):
@@ -778,7 +779,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--agent", default=None, help="PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent)")
         p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one)")
         p.add_argument("--deterministic", action="store_true", help="learned agents act greedily (default: sample)")
-        p.add_argument("--bank-cache", default="runs/banks")
+        p.add_argument("--bank-cache", default=BANK_CACHE)
         p.add_argument("--n-envs", type=N_ENVS, default=8)
         p.add_argument("--checkpoint", default=None, help="resumable partial results (PATH.<rule>.json)")
         p.add_argument("--json", default=None)
@@ -817,7 +818,7 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--agent", default=None)
     cp.add_argument("--imitation", default=None)
     cp.add_argument("--deterministic", action="store_true")
-    cp.add_argument("--bank-cache", default="runs/banks")
+    cp.add_argument("--bank-cache", default=BANK_CACHE)
     cp.add_argument("--photo-size", type=IMAGE_SIDE, default=512)
     cp.add_argument("--no-html", action="store_true")
     cp.set_defaults(fn=cmd_capture, outputs=(("--out", "dir"), ("--bank-cache", "dir")))

@@ -15,6 +15,7 @@ import copy
 import os
 from pathlib import Path
 
+from ..paths import WEIGHTS_DIR
 from .train import RECIPES, TrainConfig
 
 QUICK = os.environ.get("AUTOPHOTO_QUICK") == "1"
@@ -131,7 +132,7 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
 
     run_dir = Path(run_dir)
     data_root = Path(data_root) if data_root else run_dir / "data"
-    dest = Path(dest) if dest else Path(__file__).resolve().parents[1] / "weights"
+    dest = Path(dest) if dest else WEIGHTS_DIR
     files = {"ours": run_dir / "ours" / f"aesthetic-{preset}.pt",
              "VEN-like": Path(ven) if ven else run_dir / "ven" / f"aesthetic-{preset}-ven.pt"}
     notes = dict(notes or {})

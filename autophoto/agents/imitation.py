@@ -69,6 +69,7 @@ from ..constants import (
     POLICY_TRUNK,
     VIEW_BANK_SIZE,
 )
+from ..paths import BANK_CACHE
 from ..versions import versions
 from .ppo import CheckpointError, PPOAgent
 
@@ -283,7 +284,7 @@ def _quotas(n: int, k: int) -> list[int]:
     return [n // k + (1 if j < n % k else 0) for j in range(k)]
 
 
-def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache="runs/banks",
+def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=BANK_CACHE,
                    bank_size: int = VIEW_BANK_SIZE, size: int = 128, max_moves: int = DEFAULT_MAX_MOVES, out=None,
                    progress: bool = True, features: str = "multi", checkpoint_every: int = CHECKPOINT_EVERY,
                    batch_probes: bool = True) -> Demos:
@@ -742,7 +743,7 @@ IMITATION_PRESETS = {
 }
 
 
-def imitation_recipe(out, preset: str = "cpu", scorer=None, bank_cache="runs/banks", progress: bool = True,
+def imitation_recipe(out, preset: str = "cpu", scorer=None, bank_cache=BANK_CACHE, progress: bool = True,
                      command: str | None = None, **overrides) -> Path:
     """Generate demonstrations (``out/demos.npz``, resumable), train (``out/bc_checkpoint.pt``,
     resumed when there) and write ``out/imitation.pt`` with its card ``out/imitation.json``."""

@@ -56,12 +56,10 @@ from ..constants import (
     PPO_VF_COEF,
     VIEW_BANK_SIZE,
 )
+from ..paths import BANK_CACHE, SHIPPED_AGENT, WEIGHTS_DIR  # noqa: F401 - re-exported
 from ..versions import versions
 from . import network
 from .network import CheckpointError, PreLSTM, policy_kwargs  # noqa: F401 - re-exported
-
-WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
-SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.pt"
 
 
 @dataclass(frozen=True)
@@ -115,7 +113,7 @@ class AgentConfig:
         family, seeds = split_seeds(self.split)
         return [(family, s) for s in seeds]
 
-    def env_config(self, mode: str = "train", bank_cache="runs/banks", progress: bool = False):
+    def env_config(self, mode: str = "train", bank_cache=BANK_CACHE, progress: bool = False):
         """The :class:`~autophoto.env.config.EnvConfig` of this run's environments (its scenes,
         features, actions, reward switches, bank size, view size and action cap; every other
         environment knob at the paper's default)."""
@@ -166,7 +164,7 @@ def preset(name: str, **overrides) -> AgentConfig:
 
 
 # -- environments and models -------------------------------------------------------------------
-def make_env(cfg: AgentConfig, scorer=None, bank_cache="runs/banks", mode: str = "train", progress: bool = False,
+def make_env(cfg: AgentConfig, scorer=None, bank_cache=BANK_CACHE, mode: str = "train", progress: bool = False,
              **kw):
     """The batched vector env of a config (wrapped in SB3's VecMonitor for episode stats)."""
     from stable_baselines3.common.vec_env import VecMonitor
@@ -309,7 +307,7 @@ def _has_checkpoint(ck: Path) -> bool:
     return (ck / "latest.pt").exists() or (ck / "latest.zip").exists()
 
 
-def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache="runs/banks", device: str = "auto",
+def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=BANK_CACHE, device: str = "auto",
           progress: bool = True):
     """Train (or resume) a run into ``out``: ``checkpoints/latest.pt`` (+ milestone copies
     ``step_N.pt`` and ``state.json``), ``progress.csv`` (SB3 logger), ``final.pt`` and

@@ -33,6 +33,7 @@ from ..constants import (
     CAPTURE_ACTION,
     RESAMPLE_TRIES,
 )
+from ..paths import SHIPPED_AESTHETIC
 from ..world.navigation import Pose, check_action
 from .config import EnvConfig
 from .config import build as build_config
@@ -43,11 +44,9 @@ from .threshold import build_bank, threshold
 
 def default_scorer():
     """The shipped aesthetic model as a Scorer."""
-    from pathlib import Path
-
     from ..aesthetics.model import Scorer, load_weights
 
-    return Scorer(load_weights(Path(__file__).resolve().parents[1] / "weights" / "aesthetic-cpu.pt"))
+    return Scorer(load_weights(SHIPPED_AESTHETIC))
 
 
 class ResetNeeded(gym.error.ResetNeeded, RuntimeError):

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
+from ..paths import BANK_CACHE
 from ..world.navigation import check_action
 from .config import EnvConfig
 from .photo_env import AutoPhotoEnv, Counter, EnvClosedError, default_scorer
@@ -293,7 +294,7 @@ class NaiveObserver:
 
 
 def bench_env(n_envs: int = 8, steps: int = 200, split: str = "apartments/train", n_scenes: int = 2,
-              bank_size: int = 200, bank_cache="runs/banks", size: int = 128, scorer=None, seed: int = 0,
+              bank_size: int = 200, bank_cache=BANK_CACHE, size: int = 128, scorer=None, seed: int = 0,
               cache_size: int = DEFAULT_CACHE_SIZE) -> dict:
     """Env-steps/s of (a) the naive one-env-at-a-time loop, (b) the batched env without cache,
     (c) with cache, (d) the bare batched CNN forward on N pre-rendered views; plus the cache

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..agents.common import check_scorer
 from ..constants import ACTION_NAMES, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
+from ..paths import BANK_CACHE
 from ..runtime import EnvBody, PolicyPhotographer, run
 
 MAX_STRIP = 32  # frames in the filmstrip of a long episode
@@ -97,7 +98,7 @@ def _max_actions(env) -> int:
 
 
 def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=None, start: int = 0,
-            start_seed: int = 0, pose=None, scorer=None, bank_cache="runs/banks", photo_size: int = 512,
+            start_seed: int = 0, pose=None, scorer=None, bank_cache=BANK_CACHE, photo_size: int = 512,
             size: int = 128, html: bool = True, bank_size: int = VIEW_BANK_SIZE) -> dict:
     """Photograph scene ``family/seed`` from start ``start`` of the evaluation protocol's seeded
     start states (or from ``pose`` = (x, y, yaw)); returns the result dict (also result.json).

@@ -5,10 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..agents.baselines import BASELINES, make_baseline
+from ..paths import SHIPPED_IMITATION  # noqa: F401 - re-exported
 from .names import canonical_method
 
-WEIGHTS = Path(__file__).resolve().parents[1] / "weights"
-SHIPPED_IMITATION = WEIGHTS / "imitation-cpu.pt"
 LEARNED = ("autophoto", "imitation")
 # the baselines that look ahead (probe and undo): the only ones the budget rule changes
 PROBING = ("greedy",)

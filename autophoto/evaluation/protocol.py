@@ -40,6 +40,7 @@ import numpy as np
 from .._io import load_card
 from ..agents.common import check_scorer
 from ..constants import BASELINE_BUDGET_STEPS, EVAL_EPISODES_PER_SCENE, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
+from ..paths import BANK_CACHE, PACKAGE_DIR
 from ..versions import versions
 from .names import (  # noqa: F401  (re-exported: the names' old home)
     FAMILY_LABELS,
@@ -228,7 +229,6 @@ def card_table2(results: Mapping, method: str, command: str) -> dict:
 # The protocol a shipped card's Table II follows: both test splits, at the episodes per scene and
 # seed its table2 records (the paper's 100 and seed 0 for a card without one).
 STANDARD_SPLITS = ("apartments/test", "lofts/test")
-PACKAGE_DIR = Path(__file__).resolve().parents[1]  # the installed autophoto package
 
 
 def standard_protocol(card: Mapping, path="card") -> dict:
@@ -434,7 +434,7 @@ def _load_checkpoint(path: Path, config: dict, method_info: dict) -> tuple[dict,
 
 def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EVAL_EPISODES_PER_SCENE,
              seed: int = 0, budget_rule: str = "moves", budget_limit: int = BASELINE_BUDGET_STEPS, scorer=None,
-             bank_cache="runs/banks", bank_size: int = VIEW_BANK_SIZE, size: int = 128, n_envs: int = 8,
+             bank_cache=BANK_CACHE, bank_size: int = VIEW_BANK_SIZE, size: int = 128, n_envs: int = 8,
              checkpoint=None, progress: bool = True, env_kwargs: Mapping | None = None) -> dict:
     """Run every method on the same seeded start states of every scene (Table II protocol).
 

@@ -1,0 +1,17 @@
+"""Where things are: the package, its shipped artifacts and the default caches (one place, so
+that no module writes these paths again). A leaf: it imports nothing of the package."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: the installed autophoto package
+PACKAGE_DIR = Path(__file__).resolve().parent
+#: the artifacts shipped inside it, each with its JSON card
+WEIGHTS_DIR = PACKAGE_DIR / "weights"
+SHIPPED_AESTHETIC = WEIGHTS_DIR / "aesthetic-cpu.pt"
+SHIPPED_VEN = WEIGHTS_DIR / "aesthetic-cpu-ven.pt"
+SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.pt"
+SHIPPED_IMITATION = WEIGHTS_DIR / "imitation-cpu.pt"
+#: the default view-bank cache (relative to the working directory, like every run folder)
+BANK_CACHE = "runs/banks"
