@@ -186,7 +186,7 @@ def test_a_legacy_sb3_checkpoint_resumes_through_its_tensors_only(scorer, tmp_pa
     out = tmp_path / "run"
     ppo.train(_cfg(), out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
     ck = out / "checkpoints"
-    # the layout of autophoto < 0.2: latest.zip (an SB3 zip, here with a payload) + state.json
+    # the layout of older runs: latest.zip (an SB3 zip, here with a payload) + state.json
     marker = tmp_path / "pwned"
     _evil_sb3_zip(ppo.export_sb3(ppo.load_agent(ck / "latest.pt"), tmp_path / "x.zip"), ck / "latest.zip", marker)
     (ck / "latest.pt").unlink()

@@ -273,7 +273,7 @@ def _copy_atomic(src: Path, dest: Path) -> None:
 
 def _saved_state(ck: Path) -> tuple[dict, dict | None]:
     """``(state, checkpoint payload)`` of a run's checkpoint folder. ``latest.pt`` is the
-    authority (it carries its own state); a run saved as ``latest.zip`` by autophoto < 0.2 is
+    authority (it carries its own state); a run saved as ``latest.zip`` (the SB3-zip checkpoints of older runs) is
     read through its ``policy.pth`` / ``policy.optimizer.pth`` tensors and ``state.json``."""
     if (ck / "latest.pt").exists():
         payload = network.read_checkpoint(ck / "latest.pt")
@@ -292,7 +292,7 @@ def _restore(model, ck: Path, payload: dict | None, state: dict) -> None:
     if payload is not None:
         network.restore_checkpoint(model, payload, ck / "latest.pt")
         return
-    sd, opt = network.read_sb3_members(ck / "latest.zip")  # a run of autophoto < 0.2
+    sd, opt = network.read_sb3_members(ck / "latest.zip")  # an older run (SB3-zip checkpoint)
     try:
         model.policy.load_state_dict(sd, strict=True)
         if opt is not None:
