@@ -9,6 +9,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from .errors import ArtifactError  # noqa: F401 - re-exported
 from .paths import WEIGHTS_DIR
 
 
@@ -35,10 +36,6 @@ def atomic_write(path, write) -> Path:
 
 
 # -- artifact verification ---------------------------------------------------------------------
-class ArtifactError(ValueError):
-    """A file does not match the SHA-256 its card records (corrupt, truncated or edited)."""
-
-
 def sha256_file(path, chunk: int = 1 << 20) -> str:
     """The hex SHA-256 of a file's bytes."""
     import hashlib

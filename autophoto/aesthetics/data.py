@@ -28,9 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-class DatasetError(ValueError):
-    """A dataset file is missing or malformed (the message names the file, line and fix)."""
+from ..errors import DatasetError  # noqa: F401 - re-exported
 
 
 # ------------------------------------------------------------------------------ images

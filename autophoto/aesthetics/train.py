@@ -39,16 +39,13 @@ import torch
 
 from .._io import reclaim_stale
 from ..constants import AES_BATCH_SIZE, AES_TRAIN_ITERS
+from ..errors import RunExistsError  # noqa: F401 - re-exported
 from ..versions import versions
 from .datagen import write_text_atomic
 from .losses import AestheticLoss, aesthetic_loss_step, rank_loss
 from .model import get_preset, make_model, preprocess, save_weights
 
 CKPT_FORMAT = "autophoto-aesthetic-train-v1"
-
-
-class RunExistsError(RuntimeError):
-    """The output folder already holds a training run (resume it or overwrite it explicitly)."""
 
 
 @dataclass

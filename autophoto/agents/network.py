@@ -30,15 +30,12 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from .._io import atomic_write, verify_artifact
 from ..constants import N_ACTIONS, N_ACTIONS_REDUCED, POLICY_HEAD, POLICY_LSTM, POLICY_PRE_LSTM, POLICY_TRUNK
+from ..errors import CheckpointError  # noqa: F401 - re-exported
 
 AGENT_FORMAT = "autophoto-agent/1"
 CHECKPOINT_FORMAT = "autophoto-ppo-checkpoint/1"
 #: upper bound on the observation width a policy file may declare (the paper's 960 features x 4)
 MAX_OBS_DIM = 4096
-
-
-class CheckpointError(RuntimeError):
-    """An agent file or training checkpoint that cannot be used (corrupt, foreign, mismatched)."""
 
 
 # -- the network ---------------------------------------------------------------------------------

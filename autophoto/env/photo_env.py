@@ -33,6 +33,7 @@ from ..constants import (
     CAPTURE_ACTION,
     RESAMPLE_TRIES,
 )
+from ..errors import EnvClosedError, ResetNeeded  # noqa: F401 - re-exported
 from ..paths import SHIPPED_AESTHETIC
 from ..world.navigation import Pose, check_action
 from .config import EnvConfig
@@ -47,14 +48,6 @@ def default_scorer():
     from ..aesthetics.model import Scorer, load_weights
 
     return Scorer(load_weights(SHIPPED_AESTHETIC))
-
-
-class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
-    """``step`` before the first ``reset()`` or after the episode ended: call ``reset()``."""
-
-
-class EnvClosedError(gym.error.ClosedEnvironmentError, RuntimeError):
-    """The environment was closed: make a new one."""
 
 
 RESET_OPTIONS = {

@@ -24,13 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import TAU_K, TAU_RADIUS_M, VIEW_BANK_SIZE
+from ..errors import ThresholdError  # noqa: F401 - re-exported
 
 BANK_FORMAT = "autophoto-viewbank-v1"
 MIN_RADIUS_SAMPLES = 10  # fewer samples than this within r: the radius rule is undefined
-
-
-class ThresholdError(ValueError):
-    """The local region is too small to define tau."""
 
 
 @dataclass

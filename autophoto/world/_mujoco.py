@@ -12,15 +12,13 @@ import os
 
 import autophoto  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
 
+from ..errors import GLBackendError  # noqa: F401 - re-exported
+
 _BACKENDS = {
     "egl": ("EGL", "libEGL.so.1", "apt install libegl1 libgl1-mesa-dri"),
     "osmesa": ("OSMesa", "libOSMesa.so", "apt install libosmesa6"),
     "glfw": ("glfw", "libglfw.so.3 and a display", "apt install libglfw3, and set DISPLAY"),
 }
-
-
-class GLBackendError(RuntimeError):
-    """No OpenGL backend could be loaded or used."""
 
 
 def gl_diagnosis(exc: BaseException) -> str:

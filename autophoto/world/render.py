@@ -23,6 +23,7 @@ import numpy as np
 import autophoto  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 
 from ..constants import CAMERA_HEIGHT_M, CAMERA_HFOV_DEG
+from ..errors import RenderError  # noqa: F401 - re-exported
 from ._mujoco import GLBackendError, gl_diagnosis, import_mujoco
 
 _STATE = {"gl_created": False, "forked_after_gl": False}
@@ -39,10 +40,6 @@ os.register_at_fork(after_in_child=_after_fork_in_child)
 def mp_context():
     """A multiprocessing context that is safe for rendering in children (forkserver)."""
     return multiprocessing.get_context("forkserver")
-
-
-class RenderError(GLBackendError):
-    """Rendering is impossible here (no GL backend, a forked child, a closed renderer)."""
 
 
 @dataclass
