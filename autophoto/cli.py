@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 from ._io import load_card, read_json
+from .constants import MAX_EPISODE_ACTIONS
 from .paths import BANK_CACHE, SHIPPED_AESTHETIC
 
 
@@ -617,13 +618,8 @@ def cmd_bank_build(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from .constants import MAX_EPISODE_ACTIONS
-    from .evaluation.protocol import MAX_START_STATES
-
-    ap = argparse.ArgumentParser(prog="autophoto", description="AutoPhoto: aesthetic photo capture in MuJoCo homes")
-    sub = ap.add_subparsers(dest="command", required=True)
-
+def _add_scenes(sub) -> None:
+    """``autophoto scenes``: generate, inspect and show scenes."""
     sc = sub.add_parser("scenes", help="generate, inspect and show scenes").add_subparsers(dest="sub", required=True)
     g = sc.add_parser("gallery", help="a grid of random views per scene plus its top-down map (PNG)")
     g.add_argument("--family", type=_family, default="apartments")
@@ -649,6 +645,9 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--json", action="store_true", help="print the full metadata as JSON")
     i.set_defaults(fn=cmd_info)
 
+
+def _add_bench(sub) -> None:
+    """``autophoto bench``: the benchmarks."""
     b = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="sub", required=True)
     br = b.add_parser("render", help="frames/s of the renderer vs stock mujoco.Renderer quality")
     br.add_argument("--family", type=_family, default="apartments")
@@ -676,6 +675,9 @@ def build_parser() -> argparse.ArgumentParser:
     bd.add_argument("--min-time", type=_float_range(0.01, 3600), default=2.0, help="seconds per measurement")
     bd.set_defaults(fn=cmd_bench_decide)
 
+
+def _add_aesthetics(sub) -> None:
+    """``autophoto aesthetics``: train and evaluate the aesthetic model."""
     ae = sub.add_parser("aesthetics", help="train and evaluate the aesthetic model").add_subparsers(
         dest="sub", required=True)
     at = ae.add_parser("train", help="generate the training sets, train ours and the VEN-like baseline")
@@ -697,6 +699,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-pixel-baseline", action="store_true")
     ev.set_defaults(fn=cmd_aes_evaluate, outputs=(("--data", "dir"), ("--json", "file")))
 
+
+def _add_data(sub) -> None:
+    """``autophoto data``: the synthetic AVA-like and CPC-like sets."""
     da = sub.add_parser("data", help="synthetic AVA-like and CPC-like sets (rated by the simulated panel)"
                         ).add_subparsers(dest="sub", required=True)
     for name, helptext in (("ava-like", "rendered views with AVA-style vote counts (AVA.txt, tags.txt, images/)"),
@@ -720,6 +725,9 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--annotators", type=_int_range(1, 1000), default=6)
             p.set_defaults(fn=cmd_data_cpc, outputs=(("--out", "dir"),))
 
+
+def _add_bank(sub) -> None:
+    """``autophoto bank``: view banks and local thresholds."""
     bk = sub.add_parser("bank", help="view banks and local thresholds").add_subparsers(dest="sub", required=True)
     bb = bk.add_parser("build", help="build (or reuse) the view banks of a split with the aesthetic model")
     bb.add_argument("--split", default="apartments/train")
@@ -730,6 +738,9 @@ def build_parser() -> argparse.ArgumentParser:
     bb.add_argument("--quiet", action="store_true")
     bb.set_defaults(fn=cmd_bank_build, outputs=(("--cache", "dir"),))
 
+
+def _add_train(sub) -> None:
+    """``autophoto train``: the AutoPhoto agent."""
     tr = sub.add_parser("train", help="train the AutoPhoto agent (RecurrentPPO on the batched env)")
     tr.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
     tr.add_argument("--out", required=True)
@@ -746,6 +757,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--no-exploration", action="store_true", help="ablation: no exploration bonus")
     tr.set_defaults(fn=cmd_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
+
+def _add_agent(sub) -> None:
+    """``autophoto agent``: agent files to and from SB3 zips."""
     ag = sub.add_parser("agent", help="agent files: export to / import from SB3 zips").add_subparsers(
         dest="sub", required=True)
     ax = ag.add_parser("export", help="write an agent as an SB3 zip that RecurrentPPO.load opens")
@@ -758,6 +772,9 @@ def build_parser() -> argparse.ArgumentParser:
     ai.add_argument("--scorer-hash", default=None, help="the aesthetic model whose features it was trained on")
     ai.set_defaults(fn=cmd_agent_import, outputs=(("--out", "file"),))
 
+
+def _add_imitation(sub) -> None:
+    """``autophoto imitation``: the imitation baseline."""
     im = sub.add_parser("imitation", help="the Imitation Learning baseline").add_subparsers(dest="sub", required=True)
     it = im.add_parser("train", help="Greedy demonstrations that beat tau, then behaviour cloning (resumable)")
     it.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
@@ -768,26 +785,35 @@ def build_parser() -> argparse.ArgumentParser:
     it.add_argument("--bank-cache", default=BANK_CACHE)
     it.set_defaults(fn=cmd_imitation_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
-    def eval_common(p, episodes: int):
-        p.add_argument("--split", action="append", default=None,
-                       help="scene split (repeatable; default apartments/test); or --family/--seeds")
-        p.add_argument("--family", type=_family, default=None)
-        p.add_argument("--seeds", type=_seeds, default=None, help="e.g. 1000-1004")
-        p.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=episodes)
-        p.add_argument("--seed", type=SEED, default=0, help="seed of the start states")
-        p.add_argument("--budget-limit", type=_int_range(0, MAX_EPISODE_ACTIONS), default=16, help="baselines' budget (paper: 16)")
-        p.add_argument("--agent", default=None, help="PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent)")
-        p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one)")
-        p.add_argument("--deterministic", action="store_true", help="learned agents act greedily (default: sample)")
-        p.add_argument("--bank-cache", default=BANK_CACHE)
-        p.add_argument("--n-envs", type=N_ENVS, default=8)
-        p.add_argument("--checkpoint", default=None, help="resumable partial results (PATH.<rule>.json)")
-        p.add_argument("--json", default=None)
-        p.add_argument("--into-package", action="store_true",
-                       help="let the recording flag write into a card shipped inside the package")
-        p.add_argument("--record-nonstandard", action="store_true",
-                       help="record a protocol other than the card's (both test splits, its episodes and seed)")
 
+def _eval_common(p, episodes: int) -> None:
+    """The options evaluate and study share."""
+    from .evaluation.protocol import (
+        MAX_START_STATES,  # not at module level: protocol pulls in numpy and the agents
+    )
+
+    p.add_argument("--split", action="append", default=None,
+                   help="scene split (repeatable; default apartments/test); or --family/--seeds")
+    p.add_argument("--family", type=_family, default=None)
+    p.add_argument("--seeds", type=_seeds, default=None, help="e.g. 1000-1004")
+    p.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=episodes)
+    p.add_argument("--seed", type=SEED, default=0, help="seed of the start states")
+    p.add_argument("--budget-limit", type=_int_range(0, MAX_EPISODE_ACTIONS), default=16, help="baselines' budget (paper: 16)")
+    p.add_argument("--agent", default=None, help="PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent)")
+    p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one)")
+    p.add_argument("--deterministic", action="store_true", help="learned agents act greedily (default: sample)")
+    p.add_argument("--bank-cache", default=BANK_CACHE)
+    p.add_argument("--n-envs", type=N_ENVS, default=8)
+    p.add_argument("--checkpoint", default=None, help="resumable partial results (PATH.<rule>.json)")
+    p.add_argument("--json", default=None)
+    p.add_argument("--into-package", action="store_true",
+                   help="let the recording flag write into a card shipped inside the package")
+    p.add_argument("--record-nonstandard", action="store_true",
+                   help="record a protocol other than the card's (both test splits, its episodes and seed)")
+
+
+def _add_evaluation(sub) -> None:
+    """``autophoto evaluate`` (Table II) and ``autophoto study``."""
     ev2 = sub.add_parser("evaluate", help="Table II: every method from the same seeded starts")
     ev2.add_argument("--methods", default="autophoto,random,rule-of-thirds,greedy,keyframe,imitation")
     ev2.add_argument("--budget", choices=["moves", "actions", "both"], default="both",
@@ -796,7 +822,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev2.add_argument("--record-cards", action="store_true",
                      help="write each learned method's Table II into the card beside its artifact (the card's "
                           "standard protocol only, never a shipped card: see --record-nonstandard, --into-package)")
-    eval_common(ev2, 100)
+    _eval_common(ev2, 100)
     ev2.set_defaults(fn=cmd_evaluate, outputs=EVAL_OUTPUTS + (("--figures", "dir"),))
     st = sub.add_parser("study", help="simulated preference study: initial view vs captured photo")
     st.add_argument("--method", default="autophoto")
@@ -804,8 +830,16 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--photos", type=_int_range(1, 100_000), default=64, help="pairs shown (paper: 64 photos)")
     st.add_argument("--participants", type=_int_range(1, 100_000), default=46)
     st.add_argument("--record-card", action="store_true", help="write the result into the method's artifact card")
-    eval_common(st, 4)
+    _eval_common(st, 4)
     st.set_defaults(fn=cmd_study, outputs=EVAL_OUTPUTS)
+
+
+def _add_capture(sub) -> None:
+    """``autophoto capture``: the main job."""
+    from .evaluation.protocol import (
+        MAX_START_STATES,  # not at module level: protocol pulls in numpy and the agents
+    )
+
     cp = sub.add_parser("capture", aliases=["demo"],
                         help="the main job: the agent photographs a scene; pictures and a replay")
     cp.add_argument("--family", type=_family, default="lofts")
@@ -823,12 +857,23 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--no-html", action="store_true")
     cp.set_defaults(fn=cmd_capture, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
+
+def _add_tour(sub) -> None:
+    """``autophoto tour``: a random tour of a scene."""
     d = sub.add_parser("tour", help="a scene's random tour: filmstrip, map, gallery and a meshcat HTML")
     d.add_argument("--out", default="out/tour")
     d.add_argument("--family", type=_family, default="apartments")
     d.add_argument("--seed", type=SEED, default=3)
     d.add_argument("--steps", type=_int_range(1, MAX_WALK_STEPS), default=23)
     d.set_defaults(fn=cmd_tour, outputs=(("--out", "dir"),))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The `autophoto` parser: one small function per command group."""
+    ap = argparse.ArgumentParser(prog="autophoto", description="AutoPhoto: aesthetic photo capture in MuJoCo homes")
+    sub = ap.add_subparsers(dest="command", required=True)
+    for add in (_add_scenes, _add_bench, _add_aesthetics, _add_data, _add_bank, _add_train, _add_agent, _add_imitation, _add_evaluation, _add_capture, _add_tour):
+        add(sub)
     return ap
 
 
