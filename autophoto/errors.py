@@ -24,10 +24,6 @@ class DatasetError(ValueError):
     """A dataset file is missing or malformed (the message names the file, line and fix)."""
 
 
-class RunExistsError(RuntimeError):
-    """The output folder already holds a training run (resume it or overwrite it explicitly)."""
-
-
 # -- env ----------------------------------------------------------------------------------------
 class ThresholdError(ValueError):
     """The local region is too small to define tau."""
@@ -46,9 +42,21 @@ class CheckpointError(RuntimeError):
     """An agent file or training checkpoint that cannot be used (corrupt, foreign, mismatched)."""
 
 
+# -- run folders (autophoto.runs) ----------------------------------------------------------------
+class RunExistsError(CheckpointError):
+    """The output folder already holds a run: continue it (--resume), replace it (--overwrite) or
+    choose another --out. A :class:`CheckpointError`, so callers of the trainers catch either."""
+
+
+class RunConfigError(CheckpointError, ValueError):
+    """A run (or checkpoint) cannot be continued: it was made with another configuration. Both a
+    :class:`CheckpointError` (PPO, behaviour cloning) and a ValueError (aesthetic training,
+    evaluation), as those raised before the run layer."""
+
+
 class ArtifactError(ValueError):
     """A file does not match the SHA-256 its card records (corrupt, truncated or edited)."""
 
 
 __all__ = ["GLBackendError", "RenderError", "DatasetError", "RunExistsError", "ThresholdError", "ResetNeeded",
-           "EnvClosedError", "CheckpointError", "ArtifactError"]
+           "EnvClosedError", "CheckpointError", "RunConfigError", "ArtifactError"]

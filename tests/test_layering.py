@@ -4,7 +4,7 @@ every import of an autophoto module, at module level or inside a function, goes 
     cli > bench > viz > evaluation > runtime > agents > env > aesthetics > world > leaves
 
 (a module may import its own layer; the leaves, ``_io``, ``constants``, ``versions``, ``paths`` and
-``errors``, and the package root are usable by all). The same order is the import-linter contract
+``errors``, ``runs``, and the package root are usable by all). The same order is the import-linter contract
 in pyproject.toml, which ``make lint`` runs.
 """
 
@@ -22,7 +22,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "autophoto"
 LAYERS = ("cli", "bench", "viz", "evaluation", "runtime", "agents", "env", "aesthetics", "world")
-LEAVES = ("_io", "constants", "versions", "paths", "errors")
+LEAVES = ("_io", "constants", "versions", "paths", "errors", "runs")
 # (importer module, imported layer) edges the contract ignores, each with its reason in pyproject.toml
 ALLOWED_BACK_EDGES = {("autophoto.evaluation.capture", "viz")}
 

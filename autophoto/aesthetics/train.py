@@ -26,10 +26,9 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import json
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,11 +36,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .._io import reclaim_stale
+from .._io import atomic_write
 from ..constants import AES_BATCH_SIZE, AES_TRAIN_ITERS
 from ..errors import RunExistsError  # noqa: F401 - re-exported
+from ..runs import CONFIG_FILE, VERSIONS_FILE, RunDir, write_text
 from ..versions import versions
-from .datagen import write_text_atomic
 from .losses import AestheticLoss, aesthetic_loss_step, rank_loss
 from .model import get_preset, make_model, preprocess, save_weights
 
@@ -98,15 +97,7 @@ def lr_at(cfg: TrainConfig, it: int) -> float:
 
 
 def _atomic_torch_save(obj, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        torch.save(obj, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_write(path, lambda f: torch.save(obj, f))
 
 
 def _rng_state(rng: np.random.Generator) -> dict:
@@ -141,26 +132,27 @@ def weights_file(cfg: TrainConfig, out, weights_name: str | None = None) -> Path
 
 
 def run_files(weights: Path) -> list[Path]:
-    """The files of a training run in ``weights.parent``: checkpoint, log, weights and card."""
+    """The files of a training run in ``weights.parent``: checkpoint, log, weights, card, and the
+    run layer's config.json and versions.json."""
     out = weights.parent
-    return [out / "checkpoint.pt", out / "train_log.csv", weights, weights.with_suffix(".json")]
+    return [out / "checkpoint.pt", out / "train_log.csv", weights, weights.with_suffix(".json"), out / CONFIG_FILE,
+            out / VERSIONS_FILE]
+
+
+def open_run(weights: Path, config: dict | None = None, resume: bool = False, overwrite: bool = False) -> RunDir:
+    """The run folder ``weights.parent`` (:class:`autophoto.runs.RunDir`): a run there (any of
+    :func:`run_files`) needs ``resume`` (and its checkpoint.pt) or ``overwrite``."""
+    out = weights.parent
+    names = [f.name for f in run_files(weights)]
+    return RunDir(out, config, resume=resume, overwrite=overwrite, marks=names, resumable=("checkpoint.pt",),
+                  what="training run")
 
 
 def check_run_dir(weights: Path, resume: bool = False, overwrite: bool = False) -> list[Path]:
     """Refuse to train over an existing run in ``weights.parent`` (like ``autophoto train``):
     without ``resume`` an existing run raises :class:`RunExistsError` unless ``overwrite``;
     ``resume`` needs its checkpoint. Returns the old run's files (those ``overwrite`` replaces)."""
-    if resume and overwrite:
-        raise ValueError("give --resume (continue the run) or --overwrite (replace it), not both")
-    out, found = weights.parent, [f for f in run_files(weights) if f.exists()]
-    if not found or overwrite or (resume and (out / "checkpoint.pt").exists()):
-        return found
-    names = ", ".join(f.name for f in found)
-    if resume:
-        raise RunExistsError(f"{out} holds a training run ({names}) but no checkpoint.pt to resume from; "
-                             "pass --overwrite (without --resume) to replace it, or choose another --out")
-    raise RunExistsError(f"{out} already holds a training run ({names}); pass --resume to continue it, "
-                         "--overwrite to replace it, or choose another --out")
+    return open_run(weights, resume=resume, overwrite=overwrite).found
 
 
 @dataclass
@@ -185,12 +177,8 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
     if cfg.mode == "full" and ava is None:
         raise ValueError("mode 'full' needs an AVA-like set (ava=...); mode 'ven' trains on CPC crops only")
     weights = weights_file(cfg, out, weights_name)
-    old = check_run_dir(weights, resume, overwrite)
-    out.mkdir(parents=True, exist_ok=True)
-    reclaim_stale(out)  # temporary files of a killed run
-    if overwrite:
-        for f in old:
-            f.unlink()
+    rundir = open_run(weights, dataclasses.asdict(cfg), resume, overwrite)
+    rundir.prepare()  # the folder; a killed run's temporary files; the old run, for overwrite
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
@@ -202,12 +190,15 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
     loss_fn = AestheticLoss()
     ck_path = out / "checkpoint.pt"
     start, log, wall_before = 0, [], 0.0
-    if resume and ck_path.exists():
+    if rundir.resuming:
         ck = load_train_checkpoint(ck_path)
-        saved = TrainConfig(**ck["config"])
-        if dataclasses.asdict(saved) != dataclasses.asdict(cfg):
-            raise ValueError(f"{ck_path} was written with a different configuration ({ck['config']}); use the same "
-                             "options, or another --out directory")
+        try:
+            saved = dataclasses.asdict(TrainConfig(**ck["config"]))
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{ck_path} holds an unreadable configuration ({e}); start again with --overwrite "
+                             "(without --resume)") from None
+        rundir.check_config(saved, where=str(ck_path), made_with="a different configuration",
+                         hint="use the same options, or another --out directory")
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         _set_rng_state(rng, ck["numpy_rng"])
@@ -215,11 +206,15 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
         start, log, wall_before = int(ck["iteration"]), list(ck["log"]), float(ck["wall_s"])
 
     def save_ck(it, wall):
+        if not saved_config:  # with this session's first checkpoint: config.json, versions.json
+            rundir.write_config()
+            saved_config.append(True)
         _atomic_torch_save({"format": CKPT_FORMAT, "config": dataclasses.asdict(cfg), "iteration": it,
                             "model": model.state_dict(), "optimizer": opt.state_dict(),
                             "numpy_rng": _rng_state(rng), "torch_rng": torch.get_rng_state(), "log": log,
                             "wall_s": wall}, ck_path)
 
+    saved_config: list = []
     t0 = time.perf_counter()
     last_ck = t0
     end = cfg.iterations if stop_after is None else min(cfg.iterations, start + stop_after)
@@ -274,7 +269,7 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
                 "final_loss": log[-1] if log else None,
                 "learning_curve": log[:: max(1, len(log) // 200)], **(card_extra or {})}
         save_weights(model.cpu(), weights, card=card)
-        write_text_atomic(out / (weights.stem + ".json"), json.dumps(card, indent=1, default=str))
+        write_text(out / (weights.stem + ".json"), json.dumps(card, indent=1, default=str))
     return TrainResult(out, weights, end, wall, log)
 
 
@@ -282,9 +277,8 @@ def _write_log(path: Path, log: list) -> None:
     if not log:
         return
     keys = sorted({k for r in log for k in r}, key=lambda k: (k != "iteration", k))
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(log)
-    os.replace(tmp, path)
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=keys)
+    w.writeheader()
+    w.writerows(log)
+    write_text(path, buf.getvalue())

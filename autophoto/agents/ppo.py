@@ -37,7 +37,6 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from .._io import reclaim_stale
 from ..constants import (
     MAX_EPISODE_ACTIONS,
     N_ACTIONS,
@@ -57,6 +56,7 @@ from ..constants import (
     VIEW_BANK_SIZE,
 )
 from ..paths import BANK_CACHE, SHIPPED_AGENT, WEIGHTS_DIR  # noqa: F401 - re-exported
+from ..runs import RunDir, write_json
 from ..versions import versions
 from . import network
 from .network import CheckpointError, PreLSTM, policy_kwargs  # noqa: F401 - re-exported
@@ -192,10 +192,17 @@ def make_model(cfg: AgentConfig, env, device: str = "auto", tensorboard_log=None
 
 
 # -- checkpoints --------------------------------------------------------------------------------
-def _write_json_atomic(path: Path, obj) -> None:
-    from .._io import atomic_write
+# What makes a folder a training run (the checkpoint it resumes from), and what --overwrite deletes.
+RUN_MARKS = ("checkpoints/latest.pt", "checkpoints/latest.zip")
+RUN_FILES = RUN_MARKS + ("checkpoints", "final.pt", "config.json", "versions.json", "progress.csv",
+                         "progress.part*.csv", "tb")
 
-    atomic_write(path, lambda f: f.write(json.dumps(obj, indent=1, default=str).encode()))
+
+def open_run(cfg: AgentConfig, out, resume: bool = False, overwrite: bool = False) -> RunDir:
+    """The run folder ``out`` of ``cfg`` (:class:`autophoto.runs.RunDir`): a run there (a
+    checkpoint) needs ``resume`` or ``overwrite``."""
+    return RunDir(out, cfg.to_json(), resume=resume, overwrite=overwrite, marks=RUN_MARKS, owned=RUN_FILES,
+                  what="run")
 
 
 class TrainCallback(BaseCallback):
@@ -256,7 +263,7 @@ class TrainCallback(BaseCallback):
         network.save_checkpoint(self.model, ck / "latest.pt", self.state)
         for m in milestones:
             _copy_atomic(ck / "latest.pt", ck / f"step_{m}.pt")
-        _write_json_atomic(ck / "state.json", self.state)
+        write_json(ck / "state.json", self.state)
         self.last_save = time.monotonic()
 
     def _on_training_end(self) -> None:
@@ -308,35 +315,33 @@ def _has_checkpoint(ck: Path) -> bool:
 
 
 def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=BANK_CACHE, device: str = "auto",
-          progress: bool = True):
+          progress: bool = True, overwrite: bool = False):
     """Train (or resume) a run into ``out``: ``checkpoints/latest.pt`` (+ milestone copies
-    ``step_N.pt`` and ``state.json``), ``progress.csv`` (SB3 logger), ``final.pt`` and
-    ``config.json``. Checkpoints are tensors plus JSON (:mod:`autophoto.agents.network`); a
-    resumed run restores weights, optimiser, counters and RNG states, and restarts the
-    environments' episodes (statistically, not bitwise, the uninterrupted run)."""
+    ``step_N.pt`` and ``state.json``), ``progress.csv`` (SB3 logger), ``final.pt``,
+    ``config.json`` and ``versions.json``. Checkpoints are tensors plus JSON
+    (:mod:`autophoto.agents.network`); a resumed run restores weights, optimiser, counters and
+    RNG states, and restarts the environments' episodes (statistically, not bitwise, the
+    uninterrupted run). A folder that holds a run needs ``resume`` (the same config, but for
+    ``total_steps``) or ``overwrite`` (deletes it first); see :func:`open_run`."""
     import torch
     from stable_baselines3.common.logger import configure
 
     out = Path(out)
     ck = out / "checkpoints"
-    reclaim_stale(ck)  # temporary files of a killed run
+    run = open_run(cfg, out, resume, overwrite)
     state = {"num_timesteps": 0, "zeta": 0, "wall_s": 0.0, "milestones_saved": [], "config": cfg.to_json()}
     payload = None
-    if resume and _has_checkpoint(ck):
+    if run.resuming:
         saved, payload = _saved_state(ck)
-        try:
-            same = AgentConfig.from_json(saved["config"]) == replace(
-                cfg, total_steps=AgentConfig.from_json(saved["config"]).total_steps)
-        except (KeyError, TypeError, ValueError) as e:
+        try:  # the stored config read as this version reads it (fields added since take their defaults)
+            stored = AgentConfig.from_json(saved["config"]).to_json()
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
             raise CheckpointError(f"the run state in {ck} is corrupt ({e}); delete {ck} to start over") from None
-        if not same:
-            raise CheckpointError(f"the checkpoint in {ck} was made with another config; use another --out "
-                                  "or delete it to start over")
+        run.check_config(stored, ignore=("total_steps",), where=f"the checkpoint in {ck}", made_with="another config",
+                         hint="use another --out, --overwrite to replace it, or delete it to start over")
         state.update(saved, config=cfg.to_json())
-    elif _has_checkpoint(ck) and not resume:
-        raise CheckpointError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    _write_json_atomic(out / "config.json", cfg.to_json())
+    run.prepare(reclaim=("checkpoints",))  # temporary files of a killed run; the old run, for overwrite
+    run.write_config()
 
     env = make_env(cfg, scorer=scorer, bank_cache=bank_cache, progress=progress)
     scorer_hash = str(env.venv.scorer.hash)
@@ -590,7 +595,7 @@ def record_metrics(card_path, metrics: dict) -> None:
     card_path = Path(card_path)
     card = json.loads(card_path.read_text())
     card.setdefault("metrics", {}).update(metrics)
-    _write_json_atomic(card_path, card)
+    write_json(card_path, card)
 
 
 __all__ = ["record_metrics", "AgentConfig", "PRESETS", "preset", "policy_kwargs", "make_env", "make_model", "train", "PPOAgent",
