@@ -290,8 +290,8 @@ def test_ava_like_heldout_uses_test_scenes(tmp_path):
     _, train_seeds = split_seeds("apartments/train")
     assert {r.challenge for r in ds.records} <= set(test_seeds)
     assert not {s["scene_seed"] for s in read_sidecar(tmp_path / "t")} & set(train_seeds)
-    with pytest.raises(ValueError, match="unknown split 'apartments/val'; known splits"):
-        make_ava_like(tmp_path / "v", 6, "apartments/val", progress=False)
+    with pytest.raises(ValueError, match="unknown split 'apartments/holdout'; known splits"):
+        make_ava_like(tmp_path / "v", 6, "apartments/holdout", progress=False)
     assert not (tmp_path / "v").exists()
 
 

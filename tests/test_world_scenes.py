@@ -106,7 +106,8 @@ def test_split_seeds():
     assert split_seeds("apartments/train") == ("apartments", tuple(range(0, 61)))
     assert split_seeds("apartments/test") == ("apartments", tuple(range(1000, 1020)))
     assert split_seeds("lofts/test") == ("lofts", tuple(range(2000, 2018)))
-    assert sum(len(seeds) for _, seeds in SPLITS.values()) == 99
+    assert split_seeds("apartments/val") == ("apartments", tuple(range(500, 520)))
+    assert sum(len(seeds) for _, seeds in SPLITS.values()) == 119
     with pytest.raises(ValueError) as e:
         split_seeds("bad/split")
     msg = str(e.value)
@@ -154,7 +155,7 @@ def test_metadata_and_compiled_model_agree_with_the_description():
 # -------------------------------------------------------------- every split scene
 def test_all_split_scenes_generate(split_scenes, split_scene_errors):
     assert not split_scene_errors, split_scene_errors
-    assert len(split_scenes) == 99
+    assert len(split_scenes) == 119
     for (fam, seed), s in split_scenes.items():
         assert (s.family, s.seed) == (fam, seed)
 

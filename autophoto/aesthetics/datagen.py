@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import atomic_write, pid_alive, reclaim_stale  # noqa: F401 - re-exported
+from ..world.scenes import family_world
 from .rater import Panel, compute_terms, crop_view
 
 # Room types as AVA "semantic tags" (fixed ids, so every set shares them).
@@ -103,6 +104,11 @@ def _prepare(out, meta: dict, overwrite: bool):
                 old = None
             if old == meta:
                 return None
+            if not overwrite and isinstance(old, dict) and old.get("scene_hashes") != meta.get("scene_hashes"):
+                raise FileExistsError(
+                    f"{out} holds a set made from other scenes than these (their content hashes differ: "
+                    f"{'a set made before sets were keyed by scene' if 'scene_hashes' not in old else 'the world or the generator changed'}); "
+                    "pass overwrite=True (--overwrite) to rebuild it from today's scenes, or choose another --out")
         if not overwrite:
             raise FileExistsError(f"{out} exists and does not hold this set (different arguments or incomplete); "
                                   "choose another --out or pass overwrite=True (--overwrite)")
@@ -140,7 +146,15 @@ def split_scene_seeds(split: str, max_scenes: int | None = None) -> tuple[str, t
     return family, tuple(seeds)
 
 
-def _iter_scene_poses(split: str, n: int, seed: int, max_scenes: int | None = None):
+def scene_hashes(family: str, seeds, world: int | None = None) -> list[str]:
+    """The content hash of every scene a set is drawn from: the key that makes a set made from
+    other scenes (a changed generator, another world) fail to match instead of being reused."""
+    from ..world import make_scene
+
+    return [make_scene(family, int(s), world).hash for s in seeds]
+
+
+def _iter_scene_poses(split: str, n: int, seed: int, max_scenes: int | None = None, world: int | None = None):
     """Yield (item index, scene, navigator, pose), spread evenly over the split's scenes."""
     from ..world import make_scene
     from ..world.navigation import Navigator
@@ -151,7 +165,7 @@ def _iter_scene_poses(split: str, n: int, seed: int, max_scenes: int | None = No
         items = np.flatnonzero(assign == k)
         if not items.size:
             continue
-        scene = make_scene(family, s)
+        scene = make_scene(family, s, world)
         nav = Navigator(scene)
         rng = np.random.default_rng([int(seed), int(s), 0xA7A])
         for i in items:
@@ -165,13 +179,16 @@ def _panel_meta(panel: Panel) -> dict:
 # ------------------------------------------------------------------------------ AVA-like
 def make_ava_like(out, n: int, split: str = "apartments/train", seed: int = 0, size: int = 128,
                   panel: Panel | None = None, votes: tuple = (200, 0.35), max_scenes: int | None = None,
-                  overwrite: bool = False, progress: bool = True) -> dict:
+                  overwrite: bool = False, progress: bool = True, world: int | None = None) -> dict:
     """Write an AVA-like set of ``n`` rendered views (see the module docstring).
 
     ``votes = (median, log_sd)``: the number of votes of an image is
     ``clip(round(median * exp(log_sd * z)), 20, 1000)`` (AVA: about 200 an image, 78-549).
     ``panel`` defaults to ``Panel()`` (the same simulated population for every set).
     ``max_scenes`` limits the set to that many scenes evenly spaced over the split (quick sets).
+    ``world``: the world the scenes are built in (:data:`autophoto.world.WORLDS`; default 1).
+    ``meta.json`` records the scenes' content hashes, so an existing set is reused only when it
+    was made from exactly these scenes.
     Returns a summary with the output path and the generation speed (views/s).
     """
     from tqdm.auto import tqdm
@@ -186,7 +203,9 @@ def make_ava_like(out, n: int, split: str = "apartments/train", seed: int = 0, s
     if not (med >= 1 and lsd >= 0):
         raise ValueError(f"votes must be (median >= 1, log_sd >= 0), got {votes!r}")
     panel = panel if panel is not None else Panel()
-    meta = {"format": AVA_FORMAT, "split": split, "family": family, "scene_seeds": list(seeds), "n": n, "seed": int(seed), "size": int(size),
+    world = family_world(family, world)
+    meta = {"format": AVA_FORMAT, "split": split, "family": family, "scene_seeds": list(seeds), "world": world,
+            "scene_hashes": scene_hashes(family, seeds, world), "n": n, "seed": int(seed), "size": int(size),
             "votes": [med, lsd], "panel": _panel_meta(panel), "tags": {str(v): k for k, v in TAG_ID.items()},
             "jpeg_quality": JPEG_QUALITY}
     t0 = time.perf_counter()
@@ -198,7 +217,7 @@ def make_ava_like(out, n: int, split: str = "apartments/train", seed: int = 0, s
     renderers: dict = {}
     try:
         bar = tqdm(total=n, desc=f"ava-like {split}", disable=not progress)
-        for i, scene, nav, pose in _iter_scene_poses(split, n, seed, max_scenes):
+        for i, scene, nav, pose in _iter_scene_poses(split, n, seed, max_scenes, world):
             if scene.name not in renderers:
                 for r in renderers.values():
                     r.close()
@@ -261,7 +280,8 @@ def crop_boxes(width: int, height: int, n_crops: int, rng: np.random.Generator, 
 
 def make_cpc_like(out, n: int, split: str = "apartments/train", seed: int = 0, size: tuple = (192, 144),
                   hfov_deg: float = 115.0, n_crops: int = 24, n_annotators: int = 6, panel: Panel | None = None,
-                  max_scenes: int | None = None, overwrite: bool = False, progress: bool = True) -> dict:
+                  max_scenes: int | None = None, overwrite: bool = False, progress: bool = True,
+                  world: int | None = None) -> dict:
     """Write a CPC-like set of ``n`` wide rendered views with ``n_crops`` scored crops each.
 
     ``size = (width, height)`` of the wide render, ``hfov_deg`` its horizontal field of view.
@@ -287,7 +307,9 @@ def make_cpc_like(out, n: int, split: str = "apartments/train", seed: int = 0, s
     if isinstance(n_annotators, bool) or not isinstance(n_annotators, (int, np.integer)) or n_annotators < 1:
         raise ValueError(f"n_annotators must be a positive integer, got {n_annotators!r}")
     panel = panel if panel is not None else Panel()
-    meta = {"format": CPC_FORMAT, "split": split, "family": family, "scene_seeds": list(seeds), "n": n, "seed": int(seed), "size": [w, h],
+    world = family_world(family, world)
+    meta = {"format": CPC_FORMAT, "split": split, "family": family, "scene_seeds": list(seeds), "world": world,
+            "scene_hashes": scene_hashes(family, seeds, world), "n": n, "seed": int(seed), "size": [w, h],
             "hfov_deg": float(hfov_deg), "n_crops": int(n_crops), "n_annotators": int(n_annotators),
             "score_range": [1, 5], "panel": _panel_meta(panel), "jpeg_quality": JPEG_QUALITY}
     t0 = time.perf_counter()
@@ -300,7 +322,7 @@ def make_cpc_like(out, n: int, split: str = "apartments/train", seed: int = 0, s
     renderers: dict = {}
     try:
         bar = tqdm(total=n, desc=f"cpc-like {split}", disable=not progress)
-        for i, scene, nav, pose in _iter_scene_poses(split, n, seed, max_scenes):
+        for i, scene, nav, pose in _iter_scene_poses(split, n, seed, max_scenes, world):
             if scene.name not in renderers:
                 for r in renderers.values():
                     r.close()

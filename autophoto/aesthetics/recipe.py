@@ -20,11 +20,14 @@ from .train import RECIPES, TrainConfig
 
 QUICK = os.environ.get("AUTOPHOTO_QUICK") == "1"
 
-# Held-out sets (apartments/test only; never seen in training).
+# Held-out sets (never seen in training): "val" (apartments/val, for every recipe choice),
+# "test" (apartments/test) and "lofts" (lofts/test, the unseen family), for reporting once.
 HELDOUT = {"ava_n": 1500, "cpc_n": 120}
 HELDOUT_QUICK = {"ava_n": 160, "cpc_n": 12}
-TRAIN_SPLIT, TEST_SPLIT = "apartments/train", "apartments/test"
-DATA_SEED, HELDOUT_SEED = 0, 1
+TRAIN_SPLIT, VAL_SPLIT, TEST_SPLIT, LOFTS_SPLIT = "apartments/train", "apartments/val", "apartments/test", "lofts/test"
+DATA_SEED, HELDOUT_SEED, VAL_SEED = 0, 1, 2
+#: held-out set name -> (split, seed): the sets ``evaluate_weights(split=...)`` measures on
+HELDOUT_SPLITS = {"val": (VAL_SPLIT, VAL_SEED), "test": (TEST_SPLIT, HELDOUT_SEED), "lofts": (LOFTS_SPLIT, HELDOUT_SEED)}
 
 
 def recipe(preset: str, quick: bool = QUICK) -> dict:
@@ -39,27 +42,43 @@ def recipe(preset: str, quick: bool = QUICK) -> dict:
     return r
 
 
+SET_NAMES = ("ava-train", "cpc-train", "ava-val", "cpc-val", "ava-test", "cpc-test", "ava-lofts", "cpc-lofts")
+
+
 def data_paths(root) -> dict[str, Path]:
     root = Path(root)
-    return {k: root / k for k in ("ava-train", "cpc-train", "ava-test", "cpc-test")}
+    return {k: root / k for k in SET_NAMES}
+
+
+def heldout_names(split: str) -> tuple[str, str]:
+    """The (AVA-like, CPC-like) set names of held-out ``split`` ('val', 'test' or 'lofts')."""
+    if split not in HELDOUT_SPLITS:
+        raise ValueError(f"unknown held-out split {split!r}; use one of {', '.join(HELDOUT_SPLITS)} "
+                         "(choose recipes on 'val'; report 'test' and 'lofts' once)")
+    return f"ava-{split}", f"cpc-{split}"
 
 
 def ensure_sets(root, preset: str = "cpu", which=("ava-train", "cpc-train", "ava-test", "cpc-test"),
-                quick: bool = QUICK, progress: bool = True) -> dict[str, Path]:
-    """Generate the synthetic sets a recipe needs under ``root`` (reused when present)."""
+                quick: bool = QUICK, progress: bool = True, world: int | None = None) -> dict[str, Path]:
+    """Generate the synthetic sets a recipe needs under ``root`` (reused when they were made from
+    the same scenes, refused when from others), from scenes of ``world`` (default 1)."""
     from .datagen import make_ava_like, make_cpc_like
 
     r = recipe(preset, quick)["data"]
     held = HELDOUT_QUICK if quick else HELDOUT
     paths = data_paths(root)
+    unknown = sorted(set(which) - set(paths))
+    if unknown:
+        raise ValueError(f"unknown set(s) {unknown}; known: {', '.join(SET_NAMES)}")
+    kw = dict(progress=progress, world=world)
     jobs = {
-        "ava-train": lambda p: make_ava_like(p, r["ava_n"], TRAIN_SPLIT, DATA_SEED, r["size"], progress=progress),
-        "cpc-train": lambda p: make_cpc_like(p, r["cpc_n"], TRAIN_SPLIT, DATA_SEED, tuple(r["cpc_size"]),
-                                             progress=progress),
-        "ava-test": lambda p: make_ava_like(p, held["ava_n"], TEST_SPLIT, HELDOUT_SEED, r["size"], progress=progress),
-        "cpc-test": lambda p: make_cpc_like(p, held["cpc_n"], TEST_SPLIT, HELDOUT_SEED, tuple(r["cpc_size"]),
-                                            progress=progress),
+        "ava-train": lambda p: make_ava_like(p, r["ava_n"], TRAIN_SPLIT, DATA_SEED, r["size"], **kw),
+        "cpc-train": lambda p: make_cpc_like(p, r["cpc_n"], TRAIN_SPLIT, DATA_SEED, tuple(r["cpc_size"]), **kw),
     }
+    for name, (split, seed) in HELDOUT_SPLITS.items():
+        jobs[f"ava-{name}"] = lambda p, sp=split, sd=seed: make_ava_like(p, held["ava_n"], sp, sd, r["size"], **kw)
+        jobs[f"cpc-{name}"] = lambda p, sp=split, sd=seed: make_cpc_like(p, held["cpc_n"], sp, sd,
+                                                                          tuple(r["cpc_size"]), **kw)
     for k in which:
         jobs[k](paths[k])
     return {k: paths[k] for k in which}
@@ -67,9 +86,12 @@ def ensure_sets(root, preset: str = "cpu", which=("ava-train", "cpc-train", "ava
 
 def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=("full", "ven"),
                  iterations: int | None = None, progress: bool = True, device=None, quick: bool = QUICK,
-                 stop_after: int | None = None, threads: int | None = None, overwrite: bool = False) -> dict:
-    """Train ``modes`` into ``out/ours`` and ``out/ven``. A folder that holds a run needs
-    ``resume`` or ``overwrite``; that is checked for every mode before any set is generated."""
+                 stop_after: int | None = None, threads: int | None = None, overwrite: bool = False,
+                 world: int | None = None) -> dict:
+    """Train ``modes`` into ``out/ours`` and ``out/ven`` on sets from ``world``'s apartments/train
+    scenes. A folder that holds a run needs ``resume`` or ``overwrite``; that is checked for
+    every mode before any set is generated."""
+    from ..world.scenes import check_world
     from .data import AVADataset, CPCDataset
     from .train import check_run_dir, train, weights_file
 
@@ -86,13 +108,15 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
             cfg.threads = threads
         cfgs[mode] = cfg
         check_run_dir(weights_file(cfg, out / ("ours" if mode == "full" else "ven")), resume, overwrite)
-    paths = ensure_sets(data_root, preset, ("ava-train", "cpc-train"), quick=quick, progress=progress)
+    world = check_world(world)
+    paths = ensure_sets(data_root, preset, ("ava-train", "cpc-train"), quick=quick, progress=progress, world=world)
     cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
     ava = AVADataset(paths["ava-train"], cache_images=10**6)
     results = {}
     for mode, cfg in cfgs.items():
         sub = out / ("ours" if mode == "full" else "ven")
-        extra = {"command": f"autophoto aesthetics train --preset {preset} --out {out}",
+        cmd = f"autophoto aesthetics train --preset {preset} --out {out}" + (f" --world {world}" if world != 1 else "")
+        extra = {"command": cmd, "world": world,
                  "data_sets": {k: str(v) for k, v in paths.items()}, "recipe_data": r["data"]}
         results[mode] = train(cfg, cpc, ava if mode == "full" else None, sub, resume=resume, progress=progress,
                               device=device, card_extra=extra, stop_after=stop_after, overwrite=overwrite)
@@ -100,13 +124,17 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
 
 
 def evaluate_weights(weights: dict[str, str | Path], data_root, preset: str = "cpu", quick: bool = QUICK,
-                     pixel_baseline: bool = True, progress: bool = True, seed: int = 0) -> dict:
-    """Table I for each ``{name: weights path}`` (+ the pixel baseline) on the held-out sets."""
+                     pixel_baseline: bool = True, progress: bool = True, seed: int = 0, split: str = "test",
+                     world: int | None = None) -> dict:
+    """Table I for each ``{name: weights path}`` (+ the pixel baseline) on the held-out sets of
+    ``split``: 'val' (apartments/val: make recipe choices here), 'test' (apartments/test) or
+    'lofts' (lofts/test, the unseen family), from scenes of ``world``."""
     from .evaluate import load_heldout, model_score_fn, pixel_baseline_fn, table1
 
-    need = ("ava-test", "cpc-test") + (("ava-train",) if pixel_baseline else ())
-    paths = ensure_sets(data_root, preset, need, quick=quick, progress=progress)
-    held = load_heldout(paths["ava-test"], paths["cpc-test"])
+    ava_name, cpc_name = heldout_names(split)
+    need = (ava_name, cpc_name) + (("ava-train",) if pixel_baseline else ())
+    paths = ensure_sets(data_root, preset, need, quick=quick, progress=progress, world=world)
+    held = load_heldout(paths[ava_name], paths[cpc_name])
     res = {}
     for name, w in weights.items():
         res[name] = table1(model_score_fn(w), held, seed=seed)

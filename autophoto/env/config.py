@@ -25,6 +25,7 @@ from ..constants import (
     TAU_RADIUS_M,
     VIEW_BANK_SIZE,
 )
+from ..world.scenes import DEFAULT_WORLD, check_world
 from .rewards import RewardConfig
 
 MODES = ("train", "eval")
@@ -36,7 +37,9 @@ class EnvConfig:
     """The environment's configuration (frozen; ``dataclasses.replace`` or :meth:`replace` for a variant).
 
     ``split``: a split name (``"apartments/train"``) used when ``scenes`` is None; ``scenes``:
-    ``(family, seed)`` pairs (a tuple of tuples once built); ``mode``: ``"train"`` (re-sampled
+    ``(family, seed)`` pairs (a tuple of tuples once built); ``world``: the world the scenes are
+    built in (:data:`autophoto.world.WORLDS`: 1, the original homes; 2, with issue 13's variety
+    of looks; lofts are the same in both); ``mode``: ``"train"`` (re-sampled
     low starts, truncation at ``max_actions``) or ``"eval"`` (forced CAPTURE at ``max_actions``);
     ``features``: ``"multi"`` (paper) or ``"last"`` (ablation); ``bank_cache``: a folder for the
     view banks (None: not cached); ``tau_rule``: ``"knn"`` (``tau_k`` nearest) or the radius rule.
@@ -44,6 +47,7 @@ class EnvConfig:
 
     split: str | None = "apartments/train"
     scenes: tuple | None = None
+    world: int = DEFAULT_WORLD
     mode: str = "train"
     features: str = "multi"
     n_actions: int = N_ACTIONS
@@ -67,6 +71,7 @@ class EnvConfig:
         if self.n_actions not in (N_ACTIONS, N_ACTIONS_REDUCED):
             raise ValueError(f"n_actions must be {N_ACTIONS} or {N_ACTIONS_REDUCED} (w/o 10/90 rotations), "
                              f"got {self.n_actions!r}")
+        object.__setattr__(self, "world", check_world(self.world))
         if self.scenes is not None:
             object.__setattr__(self, "scenes", tuple(tuple(s) for s in self.scenes))
         if self.reward is None:

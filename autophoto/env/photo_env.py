@@ -139,7 +139,7 @@ class AutoPhotoEnv(gym.Env):
         if self.renderer is not None:
             self.renderer.close()
         family, seed = self.scene_keys[idx]
-        self.scene = self._make_scene(family, seed)
+        self.scene = self._make_scene(family, seed, self.config.world)
         self.nav = Navigator(self.scene)
         self.renderer = Renderer(self.scene, self.size, self.size)
         self.bank = build_bank(self.scene, self.scorer.score, self.scorer.hash, n=self.bank_size,

@@ -211,6 +211,20 @@ class RoomPlacer:
             self.side_items[side].append((t0, t1, z + piece.h))
         return p
 
+    def rollback(self, placed: Placed) -> None:
+        """Take out ``placed``, which must be the last piece committed (its object and geoms)."""
+        d = self.desc
+        if not self.placed or self.placed[-1] is not placed or d.objects[-1].id != placed.oid:
+            raise ValueError("only the last piece committed can be rolled back")
+        self.placed.pop()
+        d.objects.pop()
+        while d.geoms and d.geoms[-1].object_id == placed.oid:
+            d.geoms.pop()
+        if placed.rect in self.taken:
+            self.taken.remove(placed.rect)
+        if placed.side is not None:
+            self.side_items[placed.side].pop()
+
     def against(self, side, piece, t, gap=0.02):
         """Centre and yaw of a piece whose back is against ``side`` at position t."""
         x0, y0, x1, y1 = self.rect
@@ -583,7 +597,12 @@ def furnish_office(p: RoomPlacer, loft=False):
     if desk is not None:
         oc = F.make_office_chair(_rng(p))
         x, y = p.in_front(desk, -0.05 + oc.d / 2)
-        p.place_free(oc, x, y, (desk.yaw + 180) % 360, margin=0.0, host=desk)
+        if p.place_free(oc, x, y, (desk.yaw + 180) % 360, margin=0.0, host=desk) is None:
+            # rare (no seed of the first three splits needed it): a desk without its chair is
+            # not a work place; take the desk out again (it is the last piece placed)
+            p.rollback(desk)
+            desk = None
+    if desk is not None:
         p.side_items[desk.side].append((desk.rect[0] if desk.side in "SN" else desk.rect[1],
                                         desk.rect[2] if desk.side in "SN" else desk.rect[3], 1.25))
         if p.rng.random() < 0.6:

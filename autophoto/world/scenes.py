@@ -26,18 +26,47 @@ import numpy as np
 
 from .geometry import CATEGORIES, CATEGORY_ID, SceneDescription
 from .layout import FloorPlan, apartment_plan, loft_plan
-from .styles import MOODS, Style, add_lights
+from .styles import DIMMER_W2, MOODS, Style, add_lights, dimmed
+from .styles import moods as styles_moods
 
 FAMILIES = ("apartments", "lofts")
 
 SPLITS = {
     "apartments/train": ("apartments", tuple(range(0, 61))),
+    # for every recipe choice (iterations, learning rate, budgets, thresholds): in neither train nor test
+    "apartments/val": ("apartments", tuple(range(500, 520))),
     "apartments/test": ("apartments", tuple(range(1000, 1020))),
     "lofts/test": ("lofts", tuple(range(2000, 2018))),
 }
 
 MAX_SEEDS = 1000  # most seeds one list may name (a typo such as 1-99999999 would queue 10^8 scenes)
-GENERATOR_VERSION = 1  # bump when a change alters the scenes a seed produces
+GENERATOR_VERSION = 1  # world 1's generator; bump only when a change alters the scenes world 1 produces
+
+#: The worlds a seed can be built in. World 1: the original homes (every artifact shipped before
+#: issue 13 was made in it). World 2: the same floor plans and furniture, re-dressed with more
+#: variety of looks (issue 13): apartments also draw dark and urban palettes (concrete, painted
+#: brick, black steel, dark woods), overcast, dusk and night moods, a dimmer on every light and
+#: sparse furnishing a quarter of the time. Lofts are the same in both worlds (the unseen family).
+WORLDS = (1, 2)
+DEFAULT_WORLD = 1
+SPARSE_W2 = 0.25  # world 2: share of apartments furnished sparsely from the first attempt
+
+
+def check_world(world) -> int:
+    """``world`` as an int of :data:`WORLDS` (None: :data:`DEFAULT_WORLD`), else ValueError."""
+    if world is None:
+        return DEFAULT_WORLD
+    if isinstance(world, (bool, np.bool_)) or not isinstance(world, (int, np.integer)) or int(world) not in WORLDS:
+        raise ValueError(f"unknown world {world!r}; worlds are {', '.join(map(str, WORLDS))} "
+                         f"(1: the original homes, 2: with the variety of issue 13)")
+    return int(world)
+
+
+def family_world(family: str, world) -> int:
+    """The world ``family``'s scenes are built in when ``world`` is asked for: lofts, the unseen
+    family, are the same in every world (world 1's)."""
+    world = check_world(world)
+    return 1 if family == "lofts" else world
 
 
 def split_seeds(split: str) -> tuple[str, tuple[int, ...]]:
@@ -88,6 +117,8 @@ class Scene:
     desc: SceneDescription
     mood: str
     palette: str
+    world: int = 1
+    sparse: bool = False
 
     # -- identity --------------------------------------------------------------------------
     @functools.cached_property
@@ -154,6 +185,8 @@ class Scene:
             "seed": self.seed,
             "hash": self.hash,
             "generator_version": GENERATOR_VERSION,
+            "world": self.world,
+            "sparse": self.sparse,
             "mood": self.mood,
             "palette": self.palette,
             "bounds": list(self.bounds),
@@ -205,31 +238,43 @@ def _assets(scene: Scene) -> dict[str, bytes]:
 _ASSET_CACHE: dict[str, dict[str, bytes]] = {}
 
 
-def make_scene(family: str, seed: int) -> Scene:
-    """Generate the scene of ``family`` and ``seed`` (deterministic, cached)."""
+def make_scene(family: str, seed: int, world: int | None = None) -> Scene:
+    """Generate the scene of ``family`` and ``seed`` in ``world`` (default :data:`DEFAULT_WORLD`;
+    see :data:`WORLDS`). Deterministic and cached."""
     if family not in FAMILIES:
         raise ValueError(f"unknown scene family {family!r}; known families: {', '.join(FAMILIES)}")
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    return _make_scene(family, int(seed))
+    return _make_scene(family, int(seed), family_world(family, world))
 
 
 @functools.lru_cache(maxsize=16)
-def _make_scene(family: str, seed: int) -> Scene:
+def _make_scene(family: str, seed: int, world: int = 1) -> Scene:
 
     ss = np.random.SeedSequence([GENERATOR_VERSION, FAMILIES.index(family), seed])
     s_plan, s_style, s_furn, s_light = ss.spawn(4)
     r_plan = np.random.default_rng(s_plan)
     plan = apartment_plan(r_plan) if family == "apartments" else loft_plan(r_plan)
     moods = MOODS[family]
+    sparse_first, dimmer = False, None
+    if world >= 2:
+        # world 2 keeps world 1's plan and furnishing draws (the same homes) and re-dresses them
+        # from a seed of its own: the look, the mood, the dimmer and the furnishing density
+        s_style, s_light = np.random.SeedSequence([world, FAMILIES.index(family), seed]).spawn(2)
+        moods = styles_moods(family, world)
     r_light = np.random.default_rng(s_light)
     mood_name = sorted(moods)[int(r_light.integers(0, len(moods)))]
     light_seed = int(r_light.integers(0, 2**31 - 1))
+    mood = moods[mood_name]
+    if world >= 2:
+        dimmer = float(r_light.uniform(*DIMMER_W2))
+        mood = dimmed(mood, dimmer)
+        sparse_first = bool(r_light.random() < SPARSE_W2)
     # Furnishing is redrawn (same plan, same look) until the home is navigable: every
     # room reachable and enough free floor. The attempt index is part of the recipe.
     for attempt, s_f in enumerate(s_furn.spawn(MAX_FURNISH_ATTEMPTS)):
-        scene = _build(family, seed, plan, moods[mood_name], mood_name, np.random.default_rng(s_style),
-                       np.random.default_rng(s_f), np.random.default_rng(light_seed), attempt)
+        scene = _build(family, seed, plan, mood, mood_name, np.random.default_rng(s_style),
+                       np.random.default_rng(s_f), np.random.default_rng(light_seed), attempt, world, sparse_first)
         if _navigable_enough(scene):
             return scene
     raise RuntimeError(f"scene {family}/{seed} is not navigable after {MAX_FURNISH_ATTEMPTS} furnishing attempts "
@@ -241,22 +286,24 @@ MIN_NAVIGABLE_AREA_M2 = 8.0
 MIN_ROOM_NAVIGABLE_M2 = 1.0
 
 
-def _build(family, seed, plan, mood, mood_name, r_style, r_furn, r_light, attempt) -> Scene:
+def _build(family, seed, plan, mood, mood_name, r_style, r_furn, r_light, attempt, world=1,
+           sparse_first=False) -> Scene:
     from .furnish import add_beams, furnish
     from .structure import build_structure
 
     desc = SceneDescription()
     desc.extent = 20.0  # > the diagonal of the largest home: everything inside the far plane
-    style = Style(desc, family, r_style, mood)
+    style = Style(desc, family, r_style, mood, world)
     wall_mats = {r.name: style.wall(r.kind) for r in plan.rooms}
     floor_mats = {r.name: style.floor(r.kind) for r in plan.rooms}
     build_structure(desc, plan, style, wall_mats, floor_mats)
     if family == "lofts":
         add_beams(desc, style, plan, r_furn)
-    furnish(desc, style, plan, r_furn, sparse=attempt >= MAX_FURNISH_ATTEMPTS // 2)
+    sparse = sparse_first or attempt >= MAX_FURNISH_ATTEMPTS // 2
+    furnish(desc, style, plan, r_furn, sparse=sparse)
     add_lights(desc, mood, plan.rooms, plan.height, r_light)
     desc.finalize()
-    return Scene(family, seed, plan, desc, mood_name, style.palette_name)
+    return Scene(family, seed, plan, desc, mood_name, style.palette_name, world, sparse)
 
 
 def _navigable_enough(scene: Scene) -> bool:
@@ -272,4 +319,5 @@ def category_names() -> tuple[str, ...]:
     return CATEGORIES
 
 
-__all__ = ["Scene", "make_scene", "split_seeds", "parse_seeds", "MAX_SEEDS", "SPLITS", "FAMILIES", "CATEGORY_ID"]
+__all__ = ["Scene", "make_scene", "split_seeds", "parse_seeds", "check_world", "family_world", "MAX_SEEDS", "SPLITS", "FAMILIES",
+           "WORLDS", "DEFAULT_WORLD", "CATEGORY_ID"]

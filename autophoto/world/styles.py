@@ -69,6 +69,31 @@ PALETTES = {
 }
 
 
+#: World 2 (issue 13): apartments get two more palettes, from bright to dark: ``dark`` (deep
+#: painted walls, dark woods) and ``urban`` (concrete and painted-brick walls, black steel, concrete
+#: floors). Lofts keep theirs; what stays lofts-only is their open plan, beams and steel windows.
+PALETTES_W2 = {
+    "apartments": {
+        "dark": dict(
+            walls=["#3b4148", "#2f3e46", "#4a3f3a", "#39433a", "#514a5c"],
+            wood=["#3e2a1e", "#4a3121", "#2f2119"],
+            fabric=["#6b4e3d", "#3f4f5a", "#7a3b3b", "#55603f", "#2b2b30"],
+            accent=["#c9a227", "#b5651d", "#8fa3a3", "#d9cbb0"],
+            floor_wood=["#3a281c", "#47301f", "#2e2018"],
+            tiles=["#2b2b2b", "#5b5f63", "#3c4a4f"],
+        ),
+        "urban": dict(
+            walls=["#9e9d99", "#b3afa8", "#8a8d90", "#c2beb6", "#a7a39b"],
+            wood=["#5c3a24", "#4e3120", "#6b4a33"],
+            fabric=["#5a5a5a", "#7b4b2a", "#34495e", "#8c7b6b", "#2e3b33"],
+            accent=["#d35400", "#c0a062", "#7f8c8d", "#a93226"],
+            floor_wood=["#5b4030", "#6e4b33", "#4a3223"],
+            tiles=["#4d4d4d", "#8a8a8a", "#2f2f2f"],
+        ),
+    },
+}
+
+
 @dataclass(frozen=True)
 class Mood:
     name: str
@@ -96,14 +121,48 @@ MOODS = {
 }
 
 
+#: World 2's extra apartment moods: from daylight to night (numbers of their own, not the lofts').
+MOODS_W2 = {
+    "apartments": {
+        "overcast": Mood("overcast", 0.42, 0.22, (0.9, 0.94, 1.0), 0.12, (1.0, 1.0, 1.0), 0.3, 0.8, (0.9, 0.93, 1.0)),
+        "dusk": Mood("dusk", 0.22, 0.12, (1.0, 0.7, 0.5), 0.45, (1.0, 0.82, 0.62), 0.9, 0.45, (0.6, 0.5, 0.65)),
+        "night": Mood("night", 0.17, 0.0, (1, 1, 1), 0.55, (1.0, 0.78, 0.52), 1.0, 0.2, (0.2, 0.24, 0.45)),
+    },
+}
+
+#: World 2: every apartment's lights are scaled by a dimmer drawn uniformly from this range.
+DIMMER_W2 = (0.7, 1.1)
+
+
+def palettes(family: str, world: int = 1) -> dict:
+    """The palettes of ``family`` in ``world`` (1: the original homes; 2: with :data:`PALETTES_W2`)."""
+    return {**PALETTES[family], **(PALETTES_W2.get(family, {}) if world >= 2 else {})}
+
+
+def moods(family: str, world: int = 1) -> dict:
+    """The lighting moods of ``family`` in ``world`` (2 adds :data:`MOODS_W2`)."""
+    return {**MOODS[family], **(MOODS_W2.get(family, {}) if world >= 2 else {})}
+
+
+def dimmed(mood: Mood, k: float) -> Mood:
+    """``mood`` with its ambient, sun and ceiling lights scaled by ``k``."""
+    import dataclasses
+
+    return dataclasses.replace(mood, ambient=round(mood.ambient * k, 4), sun=round(mood.sun * k, 4),
+                               room_light=round(mood.room_light * k, 4))
+
+
 class Style:
     """Creates the textures and materials of one scene and resolves material roles."""
 
-    def __init__(self, desc: SceneDescription, family: str, rng: np.random.Generator, mood: Mood):
+    def __init__(self, desc: SceneDescription, family: str, rng: np.random.Generator, mood: Mood, world: int = 1):
         self.desc, self.family, self.rng, self.mood = desc, family, rng, mood
-        names = sorted(PALETTES[family])
+        # world 2's extra looks apply to apartments only; world 1 draws exactly as it always did
+        self.varied = world >= 2 and family == "apartments"
+        pals = palettes(family, world)
+        names = sorted(pals)
         self.palette_name = names[int(rng.integers(0, len(names)))]
-        self.pal = PALETTES[family][self.palette_name]
+        self.pal = pals[self.palette_name]
         self.roles: dict[str, str] = {}
         self._n = 0
         self._build_common()
@@ -152,7 +211,7 @@ class Style:
         self._tex_mat("cushion", "fabric", tuple(min(1.0, v * 1.08) for v in fabric))
         self._tex_mat("fabric_accent", "fabric", self.pick("accent"))
         self._plain("fabric_dark", (0.16, 0.17, 0.19))
-        metal = (0.1, 0.1, 0.11) if self.family == "lofts" else (0.72, 0.72, 0.74)
+        metal = (0.1, 0.1, 0.11) if self.family == "lofts" or self._urban else (0.72, 0.72, 0.74)
         self._plain("metal", metal, specular=0.6, shininess=0.7)
         self._plain("metal_dark", (0.12, 0.12, 0.13), specular=0.5, shininess=0.6)
         self._plain("black", (0.05, 0.05, 0.06), specular=0.4, shininess=0.6)
@@ -195,6 +254,10 @@ class Style:
         if self.family == "lofts":
             self._plain("beam", self.pick("wood") if self.palette_name == "scandi" else (0.12, 0.12, 0.13))
 
+    @property
+    def _urban(self) -> bool:
+        return self.varied and self.palette_name == "urban"
+
     # -- per-object materials ------------------------------------------------------------
     def rug(self) -> str:
         t = self.texture("carpet", {"base": list(self.pick("fabric")), "accent": list(self.pick("accent"))},
@@ -208,6 +271,8 @@ class Style:
 
     def wall(self, room_kind: str) -> str:
         base = self.pick("walls")
+        if self.varied:
+            return self._wall_w2(room_kind, base)
         if self.family == "lofts":
             kind = "concrete" if self.palette_name == "industrial" else "plaster"
         else:
@@ -217,11 +282,31 @@ class Style:
         # a little emission stands in for light bounced between walls (no global illumination here)
         return self.material(texture=t, repeat=(0.6, 0.6), uniform=True, specular=0.05, emission=0.25)
 
+    def _wall_w2(self, room_kind: str, base) -> str:
+        """World 2's apartment walls: concrete and brick in urban homes, deep paint in dark ones."""
+        u = self.rng.random()
+        if self.palette_name == "urban":
+            kind = "concrete" if u < 0.4 else ("brick" if u < 0.75 else "plaster")
+        elif self.palette_name == "dark":
+            kind = "brick" if u < 0.2 else ("wallpaper" if u < 0.4 and room_kind != "kitchen" else "plaster")
+        else:
+            kind = "brick" if u < 0.1 and room_kind in ("living", "kitchen") else (
+                "wallpaper" if u < 0.45 and room_kind in ("bedroom", "living", "hallway") else "plaster")
+        pal = {"accent": list(self.pick("accent"))}
+        if kind == "brick":
+            if self.palette_name == "dark":  # painted over in the room's deep colour
+                pal = {"base": list(base), "accent": [round(v * 0.8, 4) for v in base]}
+        else:
+            pal["base"] = list(base)
+        t = self.texture(kind, pal, size=128)
+        return self.material(texture=t, repeat=(0.6, 0.6), uniform=True, specular=0.05, emission=0.25)
+
     def floor(self, room_kind: str) -> str:
         if room_kind in ("kitchen", "kitchen_zone"):
             t = self.texture("tiles", {"base": list(self.pick("tiles"))}, size=128)
             return self.material(texture=t, repeat=(0.8, 0.8), uniform=True, specular=0.3, shininess=0.5)
-        if self.family == "lofts" and self.palette_name == "industrial":
+        if (self.family == "lofts" and self.palette_name == "industrial") or (
+                self._urban and room_kind not in ("bedroom",) and self.rng.random() < 0.6):
             t = self.texture("concrete", {"base": [0.55, 0.54, 0.52]}, size=128)
             return self.material(texture=t, repeat=(0.3, 0.3), uniform=True, specular=0.35, shininess=0.5)
         if room_kind == "bedroom" and self.rng.random() < 0.35:

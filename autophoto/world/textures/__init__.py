@@ -69,6 +69,13 @@ blurs, integer pattern repeats), so they can be repeated on floors and walls.
     ``base``, ``streak`` (0..0.3, streak strength), ``direction`` ("horizontal" |
     "vertical", brushing direction), ``sheen`` (0..0.3).
 
+``brick``
+    Running-bond brickwork (world 2's apartments): ``courses`` rows of ``per_course`` bricks per
+    tile, odd rows offset by half a brick, mortar joints, per-brick tone; ``painted`` flattens
+    tone and grain (a coat of paint).  Params: ``base`` (brick colour), ``accent`` (mortar),
+    ``courses`` (2..32), ``per_course`` (1..8), ``mortar`` (joint height as a fraction of a
+    course, 0..0.3), ``variation`` (0..0.3, per-brick tone spread), ``painted`` (bool).
+
 Non-repeating kinds:
 
 ``painting``
@@ -158,6 +165,8 @@ KINDS: dict[str, Kind] = {
         required=("base", "accent", "veins", "direction", "turbulence", "width", "strength")),
     "metal": Kind(materials.sample_metal, materials.render_metal, tiles=True,
         required=("base", "streak", "direction", "sheen")),
+    "brick": Kind(materials.sample_brick, materials.render_brick, tiles=True,
+        required=("base", "accent", "courses", "per_course", "mortar", "variation", "painted")),
     "painting": Kind(art.sample_painting, art.render_painting, tiles=False,
         required=("style", "colors", "background")),
     "sky": Kind(art.sample_sky, art.render_sky, tiles=False,

@@ -20,6 +20,7 @@ TEXTURE_KINDS: tuple[str, ...] = (
     "plaster",
     "marble",
     "metal",
+    "brick",
     "painting",
     "sky",
     "books",
@@ -94,6 +95,14 @@ WALLPAPERS = [
     (0.95, 0.93, 0.89),  # warm white
     (0.93, 0.88, 0.70),  # soft yellow
     (0.60, 0.67, 0.62),  # muted green
+]
+
+
+BRICKS = [  # (brick, mortar): painted white, painted grey, raw red, dark clinker
+    ((0.90, 0.89, 0.86), (0.80, 0.79, 0.76)),
+    ((0.52, 0.53, 0.54), (0.44, 0.45, 0.46)),
+    ((0.58, 0.31, 0.22), (0.72, 0.70, 0.66)),
+    ((0.26, 0.22, 0.21), (0.36, 0.35, 0.34)),
 ]
 
 

@@ -9,6 +9,7 @@ import numbers
 import numpy as np
 
 from ._core import (
+    BRICKS,
     CARPETS,
     CONCRETES,
     FABRICS,
@@ -136,6 +137,17 @@ def sample_wallpaper(rng, base, acc, cols):
         "repeats": int(rng.integers(*repeats)),
         "contrast": float(rng.uniform(0.35, 0.6)),
     }
+
+
+def sample_brick(rng, base, acc, cols):
+    b_base, b_mortar = pick_one(rng, BRICKS)
+    if base is None:
+        base = jittered(rng, b_base, 0.03)
+    if acc is None:
+        acc = jittered(rng, b_mortar, 0.02)
+    return {"base": base, "accent": acc, "courses": int(rng.integers(6, 13)), "per_course": int(rng.integers(2, 5)),
+            "mortar": float(rng.uniform(0.06, 0.14)), "variation": float(rng.uniform(0.03, 0.12)),
+            "painted": bool(rng.random() < 0.5)}
 
 
 def sample_concrete(rng, base, acc, cols):
@@ -419,6 +431,35 @@ def render_wallpaper(q: Params, S: int, rng: np.random.Generator) -> np.ndarray:
     paper = blob(rng, S, 5.0)
     fine = wrap_blur(rng.standard_normal((S, S)), 0.6)
     return img * (1.0 + 0.007 * paper + 0.008 * fine)[..., None]
+
+
+def render_brick(q: Params, S: int, rng: np.random.Generator) -> np.ndarray:
+    """Running-bond brick: ``courses`` rows of ``per_course`` bricks a tile, each row offset by half
+    a brick, mortar joints ``mortar`` of a course high; per-brick tone; ``painted`` flattens the
+    tone and the surface noise (a coat of paint over the bricks)."""
+    base, mortar_c = q.color("base"), q.color("accent")
+    rows = q.int("courses", 2, 32)
+    per = q.int("per_course", 1, 8)
+    m = q.float("mortar", 0.0, 0.3)
+    var = q.float("variation", 0.0, 0.3)
+    painted = q.bool("painted")
+    x, y = uv_grid(S)
+    row = np.floor(y * rows).astype(np.int64) % rows
+    xs = (x * per + 0.5 * (row % 2)) % per  # half-brick offset on odd rows: still periodic over the tile
+    col = np.floor(xs).astype(np.int64) % per
+    dv = line_dist(y, rows) * S  # px to the nearest bed joint
+    du = np.abs(((xs + 0.5) % 1.0) - 0.5) * S / per  # px to the nearest head joint
+    hw = max(0.5 * m * S / rows, 0.45)
+    joint = np.clip(hw + 0.5 - np.minimum(dv, du), 0.0, 1.0)
+    k = 0.35 if painted else 1.0
+    tone = 1.0 + rng.normal(0.0, var * k, (rows, per))
+    tint = rng.normal(0.0, 0.15 * var * k, (rows, per, 3)) * base
+    brick = base * tone[row, col][..., None] + tint[row, col]
+    fine = wrap_blur(rng.standard_normal((S, S)), 0.7)
+    fine /= fine.std() + 1e-9
+    img = brick * (1.0 + (0.015 if painted else 0.05) * fine + 0.04 * k * blob(rng, S, 3.0 * rows))[..., None]
+    gcol = mortar_c[None, None, :] * (1.0 + 0.04 * fine)[..., None]
+    return img + (gcol - img) * joint[..., None]
 
 
 def render_concrete(q: Params, S: int, rng: np.random.Generator) -> np.ndarray:
