@@ -47,7 +47,8 @@ def main(argv=None) -> int:
         if key in curve:
             return
         curve[key] = table1(fn, held, seed=0)
-        atomic_write(curve_path, json.dumps(curve, indent=1, sort_keys=True))
+        text = json.dumps(curve, indent=1, sort_keys=True).encode()
+        atomic_write(curve_path, lambda f: f.write(text))
         print(key, {k: round(v, 4) for k, v in curve[key].items() if isinstance(v, float)}, flush=True)
 
     record("world1-shipped", model_score_fn(WEIGHTS_DIR / f"aesthetic-{a.preset}.pt"))

@@ -1,0 +1,48 @@
+"""autophoto.env.levels: score levels and tau per scene, grouped by family, mood or world."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from autophoto.constants import TAU_K, VIEW_BANK_SIZE
+from autophoto.env.levels import format_levels, region_k, score_levels, summarise_levels
+from autophoto.env.threshold import build_bank, threshold
+from autophoto.world import make_scene
+
+
+def test_region_k_keeps_the_papers_share_of_the_home():
+    assert region_k(VIEW_BANK_SIZE) == TAU_K
+    assert region_k(500) == 25
+    assert region_k(10) == 2
+
+
+def test_score_levels_rows_match_the_bank(scorer, tmp_path):
+    keys = [("apartments", 3), ("lofts", 2001)]
+    rows = score_levels(keys, scorer, world=2, n=40, cache_dir=tmp_path, progress=False)
+    assert [r["scene"] for r in rows] == ["apartments/3", "lofts/2001"]
+    assert [r["world"] for r in rows] == [2, 1]  # lofts are world 1's in every world
+    r = rows[0]
+    scene = make_scene("apartments", 3, world=2)
+    assert (r["mood"], r["palette"], r["sparse"]) == (scene.mood, scene.palette, scene.sparse)
+    bank = build_bank(scene, scorer.score, scorer.hash, n=40, cache_dir=tmp_path, progress=False)
+    assert r["mean"] == pytest.approx(bank.scores.mean())
+    assert r["std"] == pytest.approx(bank.scores.std())
+    taus = [threshold(bank, bank.poses[i], "knn", region_k(40)) for i in range(40)]
+    assert r["tau"] == pytest.approx(np.mean(taus))
+    assert r["tau_p10"] <= r["tau"] and 0.0 <= r["tau_below_zero"] <= 1.0
+
+
+def test_summarise_groups_and_formats():
+    rows = [{"family": "a", "mood": m, "mean": mu, "tau": t} for m, mu, t in
+            [("night", -1.0, -0.5), ("night", 0.0, 0.5), ("day", 1.0, 2.0)]]
+    s = summarise_levels(rows, by="mood")
+    assert [g["mood"] for g in s] == ["day", "night"]
+    night = s[1]
+    assert night["scenes"] == 2 and night["tau"] == pytest.approx(0.0) and night["tau_min"] == -0.5
+    assert night["tau_below_zero"] == 1
+    assert night["tau_se"] == pytest.approx(np.std([-0.5, 0.5], ddof=1) / np.sqrt(2))
+    s2 = summarise_levels(rows, by=("family", "mood"))
+    assert {(g["family"], g["mood"]) for g in s2} == {("a", "day"), ("a", "night")}
+    md = format_levels(s)
+    assert md.splitlines()[0].startswith("| mood | scenes") and "| night | 2 |" in md
