@@ -70,6 +70,7 @@ from ..constants import (
     VIEW_BANK_SIZE,
 )
 from ..paths import BANK_CACHE
+from ..runs import RunDir, check_config
 from ..versions import versions
 from .ppo import CheckpointError, PPOAgent
 
@@ -79,6 +80,7 @@ TRAIN_FORMAT = "autophoto-bc-train-v1"
 DEFAULT_MAX_MOVES = 40  # Greedy rarely needs more than ~15 moves to reach its local maximum
 MAX_ATTEMPTS_FACTOR = 20  # give up after 20 x the demonstrations asked for (per scene)
 CHECKPOINT_EVERY = 250  # demonstrations between partial saves of a generation
+BC_CHECKPOINT = "bc_checkpoint.pt"  # behaviour cloning's checkpoint in its out folder
 
 
 # --- small helpers --------------------------------------------------------------------------
@@ -88,11 +90,6 @@ def _json_clean(obj, what: str = "card"):
         return json.loads(json.dumps(obj, allow_nan=False))
     except (TypeError, ValueError) as e:
         raise TypeError(f"the {what} must hold only JSON values (None/bool/int/float/str/list/dict): {e}") from e
-
-
-def _config_diff(a: dict, b: dict) -> list[str]:
-    keys = sorted(set(a) | set(b))
-    return [f"{k}: {a.get(k)!r} (file) != {b.get(k)!r} (now)" for k in keys if a.get(k) != b.get(k)]
 
 
 def _scene_keys(scenes) -> list[tuple[str, int]]:
@@ -273,11 +270,35 @@ class _Recorder:
         return env.peek(action)
 
 
-def _demo_config(keys, n_demos, seed, bank_size, size, max_moves, features, scorer_hash, n_actions) -> dict:
-    return {"scenes": [[f, s] for f, s in keys], "n_demos": int(n_demos), "seed": int(seed),
-            "bank_size": int(bank_size), "size": int(size), "max_moves": int(max_moves), "features": features,
-            "scorer": scorer_hash, "n_actions": int(n_actions), "require_local_max": True,
-            "demonstrator": "greedy", "budget_rule": "moves"}
+# EnvConfig fields a demonstration file records by themselves (or that do not change a demonstration)
+_DEMO_ENV_OWN = ("split", "scenes", "mode", "bank_cache", "progress", "render_mode", "bank_size", "size", "features",
+                 "n_actions")
+
+
+def _demo_config(keys, n_demos, seed, max_moves, scorer_hash, env) -> dict:
+    from ..env import settings
+
+    config = {"scenes": [[f, s] for f, s in keys], "n_demos": int(n_demos), "seed": int(seed),
+              "bank_size": int(env.bank_size), "size": int(env.size), "max_moves": int(max_moves),
+              "features": env.features, "scorer": scorer_hash, "n_actions": int(env.n_actions),
+              "require_local_max": True, "demonstrator": "greedy", "budget_rule": "moves"}
+    other = settings.changes(env, exclude=_DEMO_ENV_OWN)  # e.g. another tau rule: other demonstrations
+    if other:
+        config["env"] = other
+    return config
+
+
+def demo_env_config(scenes, bank_cache=BANK_CACHE, bank_size: int = VIEW_BANK_SIZE, size: int = 128,
+                    features: str = "multi", progress: bool = True, **settings):
+    """The :class:`~autophoto.env.config.EnvConfig` demonstrations are recorded in: ``scenes``,
+    ``mode='eval'`` (no re-sampled starts; the env's cap of 100 actions), the given knobs and any
+    other EnvConfig ``settings`` (see :mod:`autophoto.env.settings`)."""
+    from ..env import settings as env_settings
+    from ..env.config import EnvConfig
+
+    base = EnvConfig(scenes=tuple(_scene_keys(scenes)), mode="eval", features=features, bank_size=int(bank_size),
+                     bank_cache=bank_cache, size=int(size), max_actions=MAX_EPISODE_ACTIONS, progress=progress)
+    return env_settings.apply(base, settings)
 
 
 def _quotas(n: int, k: int) -> list[int]:
@@ -287,9 +308,14 @@ def _quotas(n: int, k: int) -> list[int]:
 def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=BANK_CACHE,
                    bank_size: int = VIEW_BANK_SIZE, size: int = 128, max_moves: int = DEFAULT_MAX_MOVES, out=None,
                    progress: bool = True, features: str = "multi", checkpoint_every: int = CHECKPOINT_EVERY,
-                   batch_probes: bool = True) -> Demos:
+                   batch_probes: bool = True, env=None) -> Demos:
     """Greedy's successful paths to a local maximum on ``scenes`` (a split name or
     ``(family, seed)`` pairs), ``n_demos`` of them spread evenly over the scenes.
+
+    The environment is ``env`` (an :class:`~autophoto.env.config.EnvConfig`, e.g.
+    :meth:`ImitationConfig.env_config`; its mode is always ``'eval'``, and ``scenes`` may then be
+    None), or else the one :func:`demo_env_config` builds from ``scenes``, ``bank_cache``,
+    ``bank_size``, ``size``, ``features`` and ``progress`` (which ``env`` replaces).
 
     With ``out`` (an ``.npz`` path): a finished file made with the same arguments is loaded and
     returned; otherwise partial results go to ``<out stem>.partial.npz`` every
@@ -305,20 +331,23 @@ def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=
         raise ValueError(f"n_demos must be an integer >= 1, got {n_demos!r}")
     if isinstance(max_moves, bool) or not isinstance(max_moves, (int, np.integer)) or max_moves < 1:
         raise ValueError(f"max_moves must be an integer >= 1, got {max_moves!r}")
-    if max_moves >= MAX_EPISODE_ACTIONS:
-        raise ValueError(f"max_moves {max_moves} must stay below the env's cap of {MAX_EPISODE_ACTIONS} actions")
-    keys = _scene_keys(scenes)
+    if env is None:
+        env_cfg = demo_env_config(scenes, bank_cache=bank_cache, bank_size=bank_size, size=size, features=features,
+                                  progress=progress)
+    else:
+        env_cfg = env.replace(mode="eval", **({"scenes": tuple(_scene_keys(scenes))} if scenes is not None else {}))
+    if max_moves >= env_cfg.max_actions:
+        raise ValueError(f"max_moves {max_moves} must stay below the env's cap of {env_cfg.max_actions} actions")
+    keys = [tuple(k) for k in env_cfg.scene_keys()]
     scorer = scorer if scorer is not None else default_scorer()
-    obs_dim = int(scorer.model.feature_dim(features))
-    config = _demo_config(keys, n_demos, seed, bank_size, size, max_moves, features, scorer.hash, N_ACTIONS)
+    obs_dim = int(scorer.model.feature_dim(env_cfg.features))
+    config = _demo_config(keys, n_demos, seed, max_moves, scorer.hash, env_cfg)
     out = Path(out) if out is not None else None
     partial = out.with_name(out.stem + ".partial.npz") if out is not None else None
 
     def check(d: Demos, where: Path):
-        diff = _config_diff(d.info.get("config", {}), config)
-        if diff:
-            raise ValueError(f"{where} was made with other arguments ({'; '.join(diff)}); use another out path "
-                             "or delete the file to start over")
+        check_config(d.info.get("config", {}), config, where=str(where), made_with="other arguments",
+                     hint="use another out path or delete the file to start over")
 
     if out is not None and out.exists():
         done = Demos.load(out)
@@ -344,9 +373,7 @@ def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=
 
     from tqdm.auto import tqdm
 
-    vec = BatchedAutoPhotoVecEnv(1, scorer=scorer, scenes=keys, mode="eval", features=features,
-                                 bank_size=bank_size, bank_cache=bank_cache, size=size,
-                                 max_actions=MAX_EPISODE_ACTIONS, progress=progress)
+    vec = BatchedAutoPhotoVecEnv(1, scorer=scorer, config=env_cfg)
     env = vec.envs[0]
     greedy = Greedy()
     movement = tuple(movement_actions(int(env.action_space.n)))
@@ -527,13 +554,14 @@ def _save_train_checkpoint(path: Path, payload: dict) -> None:
 def train_bc(demos: Demos, epochs: int = IMITATION_EPOCHS, lr: float = IMITATION_LR,
              decay: float = IMITATION_LR_DECAY, batch_size: int = 64, seed: int = 0, val_fraction: float = 0.1,
              progress: bool = True, out=None, resume: bool = False, device: str = "cpu",
-             n_actions: int | None = None) -> tuple[BCPolicy, list[dict]]:
+             n_actions: int | None = None, overwrite: bool = False) -> tuple[BCPolicy, list[dict]]:
     """Behaviour cloning: ``(policy in eval mode, log)``; ``log`` has one dict per epoch (epoch,
     lr, train_loss, train_accuracy, val_loss, val_accuracy, seconds).
 
-    With ``out`` (a folder), ``out/bc_checkpoint.pt`` is written atomically after every epoch;
-    ``resume=True`` continues it exactly (an existing checkpoint and ``resume=False`` is an
-    error, as is resuming with other data or hyper-parameters; ``epochs`` may grow)."""
+    With ``out`` (a folder, opened as a :class:`autophoto.runs.RunDir`), ``out/bc_checkpoint.pt``
+    is written atomically after every epoch; ``resume=True`` continues it exactly (an existing
+    checkpoint without ``resume`` or ``overwrite`` is an error, as is resuming with other data or
+    hyper-parameters; ``epochs`` may grow); ``overwrite=True`` deletes it first."""
     from tqdm.auto import tqdm
 
     if len(demos) < 1:
@@ -558,11 +586,12 @@ def train_bc(demos: Demos, epochs: int = IMITATION_EPOCHS, lr: float = IMITATION
     gen = torch.Generator().manual_seed(int(seed))
     log: list[dict] = []
     start = 0
-    ck = Path(out) / "bc_checkpoint.pt" if out is not None else None
-    if ck is not None and ck.exists():
-        if not resume:
-            raise CheckpointError(f"{ck} already holds a training run; pass resume=True (--resume) to continue it "
-                                  "or choose another out folder")
+    run = None
+    if out is not None:
+        run = RunDir(out, config, resume=resume, overwrite=overwrite, marks=(BC_CHECKPOINT,),
+                     what="behaviour-cloning run").prepare()
+    ck = run.path / BC_CHECKPOINT if run is not None else None
+    if run is not None and run.resuming:
         try:
             saved = torch.load(ck, map_location=device, weights_only=True)
             if saved.get("format") != TRAIN_FORMAT:
@@ -570,10 +599,8 @@ def train_bc(demos: Demos, epochs: int = IMITATION_EPOCHS, lr: float = IMITATION
         except Exception as e:  # noqa: BLE001 - truncated or foreign files raise many types
             raise CheckpointError(f"cannot load {ck} ({type(e).__name__}: {e}); it may be corrupt: delete it to "
                                   "start over") from e
-        diff = _config_diff(saved["config"], config)
-        if diff:
-            raise CheckpointError(f"{ck} was made with other data or settings ({'; '.join(diff)}); use another "
-                                  "out folder or delete it to start over")
+        run.check_config(saved["config"], where=str(ck), made_with="other data or settings",
+                         hint="use another out folder, --overwrite to replace it, or delete it to start over")
         policy.load_state_dict(saved["model"])
         opt.load_state_dict(saved["optimizer"])
         sched.load_state_dict(saved["scheduler"])
@@ -723,12 +750,64 @@ class ImitationConfig:
     decay: float = IMITATION_LR_DECAY
     batch_size: int = 64
     val_fraction: float = 0.1
+    # every other EnvConfig setting of the demonstrations' env, as sorted (key, value) pairs
+    # (autophoto.env.settings: 'tau_k', 'reward.time_penalty', ...); empty: the paper's
+    env_settings: tuple = ()
+
+    # the EnvConfig settings this config holds in fields of its own: setting key -> field
+    ENV_FIELDS = {"scenes": "scenes", "features": "features", "bank_size": "bank_size", "size": "size"}
+    # settings that the recipe decides (the demonstrations are recorded in eval mode)
+    ENV_FIXED = {"mode": "demonstrations are recorded in mode 'eval'",
+                 "bank_cache": "give the view-bank folder with --bank-cache",
+                 "progress": "the recipe shows progress itself"}
+
+    def __post_init__(self):
+        from ..env import settings
+
+        object.__setattr__(self, "env_settings", settings.as_pairs(dict(self.env_settings)))
 
     def scene_keys(self) -> list[tuple[str, int]]:
         return _scene_keys(self.scenes if self.scenes else "apartments/train")
 
+    def env_config(self, bank_cache=BANK_CACHE, progress: bool = True):
+        """The :class:`~autophoto.env.config.EnvConfig` the demonstrations are recorded in: this
+        config's scenes, features, bank size and view size, its ``env_settings``, mode 'eval'."""
+        return demo_env_config(self.scene_keys(), bank_cache=bank_cache, bank_size=self.bank_size, size=self.size,
+                               features=self.features, progress=progress, **dict(self.env_settings))
+
+    def with_env_settings(self, changes) -> ImitationConfig:
+        """A copy with EnvConfig settings (``{key: value}``, see :mod:`autophoto.env.settings`):
+        those this config holds go to its fields (``split`` chooses the scenes), the others to
+        ``env_settings``."""
+        from ..env import settings
+
+        changes = dict(changes or {})
+        split = changes.pop("split", None)
+        if split is not None and "scenes" not in changes:
+            changes["scenes"] = tuple(_scene_keys(split))
+        own, rest = settings.route(changes, self.ENV_FIELDS, self.ENV_FIXED)
+        cfg = replace(self, **own, env_settings={**dict(self.env_settings), **rest})
+        cfg.env_config(bank_cache=None, progress=False)  # EnvConfig's checks, now
+        return cfg
+
     def to_json(self) -> dict:
-        return _json_clean(asdict(self), "config")
+        d = asdict(self)
+        if d["env_settings"]:
+            d["env_settings"] = dict(self.env_settings)
+        else:
+            del d["env_settings"]  # the paper's environment: the JSON of earlier versions
+        return _json_clean(d, "config")
+
+    @classmethod
+    def from_json(cls, d: dict) -> ImitationConfig:
+        """The config of :meth:`to_json` (earlier versions' JSON too: unknown keys are left out,
+        missing ones take their defaults)."""
+        d = {k: v for k, v in d.items() if k in cls.__dataclass_fields__}
+        if "scenes" in d:
+            d["scenes"] = tuple(tuple(x) if isinstance(x, list) else x for x in d["scenes"])
+        if isinstance(d.get("env_settings"), dict):
+            d["env_settings"] = tuple(d["env_settings"].items())
+        return cls(**d)
 
 
 IMITATION_PRESETS = {
@@ -749,13 +828,23 @@ def imitation_recipe(out, preset: str = "cpu", scorer=None, bank_cache=BANK_CACH
     resumed when there) and write ``out/imitation.pt`` with its card ``out/imitation.json``."""
     if preset not in IMITATION_PRESETS:
         raise ValueError(f"unknown imitation preset {preset!r}; known presets: {', '.join(IMITATION_PRESETS)}")
+    env_changes = overrides.pop("env_settings", None)
     cfg = replace(IMITATION_PRESETS[preset], **overrides)
+    if env_changes:
+        cfg = cfg.with_env_settings(env_changes)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    # one run: config.json (less the epochs, which may grow) must agree to go on; the demonstrations
+    # and the behaviour cloning check their own files too
+    run = RunDir(out, cfg.to_json(), resume=True, marks=("config.json", "demos.npz", BC_CHECKPOINT),
+                 what="imitation run")
+    run.check_config(ignore=("epochs",), made_with="another imitation config",
+                     hint="use the same options, or choose another --out")
+    run.prepare()
+    run.write_config()
     t0 = time.monotonic()
-    demos = generate_demos(cfg.scene_keys(), cfg.n_demos, scorer=scorer, seed=cfg.seed, bank_cache=bank_cache,
-                           bank_size=cfg.bank_size, size=cfg.size, max_moves=cfg.max_moves, out=out / "demos.npz",
-                           progress=progress, features=cfg.features)
+    demos = generate_demos(None, cfg.n_demos, scorer=scorer, seed=cfg.seed, max_moves=cfg.max_moves,
+                           out=out / "demos.npz", progress=progress,
+                           env=cfg.env_config(bank_cache=bank_cache, progress=progress))
     t1 = time.monotonic()
     policy, log = train_bc(demos, epochs=cfg.epochs, lr=cfg.lr, decay=cfg.decay, batch_size=cfg.batch_size,
                            seed=cfg.seed, val_fraction=cfg.val_fraction, progress=progress, out=out, resume=True)

@@ -93,8 +93,24 @@ class AgentConfig:
     seed: int = 0
     checkpoint_minutes: float = 5.0
     milestones: tuple = PPO_MILESTONES
+    # every other EnvConfig setting of the training envs, as sorted (key, value) pairs
+    # (autophoto.env.settings: 'tau_k', 'reward.time_penalty_coef', ...); empty: the paper's
+    env_settings: tuple = ()
+
+    # the EnvConfig settings this config holds in fields of its own: setting key -> field
+    ENV_FIELDS = {"split": "split", "scenes": "scenes", "features": "features", "n_actions": "n_actions",
+                  "reward.score_diff": "score_diff", "reward.exploration": "exploration",
+                  "reward.time_penalty": "time_penalty", "bank_size": "bank_size", "size": "size",
+                  "max_actions": "max_actions"}
+    # settings a training run decides itself
+    ENV_FIXED = {"mode": "training runs in mode 'train' (autophoto evaluate runs in 'eval')",
+                 "bank_cache": "give the view-bank folder with --bank-cache",
+                 "progress": "training shows its progress itself"}
 
     def __post_init__(self):
+        from ..env import settings
+
+        object.__setattr__(self, "env_settings", settings.as_pairs(dict(self.env_settings)))
         if self.n_envs < 1 or self.n_steps < 1 or self.total_steps < 1:
             raise ValueError("n_envs, n_steps and total_steps must be >= 1")
         if (self.n_envs * self.n_steps) % self.n_minibatches:
@@ -114,20 +130,39 @@ class AgentConfig:
         return [(family, s) for s in seeds]
 
     def env_config(self, mode: str = "train", bank_cache=BANK_CACHE, progress: bool = False):
-        """The :class:`~autophoto.env.config.EnvConfig` of this run's environments (its scenes,
-        features, actions, reward switches, bank size, view size and action cap; every other
-        environment knob at the paper's default)."""
+        """The :class:`~autophoto.env.config.EnvConfig` of this run's environments: its scenes,
+        the settings it holds in fields (:attr:`ENV_FIELDS`: features, actions, reward switches,
+        bank size, view size, action cap) and its ``env_settings``; every other environment knob
+        at the paper's default."""
+        from ..env import settings
         from ..env.config import EnvConfig
-        from ..env.rewards import RewardConfig
 
-        reward = RewardConfig(score_diff=self.score_diff, exploration=self.exploration,
-                              time_penalty=self.time_penalty)
-        return EnvConfig(scenes=tuple(self.scene_keys()), mode=mode, features=self.features,
-                         n_actions=self.n_actions, reward=reward, bank_size=self.bank_size, bank_cache=bank_cache,
-                         size=self.size, max_actions=self.max_actions, progress=progress)
+        own = {key: getattr(self, f) for key, f in self.ENV_FIELDS.items() if key not in ("split", "scenes")}
+        base = EnvConfig(scenes=tuple(self.scene_keys()), mode=mode, bank_cache=bank_cache, progress=progress)
+        return settings.apply(base, {**own, **dict(self.env_settings)})
+
+    def with_env_settings(self, changes) -> AgentConfig:
+        """A copy with EnvConfig settings (``{key: value}``, see :mod:`autophoto.env.settings`):
+        those this config holds go to its fields (``split`` replaces the scenes), the others to
+        ``env_settings``; :attr:`ENV_FIXED` ones are refused (SettingError, a ValueError)."""
+        from ..env import settings
+
+        changes = dict(changes or {})
+        if "split" in changes and "scenes" not in changes:
+            changes["scenes"] = ()  # the whole split
+        if changes.get("scenes") is None and "scenes" in changes:
+            changes["scenes"] = ()
+        own, rest = settings.route(changes, self.ENV_FIELDS, self.ENV_FIXED)
+        cfg = replace(self, **own, env_settings={**dict(self.env_settings), **rest})
+        cfg.env_config(bank_cache=None)  # EnvConfig's checks, now
+        return cfg
 
     def to_json(self) -> dict:
         d = asdict(self)
+        if d["env_settings"]:
+            d["env_settings"] = dict(self.env_settings)
+        else:
+            del d["env_settings"]  # the paper's environment: the JSON of earlier versions
         d["batch_size"] = self.batch_size
         return d
 
@@ -137,6 +172,8 @@ class AgentConfig:
         for k in ("scenes", "milestones"):
             if k in d:
                 d[k] = tuple(tuple(x) if isinstance(x, list) else x for x in d[k])
+        if isinstance(d.get("env_settings"), dict):
+            d["env_settings"] = tuple(d["env_settings"].items())
         return cls(**d)
 
 

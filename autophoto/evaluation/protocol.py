@@ -41,6 +41,7 @@ from .._io import load_card
 from ..agents.common import check_scorer
 from ..constants import BASELINE_BUDGET_STEPS, EVAL_EPISODES_PER_SCENE, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
 from ..paths import BANK_CACHE, PACKAGE_DIR
+from ..runs import RunDir, check_config, config_diff, write_text
 from ..versions import versions
 from .names import (  # noqa: F401  (re-exported: the names' old home)
     FAMILY_LABELS,
@@ -67,6 +68,39 @@ MATCH_KEYS = ("protocol", "scenes", "episodes_per_scene", "seed", "budget_rule",
 # differ in the last bits, so they are not mixed with per-view ones.
 SCORING = "per-view"
 RESUME_KEYS = MATCH_KEYS + ("scoring",)
+# EnvConfig fields the protocol sets itself (the scene, mode 'eval', the bank folder) or records
+# under their own keys (bank_size, size); every other setting is recorded in 'env_kwargs'
+PROTOCOL_ENV_OWN = ("split", "scenes", "mode", "bank_cache", "progress", "bank_size", "size")
+PROTOCOL_ENV_FIXED = ("split", "scenes", "mode")
+
+
+def env_config(config: Mapping, scene=None, bank_cache=BANK_CACHE, method_kwargs: Mapping | None = None):
+    """The :class:`~autophoto.env.config.EnvConfig` of a protocol ``config`` (what
+    :func:`evaluate` records as ``results['config']``: ``bank_size``, ``size`` and the other
+    environment settings in ``env_kwargs``) at ``scene``: mode 'eval', ``bank_cache``, and a
+    method's own ``method_kwargs`` (its ``env_kwargs``: EnvConfig settings, see
+    :mod:`autophoto.env.settings`) on top."""
+    from ..env import settings
+    from ..env.config import EnvConfig
+
+    base = EnvConfig(mode="eval", bank_cache=bank_cache, bank_size=int(config["bank_size"]), size=int(config["size"]))
+    cfg = settings.apply(base, {**dict(config.get("env_kwargs") or {}), **dict(method_kwargs or {})})
+    return cfg.replace(scenes=(tuple(scene),)) if scene is not None else cfg
+
+
+def _protocol_env(bank_cache, bank_size, size, env_kwargs: Mapping):
+    """The protocol's base EnvConfig from ``evaluate``'s arguments, and the ``env_kwargs`` it records."""
+    from ..env import settings
+    from ..env.config import EnvConfig
+
+    fixed = sorted(set(env_kwargs) & set(PROTOCOL_ENV_FIXED))
+    if fixed:
+        raise ValueError(f"env_kwargs may not set {', '.join(fixed)}: the protocol runs every method in mode 'eval' "
+                         "on its own scenes (give them as scenes=...)")
+    base = EnvConfig(mode="eval", bank_cache=bank_cache, bank_size=int(bank_size), size=int(size))
+    env = settings.apply(base, env_kwargs)
+    return env, settings.changes(env, exclude=PROTOCOL_ENV_OWN)
+
 
 def combine_budget_rules(by_rule: Mapping[str, Mapping]) -> dict:
     """One results dict from runs of the same scenes under different budget rules (e.g.
@@ -312,11 +346,7 @@ def dumps_results(results: Mapping) -> str:
 
 def save_results(results: Mapping, path) -> Path:
     """Write results JSON atomically (temporary file, then ``os.replace``)."""
-    from ..aesthetics.datagen import write_text_atomic
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return write_text_atomic(path, dumps_results(results))
+    return write_text(Path(path), dumps_results(results))
 
 
 def load_results(path) -> dict:
@@ -397,10 +427,6 @@ def _normalise(obj):
     return json.loads(json.dumps(obj))
 
 
-def _config_diff(a: Mapping, b: Mapping, keys: Sequence[str]) -> list[str]:
-    return [k for k in keys if _normalise(a.get(k)) != _normalise(b.get(k))]
-
-
 def _load_checkpoint(path: Path, config: dict, method_info: dict) -> tuple[dict, dict]:
     """Completed blocks of a matching checkpoint, ``{(scene, method): records}``, and the
     checkpoint's ``{method: info}``."""
@@ -412,11 +438,9 @@ def _load_checkpoint(path: Path, config: dict, method_info: dict) -> tuple[dict,
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path} is not an evaluation checkpoint (format {ck.get('format') if isinstance(ck, dict) else None!r}); "
                          f"{hint}")
-    diff = _config_diff(ck.get("config", {}), config, RESUME_KEYS)
-    if diff:
-        old, new = ck.get("config", {}), _normalise(config)
-        what = "; ".join(f"{k}: checkpoint {old.get(k)!r} vs now {new.get(k)!r}" for k in diff)
-        raise ValueError(f"checkpoint {path} was written by a different evaluation ({what}); {hint}")
+    stored = ck.get("config")
+    check_config(stored if isinstance(stored, dict) else {}, config, RESUME_KEYS, where=f"checkpoint {path}",
+                 made_with="the settings of a different evaluation", hint=hint)
     old_methods = ck["config"].get("methods", {})
     for m, info in method_info.items():
         if m in old_methods and _normalise(old_methods[m]) != _normalise(info):
@@ -442,8 +466,10 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     'family/seeds' strings or a split name. Per scene (outer loop) ONE vector env of
     ``n_envs`` sub-envs (``mode='eval'``) serves every method. Baselines get a fresh
     ``Budget(budget_rule, budget_limit)`` per episode. ``bank_cache``: the view-bank folder
-    (None rebuilds every bank in every sub-env: slow). ``env_kwargs`` go to every env. Views are
-    scored one per forward pass (:class:`PerViewScorer`).
+    (None rebuilds every bank in every sub-env: slow). ``env_kwargs``: EnvConfig settings of
+    every env (field names or ``reward.<field>``, see :mod:`autophoto.env.settings`; recorded as
+    the changes from EnvConfig's defaults); each env's EnvConfig is derived from the recorded
+    config (:func:`env_config`). Views are scored one per forward pass (:class:`PerViewScorer`).
 
     With ``checkpoint`` (a JSON path) the partial results are written atomically after each
     (scene, method) block, and a run finds a matching checkpoint and skips its completed
@@ -471,13 +497,14 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     for meth in methods.values():
         check_scorer(meth, scorer)
     view_scorer = PerViewScorer(scorer)
-    env_kwargs = dict(env_kwargs or {})
+    env, env_kwargs = _protocol_env(bank_cache, bank_size, size, dict(env_kwargs or {}))
+    bank_cache = env.bank_cache
     method_info = {m: _method_info(meth) for m, meth in methods.items()}
     config = _normalise({
         "protocol": PROTOCOL, "scenes": [list(k) for k in keys], "episodes_per_scene": int(episodes_per_scene),
         "seed": int(seed), "budget_rule": budget_rule, "budget_limit": int(budget_limit),
-        "scorer_hash": str(scorer.hash), "bank_size": int(bank_size), "size": int(size), "env_kwargs": env_kwargs,
-        "n_envs": int(n_envs), "scoring": SCORING, "methods": method_info,
+        "scorer_hash": str(scorer.hash), "bank_size": int(env.bank_size), "size": int(env.size),
+        "env_kwargs": env_kwargs, "n_envs": int(n_envs), "scoring": SCORING, "methods": method_info,
     })
     vers = versions()
     names = [scene_name(k) for k in keys]
@@ -485,11 +512,14 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     blocks, ck_methods = {}, {}
     from .._io import reclaim_stale
 
-    for folder in (ck_path.parent if ck_path is not None else None, bank_cache):
-        if folder:
-            reclaim_stale(folder)  # temporary files of a killed run (checkpoint, view banks)
-    if ck_path is not None and ck_path.exists():
-        blocks, ck_methods = _load_checkpoint(ck_path, config, method_info)
+    if bank_cache:
+        reclaim_stale(bank_cache)  # a killed run's half-written view banks
+    if ck_path is not None:
+        # the checkpoint file is the run: always continued when its config agrees (RESUME_KEYS)
+        run = RunDir(ck_path.parent, config, resume=True, marks=(ck_path.name,), what="evaluation checkpoint")
+        run.prepare()  # its folder, and a killed run's temporary files there
+        if run.resuming:
+            blocks, ck_methods = _load_checkpoint(ck_path, config, method_info)
     # blocks of methods not in this run stay in the checkpoint (but not in the results)
     ck_config = {**config, "methods": {**ck_methods, **method_info}}
     ck_names = list(methods) + [m for m in ck_methods if m not in methods]
@@ -500,6 +530,9 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
         res["completed"] = [[s, m] for s in names for m in ck_names if (s, m) in blocks]
         save_results(res, ck_path)
 
+    from ..env.settings import keys as setting_keys
+
+    env_keys = set(setting_keys())
     total = len(keys) * len(methods) * int(episodes_per_scene)
     with tqdm(total=total, desc="evaluate", unit="ep", disable=not progress) as bar:
         bar.update(sum(len(r) for b, r in blocks.items() if b[1] in methods))
@@ -511,12 +544,13 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
             vecs: dict = {}
             try:
                 for m in todo:
-                    kw = {**env_kwargs, **dict(getattr(methods[m], "env_kwargs", None) or {})}
+                    kw = dict(getattr(methods[m], "env_kwargs", None) or {})
                     vk = json.dumps(kw, sort_keys=True, default=str)
                     if vk not in vecs:
-                        vecs[vk] = BatchedAutoPhotoVecEnv(int(n_envs), scorer=view_scorer, mode="eval",
-                                                          scenes=[key], bank_cache=bank_cache,
-                                                          bank_size=int(bank_size), size=int(size), **kw)
+                        env_kw = {k: v for k, v in kw.items() if k in env_keys}  # EnvConfig settings
+                        vec_kw = {k: v for k, v in kw.items() if k not in env_keys}  # e.g. cache_size
+                        vecs[vk] = BatchedAutoPhotoVecEnv(int(n_envs), scorer=view_scorer, **vec_kw,
+                                                          config=env_config(config, key, bank_cache, env_kw))
                     bar.set_postfix_str(f"{sname} {m}")
                     blocks[(sname, m)] = _run_block(m, methods[m], vecs[vk], starts, budget_rule, int(budget_limit),
                                                     int(seed), key, bar)
@@ -534,10 +568,10 @@ def merge_results(a: Mapping, b: Mapping) -> dict:
     config key but the scenes and methods must agree; a (scene, method) block present in both
     must be identical. Summaries are recomputed."""
     ca, cb = a["config"], b["config"]
-    diff = _config_diff(ca, cb, [k for k in MATCH_KEYS if k != "scenes"])
+    diff = config_diff(ca, cb, [k for k in MATCH_KEYS if k != "scenes"])
     if diff:
         raise ValueError("cannot merge results of different protocols: " +
-                         "; ".join(f"{k}: {ca.get(k)!r} vs {cb.get(k)!r}" for k in diff))
+                         "; ".join(f"{k}: {a!r} vs {b!r}" for k, a, b in diff))
     scenes = [list(s) for s in ca["scenes"]]
     scenes += [list(s) for s in cb["scenes"] if list(s) not in scenes]
     minfo = dict(ca.get("methods", {}))
