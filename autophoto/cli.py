@@ -535,8 +535,8 @@ def cmd_study(args) -> int:
 
 def cmd_capture(args) -> int:
     from .agents.ppo import load_agent
-    from .evaluation.capture import capture
     from .evaluation.methods import make_method
+    from .viz.capture import capture
 
     pose = _parse_pose(args.pose) if args.pose else None
     if args.method == "autophoto":

@@ -24,7 +24,7 @@ class _ScriptedAgent:
 
 
 def test_capture_writes_every_output(scorer, tmp_path):
-    from autophoto.evaluation.capture import capture
+    from autophoto.viz.capture import capture
 
     res = capture(*KEY, out=tmp_path / "cap", agent=_ScriptedAgent(), scorer=scorer, bank_cache=tmp_path,
                   bank_size=60, size=32, photo_size=64, html=True)
@@ -45,7 +45,7 @@ def test_capture_writes_every_output(scorer, tmp_path):
 
 
 def test_capture_rejects_a_bad_pose(scorer, tmp_path):
-    from autophoto.evaluation.capture import capture
+    from autophoto.viz.capture import capture
 
     with pytest.raises(ValueError, match="not navigable"):
         capture(*KEY, out=tmp_path / "c", agent=_ScriptedAgent(), scorer=scorer, bank_cache=tmp_path, bank_size=60,

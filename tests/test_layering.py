@@ -23,8 +23,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "autophoto"
 LAYERS = ("cli", "bench", "viz", "evaluation", "runtime", "agents", "env", "aesthetics", "world")
 LEAVES = ("_io", "constants", "versions", "paths", "errors", "runs")
-# (importer module, imported layer) edges the contract ignores, each with its reason in pyproject.toml
-ALLOWED_BACK_EDGES = {("autophoto.evaluation.capture", "viz")}
 
 
 def _module_name(path: Path) -> str:
@@ -80,7 +78,7 @@ def rank(layer: str | None) -> int:
 
 def back_edges(imports) -> list[str]:
     return [f"{a} -> {b} (line {line})" for a, b, line in imports
-            if rank(layer_of(a)) < rank(layer_of(b)) and (a, layer_of(b)) not in ALLOWED_BACK_EDGES]
+            if rank(layer_of(a)) < rank(layer_of(b))]
 
 
 def test_the_scan_sees_function_level_and_relative_imports():
@@ -104,6 +102,7 @@ def test_no_back_edges():
 def test_the_check_catches_a_back_edge():
     assert back_edges([("autophoto.agents.imitation", "autophoto.evaluation.protocol", 1)])
     assert back_edges([("autophoto.evaluation.protocol", "autophoto.viz.figures", 1)])
+    assert back_edges([("autophoto.evaluation.capture", "autophoto.viz.figures", 1)])  # no longer excused
     assert back_edges([("autophoto.constants", "autophoto.world.scenes", 1)])
     assert not back_edges([("autophoto.viz.evaluation", "autophoto.evaluation.names", 1),
                            ("autophoto.world.render", "autophoto", 1), ("autophoto.env.vector", "autophoto._io", 1)])
@@ -126,7 +125,7 @@ def test_the_import_linter_contract_is_this_order():
     layers = [layer.strip("()") for layer in contract["layers"]]
     assert layers[:-1] == list(LAYERS)
     assert {m.strip().strip("()") for m in layers[-1].split(":")} == set(LEAVES)
-    assert contract.get("ignore_imports", []) == ["autophoto.evaluation.capture -> autophoto.viz.**"]
+    assert "ignore_imports" not in contract  # no back edge is excused
 
 
 def test_lint_imports_passes():

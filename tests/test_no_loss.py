@@ -189,7 +189,7 @@ class _ScriptedAgent:
 
 
 def _capture(scorer, out, tmp_path, **kw):
-    from autophoto.evaluation.capture import capture
+    from autophoto.viz.capture import capture
 
     return capture(*KEY, out=out, agent=_ScriptedAgent(), scorer=scorer, bank_cache=tmp_path / "banks",
                    bank_size=60, size=32, photo_size=48, html=False, **kw)

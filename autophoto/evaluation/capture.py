@@ -1,15 +1,15 @@
-"""The main job: one photographer in one scene, from one start pose, and every picture of it.
+"""The main job: one photographer in one scene, from one start pose, and its photographs.
 
 ``capture(family, seed, out)`` runs the agent (the shipped one by default) from a seeded start
 pose of a scene and writes, in ``out``:
 
 * ``initial.png`` and ``captured.png``: the first and the captured view, re-rendered sharp at
   ``photo_size`` (the agent itself sees ``size`` px);
-* ``filmstrip.png``: every step (evenly spaced ones, at most 32, for a long episode), with its
-  action and score (and tau);
-* ``topdown.png``: the floor plan with the path, start and capture marked;
-* ``replay.html``: a standalone meshcat replay of the episode (offline, no external URL);
-* ``result.json``: scores, tau, success, steps, the poses and actions.
+* whatever ``pictures`` draws of the episode (a :class:`CaptureEpisode`):
+  :func:`autophoto.viz.capture.capture` (what ``autophoto capture`` runs) passes the viz layer's
+  ``filmstrip.png`` (every step), ``topdown.png`` (the floor plan with the path) and
+  ``replay.html`` (a standalone meshcat replay), so that this layer imports no viz;
+* ``result.json``: scores, tau, success, steps, the poses and actions, and the files written.
 
 The set is written into a staging folder beside ``out`` (``.NAME.staging-PID``) and moved in
 at the end, replacing the previous set in two renames: a reader finds the old complete set or
@@ -23,6 +23,8 @@ import json
 import os
 import shutil
 import zlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,8 +34,39 @@ from ..constants import ACTION_NAMES, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
 from ..paths import BANK_CACHE
 from ..runtime import EnvBody, PolicyPhotographer, run
 
-MAX_STRIP = 32  # frames in the filmstrip of a long episode
+# every file a capture set may hold (the photographs, the viz layer's pictures, the result)
 OUTPUTS = ("initial.png", "captured.png", "filmstrip.png", "topdown.png", "replay.html", "result.json")
+
+
+@dataclass(frozen=True)
+class CaptureEpisode:
+    """What a capture's ``pictures`` callback draws from: the scene and its navigator, the
+    agent's name, the recorded ``steps`` (dicts: pose, action, score, collided), the ``views``
+    the agent decided on and the env's final ``info``."""
+
+    scene: object
+    nav: object
+    agent: str
+    steps: list
+    views: list
+    info: dict
+
+    @property
+    def tau(self) -> float:
+        return float(self.info["tau"])
+
+    @property
+    def poses(self) -> list:
+        from ..world.navigation import Pose
+
+        return [Pose(*s["pose"]) for s in self.steps]
+
+
+#: ``pictures(stage folder, episode) -> {label: file name in the folder}``
+Pictures = Callable[[Path, CaptureEpisode], Mapping[str, str]]
+# EnvConfig settings a capture decides itself: its scene and mode 'eval'
+CAPTURE_ENV_FIXED = {"split": "give the scene with --family and --seed", "scenes": "give the scene with --family "
+                     "and --seed", "mode": "a capture runs in mode 'eval' (the protocol's)"}
 
 
 def _staging(out: Path) -> Path:
@@ -97,22 +130,45 @@ def _max_actions(env) -> int:
     return int(cap)
 
 
+def env_config(family: str, seed: int, bank_cache=BANK_CACHE, size: int = 128, bank_size: int = VIEW_BANK_SIZE,
+               env_kwargs: Mapping | None = None):
+    """The :class:`~autophoto.env.config.EnvConfig` of a capture of scene ``family/seed``: mode
+    'eval' (the protocol's), the view size, bank size and folder, and any other EnvConfig
+    settings in ``env_kwargs`` (see :mod:`autophoto.env.settings`; the scene and mode are the
+    capture's own)."""
+    from ..env import settings
+    from ..env.config import EnvConfig
+
+    kw = dict(env_kwargs or {})
+    for k in kw:
+        if k in CAPTURE_ENV_FIXED:
+            raise settings.SettingError(f"--set {k}: {CAPTURE_ENV_FIXED[k]}")
+    base = EnvConfig(scenes=((family, int(seed)),), mode="eval", bank_cache=bank_cache, size=int(size),
+                     bank_size=int(bank_size), progress=True)
+    return settings.apply(base, kw)
+
+
 def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=None, start: int = 0,
             start_seed: int = 0, pose=None, scorer=None, bank_cache=BANK_CACHE, photo_size: int = 512,
-            size: int = 128, html: bool = True, bank_size: int = VIEW_BANK_SIZE) -> dict:
+            size: int = 128, bank_size: int = VIEW_BANK_SIZE, pictures: Pictures | None = None,
+            env_kwargs: Mapping | None = None) -> dict:
     """Photograph scene ``family/seed`` from start ``start`` of the evaluation protocol's seeded
     start states (or from ``pose`` = (x, y, yaw)); returns the result dict (also result.json).
-    ``out`` is replaced as a whole at the end (see the module docstring)."""
+    ``pictures(stage, episode)`` draws more of the episode into the set (see
+    :func:`autophoto.viz.capture.capture`, which passes the filmstrip, map and replay);
+    ``env_kwargs``: other EnvConfig settings (:func:`env_config`). ``out`` is replaced as a whole
+    at the end (see the module docstring)."""
     from .._io import reclaim_stale
 
+    env_cfg = env_config(family, seed, bank_cache=bank_cache, size=size, bank_size=bank_size,
+                         env_kwargs=env_kwargs)  # a bad setting fails now, before the staging folder
     out = Path(out)
     stage = _staging(out)
-    if bank_cache:
-        reclaim_stale(bank_cache)  # a killed run's half-written view banks
+    if env_cfg.bank_cache:
+        reclaim_stale(env_cfg.bank_cache)  # a killed run's half-written view banks
     try:
-        result = _capture(out, stage, family=family, seed=seed, agent=agent, start=start,
-                          start_seed=start_seed, pose=pose, scorer=scorer, bank_cache=bank_cache,
-                          photo_size=photo_size, size=size, html=html, bank_size=bank_size)
+        result = _capture(out, stage, env_cfg, family=family, seed=seed, agent=agent, start=start,
+                          start_seed=start_seed, pose=pose, scorer=scorer, photo_size=photo_size, pictures=pictures)
         _move_in(stage, out)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
@@ -120,14 +176,11 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
     return result
 
 
-def _capture(out: Path, stage: Path, *, family, seed, agent, start, start_seed, pose, scorer, bank_cache,
-             photo_size, size, html, bank_size) -> dict:
+def _capture(out: Path, stage: Path, env_cfg, *, family, seed, agent, start, start_seed, pose, scorer, photo_size,
+             pictures) -> dict:
     """:func:`capture`, writing every file into ``stage`` (the result names them in ``out``)."""
-    import matplotlib.pyplot as plt
-
     from ..agents.ppo import load_agent
     from ..env.photo_env import AutoPhotoEnv, default_scorer
-    from ..viz.figures import filmstrip, save_figure, topdown_map
     from ..world.navigation import Pose
     from ..world.render import Renderer
     from .protocol import start_states
@@ -142,8 +195,7 @@ def _capture(out: Path, stage: Path, *, family, seed, agent, start, start_seed, 
         if start < 0:
             raise ValueError(f"start must be >= 0, got {start}")
         st = start_states(key, start + 1, seed=start_seed)[start]
-    env = AutoPhotoEnv(scenes=[key], mode="eval", scorer=scorer, bank_cache=bank_cache, size=size, bank_size=bank_size,
-                       start_states=[st], progress=True)
+    env = AutoPhotoEnv(env_cfg, scorer=scorer, start_states=[st])
     env.reset()
     if not env.nav.is_navigable(env.pose.x, env.pose.y):
         raise ValueError(f"start pose {env.pose} is not navigable in {env.scene.name}; pick another --pose")
@@ -156,35 +208,14 @@ def _capture(out: Path, stage: Path, *, family, seed, agent, start, start_seed, 
         initial, captured = r.render_rgb(poses[0]), r.render_rgb(poses[-1])
     _save_png(stage / "initial.png", initial)
     _save_png(stage / "captured.png", captured)
-    caps = [f"start  {steps[0]['score']:.2f}"]
-    for k, s in enumerate(steps[1:len(views)], 1):
-        caps.append(f"{k}: {ACTION_NAMES[s['action']]}{' (blocked)' if s['collided'] else ''}  {s['score']:.2f}")
-    strip_views = list(views) + [views[-1]]
-    caps.append(f"CAPTURE  {info['final_score']:.2f} {'>' if info['success'] else '<='} tau {tau:.2f}")
-    idx = list(range(len(strip_views)))
-    if len(idx) > MAX_STRIP:  # a long episode: evenly spaced steps, always the start and the capture
-        idx = sorted(set(np.linspace(0, len(idx) - 1, MAX_STRIP).round().astype(int).tolist()))
-    shown = "every step" if len(idx) == len(strip_views) else f"{len(idx)} of {len(strip_views)} frames"
-    title = (f"{agent.name} in {env.scene.name}: {len(steps) - 1} actions, "
-             f"{'success' if info['success'] else 'no success'} ({shown})")
-    save_figure(filmstrip([strip_views[i] for i in idx], [caps[i] for i in idx], ncols=min(8, len(idx)),
-                          title=title), stage / "filmstrip.png")
-    fig, ax = plt.subplots(figsize=(6.5, 6.5))
-    topdown_map(env.scene, env.nav, path=poses, ax=ax, legend=True,
-                title=f"{env.scene.name}: start {steps[0]['score']:.2f} -> captured {info['final_score']:.2f} "
-                      f"(tau {tau:.2f})")
-    save_figure(fig, stage / "topdown.png")
-    files = {k: str(out / f"{k}.png") for k in ("initial", "captured", "filmstrip", "topdown")}
-    if html:
-        from ..viz import meshcat_viz as mv
-        from ..viz.scene3d import show_scene
-
-        with mv.open_visualizer() as session:
-            show_scene(session.vis, env.scene)
-            mv.show_trajectory(session.vis, poses, views=[views[-1]])
-            mv.animate_trajectory(session.vis, poses, views=strip_views[: len(poses)], fps=2)
-            mv.save_html(session.vis, stage / "replay.html")
-            files["replay"] = str(out / "replay.html")
+    files = {k: str(out / f"{k}.png") for k in ("initial", "captured")}
+    if pictures is not None:
+        ep = CaptureEpisode(scene=env.scene, nav=env.nav, agent=agent.name, steps=steps, views=list(views),
+                            info=dict(info))
+        for label, name in dict(pictures(stage, ep)).items():
+            if Path(name).name != name or name not in OUTPUTS:
+                raise ValueError(f"pictures wrote {name!r}: a capture set holds only {', '.join(OUTPUTS)}")
+            files[label] = str(out / name)
     result = {"scene": env.scene.name, "agent": agent.name, "start": steps[0]["pose"], "captured": steps[-1]["pose"],
               "initial_score": steps[0]["score"], "final_score": float(info["final_score"]), "tau": tau,
               "success": bool(info["success"]), "better_than_init": bool(info["better_than_init"]),
