@@ -44,7 +44,11 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run(sets, tmp_path):
     assert part.iterations == 3 and not part.weights.exists()
     ck = load_train_checkpoint(tmp_path / "b" / "checkpoint.pt")
     assert ck["iteration"] == 3
+    # the run layer's config.json and versions.json (autophoto.runs), from the first checkpoint on
+    assert json.loads((tmp_path / "b" / "config.json").read_text()) == dataclasses.asdict(_cfg())
     rest = train(_cfg(), cpc, ava, tmp_path / "b", progress=False, resume=True)
+    sessions = json.loads((tmp_path / "b" / "versions.json").read_text())["sessions"]
+    assert [s["resumed"] for s in sessions] == [False, True]
     assert rest.iterations == 6
     a, b = _state(full.weights), _state(rest.weights)
     assert a.keys() == b.keys()
