@@ -9,6 +9,11 @@
     autophoto evaluate --split apartments/test --split lofts/test --json out.json
     autophoto study --split lofts/test --json study.json
     autophoto capture --family lofts --seed 2003 --out out/capture
+
+The commands that build environments (train, evaluate, study, imitation train, capture) take
+``--set KEY=VALUE`` (repeatable) for any field of :class:`~autophoto.env.config.EnvConfig` (and
+``reward.<field>`` of its RewardConfig), parsed by the field's type: the option is generated
+from the dataclass (:mod:`autophoto.env.settings`), so a new field needs no code here.
 """
 
 from __future__ import annotations
@@ -89,6 +94,36 @@ def _join_pose(argv: list[str]) -> list[str]:
             out[i:i + 2] = [f"--pose={out[i + 1]}"]
             break
     return out
+
+
+def _setting(text: str) -> tuple:
+    """An argparse type: ``KEY=VALUE`` -> ``(key, value)``, KEY a field of EnvConfig (or
+    ``reward.<field>``), VALUE parsed by the field's type; the error names the key, the keys and
+    the form (:func:`autophoto.env.settings.parse_assignment`)."""
+    from .env.settings import SettingError, parse_assignment
+
+    try:
+        return parse_assignment(text)
+    except SettingError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+_setting.__name__ = "KEY=VALUE"
+
+
+def _add_settings(p, example: str) -> None:
+    """``--set KEY=VALUE`` (repeatable) on a command that builds environments."""
+    from .env.settings import describe_keys
+
+    p.add_argument("--set", dest="settings", action="append", type=_setting, default=[], metavar="KEY=VALUE",
+                   help=f"an environment setting, repeatable (e.g. {example}): KEY is a field of EnvConfig or "
+                        f"reward.<field> of its RewardConfig, VALUE is parsed by the field's type (booleans 1/0, "
+                        f"none for an optional field, JSON for a list or object). Keys: {describe_keys()}")
+
+
+def _settings(args) -> dict:
+    """The ``--set`` settings of a command, ``{key: value}`` (a later one wins)."""
+    return dict(getattr(args, "settings", None) or [])
 
 
 def _parse_pose(text: str) -> tuple[float, float, float]:
@@ -376,15 +411,25 @@ def cmd_train(args) -> int:
         if getattr(args, flag):
             over[key] = False
     cfg = ppo.preset(args.preset, **over)
+    if _settings(args):  # --set: the agent's own fields, the rest in cfg.env_settings (checked now)
+        cfg = cfg.with_env_settings(_settings(args))
     scorer = None
     if args.weights:
         from .aesthetics.model import Scorer, load_weights
 
         scorer = Scorer(load_weights(args.weights))
     model, state = ppo.train(cfg, args.out, resume=args.resume, scorer=scorer, bank_cache=args.bank_cache,
-                             device=args.device)
+                             device=args.device, overwrite=args.overwrite)
     print(f"trained {model.num_timesteps} steps in {state['wall_s'] / 60:.1f} min -> {Path(args.out) / 'final.pt'}")
     return 0
+
+
+def _check_eval_settings(args) -> None:
+    """A bad ``--set`` of evaluate / study fails now, before any agent is loaded or episode run."""
+    from .evaluation.protocol import protocol_env
+
+    if _settings(args):
+        protocol_env(args.bank_cache, env_kwargs=_settings(args))
 
 
 def _eval_scenes(args) -> list:
@@ -418,7 +463,7 @@ def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
               "episodes", flush=True)
         by_rule[rule] = P.evaluate(methods, scenes, episodes_per_scene=args.episodes_per_scene, seed=args.seed,
                                    budget_rule=rule, budget_limit=args.budget_limit, bank_cache=args.bank_cache,
-                                   n_envs=args.n_envs, checkpoint=ck)
+                                   n_envs=args.n_envs, checkpoint=ck, env_kwargs=_settings(args))
     return P.combine_budget_rules(by_rule) if len(by_rule) > 1 else next(iter(by_rule.values()))
 
 
@@ -471,6 +516,7 @@ def cmd_evaluate(args) -> int:
     if bad:
         raise ValueError(f"unknown method(s) {', '.join(bad)}; known methods: {', '.join(known)}")
     names = [P.canonical_method(m) for m in names]
+    _check_eval_settings(args)
     scenes = _eval_scenes(args)
     cards = _record_targets(args, names, _protocol_of(args, scenes)) if args.record_cards else {}
     res = _run_evaluation(args, names, scenes)
@@ -501,6 +547,7 @@ def cmd_study(args) -> int:
     from .evaluation.study import format_study, pairs_from_records, preference_study
 
     method = P.canonical_method(args.method)
+    _check_eval_settings(args)
     res = None
     if args.results:
         res = _study_results(args.results, method)
@@ -535,10 +582,12 @@ def cmd_study(args) -> int:
 
 def cmd_capture(args) -> int:
     from .agents.ppo import load_agent
+    from .evaluation.capture import env_config
     from .evaluation.methods import make_method
     from .viz.capture import capture
 
     pose = _parse_pose(args.pose) if args.pose else None
+    env_config(args.family, args.seed, bank_cache=args.bank_cache, env_kwargs=_settings(args))  # a bad --set: now
     if args.method == "autophoto":
         agent = load_agent(args.agent, deterministic=args.deterministic)
     else:
@@ -546,7 +595,8 @@ def cmd_capture(args) -> int:
         if not hasattr(agent, "act"):
             raise ValueError(f"capture runs a learned agent (autophoto or imitation), not {args.method!r}")
     res = capture(args.family, args.seed, args.out, agent=agent, start=args.start, start_seed=args.start_seed,
-                  pose=pose, bank_cache=args.bank_cache, photo_size=args.photo_size, html=not args.no_html)
+                  pose=pose, bank_cache=args.bank_cache, photo_size=args.photo_size, html=not args.no_html,
+                  env_kwargs=_settings(args))
     verdict = "beats" if res["success"] else "does not beat"
     print(f"{res['scene']}: {res['agent']} took {res['steps']} actions; score {res['initial_score']:.3f} -> "
           f"{res['final_score']:.3f}, which {verdict} the local threshold tau = {res['tau']:.3f}")
@@ -586,12 +636,17 @@ def cmd_imitation_train(args) -> int:
         over["n_demos"] = args.demos
     if args.epochs is not None:
         over["epochs"] = args.epochs
+    if _settings(args):  # checked by the recipe before any demonstration is recorded
+        over["env_settings"] = _settings(args)
     scorer = None
     if args.weights:
         from .aesthetics.model import Scorer, load_weights
 
         scorer = Scorer(load_weights(args.weights))
-    cmd = f"autophoto imitation train --preset {args.preset} --out {args.out}"
+    from .env.settings import format_assignment
+
+    cmd = f"autophoto imitation train --preset {args.preset} --out {args.out}" + "".join(
+        f" --set {format_assignment(k, v)}" for k, v in _settings(args).items())
     path = imitation_recipe(args.out, preset=args.preset, scorer=scorer, bank_cache=args.bank_cache, command=cmd,
                             **over)
     print(f"imitation policy: {Path(path).resolve()} (card beside it)")
@@ -747,6 +802,7 @@ def _add_train(sub) -> None:
     tr.add_argument("--steps", type=_int_range(1, 10**10), default=None, help="override the preset's total steps")
     tr.add_argument("--seed", type=SEED, default=None)
     tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/latest.pt")
+    tr.add_argument("--overwrite", action="store_true", help="delete the run already in OUT and train afresh")
     tr.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
     tr.add_argument("--bank-cache", default=BANK_CACHE)
     tr.add_argument("--device", default="auto")
@@ -755,6 +811,7 @@ def _add_train(sub) -> None:
     tr.add_argument("--no-lstm", action="store_true", help="ablation: MLP policy")
     tr.add_argument("--no-score-diff", action="store_true", help="ablation: no score-difference reward")
     tr.add_argument("--no-exploration", action="store_true", help="ablation: no exploration bonus")
+    _add_settings(tr, "--set reward.time_penalty=0")
     tr.set_defaults(fn=cmd_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
 
@@ -783,6 +840,7 @@ def _add_imitation(sub) -> None:
     it.add_argument("--epochs", type=_int_range(1, 10**5), default=None)
     it.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
     it.add_argument("--bank-cache", default=BANK_CACHE)
+    _add_settings(it, "--set tau_rule=radius")
     it.set_defaults(fn=cmd_imitation_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
 
@@ -810,6 +868,7 @@ def _eval_common(p, episodes: int) -> None:
                    help="let the recording flag write into a card shipped inside the package")
     p.add_argument("--record-nonstandard", action="store_true",
                    help="record a protocol other than the card's (both test splits, its episodes and seed)")
+    _add_settings(p, "--set features=last")
 
 
 def _add_evaluation(sub) -> None:
@@ -855,6 +914,7 @@ def _add_capture(sub) -> None:
     cp.add_argument("--bank-cache", default=BANK_CACHE)
     cp.add_argument("--photo-size", type=IMAGE_SIDE, default=512)
     cp.add_argument("--no-html", action="store_true")
+    _add_settings(cp, "--set max_actions=50")
     cp.set_defaults(fn=cmd_capture, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
 

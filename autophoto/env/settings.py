@@ -215,6 +215,21 @@ def parse_assignment(text: str) -> tuple[str, object]:
     return key, v
 
 
+def format_assignment(key: str, value) -> str:
+    """``"KEY=VALUE"`` that :func:`parse_assignment` reads back as ``(key, value)``."""
+    if isinstance(value, bool):
+        text = "1" if value else "0"
+    elif value is None:
+        text = "none"
+    elif isinstance(value, str | Path):
+        text = str(value)
+    elif isinstance(value, int | float):
+        text = repr(value)
+    else:
+        text = json.dumps(_plain(value), separators=(",", ":"))
+    return f"{key}={text}"
+
+
 def parse_settings(texts: Iterable[str] | None) -> dict:
     """``{key: value}`` of ``KEY=VALUE`` texts (a later one wins)."""
     out: dict = {}
@@ -232,11 +247,14 @@ def apply(cfg: EnvConfig, settings: Mapping | None) -> EnvConfig:
     if not settings:
         return cfg
     types_ = _field_types()
+    allowed = choices()
     top: dict = {}
     nested: dict[str, dict] = {}
     for k, v in settings.items():
         if k not in types_:
             raise _unknown(k)
+        if k in allowed and v not in allowed[k]:
+            raise SettingError(f"{k}={v!r}: must be one of {', '.join(map(str, allowed[k]))}")
         head, dot, sub = k.partition(".")
         if dot:
             nested.setdefault(head, {})[sub] = v
@@ -312,4 +330,5 @@ def as_pairs(settings: Mapping | None) -> tuple:
 
 
 __all__ = ["SettingError", "choices", "keys", "field_names", "describe_keys", "parse_value", "parse_assignment",
+           "format_assignment",
            "parse_settings", "apply", "changes", "changes_from", "route", "as_pairs", "TAU_RULES"]

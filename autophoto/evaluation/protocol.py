@@ -88,15 +88,22 @@ def env_config(config: Mapping, scene=None, bank_cache=BANK_CACHE, method_kwargs
     return cfg.replace(scenes=(tuple(scene),)) if scene is not None else cfg
 
 
-def _protocol_env(bank_cache, bank_size, size, env_kwargs: Mapping):
-    """The protocol's base EnvConfig from ``evaluate``'s arguments, and the ``env_kwargs`` it records."""
+def protocol_env(bank_cache=BANK_CACHE, bank_size: int = VIEW_BANK_SIZE, size: int = 128,
+                 env_kwargs: Mapping | None = None):
+    """``(EnvConfig, recorded env_kwargs)``: the protocol's base environment from
+    :func:`evaluate`'s arguments (``env_kwargs``: EnvConfig settings; the scenes and the mode are
+    the protocol's, so ``split``, ``scenes`` and ``mode`` are refused), and the settings its
+    results record (the changes from EnvConfig's defaults, less ``bank_size`` and ``size``, which
+    they record by name). Raises ValueError for a bad setting."""
+    env_kwargs = dict(env_kwargs or {})
     from ..env import settings
     from ..env.config import EnvConfig
 
     fixed = sorted(set(env_kwargs) & set(PROTOCOL_ENV_FIXED))
     if fixed:
-        raise ValueError(f"env_kwargs may not set {', '.join(fixed)}: the protocol runs every method in mode 'eval' "
-                         "on its own scenes (give them as scenes=...)")
+        raise ValueError(f"the environment setting(s) {', '.join(fixed)} are the protocol's own (--set, env_kwargs): "
+                         "it runs every method in mode 'eval' on its scenes; give those with --split or --family "
+                         "and --seeds (scenes=...)")
     base = EnvConfig(mode="eval", bank_cache=bank_cache, bank_size=int(bank_size), size=int(size))
     env = settings.apply(base, env_kwargs)
     return env, settings.changes(env, exclude=PROTOCOL_ENV_OWN)
@@ -497,7 +504,7 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     for meth in methods.values():
         check_scorer(meth, scorer)
     view_scorer = PerViewScorer(scorer)
-    env, env_kwargs = _protocol_env(bank_cache, bank_size, size, dict(env_kwargs or {}))
+    env, env_kwargs = protocol_env(bank_cache, bank_size, size, env_kwargs)
     bank_cache = env.bank_cache
     method_info = {m: _method_info(meth) for m, meth in methods.items()}
     config = _normalise({
@@ -636,7 +643,7 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
-__all__ = ["PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
+__all__ = ["env_config", "protocol_env", "PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
            "card_table2", "CARD_KEYS", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",

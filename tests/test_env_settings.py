@@ -1,0 +1,252 @@
+"""EnvConfig as flat settings (autophoto.env.settings), nested in the agent, imitation and evaluation
+configs, and the CLI's generic ``--set KEY=VALUE`` generated from the dataclass."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+
+import autophoto  # noqa: F401
+from autophoto.env import settings as S
+from autophoto.env.config import EnvConfig
+from autophoto.env.rewards import RewardConfig
+
+KEY = ("apartments", 1000)
+
+
+def _example(name: str) -> str:
+    """A valid VALUE text for EnvConfig field ``name``: its default, written as --set reads it."""
+    return S.format_assignment(name, getattr(EnvConfig(), name)).partition("=")[2]
+
+
+# --- parsing and applying ---------------------------------------------------------------------------
+def test_every_field_is_a_setting_parsed_by_its_type():
+    names = [f.name for f in dataclasses.fields(EnvConfig)]
+    assert set(names) <= set(S.keys())
+    assert {f"reward.{f.name}" for f in dataclasses.fields(RewardConfig)} <= set(S.keys())
+    for name in names:  # the default of every field reads back as itself
+        assert S.parse_assignment(f"{name}={_example(name)}") == (name, getattr(EnvConfig(), name)), name
+    assert S.parse_assignment("reward.time_penalty=0") == ("reward.time_penalty", False)
+    assert S.parse_assignment("tau_k=50") == ("tau_k", 50)
+    assert S.parse_assignment("tau_radius=1.5") == ("tau_radius", 1.5)
+    assert S.parse_assignment("bank_cache=none") == ("bank_cache", None)
+    assert S.parse_assignment('scenes=[["apartments", 3]]') == ("scenes", (("apartments", 3),))
+    assert S.parse_assignment('reward={"time_penalty": false}')[1] == RewardConfig(time_penalty=False)
+    assert S.choices()["mode"] == ("train", "eval") and S.choices()["features"] == ("multi", "last")
+
+
+@pytest.mark.parametrize("text, words", [
+    ("foo=1", ["'foo'", "tau_k", "reward.time_penalty", "KEY=VALUE"]),
+    ("tau_k=abc", ["tau_k", "integer", "--set tau_k="]),
+    ("mode=test", ["mode", "train, eval"]),
+    ("features=best", ["features", "multi, last"]),
+    ("n_actions=7", ["n_actions", "9, 5"]),
+    ("reward.exploration_decay=2", ["reward.exploration_decay", "(0, 1]"]),
+    ("reward.time_penalty=maybe", ["reward.time_penalty", "boolean"]),
+    ("tau_k", ["KEY=VALUE", "tau_k"]),
+])
+def test_bad_settings_name_the_key_the_keys_and_the_fix(text, words):
+    with pytest.raises(S.SettingError) as e:
+        S.parse_assignment(text)
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_apply_changes_and_format_round_trip():
+    cfg = S.apply(EnvConfig(), {"tau_k": 50, "reward.time_penalty": False, "reward.success": 2.0})
+    assert cfg == dataclasses.replace(EnvConfig(), tau_k=50, reward=RewardConfig(time_penalty=False, success=2.0))
+    assert S.changes(cfg) == {"reward.time_penalty": False, "reward.success": 2.0, "tau_k": 50}
+    assert S.changes(EnvConfig()) == {}
+    assert S.apply(EnvConfig(), {"reward": {"exploration": False}}).reward == RewardConfig(exploration=False)
+    for k, v in S.changes(cfg).items():
+        assert S.parse_assignment(S.format_assignment(k, v)) == (k, v)
+    with pytest.raises(S.SettingError, match="unknown environment setting 'bank_sise'"):
+        S.apply(EnvConfig(), {"bank_sise": 3})
+
+
+# --- nested in the agent, imitation and evaluation configs -------------------------------------------
+def test_agent_config_carries_env_settings():
+    from autophoto.agents.ppo import PRESETS, SHIPPED_AGENT, AgentConfig
+
+    cpu = PRESETS["cpu"]
+    assert "env_settings" not in cpu.to_json()  # the paper's environment: the JSON of earlier versions
+    card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text(encoding="utf-8"))
+    assert json.loads(json.dumps(AgentConfig.from_json(card["config"]).to_json())) == card["config"]
+    cfg = cpu.with_env_settings({"tau_k": 50, "reward.time_penalty": False, "bank_size": 77,
+                                 "reward.time_penalty_coef": 0.01})
+    assert (cfg.time_penalty, cfg.bank_size) == (False, 77)  # the agent's own fields
+    assert cfg.env_settings == (("reward.time_penalty_coef", 0.01), ("tau_k", 50))
+    env = cfg.env_config(bank_cache="banks")
+    assert env.tau_k == 50 and env.bank_size == 77 and env.reward == RewardConfig(time_penalty=False,
+                                                                                   time_penalty_coef=0.01)
+    assert AgentConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
+    assert cpu.with_env_settings({"split": "apartments/train"}).env_config().scenes == tuple(
+        (("apartments", s) for s in range(61)))
+    with pytest.raises(S.SettingError, match="--set mode: training runs in mode 'train'"):
+        cpu.with_env_settings({"mode": "eval"})
+    with pytest.raises(ValueError, match="tau_rule"):
+        cpu.with_env_settings({"tau_rule": "nearest"})
+
+
+def test_imitation_config_carries_env_settings():
+    from autophoto.agents import imitation as IM
+    from autophoto.evaluation.methods import SHIPPED_IMITATION
+
+    cpu = IM.IMITATION_PRESETS["cpu"]
+    card = json.loads(SHIPPED_IMITATION.with_suffix(".json").read_text(encoding="utf-8"))
+    assert IM.ImitationConfig.from_json(card["config"]) == cpu and cpu.to_json() == card["config"]
+    env = cpu.env_config(bank_cache="banks", progress=False)
+    assert env == EnvConfig(scenes=tuple(cpu.scene_keys()), mode="eval", bank_cache="banks", progress=False)
+    cfg = cpu.with_env_settings({"tau_rule": "radius", "size": 64, "split": "apartments/test"})
+    assert cfg.size == 64 and cfg.scenes == tuple(("apartments", s) for s in range(1000, 1020))
+    assert cfg.env_config().tau_rule == "radius" and cfg.to_json()["env_settings"] == {"tau_rule": "radius"}
+    assert IM.ImitationConfig.from_json(cfg.to_json()) == cfg
+    with pytest.raises(S.SettingError, match="mode 'eval'"):
+        cpu.with_env_settings({"mode": "train"})
+
+
+def test_the_protocol_derives_its_envs_from_the_recorded_config(tmp_path):
+    from autophoto.evaluation import protocol as P
+
+    env, recorded = P.protocol_env(tmp_path, 60, 32, {"reward": RewardConfig(time_penalty=False), "tau_k": 7})
+    assert recorded == {"reward.time_penalty": False, "tau_k": 7}  # JSON (the old code could not record it)
+    assert P.protocol_env(tmp_path, env_kwargs={"features": "last"})[1] == {"features": "last"}
+    config = {"bank_size": 60, "size": 32, "env_kwargs": recorded}
+    got = P.env_config(config, KEY, tmp_path, {"n_actions": 5})
+    assert got == EnvConfig(scenes=(KEY,), mode="eval", bank_cache=tmp_path, bank_size=60, size=32, tau_k=7,
+                            n_actions=5, reward=RewardConfig(time_penalty=False))
+    assert env == dataclasses.replace(got, scenes=None, n_actions=9)
+    with pytest.raises(ValueError, match="protocol's own"):
+        P.protocol_env(tmp_path, env_kwargs={"mode": "train"})
+
+
+def test_evaluate_records_and_uses_the_settings(scorer, bank_dir):
+    from autophoto.agents.baselines import make_baseline
+    from autophoto.evaluation import protocol as P
+
+    kw = dict(scenes=[KEY], episodes_per_scene=1, scorer=scorer, bank_cache=bank_dir, bank_size=60, size=32,
+              n_envs=1, progress=False)
+    res = P.evaluate({"random": make_baseline("random")}, env_kwargs={"max_actions": 40}, **kw)
+    assert res["config"]["env_kwargs"] == {"max_actions": 40}
+    plain = P.evaluate({"random": make_baseline("random")}, **kw)
+    assert plain["config"]["env_kwargs"] == {}
+
+
+def test_demonstrations_record_settings_beyond_their_own():
+    from autophoto.agents import imitation as IM
+
+    env = IM.demo_env_config([KEY], bank_cache=None, bank_size=60, size=32, progress=False)
+    assert env == EnvConfig(scenes=(KEY,), mode="eval", bank_size=60, bank_cache=None, size=32)
+    assert IM.demo_env_config([KEY], tau_k=9).tau_k == 9
+
+
+# --- the CLI ------------------------------------------------------------------------------------------
+ENV_COMMANDS = (["train", "--out", "x"], ["evaluate"], ["study"], ["imitation", "train", "--out", "x"],
+                ["capture"])
+
+
+def test_every_env_config_field_is_accepted_by_set():
+    """A new EnvConfig field needs no CLI code: --set takes every field, on every env command."""
+    from autophoto.cli import build_parser
+
+    parser = build_parser()
+    for cmd in ENV_COMMANDS:
+        for f in dataclasses.fields(EnvConfig):
+            args = parser.parse_args([*cmd, "--set", f"{f.name}={_example(f.name)}"])
+            assert args.settings == [(f.name, getattr(EnvConfig(), f.name))], (cmd, f.name)
+        args = parser.parse_args([*cmd, "--set", "reward.time_penalty=0", "--set", "tau_k=50"])
+        assert dict(args.settings) == {"reward.time_penalty": False, "tau_k": 50}
+
+
+def test_set_errors_at_parse_time_name_the_key_and_the_keys(capsys):
+    from autophoto.cli import build_parser
+
+    with pytest.raises(SystemExit) as e:
+        build_parser().parse_args(["train", "--out", "x", "--set", "time_penalty=0"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --set" in err and "'time_penalty'" in err and "reward.time_penalty" in err
+    assert "e.g. --set reward.time_penalty=0" in err
+    for cmd in ENV_COMMANDS:
+        with pytest.raises(SystemExit):
+            build_parser().parse_args([*cmd[:2 if cmd[0] == "imitation" else 1], "--help"])
+        help_text = " ".join(capsys.readouterr().out.split())
+        assert "--set KEY=VALUE" in help_text and "e.g. --set" in help_text and "tau_k (int)" in help_text, cmd
+
+
+def test_train_set_reaches_the_agent_config(monkeypatch, tmp_path):
+    from autophoto import cli
+    from autophoto.agents import ppo
+
+    seen = {}
+
+    def fake_train(cfg, out, **kw):
+        seen.update(cfg=cfg, **kw)
+        raise KeyboardInterrupt  # stop here: nothing is trained
+
+    monkeypatch.setattr(ppo, "train", fake_train)
+    out = str(tmp_path / "run")
+    assert cli.main(["train", "--out", out, "--set", "reward.time_penalty=0", "--set", "tau_k=50"]) == 130
+    cfg = seen["cfg"]
+    assert cfg.time_penalty is False and cfg.env_config().tau_k == 50 and not seen["overwrite"]
+    assert cli.main(["train", "--out", out, "--overwrite"]) == 130 and seen["overwrite"]
+
+
+def test_fixed_settings_are_refused_before_any_work(monkeypatch, tmp_path, capsys):
+    from autophoto import cli
+    from autophoto.agents import imitation, ppo
+    from autophoto.evaluation import protocol as P
+    from autophoto.viz import capture as viz_capture
+
+    def no_work(*a, **k):
+        raise AssertionError("work started before the bad setting was refused")
+
+    for mod, name in ((ppo, "train"), (P, "evaluate"), (imitation, "generate_demos"), (viz_capture, "capture")):
+        monkeypatch.setattr(mod, name, no_work)
+    out = str(tmp_path / "o")
+    for argv, word in ((["train", "--out", out, "--set", "mode=eval"], "mode"),
+                       (["evaluate", "--set", "scenes=[]"], "scenes"),
+                       (["study", "--set", "mode=train"], "mode"),
+                       (["imitation", "train", "--out", out, "--set", "bank_cache=x"], "--bank-cache"),
+                       (["capture", "--out", out, "--set", "split=lofts/test"], "--family")):
+        assert cli.main(argv) == 2, argv
+        assert word in capsys.readouterr().err, argv
+    assert not (tmp_path / "o").exists()
+
+
+def test_evaluate_capture_and_imitation_pass_the_settings_on(monkeypatch, tmp_path):
+    from autophoto import cli
+    from autophoto.agents import imitation, ppo
+    from autophoto.evaluation import protocol as P
+    from autophoto.viz import capture as viz_capture
+
+    seen = {}
+
+    def stop(name):
+        def fake(*a, **k):
+            seen[name] = k
+            raise KeyboardInterrupt
+        return fake
+
+    monkeypatch.setattr(P, "evaluate", stop("evaluate"))
+    monkeypatch.setattr(viz_capture, "capture", stop("capture"))
+    monkeypatch.setattr(imitation, "imitation_recipe", stop("imitation"))
+    monkeypatch.setattr(ppo, "load_agent", lambda *a, **k: object())
+    monkeypatch.setattr("autophoto.evaluation.methods.make_method", lambda *a, **k: object())
+    assert cli.main(["evaluate", "--methods", "random", "--set", "max_actions=40"]) == 130
+    assert seen["evaluate"]["env_kwargs"] == {"max_actions": 40}
+    assert cli.main(["capture", "--out", str(tmp_path / "c"), "--set", "tau_k=9"]) == 130
+    assert seen["capture"]["env_kwargs"] == {"tau_k": 9}
+    assert cli.main(["imitation", "train", "--out", str(tmp_path / "i"), "--set", "reward.time_penalty=0"]) == 130
+    assert seen["imitation"]["env_settings"] == {"reward.time_penalty": False}
+    assert "--set reward.time_penalty=0" in seen["imitation"]["command"]
+
+
+def test_readme_shows_set():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    cli_section = text[text.index("## Command line"):text.index("\n## ", text.index("## Command line") + 1)]
+    assert "--set reward.time_penalty=0" in cli_section
