@@ -80,3 +80,29 @@ def test_table2_rows_for_both_budget_rules(scorer, tmp_path):
     assert "| Greedy |" in md and "| Greedy (16 actions) |" in md and "16 actions (marked" in md
     with pytest.raises(ValueError, match="budget rule"):
         P.combine_budget_rules({"actions": moves})
+
+
+def test_evaluation_capture_draws_only_through_its_pictures_callback(scorer, tmp_path):
+    """evaluation/ imports no viz: its capture writes the photographs and result.json, and whatever
+    the ``pictures`` callback draws into the staging folder (viz.capture passes the filmstrip, map
+    and replay)."""
+    from autophoto.evaluation.capture import capture
+
+    kw = dict(agent=_ScriptedAgent(), scorer=scorer, bank_cache=tmp_path, bank_size=60, size=32, photo_size=32)
+    bare = capture(*KEY, out=tmp_path / "bare", **kw)
+    assert sorted(p.name for p in (tmp_path / "bare").iterdir()) == ["captured.png", "initial.png", "result.json"]
+    assert list(bare["files"]) == ["initial", "captured", "result"]
+    seen = []
+
+    def pictures(stage, ep):
+        seen.append((stage.name, len(ep.steps), ep.tau, ep.agent, len(ep.poses)))
+        (stage / "topdown.png").write_bytes(b"a map")
+        return {"topdown": "topdown.png"}
+
+    res = capture(*KEY, out=tmp_path / "c", pictures=pictures, **kw)
+    assert seen == [(".c.staging-" + seen[0][0].rsplit("-", 1)[1], 5, res["tau"], "scripted", 5)]
+    assert list(res["files"]) == ["initial", "captured", "topdown", "result"]
+    assert (tmp_path / "c" / "topdown.png").read_bytes() == b"a map"
+    with pytest.raises(ValueError, match="a capture set holds only"):
+        capture(*KEY, out=tmp_path / "d", pictures=lambda stage, ep: {"x": "../elsewhere.png"}, **kw)
+    assert not (tmp_path / "d").exists()
