@@ -567,9 +567,9 @@ def cmd_study(args) -> int:
     out["method"], out["scenes"] = method, res["config"]["scenes"]
     print(format_study(out))
     if args.json:
-        from .aesthetics.datagen import write_text_atomic
+        from .runs import write_text
 
-        write_text_atomic(Path(args.json), json.dumps(out, indent=1, default=str))
+        write_text(Path(args.json), json.dumps(out, indent=1, default=str))
         print(f"results: {Path(args.json).resolve()}")
     if card is not None:
         from .agents.ppo import record_metrics

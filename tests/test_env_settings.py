@@ -83,7 +83,7 @@ def test_agent_config_carries_env_settings():
                                                                                    time_penalty_coef=0.01)
     assert AgentConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
     assert cpu.with_env_settings({"split": "apartments/train"}).env_config().scenes == tuple(
-        (("apartments", s) for s in range(61)))
+        ("apartments", s) for s in range(61))
     with pytest.raises(S.SettingError, match="--set mode: training runs in mode 'train'"):
         cpu.with_env_settings({"mode": "eval"})
     with pytest.raises(ValueError, match="tau_rule"):
