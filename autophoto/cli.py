@@ -502,8 +502,10 @@ def _record_targets(args, methods, config) -> dict:
 
 
 def _protocol_of(args, scenes) -> dict:
+    from .evaluation.protocol import protocol_env
+
     return {"scenes": [list(k) for k in scenes], "episodes_per_scene": args.episodes_per_scene,
-            "seed": args.seed}
+            "seed": args.seed, "env_kwargs": protocol_env(args.bank_cache, env_kwargs=_settings(args))[1]}
 
 
 def cmd_evaluate(args) -> int:

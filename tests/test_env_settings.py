@@ -250,3 +250,24 @@ def test_readme_shows_set():
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     cli_section = text[text.index("## Command line"):text.index("\n## ", text.index("## Command line") + 1)]
     assert "--set reward.time_penalty=0" in cli_section
+
+
+def test_record_cards_refuses_an_evaluation_with_settings(tmp_path, monkeypatch, capsys):
+    """A card keeps the paper's environment: --set makes the evaluation nonstandard."""
+    import shutil
+
+    from autophoto import cli
+    from autophoto.evaluation.methods import SHIPPED_IMITATION
+
+    for src in (SHIPPED_IMITATION, SHIPPED_IMITATION.with_suffix(".json")):
+        shutil.copyfile(src, tmp_path / src.name)
+    card = (tmp_path / SHIPPED_IMITATION.name).with_suffix(".json")
+    before = card.read_bytes()
+    monkeypatch.setattr(cli, "_run_evaluation", lambda *a, **k: pytest.fail("evaluated before the refusal"))
+    argv = ["evaluate", "--methods", "imitation", "--imitation", str(tmp_path / SHIPPED_IMITATION.name),
+            "--record-cards", "--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene", "20",
+            "--set", "tau_k=50"]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert 'environment settings {"tau_k": 50}' in err and "--record-nonstandard" in err
+    assert card.read_bytes() == before

@@ -296,6 +296,8 @@ def _protocol_diff(got: Mapping, want: Mapping) -> list[str]:
     for k in ("episodes_per_scene", "seed"):
         if got.get(k) != want[k]:
             out.append(f"{k} {got.get(k)!r} instead of {want[k]!r}")
+    if got.get("env_kwargs"):  # --set: not the paper's environment
+        out.append(f"environment settings {json.dumps(got['env_kwargs'], default=str)} instead of the paper's")
     return out
 
 
