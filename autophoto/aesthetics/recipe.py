@@ -144,47 +144,69 @@ def evaluate_weights(weights: dict[str, str | Path], data_root, preset: str = "c
 
 
 def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool = True, ven=None,
-         notes: dict | None = None) -> dict:
+         notes: dict | None = None, world: int | None = None, name: str | None = None,
+         splits: tuple = ("test",)) -> dict:
     """Evaluate a finished training run (ours and VEN-like) on the held-out sets, write
     Table I into both cards, and copy the weights and cards to ``dest`` (the package's
-    ``weights/`` folder by default). Returns the Table I results.
+    ``weights/`` folder by default). Returns the Table I results on 'test' (every split's are in
+    the cards' ``table1_by_split``).
 
     ``ven``: the VEN-like weights to ship beside ours when they come from another run
-    (default ``run_dir/ven``). ``notes``: ``{"ours": text, "VEN-like": text}`` added to the
-    cards as ``notes`` (how the run went, e.g. a wall time measured on a shared CPU)."""
+    (default ``run_dir/ven``; False: ours only). ``notes``: ``{"ours": text, "VEN-like": text}``
+    added to the cards as ``notes`` (how the run went, e.g. a wall time measured on a shared
+    CPU). ``world``: the world the run's sets came from (the held-out sets are drawn from it
+    too). ``name``: the shipped file's stem for ours (default ``aesthetic-{preset}``; a world-2
+    model ships beside world 1's, e.g. ``aesthetic-cpu-w2``). ``splits``: held-out splits for
+    Table I ('val', 'test', 'lofts'); the card's ``table1`` is that of 'test'."""
     import shutil
 
     from .._io import write_card
+    from ..world.scenes import check_world
     from .evaluate import format_table
     from .model import load_weights, save_weights
 
+    world = check_world(world)
     run_dir = Path(run_dir)
     data_root = Path(data_root) if data_root else run_dir / "data"
     dest = Path(dest) if dest else WEIGHTS_DIR
-    files = {"ours": run_dir / "ours" / f"aesthetic-{preset}.pt",
-             "VEN-like": Path(ven) if ven else run_dir / "ven" / f"aesthetic-{preset}-ven.pt"}
+    files = {"ours": run_dir / "ours" / f"aesthetic-{preset}.pt"}
+    if ven is not False:
+        files["VEN-like"] = Path(ven) if ven else run_dir / "ven" / f"aesthetic-{preset}-ven.pt"
+    names = {"ours": name or f"aesthetic-{preset}", "VEN-like": (name or f"aesthetic-{preset}") + "-ven"}
     notes = dict(notes or {})
     if set(notes) - set(files):
         raise ValueError(f"notes are for {sorted(files)}, got {sorted(notes)}")
+    splits = tuple(splits)
+    for sp in splits:
+        heldout_names(sp)  # an unknown split fails here, before any work
+    if "test" not in splits:
+        raise ValueError("splits must include 'test' (the card's table1)")
     for f in files.values():
         if not f.exists():
             raise FileNotFoundError(f"{f} missing: finish training first (autophoto aesthetics train --preset {preset} "
                                     f"--out {run_dir} --resume)")
-    res = evaluate_weights({"VEN-like": files["VEN-like"], "ours": files["ours"]}, data_root, preset=preset,
-                           quick=False, progress=progress)
+    order = {k: files[k] for k in ("VEN-like", "ours") if k in files}
+    by_split = {sp: evaluate_weights(order, data_root, preset=preset, quick=False, progress=progress, split=sp,
+                                     world=world) for sp in splits}
+    res = by_split["test"]
     table = format_table(res)
     dest.mkdir(parents=True, exist_ok=True)
-    for name, f in files.items():
+    for key, f in files.items():
         model = load_weights(f)
         card = dict(model.card or {})
-        if name in notes:
-            card["notes"] = str(notes[name])
+        if key in notes:
+            card["notes"] = str(notes[key])
+        card["world"] = world
         card["table1"] = {k: res[k] for k in res}
         card["table1_markdown"] = table
+        if len(splits) > 1:
+            card["table1_by_split"] = {sp: {k: r[k] for k in r} for sp, r in by_split.items()}
+            card["choices_made_on"] = VAL_SPLIT
         card["heldout"] = {"ava": str(data_root / "ava-test"), "cpc": str(data_root / "cpc-test"),
-                           "split": TEST_SPLIT, "sizes": HELDOUT}
-        out = dest / f.name
+                           "split": TEST_SPLIT, "sizes": HELDOUT,
+                           "splits": {sp: HELDOUT_SPLITS[sp][0] for sp in splits}}
+        out = dest / f"{names[key]}.pt"
         save_weights(model, out, card=card)
         write_card(out, card)  # the JSON card, with the file's SHA-256
-    shutil.copyfile(run_dir / "ours" / "train_log.csv", dest / f"aesthetic-{preset}-train_log.csv")
+    shutil.copyfile(run_dir / "ours" / "train_log.csv", dest / f"{names['ours']}-train_log.csv")
     return res
