@@ -184,3 +184,17 @@ def test_evaluation_checkpoint_mismatch_names_the_keys(scorer, tmp_path):
                    budget_limit=8, scorer=scorer, bank_cache=tmp_path / "banks", checkpoint=ck, progress=False)
     assert "budget_limit: 16 stored, 8 now" in str(e.value) and f"delete {ck}" in str(e.value)
     assert not (tmp_path / "banks").exists()
+
+
+def test_imitation_recipe_refuses_another_config_before_any_demonstration(tmp_path, monkeypatch):
+    from autophoto.agents import imitation as IM
+
+    monkeypatch.setattr(IM, "generate_demos", lambda *a, **k: pytest.fail("demonstrations before the refusal"))
+    (tmp_path / "config.json").write_text(json.dumps({**IM.IMITATION_PRESETS["cpu"].to_json(), "lr": 0.5}))
+    with pytest.raises(RunConfigError, match=r"another imitation config \(lr: 0\.5 stored, 0\.0001 now\)"):
+        IM.imitation_recipe(tmp_path, preset="cpu", progress=False)
+    # more epochs continue the same run
+    (tmp_path / "config.json").write_text(json.dumps({**IM.IMITATION_PRESETS["cpu"].to_json(), "epochs": 5}))
+    with pytest.raises(pytest.fail.Exception, match="demonstrations before the refusal"):
+        IM.imitation_recipe(tmp_path, preset="cpu", progress=False)
+    assert json.loads((tmp_path / "config.json").read_text())["epochs"] == 50
