@@ -347,10 +347,6 @@ def _restore(model, ck: Path, payload: dict | None, state: dict) -> None:
     model.num_timesteps = int(state["num_timesteps"])
 
 
-def _has_checkpoint(ck: Path) -> bool:
-    return (ck / "latest.pt").exists() or (ck / "latest.zip").exists()
-
-
 def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=BANK_CACHE, device: str = "auto",
           progress: bool = True, overwrite: bool = False):
     """Train (or resume) a run into ``out``: ``checkpoints/latest.pt`` (+ milestone copies
