@@ -95,10 +95,10 @@ def protocol_env(bank_cache=BANK_CACHE, bank_size: int = VIEW_BANK_SIZE, size: i
     the protocol's, so ``split``, ``scenes`` and ``mode`` are refused), and the settings its
     results record (the changes from EnvConfig's defaults, less ``bank_size`` and ``size``, which
     they record by name). Raises ValueError for a bad setting."""
-    env_kwargs = dict(env_kwargs or {})
     from ..env import settings
     from ..env.config import EnvConfig
 
+    env_kwargs = dict(env_kwargs or {})
     fixed = sorted(set(env_kwargs) & set(PROTOCOL_ENV_FIXED))
     if fixed:
         raise ValueError(f"the environment setting(s) {', '.join(fixed)} are the protocol's own (--set, env_kwargs): "
@@ -580,7 +580,7 @@ def merge_results(a: Mapping, b: Mapping) -> dict:
     diff = config_diff(ca, cb, [k for k in MATCH_KEYS if k != "scenes"])
     if diff:
         raise ValueError("cannot merge results of different protocols: " +
-                         "; ".join(f"{k}: {a!r} vs {b!r}" for k, a, b in diff))
+                         "; ".join(f"{k}: {x!r} vs {y!r}" for k, x, y in diff))
     scenes = [list(s) for s in ca["scenes"]]
     scenes += [list(s) for s in cb["scenes"] if list(s) not in scenes]
     minfo = dict(ca.get("methods", {}))
