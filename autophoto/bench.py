@@ -101,18 +101,22 @@ def _interleaved(fns: dict, items, min_time: float, warmup: int = 3) -> dict:
 
 
 def bench_decide(family: str = "apartments", seed: int = 1, n_frames: int = 16, min_time: float = 1.0,
-                 threads: int = 1, agent=None, scorer=None) -> dict:
+                 threads: int = 1, agent=None, scorer=None, onnx: bool = True) -> dict:
     """One decision at batch 1 on ``threads`` torch threads (frame -> action: preprocess, CNN,
     LSTM): today's step path (the env's single-view observe, ``Scorer.score_and_features``, then
     ``PPOAgent.act``) vs the runtime's :class:`~autophoto.runtime.PolicyPhotographer`
-    (reference and ``fast``), and the render of the view for context, in this process, on
-    ``n_frames`` frames of random poses of scene ``family/seed`` at the scorer's input size.
-    Also checks that the fast path's actions are the reference's on those frames (same seed)."""
+    (reference, ``fast`` with the frozen TorchScript CNN and, when ``onnx`` and onnxruntime is
+    installed, ``fast`` with the ONNX Runtime CNN on ``threads`` intra-op threads), and the
+    render of the view for context, in this process, interleaved, on ``n_frames`` frames of
+    random poses of scene ``family/seed`` at the scorer's input size. Also checks that each fast
+    path's actions are the reference's on those frames (same seeds). ``onnx_missing``: why the
+    onnx backend was not measured (None when it was, or when ``onnx`` is False)."""
     import torch
 
     from .agents.ppo import load_agent
     from .env.photo_env import default_scorer
     from .runtime import PolicyPhotographer
+    from .runtime.fast import onnx_missing
     from .world.navigation import Navigator
     from .world.render import Renderer
     from .world.scenes import make_scene
@@ -130,8 +134,12 @@ def bench_decide(family: str = "apartments", seed: int = 1, n_frames: int = 16, 
         with Renderer(scene, size, size) as r:
             frames = [r.render_rgb(p) for p in poses]
             t_render = _interleaved({"render": r.render_rgb}, poses, min_time)["render"]
-        ref, fast = PolicyPhotographer(agent, scorer), PolicyPhotographer(agent, scorer, fast=True)
-        same = _same_actions(ref, fast, frames)
+        ref = PolicyPhotographer(agent, scorer)
+        fast = {"runtime_fast": PolicyPhotographer(agent, scorer, fast=True)}
+        missing = onnx_missing() if onnx else None
+        if onnx and missing is None:
+            fast["runtime_onnx"] = PolicyPhotographer(agent, scorer, fast=True, backend="onnx")
+        same = {k: _same_actions(ref, ph, frames) for k, ph in fast.items()}
         held = {"state": None, "start": np.ones(1, dtype=bool)}
 
         def step_path(rgb):  # what AutoPhotoEnv.step + PPOAgent.act do per decision, minus the render
@@ -139,10 +147,16 @@ def bench_decide(family: str = "apartments", seed: int = 1, n_frames: int = 16, 
             _, held["state"] = agent.act(f, held["state"], held["start"])
             held["start"] = np.zeros(1, dtype=bool)
 
-        t = _interleaved({"step_path": step_path, "runtime": ref.act, "runtime_fast": fast.act}, frames, min_time)
-        return {"scene": scene.name, "size": size, "threads": torch.get_num_threads(), "frames": len(frames),
-                "render_ms": t_render, **{f"{k}_ms": v for k, v in t.items()},
-                "speedup": t["step_path"][0] / t["runtime_fast"][0], "identical_actions": same}
+        fns = {"step_path": step_path, "runtime": ref.act, **{k: ph.act for k, ph in fast.items()}}
+        t = _interleaved(fns, frames, min_time)
+        res = {"scene": scene.name, "size": size, "threads": torch.get_num_threads(), "frames": len(frames),
+               "render_ms": t_render, **{f"{k}_ms": v for k, v in t.items()},
+               "speedup": t["step_path"][0] / t["runtime_fast"][0], "identical_actions": same["runtime_fast"],
+               "onnx_missing": missing}
+        if "runtime_onnx" in t:
+            res["speedup_onnx"] = t["step_path"][0] / t["runtime_onnx"][0]
+            res["identical_actions_onnx"] = same["runtime_onnx"]
+        return res
     finally:
         torch.set_num_threads(old)
 
@@ -163,13 +177,27 @@ def format_decide(res: dict) -> str:
         med, low = res[key]
         return f"| {name} | {med:.2f} | {low:.2f} | {res['step_path_ms'][0] / med:.2f}x |"
 
+    onnx = "runtime_onnx_ms" in res
     lines = [f"one decision at batch 1, {res['threads']} torch thread(s), {res['frames']} frames of {res['scene']} "
              f"at {res['size']} px", "", "| path | ms (median) | ms (fastest) | ratio vs today's step path |",
              "|---|---|---|---|", row("today's step path (env observe + PPOAgent.act)", "step_path_ms"),
              row("runtime, reference (Scorer + PPOAgent.act)", "runtime_ms"),
-             row("runtime, fast (folded + frozen CNN, lean LSTM step)", "runtime_fast_ms"),
-             f"| render of the {res['size']} px view (context) | {res['render_ms'][0]:.2f} | {res['render_ms'][1]:.2f} "
-             "| |", "",
-             f"decide: {res['runtime_fast_ms'][0]:.2f} ms vs today's {res['step_path_ms'][0]:.2f} ms: "
-             f"{res['speedup']:.2f}x; identical actions on these frames: {'yes' if res['identical_actions'] else 'NO'}"]
+             row("runtime, fast (folded + frozen TorchScript CNN, lean LSTM step)", "runtime_fast_ms")]
+    if onnx:
+        lines.append(row("runtime, fast, onnx (folded CNN in ONNX Runtime, lean LSTM step)", "runtime_onnx_ms"))
+    lines += [f"| render of the {res['size']} px view (context) | {res['render_ms'][0]:.2f} | "
+              f"{res['render_ms'][1]:.2f} | |", ""]
+    if res.get("onnx_missing"):
+        lines.append(f"onnx backend not measured: {res['onnx_missing']} (pip install 'autophoto[onnx]')")
+    same = res["identical_actions"] and res.get("identical_actions_onnx", True)
+    ms = f"{res['runtime_fast_ms'][0]:.2f} ms (torchscript)"
+    ratio = f"{res['speedup']:.2f}x"
+    if onnx:
+        ms += f", {res['runtime_onnx_ms'][0]:.2f} ms (onnx)"
+        ratio += f", {res['speedup_onnx']:.2f}x"
+    lines.append(f"decide: {ms} vs today's {res['step_path_ms'][0]:.2f} ms: {ratio}; "
+                 f"identical actions on these frames: {'yes' if same else 'NO'}")
+    if not same:
+        lines.append("identical actions: torchscript " + ("yes" if res["identical_actions"] else "NO")
+                     + (", onnx " + ("yes" if res["identical_actions_onnx"] else "NO") if onnx else ""))
     return "\n".join(lines)

@@ -1,13 +1,28 @@
 """The fast decision path: the aesthetic model folded and frozen, the policy without SB3's wrappers.
 
-``fast_features(model, layers)`` returns a callable ``x (1, 3, S, S) -> (score (1,), features (1, F))``
-that computes what ``model.score_and_features(x, layers)`` computes, with every BatchNorm
-folded into the convolution before it (``torch.nn.utils.fusion.fuse_conv_bn_eval``: exact in
-real arithmetic, a few float32 ulps apart in practice) and, with ``freeze=True``, traced and
-frozen by TorchScript (``torch.jit.freeze``), which removes the Python module overhead of
-about 60 small modules. What each variant costs is measured by ``autophoto bench decide``
-(:func:`autophoto.bench.bench_decide`); the tests check that the actions it leads to are the
-reference path's on a set of frames and its scores within :data:`SCORE_ATOL`.
+``fast_features(model, layers, size, backend=...)`` returns a callable ``x (1, 3, S, S) -> (score
+(1,), features (1, F))`` that computes what ``model.score_and_features(x, layers)`` computes,
+with every BatchNorm folded into the convolution before it
+(``torch.nn.utils.fusion.fuse_conv_bn_eval``: exact in real arithmetic, a few float32 ulps
+apart in practice), run by one of two backends:
+
+* ``"torchscript"`` (the default): traced and frozen by TorchScript (``torch.jit.freeze``),
+  which removes the Python module overhead of about 60 small modules;
+* ``"onnx"``: exported by ``torch.onnx.export`` (the TorchScript-based exporter) from the
+  loaded weights into memory and run by an ONNX Runtime session (:class:`OnnxFeatures`:
+  graph optimisation level ALL, one intra-op thread per torch thread). The graph is derived
+  from the weights in this process each time (about 1 s); no ``.onnx`` file is written or
+  read. It needs the optional ``onnx`` extra (``onnxruntime`` and ``onnx``); without it
+  asking for ``"onnx"`` warns and runs the TorchScript backend (:func:`resolve_backend`).
+
+What each variant costs is measured by ``autophoto bench decide``
+(:func:`autophoto.bench.bench_decide`); the tests check that the actions they lead to are the
+reference path's on a set of frames and over episodes, and their scores and features within
+:data:`SCORE_ATOL`. Measured there (one thread, our 2-core CPU loaded by a training job, 3
+runs, median ms per decision): today's step path 12.7-13.2, the TorchScript fast path
+10.4-11.0 (1.20-1.22x), the ONNX Runtime fast path 8.4-8.6 (1.50-1.54x), identical actions on
+both. In that decision the CNN in ONNX Runtime is 5.1-5.4 ms, the LSTM step and the draw
+0.8 ms, the preprocessing 0.2 ms.
 
 ``sb3_step(policy, obs, state, episode_start)`` is one decision of an sb3-contrib recurrent
 policy through the same modules ``predict`` runs (features extractor, actor LSTM, actor MLP,
@@ -15,10 +30,14 @@ action net) without its numpy round trips and distribution objects, and ``sample
 the logits as ``torch.distributions.Categorical`` does (the same RNG draw): bitwise the
 reference's logits and actions (tested).
 
-Tried and not kept (``autophoto bench decide``, one thread, our 2-core CPU): NCHW instead of
-channels_last (slower), ``torch.jit.optimize_for_inference`` (no faster than freeze), forcing
-oneDNN for the small late-stage convolutions (no faster: they are bound by reading the
-weights), ``torch.compile`` (89 s to compile, no faster at batch 1).
+Tried and not kept (``autophoto bench decide`` or the same interleaved timing, one thread, our
+2-core CPU): NCHW instead of channels_last for TorchScript (slower), ``torch.jit.optimize_for_inference``
+(no faster than freeze), forcing oneDNN for the small late-stage convolutions (no faster: they
+are bound by reading the weights), ``torch.compile`` (89 s to compile, no faster at batch 1);
+for ONNX Runtime: the dynamo exporter (``dynamo=True``: 8 s to export against 1 s, the same
+session speed, 5.50 vs 5.52 ms fastest CNN call), optimisation level EXTENDED instead of ALL
+(7.3 vs 5.5 ms: ALL adds the NCHWc convolution layout), exporting the unfolded model (5.7 vs
+5.5 ms: ONNX Runtime folds the BatchNorms itself, no better than we do).
 """
 
 from __future__ import annotations
@@ -26,6 +45,7 @@ from __future__ import annotations
 import copy
 import warnings
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
@@ -62,11 +82,97 @@ class _ScoreAndFeatures(nn.Module):
         return self.model.score_and_features(x, self.layers)
 
 
+BACKENDS = ("torchscript", "onnx")
+ONNX_OPSET = 17
+
+
+def onnx_missing() -> str | None:
+    """Why the ``onnx`` backend cannot run here (the missing distribution), or None when it can:
+    it needs ``onnxruntime`` to run the graph and ``onnx`` for torch's exporter
+    (``pip install 'autophoto[onnx]'``)."""
+    for name in ("onnxruntime", "onnx"):
+        try:
+            __import__(name)
+        except ImportError as e:
+            return f"{name} is not installed ({e})"
+    return None
+
+
+def resolve_backend(backend: str) -> str:
+    """The backend that will run for ``backend``: itself, or ``torchscript`` with a warning when
+    ``onnx`` was asked for and :func:`onnx_missing` says why it cannot run."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown fast-path backend {backend!r}; valid values: {', '.join(map(repr, BACKENDS))}")
+    if backend == "onnx" and (why := onnx_missing()) is not None:
+        warnings.warn(f"backend='onnx' asked for, but {why}: the fast path falls back to the frozen "
+                      "TorchScript CNN (same actions, a little slower); pip install 'autophoto[onnx]' for it",
+                      RuntimeWarning, stacklevel=2)
+        return "torchscript"
+    return backend
+
+
+def _onnx_bytes(m: nn.Module, x: torch.Tensor) -> bytes:
+    """The ONNX graph of ``m`` at input ``x``, in memory (torch's TorchScript-based exporter,
+    ``dynamo=False``: 1 s here against 8 s for the dynamo exporter, the same graph speed)."""
+    import io
+
+    buf = io.BytesIO()
+    with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", torch.jit.TracerWarning)  # the input-shape check: fixed shape
+        # the reflect pads' index arithmetic: ONNX Runtime folds it at session creation instead
+        warnings.filterwarnings("ignore", message="Constant folding - Only steps=1", category=UserWarning)
+        # torch 2.13 marks the TorchScript-based exporter deprecated (as it does TorchScript)
+        warnings.simplefilter("ignore", DeprecationWarning)
+        torch.onnx.export(m, (x,), buf, dynamo=False, input_names=["x"], output_names=["score", "features"],
+                          opset_version=ONNX_OPSET, do_constant_folding=True)
+    return buf.getvalue()
+
+
+class OnnxFeatures:
+    """``x (1, 3, S, S) float32 -> (score (1,), features (1, F))`` (torch tensors, like the
+    frozen module) by an ONNX Runtime session on the CPU: graph optimisation level ALL (its
+    NCHWc convolutions), ``threads`` intra-op threads, sequential. The graph is exported here
+    from the loaded weights and lives in memory only (nothing read from or written to disk)."""
+
+    def __init__(self, model: nn.Module, size: int, threads: int):
+        import onnxruntime as ort
+
+        self.size, self.threads = int(size), int(threads)
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads, opts.inter_op_num_threads = self.threads, 1
+        opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        graph = _onnx_bytes(model, torch.zeros(1, 3, self.size, self.size))
+        self.session = ort.InferenceSession(graph, opts, providers=["CPUExecutionProvider"])
+        self._check(model)
+
+    def _check(self, model: nn.Module):
+        """The session computes what the torch module does (one seeded input), or a RuntimeError."""
+        x = torch.randn(1, 3, self.size, self.size, generator=torch.Generator().manual_seed(0))
+        with torch.inference_mode():
+            want = model(x)
+        got = self(x)
+        err = max(float((a - b).abs().max()) for a, b in zip(got, want))
+        if not err <= SCORE_ATOL:
+            raise RuntimeError(f"the ONNX Runtime graph differs from the torch model by {err:.3g} > {SCORE_ATOL}")
+
+    def __call__(self, x):
+        x = np.ascontiguousarray(x.numpy() if isinstance(x, torch.Tensor) else x, dtype=np.float32)
+        score, feats = self.session.run(None, {"x": x})
+        return torch.from_numpy(score), torch.from_numpy(feats)
+
+
 def fast_features(model: nn.Module, layers: str = "multi", size: int = 128, channels_last: bool = True,
-                  freeze: bool = True):
-    """``x -> (scores, features)`` of ``model``, BatchNorm folded, optionally traced and frozen
-    at input ``(1, 3, size, size)`` (see the module docstring)."""
+                  freeze: bool = True, backend: str = "torchscript", threads: int | None = None):
+    """``x -> (scores, features)`` of ``model``, BatchNorm folded, at input ``(1, 3, size, size)``
+    (see the module docstring). ``backend``: ``"torchscript"`` (traced and frozen when
+    ``freeze``, ``channels_last`` inputs) or ``"onnx"`` (an :class:`OnnxFeatures` session on
+    ``threads`` intra-op threads, default ``torch.get_num_threads()``; contiguous NCHW inputs;
+    falls back to TorchScript with a warning when onnxruntime is missing, see
+    :func:`resolve_backend`)."""
     m = _ScoreAndFeatures(fold_batchnorm(model), layers).eval()
+    if resolve_backend(backend) == "onnx":
+        return OnnxFeatures(m, size, torch.get_num_threads() if threads is None else threads)
     fmt = torch.channels_last if channels_last else torch.contiguous_format
     m = m.to(memory_format=fmt)
     if not freeze:

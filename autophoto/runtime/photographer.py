@@ -19,7 +19,8 @@ the unchanged frame so that the memory sees the repeat, is what the simulator an
 Implementations: :class:`PolicyPhotographer` for the learned agents (the PPO agent of
 :func:`autophoto.agents.ppo.load_agent`, the :class:`~autophoto.agents.imitation.ImitationAgent`,
 anything with the batched ``act(obs, state, episode_start)`` API), with ``fast=True`` for the
-folded and frozen aesthetic model of :mod:`.fast`; :class:`RandomPhotographer` and
+folded aesthetic model of :mod:`.fast` (frozen TorchScript, or ONNX Runtime with
+``backend="onnx"``); :class:`RandomPhotographer` and
 :class:`ThirdsPhotographer` for the baselines that decide from the current frame alone.
 """
 
@@ -67,30 +68,41 @@ class PolicyPhotographer:
 
     ``agent``: a :class:`~autophoto.agents.ppo.PPOAgent` (an SB3 recurrent policy), an
     :class:`~autophoto.agents.imitation.ImitationAgent`, or any object with the batched
-    ``act(obs (1, D), state, episode_start (1,)) -> (actions, state)``. ``fast``: the folded,
-    frozen CNN (:func:`.fast.fast_features`) instead of ``scorer``'s eager model; the same
-    actions on the frames tested, scores within :data:`.fast.SCORE_ATOL`.
+    ``act(obs (1, D), state, episode_start (1,)) -> (actions, state)``. ``fast``: the folded
+    CNN (:func:`.fast.fast_features`) instead of ``scorer``'s eager model; the same actions on
+    the frames tested, scores within :data:`.fast.SCORE_ATOL`. ``backend`` (with ``fast``):
+    ``"torchscript"`` (frozen) or ``"onnx"`` (an ONNX Runtime session on
+    ``torch.get_num_threads()`` threads as they are at construction; TorchScript with a warning
+    when onnxruntime is not installed). ``self.backend`` is the one that runs (None: not fast).
     """
 
-    def __init__(self, agent, scorer=None, features: str = "multi", fast: bool = False, n_actions: int = N_ACTIONS):
+    def __init__(self, agent, scorer=None, features: str = "multi", fast: bool = False, n_actions: int = N_ACTIONS,
+                 backend: str = "torchscript"):
         from ..agents.common import check_scorer
         from ..env.photo_env import default_scorer
+        from .fast import BACKENDS
 
         self.agent = agent
         self.scorer = scorer if scorer is not None else default_scorer()
         check_scorer(agent, self.scorer)
         self.features, self.n_actions = features, int(n_actions)
         self.name = getattr(agent, "name", type(agent).__name__)
-        self._fast = self._build_fast() if fast else None
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; valid values: {', '.join(map(repr, BACKENDS))}")
+        if backend != "torchscript" and not fast:
+            raise ValueError(f"backend={backend!r} is a backend of the fast path: pass fast=True with it")
+        self.backend = None
+        self._fast = self._build_fast(backend) if fast else None
         self._sb3 = self._sb3_policy()
         self._gen = None
         self.reset()
 
-    def _build_fast(self):
-        from .fast import fast_features
+    def _build_fast(self, backend: str):
+        from .fast import fast_features, resolve_backend
 
+        self.backend = resolve_backend(backend)
         return fast_features(self.scorer.model, self.features, self.scorer.preset.input_size,
-                             channels_last=self.scorer.channels_last)
+                             channels_last=self.scorer.channels_last, backend=self.backend)
 
     def reset(self, seed: int | None = None) -> None:
         import torch
@@ -115,8 +127,8 @@ class PolicyPhotographer:
 
         from ..aesthetics.model import preprocess
 
-        x = preprocess([rgb], self.scorer.preset)
-        if self.scorer.channels_last:
+        x = preprocess([rgb], self.scorer.preset)  # contiguous NCHW: what the onnx backend takes
+        if self.scorer.channels_last and self.backend == "torchscript":
             x = x.contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
             s, f = self._fast(x)
