@@ -30,8 +30,12 @@ def _requirement_name(req: str) -> str:
     return req.strip().lower().replace("_", "-")
 
 
-def declared() -> dict[str, str]:
-    deps = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["dependencies"]
+def declared(extras: bool = False) -> dict[str, str]:
+    """[project] dependencies (with ``extras``: and every optional-dependencies group's)."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    deps = list(project["dependencies"])
+    if extras:
+        deps += [d for group in project.get("optional-dependencies", {}).values() for d in group]
     return {_requirement_name(d): d for d in deps}
 
 
@@ -49,8 +53,24 @@ def imported_distributions() -> set[str]:
 
 
 def test_every_runtime_import_is_declared():
-    missing = imported_distributions() - set(declared())
+    missing = imported_distributions() - set(declared(extras=True))
     assert missing == set(), f"add {sorted(missing)} to [project] dependencies in pyproject.toml"
+
+
+def test_optional_imports_are_guarded():
+    """A distribution declared only as an extra (e.g. onnxruntime) is imported only inside a
+    function (never at module level), so ``import autophoto...`` works without it."""
+    extras_only = set(declared(extras=True)) - set(declared())
+    assert extras_only, "expected optional extras in pyproject.toml"
+    for path in (ROOT / "autophoto").rglob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in tree.body:  # module level only
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module else [])
+            for n in names:
+                top = n.split(".")[0]
+                dist = DISTRIBUTION.get(top, top).lower().replace("_", "-")
+                assert dist not in extras_only, f"{path}: {n} imported at module level"
 
 
 def test_dependencies_have_ranges_and_the_pins_satisfy_them():
