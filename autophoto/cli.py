@@ -231,7 +231,7 @@ def cmd_gallery(args) -> int:
     from .viz.figures import save_figure, scene_gallery
     from .world.scenes import make_scene
 
-    scenes = [make_scene(args.family, s) for s in args.seeds]
+    scenes = [make_scene(args.family, s, args.world) for s in args.seeds]
     fig = scene_gallery(scenes, n_views=args.views, size=args.size, seed=args.view_seed, pick=args.pick)
     out = save_figure(fig, args.out)
     print(f"gallery: {out.resolve()}")
@@ -242,7 +242,7 @@ def cmd_show(args) -> int:
     from .viz.scene3d import scene_html
     from .world.scenes import make_scene
 
-    scene = make_scene(args.family, args.seed)
+    scene = make_scene(args.family, args.seed, args.world)
     out, poses, _ = scene_html(scene, args.html, walk_steps=args.steps, seed=args.walk_seed, textures=args.textures)
     print(f"{scene}\nmeshcat HTML ({len(poses) - 1}-step random walk): {Path(out).resolve()}")
     return 0
@@ -252,7 +252,7 @@ def cmd_info(args) -> int:
     from .world.navigation import Navigator
     from .world.scenes import make_scene
 
-    scene = make_scene(args.family, args.seed)
+    scene = make_scene(args.family, args.seed, args.world)
     nav = Navigator(scene)
     meta = scene.metadata()
     if args.json:
@@ -344,7 +344,7 @@ def cmd_aes_train(args) -> int:
 
     res = train_recipe(args.preset, args.out, data_root=args.data, resume=args.resume,
                        modes=("full", "ven") if args.mode == "both" else (args.mode,), iterations=args.iterations,
-                       threads=args.threads, overwrite=args.overwrite)
+                       threads=args.threads, overwrite=args.overwrite, world=args.world)
     for mode, r in res.items():
         state = "done" if r.iterations >= (args.iterations or r.iterations) and r.weights.exists() else "interrupted"
         print(f"{mode}: {r.iterations} iterations, {r.wall_s / 60:.1f} min, {state}: {r.weights.resolve()}")
@@ -361,7 +361,8 @@ def cmd_aes_evaluate(args) -> int:
         weights = {"VEN-like": args.ven, **weights}
     for w in weights.values():  # a missing or corrupt file fails now, not after the held-out sets are made
         load_weights(w)
-    res = evaluate_weights(weights, args.data, preset=args.preset, pixel_baseline=not args.no_pixel_baseline)
+    res = evaluate_weights(weights, args.data, preset=args.preset, pixel_baseline=not args.no_pixel_baseline,
+                           split=args.split, world=args.world)
     print(format_table(res))
     if args.json:
         print(f"json: {write_json(args.json, res).resolve()}")
@@ -371,7 +372,7 @@ def cmd_aes_evaluate(args) -> int:
 def _data_run(fn, args, **kw) -> int:
     try:
         res = fn(args.out, args.n, args.split, args.seed, max_scenes=args.max_scenes, overwrite=args.overwrite,
-                 progress=not args.quiet, **kw)
+                 progress=not args.quiet, world=args.world, **kw)
     except FileExistsError as e:
         print(f"autophoto: error: {e}", file=sys.stderr)
         return 2
@@ -667,12 +668,45 @@ def cmd_bank_build(args) -> int:
     scorer = Scorer(load_weights(args.weights))
     print("| scene | views | scene mean | scene std | beat tau (knn) | beat tau (radius 2 m) |\n|---|---|---|---|---|---|")
     for seed in seeds:
-        bank = build_bank(make_scene(family, seed), scorer.score, scorer.hash, n=args.n, cache_dir=args.cache,
+        bank = build_bank(make_scene(family, seed, args.world), scorer.score, scorer.hash, n=args.n, cache_dir=args.cache,
                           progress=not args.quiet)
         k = min(TAU_K, len(bank))  # a bank smaller than the paper's K uses all its samples
         print(f"| {bank.scene} | {len(bank)} | {bank.scene_mean:.3f} | {bank.scene_std:.3f} | "
               f"{100 * beat_rate(bank, k=k):.1f} % | {100 * beat_rate(bank, rule='radius', k=k):.1f} % |", flush=True)
     return 0
+
+
+def cmd_bank_levels(args) -> int:
+    from .aesthetics.model import Scorer, load_weights
+    from .env.levels import format_levels, score_levels, summarise_levels
+    from .runs import write_json
+    from .world.scenes import split_seeds
+
+    scorer = Scorer(load_weights(args.weights))
+    rows = []
+    for split in args.split:
+        family, seeds = split_seeds(split)
+        seeds = seeds[: args.max_scenes] if args.max_scenes else seeds
+        for r in score_levels([(family, s) for s in seeds], scorer, world=args.world, n=args.n, cache_dir=args.cache,
+                              progress=not args.quiet):
+            rows.append({"split": split, **r})
+    for by in args.by or ("split", "split+mood"):
+        print(format_levels(summarise_levels(rows, by=tuple(by.split("+")))) + "\n")
+    if args.json:
+        print(f"json: {write_json(args.json, {'world': args.world, 'n': args.n, 'weights': str(args.weights), 'rows': rows}).resolve()}")
+    return 0
+
+
+# the held-out splits of aesthetics.recipe.HELDOUT_SPLITS (importing it would import torch for --help;
+# tests/test_cli_inputs.py checks the two agree)
+HELDOUT_CHOICES = ("val", "test", "lofts")
+
+
+def _add_world(p) -> None:
+    from .world.scenes import DEFAULT_WORLD, WORLDS  # numpy and the textures: only once a parser is built
+
+    p.add_argument("--world", type=int, choices=WORLDS, default=DEFAULT_WORLD,
+                   help="1: the original homes (every artifact so far); 2: with issue 13's variety of looks")
 
 
 def _add_scenes(sub) -> None:
@@ -687,6 +721,7 @@ def _add_scenes(sub) -> None:
     g.add_argument("--view-seed", type=SEED, default=0)
     g.add_argument("--pick", choices=["furnished", "random"], default="furnished",
                    help="furnished: the most furnished non-close-up views of 3x as many random poses; random: the first draws")
+    _add_world(g)
     g.set_defaults(fn=cmd_gallery, outputs=(("--out", "image"),))
     s = sc.add_parser("show", help="a standalone meshcat HTML of a scene with a random walk")
     s.add_argument("--family", type=_family, default="lofts")
@@ -695,11 +730,13 @@ def _add_scenes(sub) -> None:
     s.add_argument("--steps", type=_int_range(0, MAX_WALK_STEPS), default=40)
     s.add_argument("--walk-seed", type=SEED, default=0)
     s.add_argument("--textures", action="store_true", help="upload textures (much larger HTML)")
+    _add_world(s)
     s.set_defaults(fn=cmd_show, outputs=(("--html", "file"),))
     i = sc.add_parser("info", help="rooms, furniture and navigable area of a scene")
     i.add_argument("--family", type=_family, default="apartments")
     i.add_argument("--seed", type=SEED, default=0)
     i.add_argument("--json", action="store_true", help="print the full metadata as JSON")
+    _add_world(i)
     i.set_defaults(fn=cmd_info)
 
 
@@ -746,14 +783,18 @@ def _add_aesthetics(sub) -> None:
     at.add_argument("--threads", type=_int_range(1, 1024), default=None, help="torch CPU threads")
     at.add_argument("--resume", action="store_true", help="continue from OUT/*/checkpoint.pt")
     at.add_argument("--overwrite", action="store_true", help="delete the run already in OUT and train afresh")
+    _add_world(at)
     at.set_defaults(fn=cmd_aes_train, outputs=(("--out", "dir"), ("--data", "dir")))
-    ev = ae.add_parser("evaluate", help="Table I on held-out sets (apartments/test)")
+    ev = ae.add_parser("evaluate", help="Table I on held-out sets (apartments/val, apartments/test or lofts/test)")
     ev.add_argument("--weights", default=str(_default_weights()), help="our model (default: the shipped weights)")
     ev.add_argument("--ven", default=None, help="VEN-like baseline weights to compare against")
     ev.add_argument("--data", default="runs/data", help="where the held-out sets are (generated when missing)")
     ev.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
     ev.add_argument("--json", default=None)
     ev.add_argument("--no-pixel-baseline", action="store_true")
+    ev.add_argument("--split", choices=HELDOUT_CHOICES, default="test",
+                    help="val: apartments/val (make recipe choices here); test: apartments/test; lofts: lofts/test")
+    _add_world(ev)
     ev.set_defaults(fn=cmd_aes_evaluate, outputs=(("--data", "dir"), ("--json", "file")))
 
 
@@ -771,6 +812,7 @@ def _add_data(sub) -> None:
         p.add_argument("--max-scenes", type=_int_range(1), default=None, help="use only this many scenes of the split")
         p.add_argument("--overwrite", action="store_true", help="replace an existing, different set at --out")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
+        _add_world(p)
         if name == "ava-like":
             p.add_argument("--size", type=_int_range(16, 1024), default=128, help="square image side (px)")
             p.set_defaults(fn=cmd_data_ava, outputs=(("--out", "dir"),))
@@ -793,7 +835,21 @@ def _add_bank(sub) -> None:
     bb.add_argument("--weights", default=str(_default_weights()))
     bb.add_argument("--max-scenes", type=_int_range(1), default=None)
     bb.add_argument("--quiet", action="store_true")
+    _add_world(bb)
     bb.set_defaults(fn=cmd_bank_build, outputs=(("--cache", "dir"),))
+    bl = bk.add_parser("levels", help="score levels: mean score and mean tau per scene, grouped by family, mood...")
+    bl.add_argument("--split", action="append", required=True, help="a split (repeatable)")
+    bl.add_argument("--n", type=_int_range(10, 100_000), default=500,
+                    help="views per scene (tau's K scales with it: 25 of 500 as 100 of 2000)")
+    bl.add_argument("--cache", default=BANK_CACHE)
+    bl.add_argument("--weights", default=str(_default_weights()))
+    bl.add_argument("--max-scenes", type=_int_range(1), default=None)
+    bl.add_argument("--by", action="append", default=None,
+                    help="group by a row key or keys joined by + (default: split, split+mood)")
+    bl.add_argument("--json", default=None)
+    bl.add_argument("--quiet", action="store_true")
+    _add_world(bl)
+    bl.set_defaults(fn=cmd_bank_levels, outputs=(("--cache", "dir"), ("--json", "file")))
 
 
 def _add_train(sub) -> None:

@@ -201,3 +201,32 @@ def test_study_record_card_on_a_baseline_fails_before_the_study(tmp_path, capsys
     err = _error(["study", "--method", "random", "--record-card", "--family", "lofts", "--seeds", "2000",
                   "--bank-cache", str(tmp_path / "banks")], capsys)
     assert "has none" in err and not (tmp_path / "banks").exists()
+
+
+def test_world_and_heldout_split_options():
+    from autophoto.aesthetics.recipe import HELDOUT_SPLITS
+    from autophoto.cli import HELDOUT_CHOICES, build_parser
+
+    assert set(HELDOUT_CHOICES) == set(HELDOUT_SPLITS)
+    p = build_parser()
+    for argv in (["scenes", "info"], ["scenes", "gallery"], ["scenes", "show"], ["aesthetics", "evaluate"],
+                 ["aesthetics", "train", "--out", "x"], ["data", "ava-like", "--out", "x", "--n", "3"],
+                 ["data", "cpc-like", "--out", "x", "--n", "3"], ["bank", "build"], ["bank", "levels", "--split", "a"]):
+        assert p.parse_args(argv).world == 1
+        assert p.parse_args(argv + ["--world", "2"]).world == 2
+        with pytest.raises(SystemExit):
+            p.parse_args(argv + ["--world", "3"])
+    assert p.parse_args(["aesthetics", "evaluate", "--split", "lofts"]).split == "lofts"
+    with pytest.raises(SystemExit):
+        p.parse_args(["aesthetics", "evaluate", "--split", "bogus"])
+
+
+def test_scenes_info_of_world2(capsys):
+    import json
+
+    from autophoto.cli import main
+    from autophoto.world import make_scene
+
+    assert main(["scenes", "info", "--family", "apartments", "--seed", "4", "--world", "2", "--json"]) == 0
+    meta = json.loads(capsys.readouterr().out)
+    assert meta["world"] == 2 and meta["hash"] == make_scene("apartments", 4, world=2).hash

@@ -230,3 +230,15 @@ def test_vector_env_fills_reset_infos(scorer, bank_dir):
     assert dones[1] and vec.reset_infos[1] is not before  # the auto-reset's info
     assert vec.reset_infos[1]["start_pose"] == vec.envs[1].start["pose"] == vec.envs[1].pose
     vec.close()
+
+
+def test_choices_are_checked_when_the_config_is_made():
+    from autophoto.env.config import CHOICES, EnvConfig
+    from autophoto.env.settings import choices
+
+    assert choices() == {k: tuple(v) for k, v in CHOICES.items()}
+    assert {"mode", "features", "n_actions", "tau_rule", "world", "render_mode"} <= set(CHOICES)
+    for field, bad in (("tau_rule", "nearest"), ("render_mode", "human"), ("world", 9), ("mode", "test")):
+        with pytest.raises(ValueError, match=field if field != "world" else "unknown world"):
+            EnvConfig(**{field: bad})
+    assert EnvConfig(tau_rule="radius").tau_rule == "radius"

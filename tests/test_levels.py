@@ -46,3 +46,19 @@ def test_summarise_groups_and_formats():
     assert {(g["family"], g["mood"]) for g in s2} == {("a", "day"), ("a", "night")}
     md = format_levels(s)
     assert md.splitlines()[0].startswith("| mood | scenes") and "| night | 2 |" in md
+
+
+def test_bank_levels_cli(tmp_path, capsys):
+    import json
+
+    from autophoto.cli import main
+
+    out = tmp_path / "levels.json"
+    assert main(["bank", "levels", "--split", "apartments/val", "--max-scenes", "2", "--n", "20", "--world", "2",
+                 "--cache", str(tmp_path / "banks"), "--json", str(out), "--quiet", "--by", "split",
+                 "--by", "split+mood"]) == 0
+    text = capsys.readouterr().out
+    assert "| split | scenes | mean score | mean tau |" in text and "| split | mood | scenes |" in text
+    data = json.loads(out.read_text())
+    assert data["world"] == 2 and [r["scene"] for r in data["rows"]] == ["apartments/500", "apartments/501"]
+    assert all(r["split"] == "apartments/val" and r["k"] == 2 for r in data["rows"])

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import atomic_write, pid_alive, reclaim_stale  # noqa: F401 - re-exported
+from ..runs import write_text as write_text_atomic  # noqa: F401 - the one atomic text write, re-exported
 from ..world.scenes import family_world
 from .rater import Panel, compute_terms, crop_view
 
@@ -54,11 +55,6 @@ N_NEAR_FULL = 3  # near-full crops per CPC image
 
 def _r(x, nd: int = 6):
     return round(float(x), nd) + 0.0
-
-
-def write_text_atomic(path, text: str) -> Path:
-    """Write a text file through a temporary file and os.replace (never half written)."""
-    return atomic_write(path, lambda f: f.write(text.encode("utf-8")))
 
 
 def _write_jpeg(path: Path, rgb: np.ndarray) -> None:

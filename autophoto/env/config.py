@@ -25,11 +25,16 @@ from ..constants import (
     TAU_RADIUS_M,
     VIEW_BANK_SIZE,
 )
-from ..world.scenes import DEFAULT_WORLD, check_world
+from ..world.scenes import DEFAULT_WORLD, WORLDS, check_world
 from .rewards import RewardConfig
 
 MODES = ("train", "eval")
 FEATURES = ("multi", "last")
+TAU_RULES = ("knn", "radius")
+RENDER_MODES = ("rgb_array",)
+#: field -> the values it takes (for ``--set`` and its messages; checked in ``__post_init__``)
+CHOICES = {"mode": MODES, "features": FEATURES, "n_actions": (N_ACTIONS, N_ACTIONS_REDUCED), "tau_rule": TAU_RULES,
+           "world": WORLDS, "render_mode": RENDER_MODES}
 
 
 @dataclass(frozen=True)
@@ -72,6 +77,11 @@ class EnvConfig:
             raise ValueError(f"n_actions must be {N_ACTIONS} or {N_ACTIONS_REDUCED} (w/o 10/90 rotations), "
                              f"got {self.n_actions!r}")
         object.__setattr__(self, "world", check_world(self.world))
+        if self.tau_rule not in TAU_RULES:
+            raise ValueError(f"tau_rule must be 'knn' (paper: the K nearest views) or 'radius' (authors' code: "
+                             f"views within tau_radius m), got {self.tau_rule!r}")
+        if self.render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode must be one of {RENDER_MODES}, got {self.render_mode!r}")
         if self.scenes is not None:
             object.__setattr__(self, "scenes", tuple(tuple(s) for s in self.scenes))
         if self.reward is None:
@@ -114,4 +124,4 @@ def build(base: EnvConfig | None = None, **changes) -> EnvConfig:
     return dataclasses.replace(base, **changes) if changes else base
 
 
-__all__ = ["EnvConfig", "build", "MODES", "FEATURES"]
+__all__ = ["EnvConfig", "build", "MODES", "FEATURES", "TAU_RULES", "RENDER_MODES", "CHOICES"]

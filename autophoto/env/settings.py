@@ -26,12 +26,8 @@ import typing
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from ..constants import N_ACTIONS, N_ACTIONS_REDUCED
-from . import config as _config_module
-from .config import FEATURES, MODES, EnvConfig
+from .config import CHOICES, TAU_RULES, EnvConfig  # noqa: F401 - TAU_RULES re-exported
 
-#: the threshold rules of :func:`autophoto.env.threshold.threshold`
-TAU_RULES = ("knn", "radius")
 EXAMPLE = "--set reward.time_penalty=0"
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
 
@@ -43,10 +39,7 @@ class SettingError(ValueError):
 
 def choices() -> dict[str, tuple]:
     """``{key: allowed values}`` for the settings that take one of a few values."""
-    out = {"mode": tuple(MODES), "features": tuple(FEATURES), "n_actions": (N_ACTIONS, N_ACTIONS_REDUCED),
-           "tau_rule": TAU_RULES}
-    out.update(getattr(_config_module, "CHOICES", {}) or {})  # if EnvConfig's module declares its own
-    return out
+    return {k: tuple(v) for k, v in CHOICES.items()}
 
 
 @functools.cache
