@@ -27,6 +27,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="runs/w2")
     ap.add_argument("--every", type=int, default=1500)
     ap.add_argument("--preset", default="cpu")
+    ap.add_argument("--ship", action="store_true",
+                    help="once trained: Table I on val, apartments/test and lofts/test, and ship aesthetic-cpu-w2")
     a = ap.parse_args(argv)
 
     from autophoto._io import atomic_write
@@ -63,6 +65,21 @@ def main(argv=None) -> int:
         model.load_state_dict(load_train_checkpoint(ck)["model"])
         model.eval()
         record(f"iter{done}", model_score_fn(model))
+    if a.ship:
+        from autophoto.aesthetics.recipe import ship
+
+        rows = {k: {m: round(v[m], 4) for m in ("furnished_spearman", "furnished_small_margin_acc", "exposure",
+                                                 "ava_cross_view", "cpc_crop_ranking")} for k, v in curve.items()}
+        note = ("Trained by the cpu recipe (4500 iterations, the same data sizes, seeds, loss and schedule as "
+                "aesthetic-cpu.pt) on sets from world 2's apartments/train scenes, by "
+                "tools/retrain_aesthetic_w2.py, in parts of " + str(a.every) + " iterations; after each part the "
+                "checkpoint was measured on apartments/val (never a test split). Validation curve (and the world-1 "
+                "model on the same val sets): " + json.dumps(rows, sort_keys=True) + ". train_wall_s was measured "
+                "on a 2-core CPU shared with other jobs for part of the run.")
+        res = ship(out / "aes", data_root=data, preset=a.preset, ven=False, world=2, name=f"aesthetic-{a.preset}-w2",
+                   splits=("val", "test", "lofts"), notes={"ours": note})
+        print(json.dumps({k: {m: round(v, 4) for m, v in r.items() if isinstance(v, float)} for k, r in res.items()},
+                         indent=1))
     return 0
 
 
