@@ -206,3 +206,21 @@ def test_ship_a_world2_model_beside_world1s_with_table1_on_every_split(sets, tmp
     assert {sp: t["ours"]["ava_cross_view"] for sp, t in card["table1_by_split"].items()} == {
         "val": 0.7, "test": 0.8, "lofts": 0.6}
     assert card["heldout"]["splits"] == {"val": "apartments/val", "test": "apartments/test", "lofts": "lofts/test"}
+
+
+def test_init_starts_from_saved_weights_and_the_card_says_so(sets, tmp_path):
+    from autophoto._io import sha256_file
+
+    ava, cpc, _ = sets
+    first = train(_cfg(iterations=2), cpc, ava, tmp_path / "a", progress=False)
+    # zero iterations of change: lr 0 keeps the weights where init put them
+    cfg = _cfg(iterations=1, lr=0.0, init=str(first.weights))
+    second = train(cfg, cpc, ava, tmp_path / "b", progress=False)
+    a, b = _state(first.weights), _state(second.weights)
+    assert all(torch.equal(a[k], b[k]) for k in a if "running" not in k and "num_batches" not in k)
+    card = load_weights(second.weights).card
+    assert card["init"]["sha256"] == sha256_file(first.weights) and card["init"]["path"] == str(first.weights)
+    fresh = train(_cfg(iterations=1, lr=0.0, seed=6), cpc, ava, tmp_path / "c", progress=False)
+    assert not all(torch.equal(a[k], v) for k, v in _state(fresh.weights).items() if k in a)
+    with pytest.raises(FileNotFoundError, match="init weights"):
+        train(_cfg(init=str(tmp_path / "missing.pt")), cpc, ava, tmp_path / "d", progress=False)

@@ -27,6 +27,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="runs/w2")
     ap.add_argument("--every", type=int, default=1500)
     ap.add_argument("--preset", default="cpu")
+    ap.add_argument("--finetune", type=int, default=0, metavar="ITERATIONS",
+                    help="instead of the cpu recipe from scratch: fine-tune the shipped world-1 model for this many "
+                         "iterations (lr 3e-4, warm-up 50, the recipe's cosine decay) into OUT/ft")
     ap.add_argument("--ship", action="store_true",
                     help="once trained: Table I on val, apartments/test and lofts/test, and ship aesthetic-cpu-w2")
     a = ap.parse_args(argv)
@@ -54,6 +57,8 @@ def main(argv=None) -> int:
         print(key, {k: round(v, 4) for k, v in curve[key].items() if isinstance(v, float)}, flush=True)
 
     record("world1-shipped", model_score_fn(WEIGHTS_DIR / f"aesthetic-{a.preset}.pt"))
+    if a.finetune:
+        return finetune(a, out, data, curve, record)
     total = recipe(a.preset, quick=False)["train"].iterations
     ck = out / "aes" / "ours" / "checkpoint.pt"
     done = int(load_train_checkpoint(ck)["iteration"]) if ck.exists() else 0
@@ -79,6 +84,53 @@ def main(argv=None) -> int:
         res = ship(out / "aes", data_root=data, preset=a.preset, ven=False, world=2, name=f"aesthetic-{a.preset}-w2",
                    splits=("val", "test", "lofts"), notes={"ours": note})
         print(json.dumps({k: {m: round(v, 4) for m, v in r.items() if isinstance(v, float)} for k, r in res.items()},
+                         indent=1))
+    return 0
+
+
+def finetune(a, out, data, curve, record) -> int:
+    """The shipped world-1 model fine-tuned on world-2 sets, in parts of ``--every`` iterations,
+    each part's checkpoint measured on apartments/val; then (``--ship``) shipped."""
+    import dataclasses
+
+    from autophoto.aesthetics.data import AVADataset, CPCDataset
+    from autophoto.aesthetics.evaluate import model_score_fn
+    from autophoto.aesthetics.model import make_model
+    from autophoto.aesthetics.recipe import recipe, ship
+    from autophoto.aesthetics.train import load_train_checkpoint, train
+    from autophoto.paths import WEIGHTS_DIR
+
+    r = recipe(a.preset, quick=False)
+    cfg = dataclasses.replace(r["train"], iterations=a.finetune, lr=3e-4, warmup=50,
+                              init=str(WEIGHTS_DIR / f"aesthetic-{a.preset}.pt"))
+    run = out / "ft"
+    cpc = CPCDataset(data / "cpc-train", cache_images=10**6)
+    ava = AVADataset(data / "ava-train", cache_images=10**6)
+    ck = run / "ours" / "checkpoint.pt"
+    done = int(load_train_checkpoint(ck)["iteration"]) if ck.exists() else 0
+    extra = {"command": f"python tools/retrain_aesthetic_w2.py --out {out} --finetune {a.finetune} --every {a.every} --ship",
+             "world": 2, "data_sets": {k: str(data / k) for k in ("ava-train", "cpc-train")}, "recipe_data": r["data"]}
+    while done < cfg.iterations:
+        res = train(cfg, cpc, ava, run / "ours", resume=ck.exists(), stop_after=a.every - done % a.every,
+                    card_extra=extra)
+        done = res.iterations
+        model = make_model(a.preset)
+        model.load_state_dict(load_train_checkpoint(ck)["model"])
+        model.eval()
+        record(f"ft{done}", model_score_fn(model))
+    if a.ship:
+        keys = ("furnished_spearman", "furnished_small_margin_acc", "exposure", "ava_cross_view", "cpc_crop_ranking")
+        rows = {k: {m: round(v[m], 4) for m in keys} for k, v in curve.items()}
+        note = (f"The shipped world-1 model (aesthetic-{a.preset}.pt) fine-tuned for {a.finetune} iterations "
+                "(lr 3e-4 after 50 warm-up iterations, cosine decay to 2 %, the cpu recipe's batch, losses and data "
+                "sizes) on sets from world 2's apartments/train scenes, by tools/retrain_aesthetic_w2.py, in parts of "
+                f"{a.every} iterations; after each part the checkpoint was measured on apartments/val (never a test "
+                "split). A from-scratch run of the 4500-iteration recipe takes about 112 min on this session's CPU "
+                "(1.5 s an iteration) and did not fit. Validation curve (world1-shipped: the starting model on the "
+                "same val sets): " + json.dumps(rows, sort_keys=True) + ".")
+        res = ship(run, data_root=data, preset=a.preset, ven=False, world=2, name=f"aesthetic-{a.preset}-w2",
+                   splits=("val", "test", "lofts"), notes={"ours": note})
+        print(json.dumps({k: {m: round(v, 4) for m, v in t.items() if isinstance(v, float)} for k, t in res.items()},
                          indent=1))
     return 0
 

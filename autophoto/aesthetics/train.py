@@ -66,6 +66,10 @@ class TrainConfig:
     # Not in the paper: random horizontal flips of each image. The simulated rater is
     # symmetric under them (label preserving), so they double the effective data.
     hflip: bool = True
+    # Not in the paper: start from the weights of a saved model (a path; read as tensors, and a
+    # shipped file is checked against its card's SHA-256) instead of a fresh initialisation:
+    # fine-tuning, e.g. the world-1 model on world-2 sets (issue 13). None: from scratch.
+    init: str | None = None
 
     def __post_init__(self):
         if self.mode not in ("full", "ven"):
@@ -87,6 +91,23 @@ RECIPES = {
                                     warmup=2000, checkpoint_every=5000),
                   data=dict(ava_n=50000, cpc_n=5000, size=256, cpc_size=(384, 288))),
 }
+
+
+def _init_from(model, cfg: TrainConfig) -> dict:
+    """Load ``cfg.init``'s weights into ``model`` (same preset); returns what the card records."""
+    from .._io import sha256_file
+    from .model import load_weights
+
+    path = Path(cfg.init)
+    if not path.is_file():
+        raise FileNotFoundError(f"init weights {path} not found; give the path of a saved aesthetic model "
+                                "(e.g. autophoto/weights/aesthetic-cpu.pt) or init=None to train from scratch")
+    src = load_weights(path)
+    if (src.card or {}).get("config", {}).get("preset", cfg.preset) != cfg.preset:
+        raise ValueError(f"init weights {path} are of preset {src.card['config']['preset']!r}, not {cfg.preset!r}")
+    model.load_state_dict(src.state_dict())  # copies into model's own tensors (their dtypes)
+    return {"path": str(path), "sha256": sha256_file(path), "iterations": (src.card or {}).get("iterations"),
+            "world": (src.card or {}).get("world", 1)}
 
 
 def lr_at(cfg: TrainConfig, it: int) -> float:
@@ -185,6 +206,9 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
     preset = get_preset(cfg.preset)
     torch.manual_seed(cfg.seed)
     model = make_model(preset).to(device)
+    init_card = None
+    if cfg.init:
+        init_card = _init_from(model, cfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     rng = np.random.default_rng(cfg.seed)
     loss_fn = AestheticLoss()
@@ -263,6 +287,7 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
     done = end >= cfg.iterations
     if done:
         card = {"kind": "aesthetic-model", "mode": cfg.mode, "config": dataclasses.asdict(cfg), "iterations": end,
+                **({"init": init_card} if init_card else {}),
                 "train_wall_s": round(wall, 1), "device": str(device), "versions": versions(),
                 "data": {"cpc": getattr(cpc, "describe", lambda: str(cpc))(),
                          "ava": getattr(ava, "describe", lambda: str(ava))() if ava is not None else None},
