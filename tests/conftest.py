@@ -176,3 +176,43 @@ def scorer():
 def bank_dir(tmp_path_factory):
     """A view-bank cache folder per test module."""
     return tmp_path_factory.mktemp("banks")
+
+
+# -- the shipped chain, for the runtime tests (module-scoped: each module gets its own objects) --
+@pytest.fixture(scope="module")
+def shipped_scorer():
+    """The shipped aesthetic model as a Scorer."""
+    from autophoto.env.photo_env import default_scorer
+
+    return default_scorer()
+
+
+@pytest.fixture(scope="module")
+def agent():
+    """The shipped AutoPhoto agent."""
+    from autophoto.agents.ppo import load_agent
+
+    return load_agent()
+
+
+@pytest.fixture(scope="module")
+def imitation():
+    """The shipped imitation policy (as an evaluation method)."""
+    from autophoto.evaluation.methods import make_method
+
+    return make_method("imitation")
+
+
+def render_frames(key, size: int, seed: int, n: int = 10) -> list:
+    """``n`` RGB frames of scene ``key`` at seeded random navigable poses."""
+    import numpy as np
+
+    from autophoto.world.navigation import Navigator
+    from autophoto.world.render import Renderer
+    from autophoto.world.scenes import make_scene
+
+    scene = make_scene(*key)
+    nav = Navigator(scene)
+    rng = np.random.default_rng(seed)
+    with Renderer(scene, size, size) as r:
+        return [r.render_rgb(nav.sample_pose(rng)) for _ in range(n)]

@@ -36,35 +36,15 @@ def scene():
 
 
 @pytest.fixture(scope="module")
-def scorer():
-    from autophoto.env.photo_env import default_scorer
-
-    return default_scorer()
+def scorer(shipped_scorer):
+    return shipped_scorer
 
 
 @pytest.fixture(scope="module")
-def agent():
-    from autophoto.agents.ppo import load_agent
+def frames():
+    from conftest import render_frames
 
-    return load_agent()
-
-
-@pytest.fixture(scope="module")
-def imitation():
-    from autophoto.evaluation.methods import make_method
-
-    return make_method("imitation")
-
-
-@pytest.fixture(scope="module")
-def frames(scene):
-    from autophoto.world.navigation import Navigator
-    from autophoto.world.render import Renderer
-
-    nav = Navigator(scene)
-    rng = np.random.default_rng(3)
-    with Renderer(scene, SIZE, SIZE) as r:
-        return [r.render_rgb(nav.sample_pose(rng)) for _ in range(10)]
+    return render_frames(KEY, SIZE, 3)
 
 
 def _start(scene):
