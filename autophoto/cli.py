@@ -344,7 +344,8 @@ def cmd_aes_train(args) -> int:
 
     res = train_recipe(args.preset, args.out, data_root=args.data, resume=args.resume,
                        modes=("full", "ven") if args.mode == "both" else (args.mode,), iterations=args.iterations,
-                       threads=args.threads, overwrite=args.overwrite, world=args.world)
+                       threads=args.threads, overwrite=args.overwrite, world=args.world, lr=args.lr,
+                       warmup=args.warmup, init=args.init)
     for mode, r in res.items():
         state = "done" if r.iterations >= (args.iterations or r.iterations) and r.weights.exists() else "interrupted"
         print(f"{mode}: {r.iterations} iterations, {r.wall_s / 60:.1f} min, {state}: {r.weights.resolve()}")
@@ -781,6 +782,10 @@ def _add_aesthetics(sub) -> None:
     at.add_argument("--mode", choices=["both", "full", "ven"], default="both")
     at.add_argument("--iterations", type=_int_range(1, 10**8), default=None, help="override the recipe's iteration count")
     at.add_argument("--threads", type=_int_range(1, 1024), default=None, help="torch CPU threads")
+    at.add_argument("--lr", type=_float_range(0.0, 1.0), default=None, help="override the recipe's peak learning rate")
+    at.add_argument("--warmup", type=_int_range(0, 10**8), default=None, help="override the recipe's warm-up iterations")
+    at.add_argument("--init", default=None,
+                    help="start from this saved model's weights (fine-tuning), e.g. autophoto/weights/aesthetic-cpu.pt")
     at.add_argument("--resume", action="store_true", help="continue from OUT/*/checkpoint.pt")
     at.add_argument("--overwrite", action="store_true", help="delete the run already in OUT and train afresh")
     _add_world(at)

@@ -11,6 +11,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 WEIGHTS_DIR = PACKAGE_DIR / "weights"
 SHIPPED_AESTHETIC = WEIGHTS_DIR / "aesthetic-cpu.pt"
 SHIPPED_VEN = WEIGHTS_DIR / "aesthetic-cpu-ven.pt"
+SHIPPED_AESTHETIC_W2 = WEIGHTS_DIR / "aesthetic-cpu-w2.pt"  # world 2 (issue 13); no shipped agent uses it yet
 SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.pt"
 SHIPPED_IMITATION = WEIGHTS_DIR / "imitation-cpu.pt"
 #: the default view-bank cache (relative to the working directory, like every run folder)

@@ -230,3 +230,13 @@ def test_scenes_info_of_world2(capsys):
     assert main(["scenes", "info", "--family", "apartments", "--seed", "4", "--world", "2", "--json"]) == 0
     meta = json.loads(capsys.readouterr().out)
     assert meta["world"] == 2 and meta["hash"] == make_scene("apartments", 4, world=2).hash
+
+
+def test_aesthetics_train_init_is_checked_before_any_work(tmp_path, capsys):
+    from autophoto.cli import main
+
+    rc = main(["aesthetics", "train", "--out", str(tmp_path / "run"), "--init", str(tmp_path / "nope.pt"),
+               "--world", "2", "--mode", "full"])
+    assert rc != 0
+    assert "--init" in capsys.readouterr().err
+    assert not (tmp_path / "run" / "data").exists()  # no set was generated

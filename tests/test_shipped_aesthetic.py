@@ -36,7 +36,9 @@ def test_shipped_model_is_the_recipe_and_its_card_meets_the_targets():
     from autophoto.aesthetics.train import RECIPES
 
     card = json.loads((WEIGHTS / "aesthetic-cpu.json").read_text())
-    assert card["config"] == {**card["config"], **dataclasses.asdict(RECIPES["cpu"]["train"])}  # the recipe, as is
+    recipe = dataclasses.asdict(RECIPES["cpu"]["train"])
+    recipe = {k: v for k, v in recipe.items() if k in card["config"] or v is not None}  # fields added since: defaults
+    assert card["config"] == {**card["config"], **recipe}  # the recipe, as is
     t = card["table1"]
     ours, pix = t["ours"], t["pixel statistics"]
     # issue 3's targets on the held-out furnished subset and on the full held-out set

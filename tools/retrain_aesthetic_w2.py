@@ -101,14 +101,18 @@ def finetune(a, out, data, curve, record) -> int:
     from autophoto.paths import WEIGHTS_DIR
 
     r = recipe(a.preset, quick=False)
+    init = WEIGHTS_DIR / f"aesthetic-{a.preset}.pt"
     cfg = dataclasses.replace(r["train"], iterations=a.finetune, lr=3e-4, warmup=50,
-                              init=str(WEIGHTS_DIR / f"aesthetic-{a.preset}.pt"))
+                              init=str(init.relative_to(WEIGHTS_DIR.parents[1])))
     run = out / "ft"
     cpc = CPCDataset(data / "cpc-train", cache_images=10**6)
     ava = AVADataset(data / "ava-train", cache_images=10**6)
     ck = run / "ours" / "checkpoint.pt"
     done = int(load_train_checkpoint(ck)["iteration"]) if ck.exists() else 0
-    extra = {"command": f"python tools/retrain_aesthetic_w2.py --out {out} --finetune {a.finetune} --every {a.every} --ship",
+    # what regenerates the weights in one go (a resumed run is the uninterrupted one, bitwise)
+    cmd = (f"autophoto aesthetics train --preset {a.preset} --out {run} --world 2 --mode full --data {data} "
+           f"--iterations {a.finetune} --lr {cfg.lr} --warmup {cfg.warmup} --init {cfg.init}")
+    extra = {"command": cmd,
              "world": 2, "data_sets": {k: str(data / k) for k in ("ava-train", "cpc-train")}, "recipe_data": r["data"]}
     while done < cfg.iterations:
         res = train(cfg, cpc, ava, run / "ours", resume=ck.exists(), stop_after=a.every - done % a.every,

@@ -87,10 +87,12 @@ def ensure_sets(root, preset: str = "cpu", which=("ava-train", "cpc-train", "ava
 def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=("full", "ven"),
                  iterations: int | None = None, progress: bool = True, device=None, quick: bool = QUICK,
                  stop_after: int | None = None, threads: int | None = None, overwrite: bool = False,
-                 world: int | None = None) -> dict:
+                 world: int | None = None, lr: float | None = None, warmup: int | None = None,
+                 init: str | None = None) -> dict:
     """Train ``modes`` into ``out/ours`` and ``out/ven`` on sets from ``world``'s apartments/train
     scenes. A folder that holds a run needs ``resume`` or ``overwrite``; that is checked for
-    every mode before any set is generated."""
+    every mode before any set is generated. ``lr``, ``warmup`` and ``init`` (a saved model to
+    start from: fine-tuning) override the recipe's."""
     from ..world.scenes import check_world
     from .data import AVADataset, CPCDataset
     from .train import check_run_dir, train, weights_file
@@ -106,9 +108,15 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
             cfg.iterations = int(iterations)
         if threads is not None:
             cfg.threads = threads
+        for k, v in (("lr", lr), ("warmup", warmup), ("init", init)):
+            if v is not None:
+                setattr(cfg, k, v)
         cfgs[mode] = cfg
         check_run_dir(weights_file(cfg, out / ("ours" if mode == "full" else "ven")), resume, overwrite)
     world = check_world(world)
+    if init is not None and not Path(init).is_file():
+        raise FileNotFoundError(f"--init {init}: no such file; give a saved aesthetic model, e.g. "
+                                "autophoto/weights/aesthetic-cpu.pt")
     paths = ensure_sets(data_root, preset, ("ava-train", "cpc-train"), quick=quick, progress=progress, world=world)
     cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
     ava = AVADataset(paths["ava-train"], cache_images=10**6)
@@ -116,6 +124,13 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
     for mode, cfg in cfgs.items():
         sub = out / ("ours" if mode == "full" else "ven")
         cmd = f"autophoto aesthetics train --preset {preset} --out {out}" + (f" --world {world}" if world != 1 else "")
+        if modes != ("full", "ven"):
+            cmd += f" --mode {modes[0] if len(modes) == 1 else 'both'}"
+        if data_root != out / "data":
+            cmd += f" --data {data_root}"
+        for flag, v in (("--iterations", iterations), ("--lr", lr), ("--warmup", warmup), ("--init", init)):
+            if v is not None:
+                cmd += f" {flag} {v}"
         extra = {"command": cmd, "world": world,
                  "data_sets": {k: str(v) for k, v in paths.items()}, "recipe_data": r["data"]}
         results[mode] = train(cfg, cpc, ava if mode == "full" else None, sub, resume=resume, progress=progress,

@@ -106,8 +106,19 @@ def _init_from(model, cfg: TrainConfig) -> dict:
     if (src.card or {}).get("config", {}).get("preset", cfg.preset) != cfg.preset:
         raise ValueError(f"init weights {path} are of preset {src.card['config']['preset']!r}, not {cfg.preset!r}")
     model.load_state_dict(src.state_dict())  # copies into model's own tensors (their dtypes)
-    return {"path": str(path), "sha256": sha256_file(path), "iterations": (src.card or {}).get("iterations"),
+    return {"path": _portable(path), "sha256": sha256_file(path), "iterations": (src.card or {}).get("iterations"),
             "world": (src.card or {}).get("world", 1)}
+
+
+def _portable(path: Path) -> str:
+    """``path`` as the card records it: relative to the package's parent folder for a file inside
+    the package (``autophoto/weights/...``: the same on every machine), else as given."""
+    from ..paths import PACKAGE_DIR
+
+    try:
+        return str(Path(path).resolve().relative_to(PACKAGE_DIR.parent))
+    except ValueError:
+        return str(path)
 
 
 def lr_at(cfg: TrainConfig, it: int) -> float:
