@@ -25,11 +25,11 @@ demo: install
 
 # Lint, the unit tests, then every notebook under nbmake, all with the quick budgets.
 test: install lint
-	AUTOPHOTO_QUICK=1 $(PY) -m pytest tests/ -q
+	AUTOPHOTO_QUICK=1 $(PY) -m pytest -p no:nbmake tests/ -q
 	AUTOPHOTO_QUICK=1 $(PY) -m pytest --nbmake --nbmake-kernel=python3 --nbmake-timeout=900 notebooks/ -q
 
 test-fast: install
-	AUTOPHOTO_QUICK=1 $(PY) -m pytest tests/ -q -m "not slow"
+	AUTOPHOTO_QUICK=1 $(PY) -m pytest -p no:nbmake tests/ -q -m "not slow"
 
 lab: install
 	$(VENV)/bin/jupyter lab --ip=127.0.0.1 notebooks/

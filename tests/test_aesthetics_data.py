@@ -246,6 +246,7 @@ def ava_like(tmp_path_factory):
     return root
 
 
+@pytest.mark.slow
 def test_ava_like_loads_back(ava_like):
     root = ava_like / "a"
     ds = AVADataset(root, margin=0.3)
@@ -271,6 +272,7 @@ def test_ava_like_loads_back(ava_like):
     assert np.corrcoef(means, scores)[0, 1] > 0.8
 
 
+@pytest.mark.slow
 def test_ava_like_deterministic_and_idempotent(ava_like, tmp_path):
     b = tmp_path / "b"
     res = make_ava_like(b, 12, "apartments/train", seed=0, size=48, max_scenes=3, progress=False)
@@ -283,6 +285,7 @@ def test_ava_like_deterministic_and_idempotent(ava_like, tmp_path):
     assert len(AVADataset(b)) == 5 and not list(tmp_path.glob(".b.*"))  # no temporary leftovers
 
 
+@pytest.mark.slow
 def test_ava_like_heldout_uses_test_scenes(tmp_path):
     make_ava_like(tmp_path / "t", 6, "apartments/test", seed=1, size=32, max_scenes=2, progress=False)
     ds = AVADataset(tmp_path / "t")
@@ -295,6 +298,7 @@ def test_ava_like_heldout_uses_test_scenes(tmp_path):
     assert not (tmp_path / "v").exists()
 
 
+@pytest.mark.slow
 def test_cpc_like_loads_back_and_is_deterministic(tmp_path):
     kw = dict(split="apartments/test", seed=3, size=(96, 72), max_scenes=2, progress=False)
     make_cpc_like(tmp_path / "c1", 4, **kw)
@@ -334,6 +338,7 @@ def test_crop_boxes():
     assert len({round((b[2] - b[0]) / (b[3] - b[1]), 1) for b in boxes}) >= 3  # varied aspect ratios
 
 
+@pytest.mark.slow
 def test_cli_data(tmp_path, capsys):
     from autophoto.cli import main
 

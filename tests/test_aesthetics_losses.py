@@ -133,6 +133,7 @@ def test_minimal_crop_rejects_bad_input():
         minimal_crop(np.zeros((10, 30, 3), np.uint8), 0)
 
 
+@pytest.mark.slow
 def test_minimal_crop_tensor():
     x = torch.randn(6, 3, 32, 32, requires_grad=True)
     g = torch.Generator().manual_seed(0)

@@ -95,6 +95,7 @@ def sofa_shot(request, world_scene, world_navigator, world_renderer):
 
 
 # ------------------------------------------------------------------------------ ranges
+@pytest.mark.slow
 def test_terms_in_range_on_random_views_and_sizes(world_navigator, world_renderer):
     for size in ((SIZE, SIZE), (64, 48)):
         for v in _random_views(world_navigator, world_renderer, n=16, size=size):
@@ -167,6 +168,7 @@ def test_hash():
 
 
 # ------------------------------------------------------------------------------ pose pairs
+@pytest.mark.slow
 def test_bare_wall_close_up_below_sofa_view(sofa_shot, world_scene, world_renderer, wall_spots):
     key, obj, pose, view = sofa_shot
     spots = wall_spots(world_scene(*key), 0.45)
@@ -273,6 +275,7 @@ def test_votes_track_noiseless_score(panel, world_navigator, world_renderer):
         panel.votes(views[0], 0, rng)
 
 
+@pytest.mark.slow
 def test_compare_symmetric_and_agrees_for_big_gaps(panel, world_navigator, world_renderer):
     rater = Rater()
     views = _random_views(world_navigator, world_renderer, n=30, seed=13)
@@ -302,6 +305,7 @@ def test_crop_scores(panel, world_navigator, world_renderer):
 
 
 # ------------------------------------------------------------------------------ pixel baseline, metrics
+@pytest.mark.slow
 def test_pixel_statistics_and_baseline():
     rng = np.random.default_rng(0)
     imgs = [rng.integers(0, 256, (24, 32, 3), dtype=np.uint8) for _ in range(3)]
@@ -325,6 +329,7 @@ def test_pairs_and_accuracy():
     assert pair_accuracy(np.zeros(5), s, p) == 0.5
 
 
+@pytest.mark.slow
 def test_calibration_report_small():
     rep = calibration_report([KEY, KEY2], n_views=40, size=64, seed=0)
     assert rep["n_views"] == 40 and set(rep["per_scene"]) == {"apartments/3", "apartments/1000"}

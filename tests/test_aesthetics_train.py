@@ -20,8 +20,8 @@ from autophoto.aesthetics.train import TrainConfig, load_train_checkpoint, lr_at
 @pytest.fixture(scope="module")
 def sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("aes-data")
-    make_ava_like(root / "ava", 24, "apartments/train", seed=3, size=64, progress=False)
-    make_cpc_like(root / "cpc", 4, "apartments/train", seed=3, size=(96, 72), progress=False)
+    make_ava_like(root / "ava", 24, "apartments/train", seed=3, size=64, max_scenes=3, progress=False)
+    make_cpc_like(root / "cpc", 4, "apartments/train", seed=3, size=(96, 72), max_scenes=3, progress=False)
     return AVADataset(root / "ava", cache_images=1000), CPCDataset(root / "cpc", cache_images=1000), root
 
 
@@ -59,6 +59,7 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run(sets, tmp_path):
     assert not [p for p in (tmp_path / "b").iterdir() if p.name.startswith(".")]
 
 
+@pytest.mark.slow
 def test_resume_refuses_another_config_and_corrupt_checkpoints(sets, tmp_path):
     ava, cpc, _ = sets
     train(_cfg(), cpc, ava, tmp_path, progress=False, stop_after=2)
@@ -118,6 +119,7 @@ def test_schedule_warms_up_then_decays():
     assert lrs[-1] == pytest.approx(1e-3 * cfg.final_lr_frac, rel=0.05)
 
 
+@pytest.mark.slow
 def test_table1_metrics_respond_to_the_scorer(sets, tmp_path):
     from autophoto.aesthetics.evaluate import format_table, load_heldout, table1
 
@@ -138,6 +140,7 @@ def test_table1_metrics_respond_to_the_scorer(sets, tmp_path):
     assert dataclasses.is_dataclass(held)
 
 
+@pytest.mark.slow
 def test_ship_writes_table1_and_notes_into_the_cards(sets, tmp_path, monkeypatch):
     from autophoto.aesthetics import recipe as R
 
@@ -208,6 +211,7 @@ def test_ship_a_world2_model_beside_world1s_with_table1_on_every_split(sets, tmp
     assert card["heldout"]["splits"] == {"val": "apartments/val", "test": "apartments/test", "lofts": "lofts/test"}
 
 
+@pytest.mark.slow
 def test_init_starts_from_saved_weights_and_the_card_says_so(sets, tmp_path):
     from autophoto._io import sha256_file
 

@@ -198,6 +198,7 @@ def env(tmp_path_factory):
     e.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rule", ["moves", "actions"])
 @pytest.mark.parametrize("name", NAMES)
 def test_every_baseline_respects_the_budget_and_captures_once(env, name, rule):

@@ -56,6 +56,7 @@ def _synthetic(n=20, dim=6, seed=0, n_actions=N_ACTIONS) -> Demos:
 
 
 # --- demonstrations -------------------------------------------------------------------------
+@pytest.mark.slow
 def test_demos_are_successful_greedy_climbs(demos):
     assert len(demos) == 6 and demos.obs.dtype == np.float16 and demos.actions.dtype == np.int64
     assert demos.info["complete"] and demos.attempts.sum() >= 6
@@ -70,6 +71,7 @@ def test_demos_are_successful_greedy_climbs(demos):
         assert demos.start_score[i] == pytest.approx(scores[0], abs=1e-5)
 
 
+@pytest.mark.slow
 def test_failed_demos_are_dropped_and_the_cap_is_clear(scorer, banks, monkeypatch):
     from autophoto.agents import baselines
 
@@ -86,6 +88,7 @@ def test_failed_demos_are_dropped_and_the_cap_is_clear(scorer, banks, monkeypatc
         IM.generate_demos(SCENES, 2, scorer=scorer, bank_cache=banks, **TINY)
 
 
+@pytest.mark.slow
 def test_generation_resumes_and_refuses_other_arguments(scorer, banks, demos, tmp_path, monkeypatch):
     from autophoto.agents import baselines
 
@@ -115,6 +118,7 @@ def test_generation_resumes_and_refuses_other_arguments(scorer, banks, demos, tm
     np.testing.assert_array_equal(again.obs, d.obs)  # a finished file is just loaded
 
 
+@pytest.mark.slow
 def test_demos_round_trip_and_bad_files(demos, tmp_path):
     p = demos.save(tmp_path / "x.npz")
     d = Demos.load(p)
@@ -198,6 +202,7 @@ def test_train_bc_resume_equals_straight_run(tmp_path):
 
 
 # --- acting, saving -------------------------------------------------------------------------
+@pytest.mark.slow
 def test_imitation_agent_runs_through_ppo_episode_loops(scorer, banks, demos):
     from autophoto.env.photo_env import AutoPhotoEnv
     from autophoto.env.vector import BatchedAutoPhotoVecEnv
@@ -248,6 +253,7 @@ def test_save_load_policy_round_trip(tmp_path):
         IM.save_policy(pol, tmp_path / "x.pt", {"bad": object()})
 
 
+@pytest.mark.slow
 def test_recipe_writes_a_policy_the_evaluation_loads(scorer, banks, tmp_path):
     from autophoto.evaluation.methods import make_method
 

@@ -48,6 +48,7 @@ def test_paper_preset_holds_reference_hyperparameters():
         AgentConfig(n_envs=3, n_steps=5, n_minibatches=2)
 
 
+@pytest.mark.slow
 def test_train_checkpoints_and_resumes(scorer, tmp_path):
     out = tmp_path / "run"
     cfg = _cfg()
@@ -77,6 +78,7 @@ def test_train_checkpoints_and_resumes(scorer, tmp_path):
     assert steps == sorted(steps) and steps[0] <= 32 and steps[-1] == 96
 
 
+@pytest.mark.slow
 def test_corrupt_checkpoint_gives_a_clear_error(scorer, tmp_path):
     out = tmp_path / "run"
     ppo.train(_cfg(total_steps=32), out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
@@ -124,6 +126,7 @@ def test_run_episode_passes_state_and_episode_start(scorer, tmp_path):
     env.close()
 
 
+@pytest.mark.slow
 def test_run_vec_marks_new_episodes_and_keeps_start_order(scorer, tmp_path):
     from autophoto.env.vector import BatchedAutoPhotoVecEnv
     from autophoto.evaluation.protocol import start_states
@@ -166,6 +169,7 @@ def test_a_wrapper_that_drops_the_state_acts_differently(scorer, tmp_path):
     env.close()
 
 
+@pytest.mark.slow
 def test_export_sb3_loads_with_recurrent_ppo_and_acts_the_same(scorer, tmp_path):
     from sb3_contrib import RecurrentPPO
 
@@ -185,6 +189,7 @@ def test_export_sb3_loads_with_recurrent_ppo_and_acts_the_same(scorer, tmp_path)
     assert (a3 == a1).all()
 
 
+@pytest.mark.slow
 def test_run_vec_is_reproducible_with_a_sampling_policy(scorer, tmp_path):
     import torch
 
@@ -206,6 +211,7 @@ def test_run_vec_is_reproducible_with_a_sampling_policy(scorer, tmp_path):
     assert runs[0] == runs[1]
 
 
+@pytest.mark.slow
 def test_an_agent_refuses_another_aesthetic_model(scorer, tmp_path):
     import torch
 
@@ -234,6 +240,7 @@ def test_an_agent_refuses_another_aesthetic_model(scorer, tmp_path):
                    bank_size=60, size=32, n_envs=1, progress=False)
 
 
+@pytest.mark.slow
 def test_ship_writes_a_card_and_does_not_inherit_another_runs_metrics(scorer, tmp_path):
     out = tmp_path / "run"
     ppo.train(_cfg(total_steps=32, milestones=()), out, scorer=scorer, bank_cache=tmp_path, device="cpu",

@@ -165,6 +165,7 @@ def _cfg(**kw):
     return ppo.AgentConfig(**{**base, **kw})
 
 
+@pytest.mark.slow
 def test_a_checkpoint_restores_weights_optimiser_counters_and_rng(scorer, tmp_path):
     out = tmp_path / "run"
     model, state = ppo.train(_cfg(), out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
@@ -182,6 +183,7 @@ def test_a_checkpoint_restores_weights_optimiser_counters_and_rng(scorer, tmp_pa
     env.close()
 
 
+@pytest.mark.slow
 def test_a_legacy_sb3_checkpoint_resumes_through_its_tensors_only(scorer, tmp_path):
     out = tmp_path / "run"
     ppo.train(_cfg(), out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)

@@ -23,6 +23,7 @@ class _ScriptedAgent:
         return np.array([[5, 5, 0, 3][min(k, 3)]]), k
 
 
+@pytest.mark.slow
 def test_capture_writes_every_output(scorer, tmp_path):
     from autophoto.viz.capture import capture
 
@@ -64,6 +65,7 @@ def test_cli_reports_bad_input(capsys):
     assert "--seeds" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_table2_rows_for_both_budget_rules(scorer, tmp_path):
     from autophoto.agents.baselines import make_baseline
     from autophoto.evaluation import protocol as P
@@ -82,6 +84,7 @@ def test_table2_rows_for_both_budget_rules(scorer, tmp_path):
         P.combine_budget_rules({"actions": moves})
 
 
+@pytest.mark.slow
 def test_evaluation_capture_draws_only_through_its_pictures_callback(scorer, tmp_path):
     """evaluation/ imports no viz: its capture writes the photographs and result.json, and whatever
     the ``pictures`` callback draws into the staging folder (viz.capture passes the filmstrip, map

@@ -31,6 +31,7 @@ def _server_pids():
     return set(out)
 
 
+@pytest.mark.slow
 def test_gallery_cli_writes_png(tmp_path, capsys):
     out = tmp_path / "g.png"
     assert cli.main(["scenes", "gallery", "--family", "lofts", "--seeds", "2000-2001", "--out", str(out),
@@ -40,6 +41,7 @@ def test_gallery_cli_writes_png(tmp_path, capsys):
     assert str(out.resolve()) in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_show_cli_writes_offline_html_and_leaves_no_server(tmp_path):
     before = _server_pids()
     html = tmp_path / "s.html"
@@ -58,6 +60,7 @@ def test_info_json_matches_metadata(capsys):
     assert {r["name"] for r in meta["rooms"]} >= {"living room"}
 
 
+@pytest.mark.slow
 def test_bench_render_prints_table(capsys):
     assert cli.main(["bench", "render", "--sizes", "32", "--min-time", "0.01", "--no-baseline"]) == 0
     out = capsys.readouterr().out
@@ -77,6 +80,7 @@ def test_bad_seed_list_is_a_clear_usage_error():
     assert r.returncode == 2 and "bad seed list" in r.stderr
 
 
+@pytest.mark.slow
 def test_demo_writes_everything(tmp_path, capsys):
     assert cli.main(["tour", "--out", str(tmp_path), "--steps", "4"]) == 0
     printed = capsys.readouterr().out
@@ -119,6 +123,7 @@ def test_filmstrip_and_view_panels():
     plt.close("all")
 
 
+@pytest.mark.slow
 def test_gallery_pick_furnished_prefers_furniture():
     import matplotlib.pyplot as plt
 

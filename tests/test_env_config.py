@@ -68,6 +68,7 @@ def test_legacy_keywords_build_the_config(scorer, bank_dir):
         AutoPhotoEnv(scorer=scorer, scenes=[])
 
 
+@pytest.mark.slow
 def test_config_and_keywords_give_the_same_episodes(scorer, bank_dir):
     cfg = EnvConfig(scenes=(SCENE,), bank_size=60, bank_cache=bank_dir, size=32)
     runs = []

@@ -41,6 +41,7 @@ def test_capture_after_a_capture_raises_reset_needed(scorer, bank_dir):
     env.close()
 
 
+@pytest.mark.slow
 def test_step_after_truncation_and_forced_capture_raises(scorer, bank_dir):
     tr = _env(scorer, bank_dir, max_actions=3)
     tr.reset(seed=2)

@@ -19,6 +19,7 @@ def _env(scorer, tmp_path, **kw):
     return AutoPhotoEnv(**base)
 
 
+@pytest.mark.slow
 def test_spaces_and_features(scorer, tmp_path):
     env = _env(scorer, tmp_path)
     obs, info = env.reset(seed=0)
@@ -39,6 +40,7 @@ def test_capture_reward_against_tau(scorer, tmp_path):
     env.close()
 
 
+@pytest.mark.slow
 def test_training_truncates_and_evaluation_forces_capture(scorer, tmp_path):
     env = _env(scorer, tmp_path, max_actions=5)
     env.reset(seed=2)
@@ -67,6 +69,7 @@ def test_move_reward_terms_and_shared_zeta(scorer, tmp_path):
     env.close()
 
 
+@pytest.mark.slow
 def test_fixed_start_states_reproduce_exactly(scorer, tmp_path):
     starts = [{"scene": SCENES[1], "pose": Pose(2.0, 2.0, 90)}, (SCENES[0], (3.0, 2.0, 0))]
     a = _env(scorer, tmp_path, mode="eval", start_states=starts)
@@ -80,6 +83,7 @@ def test_fixed_start_states_reproduce_exactly(scorer, tmp_path):
     b.close()
 
 
+@pytest.mark.slow
 def test_resampling_only_in_training(scorer, tmp_path):
     tr = _env(scorer, tmp_path)
     lows = []
@@ -117,6 +121,7 @@ def test_bad_input(scorer, tmp_path):
     env.close()
 
 
+@pytest.mark.slow
 def test_gymnasium_and_sb3_checkers(scorer, tmp_path):
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check
@@ -128,6 +133,7 @@ def test_gymnasium_and_sb3_checkers(scorer, tmp_path):
     env.close()
 
 
+@pytest.mark.slow
 def test_scene_switching_and_registration(scorer, tmp_path):
     import gymnasium as gym
 

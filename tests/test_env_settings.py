@@ -122,6 +122,7 @@ def test_the_protocol_derives_its_envs_from_the_recorded_config(tmp_path):
         P.protocol_env(tmp_path, env_kwargs={"mode": "train"})
 
 
+@pytest.mark.slow
 def test_evaluate_records_and_uses_the_settings(scorer, bank_dir):
     from autophoto.agents.baselines import make_baseline
     from autophoto.evaluation import protocol as P

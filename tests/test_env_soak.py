@@ -21,6 +21,7 @@ def _clean(res):
     assert res["problems"] == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("family", ["apartments", "lofts"])
 def test_soak_quick(scorer, family):
     res = soak(family, 2, n_actions=300, seed=0, full_actions=30, scorer=scorer, max_actions=15)
@@ -57,6 +58,7 @@ def test_soak_catches_a_navigator_that_walks_through_walls(scorer, monkeypatch):
     assert res["problems"] and "not_navigable" in "".join(res["problems"])
 
 
+@pytest.mark.slow
 def test_soak_catches_a_collision_that_moves(scorer, monkeypatch):
     real = Navigator.move
 
@@ -69,6 +71,7 @@ def test_soak_catches_a_collision_that_moves(scorer, monkeypatch):
     assert res["violations"]["collision_moved"] == res["collisions"] > 0
 
 
+@pytest.mark.slow
 def test_soak_catches_nan_observations(scorer):
     class NaNFeatures:  # a scorer whose scores are fine (the view bank builds) but features are NaN
         def __init__(self, inner):

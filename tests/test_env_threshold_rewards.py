@@ -98,6 +98,7 @@ def test_reward_terms_and_switches():
         cfg.move(0, 0, -1, 0)
 
 
+@pytest.mark.slow
 def test_bank_build_cli_prints_beat_rates(tmp_path, capsys):
     from autophoto import cli
 

@@ -60,6 +60,7 @@ def _run_vec(vec, seed, actions):
     return obs0, traj
 
 
+@pytest.mark.slow
 def test_batched_equals_single_envs(scorer, bank_dir):
     obs0_ref, ref = _run_singles(scorer, bank_dir, 7, ACTIONS)
     vec = _vec(scorer, bank_dir, cache_size=0)
@@ -83,6 +84,7 @@ def test_batched_equals_single_envs(scorer, bank_dir):
     vec.close()
 
 
+@pytest.mark.slow
 def test_truncation_sets_timelimit_flag(scorer, bank_dir):
     vec = _vec(scorer, bank_dir, n=2, max_actions=3, cache_size=0)
     vec.seed(0)
@@ -94,6 +96,7 @@ def test_truncation_sets_timelimit_flag(scorer, bank_dir):
     vec.close()
 
 
+@pytest.mark.slow
 def test_cache_hits_equal_fresh_computation(scorer, bank_dir):
     # turn left then right: every second view was seen before
     acts = np.array([[5, 5]] + [[6, 6], [5, 5]] * 5)
@@ -143,6 +146,7 @@ def test_view_cache_exact_copies_and_lru():
         ViewCache(-1)
 
 
+@pytest.mark.slow
 def test_bad_input(scorer, bank_dir):
     for bad in (0, -2, 1.5, True):
         with pytest.raises(ValueError, match="n_envs"):
@@ -168,6 +172,7 @@ def test_bad_input(scorer, bank_dir):
     vec.close()
 
 
+@pytest.mark.slow
 def test_recurrent_ppo_accepts_it(scorer, bank_dir):
     from sb3_contrib import RecurrentPPO
 
@@ -178,6 +183,7 @@ def test_recurrent_ppo_accepts_it(scorer, bank_dir):
     vec.close()
 
 
+@pytest.mark.slow
 def test_bench_env_cli_runs(scorer, bank_dir, capsys, monkeypatch):
     from autophoto import cli
 
@@ -189,6 +195,7 @@ def test_bench_env_cli_runs(scorer, bank_dir, capsys, monkeypatch):
     assert "vs naive" in out and "1.0x" in out and "(d) bare batched CNN forward" in out
 
 
+@pytest.mark.slow
 def test_prefetch_fills_the_cache_so_peeks_hit(tmp_path):
     import torch
 

@@ -89,6 +89,7 @@ def test_summarize_maths():
 
 
 # ------------------------------------------------------------------------------ evaluate
+@pytest.mark.slow
 def test_evaluate_schema_shared_starts_and_determinism(scorer, banks):
     res = _run(scorer, banks, {"random": CaptureNow(), "greedy": ForwardThenCapture(), "autophoto": VecMethod()})
     assert set(res) == {"config", "versions", "methods", "episodes"}
@@ -118,6 +119,7 @@ def test_evaluate_schema_shared_starts_and_determinism(scorer, banks):
     assert other != want
 
 
+@pytest.mark.slow
 def test_checkpoint_resume_and_mismatch(scorer, banks, tmp_path):
     ck = tmp_path / "ck.json"
     with pytest.raises(RuntimeError, match="interrupted"):  # during the second method's block
@@ -294,6 +296,7 @@ def test_card_table2_keeps_headline_numbers():
         P.card_table2(res, "keyframe", "x")
 
 
+@pytest.mark.slow
 def test_study_cli_records_into_the_artifact_card(tmp_path):
     from autophoto.cli import main
 

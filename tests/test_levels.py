@@ -17,6 +17,7 @@ def test_region_k_keeps_the_papers_share_of_the_home():
     assert region_k(10) == 2
 
 
+@pytest.mark.slow
 def test_score_levels_rows_match_the_bank(scorer, tmp_path):
     keys = [("apartments", 3), ("lofts", 2001)]
     rows = score_levels(keys, scorer, world=2, n=40, cache_dir=tmp_path, progress=False)
@@ -48,6 +49,7 @@ def test_summarise_groups_and_formats():
     assert md.splitlines()[0].startswith("| mood | scenes") and "| night | 2 |" in md
 
 
+@pytest.mark.slow
 def test_bank_levels_cli(tmp_path, capsys):
     import json
 

@@ -178,6 +178,7 @@ def _env() -> dict[str, str]:
     return env
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("code", [CHILD, CHILD_THREAD], ids=["main-thread", "worker-thread"])
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
 def test_server_dies_with_its_killed_parent(sig, code):

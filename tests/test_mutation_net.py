@@ -70,6 +70,7 @@ def test_paper_setup_constants():
     assert (cfg.bank_size, cfg.max_actions, cfg.gamma, cfg.ent_coef) == (2000, 100, 0.99, 0.01)
 
 
+@pytest.mark.slow
 def test_default_bank_of_2000_and_tau_of_the_100_nearest_reach_the_env(scorer, bank_dir):
     env = _env(scorer, bank_dir, scenes=SCENES[:1])  # bank_size, tau_k, tau_rule: defaults
     _, info = env.reset(seed=0)
@@ -81,6 +82,7 @@ def test_default_bank_of_2000_and_tau_of_the_100_nearest_reach_the_env(scorer, b
     env.close()
 
 
+@pytest.mark.slow
 def test_agent_config_defaults_reach_the_vector_env(scorer, bank_dir):
     """AgentConfig's default bank size and action cap reach ppo.make_env's environments."""
     from autophoto.agents.ppo import AgentConfig, make_env
@@ -98,6 +100,7 @@ def test_agent_config_defaults_reach_the_vector_env(scorer, bank_dir):
     vec.close()
 
 
+@pytest.mark.slow
 def test_default_cap_of_100_actions(scorer, bank_dir):
     tr = _env(scorer, bank_dir, scenes=SCENES[:1], bank_size=60)
     tr.reset(seed=0)
@@ -112,6 +115,7 @@ def test_default_cap_of_100_actions(scorer, bank_dir):
     ev.close()
 
 
+@pytest.mark.slow
 def test_default_scene_switch_every_250_episodes(scorer, bank_dir):
     env = _env(scorer, bank_dir, bank_size=60, mode="eval")
     names = [env.reset(seed=0)[1]["scene"]] + [env.reset()[1]["scene"] for _ in range(250)]
@@ -144,6 +148,7 @@ def _capture_cases(step, reset, render, scorer, episodes: int = 12, moves: int =
     return told_apart
 
 
+@pytest.mark.slow
 def test_capture_is_judged_on_the_current_view_after_moves(scorer, bank_dir):
     env = _env(scorer, bank_dir, scenes=SCENES[:1], bank_size=60)
 
@@ -156,6 +161,7 @@ def test_capture_is_judged_on_the_current_view_after_moves(scorer, bank_dir):
     env.close()
 
 
+@pytest.mark.slow
 def test_batched_capture_is_judged_on_the_current_view_after_moves(scorer, bank_dir):
     from autophoto.env.vector import BatchedAutoPhotoVecEnv
 
@@ -179,6 +185,7 @@ def test_batched_capture_is_judged_on_the_current_view_after_moves(scorer, bank_
 
 
 # ------------------------------------------------------------------ exploration: the shared zeta
+@pytest.mark.slow
 def test_exploration_bonus_counts_the_shared_zeta_not_the_episode_step(scorer, bank_dir):
     zeta = Counter()
     a, b = _env(scorer, bank_dir, bank_size=60, zeta=zeta), _env(scorer, bank_dir, bank_size=60, zeta=zeta)
@@ -198,6 +205,7 @@ def test_exploration_bonus_counts_the_shared_zeta_not_the_episode_step(scorer, b
     b.close()
 
 
+@pytest.mark.slow
 def test_batched_exploration_bonus_counts_the_shared_zeta(scorer, bank_dir):
     from autophoto.env.vector import BatchedAutoPhotoVecEnv
 
@@ -217,6 +225,7 @@ def test_batched_exploration_bonus_counts_the_shared_zeta(scorer, bank_dir):
 
 
 # ------------------------------------------------------------------ start re-sampling
+@pytest.mark.slow
 def test_training_resamples_low_starts_and_evaluation_never_does(scorer, bank_dir):
     """Same seed, same first draw: a start at or above scene mean - std is kept by both modes;
     a start below it is kept in evaluation and re-drawn in training."""

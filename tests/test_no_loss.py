@@ -195,6 +195,7 @@ def _capture(scorer, out, tmp_path, **kw):
                    bank_size=60, size=32, photo_size=48, html=False, **kw)
 
 
+@pytest.mark.slow
 def test_capture_replaces_the_whole_set_or_nothing(scorer, tmp_path, monkeypatch):
     from autophoto.viz import figures
 
@@ -250,6 +251,7 @@ def test_ctrl_c_prints_one_line_and_exits_130(monkeypatch, capsys):
     assert rc == 130 and [line for line in err.splitlines() if line.strip()] == ["autophoto: interrupted"]
 
 
+@pytest.mark.slow
 def test_sigint_of_a_data_run_then_the_next_run_reclaims_its_folder(tmp_path):
     """A real SIGINT in the middle of `autophoto data ava-like`: one line, exit 130; the next run
     deletes the half-built set the (now dead) process left."""
@@ -338,6 +340,7 @@ class NeighbourStep:
         return out
 
 
+@pytest.mark.slow
 def test_resumed_evaluation_is_byte_identical(scorer, tmp_path):
     from autophoto.agents.baselines import make_baseline
     from autophoto.evaluation import protocol as P

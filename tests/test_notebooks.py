@@ -7,12 +7,13 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-
-import nbbuild  # noqa: E402
+TOOLS = ROOT / "tools"
 
 
 def test_every_notebook_matches_its_source_and_has_no_outputs():
+    sys.path.insert(0, str(TOOLS))
+    import nbbuild  # imported here: nbformat takes seconds to import, paid only by this test
+
     sources = sorted((ROOT / "notebooks" / "src").glob("*.py"))
     assert sources, "no notebook sources"
     for src in sources:

@@ -129,6 +129,7 @@ def test_runs_is_a_leaf():
 
 
 # --- through the trainers ---------------------------------------------------------------------------
+@pytest.mark.slow
 def test_ppo_writes_its_config_and_versions_and_overwrite_starts_over(scorer, tmp_path):
     from autophoto.agents import ppo
 

@@ -86,6 +86,7 @@ def _env_path_actions(agent, scorer, scene, tmp_path, seed, max_actions):
             return actions
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fast", [False, True])
 def test_photographer_on_mujoco_body_matches_env_path(agent, scorer, scene, tmp_path, fast):
     st = _start(scene)
@@ -136,6 +137,7 @@ def _state_copy(ph):
     return None if st is None else [np.asarray(s).copy() for s in st]
 
 
+@pytest.mark.slow
 def test_blocked_never_returns_a_refused_action_and_keeps_the_state(agent, imitation, scorer, frames):
     for name, ph in _photographers(agent, imitation, scorer).items():
         assert isinstance(ph, Photographer), name
@@ -204,6 +206,7 @@ def test_run_requeries_blocked_actions(frames):
         run(RandomPhotographer(), body, max_actions=0)
 
 
+@pytest.mark.slow
 def test_frame_only_baselines_through_the_same_api(scene, scorer, tmp_path):
     from autophoto.agents.baselines import RuleOfThirds
     from autophoto.agents.common import Budget
@@ -275,6 +278,7 @@ def test_capture_records_collisions_through_the_env_body(scene, tmp_path):
     env.close()
 
 
+@pytest.mark.slow
 def test_fast_path_gives_the_reference_actions_and_scores(agent, imitation, scorer, frames):
     from autophoto.runtime.fast import SCORE_ATOL
 

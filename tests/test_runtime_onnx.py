@@ -6,6 +6,7 @@ where onnxruntime cannot be imported. Nothing here is timed (``autophoto bench d
 
 from __future__ import annotations
 
+import importlib.util
 import sys
 import tempfile
 import warnings
@@ -20,7 +21,9 @@ from autophoto.runtime.fast import SCORE_ATOL, fast_features, onnx_missing
 KEY = ("apartments", 1000)
 SIZE = 48  # tiny frames: the scorer resizes them to its 128 px input, in every path alike
 
-needs_onnx = pytest.mark.skipif(onnx_missing() is not None, reason=f"onnx backend unavailable: {onnx_missing()}")
+# found, not imported, at collection (importing onnx takes a second); the tests import it
+_ONNX_DISTS = [n for n in ("onnxruntime", "onnx") if importlib.util.find_spec(n) is None]
+needs_onnx = pytest.mark.skipif(bool(_ONNX_DISTS), reason=f"onnx backend unavailable: {_ONNX_DISTS} not installed")
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -59,6 +62,7 @@ def onnx_ppo(agent, scorer):
     return PolicyPhotographer(agent, scorer, fast=True, backend="onnx")
 
 
+@pytest.mark.slow
 @needs_onnx
 def test_onnx_scores_and_features_match_the_reference(agent, scorer, frames, onnx_ppo):
     assert onnx_ppo.backend == "onnx"
@@ -76,6 +80,7 @@ def test_onnx_scores_and_features_match_the_reference(agent, scorer, frames, onn
     assert np.abs(np.stack([f for _, f in got]) - f_env).max() <= SCORE_ATOL
 
 
+@pytest.mark.slow
 @needs_onnx
 def test_onnx_gives_the_reference_actions_over_episodes(agent, imitation, scorer, frames, onnx_ppo):
     for ag, onnx in ((agent, onnx_ppo), (imitation, PolicyPhotographer(imitation, scorer, fast=True, backend="onnx"))):
@@ -89,6 +94,7 @@ def test_onnx_gives_the_reference_actions_over_episodes(agent, imitation, scorer
             assert max(abs(s - t) for (_, s), (_, t) in zip(got, want)) <= SCORE_ATOL
 
 
+@pytest.mark.slow
 @needs_onnx
 def test_onnx_episodes_on_the_mujoco_body_are_the_reference(agent, scorer, scene, onnx_ppo):
     from autophoto.evaluation.protocol import start_states
@@ -104,6 +110,7 @@ def test_onnx_episodes_on_the_mujoco_body_are_the_reference(agent, scorer, scene
         assert got.actions == want.actions and got.collisions == want.collisions and got.forced == want.forced
 
 
+@pytest.mark.slow
 @needs_onnx
 def test_onnx_session_threads_and_optimisation(scorer):
     import onnxruntime as ort
@@ -129,8 +136,14 @@ def test_onnx_session_threads_and_optimisation(scorer):
     assert (s - s_ref).abs().max() <= SCORE_ATOL and (feats - f_ref).abs().max() <= SCORE_ATOL
 
 
+@pytest.mark.slow
 @needs_onnx
 def test_onnx_build_leaves_no_file_behind(agent, scorer, frames, tmp_path, monkeypatch):
+    # importing onnxruntime itself drops `.ses` and `mat-debug-<pid>.log` into $TMPDIR (onnxruntime 1.30
+    # on Linux): import it first, so the check is about our export alone
+    import onnx  # noqa: F401
+    import onnxruntime  # noqa: F401
+
     cwd, tmp = tmp_path / "cwd", tmp_path / "tmp"
     cwd.mkdir()
     tmp.mkdir()
@@ -143,6 +156,7 @@ def test_onnx_build_leaves_no_file_behind(agent, scorer, frames, tmp_path, monke
     assert list(cwd.iterdir()) == [] and list(tmp.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_missing_onnxruntime_falls_back_to_torchscript_with_a_message(agent, scorer, frames, monkeypatch):
     monkeypatch.setitem(sys.modules, "onnxruntime", None)  # `import onnxruntime` raises ImportError
     assert "onnxruntime is not installed" in onnx_missing()

@@ -48,6 +48,7 @@ def render_in_child(family, seed, pose, width, height):
 
 
 # ------------------------------------------------------------------------- contents
+@pytest.mark.slow
 @pytest.mark.parametrize("key", WORLD_KEYS)
 @pytest.mark.parametrize("size", SIZES)
 def test_view_arrays(world_scene, world_navigator, world_renderer, key, size):
@@ -99,6 +100,7 @@ def _backproject(v: View, pose, width, height):
     return pose.x + fx * d + rx * right_off, pose.y + fy * d + ry * right_off, CAMERA_HEIGHT_M + up_off
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", WORLD_KEYS)
 @pytest.mark.parametrize("size", SIZES + ((48, 96),))
 def test_camera_geometry_backprojects_onto_floor_ceiling_and_walls(world_scene, world_navigator, world_renderer,
@@ -296,6 +298,7 @@ def test_closing_one_renderer_leaves_the_others_working(world_scene, world_navig
 
 
 # ------------------------------------------------------------------ child processes
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["forkserver (mp_context)", "spawn"])
 def test_rendering_in_a_child_process(world_renderer, world_navigator, method):
     key = APARTMENT_KEYS[0]
@@ -350,6 +353,7 @@ _FORK_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_fork_after_gl_gives_a_clear_error(tmp_path):
     script = tmp_path / "fork_after_gl.py"
     script.write_text(_FORK_SCRIPT)

@@ -55,6 +55,7 @@ with open(sys.argv[2], "w") as fh:
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("hashseed", ["0", "4242"])
 def test_mjcf_and_hash_identical_in_a_fresh_process(tmp_path, hashseed):
     out_file = tmp_path / "scenes.json"
@@ -153,6 +154,7 @@ def test_metadata_and_compiled_model_agree_with_the_description():
 
 
 # -------------------------------------------------------------- every split scene
+@pytest.mark.slow
 def test_all_split_scenes_generate(split_scenes, split_scene_errors):
     assert not split_scene_errors, split_scene_errors
     assert len(split_scenes) == 119
@@ -160,6 +162,7 @@ def test_all_split_scenes_generate(split_scenes, split_scene_errors):
         assert (s.family, s.seed) == (fam, seed)
 
 
+@pytest.mark.slow
 def test_all_split_scenes_have_the_documented_layout(split_scenes, world_navigator):
     for (fam, seed), s in split_scenes.items():
         name = f"{fam}/{seed}"
@@ -184,6 +187,7 @@ def test_all_split_scenes_have_the_documented_layout(split_scenes, world_navigat
             assert nav.room_navigable_area(r.name) >= 1.0, (name, r.name)
 
 
+@pytest.mark.slow
 def test_apartments_have_windows_and_doorways(split_scenes):
     for (fam, seed), s in split_scenes.items():
         if fam != "apartments":
@@ -202,6 +206,7 @@ def test_apartments_have_windows_and_doorways(split_scenes):
         assert len(meta["windows"]) == len(s.plan.windows) and len(meta["openings"]) == len(s.plan.openings)
 
 
+@pytest.mark.slow
 def test_category_variety(split_scenes):
     from autophoto.world import furniture as F
 
@@ -223,6 +228,7 @@ def test_category_variety(split_scenes):
     assert len(archetype_cats) >= 15, sorted(archetype_cats)
 
 
+@pytest.mark.slow
 def test_furniture_groups_are_complete(split_scenes):
     # Documented in autophoto.world.furnish: "table + chairs; desk + chair + shelf".
     missing = []
@@ -236,6 +242,7 @@ def test_furniture_groups_are_complete(split_scenes):
     assert not missing, f"{len(missing)} incomplete groups, e.g. {missing[:4]}"
 
 
+@pytest.mark.slow
 def test_objects_lie_inside_their_rooms(split_scenes):
     tol = 0.06
     bad = []
@@ -258,6 +265,7 @@ TUCKED_SEATS = {"chair", "office_chair", "bench", "stool"}
 SEAT_HOSTS = {"dining_table", "desk", "kitchen_island"}
 
 
+@pytest.mark.slow
 def test_footprints_clear_walls_and_each_other(split_scenes):
     bad = []
     for (fam, seed), s in split_scenes.items():
@@ -284,6 +292,7 @@ def test_footprints_clear_walls_and_each_other(split_scenes):
     assert not bad, bad[:5]
 
 
+@pytest.mark.slow
 def test_everything_between_floor_and_ceiling(split_scenes):
     bad = []
     for (fam, seed), s in split_scenes.items():

@@ -38,6 +38,7 @@ def test_lofts_are_the_same_in_every_world():
     assert make_scene("lofts", 2001, world=2).world == 1
 
 
+@pytest.mark.slow
 def test_world2_keeps_the_plan_and_redresses_the_home(w2_train):
     for seed in TRAIN_SAMPLE[:6]:
         a, b = make_scene("apartments", seed), w2_train[seed]
@@ -104,6 +105,7 @@ def test_env_config_world(scorer):
         env.close()
 
 
+@pytest.mark.slow
 def test_a_set_is_keyed_by_its_scenes(tmp_path):
     """A set made from world 1's scenes is not reused for world 2 (nor silently rebuilt)."""
     from autophoto.aesthetics.datagen import make_ava_like
@@ -129,6 +131,7 @@ def test_a_set_is_keyed_by_its_scenes(tmp_path):
     assert np.isfinite([v["score"] for v in side]).all()
 
 
+@pytest.mark.slow
 def test_every_world2_split_apartment_generates_and_is_navigable():
     """make_scene raises when a home cannot be furnished navigably: every split seed must pass."""
     from autophoto.world.navigation import Navigator
