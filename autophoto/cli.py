@@ -956,6 +956,53 @@ def _add_evaluation(sub) -> None:
     st.set_defaults(fn=cmd_study, outputs=EVAL_OUTPUTS)
 
 
+def _breakdown_results(path) -> dict:
+    """An ``evaluate --json`` file checked for what a breakdown reads: every method's episodes
+    with scene, family, scene_seed, success, steps and forced_capture."""
+    res = read_json(path, "results file (autophoto evaluate --json)")
+    hint = "; give a file written by `autophoto evaluate --json`"
+    if not isinstance(res, dict) or not isinstance(res.get("episodes"), dict) or not res["episodes"]:
+        raise ValueError(f"{path}: no 'episodes' object{hint}")
+    need = ("scene", "family", "scene_seed", "success", "steps", "forced_capture")
+    for m, recs in res["episodes"].items():
+        if not isinstance(recs, list) or not recs:
+            raise ValueError(f"{path}: episodes.{m} must be a non-empty list of episode records{hint}")
+        for i, r in enumerate(recs):
+            bad = [k for k in need if not isinstance(r, dict) or k not in r]
+            if bad:
+                raise ValueError(f"{path}: episode {i} of {m!r} lacks {', '.join(bad)}{hint}")
+    return res
+
+
+def cmd_breakdown(args) -> int:
+    from .evaluation.breakdown import breakdown, breakdown_markdown
+    from .evaluation.protocol import canonical_method
+
+    res = _breakdown_results(args.results)
+    methods = [canonical_method(m.strip()) for m in args.methods.split(",") if m.strip()] if args.methods else None
+    rows = breakdown(res, by=args.by, methods=methods)
+    print(breakdown_markdown(rows, by=args.by))
+    if args.json:
+        from .runs import write_text
+
+        write_text(Path(args.json), json.dumps({"by": args.by, "results": str(args.results), "rows": rows},
+                                               indent=1))
+        print(f"breakdown: {Path(args.json).resolve()}")
+
+
+def _add_breakdown(sub) -> None:
+    """``autophoto breakdown``: Table II per family, mood, palette... of a results file."""
+    from .evaluation.breakdown import LOOK_KEYS
+
+    bd = sub.add_parser("breakdown", help="Table II of an evaluate --json file per family, lighting mood, palette...")
+    bd.add_argument("--results", required=True, help="an `autophoto evaluate --json` file")
+    bd.add_argument("--by", default="family,mood",
+                    help=f"comma-separated keys to group by: {', '.join(LOOK_KEYS + ('scene',))} (default family,mood)")
+    bd.add_argument("--methods", default=None, help="comma-separated methods (default: every method in the file)")
+    bd.add_argument("--json", default=None, help="write the rows as JSON here")
+    bd.set_defaults(fn=cmd_breakdown, outputs=(("--json", "file"),))
+
+
 def _add_capture(sub) -> None:
     """``autophoto capture``: the main job."""
     from .evaluation.protocol import (
@@ -995,7 +1042,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The `autophoto` parser: one small function per command group."""
     ap = argparse.ArgumentParser(prog="autophoto", description="AutoPhoto: aesthetic photo capture in MuJoCo homes")
     sub = ap.add_subparsers(dest="command", required=True)
-    for add in (_add_scenes, _add_bench, _add_aesthetics, _add_data, _add_bank, _add_train, _add_agent, _add_imitation, _add_evaluation, _add_capture, _add_tour):
+    for add in (_add_scenes, _add_bench, _add_aesthetics, _add_data, _add_bank, _add_train, _add_agent, _add_imitation, _add_evaluation, _add_breakdown, _add_capture, _add_tour):
         add(sub)
     return ap
 

@@ -1,0 +1,89 @@
+"""Table II per look (evaluation/breakdown.py and `autophoto breakdown`): episodes regrouped by the
+mood, family and world of their scenes, each group summarised as the protocol does."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from autophoto.cli import main
+from autophoto.evaluation.breakdown import breakdown, breakdown_markdown, results_world, scene_looks
+from autophoto.evaluation.protocol import summarize
+from autophoto.world.scenes import make_scene
+
+SCENES = [("apartments", 1000), ("apartments", 1001), ("apartments", 1002), ("lofts", 2000)]
+
+
+def _record(key, i, success, forced, steps):
+    fam, seed = key
+    return {"scene": f"{fam}/{seed}", "family": fam, "scene_seed": seed, "episode": i, "start_pose": [0, 0, 0],
+            "final_pose": [0, 0, 0], "start_score": 0.0, "final_score": 0.5 * success, "tau": 0.2,
+            "success": bool(success), "better_than_init": bool(success), "steps": steps, "probes": 0,
+            "collisions": 0, "forced_capture": bool(forced), "trajectory": []}
+
+
+def _results(world=None):
+    eps = {"autophoto": [], "random": []}
+    for j, key in enumerate(SCENES):
+        for i in range(4):
+            eps["autophoto"].append(_record(key, i, success=(i + j) % 3 != 0, forced=i == 3 and j == 3, steps=5 + i))
+            eps["random"].append(_record(key, i, success=i == 0, forced=False, steps=1))
+    kw = {} if world is None else {"world": world}
+    return {"config": {"scenes": [list(k) for k in SCENES], "env_kwargs": kw}, "episodes": eps}
+
+
+@pytest.mark.parametrize("world", [None, 2])
+def test_groups_by_the_scenes_own_mood_in_the_recorded_world(world):
+    res = _results(world)
+    assert results_world(res) == (world or 1)
+    rows = breakdown(res, by="family,mood")
+    moods = {f"{f}/{s}": make_scene(f, s, world).mood for f, s in SCENES}
+    for r in rows:
+        mine = [e for e in res["episodes"][r["method"]]
+                if e["family"] == r["family"] and moods[e["scene"]] == r["mood"]]
+        assert mine and r["n"] == len(mine)
+        assert {k: r[k] for k in summarize(mine)} == summarize(mine)
+        assert r["scenes"] == len({e["scene"] for e in mine})
+    # every episode lands in exactly one group, methods in the results' order
+    assert sum(r["n"] for r in rows if r["method"] == "autophoto") == 16
+    assert [r["method"] for r in rows] == sorted([r["method"] for r in rows], key=["autophoto", "random"].index)
+    table = breakdown_markdown(rows)
+    assert table.splitlines()[0].startswith("| method | family | mood | scenes | N |")
+    assert len(table.splitlines()) == 2 + len(rows)
+
+
+def test_world_changes_the_looks_and_the_forced_captures_are_counted():
+    w1, w2 = scene_looks(SCENES, 1), scene_looks(SCENES, 2)
+    assert w1["lofts/2000"] == {**w2["lofts/2000"], "world": 1}  # lofts are the same in both worlds
+    assert any(w1[k]["mood"] != w2[k]["mood"] or w1[k]["palette"] != w2[k]["palette"] for k in w1 if "apart" in k)
+    rows = breakdown(_results(), by="scene", methods=["autophoto"])
+    assert [r["scene"] for r in rows] == sorted(f"{f}/{s}" for f, s in SCENES)
+    loft = next(r for r in rows if r["scene"] == "lofts/2000")
+    assert loft["forced_capture_rate"] == 0.25 and loft["n"] == 4
+
+
+def test_bad_groupings_and_methods_are_refused():
+    res = _results()
+    with pytest.raises(ValueError, match="cannot group by colour.*family, world, mood"):
+        breakdown(res, by="family,colour")
+    with pytest.raises(ValueError, match="no episodes of greedy.*autophoto, random"):
+        breakdown(res, methods=["greedy"])
+    with pytest.raises(ValueError, match="hold no episodes"):
+        breakdown({"config": {}, "episodes": {}})
+
+
+def test_cli_prints_the_table_and_writes_json(tmp_path, capsys):
+    path = tmp_path / "t2.json"
+    path.write_text(json.dumps(_results(2)))
+    out = tmp_path / "by_mood.json"
+    assert main(["breakdown", "--results", str(path), "--by", "mood", "--methods", "autophoto", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "| method | mood | scenes | N |" in text
+    got = json.loads(out.read_text())
+    assert got["by"] == "mood" and {r["method"] for r in got["rows"]} == {"autophoto"}
+    assert sum(r["n"] for r in got["rows"]) == 16
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"config": {}, "episodes": {"autophoto": [{"scene": "apartments/1"}]}}))
+    assert main(["breakdown", "--results", str(bad)]) == 2
+    assert "lacks family, scene_seed, success, steps, forced_capture" in capsys.readouterr().err
