@@ -107,6 +107,33 @@ figures.crops_figure(cpc.image(0), rec.bboxes, rec.mean, title="a CPC-like image
 plt.show()
 
 # %% [markdown]
+# ### Why pairs, why within a genre, and why both sets (Sec. 5)
+#
+# **Pairs, not absolute scores.** The agent never needs to know that a view is "a 7"; it needs
+# to know which of the views it can reach is better. A pairwise ranking loss learns that order
+# and nothing more: $\ell_\text{rank}(s_1, s_2)$ depends only on $\phi(s_1) - \phi(s_2)$, so it
+# is unchanged when every score shifts by a constant. An offset shared by both images of a
+# pair, which says nothing about composition, never has to be learnt; drawing pairs within one
+# genre extends that to the offsets of genres (next paragraph).
+#
+# **Within a genre.** A mean vote mixes how good a photograph is with what it shows: a portrait
+# and a landscape are voted by different audiences with different expectations, so "this
+# landscape beats that portrait" is mostly a statement about content. The paper trains on pairs
+# of one genre "because it is difficult to meaningfully rank images from different genres"
+# (Sec. 5). With the content roughly fixed, what is left to rank is closer to composition,
+# which is all the agent can change: from one start, all its views are of one home. Here a
+# genre is a room type, and both images of an AVA-like pair come from one genre, at least a
+# margin apart in mean vote.
+#
+# **AVA and CPC together.** They supervise different comparisons. AVA ranks *different
+# photographs* (other viewpoints, other content): what the agent faces when a step or a large
+# turn brings a new view. CPC ranks *crops of one image*, i.e. framings of the same scene: what
+# a small turn changes. Sec. 5 notes that models trained on AVA alone do poorly on CPC; the
+# paper's Table I shows the converse, the crop-trained VEN ranking AVA's cross-view pairs at
+# 62.2 % against 84.4 % for the model trained on both (Sec. 7.1). The agent's moves do both
+# things, so it needs both orders.
+
+# %% [markdown]
 # ## 3. The losses (Sec. 5)
 # Ranking, with $s_1$ preferred: $\ell_\text{rank}(s_1, s_2) = \max(0, \phi(s_2) - \phi(s_1) + 1)$.
 # Robustness: a minimal crop (1-5 px off each side) should not change the score,
@@ -132,6 +159,28 @@ plt.title("hinge with margin 1", fontsize=9)
 plt.show()
 
 # %% [markdown]
+# ### What each term buys
+#
+# * $\ell_\text{rank}$ gives the order. Its margin of 1 also fixes the *units* of $\phi$: a
+#   model that ranks correctly can be rescaled until its pairs are a margin apart, so the model's
+#   scores (and the threshold $\tau$ of notebook 03) are in units of this margin, not of votes.
+# * $\ell_\text{sim}$ buys stability under tiny shifts. A 1-5 px crop, resized back, is what a
+#   camera jitter of a few pixels would give. The agent is paid $\phi(s_{t+1}) - \phi(s_t)$ for
+#   a move, so any change of $\phi$ that does not come from a real change of composition is
+#   paid out as reward noise; and on a robot the camera never stops on exactly the same pixel
+#   twice (Sec. 5: "images should not be scored differently based on very small translations").
+# * $\ell_\text{expo}$ buys sensible exposure judgements. AVA and CPC hold only well-exposed
+#   photographs (Sec. 5), so without it the model never sees a washed-out or dark frame and
+#   could score one arbitrarily, even highly. Walking through a home, the camera meets windows
+#   and dark corners.
+#
+# The weights say what matters most: $\lambda = 0.6$ for ranking, then
+# $(1-\lambda)\lambda_\text{sim} = 0.35$ for similarity and $(1-\lambda)\lambda_\text{expo} = 0.05$
+# for exposure. Ranking is the task; the other two are regularisers. A $\times 4$ or
+# $\times 0.5$ copy is far from its original, so that ranking is easy to learn and a small weight
+# is enough: the exposure row of Table I is near 100 % in the paper (99.7 %) and here.
+
+# %% [markdown]
 # ## 4. Training
 # `autophoto aesthetics train --preset cpu --out DIR` generates the sets, then trains our
 # model (all three losses, AVA-like and CPC-like batches) and the VEN-like baseline (same
@@ -140,6 +189,17 @@ plt.show()
 # trained for 4500 iterations (about 54 minutes alone on our 2-core CPU).
 # In quick mode we run a few iterations to show the mechanics; otherwise we load the
 # shipped weights, whose card records how they were made.
+#
+# **Why blur pooling (Sec. 6.1).** A ResNet halves its resolution by keeping every second value
+# of a feature map. Without low-pass filtering first, that subsampling aliases: shift the input
+# by one pixel and a different half of the values survives, so the output can change far more
+# than the image did (Zhang 2019, "Making Convnets Shift-Invariant Again"). Blur pooling filters
+# with the binomial kernel $[1,2,1]^\top[1,2,1]/16$ before the stem's max-pool subsamples and
+# before each later stage's stride-2 step, which removes most of the frequencies that alias, so
+# $\phi$ varies smoothly when the view shifts a little. It is the architectural half of what
+# $\ell_\text{sim}$ trains: a score that does not flicker under small camera motion, hence a
+# reward that follows composition rather than where the pixel grid happens to fall. The price
+# is time: blur pooling adds 30-50 % to a forward pass on our CPU (MEASURED.md).
 
 # %%
 from autophoto.aesthetics.recipe import train_recipe
@@ -206,3 +266,74 @@ figures.filmstrip([v.rgb for v in views[:: max(1, len(views) // 8)]],
                   [f"rater {truth[i]:.1f} / model {phi[i]:.2f}" for i in range(0, len(views), max(1, len(views) // 8))],
                   ncols=8, tile=1.6)
 plt.show()
+
+# %% [markdown]
+# ## Exercises
+#
+# Each asks for a small change to a cell above; rerun that cell (and the ones it feeds) and
+# think about the result before opening the answer.
+
+# %% [markdown]
+# **Question 1.** In the panel cell, replace `panel.compare(best[0], worst[0], rng)` by
+# `panel.compare(best[0], best[1], rng)` and rerun it. How do the ten answers change, and what
+# does that say about which training pairs carry information?
+#
+# <details><summary>Answer</summary>
+#
+# Best against worst, nearly every answer is `'a'`: the two noiseless scores are far apart
+# compared with the noise of one judgement. `best[0]` and `best[1]` are the two best views of
+# the same scene, close in noiseless score, so the judgement noise and the differences between
+# the raters' weights decide: expect a mix of `'a'`, `'b'` and `'tie'`. A pair that close is
+# mostly noise as a training signal. That is why training pairs are drawn at least a margin
+# apart in mean vote, and why the hardest test in Table I is the within-scene pairs only
+# 0.3-1.0 apart, where real differences are of the same order as the raters' disagreement.
+# Note also that `compare` asks one rater about both views, so that rater's bias cancels; a
+# mean vote (`panel.votes`) keeps the biases of whoever voted.
+#
+# </details>
+
+# %% [markdown]
+# **Question 2.** In the hinge cell, change `np.maximum(0, 1 - d)` to `np.maximum(0, 0.5 - d)`
+# (a margin of 0.5). If the whole training used margin 0.5 instead of 1, would the model rank
+# views differently? What would change for the agent?
+#
+# <details><summary>Answer</summary>
+#
+# The orders it can represent are the same: multiply every score of a margin-1 model by 0.5 and
+# each hinge term becomes exactly half of what it was, with the same ranking. The margin sets the
+# units of $\phi$. The terms do not all scale alike, though: $\ell_\text{sim}$ is a squared
+# difference, so halving the scores divides it by four while the hinge terms only halve. At
+# margin 0.5 the similarity term therefore weighs relatively less against ranking than the
+# paper's weights suggest. For the agent, the reward adds score differences to fixed constants
+# (the exploration bonus 0.1, the time penalty $0.005\,t$, the $\pm 1$ of CAPTURE; notebook
+# 03). Halving the units of $\phi$ halves the score-difference term against those constants,
+# so the time penalty and the capture reward weigh twice as much. The success test itself,
+# $\phi(s_T) > \tau$, is unchanged, since $\tau$ is computed from the same scores.
+#
+# </details>
+
+# %% [markdown]
+# **Question 3.** In the walk cell, after `phi = ...`, print the change of the model's score
+# at each step beside the action that caused it:
+#
+# ```python
+# from autophoto.constants import ACTION_NAMES
+# for a, dphi in zip(actions, np.diff(phi)):
+#     print(f"{ACTION_NAMES[a]:9s} {dphi:+.3f}")
+# ```
+#
+# Which actions change the score most, which least, and why does that matter for the agent?
+#
+# <details><summary>Answer</summary>
+#
+# Expect the 10-degree turns to change the score least on average and the 90-degree turns most:
+# with a 90-degree field of view, a 10-degree turn keeps most of the frame in view, while a
+# 90-degree turn shows an entirely different one. Steps of 0.25 m lie in between, and change a
+# lot when they bring a wall close. A move that collided leaves the pose, hence the view,
+# unchanged: its difference is zero up to rounding. One walk of 40 steps is a small sample, so
+# single steps can break the pattern. These differences are exactly the agent's shaping reward
+# (notebook 03). Because the score is smooth under small changes (blur pooling, $\ell_\text{sim}$),
+# fine turns are a tool for adjusting a composition, and large turns the way to explore; the
+# paper added the 10- and 90-degree turns for those two roles (Sec. 4).
+#
+# </details>

@@ -41,6 +41,12 @@ print(f"autophoto {autophoto.__version__}, quick mode: {QUICK}")
 # numpy textures), furniture groups placed against walls, and a lighting mood. The scene
 # is plain data written as MJCF text: the same seed gives byte-identical MJCF on every
 # machine, and `scene.hash` is a content hash of that text plus the texture recipes.
+#
+# Why seeds rather than scans: the question the paper asks is whether the photographer
+# generalises to homes it never saw (Sec. 7.3), so what matters is a clean separation of
+# training and test homes, and as many of them as training needs. A seed is a home that anyone
+# can rebuild exactly, so a split is a list of integers, and a result can be traced to the very
+# scenes it was measured on (the hash goes into every view-bank and cache key).
 
 # %%
 scene = make_scene("apartments", 3)
@@ -86,6 +92,11 @@ plt.show()
 # along the optical axis; segmentation gives the object id and category of each pixel.
 # The learned aesthetic model will only ever see the RGB; depth and segmentation are
 # *privileged* inputs of the simulated rater (notebook 01).
+#
+# The camera is level at 1.5 m because that is the robot's camera: the paper mounted a webcam
+# 1.5 m above the ground on its Jackal "to approximately match the camera angle that would be
+# typically used by human photographers" (Sec. 7.4). Training at the height and field of view
+# of deployment avoids a gap between the views the policy learnt on and the ones it will see.
 
 # %%
 print(f"camera height {CAMERA_HEIGHT_M} m, horizontal fov {CAMERA_HFOV_DEG} deg")
@@ -131,7 +142,10 @@ plt.show()
 # The agent is a disc of radius 0.2 m. The occupancy grid (5 cm cells) holds the walls
 # and furniture footprints, inflated by the radius; a move whose straight path leaves
 # the navigable area is refused: the agent stays where it is and `collided=True`
-# (the authors' simulator also stopped at obstacles; no penalty). Walk forward until
+# (the authors' simulator also stopped at obstacles; no penalty). No penalty is needed: a
+# refused move leaves the view unchanged, so it earns no score difference and still pays the
+# time penalty (notebook 03), and the recurrent policy can notice that the view did not change
+# and choose another action (as on the authors' robot, Sec. 7.4). Walk forward until
 # something is in the way:
 
 # %%
@@ -177,6 +191,9 @@ inline
 
 # %% [markdown]
 # ## 7. Rendering speed
+# Why it matters: every step of training and evaluation renders at least one view (Greedy
+# looks at eight per round), and the shipped agent trained for 400k steps (README), so the
+# cost of a frame is multiplied by hundreds of thousands.
 # The default MuJoCo shadow map (4096) and 4x multisampling cost tens of milliseconds
 # per frame on a CPU. We turn shadows and multisampling off, draw planes on a coarse
 # grid and coarse meshes for round shapes, and read RGB and depth from one pass. The
@@ -190,3 +207,68 @@ rows = bench_render("apartments", 1, sizes=(128,) if QUICK else (128, 224), min_
                     n_poses=20 if QUICK else 100)
 print(format_render_table(rows))
 renderer.close()
+
+# %% [markdown]
+# ## Exercises
+#
+# Each asks for a small change to a cell above; rerun that cell and think about the result
+# before opening the answer.
+
+# %% [markdown]
+# **Question 1.** In the cell of the nine actions (the one that defines `start` and
+# `results`), add
+#
+# ```python
+# fwd, hit = nav.move(start, 0)
+# back, _ = nav.move(fwd, 4)
+# turned = start
+# for _ in range(12):
+#     turned, _ = nav.move(turned, 1)
+# print(hit, back == start, turned == start)
+# ```
+#
+# When does *forward then backward* bring the camera back exactly, and why do later notebooks
+# care?
+#
+# <details><summary>Answer</summary>
+#
+# Whenever the forward move was not refused (`hit` is `False`): the displacement is rounded to
+# whole 5 cm cells in a way that makes forward and backward exact opposites, and twelve 30-degree
+# turns are a full circle on the 10-degree heading lattice, so `turned == start` always. If the
+# forward move collided, the camera did not move and the backward move is a genuine step back:
+# `back != start` (try other seeds in `default_rng(3)` to find a start facing a wall). Exact
+# returns matter three times later. Greedy and Key Frame (notebook 05) undo moves and must land
+# on the view they left; the view cache keyed by `pose.key` hits on a return; and a loop that
+# comes back to its start earns exactly zero from the score-difference reward (notebook 03).
+#
+# </details>
+
+# %% [markdown]
+# **Question 2.** In the RGB cell, replace `Renderer(scene, SIZE, SIZE)` by
+# `Renderer(scene, 192, 108)` (a 16:9 frame) and rerun it and the next two cells. What is the
+# vertical field of view now, and what does the camera see differently?
+#
+# <details><summary>Answer</summary>
+#
+# By the formula above, $\mathrm{fov}_y = 2\arctan(\tan 45^\circ \cdot 108/192) = 2\arctan(0.5625)
+# \approx 58.7^\circ$. The horizontal field stays $90^\circ$, so the frame shows the same width
+# of the room and less of the floor and ceiling. The aesthetic model takes square inputs
+# (notebook 01 resizes every image to its input size), so a non-square frame would reach it
+# squashed: one more reason the whole project renders square views.
+#
+# </details>
+
+# %% [markdown]
+# **Question 3.** In the rendering-speed cell, change `sizes=(128,) if QUICK else (128, 224)` to
+# `sizes=(64, 128, 224)` and rerun it. Does the frame rate scale with the number of pixels?
+#
+# <details><summary>Answer</summary>
+#
+# No. A 224 px frame has about three times the pixels of a 128 px one, yet the README's
+# measurement gives 211 against 177 frames a second for RGB: far less than three times slower.
+# Most of the cost of a frame does not grow with its size (the scene's several hundred geoms are
+# processed for every frame), so going down to 64 px gains little, while going up to the
+# paper's 224 px costs less than the pixel count suggests. What does change a lot is
+# MuJoCo's stock quality settings: shadows and multisampling (MEASURED.md).
+#
+# </details>

@@ -68,6 +68,29 @@ print(f"beat tau (K nearest): {100 * beat_rate(bank, k=k):.1f} %, "
       f"(radius 2 m): {100 * beat_rate(bank, rule='radius', k=k):.1f} %")
 
 # %% [markdown]
+# ### Why mean + std, and why a local threshold
+#
+# $\tau = \mu + \sigma$ of the $K$ nearest bank views (Sec. 6.2). If the scores of the views
+# around the start were normally distributed, a view would beat $\tau$ with probability
+# $1 - \Phi(1) \approx 0.16$, where $\Phi$ is the standard normal distribution function:
+# success means a photo in roughly the top 16 % of the views near the start, the paper's
+# reading. Real scores need not be normal, so the share is measured rather than assumed: the
+# paper reports about 13 %, and the README's three test apartments give 13.8-16.6 % with
+# $K = 100$.
+#
+# Why local rather than one threshold for a whole home, or for all homes: the paper wants a
+# threshold that is "scene dependent and invariant to the scene size" (Sec. 3), because
+# "aesthetics can vary across scenes and across sub-regions within a scene" (Sec. 6.2). With a
+# global threshold, a start in a bare hallway would be nearly hopeless within a short episode
+# and a start in the best room trivial, so success would measure where the agent was dropped
+# more than how well it photographs. Success would also follow a home's score level: in the
+# README's score levels the night-lit lofts have $\tau$ below zero, while apartments sit near 2.
+# The local threshold asks the same question everywhere: can you take a better photo than is
+# typical *around here*, in a few moves? And since $K = 100$ of $N = 2000$ uniformly placed
+# samples is always 5 % of a home's samples, the region grows with the home; the radius rule
+# of the authors' code fixes its area instead.
+
+# %% [markdown]
 # ## 2. The reward terms along a scripted episode
 # A scripted photographer: turn left in 30-degree steps, step forward twice, then capture.
 
@@ -94,6 +117,50 @@ for a, r, terms in rows:
     print(a, f"{r:+.3f}", {k_: round(v, 3) for k_, v in terms.items()})
 figures.filmstrip(views, ["start"] + [f"a={a}  r={r:+.2f}" for a, r, _ in rows], ncols=8, tile=1.7)
 plt.show()
+
+# %% [markdown]
+# ### Why the score differences do not bias the photo
+#
+# Over an episode of $T$ moves the score-difference terms telescope: every intermediate score
+# appears once with each sign and cancels,
+#
+# $$\sum_{t=0}^{T-1} \big(\phi(s_{t+1}) - \phi(s_t)\big) = \phi(s_T) - \phi(s_0).$$
+#
+# Their total depends only on where the episode ends, not on the path: a detour, a loop back to
+# a view already seen, or a wobble of left and right turns earns nothing. This is
+# potential-based shaping (Ng, Harada and Russell 1999) with the aesthetic score as the
+# potential. Ng et al. show that rewards of the form $\gamma\Phi(s') - \Phi(s)$ leave the optimal
+# policy unchanged; here the total is $-\phi(s_0)$, fixed by a start the agent does not choose,
+# plus $\phi(s_T)$, which orders final views exactly as the success test $\phi(s_T) > \tau$
+# does. So the shaping does not change which final view is best. What it changes is how fast
+# the agent learns: instead of one $\pm 1$ at the end of an episode, every move says at once
+# whether the view got better. The ablation bears this out (Table III, Sec. 7.5): without the
+# score difference, 74.4 / 66.7 % against 81.7 / 77.8 % for the full reward.
+#
+# Two small caveats. PPO maximises a *discounted* return ($\gamma = 0.99$, notebook 04), for
+# which the exact telescoping form is $\gamma\phi(s_{t+1}) - \phi(s_t)$; the reward here differs
+# from it by $(1-\gamma)\,\phi(s_{t+1})$ a move, a small term that depends on the level of
+# $\phi$. And since CAPTURE carries no score-difference term, $\phi(s_T)$ stays in the return
+# beside the $\pm 1$ (Ng et al.'s form would also subtract the potential at the end): strictly,
+# the reward is potential-based shaping plus a graded terminal bonus $\phi(s_T)$, so above
+# $\tau$ a better photo still earns more.
+#
+# ### How the time penalty adds up
+#
+# The move made after $t$ earlier moves costs $\beta t$ with $\beta = 0.005$: the first move
+# is free, and each later one costs more than the one before. After $n$ moves an episode has
+# paid
+#
+# $$\beta \sum_{t=0}^{n-1} t = \beta\,\frac{n(n-1)}{2} = 0.0025\,n(n-1),$$
+#
+# that is 0.6 after 16 moves (the baselines' budget, notebook 05), 0.95 after 20 and 2.03 after
+# 29. Beyond about 29 moves the accumulated penalty exceeds the whole difference between a
+# failed and a successful capture ($-1$ against $+1$); at the cap (99 moves, then a forced
+# capture in evaluation) it would be about 24. Growing per move, the penalty acts as a soft
+# deadline rather than a fixed price: explore briefly, then commit. At the start of training
+# the exploration bonus (next section) outweighs it for the first 20 moves of an episode
+# ($0.005\,t < 0.1$ for $t < 20$), which is what lets an untrained agent wander instead of
+# capturing at once.
 
 # %% [markdown]
 # ## 3. The exploration schedule
@@ -149,3 +216,74 @@ env.close()
 train_env.close()
 print(html)
 inline
+
+# %% [markdown]
+# ## Exercises
+#
+# Each asks for a small change to a cell above; rerun that cell and think about the result
+# before opening the answer.
+
+# %% [markdown]
+# **Question 1.** In the scripted-episode cell, set `script = [1] * 12 + [3]` (twelve 30-degree
+# left turns, a full circle, then CAPTURE) and add after the loop
+#
+# ```python
+# print({name: round(sum(t_.get(name, 0.0) for _, _, t_ in rows), 3)
+#        for name in ("score_diff", "exploration", "time_penalty")})
+# ```
+#
+# What do the three sums come to? Then add `env.zeta.value = 50_000` on the line after
+# `env.reset(seed=4)` and rerun: what changes?
+#
+# <details><summary>Answer</summary>
+#
+# The camera ends where it started (headings live on a 10-degree lattice), so the final view is
+# the start view and the score differences sum to zero, up to rounding, however much the score
+# rose and fell on the way: the telescoping sum above. The time penalty sums to
+# $-0.005\,(0 + 1 + \dots + 11) = -0.33$. The seeded reset restarts $\zeta$ at 0, so every move
+# earns nearly the full bonus of 0.1, about $+1.2$ in all: the loop pays about $+0.87$ net,
+# which is the point of the exploration bonus early in training. With $\zeta = 50{,}000$
+# (set after the reset, which would otherwise zero it) the bonus is
+# $0.1 \cdot 0.9999^{50000} \approx 0.0007$ a move, and the same loop costs about $-0.32$: once
+# the bonus has faded, a loop is pure loss. The CAPTURE reward is the same in both runs, and the
+# same as capturing at once: same view, same $\tau$.
+#
+# </details>
+
+# %% [markdown]
+# **Question 2.** Set `script = [5] * 29 + [3]` (29 ten-degree left turns, then CAPTURE), keep
+# the sum from Question 1, and compare the total time penalty with the CAPTURE reward.
+#
+# <details><summary>Answer</summary>
+#
+# The time penalty is $-0.0025 \cdot 29 \cdot 28 = -2.03$, more than the 2 that separates a failed
+# capture ($-1$) from a successful one ($+1$). Counting only the time penalty and the CAPTURE
+# reward (the score differences depend on the views; the exploration bonus, still about 0.1 a
+# move in this freshly seeded env, fades during training), a successful capture after 29 moves
+# returns less than capturing at once and failing. The last move
+# alone costs $0.005 \cdot 28 = 0.14$. A trained agent therefore has a strong reason to decide
+# within a few tens of moves, and an episode that runs to the cap of 100 actions has paid far
+# more than any capture can return.
+#
+# </details>
+
+# %% [markdown]
+# **Question 3.** In the cell of section 1 that draws the two maps, set `k = min(20, len(bank))`,
+# rerun it and the beat-rate cell after it; then try `k = 2`. What happens to the region, to
+# $\tau$ and to the beat rate?
+#
+# <details><summary>Answer</summary>
+#
+# With $K = 20$ the region on the map is a small patch around the start, and $\tau$ rests on
+# fewer, nearer views: more local, but noisier, since a few good or bad views move it. Growing
+# $K$ goes the other way: $\tau$ drifts towards the scene-wide mean + std printed in the first
+# cell, and at $K$ = the bank's size it is exactly that. The beat rate moves less than $\tau$
+# does: mean + std cuts off roughly the top sixth of whatever the region holds. With $K = 2$
+# the beat rate is essentially zero. `beat_rate` tests each bank view against the region of its
+# own position, and that region contains the view itself; with two scores $a$ and $b$, mean +
+# population std is $(a+b)/2 + |a-b|/2 = \max(a, b)$, so a view can at best tie $\tau$, and a
+# tie fails (the test is strict; only floating-point rounding can let a rare view through).
+# That is an extreme case of a real effect: the view under test is part of its own region,
+# which raises $\tau$ a little, and more so the smaller $K$ is.
+#
+# </details>

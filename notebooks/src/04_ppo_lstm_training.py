@@ -1,10 +1,13 @@
 # %% [markdown]
 # # 04 · Training the photographer: PPO with an LSTM
 #
-# The agent sees only the aesthetic model's features of its current view (960 numbers: the
-# average-pooled outputs of the four ResNet stages) and chooses one of nine actions. It has to
-# remember where it has been (a single view does not say what lies behind the camera), so
-# the policy is recurrent. The authors' network (REFERENCE.md):
+# The agent sees only the aesthetic model's features of its current view and chooses one of
+# nine actions. The features are the average-pooled outputs of the four ResNet stages,
+# concatenated (Sec. 6.2): 480 numbers for the shipped `cpu` model, whose width-32 ResNet18 has
+# stages of 32, 64, 128 and 256 channels (the paper's width-64 network gives
+# 64 + 128 + 256 + 512 = 960). It has to remember where it has been (a single view does not say
+# what lies behind the camera, nor how good the views around it are), so the policy is
+# recurrent. The authors' network (REFERENCE.md):
 #
 # $$\text{features} \xrightarrow{\text{FC }512} \xrightarrow{\text{LSTM }256}
 #   \xrightarrow{\text{FC }256} \xrightarrow{\text{FC }256}
@@ -48,6 +51,65 @@ model = ppo.make_model(small, env, device="cpu")
 print(model.policy)
 print(f"{sum(p.numel() for p in model.policy.parameters()):,} parameters")
 env.close()
+
+# %% [markdown]
+# ### Why a recurrent policy
+#
+# The success test compares the captured view with $\tau$, the mean + std of the views *around
+# the start* (notebook 03), and $\tau$ is not in the observation. A single view tells the agent
+# what that view scores: $\phi$ is a linear head on the pooled last stage, which is the last 256
+# of the 480 numbers, so the score can be read off the observation. It does not tell the agent
+# whether that score is good *here*: the same score can be far above $\tau$ in a dim loft and
+# below it in a bright apartment. To know when to stop, the agent has to remember what it has
+# seen since the start, in effect estimating the local level and spread of the scores from its
+# own views, and capture when the current view stands out. Memory also tells it which headings
+# it has already tried; Sec. 4 notes that a memoryless agent "might re-explore regions with low
+# aesthetics, and potentially lead to a non-terminating loop". In the paper's ablation
+# (Table III, Sec. 7.5) the policy without the LSTM succeeds in 62.7 / 55.4 % of episodes
+# (Gibson / Replica), against 81.7 / 77.8 % with it.
+#
+# ### The objective: PPO's clipped surrogate and GAE
+#
+# Let $\pi_\theta(a \mid h_t)$ be the policy given the LSTM state $h_t$, and $V(h_t)$ the critic.
+# Each PPO iteration collects a rollout of 128 steps in each of the 8 environments with the
+# current parameters $\theta_\text{old}$, then reuses it for 4 epochs of minibatch updates. With
+# the probability ratio $\rho_t(\theta) = \pi_\theta(a_t \mid h_t) / \pi_{\theta_\text{old}}(a_t \mid h_t)$
+# (Schulman et al. 2017 write $r_t(\theta)$; here $r_t$ is the reward) the clipped objective is
+#
+# $$L^\text{CLIP}(\theta) = \hat{\mathbb{E}}_t\Big[\min\big(\rho_t(\theta)\,\hat A_t,\;
+#   \mathrm{clip}(\rho_t(\theta), 1-\epsilon, 1+\epsilon)\,\hat A_t\big)\Big],\qquad \epsilon = 0.2 .$$
+#
+# Why the clip: the rollout was collected by the old policy, and its advantage estimates
+# $\hat A_t$ only hold near it. Maximising $\rho_t \hat A_t$ alone would keep raising the
+# probability of a good action over the 4 epochs, far past what the data support. The minimum
+# with the clipped term removes any gain from moving $\rho_t$ above $1 + \epsilon$ when
+# $\hat A_t > 0$ (or below $1 - \epsilon$ when $\hat A_t < 0$), while keeping the full loss of
+# an update that went the wrong way: a cheap trust region.
+#
+# The advantages come from generalised advantage estimation (GAE):
+#
+# $$\delta_t = r_t + \gamma V(h_{t+1}) - V(h_t),\qquad
+#   \hat A_t^\text{GAE} = \sum_{l \ge 0} (\gamma\lambda)^l\,\delta_{t+l},$$
+#
+# with $V = 0$ after an episode's last step and the sum cut at the end of the rollout (where
+# $V$ bootstraps the rest). $\lambda$ trades bias against variance: $\lambda = 0$ is the
+# one-step TD error (little variance, but only as good as $V$), $\lambda = 1$ the Monte-Carlo
+# return minus $V$ (unbiased, noisy). With $\gamma = 0.99$ and $\lambda = 0.95$ the weights
+# $(\gamma\lambda)^l = 0.9405^l$ fall to $1/e$ after about $1/(1-\gamma\lambda) \approx 17$
+# steps, the order of the paper's median episode of 16 steps, so the CAPTURE reward reaches
+# back over the moves that led to it. Discounting alone hardly hurries the agent
+# ($0.99^{20} \approx 0.82$); the time penalty does (notebook 03).
+#
+# SB3 minimises $-L^\text{CLIP} + c_v\,\hat{\mathbb{E}}_t[(V(h_t) - \hat R_t)^2]
+# - c_e\,\hat{\mathbb{E}}_t[H(\pi_\theta(\cdot \mid h_t))]$ with the return target
+# $\hat R_t = \hat A_t + V_{\theta_\text{old}}(h_t)$, $c_v = 0.5$ and $c_e = 0.01$. The entropy bonus
+# keeps the nine-way policy from collapsing onto one action before its advantages mean
+# anything. The values are the library defaults of the authors' time (REFERENCE.md,
+# `autophoto/agents/ppo.py`) and are recorded in the shipped agent's card (`config`):
+# $\gamma$ 0.99, $\lambda$ 0.95, clip 0.2, entropy 0.01, value 0.5, learning rate 2.5e-4,
+# gradient norm 0.5, 128 steps, 4 epochs. One change: the `cpu` recipe splits each rollout into
+# 2 minibatches of 512 instead of the authors' 8 of 128, because the update is much faster that
+# way on our CPU (the comment on `PRESETS` in `ppo.py`).
 
 # %% [markdown]
 # ## 2. A short training run
@@ -145,3 +207,110 @@ with mv.open_visualizer() as session:
 ev.close()
 print("standalone replay:", html)
 inline
+
+# %% [markdown]
+# ## 6. What the shipped agent does, and why
+#
+# Measured for issue 15 on unseen scenes outside the test splits, the shipped agent's moves
+# are 87 % right turns (-10, -30 and -90 degrees), 9 % backward steps and 0.3 % forward steps.
+# It mostly turns on the spot, sometimes steps back, and then captures. It is not the walking
+# photographer one might picture, but given the reward it is a sensible strategy.
+#
+# * **The threshold is local.** $\tau$ summarises the bank views near the start, taken at
+#   random headings. Standing still, most of the variation of $\phi$ comes from where the camera
+#   points (a wall close-up against a view across the room), so turning on the spot samples
+#   nearly the same distribution that $\tau$ summarises, and the best of a handful of headings
+#   is likely to beat mean + std. As an illustration: if headings were independent normal
+#   draws, the best of $n$ would beat $\mu + \sigma$ with probability $1 - 0.841^n$, i.e. 0.65
+#   for $n = 6$ and 0.87 for $n = 12$ (neighbouring headings are not independent, so this is
+#   only a guide).
+# * **Turning is the cheapest new view.** A turn never collides, and a 90-degree turn shows an
+#   entirely new view for one step of time penalty. A 0.25 m step changes the view much less
+#   and may be refused by a wall.
+# * **Walking away buys nothing by itself.** The score-difference terms telescope to
+#   $\phi(s_T) - \phi(s_0)$, so the path earns nothing; only the final view and the number of
+#   moves count. $\tau$ stays that of the start, a distant room may be better or worse, and the
+#   time penalty grows with every move.
+# * **One direction.** Left and right are symmetric; a policy that always turns the same way
+#   passes every heading without repeating one, and that training settled on right rather than
+#   left is an accident of the run. Backward steps plausibly serve wall close-ups: stepping back
+#   widens the framing of what the camera faces.
+#
+# Its weakness fits the same picture. In the four night-lit lofts it often never captures
+# (README: forced at the 100-action cap in 65-100 % of their episodes): no heading there
+# reaches the score level it learnt to expect in the brighter apartments it trained in.
+#
+# What would make it walk: a scene-wide threshold (`--set tau_k=2000`, the bank's size, gives
+# the scene mean + std), so that a start in a dull corner can only succeed by going somewhere
+# better; a reward for distance or novelty (new code: nothing in the current reward pays for
+# ground covered, and the fading exploration bonus pays turns and steps alike); and longer
+# episodes or a gentler time penalty (`--set reward.time_penalty_coef=...`,
+# `--set max_actions=...`), since reaching another room takes tens of moves, which the growing
+# penalty makes expensive. The ablations are where each change is to be measured, beside the
+# paper's Table III.
+
+# %% [markdown]
+# ## Exercises
+#
+# Each asks for a small change to a cell above; rerun that cell (and the ones after it that use
+# its results) and think about the result before opening the answer.
+
+# %% [markdown]
+# **Question 1.** In the policy-network cell, add `features="last"` to the `ppo.preset(...)`
+# call that makes `small`, and rerun the cell. How wide is the first layer's input now, and by
+# how many parameters does the network shrink?
+#
+# <details><summary>Answer</summary>
+#
+# With the default `features="multi"` the printed features extractor starts with
+# `Linear(in_features=480, out_features=512)`: the four pooled stages of the cpu model,
+# 32 + 64 + 128 + 256. With `"last"` only the last stage remains, 256 numbers. Only that first
+# layer sees the observation, so the parameter count falls by $(480 - 256) \times 512 = 114{,}688$.
+# This is the paper's "w/o multilayer features" ablation (Table III, Sec. 7.5: 62.3 / 62.1 %
+# against 81.7 / 77.8 %): the earlier stages carry lower-level information (colour, edges,
+# exposure) that the last stage has pooled away, and the paper credits the mix of "both high
+# level and low level information" for the difference.
+#
+# </details>
+
+# %% [markdown]
+# **Question 2.** In the cell of section 4, change `key = ("apartments", 1003)` to
+# `key = ("lofts", 2006)`, one of the night-lit industrial lofts, and rerun it and the cells
+# after it. (The first run builds the scene's view bank.) How do the episodes differ?
+#
+# <details><summary>Answer</summary>
+#
+# Expect longer episodes, and often a capture forced at the 100-action cap instead of one the
+# agent chose: the README reports that in the four night-lit lofts (2006, 2011, 2014 and 2015,
+# with $\tau$ from -1.1 to -0.4) the agent is forced in 65-100 % of episodes. Turning on the
+# spot, it keeps waiting for a view at the score level of the apartments it trained in, and
+# none there is that bright. Its memory has learnt a level, not "better than around here";
+# training homes with a wider range of looks and light levels (world 2, README) are meant to
+# address that. Your three episodes are a small sample, and the agent samples its actions, so they
+# vary from run to run.
+#
+# </details>
+
+# %% [markdown]
+# **Question 3.** In the cell of section 4, change `start_states(key, 3, seed=0)` to
+# `start_states(key, 10, seed=0)`; then at the end of the filmstrip cell (which imports
+# `ACTION_NAMES`) add
+#
+# ```python
+# from collections import Counter
+# print(Counter(ACTION_NAMES[s["action"]] for r in episodes for s in r["steps"][1:]))
+# ```
+#
+# Which actions dominate, and why?
+#
+# <details><summary>Answer</summary>
+#
+# Expect mostly right turns (`right10`, `right30`, `right90`), a few backward steps, almost no
+# forward steps, and one `capture` an episode (unless the capture was forced at the cap, where
+# the last entry is the action the agent chose): the pattern measured on unseen scenes outside
+# the test splits (87 % right turns, 9 % backward, 0.3 % forward). Ten episodes of one scene
+# are a small sample, so your shares will differ. The reasons are those of section 6: $\tau$ is
+# local, turning is the cheapest way to new views near the start, the telescoping score
+# differences pay nothing for the path, and the time penalty grows with every move.
+#
+# </details>

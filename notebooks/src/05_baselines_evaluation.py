@@ -1,10 +1,13 @@
 # %% [markdown]
 # # 05 · Baselines and evaluation: Table II and the preference study
 #
-# Is the learned photographer any good? The paper (Sec. 6.2, Table II) compares it with five
-# baselines from the same start poses of unseen scenes, and counts an episode a success when
+# Is the learned photographer any good? The paper (Sec. 7.2 and 7.3, Table II) compares it with
+# five baselines from the same start poses of unseen scenes, and counts an episode a success when
 # the captured view beats the local threshold of its start, $\phi(s_T) > \tau$. The baselines
-# get 16 steps (the learned agent's median episode length):
+# get 16 steps, the learned agent's median episode length in the paper, because "an unlimited
+# number of steps would trivially achieve high accuracy" (Sec. 7.2): Greedy and Key Frame would
+# eventually find a good view by brute force. We keep the paper's 16 for comparability, although
+# our agent's own median differs (README: 6 actions in apartments, 23 in lofts):
 #
 # * **Random**: uniform random moves, then capture.
 # * **Rule of Thirds**: find the salient object (the paper used BASNet; offline we use the
@@ -43,6 +46,15 @@ methods = {m: make_method(m) for m in names}
 # ## 1. Every method from the same start
 # One seeded start pose of an unseen apartment; each method's path on the floor plan and the
 # view it captured.
+#
+# Why one shared set of seeded starts: how hard an episode is depends mostly on where it starts
+# (facing a wall in a dull corner, or already looking across a furnished room), and $\tau$
+# belongs to the start. If every method drew its own starts, part of the gap between two
+# methods would be the luck of their draws. With the same starts, hence the same thresholds,
+# every method faces the same set of problems (a paired comparison, like testing two drugs on
+# the same patients), so differences come from the methods. The starts are drawn from a seed
+# per scene, so anyone can rerun exactly these episodes; and one view bank and one view cache
+# per scene serve every method.
 
 # %%
 key = ("apartments", 1004)
@@ -123,6 +135,27 @@ V.episode_length_hist(results)
 plt.show()
 
 # %% [markdown]
+# ### Reading the table: the standard error, and Greedy's two rows
+#
+# Each episode is a success or not, so with a true success rate $p$ the number of successes in
+# $N$ independent episodes is binomial, and the observed rate $\hat p$ has variance $p(1-p)/N$.
+# The $\pm$ is its estimate, $\sqrt{\hat p(1-\hat p)/N}$, as in the paper. It is largest at
+# $p = 0.5$ and shrinks only as $1/\sqrt N$: four times the episodes halve it. For example, the
+# README's AutoPhoto row in apartments, 95.8 % over $N = 400$, gives
+# $\sqrt{0.958 \cdot 0.042 / 400} \approx 0.010$, the $\pm 1.0$ shown. It treats episodes as
+# independent; episodes in the same scene share that scene, so it somewhat understates how much
+# a rate would move on other homes.
+#
+# Greedy's two rows answer a question the paper leaves open (Sec. 7.2 limits "the total number
+# of steps" to 16 but not whether looking counts). Under **16 actions**, each probe costs the
+# move and its undo, so one round of eight probes takes all 16 actions before Greedy has moved
+# once: it captures at its start, and its rate is Random's (README). Under **16 moves**, probes
+# are free: Greedy looks at about 29 neighbouring views an episode without paying for them, and
+# climbs the very score the success test uses, so a local maximum of one-move neighbours nearly
+# always beats mean + std (96.2 / 93.3 % in the README). The paper's 56.6 % lies between the two
+# readings, and ours reproduces neither; both are shown rather than one chosen.
+
+# %% [markdown]
 # ## 3. Initial view vs captured photo
 # A spread of the learned agent's episodes: the view it started from (top) and the photo it
 # took (bottom).
@@ -138,6 +171,14 @@ plt.show()
 # participant; the captured photo was preferred with score 0.63 ± 0.01 (1 = captured,
 # 0.5 = tie, 0 = initial). Our participants are the simulated panel's raters, a share of them
 # careless (they answer at random and the sentinels catch most of them).
+#
+# Why this design: the order of the two images is shuffled so that a preference for the left
+# (or the right) image cannot pass for a preference for the captured photo; the sentinels,
+# two copies of one image, have only one honest answer, "tie", so a participant who answers
+# anything else is not looking; and the test against 0.5 asks whether the captured photo is
+# preferred more often than chance (ties, or answers at random, average 0.5). It is also the
+# only check that does not use the aesthetic model at all: success in Table II is measured with
+# the same $\phi$ the agent was trained on.
 
 # %%
 from autophoto.evaluation.study import format_study, pairs_from_records, preference_study
@@ -147,3 +188,67 @@ pairs = pairs_from_records(lofts, n=min(64, len(lofts)), seed=0)
 study = preference_study(pairs, n_participants=8 if QUICK else 46, seed=0)
 print(format_study(study))
 print(json.dumps({k: study[k] for k in ("n_kept", "n_dropped", "answers") if k in study}, default=str))
+
+# %% [markdown]
+# ## Exercises
+#
+# Each asks for a small change to a cell above; rerun that cell (and the ones after it that use
+# its results) and think about the result before opening the answer. The Table II cell runs its
+# own small evaluation in quick mode or when `runs/eval/table2.json` is absent; otherwise it
+# loads that file, so point `full` at a missing file to make it recompute.
+
+# %% [markdown]
+# **Question 1.** In quick mode the Table II cell runs `eps = 3` episodes in each of 2 scenes
+# per family, $N = 6$ per family. What standard error does a 50 % success rate have at that
+# $N$? Change `eps = 3 if QUICK else 100` to `eps = 12 if QUICK else 100`: what happens to the
+# $\pm$ values?
+#
+# <details><summary>Answer</summary>
+#
+# $\sqrt{0.5 \cdot 0.5 / 6} \approx 0.20$: 20 points. Two methods would have to differ by about
+# 40 points before the quick table says anything about them; it shows the mechanics, not the
+# result. With `eps = 12`, $N = 24$ and the standard error halves ($\sqrt{0.25/24} \approx 0.10$),
+# because it falls as $1/\sqrt N$: four times the episodes for half the error. At the paper's
+# $N = 2000$ it is at most about 1.1 points, which is why the paper's rows can be compared to
+# a point or two.
+#
+# </details>
+
+# %% [markdown]
+# **Question 2.** In the Table II cell, add `budget_limit=51` to the `P.evaluate(...)` call
+# (and set `checkpoint=None`, since a checkpoint of another configuration is refused). How
+# should Greedy's row under 16 actions (now 51) change, and the rows of Random and Key Frame?
+#
+# <details><summary>Answer</summary>
+#
+# Under the `actions` rule a Greedy round costs 8 probes, 8 undos and the move: 17 actions. With
+# 16 it cannot afford a single round and captures at its start; with 51 it can make up to three
+# moves, close to the 3-4 moves its climbs take when probes are free (README), so its success
+# should rise well above Random's towards its free-probe row. Under the `moves` rule Greedy
+# should change little, because it already stops at a local maximum after a few moves. The
+# limit applies to every baseline in the call: Key Frame explores for longer before walking
+# back to the best view it saw, and should improve; Random just ends on a random view after more
+# moves, judged against its start's $\tau$, so its rate should stay low. The lesson is the
+# paper's: with a larger budget the brute-force baselines close the gap, which is why the
+# budget is fixed.
+#
+# </details>
+
+# %% [markdown]
+# **Question 3.** In the preference-study cell, pass `careless_rate=0.0` to
+# `preference_study(...)` and rerun; then try `careless_rate=0.8`. What happens to the number of
+# participants kept, the mean and its standard error?
+#
+# <details><summary>Answer</summary>
+#
+# With no careless participants, every participant answers the sentinels "tie" and none is
+# dropped; the mean stays about where it was, since the sentinels had already removed nearly
+# all the careless ones (a random answerer passes three sentinels with probability
+# $(1/3)^3 = 1/27$), and the standard error shrinks because more judgements are kept. With
+# `careless_rate=0.8`, most participants are dropped: the mean of those kept is still mostly
+# that of the attentive ones, but it rests on fewer judgements, so its standard error grows (of
+# the 8 participants of quick mode, perhaps none remain, which `format_study` reports). The sentinels keep the mean honest;
+# carelessness costs sample size rather than bias. A careless participant who slips through
+# answers at random, which pulls the mean towards 0.5.
+#
+# </details>
