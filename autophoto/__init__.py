@@ -26,24 +26,16 @@ if "MUJOCO_GL" not in os.environ:
     else:
         os.environ["MUJOCO_GL"] = "egl"
 
-_LAZY = {
-    "make_scene": "autophoto.world.scenes",
-    "Scene": "autophoto.world.scenes",
-    "split_seeds": "autophoto.world.scenes",
-    "Renderer": "autophoto.world.render",
-    "View": "autophoto.world.render",
-    "Pose": "autophoto.world.navigation",
-    "Navigator": "autophoto.world.navigation",
-    "ACTIONS": "autophoto.world.navigation",
-}
+from ._lazy import exports  # noqa: E402 - after the MUJOCO_GL choice
 
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'autophoto' has no attribute {name!r}")
-
-
-__all__ = ["__version__", *_LAZY]
+#: the names most scripts need, loaded on first use (``import autophoto`` stays light)
+__getattr__, __dir__, __all__ = exports(__name__, globals(), {
+    "make_scene": ".world.scenes", "Scene": ".world.scenes", "split_seeds": ".world.scenes",
+    "Renderer": ".world.render", "View": ".world.render",
+    "Pose": ".world.navigation", "Navigator": ".world.navigation", "ACTIONS": ".world.navigation",
+    "Scorer": ".aesthetics.model", "load_weights": ".aesthetics.model",
+    "EnvConfig": ".env.config", "RewardConfig": ".env.rewards", "AutoPhotoEnv": ".env.photo_env",
+    "load_agent": ".agents.ppo",
+    "PolicyPhotographer": ".runtime.photographer", "MujocoBody": ".runtime.body", "run": ".runtime.body",
+    "evaluate": ".evaluation.protocol",
+}, eager=("__version__",))

@@ -66,7 +66,7 @@ SCENE_SWITCH_EPISODES = 250  # authors' code: each environment switches scene ev
 RESAMPLE_TRIES = 10  # Sec. 6.2: training starts below (scene mean - std) are re-drawn (up to 10 tries here)
 
 # --- Agents, baselines and evaluation (Sec. 4, 6.2, 7; REFERENCE.md "Policy", "Evaluation") ---
-BASELINE_BUDGET_STEPS = 16  # Sec. 6.2: baselines get 16 steps, the learned agent's median episode length
+BASELINE_BUDGET_STEPS = 16  # Sec. 7.2: baselines get 16 steps, the learned agent's median episode length
 EVAL_EPISODES_PER_SCENE = 100  # Sec. 6.2: 100 episodes per unseen scene
 PPO_N_ENVS = 8  # Sec. 6.2: a batch of 8 environments
 PPO_TOTAL_STEPS_PAPER = 1_500_000  # Sec. 6.2: 1.5 M training steps

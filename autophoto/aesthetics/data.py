@@ -137,6 +137,7 @@ def _draw_partner(idx, vals, i_pos, margin, rng):
 # ------------------------------------------------------------------------------ AVA
 @dataclass(frozen=True)
 class AVARecord:
+    """One line of AVA.txt: the image id, its vote counts for scores 1-10, its semantic tags and challenge."""
     index: int
     image_id: int
     counts: tuple  # votes for scores 1..10
@@ -329,6 +330,8 @@ class AVADataset:
 # ------------------------------------------------------------------------------ CPC
 @dataclass(frozen=True)
 class CPCRecord:
+    """One image of the CPC annotations: its crops (x1, y1, x2, y2, end-exclusive) and every annotator's
+    score of each crop."""
     name: str  # image file name, e.g. '000001.jpg'
     bboxes: np.ndarray  # (n_crops, 4) int: x1, y1, x2, y2 (x2, y2 exclusive)
     scores: np.ndarray  # (n_annotators, n_crops) as written in the file

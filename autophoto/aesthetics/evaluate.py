@@ -51,6 +51,8 @@ ScoreFn = Callable[[list], np.ndarray]
 
 @dataclass
 class HeldOut:
+    """A held-out evaluation set for Table I: an AVA-like set with its sidecar (the rater's noiseless scores
+    and terms), a CPC-like set, and the AVA-like images."""
     ava: AVADataset
     ava_side: list  # sidecar records aligned with ava.records
     cpc: CPCDataset

@@ -10,7 +10,7 @@ Shift-Invariant Again"), binomial filter of size 3:
 * head: global average pool of the last stage -> Linear(8w, 1), the aesthetic score.
 
 The agent's features (Sec. 6.2) are the global-average-pooled outputs of the four stages,
-concatenated (960 values at width 64); the ablation uses the last stage only (512).
+concatenated (960 values at width 64, 480 at the cpu preset's width 32); the ablation uses the last stage only (512).
 
 Everything here takes uint8 RGB images through :func:`preprocess`, the ONE place where images
 are resized and normalised, so that training, scoring and the environment see identical inputs.

@@ -49,6 +49,8 @@ CKPT_FORMAT = "autophoto-aesthetic-train-v1"
 
 @dataclass
 class TrainConfig:
+    """The aesthetic model's training recipe (Sec. 6.1): preset, iterations, pairs per batch, learning-rate
+    schedule, loss mode and weights, seed and checkpointing; recorded in every run's config and card."""
     preset: str = "cpu"
     iterations: int = 2000
     batch_pairs: int = AES_BATCH_SIZE  # Sec. 6.1: batch size 32
@@ -189,6 +191,8 @@ def check_run_dir(weights: Path, resume: bool = False, overwrite: bool = False) 
 
 @dataclass
 class TrainResult:
+    """What :func:`train` returns: the run folder, the weights file, iterations done, wall time and the
+    training log rows."""
     out: Path
     weights: Path
     iterations: int

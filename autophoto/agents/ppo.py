@@ -5,6 +5,8 @@ The authors' network (REFERENCE.md "Policy and training")::
     features (960) -> FC 512 -> LSTM 256 -> FC 256 -> FC 256 -> { policy FC 128 -> 9 logits
                                                                   value  FC 128 -> 1 }     (tanh)
 
+(960 features from the paper's width-64 aesthetic model; 480 from the cpu preset's width 32.)
+
 What sb3-contrib 2.9 allows, and what we chose:
 
 * FC 512 before the LSTM is a features extractor (:class:`PreLSTM`), tanh.

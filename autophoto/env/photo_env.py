@@ -64,6 +64,11 @@ class Counter:
 
 
 class AutoPhotoEnv(gym.Env):
+    """The AutoPhoto Gymnasium environment (``AutoPhoto-v0``): a camera in a home observes the aesthetic
+    model's features of its view, moves (Sec. 4: forward/back 0.25 m, turns of 10/30/90 degrees) or
+    captures, and is rewarded by :class:`~autophoto.env.rewards.RewardConfig` against the local threshold of
+    its start."""
+
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, config: EnvConfig | str | None = None, observer: Observer | None = None, *, scorer=None,

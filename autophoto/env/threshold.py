@@ -32,6 +32,9 @@ MIN_RADIUS_SAMPLES = 10  # fewer samples than this within r: the radius rule is 
 
 @dataclass
 class ViewBank:
+    """The view bank of a scene: N random navigable poses (x, y, yaw in degrees) and their aesthetic scores
+    under one scorer, keyed by the scene's and the scorer's hashes; the local threshold tau is read from it
+    (Sec. 6.2)."""
     scene: str  # e.g. 'apartments/1000'
     scene_hash: str
     scorer_hash: str

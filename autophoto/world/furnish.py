@@ -44,6 +44,8 @@ def _sub_intervals(base, holes):
 
 @dataclass
 class Placed:
+    """A furniture piece placed in a room: its object id, position, yaw (degrees), height, the wall side it
+    backs onto and its footprint rectangle."""
     oid: int
     piece: F.Piece
     x: float
@@ -55,6 +57,9 @@ class Placed:
 
 
 class RoomPlacer:
+    """Furnishes one room: places pieces against walls and in the open, keeps their footprints clear of each
+    other, of doorways and of windows, and can roll back a group it could not complete (a desk without its
+    chair)."""
     def __init__(self, desc: SceneDescription, style, plan: FloorPlan, room: Room, rng: np.random.Generator):
         self.desc, self.style, self.plan, self.room, self.rng = desc, style, plan, room, rng
         self.rect = room.rect

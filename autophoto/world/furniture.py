@@ -17,6 +17,8 @@ import numpy as np
 
 @dataclass
 class Part:
+    """One primitive of a furniture piece, in the piece's own frame, with its role (frame, cushion,
+    shade...) that picks its material."""
     type: str  # box | cylinder | sphere | ellipsoid | capsule | plane
     size: tuple
     pos: tuple
@@ -26,6 +28,8 @@ class Part:
 
 @dataclass
 class Piece:
+    """A furniture piece: category, footprint and height, its parts, whether it blocks navigation and the
+    height of a surface things can stand on."""
     category: str
     w: float
     d: float

@@ -107,6 +107,8 @@ DOWN_QUAT = (0.0, 1.0, 0.0, 0.0)  # plane facing -z (ceilings)
 
 @dataclass
 class TextureSpec:
+    """A procedural texture of a scene description: a kind of :mod:`autophoto.world.textures` and its
+    parameters, baked at ``size`` px."""
     name: str
     kind: str  # a kind of autophoto.world.textures
     params: dict
@@ -116,6 +118,8 @@ class TextureSpec:
 
 @dataclass
 class MaterialSpec:
+    """A MuJoCo material of a scene description: colour, optional texture and its repeat, emission and the
+    specular terms."""
     name: str
     rgba: tuple = (1.0, 1.0, 1.0, 1.0)
     texture: str | None = None
@@ -129,6 +133,8 @@ class MaterialSpec:
 
 @dataclass
 class GeomSpec:
+    """One geom of a scene description: a MuJoCo primitive with its size, pose and material, and the object
+    id the segmentation reports (-1 for structure)."""
     type: str  # box | plane | cylinder | sphere | ellipsoid | capsule
     size: tuple
     pos: tuple
@@ -140,6 +146,7 @@ class GeomSpec:
 
 @dataclass
 class LightSpec:
+    """One light of a scene description (point or directional) with MuJoCo's colour and attenuation terms."""
     pos: tuple
     dir: tuple = (0.0, 0.0, -1.0)
     directional: bool = False

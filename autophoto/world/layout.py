@@ -24,6 +24,8 @@ def r2(x: float) -> float:
 
 @dataclass
 class Room:
+    """A room of a floor plan: its unique name, kind, rectangle on the wall centre lines and its interior
+    rectangle (filled in from the wall thickness)."""
     name: str  # unique, e.g. "living room", "bedroom 2"
     kind: str  # living | bedroom | kitchen | office | hallway (lofts: *_zone)
     line_rect: tuple  # (x0, y0, x1, y1) on the wall centre lines
@@ -65,6 +67,8 @@ class Opening:
 
 @dataclass
 class Window:
+    """A window in a wall line: the wall's axis and coordinate, its span ``a``-``b``, sill and top heights,
+    the room it lights and its mullion grid."""
     axis: str
     coord: float
     a: float
@@ -89,6 +93,7 @@ class WallLine:
 
 @dataclass
 class FloorPlan:
+    """The plan of a home: footprint, storey height, rooms, openings (doorways), windows and wall segments."""
     family: str
     bounds: tuple  # footprint on wall centre lines (x0, y0, x1, y1)
     height: float

@@ -111,6 +111,8 @@ def parse_seeds(text: str, max_seeds: int = MAX_SEEDS) -> list[int]:
 
 @dataclass
 class Scene:
+    """A generated home: family, seed and world, its floor plan and MuJoCo scene description, lighting mood,
+    palette and furnishing density, and a content hash (see :func:`make_scene`)."""
     family: str
     seed: int
     plan: FloorPlan

@@ -96,6 +96,8 @@ PALETTES_W2 = {
 
 @dataclass(frozen=True)
 class Mood:
+    """A lighting mood: ambient fill, sun, ceiling lights, lamp glow and window emission, with their colours
+    (see :data:`MOODS`)."""
     name: str
     ambient: float  # headlight ambient (a uniform fill, no direction)
     sun: float  # directional light intensity
