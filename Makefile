@@ -31,8 +31,11 @@ test: install lint
 test-fast: install
 	AUTOPHOTO_QUICK=1 $(PY) -m pytest -p no:nbmake tests/ -q -m "not slow"
 
+# JupyterLab on 127.0.0.1 only, opened on notebooks/ (also as root, as in a container);
+# LAB_ARGS adds options, e.g. make lab LAB_ARGS="--port=8899 --no-browser".
+LAB_ARGS ?=
 lab: install
-	$(VENV)/bin/jupyter lab --ip=127.0.0.1 notebooks/
+	$(VENV)/bin/jupyter lab --ip=127.0.0.1 --ServerApp.root_dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
 # Notebooks are built from notebooks/src/*.py (the source of truth), without outputs.
 notebooks: install
