@@ -600,7 +600,7 @@ def cmd_capture(args) -> int:
             raise ValueError(f"capture runs a learned agent (autophoto or imitation), not {args.method!r}")
     res = capture(args.family, args.seed, args.out, agent=agent, start=args.start, start_seed=args.start_seed,
                   pose=pose, bank_cache=args.bank_cache, photo_size=args.photo_size, html=not args.no_html,
-                  env_kwargs=_settings(args))
+                  video=not args.no_video, env_kwargs=_settings(args))
     verdict = "beats" if res["success"] else "does not beat"
     print(f"{res['scene']}: {res['agent']} took {res['steps']} actions; score {res['initial_score']:.3f} -> "
           f"{res['final_score']:.3f}, which {verdict} the local threshold tau = {res['tau']:.3f}")
@@ -1024,6 +1024,7 @@ def _add_capture(sub) -> None:
     cp.add_argument("--bank-cache", default=BANK_CACHE)
     cp.add_argument("--photo-size", type=IMAGE_SIDE, default=512)
     cp.add_argument("--no-html", action="store_true")
+    cp.add_argument("--no-video", action="store_true", help="no episode video (episode.mp4 or episode.gif)")
     _add_settings(cp, "--set max_actions=50")
     cp.set_defaults(fn=cmd_capture, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 

@@ -35,7 +35,8 @@ from ..paths import BANK_CACHE
 from ..runtime import EnvBody, PolicyPhotographer, run
 
 # every file a capture set may hold (the photographs, the viz layer's pictures, the result)
-OUTPUTS = ("initial.png", "captured.png", "filmstrip.png", "topdown.png", "replay.html", "result.json")
+OUTPUTS = ("initial.png", "captured.png", "filmstrip.png", "topdown.png", "episode.mp4", "episode.gif", "replay.html",
+           "result.json")
 
 
 @dataclass(frozen=True)

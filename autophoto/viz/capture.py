@@ -9,6 +9,9 @@ replaced whole or not at all.
 * ``filmstrip.png``: every step (evenly spaced ones, at most :data:`MAX_STRIP`, for a long
   episode), with its action and score (and tau);
 * ``topdown.png``: the floor plan with the path, start and capture marked;
+* ``episode.mp4`` or ``episode.gif`` (``video=True``): the first-person video of every view the
+  agent saw, each frame captioned with its step, action and score (:mod:`autophoto.viz.video`:
+  H.264 MP4 where the installed OpenCV encodes it, else an animated GIF);
 * ``replay.html`` (``html=True``): a standalone meshcat replay of the episode (offline, no
   external URL).
 """
@@ -26,10 +29,10 @@ from ..paths import BANK_CACHE
 MAX_STRIP = 32  # frames in the filmstrip of a long episode
 
 
-def draw_pictures(stage: Path, ep, html: bool = True) -> dict[str, str]:
-    """Draw the filmstrip, the map and (``html``) the replay of ``ep`` (an
-    :class:`~autophoto.evaluation.capture.CaptureEpisode`) into the folder ``stage``; returns
-    ``{label: file name}``."""
+def draw_pictures(stage: Path, ep, html: bool = True, video: bool = True) -> dict[str, str]:
+    """Draw the filmstrip, the map, (``video``) the episode video and (``html``) the replay of
+    ``ep`` (an :class:`~autophoto.evaluation.capture.CaptureEpisode`) into the folder ``stage``;
+    returns ``{label: file name}``."""
     import matplotlib.pyplot as plt
 
     from .figures import filmstrip, save_figure, topdown_map
@@ -55,6 +58,10 @@ def draw_pictures(stage: Path, ep, html: bool = True) -> dict[str, str]:
                       f"(tau {tau:.2f})")
     save_figure(fig, stage / "topdown.png")
     files = {"filmstrip": "filmstrip.png", "topdown": "topdown.png"}
+    if video:
+        from .video import caption_frames, write_video
+
+        files["video"] = write_video(caption_frames(strip_views, caps), stage / "episode").name
     if html:
         from . import meshcat_viz as mv
         from .scene3d import show_scene
@@ -70,15 +77,17 @@ def draw_pictures(stage: Path, ep, html: bool = True) -> dict[str, str]:
 
 def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=None, start: int = 0,
             start_seed: int = 0, pose=None, scorer=None, bank_cache=BANK_CACHE, photo_size: int = 512,
-            size: int = 128, html: bool = True, bank_size: int = VIEW_BANK_SIZE, env_kwargs=None) -> dict:
+            size: int = 128, html: bool = True, bank_size: int = VIEW_BANK_SIZE, env_kwargs=None,
+            video: bool = True) -> dict:
     """The main job with every picture (what ``autophoto capture`` runs):
     :func:`autophoto.evaluation.capture.capture` with :func:`draw_pictures` (``html``: the
-    meshcat replay too). Returns the result dict (also ``out/result.json``)."""
+    meshcat replay too; ``video``: the episode video). Returns the result dict (also
+    ``out/result.json``)."""
     from ..evaluation.capture import capture as run_capture
 
     return run_capture(family, seed, out, agent=agent, start=start, start_seed=start_seed, pose=pose, scorer=scorer,
                        bank_cache=bank_cache, photo_size=photo_size, size=size, bank_size=bank_size,
-                       pictures=functools.partial(draw_pictures, html=html), env_kwargs=env_kwargs)
+                       pictures=functools.partial(draw_pictures, html=html, video=video), env_kwargs=env_kwargs)
 
 
 __all__ = ["capture", "draw_pictures", "MAX_STRIP"]
