@@ -7,7 +7,7 @@ OUT    ?= out/demo
 
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-fast lab lint notebooks mutants clean
+.PHONY: install demo test test-fast browser lab lint notebooks mutants clean
 
 install: $(STAMP)
 
@@ -24,7 +24,7 @@ demo: install
 	$(VENV)/bin/autophoto capture --family lofts --seed 2003 --start 1 --out $(OUT)
 
 # Lint, the unit tests, then every notebook under nbmake, all with the quick budgets.
-test: install lint
+test: install lint browser
 	AUTOPHOTO_QUICK=1 $(PY) -m pytest -p no:nbmake tests/ -q
 	AUTOPHOTO_QUICK=1 $(PY) -m pytest --nbmake --nbmake-kernel=python3 --nbmake-timeout=900 notebooks/ -q
 
@@ -34,6 +34,17 @@ test-fast: install
 # JupyterLab on 127.0.0.1 only, opened on notebooks/ (also as root, as in a container);
 # LAB_ARGS adds options, e.g. make lab LAB_ARGS="--port=8899 --no-browser".
 LAB_ARGS ?=
+# Headless chromium for the real-browser tests (tests/test_replay_browser.py): installed with apt
+# where it is missing and apt can run (as root); otherwise those tests say why they skip.
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	    echo "installing chromium (apt) for the browser tests"; \
+	    DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null || \
+	    echo "chromium could not be installed: the browser tests will skip"; \
+	  else echo "no chromium and no apt as root: the browser tests will skip"; fi; }
+
 lab: install
 	$(VENV)/bin/jupyter lab --ip=127.0.0.1 --ServerApp.root_dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 

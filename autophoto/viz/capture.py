@@ -13,7 +13,8 @@ replaced whole or not at all.
   agent saw, each frame captioned with its step, action and score (:mod:`autophoto.viz.video`:
   H.264 MP4 where the installed OpenCV encodes it, else an animated GIF);
 * ``replay.html`` (``html=True``): a standalone meshcat replay of the episode (offline, no
-  external URL).
+  external URL), opening on the path seen from above and behind its start, ceilings hidden, the
+  camera's animation playing, start (green) and capture (gold) marked.
 """
 
 from __future__ import annotations
@@ -70,6 +71,7 @@ def draw_pictures(stage: Path, ep, html: bool = True, video: bool = True) -> dic
             show_scene(session.vis, ep.scene)
             mv.show_trajectory(session.vis, poses, views=[views[-1]])
             mv.animate_trajectory(session.vis, poses, views=strip_views[: len(poses)], fps=2)
+            mv.overview_camera(session.vis, poses)  # opens above and behind the path, not in a wall
             mv.save_html(session.vis, stage / "replay.html")
         files["replay"] = "replay.html"
     return files

@@ -81,6 +81,8 @@ PLANE_THICKNESS = 0.002
 INFINITE_PLANE_EXTENT = 20.0
 #: Depth of the drawn camera frustum pyramid (m).
 FRUSTUM_DEPTH = 0.3
+MARKER_RADIUS = 0.15  # m: the start and end spheres of a trajectory
+START_COLOR, END_COLOR = 0x22CC55, 0xFFB000
 #: Seconds to wait for the server to exit after SIGTERM before SIGKILL.
 _TERMINATE_TIMEOUT_S = 5.0
 #: Seconds to wait for a starting server to report its URLs.
@@ -668,8 +670,9 @@ def show_trajectory(
 
     ``poses``: objects with ``.x, .y, .yaw_deg`` or ``(x, y, yaw_deg)`` tuples.
     Draws ``{prefix}/path`` (polyline at camera height), ``{prefix}/frustums``
-    (a small frustum per pose), ``{prefix}/last`` (the last frustum, in white)
-    and, if ``views`` (HxWx3 uint8 RGB; one per pose, or a single one) is
+    (a small frustum per pose), ``{prefix}/last`` (the last frustum, in white),
+    ``{prefix}/start`` and ``{prefix}/end`` (spheres: green at the start, gold at
+    the last pose, the capture of an episode) and, if ``views`` (HxWx3 uint8 RGB; one per pose, or a single one) is
     given, ``{prefix}/view``: the last view as an image billboard in front of
     and above the last camera, facing it. Only these children of ``prefix`` are
     replaced, so ``{prefix}/camera`` (see :func:`animate_trajectory`) survives.
@@ -679,10 +682,14 @@ def show_trajectory(
     ps = [_pose_tuple(p) for p in poses]
     views = _check_views(views, len(ps))
     root = vis[prefix]
-    for child in ("path", "frustums", "last", "view"):
+    for child in ("path", "frustums", "last", "view", "start", "end"):
         root[child].delete()
     if not ps:
         return
+    tf = _meshcat().transformations
+    for child, (x, y, _), mcolor in (("start", ps[0], START_COLOR), ("end", ps[-1], END_COLOR)):
+        root[child].set_object(g.Sphere(MARKER_RADIUS), g.MeshLambertMaterial(color=int(mcolor)))
+        root[child].set_transform(tf.translation_matrix([x, y, camera_height]))
     pts = np.array([[x, y, camera_height] for x, y, _ in ps], dtype=np.float64)
     if len(ps) >= 2:
         path_geom = g.PointsGeometry(pts.astype(np.float32).T.copy())
@@ -754,6 +761,37 @@ def animate_trajectory(
                 with anim.at_frame(vis, f) as frame:
                     frame[f"{prefix}/{p}"].set_property("visible", "boolean", bool(keys[f]))
     vis.set_animation(anim, play=True, repetitions=float("inf"))
+
+
+def overview_camera(vis, poses, roots: Sequence[str] = ("scene", "trajectory"), target_height: float = 1.0,
+                    min_span: float = 3.0) -> tuple:
+    """Open meshcat's view on ``poses`` from above and behind the first one, high enough to see
+    the whole path over the walls (ceilings are expected hidden, see
+    :func:`autophoto.viz.scene3d.show_scene`); stored in the scene, so a saved HTML opens on it.
+
+    meshcat's orbit controls always look at (and orbit about) the world origin, whatever the
+    camera's parent transform, so the drawing is moved instead: each of ``roots`` (the paths the
+    scene and the trajectory were drawn under) is translated to put the path's centre,
+    ``target_height`` m up, at the origin. Returns ``(target, eye)`` in the scene's own
+    coordinates (metres, z up)."""
+    vis = _as_vis(vis)
+    ps = np.array([_pose_tuple(p) for p in poses], dtype=np.float64)
+    if not len(ps):
+        raise ValueError("overview_camera needs at least one pose")
+    centre = (ps[:, :2].min(0) + ps[:, :2].max(0)) / 2
+    span = max(float(np.ptp(ps[:, 0])), float(np.ptp(ps[:, 1])), min_span)
+    yaw = math.radians(ps[0, 2])
+    back = -np.array([math.cos(yaw), math.sin(yaw)])
+    target = np.array([centre[0], centre[1], target_height])
+    eye = np.array([*(centre + back * (0.6 * span + 1.0)), target_height + 1.2 * span + 2.0])
+    tf = _meshcat().transformations
+    for root in roots:
+        vis[root].set_transform(tf.translation_matrix((-target).tolist()))
+    vis["/Cameras/default"].set_transform(np.eye(4))
+    # the camera object sits in meshcat's y-up "rotated" frame: world (dx, dy, dz) is (dx, dz, -dy)
+    d = eye - target
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [float(d[0]), float(d[2]), float(-d[1])])
+    return tuple(target.tolist()), tuple(eye.tolist())
 
 
 # --------------------------------------------------------------------------- #
