@@ -91,6 +91,35 @@ def model_score_fn(weights_or_model, device=None, batch_size: int = 128) -> Scor
     return lambda images: np.asarray(scorer.score(list(images)), dtype=np.float64)
 
 
+def shift_sensitivity(weights_or_model, images, max_shift: int = 8, blur: bool = True) -> np.ndarray:
+    """Mean absolute score change when the frame slides sideways by 0..``max_shift`` px: for each
+    image (H x W x 3 uint8, at least the model's input size plus ``max_shift`` wide), the
+    model's input-sized window at offset ``s`` against the one at offset 0. ``blur=False``
+    scores with :func:`~autophoto.aesthetics.model.without_blur` (the same weights, plain
+    subsampling). Returns an array of ``max_shift + 1`` values (the first is 0)."""
+    from .model import AestheticNet, load_weights, without_blur
+
+    model = weights_or_model if isinstance(weights_or_model, AestheticNet) else load_weights(weights_or_model)
+    if model.preset is None:
+        raise ValueError("the model has no preset, so its input size is unknown: load it with load_weights")
+    if not blur:
+        model = without_blur(model)
+    size = int(model.preset.input_size)
+    imgs = [np.asarray(im) for im in images]
+    if not imgs:
+        raise ValueError("no images to measure shift sensitivity on")
+    if int(max_shift) < 1:
+        raise ValueError(f"max_shift must be >= 1, got {max_shift!r}")
+    for im in imgs:
+        if im.shape[0] < size or im.shape[1] < size + max_shift:
+            raise ValueError(f"an image of {im.shape[1]}x{im.shape[0]} px cannot hold a {size} px window shifted "
+                             f"by {max_shift} px: render at least {size + max_shift}x{size}")
+    score = model_score_fn(model)
+    windows = [im[:size, s:s + size] for s in range(max_shift + 1) for im in imgs]
+    sc = score(windows).reshape(max_shift + 1, len(imgs))
+    return np.abs(sc - sc[0]).mean(axis=1)
+
+
 def pixel_baseline_fn(train_ava_dir) -> ScoreFn:
     """Fit the pixel-statistics baseline on a training AVA-like set (mean votes)."""
     ava = AVADataset(train_ava_dir, margin=AVA_MARGIN)

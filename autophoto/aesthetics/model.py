@@ -136,6 +136,19 @@ class BlurPool2d(nn.Module):
         return f"channels={self.channels}, stride={self.stride}, filt_size={self.filt_size}"
 
 
+def without_blur(model: nn.Module) -> nn.Module:
+    """A copy of ``model`` whose :class:`BlurPool2d` layers subsample without their blur (plain
+    strided subsampling, what a ResNet without anti-aliasing does): the same weights, so the
+    difference in shift stability is the blur's alone (notebook 01, Zhang 2019)."""
+    import copy
+
+    bare = copy.deepcopy(model)
+    for m in bare.modules():
+        if isinstance(m, BlurPool2d):
+            m.filt_size = 1
+    return bare
+
+
 def _conv3x3(cin, cout, stride=1):
     return nn.Conv2d(cin, cout, 3, stride=stride, padding=1, bias=False)
 

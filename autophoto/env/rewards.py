@@ -67,3 +67,19 @@ class RewardConfig:
 
         z = np.asarray(zetas, dtype=np.float64)
         return self.exploration_scale * self.exploration_decay**z if self.exploration else np.zeros_like(z)
+
+    def episode_terms(self, steps, tau: float) -> list[dict[str, float]]:
+        """Every step's reward terms under this config, from a recorded episode: ``steps`` is a
+        sequence of dicts with ``action``, ``phi_prev``, ``phi`` (the score after the step),
+        ``zeta`` and ``t`` (as the env had them before the step). A move gives
+        :meth:`move_terms`, CAPTURE ``{"capture": +-1}`` against ``tau``. The same episode under
+        another config (``RewardConfig(score_diff=False)``...) shows what each switch removes."""
+        from ..constants import CAPTURE_ACTION
+
+        out = []
+        for s in steps:
+            if int(s["action"]) == CAPTURE_ACTION:
+                out.append({"capture": self.capture(float(s["phi"]), float(tau))})
+            else:
+                out.append(self.move_terms(float(s["phi_prev"]), float(s["phi"]), int(s["zeta"]), int(s["t"])))
+        return out
