@@ -320,3 +320,31 @@ def test_bench_decide_prints_a_ratio(capsys):
     out = capsys.readouterr().out
     assert "ratio vs today's step path" in out and "x; identical actions on these frames: yes" in out
     assert torch.get_num_threads() >= 1
+
+
+def test_policy_trace_is_what_the_agent_computes(agent, imitation, scorer, frames):
+    from autophoto.agents.ppo import load_agent
+    from autophoto.runtime.photographer import policy_trace
+
+    tr = policy_trace(agent, scorer, frames)
+    n = len(frames)
+    assert tr["probs"].shape == (n, 9) and tr["value"].shape == (n,) and tr["score"].shape == (n,)
+    assert np.allclose(tr["probs"].sum(1), 1.0, atol=1e-5)
+    # the same numbers through sb3-contrib's own API, state carried from frame to frame
+    policy = agent.model
+    obs = torch.as_tensor(scorer.score_and_features(frames)[1])
+    z = torch.zeros(policy.lstm_hidden_state_shape)
+    state = (z, z)
+    with torch.inference_mode():
+        for k in range(n):
+            start = torch.tensor([1.0 if k == 0 else 0.0])
+            value = policy.predict_values(obs[k:k + 1], state, start)
+            dist, state = policy.get_distribution(obs[k:k + 1], state, start)
+            assert np.allclose(dist.distribution.probs[0].numpy(), tr["probs"][k], atol=1e-5), k
+            assert float(value[0, 0]) == pytest.approx(tr["value"][k], abs=1e-5), k
+    # a deterministic agent acts on the trace's most likely action, frame after frame
+    det = PolicyPhotographer(load_agent(deterministic=True), scorer)
+    det.reset()
+    assert [det.act(f) for f in frames] == tr["probs"].argmax(1).tolist()
+    with pytest.raises(ValueError, match="needs a recurrent PPO agent"):
+        policy_trace(imitation, scorer, frames)

@@ -200,6 +200,24 @@ def sb3_step(policy, obs: torch.Tensor, state, episode_start: bool):
     return policy.action_net(policy.mlp_extractor.forward_actor(out[0])), state
 
 
+def sb3_heads(policy, obs: torch.Tensor, state, episode_start: bool):
+    """``(logits (1, n_actions), value (1,), (h, c))``: :func:`sb3_step` and the critic's value of
+    the same observation from the same memory, as ``policy.predict_values`` computes it with a
+    shared actor LSTM (the LSTM output, through the critic's MLP and value head)."""
+    if state is None or episode_start:
+        z = torch.zeros(policy.lstm_hidden_state_shape)
+        state = (z, z)
+    feats = policy.pi_features_extractor(obs.float())
+    out, new_state = policy.lstm_actor(feats[None], state)
+    if policy.vf_features_extractor is not policy.pi_features_extractor:
+        out_v, _ = policy.lstm_actor(policy.vf_features_extractor(obs.float())[None], state)
+    else:
+        out_v = out
+    logits = policy.action_net(policy.mlp_extractor.forward_actor(out[0]))
+    value = policy.value_net(policy.mlp_extractor.forward_critic(out_v[0]))[:, 0]
+    return logits, value, new_state
+
+
 def sample(logits: torch.Tensor, deterministic: bool, generator=None) -> torch.Tensor:
     """Actions (N,) from logits (N, A) as SB3's categorical distribution draws them: the mode
     (argmax of the probabilities) or one ``torch.multinomial`` draw (the global RNG unless

@@ -134,6 +134,12 @@ class PolicyPhotographer:
             s, f = self._fast(x)
         return float(s[0]), f[0].numpy().astype(np.float32, copy=False)
 
+    @property
+    def sb3_policy(self):
+        """The agent's sb3-contrib recurrent policy (shared actor LSTM), or None for an agent
+        without one (the imitation policy, an MLP ablation)."""
+        return self._sb3
+
     def _sb3_policy(self):
         """The agent's sb3-contrib recurrent policy (shared actor LSTM), or None."""
         if hasattr(getattr(self.agent, "policy", None), "step"):  # the imitation BCPolicy
@@ -201,6 +207,36 @@ class PolicyPhotographer:
         if getattr(self.agent, "deterministic", False):
             return int(masked.argmax())
         return int(torch.multinomial(torch.softmax(masked, -1), 1, generator=self._gen)[0])
+
+
+def policy_trace(agent, scorer, frames, features: str = "multi") -> dict:
+    """What the AutoPhoto agent thought along an episode: for each frame in order (the views it
+    decided on, from an episode's start), the aesthetic score, the policy's action probabilities
+    and the critic's value, from the LSTM memory of the frames before. The memory depends only
+    on what was seen, so replaying the frames gives the episode's own probabilities. Returns
+    ``{"score": (T,), "probs": (T, n_actions), "value": (T,)}`` (numpy). Needs a recurrent PPO
+    agent (:func:`autophoto.agents.ppo.load_agent`); raises ValueError for other agents."""
+    import torch
+
+    from .fast import sb3_heads
+
+    ph = PolicyPhotographer(agent, scorer, features=features)
+    policy = ph.sb3_policy
+    if policy is None:
+        raise ValueError("policy_trace needs a recurrent PPO agent (sb3-contrib RecurrentPPO with its LSTM); "
+                         f"{getattr(agent, 'name', type(agent).__name__)!r} exposes no such policy")
+    frames = list(frames)
+    if not frames:
+        raise ValueError("no frames to trace")
+    scores, probs, values, state = [], [], [], None
+    with torch.inference_mode():
+        for k, rgb in enumerate(frames):
+            score, obs = ph.observe(rgb)
+            logits, value, state = sb3_heads(policy, torch.from_numpy(obs[None]), state, k == 0)
+            scores.append(score)
+            probs.append(torch.softmax(logits[0].float(), -1).numpy())
+            values.append(float(value[0]))
+    return {"score": np.array(scores), "probs": np.stack(probs), "value": np.array(values)}
 
 
 class RandomPhotographer:
@@ -309,5 +345,5 @@ def make_photographer(method, scorer=None, **kw):
     return PolicyPhotographer(method, scorer=scorer, **kw)
 
 
-__all__ = ["Photographer", "PolicyPhotographer", "RandomPhotographer", "ThirdsPhotographer", "BASELINES",
+__all__ = ["Photographer", "PolicyPhotographer", "policy_trace", "RandomPhotographer", "ThirdsPhotographer", "BASELINES",
            "make_photographer"]

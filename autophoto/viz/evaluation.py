@@ -199,3 +199,57 @@ def agent_learning_curves(rows: Sequence[Mapping], title: str | None = None, pap
 
 
 __all__ = ["table2_bars", "episode_length_hist", "initial_vs_captured", "agent_learning_curves"]
+
+
+def action_histogram(actions: Sequence[int], ax=None, title: str | None = None, n_actions: int = 9):
+    """The share of each action over many steps (one bar an action, CAPTURE included), e.g.
+    every action the shipped agent took in a set of episodes. Returns the figure."""
+    from ..constants import ACTION_NAMES
+
+    plt = pyplot()
+    a = np.asarray(list(actions), dtype=int)
+    if a.size == 0:
+        raise ValueError("no actions to count")
+    if a.min() < 0 or a.max() >= n_actions:
+        raise ValueError(f"actions must be in 0..{n_actions - 1}, got {a.min()}..{a.max()}")
+    share = np.bincount(a, minlength=n_actions) / a.size
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 2.8))
+    names = [ACTION_NAMES[i] for i in range(n_actions)]
+    bars = ax.bar(names, 100 * share, color="#4f81bd")
+    for b, s in zip(bars, share):
+        ax.text(b.get_x() + b.get_width() / 2, b.get_height(), f"{100 * s:.1f}", ha="center", va="bottom",
+                fontsize=7)
+    ax.set_ylabel("share of actions (%)")
+    ax.tick_params(axis="x", labelsize=8, labelrotation=30)
+    ax.set_title(title or f"{a.size} actions", fontsize=10)
+    return ax.figure
+
+
+def policy_trace_figure(trace: Mapping, actions: Sequence[int] | None = None, title: str | None = None):
+    """Along an episode (from :func:`autophoto.runtime.photographer.policy_trace`): the policy's
+    action probabilities as a heat map (actions by step, the chosen action outlined) above the
+    aesthetic score and the critic's value. Returns the figure."""
+    from ..constants import ACTION_NAMES
+
+    plt = pyplot()
+    probs = np.asarray(trace["probs"])
+    t, n = probs.shape
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(max(6.0, 0.35 * t + 2), 5), sharex=True,
+                                 gridspec_kw={"height_ratios": [3, 2]})
+    im = a1.imshow(probs.T, aspect="auto", cmap="viridis", vmin=0, vmax=1, interpolation="nearest")
+    a1.set_yticks(range(n), [ACTION_NAMES[i] for i in range(n)], fontsize=7)
+    if actions is not None:
+        acts = list(actions)[:t]
+        a1.scatter(range(len(acts)), acts, marker="s", s=60, facecolors="none", edgecolors="r", lw=1.2,
+                   label="chosen")
+        a1.legend(fontsize=7, loc="upper right")
+    fig.colorbar(im, ax=a1, label="probability", fraction=0.03)
+    a2.plot(trace["score"], "o-", label="aesthetic score phi", color="#e67e22")
+    a2.plot(trace["value"], "s--", label="critic's value V", color="#4f81bd")
+    a2.set_xlabel("step")
+    a2.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
