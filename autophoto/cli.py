@@ -8,6 +8,8 @@
     autophoto train --preset cpu --out runs/agent-cpu [--resume]
     autophoto evaluate --split apartments/test --split lofts/test --json out.json
     autophoto study --split lofts/test --json study.json
+    autophoto study serve --results T2.json --db study.sqlite      # the study with people, in a browser
+    autophoto study analyze --db study.sqlite --json study.json
     autophoto capture --family lofts --seed 2003 --out out/capture
 
 The commands that build environments (train, evaluate, study, imitation train, capture) take
@@ -566,8 +568,11 @@ def cmd_study(args) -> int:
     if res is None:
         args.budget = "moves"
         res = _run_evaluation(args, [method], _eval_scenes(args))
+    from .evaluation.breakdown import results_world
+
     pairs = pairs_from_records(res["episodes"][method], n=args.photos, seed=args.seed)
-    out = preference_study(pairs, n_participants=args.participants, seed=args.seed)
+    # the views are rendered in the world the evaluation's scenes were built in
+    out = preference_study(pairs, n_participants=args.participants, seed=args.seed, world=results_world(res))
     out["method"], out["scenes"] = method, res["config"]["scenes"]
     print(format_study(out))
     if args.json:
@@ -581,6 +586,116 @@ def cmd_study(args) -> int:
         keep = ("mean", "se", "n_judgements", "n_kept", "t", "p")
         record_metrics(card, {"preference_study": {**{k: out.get(k) for k in keep}, "command": _invocation(args)}})
         print(f"recorded the study in {card}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ the study with people (web)
+STUDY_WORDS = ("serve", "simulate", "analyze")
+
+
+def _study_word_first(args) -> None:
+    """``autophoto study serve ...``: the word comes right after ``study`` (an option before it would be
+    one of the simulated study's, silently dropped)."""
+    argv = list(getattr(args, "argv", []))
+    if argv[:2] != ["study", args.study_command]:
+        raise ValueError(f"put `{args.study_command}` right after `study`: autophoto study {args.study_command} "
+                         f"[options] (the options before it are the simulated study's)")
+
+
+def _web_methods(args) -> list[str] | None:
+    from .evaluation.protocol import canonical_method
+
+    if args.methods is None:
+        return None
+    names = [canonical_method(m.strip()) for m in args.methods.split(",") if m.strip()]
+    if not names or len(set(names)) != len(names):
+        raise ValueError(f"--methods {args.methods!r}: give one or more distinct method names, e.g. autophoto,imitation")
+    return names
+
+
+def _check_web_study(args):
+    """``(results or None, methods or None)`` of serve / simulate, every input checked (the results
+    file and each method's episodes; a ``--db`` that is not a study database; no ``--results`` for a
+    database that does not exist) before any port is bound or photograph rendered."""
+    from .evaluation.studyweb.store import DEFAULTS, read_meta
+
+    methods = _web_methods(args)
+    res = None
+    if args.results:
+        for m in methods or DEFAULTS["methods"]:
+            res = _study_results(args.results, m)
+    if Path(args.db).exists():
+        read_meta(args.db)
+    elif res is None:
+        raise FileNotFoundError(f"--db {args.db}: no study database there; give --results T2.json (an `autophoto "
+                                f"evaluate --json` file) to make one")
+    return res, methods
+
+
+def _prepare_web_study(args, checked, progress=print) -> dict:
+    """The study database of ``--db``, made from ``--results`` when it does not exist (its photographs
+    rendered once), or opened when its stored inputs match (refused otherwise, before any rendering)."""
+    from .evaluation.studyweb.store import prepare_study
+
+    res, methods = checked
+    return prepare_study(args.db, res, args.results, methods=methods, photos=args.photos, seed=args.seed,
+                         photo_size=args.photo_size, progress=progress)
+
+
+def cmd_study_serve(args) -> int:
+    from .evaluation.studyweb.app import make_app
+    from .evaluation.studyweb.server import LOOPBACK, bind, make_server, tie_to_parent, url_of
+
+    _study_word_first(args)
+    checked = _check_web_study(args)
+    sock = bind(args.host, args.port)  # a port in use fails now, before any photograph is rendered
+    try:
+        if args.host != LOOPBACK:
+            print(f"autophoto: warning: --host {args.host}: the study is open to every machine that can reach this "
+                  "address (anyone on the network can take it and add answers); the default 127.0.0.1 keeps it "
+                  "on this machine", file=sys.stderr, flush=True)
+        meta = _prepare_web_study(args, checked)
+        server = make_server(make_app(args.db), log_level="warning" if args.quiet else "info",
+                             access_log=not args.quiet)
+        if args.parent_pid is not None:
+            tie_to_parent(args.parent_pid, server)
+        print(f"serving the study on {url_of(sock)} ({meta['n_pairs']} pairs + {meta['n_sentinels']} sentinels "
+              f"per participant; judgements in {Path(args.db).resolve()}); Ctrl-C to stop", flush=True)
+        server.run(sockets=[sock])
+    finally:
+        sock.close()
+    return 0
+
+
+def cmd_study_simulate(args) -> int:
+    from .evaluation.studyweb.simulation import simulate
+
+    _study_word_first(args)
+    _prepare_web_study(args, _check_web_study(args))
+    people = simulate(args.db, args.participants, careless_rate=args.careless_rate, concurrency=args.concurrency)
+    n = sum(len(p["answers"]) for p in people)
+    print(f"{len(people)} simulated participants gave {n} answers through the study's HTTP endpoints; "
+          f"read them with: autophoto study analyze --db {args.db}")
+    return 0
+
+
+def cmd_study_analyze(args) -> int:
+    from .evaluation.studyweb.analysis import analyze, format_analysis, judgements_csv
+
+    _study_word_first(args)
+    res = analyze(args.db, min_median_ms=1000.0 * args.min_median_s, include_partial=args.include_partial)
+    print(format_analysis(res))
+    if args.json:
+        from .runs import write_text
+
+        write_text(Path(args.json), json.dumps({k: v for k, v in res.items() if k != "judgements"}, indent=1,
+                                               default=str))
+        print(f"results: {Path(args.json).resolve()}")
+    if args.csv:
+        from .runs import write_text
+
+        write_text(Path(args.csv), judgements_csv(res))
+        print(f"judgements: {Path(args.csv).resolve()}")
     return 0
 
 
@@ -953,7 +1068,61 @@ def _add_evaluation(sub) -> None:
     st.add_argument("--participants", type=_int_range(1, 100_000), default=46)
     st.add_argument("--record-card", action="store_true", help="write the result into the method's artifact card")
     _eval_common(st, 4)
-    st.set_defaults(fn=cmd_study, outputs=EVAL_OUTPUTS)
+    st.set_defaults(fn=cmd_study, outputs=EVAL_OUTPUTS, study_command=None)
+    _add_study_web(st)
+
+
+def _web_study_inputs(p) -> None:
+    """What a study database is made from (serve and simulate): checked against a database that exists."""
+    from .evaluation.studyweb.store import MAX_PHOTO_SIZE, MAX_PHOTOS, MIN_PHOTO_SIZE
+
+    p.add_argument("--db", required=True, help="the study's SQLite database (made here from --results when it "
+                                               "does not exist; its photographs go to DB-STEM.images/ beside it)")
+    p.add_argument("--results", default=None, help="an `autophoto evaluate --json` file (needed to make the database; "
+                                                   "an existing one must have been made from this file)")
+    p.add_argument("--methods", default=None, help="comma-separated methods whose episodes are shown "
+                                                   "(default autophoto; several: one pair set each)")
+    p.add_argument("--photos", type=_int_range(1, MAX_PHOTOS), default=None,
+                   help="pairs per method, chosen as `autophoto study` chooses them (default 64, the paper's)")
+    p.add_argument("--photo-size", type=_int_range(MIN_PHOTO_SIZE, MAX_PHOTO_SIZE), default=None,
+                   help="side of the photographs in pixels, rendered once (default 512)")
+    p.add_argument("--seed", type=SEED, default=None, help="seed of the pair choice and the participants (default 0)")
+
+
+def _add_study_web(st) -> None:
+    """``autophoto study serve | simulate | analyze``: the study with people, in a browser."""
+    st.epilog = ("the preference study with people: `autophoto study serve --results T2.json --db study.sqlite` "
+                 "(a local web page), `autophoto study simulate --db study.sqlite --participants N` (simulated "
+                 "participants through the same HTTP endpoints), `autophoto study analyze --db study.sqlite`; "
+                 "see `autophoto study serve --help`")
+    words = st.add_subparsers(dest="study_command", required=False, metavar="{serve,simulate,analyze}",
+                              title="the study with people (put the word right after `study`)")
+    sv = words.add_parser("serve", help="serve the study as a local web page; judgements go to a SQLite database")
+    _web_study_inputs(sv)
+    sv.add_argument("--port", type=_int_range(0, 65535), default=8765, help="TCP port (0: a free one)")
+    sv.add_argument("--host", default="127.0.0.1",
+                    help="address to listen on (default 127.0.0.1, this machine only; a LAN address or 0.0.0.0 "
+                         "opens the study to the network, with a warning)")
+    sv.add_argument("--quiet", action="store_true", help="no request log")
+    sv.add_argument("--parent-pid", type=_int_range(1), default=None, help=argparse.SUPPRESS)
+    sv.set_defaults(fn=cmd_study_serve, outputs=(("--db", "file"),))
+    sm = words.add_parser("simulate", help="simulated panel participants take the study through its HTTP endpoints")
+    _web_study_inputs(sm)
+    sm.add_argument("--participants", type=_int_range(1, 10_000), default=46,
+                    help="simulated participants to add (default 46, as `autophoto study`)")
+    sm.add_argument("--careless-rate", type=_float_range(0.0, 1.0), default=0.4,
+                    help="share of careless participants (default 0.4, as `autophoto study`)")
+    sm.add_argument("--concurrency", type=_int_range(1, 64), default=4, help="participants at a time (default 4)")
+    sm.set_defaults(fn=cmd_study_simulate, outputs=(("--db", "file"),))
+    an = words.add_parser("analyze", help="the study's statistics from its database (those of `autophoto study`)")
+    an.add_argument("--db", required=True, help="the study's SQLite database")
+    an.add_argument("--json", default=None, help="write the result (statistics, participants) as JSON here")
+    an.add_argument("--csv", default=None, help="write every judgement as CSV here")
+    an.add_argument("--min-median-s", type=_float_range(0.0, 3600.0), default=1.0,
+                    help="drop a person whose median response time is under this (default 1, the paper's; "
+                         "simulated participants are exempt)")
+    an.add_argument("--include-partial", action="store_true", help="count participants who have not finished")
+    an.set_defaults(fn=cmd_study_analyze, outputs=(("--json", "file"), ("--csv", "file")))
 
 
 def _breakdown_results(path) -> dict:

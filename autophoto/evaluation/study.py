@@ -26,6 +26,12 @@ participants are kept (the paper kept 28 surveys; a comment in its source counts
 sentinels with the noisy ``compare`` (the literal reading; it drops ~98 % of participants).
 A duck-typed panel without ``raters`` / ``tie_margin`` answers sentinels through its
 ``compare``. The paper's second filter (at least 1 s per judgement) has no simulated analogue.
+
+The study with people (:mod:`autophoto.evaluation.studyweb`, ``autophoto study serve``) shows the
+same pairs (:func:`pairs_from_records`), and its analysis uses the same statistics
+(:func:`preference_stats`, :func:`passes_sentinels`); these participants
+(:func:`simulated_panelists`, :class:`SimulatedParticipant`) take it through its HTTP endpoints
+(``autophoto study simulate``).
 """
 
 from __future__ import annotations
@@ -81,15 +87,115 @@ def _noiseless_answer(panel, left, right, rater: int) -> str:
     return "a" if d > panel.tie_margin else "b" if d < -panel.tie_margin else "tie"
 
 
+def judgement_score(answer: str, captured_left: bool) -> float:
+    """A judgement's preference score: 1 when the captured photo is preferred, 0 for the initial
+    view, 0.5 for a tie (``answer`` one of :data:`ANSWERS`, ``captured_left`` where it was shown)."""
+    if answer == "tie":
+        return 0.5
+    if answer not in ANSWERS:
+        raise ValueError(f"unknown answer {answer!r}; expected one of {', '.join(ANSWERS)}")
+    return 1.0 if (answer == "left") == bool(captured_left) else 0.0
+
+
+def passes_sentinels(answers: Sequence[str]) -> bool:
+    """The paper's sentinel rule: a participant is kept when every sentinel (two identical
+    images) was answered 'tie'."""
+    return all(a == "tie" for a in answers)
+
+
+def preference_stats(scores: Sequence[float]) -> dict:
+    """The study's statistics of a list of judgement scores (1 / 0.5 / 0): ``mean``, its standard
+    error ``se`` (``std(ddof=1) / sqrt(n)``), ``n_judgements``, ``counts`` (captured / initial / tie)
+    and a one-sample t-test against 0.5: ``t``, two-sided ``p`` and one-sided ``p_greater`` (None
+    when fewer than two judgements or all equal). Shared by the simulated study and the web
+    study's analysis (:mod:`autophoto.evaluation.studyweb`)."""
+    from scipy import stats
+
+    x = np.asarray(list(scores), dtype=np.float64)
+    n = len(x)
+    counts = {"captured": int((x == 1.0).sum()), "initial": int((x == 0.0).sum()),
+              "tie": int((x == 0.5).sum())}
+    out = {"mean": float(x.mean()) if n else None,
+           "se": float(x.std(ddof=1) / math.sqrt(n)) if n > 1 else None,
+           "n_judgements": n, "counts": counts, "t": None, "p": None, "p_greater": None}
+    if n > 1 and float(x.std()) > 0:
+        two = stats.ttest_1samp(x, 0.5)
+        one = stats.ttest_1samp(x, 0.5, alternative="greater")
+        out.update(t=float(two.statistic), p=float(two.pvalue), p_greater=float(one.pvalue))
+    return out
+
+
+def simulated_panelists(panel, n_participants: int, seed: int = 0, careless_rate: float = DEFAULT_CARELESS_RATE,
+                        start: int = 0) -> list[tuple[int, int, bool, np.random.Generator]]:
+    """``[(i, rater, careless, rng)]`` of simulated participants ``start .. start + n - 1``: the
+    participants of :func:`preference_study` with that ``seed`` (distinct raters of ``panel`` while
+    it is large enough, each careless with probability ``careless_rate``); ``rng`` is the
+    participant's own generator, to be used for its choices and answers."""
+    n_raters = len(panel) if hasattr(panel, "__len__") else int(start + n_participants)
+    order = np.random.default_rng([int(seed), 0x5747]).permutation(n_raters)
+    out = []
+    for i in range(int(start), int(start + n_participants)):
+        prng = np.random.default_rng([int(seed), 0x5747, i])
+        careless = bool(prng.random() < float(careless_rate))
+        out.append((i, int(order[i % n_raters]), careless, prng))
+    return out
+
+
+class SimulatedParticipant:
+    """One simulated participant of the preference study: rater ``rater`` of ``panel`` answering
+    with its own generator ``rng``. A careless one answers every pair (sentinels too) uniformly at
+    random among left / right / tie; the others answer a pair with ``panel.compare`` and a sentinel
+    by ``sentinel_rule`` (module docstring). Views are what the panel compares (analysed views for
+    the real :class:`~autophoto.aesthetics.rater.Panel`)."""
+
+    def __init__(self, panel, rater: int, careless: bool, rng: np.random.Generator,
+                 sentinel_rule: str = "tie_band"):
+        if sentinel_rule not in SENTINEL_RULES:
+            raise ValueError(f"unknown sentinel_rule {sentinel_rule!r}; use one of {', '.join(SENTINEL_RULES)}")
+        self.panel, self.rater, self.careless, self.rng = panel, int(rater), bool(careless), rng
+        self.noiseless = sentinel_rule == "tie_band" and hasattr(panel, "raters") and hasattr(panel, "tie_margin")
+
+    def answer(self, left, right) -> str:
+        """'left', 'right' or 'tie' for a real pair."""
+        if self.careless:
+            return ANSWERS[int(self.rng.integers(0, 3))]
+        raw = self.panel.compare(left, right, self.rng, rater=self.rater)
+        if raw not in ("a", "b", "tie"):
+            raise ValueError(f"panel.compare returned {raw!r}; expected 'a', 'b' or 'tie'")
+        return {"a": "left", "b": "right"}[raw] if raw != "tie" else "tie"
+
+    def answer_sentinel(self, view) -> str:
+        """The answer to a sentinel: ``view`` shown twice."""
+        if self.careless:
+            return ANSWERS[int(self.rng.integers(0, 3))]
+        raw = (_noiseless_answer(self.panel, view, view, self.rater) if self.noiseless
+               else self.panel.compare(view, view, self.rng, rater=self.rater))
+        return {"a": "left", "b": "right"}.get(raw, "tie")
+
+
+def study_items(rng: np.random.Generator, n_pairs: int, k: int, n_sentinels: int = STUDY_SENTINELS) -> list:
+    """One participant's items in the order shown: ``[('pair', j) | ('sentinel', j)]``, ``k``
+    pairs (a random choice of the ``n_pairs``; every pair, then again, when ``k`` is larger) and
+    ``n_sentinels`` sentinels (the view of a random pair shown twice), shuffled, drawn from ``rng``."""
+    if k <= n_pairs:
+        chosen = [int(j) for j in rng.permutation(n_pairs)[:k]]
+    else:  # more judgements than pairs: every pair, then again, ...
+        chosen = [int(j) for j in np.concatenate([rng.permutation(n_pairs) for _ in range(-(-k // n_pairs))])[:k]]
+    sentinel_src = [int(j) for j in rng.choice(n_pairs, int(n_sentinels), replace=n_sentinels > n_pairs)]
+    items = [("pair", j) for j in chosen] + [("sentinel", j) for j in sentinel_src]
+    return [items[t] for t in rng.permutation(len(items))]
+
+
 def preference_study(pairs: Sequence, renderer_for: Callable | None = None, panel=None, n_participants: int = 46,
                      judgements_per_participant: int | None = None, seed: int = 0,
                      careless_rate: float = DEFAULT_CARELESS_RATE, sentinel_rule: str = "tie_band",
-                     n_sentinels: int = STUDY_SENTINELS, size: int = 128) -> dict:
+                     n_sentinels: int = STUDY_SENTINELS, size: int = 128, world: int = 1) -> dict:
     """Simulated "initial view vs captured photo" preference study (paper Sec. 7).
 
     ``pairs``: ``[(scene_key, initial_pose, captured_pose)]`` (see :func:`pairs_from_records`);
     ``renderer_for(scene_key)``: an object with ``render(pose)`` returning a View with depth
-    and segmentation (default: a cached ``Renderer(scene, size, size)``, closed at the end);
+    and segmentation (default: a cached ``Renderer(scene, size, size)`` of the scene built in
+    ``world``, the world the evaluation ran in, closed at the end);
     ``panel``: the simulated raters (default ``Panel()``); ``judgements_per_participant``:
     pairs each participant judges (default all: the paper's 64 photos x 28 surveys = 1792).
 
@@ -101,8 +207,6 @@ def preference_study(pairs: Sequence, renderer_for: Callable | None = None, pane
     counts, a one-sample t-test against 0.5 (two-sided ``p`` and one-sided ``p_greater``)
     and per-participant details.
     """
-    from scipy import stats
-
     pairs = [(_scene_key(k), a, b) for k, a, b in pairs]
     if not pairs:
         raise ValueError("the study needs at least one (scene, initial pose, captured pose) pair")
@@ -121,7 +225,6 @@ def preference_study(pairs: Sequence, renderer_for: Callable | None = None, pane
 
     panel = panel if panel is not None else Panel()
     real_panel = isinstance(panel, Panel)
-    noiseless = sentinel_rule == "tie_band" and hasattr(panel, "raters") and hasattr(panel, "tie_margin")
 
     own: dict = {}
 
@@ -132,7 +235,7 @@ def preference_study(pairs: Sequence, renderer_for: Callable | None = None, pane
             from ..world.render import Renderer
             from ..world.scenes import make_scene
 
-            own[key] = Renderer(make_scene(*key), int(size), int(size))
+            own[key] = Renderer(make_scene(*key, world=int(world)), int(size), int(size))
         return own[key]
 
     views: dict = {}
@@ -146,85 +249,44 @@ def preference_study(pairs: Sequence, renderer_for: Callable | None = None, pane
         return views[vk]
 
     try:
-        rng = np.random.default_rng([int(seed), 0x5747])
-        n_raters = len(panel) if hasattr(panel, "__len__") else int(n_participants)
-        order = rng.permutation(n_raters)
-        raters = [int(order[i % n_raters]) for i in range(int(n_participants))]
         participants, kept_scores = [], []
-        counts = {"captured": 0, "initial": 0, "tie": 0}
-        for i, r in enumerate(raters):
-            prng = np.random.default_rng([int(seed), 0x5747, i])
-            careless = bool(prng.random() < float(careless_rate))
-            if k <= len(pairs):
-                chosen = [int(j) for j in prng.permutation(len(pairs))[:k]]
-            else:  # more judgements than pairs: every pair, then again, ...
-                chosen = [int(j) for j in np.concatenate([prng.permutation(len(pairs)) for _ in range(-(-k // len(pairs)))])[:k]]
-            sentinel_src = [int(j) for j in prng.choice(len(pairs), int(n_sentinels), replace=n_sentinels > len(pairs))]
-            items = [("pair", j) for j in chosen] + [("sentinel", j) for j in sentinel_src]
-            items = [items[t] for t in prng.permutation(len(items))]
+        for i, r, careless, prng in simulated_panelists(panel, int(n_participants), seed, careless_rate):
+            who = SimulatedParticipant(panel, r, careless, prng, sentinel_rule)
             scores, sentinel_answers = [], []
-            for kind, j in items:
+            for kind, j in study_items(prng, len(pairs), k, int(n_sentinels)):
                 key, init_pose, cap_pose = pairs[j]
                 if kind == "sentinel":
-                    v = view(key, init_pose if prng.random() < 0.5 else cap_pose)
-                    if careless:
-                        ans = ANSWERS[int(prng.integers(0, 3))]
-                    else:
-                        raw = _noiseless_answer(panel, v, v, r) if noiseless else panel.compare(v, v, prng, rater=r)
-                        ans = {"a": "left", "b": "right"}.get(raw, "tie")
-                    sentinel_answers.append(ans)
+                    sentinel_answers.append(who.answer_sentinel(view(key, init_pose if prng.random() < 0.5 else cap_pose)))
                     continue
                 captured_left = bool(prng.random() < 0.5)
                 vi, vc = view(key, init_pose), view(key, cap_pose)
-                left, right = (vc, vi) if captured_left else (vi, vc)
-                if careless:
-                    ans = ANSWERS[int(prng.integers(0, 3))]
-                else:
-                    raw = panel.compare(left, right, prng, rater=r)
-                    if raw not in ("a", "b", "tie"):
-                        raise ValueError(f"panel.compare returned {raw!r}; expected 'a', 'b' or 'tie'")
-                    ans = {"a": "left", "b": "right"}[raw] if raw != "tie" else "tie"
-                if ans == "tie":
-                    s = 0.5
-                else:
-                    s = 1.0 if (ans == "left") == captured_left else 0.0
-                scores.append(s)
-            kept = all(a == "tie" for a in sentinel_answers)
+                scores.append(judgement_score(who.answer(*((vc, vi) if captured_left else (vi, vc))), captured_left))
+            kept = passes_sentinels(sentinel_answers)
             participants.append({"participant": i, "rater": r, "careless": careless, "kept": kept,
                                  "sentinel_answers": sentinel_answers, "n_judgements": len(scores),
                                  "mean_score": float(np.mean(scores))})
             if kept:
                 kept_scores.extend(scores)
-                for s in scores:
-                    counts["captured" if s == 1.0 else "initial" if s == 0.0 else "tie"] += 1
     finally:
         for r in own.values():
             r.close()
 
-    x = np.asarray(kept_scores, dtype=np.float64)
-    n = len(x)
-    out = {
-        "mean": float(x.mean()) if n else None,
-        "se": float(x.std(ddof=1) / math.sqrt(n)) if n > 1 else None,
-        "n_judgements": n,
+    st = preference_stats(kept_scores)
+    return {
+        "mean": st["mean"], "se": st["se"], "n_judgements": st["n_judgements"],
         "n_participants": int(n_participants),
         "n_kept": sum(p["kept"] for p in participants),
         "n_dropped": sum(not p["kept"] for p in participants),
         "n_careless": sum(p["careless"] for p in participants),
         "n_careless_kept": sum(p["careless"] and p["kept"] for p in participants),
-        "counts": counts,
-        "t": None, "p": None, "p_greater": None,
+        "counts": st["counts"],
+        "t": st["t"], "p": st["p"], "p_greater": st["p_greater"],
         "n_pairs": len(pairs), "judgements_per_participant": k, "n_sentinels": int(n_sentinels),
         "sentinel_rule": sentinel_rule, "careless_rate": float(careless_rate), "seed": int(seed),
         "panel": getattr(panel, "hash", type(panel).__name__),
         "participants": participants,
         "paper": PAPER_STUDY,
     }
-    if n > 1 and float(x.std()) > 0:
-        two = stats.ttest_1samp(x, 0.5)
-        one = stats.ttest_1samp(x, 0.5, alternative="greater")
-        out.update(t=float(two.statistic), p=float(two.pvalue), p_greater=float(one.pvalue))
-    return out
 
 
 def format_study(res: Mapping) -> str:
@@ -241,4 +303,5 @@ def format_study(res: Mapping) -> str:
 
 
 __all__ = ["preference_study", "pairs_from_records", "format_study", "PAPER_STUDY", "ANSWERS", "SENTINEL_RULES",
-           "DEFAULT_CARELESS_RATE"]
+           "DEFAULT_CARELESS_RATE", "preference_stats", "judgement_score", "passes_sentinels", "simulated_panelists",
+           "SimulatedParticipant", "study_items"]

@@ -1,0 +1,474 @@
+"""The web study's database: one SQLite file in WAL mode, its photographs in a folder beside it.
+
+Tables:
+
+* ``meta``: what the study was made from and with (the results file's SHA-256 and path, the
+  methods, ``photos`` per method, the sampling ``seed``, ``photo_size``, the ``world`` the scenes
+  were built in, the number of sentinels, the schema version). A database is never silently
+  re-made: opening one with another results file or other settings is refused, naming each
+  difference (:func:`prepare_study`).
+* ``pairs``: the study's (initial, captured) pairs, chosen by
+  :func:`autophoto.evaluation.study.pairs_from_records` (the simulated study's pairs), with the
+  file names of their two photographs; ``images``: what each photograph shows (scene and pose).
+* ``participants``: a random session token, the participant's plan (its pairs and three
+  sentinels in a random order, each pair's left/right placement at random), ``kind`` ('person',
+  or 'simulated' for the panel participants of ``autophoto study simulate``) and which item was
+  last shown, when.
+* ``judgements``: one row per answer: participant, position in the plan, item, pair, placement,
+  answer, score, time, the response time the page measured and the one the server saw.
+  ``UNIQUE(participant, position)``: an item is answered once.
+
+Every answer is written in its own transaction (``BEGIN IMMEDIATE``; ``synchronous=FULL``)
+before the reply that carries the next pair is sent, so a server killed at any moment loses
+nothing that a participant was told was saved. Photograph names are a hash of what they show
+(scene, world, pose, size): they do not say which photo of a pair was captured.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import secrets
+import sqlite3
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ...constants import STUDY_SENTINELS
+from ..study import ANSWERS, judgement_score, pairs_from_records, study_items
+
+SCHEMA_VERSION = 1
+#: Pairs per method at most (``--photos``): a participant judges every pair of the study.
+MAX_PHOTOS = 1000
+#: Photograph side in pixels (``--photo-size``).
+MIN_PHOTO_SIZE, MAX_PHOTO_SIZE = 16, 2048
+#: The size of a session token in the URL and cookie: ``secrets.token_urlsafe(TOKEN_BYTES)``.
+TOKEN_BYTES = 18
+TOKEN_RE = re.compile(r"[A-Za-z0-9_-]{16,64}")
+ITEM_RE = re.compile(r"[ps][0-9]{1,6}")
+IMAGE_RE = re.compile(r"[0-9a-f]{20}\.png")
+#: The settings a database is made with and checked against when it is opened again.
+SETTINGS = ("results_sha256", "methods", "photos", "seed", "photo_size", "world", "n_sentinels")
+DEFAULTS = {"methods": ["autophoto"], "photos": 64, "seed": 0, "photo_size": 512}
+PLACEMENTS = ("captured-left", "captured-right", "initial-both", "captured-both")
+
+_SCHEMA = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE images (name TEXT PRIMARY KEY, scene TEXT NOT NULL, pose TEXT NOT NULL);
+CREATE TABLE pairs (
+    id INTEGER PRIMARY KEY, method TEXT NOT NULL, scene TEXT NOT NULL,
+    start_pose TEXT NOT NULL, final_pose TEXT NOT NULL,
+    initial_image TEXT NOT NULL REFERENCES images(name), captured_image TEXT NOT NULL REFERENCES images(name));
+CREATE TABLE participants (
+    id INTEGER PRIMARY KEY, token TEXT NOT NULL UNIQUE, kind TEXT NOT NULL, note TEXT,
+    created_at TEXT NOT NULL, plan TEXT NOT NULL, shown_position INTEGER, shown_at REAL);
+CREATE TABLE judgements (
+    id INTEGER PRIMARY KEY, participant INTEGER NOT NULL REFERENCES participants(id),
+    position INTEGER NOT NULL, item TEXT NOT NULL, kind TEXT NOT NULL CHECK (kind IN ('pair', 'sentinel')),
+    pair INTEGER NOT NULL REFERENCES pairs(id), method TEXT NOT NULL,
+    placement TEXT NOT NULL, answer TEXT NOT NULL CHECK (answer IN ('left', 'right', 'tie')),
+    score REAL, answered_at TEXT NOT NULL, response_ms INTEGER, server_ms INTEGER,
+    UNIQUE (participant, position));
+"""
+
+
+class StudyError(Exception):
+    """A request the study refuses: ``status`` is the HTTP status (4xx), ``str()`` says why."""
+
+    def __init__(self, status: int, message: str):
+        super().__init__(message)
+        self.status = int(status)
+
+
+def images_dir(db) -> Path:
+    """The folder of a database's photographs: ``study.sqlite`` -> ``study.images/``."""
+    db = Path(db)
+    return db.with_name(f"{db.stem}.images")
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+
+
+def connect(db, readonly: bool = False) -> sqlite3.Connection:
+    """A connection to the study database: autocommit (each write in an explicit transaction),
+    ``busy_timeout`` 10 s, ``synchronous=FULL`` (``query_only`` with ``readonly``), foreign keys on;
+    rows as ``sqlite3.Row``."""
+    con = sqlite3.connect(str(db), timeout=10, isolation_level=None, check_same_thread=False)
+    con.row_factory = sqlite3.Row
+    con.execute("PRAGMA busy_timeout = 10000")
+    con.execute("PRAGMA foreign_keys = ON")
+    con.execute("PRAGMA query_only = ON" if readonly else "PRAGMA synchronous = FULL")
+    return con
+
+
+def read_meta(db) -> dict:
+    """The ``meta`` table of a study database as ``{key: value}``, or a ValueError naming the file."""
+    db = Path(db)
+    if not db.is_file():
+        raise FileNotFoundError(f"{db}: no study database there; make one with `autophoto study serve --results "
+                                f"T2.json --db {db}` (or `autophoto study simulate --results ...`)")
+    try:
+        con = connect(db, readonly=True)
+        try:
+            rows = con.execute("SELECT key, value FROM meta").fetchall()
+        finally:
+            con.close()
+    except sqlite3.DatabaseError as e:
+        raise ValueError(f"{db}: not a study database ({e}); give a file made by `autophoto study serve`") from None
+    meta = {r["key"]: json.loads(r["value"]) for r in rows}
+    if meta.get("schema") != SCHEMA_VERSION:
+        raise ValueError(f"{db}: study database schema {meta.get('schema')!r}, this autophoto reads "
+                         f"{SCHEMA_VERSION}; give a file made by `autophoto study serve`")
+    return meta
+
+
+# ------------------------------------------------------------------------------ making a study
+def image_name(scene: str, world: int, pose: Sequence, size: int) -> str:
+    """The file name of a photograph: a hash of what it shows (says nothing of its role)."""
+    text = json.dumps([str(scene), int(world), [float(pose[0]), float(pose[1]), int(pose[2])], int(size)])
+    return hashlib.sha256(text.encode()).hexdigest()[:20] + ".png"
+
+
+def _pose_list(p) -> list:
+    return [float(p.x), float(p.y), int(p.yaw_deg)]
+
+
+def study_pairs(results: Mapping, methods: Sequence[str], photos: int, seed: int) -> list[dict]:
+    """The study's pairs, method after method: ``photos`` of each method's episodes chosen as the
+    simulated study chooses them (:func:`~autophoto.evaluation.study.pairs_from_records`)."""
+    out = []
+    for m in methods:
+        for key, a, b in pairs_from_records(results["episodes"][m], n=int(photos), seed=int(seed)):
+            out.append({"method": m, "scene": f"{key[0]}/{key[1]}", "start_pose": _pose_list(a),
+                        "final_pose": _pose_list(b)})
+    return out
+
+
+def _sha256_file(path) -> str:
+    from ..._io import sha256_file
+
+    return sha256_file(path)
+
+
+def _render_images(wanted: Mapping[str, tuple[str, list]], folder: Path, world: int, size: int,
+                   progress: Callable[[str], None] | None) -> int:
+    """Render each ``{name: (scene, pose)}`` not yet in ``folder`` as a PNG (atomic writes);
+    returns how many were rendered."""
+    import cv2
+
+    from ..._io import atomic_write
+    from ...world.render import Renderer
+    from ...world.scenes import make_scene
+
+    missing = {n: sp for n, sp in wanted.items() if not (folder / n).is_file()}
+    if not missing:
+        return 0
+    if progress:
+        progress(f"rendering {len(missing)} photographs at {size}x{size} (world {world}) into {folder}")
+    folder.mkdir(parents=True, exist_ok=True)
+    by_scene: dict[str, list] = {}
+    for n, (scene, pose) in missing.items():
+        by_scene.setdefault(scene, []).append((n, pose))
+    for scene, items in by_scene.items():
+        fam, _, s = scene.partition("/")
+        with Renderer(make_scene(fam, int(s), world=int(world)), int(size), int(size)) as r:
+            for n, pose in items:
+                rgb = r.render_rgb(tuple(pose))
+                ok, png = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]))
+                if not ok:
+                    raise RuntimeError(f"OpenCV could not encode {folder / n} as PNG")
+                data = png.tobytes()
+                atomic_write(folder / n, lambda f, d=data: f.write(d))
+    return len(missing)
+
+
+def _differences(stored: Mapping, now: Mapping) -> list[str]:
+    return [f"{k}: {stored.get(k)!r} stored, {now[k]!r} now" for k in SETTINGS
+            if k in now and now[k] is not None and stored.get(k) != now[k]]
+
+
+def prepare_study(db, results: Mapping | None = None, results_path=None, *, methods: Sequence[str] | None = None,
+                  photos: int | None = None, seed: int | None = None, photo_size: int | None = None,
+                  world: int | None = None, progress: Callable[[str], None] | None = print) -> dict:
+    """Open the study database ``db``, making it first when it does not exist; returns its meta.
+
+    Making one needs ``results`` (an ``autophoto evaluate --json`` dict, already checked) and
+    ``results_path`` (recorded with its SHA-256): the pairs are chosen, their photographs rendered
+    once at ``photo_size`` in ``world`` into :func:`images_dir`, and the database written under a
+    temporary name and renamed into place. An existing database is opened when every setting given
+    (the results file, methods, photos, seed, photo size) matches the stored one, and refused
+    otherwise, naming each difference; a photograph missing from its folder is rendered again.
+    Options left None take the stored value (or, for a new study, :data:`DEFAULTS`).
+    """
+    db = Path(db)
+    now = {"results_sha256": _sha256_file(results_path) if results_path is not None else None,
+           "methods": list(methods) if methods is not None else None, "photos": photos, "seed": seed,
+           "photo_size": photo_size}
+    if db.exists():
+        meta = read_meta(db)
+        diff = _differences(meta, now)
+        if diff:
+            raise ValueError(f"{db} holds a study made from {meta.get('results')} with other settings ("
+                             + "; ".join(diff) + "): it is never overwritten. Serve it with the same --results "
+                             "and options (or none: the stored ones are used), or choose another --db")
+        _render_images(_wanted_images(db), images_dir(db), meta["world"], meta["photo_size"], progress)
+        return meta
+    if results is None or results_path is None:
+        raise FileNotFoundError(f"{db}: no study database there; give --results T2.json (an `autophoto evaluate "
+                                "--json` file) to make one")
+    cfg = {k: (now[k] if now[k] is not None else DEFAULTS[k]) for k in DEFAULTS}
+    if world is None:
+        from ..breakdown import results_world
+
+        world = results_world(results)
+    pairs = study_pairs(results, cfg["methods"], cfg["photos"], cfg["seed"])
+    size = int(cfg["photo_size"])
+    wanted = {}
+    for p in pairs:
+        for role in ("start_pose", "final_pose"):
+            n = image_name(p["scene"], world, p[role], size)
+            wanted[n] = (p["scene"], p[role])
+            p["initial_image" if role == "start_pose" else "captured_image"] = n
+    _render_images(wanted, images_dir(db), int(world), size, progress)
+    meta = {"schema": SCHEMA_VERSION, "results": str(Path(results_path).resolve()),
+            "results_sha256": now["results_sha256"], "methods": cfg["methods"], "photos": int(cfg["photos"]),
+            "seed": int(cfg["seed"]), "photo_size": size, "world": int(world), "n_sentinels": STUDY_SENTINELS,
+            "n_pairs": len(pairs), "created_at": _now(), "autophoto": _version()}
+    _write_new_db(db, meta, pairs, wanted)
+    if progress:
+        progress(f"made {db}: {len(pairs)} pairs ({', '.join(cfg['methods'])}) + {STUDY_SENTINELS} sentinels "
+                 f"per participant")
+    return meta
+
+
+def _version() -> str:
+    from ... import __version__
+
+    return __version__
+
+
+def _wanted_images(db) -> dict:
+    con = connect(db, readonly=True)
+    try:
+        return {r["name"]: (r["scene"], json.loads(r["pose"])) for r in con.execute("SELECT * FROM images")}
+    finally:
+        con.close()
+
+
+def _write_new_db(db: Path, meta: Mapping, pairs: Sequence[Mapping], images: Mapping) -> None:
+    """Write the new database under a temporary name beside ``db``, then rename it into place
+    (a killed run leaves no half-made study; an existing file is never replaced)."""
+    db.parent.mkdir(parents=True, exist_ok=True)
+    tmp = db.with_name(f".{db.name}.tmp-{os.getpid()}")
+    for extra in ("", "-wal", "-shm", "-journal"):
+        Path(f"{tmp}{extra}").unlink(missing_ok=True)
+    try:
+        con = sqlite3.connect(str(tmp), isolation_level=None)
+        try:
+            con.execute("PRAGMA journal_mode = WAL")
+            con.executescript(_SCHEMA)
+            con.execute("BEGIN")
+            con.executemany("INSERT INTO meta VALUES (?, ?)", [(k, json.dumps(v)) for k, v in meta.items()])
+            con.executemany("INSERT INTO images VALUES (?, ?, ?)",
+                            [(n, s, json.dumps(p)) for n, (s, p) in images.items()])
+            con.executemany("INSERT INTO pairs VALUES (?, ?, ?, ?, ?, ?, ?)",
+                            [(i, p["method"], p["scene"], json.dumps(p["start_pose"]), json.dumps(p["final_pose"]),
+                              p["initial_image"], p["captured_image"]) for i, p in enumerate(pairs)])
+            con.execute("COMMIT")
+        finally:
+            con.close()  # the last connection: the WAL is checkpointed into the file and removed
+        if db.exists():
+            raise ValueError(f"{db} appeared while the study was being made; nothing was overwritten")
+        try:
+            os.link(tmp, db)  # fails if db exists: never replaces a file
+        except FileExistsError:
+            raise ValueError(f"{db} appeared while the study was being made; nothing was overwritten") from None
+        except OSError:  # a file system without hard links
+            os.replace(tmp, db)
+    finally:
+        for extra in ("", "-wal", "-shm"):
+            Path(f"{tmp}{extra}").unlink(missing_ok=True)
+
+
+# ------------------------------------------------------------------------------ participants and answers
+class Study:
+    """The request-side view of a study database: participants, their next item and their answers.
+    The web server answers from several threads: each thread keeps its own connection, open until
+    :meth:`close` (closing the last connection of a WAL database checkpoints it, ~10 ms: not per
+    request)."""
+
+    def __init__(self, db):
+        self.db = Path(db)
+        self.meta = read_meta(self.db)
+        self._local = threading.local()
+        self._all: list[sqlite3.Connection] = []
+        self._lock = threading.Lock()
+        self.pairs = {int(r["id"]): dict(r) for r in self._con().execute("SELECT * FROM pairs")}
+        self.images = images_dir(self.db)
+
+    def _con(self) -> sqlite3.Connection:
+        con = getattr(self._local, "con", None)
+        if con is None:
+            con = self._local.con = connect(self.db)
+            with self._lock:
+                self._all.append(con)
+        return con
+
+    def close(self) -> None:
+        """Close every thread's connection (call once the server has stopped)."""
+        with self._lock:
+            for con in self._all:
+                con.close()
+            self._all.clear()
+        self._local = threading.local()
+
+    # -- helpers
+    def _plan(self, index: int) -> list[dict]:
+        """Participant ``index``'s items in order: every pair once and the sentinels, shuffled,
+        each pair's left/right placement at random (``default_rng([seed, 0x5EB, index])``)."""
+        rng = np.random.default_rng([int(self.meta["seed"]), 0x5EB, int(index)])
+        n = len(self.pairs)
+        plan, s = [], 0
+        for kind, j in study_items(rng, n, n, int(self.meta["n_sentinels"])):
+            if kind == "pair":
+                plan.append({"item": f"p{j}", "kind": "pair", "pair": j,
+                             "placement": "captured-left" if rng.random() < 0.5 else "captured-right"})
+            else:
+                plan.append({"item": f"s{s}", "kind": "sentinel", "pair": j,
+                             "placement": "initial-both" if rng.random() < 0.5 else "captured-both"})
+                s += 1
+        return plan
+
+    def _images(self, step: Mapping) -> tuple[str, str]:
+        pair = self.pairs[step["pair"]]
+        ini, cap = pair["initial_image"], pair["captured_image"]
+        return {"captured-left": (cap, ini), "captured-right": (ini, cap), "initial-both": (ini, ini),
+                "captured-both": (cap, cap)}[step["placement"]]
+
+    def _participant(self, con, token: str) -> sqlite3.Row:
+        if not isinstance(token, str) or not TOKEN_RE.fullmatch(token):
+            raise StudyError(403, "not a session token of this study; open the study's start page for one")
+        row = con.execute("SELECT * FROM participants WHERE token = ?", (token,)).fetchone()
+        if row is None:
+            raise StudyError(403, "unknown session token: it was not issued by this study; open the study's "
+                                  "start page for one")
+        return row
+
+    # -- requests
+    def new_participant(self, kind: str = "person", note: Mapping | None = None) -> str:
+        """Register a participant (after consent) and return its session token."""
+        token = secrets.token_urlsafe(TOKEN_BYTES)
+        con = self._con()
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            index = con.execute("SELECT COUNT(*) FROM participants").fetchone()[0]
+            con.execute("INSERT INTO participants (token, kind, note, created_at, plan) VALUES (?, ?, ?, ?, ?)",
+                        (token, kind, json.dumps(note) if note is not None else None, _now(),
+                         json.dumps(self._plan(index))))
+            con.execute("COMMIT")
+        except BaseException:
+            con.execute("ROLLBACK")
+            raise
+        return token
+
+    def known(self, token: str) -> bool:
+        try:
+            self._participant(self._con(), token)
+            return True
+        except StudyError:
+            return False
+
+    def _state(self, row, position: int) -> dict:
+        plan = json.loads(row["plan"])
+        out = {"position": position, "total": len(plan), "done": position >= len(plan)}
+        if not out["done"]:
+            left, right = self._images(plan[position])
+            out["item"] = {"id": plan[position]["item"], "left": f"/img/{left}", "right": f"/img/{right}"}
+        return out
+
+    def next(self, token: str) -> dict:
+        """The participant's next item (its position, the two photographs' URLs) and progress;
+        records when it was shown (for the server-side response time)."""
+        con = self._con()
+        row = self._participant(con, token)
+        position = con.execute("SELECT COUNT(*) FROM judgements WHERE participant = ?", (row["id"],)).fetchone()[0]
+        if row["shown_position"] != position:
+            con.execute("UPDATE participants SET shown_position = ?, shown_at = ? WHERE id = ?",
+                        (position, time.time(), row["id"]))
+        return self._state(row, position)
+
+    def answer(self, token: str, position: int, item: str, answer: str, response_ms: int | None) -> dict:
+        """Record one answer, committed before returning the next item. Refused, with nothing
+        written: an unknown token (403), an unknown item (422), an answer to an item that is not the
+        one shown now, a second answer to one (409), an answer not in left / right / tie (422)."""
+        if answer not in ANSWERS:
+            raise StudyError(422, f"answer must be one of {', '.join(ANSWERS)}, got {answer!r}")
+        if not isinstance(item, str) or not ITEM_RE.fullmatch(item):
+            raise StudyError(422, f"unknown item {item!r}: items are p<pair> or s<sentinel>")
+        if item[0] == "p" and int(item[1:]) not in self.pairs or item[0] == "s" and int(item[1:]) >= \
+                int(self.meta["n_sentinels"]):
+            raise StudyError(422, f"unknown item {item!r}: this study has pairs p0-p{len(self.pairs) - 1} and "
+                                  f"sentinels s0-s{int(self.meta['n_sentinels']) - 1}")
+        con = self._con()
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            row = self._participant(con, token)
+            plan = json.loads(row["plan"])
+            expected = con.execute("SELECT COUNT(*) FROM judgements WHERE participant = ?",
+                                   (row["id"],)).fetchone()[0]
+            if position < expected:
+                raise StudyError(409, f"position {position} was already answered (a repeated or replayed "
+                                      f"submission); the next is {expected}")
+            if expected >= len(plan):
+                raise StudyError(409, "this participant has answered every pair: the study is complete")
+            if position != expected:
+                raise StudyError(409, f"position {position} has not been shown yet; the next is {expected}")
+            step = plan[position]
+            if step["item"] != item:
+                raise StudyError(409, f"item {item!r} is not the one shown at position {position}")
+            captured_left = step["placement"] == "captured-left"
+            score = judgement_score(answer, captured_left) if step["kind"] == "pair" else None
+            t = time.time()
+            server_ms = (int(round(1000 * (t - row["shown_at"])))
+                         if row["shown_position"] == position and row["shown_at"] is not None else None)
+            con.execute("INSERT INTO judgements (participant, position, item, kind, pair, method, placement, "
+                        "answer, score, answered_at, response_ms, server_ms) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
+                        (row["id"], position, item, step["kind"], step["pair"],
+                         self.pairs[step["pair"]]["method"], step["placement"], answer, score, _now(),
+                         response_ms, server_ms))
+            con.execute("UPDATE participants SET shown_position = ?, shown_at = ? WHERE id = ?",
+                        (position + 1, t, row["id"]))
+            con.execute("COMMIT")
+        except BaseException:
+            if con.in_transaction:
+                con.execute("ROLLBACK")
+            raise
+        return self._state(row, position + 1)
+
+
+def read_rows(db) -> tuple[dict, list[dict], list[dict]]:
+    """``(meta, participants, judgements)`` of a study database, read-only; participants with
+    their plan length and note decoded, judgements in order."""
+    meta = read_meta(db)
+    con = connect(db, readonly=True)
+    try:
+        parts = []
+        for r in con.execute("SELECT id, token, kind, note, created_at, plan FROM participants ORDER BY id"):
+            parts.append({"participant": int(r["id"]), "kind": r["kind"], "created_at": r["created_at"],
+                          "note": json.loads(r["note"]) if r["note"] else None,
+                          "n_items": len(json.loads(r["plan"]))})
+        js = [dict(r) for r in con.execute(
+            "SELECT j.*, p.scene FROM judgements j JOIN pairs p ON p.id = j.pair ORDER BY j.participant, j.position")]
+    finally:
+        con.close()
+    return meta, parts, js
+
+
+__all__ = ["Study", "StudyError", "prepare_study", "read_meta", "read_rows", "images_dir", "image_name",
+           "study_pairs", "connect", "MAX_PHOTOS", "MIN_PHOTO_SIZE", "MAX_PHOTO_SIZE", "SCHEMA_VERSION"]
