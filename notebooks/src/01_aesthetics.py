@@ -268,6 +268,40 @@ figures.filmstrip([v.rgb for v in views[:: max(1, len(views) // 8)]],
 plt.show()
 
 # %% [markdown]
+# ## 7. What the model learned, in pictures
+# Table I as bars: the accuracies (50 % is chance for a pair), the correlations with the
+# rater, and the minimal-crop error, where lower means a score that a small crop does not move.
+
+# %%
+from autophoto.viz.aesthetics import score_scatter, shift_stability, table1_bars
+
+table1_bars(table, title="Table I on apartments/test" + (" (quick sets)" if QUICK else ""))
+plt.show()
+score_scatter(truth, phi, title="the walk's views")
+plt.show()
+
+# %% [markdown]
+# **Blur pooling, measured.** Slide the frame sideways by $s$ = 1 to 8 pixels (the same view,
+# a slightly panned camera) and measure how much $\phi$ changes, with the shipped model as
+# trained and with the same weights subsampling without the blur
+# (`autophoto.aesthetics.model.without_blur`). An aliasing network's score jumps at the first
+# pixel of shift; the blurred one changes gradually, in proportion to how much of the picture
+# really changed. That is the property the agent needs from its reward: a 10-degree turn should
+# change the score by what the turn shows, not by where the pixel grid falls.
+
+# %%
+from autophoto.aesthetics.evaluate import shift_sensitivity
+
+with Renderer(walk_scene, 128 + 8, 128) as r:  # 8 px wider than the model's input
+    wide = [r.render(p).rgb for p in poses[:: 2 if QUICK else 1]]
+shipped = WEIGHTS / "aesthetic-cpu.pt"
+curves = {"with blur pooling (as trained)": shift_sensitivity(shipped, wide, max_shift=8),
+          "same weights, no blur": shift_sensitivity(shipped, wide, max_shift=8, blur=False)}
+shift_stability(curves, title=f"score change under small shifts ({len(wide)} views)")
+plt.show()
+print({k: round(float(v[1]), 3) for k, v in curves.items()}, "(mean |change| at a 1 px shift)")
+
+# %% [markdown]
 # ## Exercises
 #
 # Each asks for a small change to a cell above; rerun that cell (and the ones it feeds) and

@@ -100,23 +100,40 @@ from autophoto.env.photo_env import AutoPhotoEnv
 env = AutoPhotoEnv(scenes=[("apartments", 1001)], scorer=scorer, bank_size=N_BANK, bank_cache="runs/banks",
                    mode="eval")
 obs, info = env.reset(seed=4)
+from autophoto.constants import ACTION_NAMES
+from autophoto.viz.rewards import reward_bars
+
 cfg = env.reward_cfg
 script = [1, 1, 1, 0, 0, 5, 3]
-rows, views, poses = [], [env.render()], [info["start_pose"]]
+trace, rewards, views, poses = [], [], [env.render()], [info["start_pose"]]
 for a in script:
-    phi_prev, zeta, t = env.phi, env.zeta.value, env.t
+    before = {"action": a, "phi_prev": env.phi, "zeta": env.zeta.value, "t": env.t}
     obs, r, term, trunc, info = env.step(a)
-    terms = cfg.move_terms(phi_prev, env.phi, zeta, t) if a != 3 else {"capture": r}
-    rows.append((a, r, terms))
+    trace.append({**before, "phi": env.phi})
+    rewards.append(r)
     views.append(env.render())
     poses.append(env.pose)
     if term or trunc:
         break
-print(f"tau = {info['tau']:.3f}, final score {info['final_score']:.3f}, success {info['success']}")
-for a, r, terms in rows:
-    print(a, f"{r:+.3f}", {k_: round(v, 3) for k_, v in terms.items()})
-figures.filmstrip(views, ["start"] + [f"a={a}  r={r:+.2f}" for a, r, _ in rows], ncols=8, tile=1.7)
+tau = info["tau"]
+terms = cfg.episode_terms(trace, tau)
+assert np.allclose([sum(t.values()) for t in terms], rewards)  # the env paid exactly these terms
+print(f"tau = {tau:.3f}, final score {info['final_score']:.3f}, success {info['success']}")
+labels = [ACTION_NAMES[s["action"]] for s in trace]
+reward_bars(terms, step_labels=labels, title="the reward of each step, term by term")
 plt.show()
+figures.filmstrip(views, ["start"] + [f"{n}  r={r:+.2f}" for n, r in zip(labels, rewards)], ncols=8, tile=1.7)
+plt.show()
+
+# %% [markdown]
+# The same episode as the camera saw it (an H.264 MP4 where the installed OpenCV encodes one,
+# else a GIF; `autophoto capture` writes one beside its filmstrip).
+
+# %%
+from autophoto.viz.video import caption_frames, inline, write_video
+
+caps = ["start"] + [f"{k + 1}: {n}  r={r:+.2f}" for k, (n, r) in enumerate(zip(labels, rewards))]
+inline(write_video(caption_frames(views, caps), "out/03_episode"))
 
 # %% [markdown]
 # ### Why the score differences do not bias the photo
@@ -161,6 +178,34 @@ plt.show()
 # the exploration bonus (next section) outweighs it for the first 20 moves of an episode
 # ($0.005\,t < 0.1$ for $t < 20$), which is what lets an untrained agent wander instead of
 # capturing at once.
+
+# %% [markdown]
+# Both facts, on the episode above: the score-difference terms sum to $\phi(s_T) - \phi(s_0)$
+# whatever the path, and the time penalty paid is $0.0025\,n(n-1)$ after $n$ moves. Then the
+# same episode under the ablations' switches (`RewardConfig(score_diff=False)` and the others,
+# Table III): each removes one colour from the bars, and only the full reward tells the agent
+# at every step whether its view improved.
+
+# %%
+from dataclasses import replace
+
+moves = [s for s in trace if s["action"] != 3]
+diff_total = sum(t.get("score_diff", 0.0) for t in terms)
+print(f"sum of score differences {diff_total:+.4f} = phi(s_T) - phi(s_0) = "
+      f"{moves[-1]['phi'] - moves[0]['phi_prev']:+.4f}")
+n = len(moves)
+print(f"time penalty after {n} moves: {sum(t.get('time_penalty', 0.0) for t in terms):.4f} "
+      f"= -0.0025 n (n - 1) = {-0.0025 * n * (n - 1):.4f}")
+variants = {"full reward": cfg, "w/o score difference": replace(cfg, score_diff=False),
+            "w/o exploration": replace(cfg, exploration=False), "w/o time penalty": replace(cfg, time_penalty=False)}
+fig, axes = plt.subplots(1, 4, figsize=(16, 3.2), sharey=True)
+for ax, (name, c) in zip(axes, variants.items()):
+    t_ = c.episode_terms(trace, tau)
+    reward_bars(t_, ax=ax, step_labels=labels, title=f"{name}: return {sum(sum(x.values()) for x in t_):+.2f}")
+    ax.tick_params(axis="x", labelrotation=60)
+fig.tight_layout()
+plt.show()
+assert RewardConfig() == cfg  # the env's reward is the paper's
 
 # %% [markdown]
 # ## 3. The exploration schedule

@@ -189,6 +189,25 @@ figures.topdown_map(ev.scene, ev.nav, path=[Pose(*s["pose"]) for s in rec["steps
 plt.show()
 
 # %% [markdown]
+# The episode as the camera saw it, and what the policy thought at every step: the
+# probability of each action (the outlined square is the one it took; this agent samples), the
+# aesthetic score of the view and the critic's value $V(h_t)$, its estimate of the return still
+# to come. Replaying the views through the policy gives the episode's own numbers, because the
+# LSTM's memory depends only on what it has seen.
+
+# %%
+from autophoto.runtime.photographer import policy_trace
+from autophoto.viz.evaluation import policy_trace_figure
+from autophoto.viz.video import caption_frames, write_video
+from autophoto.viz.video import inline as inline_video
+
+trace = policy_trace(agent, scorer, rec["views"])
+taken = [s["action"] for s in rec["steps"][1:len(rec["views"]) + 1]]
+policy_trace_figure(trace, actions=taken, title=f"{ev.scene.name}: the policy along the episode")
+plt.show()
+inline_video(write_video(caption_frames(rec["views"], caps), "out/04_episode"))
+
+# %% [markdown]
 # ## 5. The episode in meshcat
 # Ceilings hidden; the yellow camera replays the path and carries the view it saw.
 
@@ -211,8 +230,9 @@ inline
 # %% [markdown]
 # ## 6. What the shipped agent does, and why
 #
-# Measured for issue 15 on unseen scenes outside the test splits, the shipped agent's moves
-# are 87 % right turns (-10, -30 and -90 degrees), 9 % backward steps and 0.3 % forward steps.
+# Counted on unseen scenes outside the test splits (when issue 15 was filed), the shipped
+# agent's moves were 87 % right turns (-10, -30 and -90 degrees), 9 % backward steps and 0.3 %
+# forward steps; the histogram below counts them again in validation homes.
 # It mostly turns on the spot, sometimes steps back, and then captures. It is not the walking
 # photographer one might picture, but given the reward it is a sensible strategy.
 #
@@ -240,6 +260,28 @@ inline
 # (README: forced at the 100-action cap in 65-100 % of their episodes): no heading there
 # reaches the score level it learnt to expect in the brighter apartments it trained in.
 #
+# The actions themselves, counted over episodes of the shipped agent in validation homes
+# (`apartments/val`: in no training set and no test split). The agent's actions do not depend
+# on $\tau$ (it sees only features), so a quick 300-view bank is enough here.
+
+# %%
+from autophoto.evaluation.protocol import start_states
+from autophoto.viz.evaluation import action_histogram
+
+val_keys = [("apartments", s) for s in (range(500, 501) if QUICK else range(500, 510))]
+acts = []
+for key in val_keys:
+    sts = start_states(key, 2 if QUICK else 10, seed=0)
+    vev = AutoPhotoEnv(scenes=[key], mode="eval", scorer=scorer, start_states=sts, bank_cache="runs/banks",
+                       bank_size=300)
+    for _ in sts:
+        vev.reset()
+        acts += [s["action"] for s in run_recorded(agent, vev)["steps"][1:]]
+    vev.close()
+action_histogram(acts, title=f"the shipped agent: {len(acts)} actions in {len(val_keys)} validation homes")
+plt.show()
+
+# %% [markdown]
 # What would make it walk: a scene-wide threshold (`--set tau_k=2000`, the bank's size, gives
 # the scene mean + std), so that a start in a dull corner can only succeed by going somewhere
 # better; a reward for distance or novelty (new code: nothing in the current reward pays for
