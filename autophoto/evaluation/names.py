@@ -69,5 +69,20 @@ def family_sort_key(family: str):
     return (FAMILY_ORDER.index(family), "") if family in FAMILY_ORDER else (len(FAMILY_ORDER), family)
 
 
-__all__ = ["METHOD_ORDER", "METHOD_LABELS", "ALIASES", "FAMILY_ORDER", "FAMILY_LABELS", "PAPER_TABLE_II",
+#: The paper's Table III (Sec. 7.5): success phi(s_T) > tau (%, +- binomial standard error) of
+#: each ablation, Gibson / Replica (our apartments / lofts), in the paper's row order.
+PAPER_TABLE_III = {
+    "citation": "AlZayer, Lin, Bala. AutoPhoto (IROS 2021), Table III, Sec. 7.5 Ablation Studies",
+    "success_pct": {  # variant -> family -> (success %, standard error %)
+        "no-score-diff-exploration": {"apartments": (69.3, 1.0), "lofts": (58.4, 1.2)},
+        "no-score-diff": {"apartments": (74.4, 1.0), "lofts": (66.7, 1.1)},
+        "no-exploration": {"apartments": (72.1, 1.0), "lofts": (67.7, 1.1)},
+        "no-lstm": {"apartments": (62.7, 1.1), "lofts": (55.4, 1.2)},
+        "last-layer": {"apartments": (62.3, 1.1), "lofts": (62.1, 1.1)},
+        "five-actions": {"apartments": (73.7, 1.0), "lofts": (72.8, 1.0)},
+        "full": {"apartments": (81.7, 0.9), "lofts": (77.8, 1.0)},
+    },
+}
+
+__all__ = ["PAPER_TABLE_III", "METHOD_ORDER", "METHOD_LABELS", "ALIASES", "FAMILY_ORDER", "FAMILY_LABELS", "PAPER_TABLE_II",
            "RULE_SEP", "split_rule", "canonical_method", "method_label", "method_sort_key", "family_sort_key"]

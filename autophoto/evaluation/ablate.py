@@ -1,0 +1,326 @@
+"""The paper's Table III (Sec. 7.5): the ablations, each trained by the same recipe and evaluated
+with the Table II protocol from the same starts.
+
+A variant is a named set of :class:`~autophoto.agents.ppo.AgentConfig` overrides
+(:data:`VARIANTS`); one grid point is ``(variant, training seed)``, and everything it does is a
+pure function of ``(AblationConfig, variant, seed, out)``: :func:`run_point` trains it into
+``out/<variant>-s<seed>/`` (resumable: :func:`autophoto.agents.ppo.train`), then evaluates it
+on the protocol's scenes into ``out/eval/<variant>-s<seed>.json`` (checkpointed per scene, so
+a killed evaluation continues). So a point runs wherever a worker is: this process, or one
+worker of a cluster handed the same folder.
+
+:func:`ablate` runs the grid (``only``: some variants), then :func:`table3` gathers every
+finished point into ``out/table3.json`` and a markdown Table III beside the paper's rows
+(``out/table3.md``). The grid's configuration is stored in ``out/ablate.json``; running again
+with another configuration is refused, naming what differs.
+
+    autophoto ablate --preset cpu --out runs/ablate [--only full no-lstm] [--resume]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..constants import VIEW_BANK_SIZE
+from ..paths import BANK_CACHE
+from .names import PAPER_TABLE_III
+
+#: the step budget of every ablation run (the shipped agent's training success passes 0.88 near
+#: 100k steps and levels off by ~150k; 150k costs about 30 minutes a run on our 2-core CPU)
+ABLATION_STEPS = 150_000
+#: variants trained with a second seed: the seed-to-seed spread beside the binomial errors
+SPREAD_VARIANTS = ("full", "no-lstm")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One row of Table III: its name, the paper's label, and the AgentConfig fields it changes."""
+
+    name: str
+    label: str
+    overrides: tuple = ()  # ((AgentConfig field, value), ...)
+    removes: str = ""  # what the variant takes away, in a few words
+
+
+#: the rows, in the paper's order (Table III), the full method last
+VARIANTS: dict[str, Variant] = {v.name: v for v in (
+    Variant("no-score-diff-exploration", "w/o score diff., explor.", (("score_diff", False), ("exploration", False)),
+            "both shaping terms of the move reward"),
+    Variant("no-score-diff", "w/o score diff.", (("score_diff", False),), "the score-difference term"),
+    Variant("no-exploration", "w/o explor.", (("exploration", False),), "the exploration bonus"),
+    Variant("no-lstm", "w/o LSTM", (("lstm", False),), "the policy's memory (an MLP of the same widths)"),
+    Variant("last-layer", "w/o multilayer feats.", (("features", "last"),),
+            "the features of the first three stages (last stage only)"),
+    Variant("five-actions", "w/o 10, 90 deg rotation", (("n_actions", 5),), "the 10 and 90 degree turns"),
+    Variant("full", "our full method", (), "nothing"),
+)}
+
+
+@dataclass(frozen=True)
+class AblationConfig:
+    """The grid: the agent preset and step budget, the training seeds, the aesthetic model, the
+    environment settings every run and evaluation shares (e.g. ``world=2``), and the Table II
+    protocol of the evaluation."""
+
+    preset: str = "cpu"
+    steps: int = ABLATION_STEPS
+    seed: int = 0
+    spread_seed: int | None = 1  # second training seed of SPREAD_VARIANTS (None: none)
+    weights: str | None = None  # aesthetic model (None: the shipped one)
+    env_settings: tuple = ()  # ((key, value), ...): autophoto.env.settings
+    splits: tuple = ("apartments/test", "lofts/test")
+    episodes_per_scene: int = 20
+    eval_seed: int = 0
+    variants: tuple = field(default_factory=lambda: tuple(VARIANTS))
+    agent_overrides: tuple = ()  # ((AgentConfig field, value), ...) for every point (small test grids)
+    bank_size: int = VIEW_BANK_SIZE  # the evaluation's view banks (the paper's N = 2000)
+    size: int = 128  # the evaluation's frame size
+
+    def __post_init__(self):
+        bad = [v for v in self.variants if v not in VARIANTS]
+        if bad:
+            raise ValueError(f"unknown ablation variant(s) {', '.join(bad)}; known: {', '.join(VARIANTS)}")
+        for name, v, lo in (("steps", self.steps, 1), ("episodes_per_scene", self.episodes_per_scene, 1),
+                            ("seed", self.seed, 0), ("eval_seed", self.eval_seed, 0)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+                raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+
+    def points(self) -> list[tuple[str, int]]:
+        """Every ``(variant, seed)`` of the grid, in :data:`VARIANTS` order."""
+        out = [(v, self.seed) for v in VARIANTS if v in self.variants]
+        if self.spread_seed is not None and self.spread_seed != self.seed:
+            out += [(v, int(self.spread_seed)) for v in SPREAD_VARIANTS if v in self.variants]
+        return out
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["env_settings"] = [list(p) for p in self.env_settings]
+        d["splits"], d["variants"] = list(self.splits), list(self.variants)
+        d["agent_overrides"] = [list(p) for p in self.agent_overrides]
+        return d
+
+
+def point_name(variant: str, seed: int) -> str:
+    return f"{variant}-s{int(seed)}"
+
+
+def agent_config(cfg: AblationConfig, variant: str, seed: int):
+    """The :class:`~autophoto.agents.ppo.AgentConfig` of one grid point: the preset at the
+    grid's step budget and ``seed``, the variant's overrides, the grid's env settings."""
+    from ..agents import ppo
+
+    a = ppo.preset(cfg.preset, **{**dict(cfg.agent_overrides), "total_steps": int(cfg.steps), "seed": int(seed),
+                                  **dict(VARIANTS[variant].overrides)})
+    return a.with_env_settings(dict(cfg.env_settings)) if cfg.env_settings else a
+
+
+def _scorer(cfg: AblationConfig):
+    from ..aesthetics.model import Scorer, load_weights
+    from ..env.photo_env import default_scorer
+
+    return Scorer(load_weights(cfg.weights)) if cfg.weights else default_scorer()
+
+
+def _agent_env_kwargs(acfg) -> dict:
+    """The env settings an agent needs to act (its observation and action space), for the
+    protocol's environments."""
+    from ..agents.ppo import AgentConfig
+
+    base = AgentConfig()
+    return {k: getattr(acfg, k) for k in ("features", "n_actions") if getattr(acfg, k) != getattr(base, k)}
+
+
+def train_point(cfg: AblationConfig, variant: str, seed: int, out, scorer=None, bank_cache=BANK_CACHE,
+                progress: bool = True, device: str = "cpu") -> Path:
+    """Train one grid point into ``out/<variant>-s<seed>`` (continuing a run there; skipped when
+    its ``final.pt`` has the step budget). Returns the folder."""
+    from ..agents import ppo
+
+    run = Path(out) / point_name(variant, seed)
+    acfg = agent_config(cfg, variant, seed)
+    if (run / "final.pt").is_file() and _steps_done(run) >= acfg.total_steps:
+        return run
+    ppo.train(acfg, run, resume=(run / "config.json").exists(), scorer=scorer or _scorer(cfg),
+              bank_cache=bank_cache, device=device, progress=progress)
+    return run
+
+
+def _steps_done(run: Path) -> int:
+    import json
+
+    try:
+        return int(json.loads((run / "checkpoints" / "state.json").read_text()).get("num_timesteps", 0))
+    except (OSError, ValueError):
+        return 0
+
+
+def evaluate_point(cfg: AblationConfig, variant: str, seed: int, out, scorer=None, bank_cache=BANK_CACHE,
+                   progress: bool = True) -> dict:
+    """Table II of one trained grid point on the grid's splits (the protocol's seeded starts,
+    the same for every point), checkpointed per scene; written to ``out/eval/<point>.json``."""
+    from ..agents.ppo import load_agent
+    from .protocol import evaluate, load_results, save_results, scene_keys
+
+    name = point_name(variant, seed)
+    path = Path(out) / "eval" / f"{name}.json"
+    if path.is_file():
+        return load_results(path)
+    agent = load_agent(Path(out) / name / "final.pt")
+    agent.env_kwargs = _agent_env_kwargs(agent_config(cfg, variant, seed))
+    res = evaluate({"autophoto": agent}, scene_keys(list(cfg.splits)), episodes_per_scene=int(cfg.episodes_per_scene),
+                   seed=int(cfg.eval_seed), scorer=scorer or _scorer(cfg), bank_cache=bank_cache,
+                   bank_size=int(cfg.bank_size), size=int(cfg.size),
+                   env_kwargs=dict(cfg.env_settings), checkpoint=Path(out) / "eval" / f"{name}.ck.json",
+                   progress=progress)
+    save_results(res, path)
+    return res
+
+
+def run_point(cfg: AblationConfig, variant: str, seed: int, out, **kw) -> dict:
+    """Train, then evaluate, one grid point (a pure function of its arguments)."""
+    scorer = kw.pop("scorer", None) or _scorer(cfg)
+    ev_kw = {k: kw[k] for k in ("bank_cache", "progress") if k in kw}
+    train_point(cfg, variant, seed, out, scorer=scorer, **kw)
+    return evaluate_point(cfg, variant, seed, out, scorer=scorer, **ev_kw)
+
+
+# ------------------------------------------------------------------------------ the grid
+def open_grid(cfg: AblationConfig, out, resume: bool = False, overwrite: bool = False):
+    """The grid's folder (:class:`autophoto.runs.RunDir`, ``ablate.json``): a folder that holds
+    a grid needs ``resume`` with the same configuration (differences listed) or ``overwrite``."""
+    from ..runs import RunDir
+
+    run = RunDir(out, cfg.to_json(), resume=resume, overwrite=overwrite, marks=("ablate.json",),
+                 owned=("ablate.json", "table3.json", "table3.md", "eval", "*-s[0-9]*"), what="ablation grid")
+    stored = None
+    if run.resuming:
+        import json
+
+        stored = json.loads((Path(out) / "ablate.json").read_text())
+    run.check_config(stored=stored, ignore=("variants",), made_with="another ablation configuration")
+    return run
+
+
+def ablate(cfg: AblationConfig, out, only: Sequence[str] | None = None, resume: bool = False,
+           overwrite: bool = False, bank_cache=BANK_CACHE, progress: bool = True, device: str = "cpu",
+           scorer=None) -> dict:
+    """Run (or continue) the grid's points (``only``: those variants), then write and return
+    :func:`table3` of every point finished so far. ``scorer``: the aesthetic model as a Scorer
+    (default: ``cfg.weights``, else the shipped model)."""
+    from ..runs import write_json
+
+    only = list(only or [])
+    bad = [v for v in only if v not in cfg.variants]
+    if bad:
+        raise ValueError(f"--only {', '.join(bad)}: not in this grid's variants ({', '.join(cfg.variants)})")
+    run = open_grid(cfg, out, resume=resume, overwrite=overwrite)
+    run.prepare(reclaim=("eval",))
+    write_json(Path(out) / "ablate.json", cfg.to_json())
+    scorer = scorer or _scorer(cfg)
+    for variant, seed in cfg.points():
+        if only and variant not in only:
+            continue
+        run_point(cfg, variant, seed, out, scorer=scorer, bank_cache=bank_cache, progress=progress, device=device)
+    return write_table3(cfg, out)
+
+
+def _learning_curve(run: Path) -> list[dict]:
+    from ..agents.ppo import read_progress
+
+    try:
+        rows = read_progress(run)
+    except (OSError, ValueError):
+        return []
+    keep = ("steps", "success_rate", "ep_length")
+    return [{k: r[k] for k in keep if k in r} for r in rows]
+
+
+def _moves_walked(records) -> float:
+    """Mean straight-line distance (m) from the start to the captured pose."""
+    d = [math.dist(r["start_pose"][:2], r["final_pose"][:2]) for r in records]
+    return float(np.mean(d)) if d else float("nan")
+
+
+def table3(cfg: AblationConfig, out) -> dict:
+    """Every finished point's Table II rows, per variant and family: success ± SE, median steps,
+    forced-capture rate, better-than-initial rate, mean score gain, mean distance from the start
+    (m), and the learning curve; the variants with a second seed also get the spread of the
+    seeds' success rates. The paper's row is beside each."""
+    from .protocol import load_results, summarize
+
+    rows = {}
+    for variant, seed in cfg.points():
+        path = Path(out) / "eval" / f"{point_name(variant, seed)}.json"
+        if not path.is_file():
+            continue
+        res = load_results(path)
+        recs = res["episodes"]["autophoto"]
+        fams = {}
+        for fam in sorted({r["family"] for r in recs}):
+            mine = [r for r in recs if r["family"] == fam]
+            s = summarize(mine)
+            s["mean_distance_m"] = _moves_walked(mine)
+            fams[fam] = s
+        row = rows.setdefault(variant, {"label": VARIANTS[variant].label, "removes": VARIANTS[variant].removes,
+                                        "paper": PAPER_TABLE_III["success_pct"].get(variant), "seeds": {}})
+        row["seeds"][str(seed)] = {"families": fams,
+                                   "learning_curve": _learning_curve(Path(out) / point_name(variant, seed))}
+    for row in rows.values():
+        seeds = list(row["seeds"].values())
+        row["families"] = seeds[0]["families"]  # the grid's main seed first
+        if len(seeds) > 1:
+            row["seed_spread"] = {f: float(np.std([s["families"][f]["success_rate"] for s in seeds if
+                                                   f in s["families"]], ddof=1)) for f in row["families"]}
+    return {"config": cfg.to_json(), "citation": PAPER_TABLE_III["citation"], "variants": rows}
+
+
+def _cell(row: Mapping, fam: str) -> str:
+    s = row["families"].get(fam)
+    if s is None:
+        return "-"
+    spread = row.get("seed_spread", {}).get(fam)
+    extra = f" (seeds ± {100 * spread:.1f})" if spread is not None else ""
+    return f"{100 * s['success_rate']:.1f} ± {100 * s['success_se']:.1f}{extra}"
+
+
+def table3_markdown(t3: Mapping) -> str:
+    """Table III as markdown: our success ± SE per family beside the paper's, median steps,
+    forced captures and distance walked."""
+    fams = ("apartments", "lofts")
+    head = ("| variant | apartments (%) | lofts (%) | paper: Gibson / Replica | median steps | forced (%) | "
+            "from start (m) |")
+    lines = [head, "|:---|:---:|:---:|:---:|:---:|:---:|:---:|"]
+    for name in VARIANTS:
+        row = t3["variants"].get(name)
+        if row is None:
+            continue
+        f = row["families"]
+        paper = row.get("paper") or {}
+        pcell = " / ".join(f"{paper[x][0]:.1f} ± {paper[x][1]:.1f}" for x in fams if x in paper) or "-"
+        med = " / ".join(f"{f[x]['median_steps']:g}" for x in fams if x in f)
+        forced = " / ".join(f"{100 * f[x]['forced_capture_rate']:.0f}" for x in fams if x in f)
+        dist = " / ".join(f"{f[x]['mean_distance_m']:.2f}" for x in fams if x in f)
+        label = row["label"] if name != "full" else f"**{row['label']}**"
+        lines.append(f"| {label} | {_cell(row, 'apartments')} | {_cell(row, 'lofts')} | {pcell} | {med} | {forced} | "
+                     f"{dist} |")
+    return "\n".join(lines)
+
+
+def write_table3(cfg: AblationConfig, out) -> dict:
+    """:func:`table3` written to ``out/table3.json`` and ``out/table3.md`` (atomically)."""
+    from ..runs import write_json, write_text
+
+    t3 = table3(cfg, out)
+    write_json(Path(out) / "table3.json", t3)
+    write_text(Path(out) / "table3.md", table3_markdown(t3) + "\n")
+    return t3
+
+
+__all__ = ["ABLATION_STEPS", "SPREAD_VARIANTS", "VARIANTS", "Variant", "AblationConfig", "agent_config",
+           "train_point", "evaluate_point", "run_point", "ablate", "table3", "table3_markdown", "write_table3",
+           "point_name", "open_grid"]

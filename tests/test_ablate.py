@@ -1,0 +1,95 @@
+"""Table III's grid (evaluation/ablate.py): each variant's overrides reach its agent, the grid
+refuses another configuration, and a tiny grid trains, evaluates from the same starts, continues
+where it stopped and writes table3.json / table3.md beside the paper's rows."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from autophoto.errors import RunConfigError, RunExistsError
+from autophoto.evaluation import ablate as A
+from autophoto.evaluation.names import PAPER_TABLE_III
+
+TINY = (("n_envs", 2), ("n_steps", 16), ("n_minibatches", 2), ("n_epochs", 1), ("bank_size", 60), ("size", 32),
+        ("max_actions", 12), ("milestones", ()), ("checkpoint_minutes", 60.0),
+        ("scenes", (("apartments", 1000),)))
+
+
+def _cfg(**kw):
+    base = dict(steps=64, splits=("apartments/1001",), episodes_per_scene=2, agent_overrides=TINY, bank_size=60,
+                size=32, spread_seed=None)
+    base.update(kw)
+    return A.AblationConfig(**base)
+
+
+def test_every_variant_changes_exactly_its_fields():
+    cfg = A.AblationConfig()
+    full = A.agent_config(cfg, "full", 0)
+    assert full.total_steps == A.ABLATION_STEPS and (full.lstm, full.features, full.n_actions) == (True, "multi", 9)
+    want = {"no-score-diff-exploration": {"score_diff": False, "exploration": False},
+            "no-score-diff": {"score_diff": False}, "no-exploration": {"exploration": False},
+            "no-lstm": {"lstm": False}, "last-layer": {"features": "last"}, "five-actions": {"n_actions": 5}}
+    for name, fields in want.items():
+        a = A.agent_config(cfg, name, 0)
+        changed = {k for k in ("score_diff", "exploration", "lstm", "features", "n_actions")
+                   if getattr(a, k) != getattr(full, k)}
+        assert changed == set(fields) and all(getattr(a, k) == v for k, v in fields.items()), name
+    assert set(A.VARIANTS) == set(PAPER_TABLE_III["success_pct"])  # every row has the paper's numbers
+    # the full model and the w/o-LSTM variant also get a second seed
+    assert cfg.points()[-2:] == [("full", 1), ("no-lstm", 1)] and len(cfg.points()) == 9
+    w2 = A.agent_config(A.AblationConfig(env_settings=(("world", 2),)), "no-lstm", 3)
+    assert w2.seed == 3 and ("world", 2) in tuple(map(tuple, w2.env_settings))
+
+
+def test_bad_grids_are_refused_before_any_work(tmp_path):
+    with pytest.raises(ValueError, match="unknown ablation variant.*no-memory"):
+        A.AblationConfig(variants=("full", "no-memory"))
+    with pytest.raises(ValueError, match="steps must be an integer >= 1"):
+        A.AblationConfig(steps=0)
+    with pytest.raises(ValueError, match="--only five: not in this grid"):
+        A.ablate(_cfg(), tmp_path / "g", only=["five"])
+    assert not (tmp_path / "g").exists()
+
+
+def test_a_grid_refuses_another_configuration(tmp_path):
+    out = tmp_path / "grid"
+    run = A.open_grid(_cfg(), out)
+    run.prepare()
+    (out / "ablate.json").write_text(json.dumps(_cfg().to_json()))
+    with pytest.raises(RunExistsError, match="--resume"):
+        A.open_grid(_cfg(), out)
+    A.open_grid(_cfg(), out, resume=True)  # the same grid continues
+    with pytest.raises(RunConfigError, match=r"steps: 64 stored, 128 now"):
+        A.open_grid(_cfg(steps=128), out, resume=True)
+    A.open_grid(_cfg(variants=("full",)), out, resume=True)  # running fewer variants is not a change
+
+
+@pytest.mark.slow
+def test_a_tiny_grid_trains_evaluates_resumes_and_writes_table3(scorer, tmp_path):
+    cfg = _cfg(variants=("five-actions", "full"))
+    out = tmp_path / "grid"
+    t3 = A.ablate(cfg, out, only=["full"], scorer=scorer, bank_cache=tmp_path / "banks", progress=False)
+    assert set(t3["variants"]) == {"full"} and not (out / "five-actions-s0").exists()
+    final = out / "full-s0" / "final.pt"
+    stamp = final.stat().st_mtime_ns
+    with pytest.raises(RunExistsError):
+        A.ablate(cfg, out, scorer=scorer, bank_cache=tmp_path / "banks", progress=False)
+    t3 = A.ablate(cfg, out, resume=True, scorer=scorer, bank_cache=tmp_path / "banks", progress=False)
+    assert final.stat().st_mtime_ns == stamp  # a finished point is not trained again
+    assert set(t3["variants"]) == {"full", "five-actions"}
+    full, five = t3["variants"]["full"], t3["variants"]["five-actions"]
+    assert list(full["paper"]["apartments"]) == [81.7, 0.9] and list(five["paper"]["lofts"]) == [72.8, 1.0]
+    fam = full["families"]["apartments"]
+    assert fam["n"] == 2 and 0 <= fam["success_rate"] <= 1 and fam["mean_distance_m"] >= 0
+    assert full["seeds"]["0"]["learning_curve"] and "steps" in full["seeds"]["0"]["learning_curve"][-1]
+    # the same seeded starts for every variant; the five-action agent acts in a 5-action env
+    r_full = json.loads((out / "eval" / "full-s0.json").read_text())
+    r_five = json.loads((out / "eval" / "five-actions-s0.json").read_text())
+    assert [e["start_pose"] for e in r_full["episodes"]["autophoto"]] == \
+        [e["start_pose"] for e in r_five["episodes"]["autophoto"]]
+    assert r_five["config"]["methods"]["autophoto"]["env_kwargs"] == {"n_actions": 5}
+    md = (out / "table3.md").read_text()
+    assert "**our full method**" in md and "w/o 10, 90 deg rotation" in md and "81.7 ± 0.9" in md
+    assert json.loads((out / "table3.json").read_text())["variants"].keys() == t3["variants"].keys()
