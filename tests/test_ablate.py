@@ -50,6 +50,10 @@ def test_bad_grids_are_refused_before_any_work(tmp_path):
         A.AblationConfig(steps=0)
     with pytest.raises(ValueError, match="--only five: not in this grid"):
         A.ablate(_cfg(), tmp_path / "g", only=["five"])
+    with pytest.raises(ValueError, match="bank_sise"):  # a misspelt env setting, before any folder is made
+        A.ablate(_cfg(env_settings=(("bank_sise", 60),)), tmp_path / "g")
+    with pytest.raises(FileNotFoundError):
+        A.ablate(_cfg(weights=str(tmp_path / "none.pt")), tmp_path / "g")
     assert not (tmp_path / "g").exists()
 
 

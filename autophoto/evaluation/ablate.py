@@ -218,10 +218,12 @@ def ablate(cfg: AblationConfig, out, only: Sequence[str] | None = None, resume: 
     bad = [v for v in only if v not in cfg.variants]
     if bad:
         raise ValueError(f"--only {', '.join(bad)}: not in this grid's variants ({', '.join(cfg.variants)})")
+    for variant, seed in cfg.points():  # a bad setting or preset fails now, before any folder is made
+        agent_config(cfg, variant, seed)
+    scorer = scorer or _scorer(cfg)  # a missing or foreign aesthetic model too
     run = open_grid(cfg, out, resume=resume, overwrite=overwrite)
     run.prepare(reclaim=("eval",))
     write_json(Path(out) / "ablate.json", cfg.to_json())
-    scorer = scorer or _scorer(cfg)
     for variant, seed in cfg.points():
         if only and variant not in only:
             continue
