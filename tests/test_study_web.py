@@ -244,6 +244,19 @@ def test_bad_requests_get_4xx_and_write_nothing(study_copy):
         c.close()
 
 
+def test_a_full_study_takes_no_more_participants(study_copy, monkeypatch):
+    from autophoto.evaluation.studyweb import store
+
+    monkeypatch.setattr(store, "MAX_PARTICIPANTS", 1)
+    with InProcessServer(make_app(study_copy)) as s:
+        c = Client(s.url)
+        _start(c)
+        before = dump(study_copy)
+        status, reply = c.call("POST", "/api/start", {"consent": True})
+        c.close()
+    assert status == 403 and "the study is full" in reply["error"] and dump(study_copy) == before
+
+
 def test_the_server_listens_on_loopback_only(study_copy):
     with InProcessServer(make_app(study_copy)) as s:
         host, port = s.sock.getsockname()[:2]

@@ -190,6 +190,69 @@ print(format_study(study))
 print(json.dumps({k: study[k] for k in ("n_kept", "n_dropped", "answers") if k in study}, default=str))
 
 # %% [markdown]
+# ## 5. A real study: the web page
+# The numbers above come from simulated people. The study with real people is a local web page:
+#
+# ```
+# autophoto study serve --results runs/eval/table2.json --db study.sqlite
+# ```
+#
+# renders each pair's two photographs once (the episode's start and final poses, at 512 px, in
+# the world the evaluation's scenes were built in), stores them beside the database, and serves
+# the study on http://127.0.0.1:8765/ (this machine only; `--host` opens it on a network, with a
+# warning). Each participant reads a consent page, then gets every pair in its own random order
+# with the captured photo on a random side, three sentinels, a progress bar, and answers with the
+# buttons or the keys left arrow / down arrow or S (same) / right arrow. Every answer is a row of
+# the SQLite database, committed before the next pair is shown: a participant can close the tab
+# and come back, and a server killed at any moment loses nothing.
+#
+# ![the study page](../docs/study_page.png)
+#
+# `autophoto study simulate` sends the simulated participants above through the same HTTP
+# endpoints, and `autophoto study analyze --db study.sqlite` computes the same statistics from the
+# database, so the simulated and the real study share one path. Here: a small study of the
+# learned agent's episodes (quick mode: small photos and 8 participants) served by a child of
+# this kernel (it dies with it), then filled by the simulated participants through a second
+# server that `simulate` starts in this process (only that one admits simulated participants).
+
+# %%
+import tempfile
+
+from autophoto.evaluation.breakdown import results_world
+from autophoto.evaluation.studyweb import analyze, format_analysis, prepare_study, simulate, spawn_server
+from autophoto.evaluation.studyweb.simulation import http_json
+
+work = Path(tempfile.mkdtemp(prefix="autophoto-nb05-study-"))
+P.save_results(results, work / "T2.json")
+db = work / "study.sqlite"
+n_photos = min(64, len(results["episodes"]["autophoto"]))
+meta = prepare_study(db, results, work / "T2.json", photos=n_photos, photo_size=96 if QUICK else 384)
+proc, url = spawn_server(["--db", str(db), "--port", "0", "--quiet"])
+print("the study is served on", url, "- open it in a browser on this machine")
+print(http_json("GET", url + "api/info")[1])
+
+# %%
+n_people = 8 if QUICK else 46
+people = simulate(db, n_people)
+web = analyze(db)
+print(format_analysis(web))
+same = preference_study(pairs_from_records(results["episodes"]["autophoto"], n=n_photos, seed=0),
+                        n_participants=n_people, seed=0, world=results_world(results))
+print("autophoto study, same pairs and participants:", format_study(same))
+if QUICK:
+    proc.terminate()  # otherwise it serves until this kernel stops (or proc.terminate())
+    proc.wait()
+
+# %% [markdown]
+# The two agree up to their standard errors, not exactly: the participants (raters, careless
+# ones) are the same, but on the web page the server draws each participant's order and
+# placement, as it does for a person, so their judgement noise falls on other pairs. A person's
+# database is read the same way, `autophoto study analyze --db study.sqlite --json study.json
+# --csv judgements.csv`, with the paper's second filter as well: a person whose median response
+# time is under 1 s is dropped (`--min-median-s`); simulated participants have no reaction time
+# and are exempt.
+
+# %% [markdown]
 # ## Exercises
 #
 # Each asks for a small change to a cell above; rerun that cell (and the ones after it that use

@@ -27,11 +27,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ..study import DEFAULT_CARELESS_RATE, SimulatedParticipant, simulated_panelists
-from .store import connect, read_meta
+from .store import MAX_PARTICIPANTS, connect, read_meta
 
 #: The simulated study renders the views its raters judge at this size (preference_study's ``size``).
 SIM_VIEW_SIZE = 128
-MAX_PARTICIPANTS = 10_000
 
 
 class Client:

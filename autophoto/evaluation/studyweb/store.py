@@ -47,6 +47,8 @@ SCHEMA_VERSION = 1
 MAX_PHOTOS = 1000
 #: Photograph side in pixels (``--photo-size``).
 MIN_PHOTO_SIZE, MAX_PHOTO_SIZE = 16, 2048
+#: Participants one study takes at most (each a row and a plan: bounded even if someone scripts the start page).
+MAX_PARTICIPANTS = 10_000
 #: The size of a session token in the URL and cookie: ``secrets.token_urlsafe(TOKEN_BYTES)``.
 TOKEN_BYTES = 18
 TOKEN_RE = re.compile(r"[A-Za-z0-9_-]{16,64}")
@@ -362,12 +364,15 @@ class Study:
 
     # -- requests
     def new_participant(self, kind: str = "person", note: Mapping | None = None) -> str:
-        """Register a participant (after consent) and return its session token."""
+        """Register a participant (after consent) and return its session token (403 once the
+        study has :data:`MAX_PARTICIPANTS`)."""
         token = secrets.token_urlsafe(TOKEN_BYTES)
         con = self._con()
         con.execute("BEGIN IMMEDIATE")
         try:
             index = con.execute("SELECT COUNT(*) FROM participants").fetchone()[0]
+            if index >= MAX_PARTICIPANTS:
+                raise StudyError(403, f"the study is full: it has its {MAX_PARTICIPANTS} participants")
             con.execute("INSERT INTO participants (token, kind, note, created_at, plan) VALUES (?, ?, ?, ?, ?)",
                         (token, kind, json.dumps(note) if note is not None else None, _now(),
                          json.dumps(self._plan(index))))
