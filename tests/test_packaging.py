@@ -19,7 +19,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 # import name -> distribution, where they differ
 DISTRIBUTION = {"cv2": "opencv-python-headless", "sb3_contrib": "sb3-contrib",
-                "stable_baselines3": "stable-baselines3", "zmq": "pyzmq"}
+                "stable_baselines3": "stable-baselines3", "zmq": "pyzmq", "PIL": "pillow"}
 # imported only where present, each behind a try/except ImportError
 OPTIONAL = {"tensorboard"}
 
