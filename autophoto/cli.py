@@ -467,8 +467,24 @@ def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
               "episodes", flush=True)
         by_rule[rule] = P.evaluate(methods, scenes, episodes_per_scene=args.episodes_per_scene, seed=args.seed,
                                    budget_rule=rule, budget_limit=args.budget_limit, bank_cache=args.bank_cache,
-                                   n_envs=args.n_envs, checkpoint=ck, env_kwargs=_settings(args))
+                                   n_envs=args.n_envs, checkpoint=ck, env_kwargs=_settings(args),
+                                   scorer=_eval_scorer(args))
     return P.combine_budget_rules(by_rule) if len(by_rule) > 1 else next(iter(by_rule.values()))
+
+
+_SCORERS: dict = {}  # weights path -> Scorer, loaded once a process
+
+
+def _eval_scorer(args):
+    """The aesthetic model of an evaluation (``--weights``; None: the shipped one), loaded once."""
+    path = getattr(args, "weights", None)
+    if path is None:
+        return None
+    if path not in _SCORERS:
+        from .aesthetics.model import Scorer, load_weights
+
+        _SCORERS[path] = Scorer(load_weights(path))
+    return _SCORERS[path]
 
 
 RECORD_FLAGS = ("--record-cards", "--record-card", "--into-package", "--record-nonstandard")
@@ -1039,6 +1055,9 @@ def _eval_common(p, episodes: int) -> None:
     p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one)")
     p.add_argument("--deterministic", action="store_true", help="learned agents act greedily (default: sample)")
     p.add_argument("--bank-cache", default=BANK_CACHE)
+    p.add_argument("--weights", default=None,
+                   help="aesthetic model every method scores with (default: the shipped one; a learned agent "
+                        "trained on another is refused)")
     p.add_argument("--n-envs", type=N_ENVS, default=8)
     p.add_argument("--checkpoint", default=None, help="resumable partial results (PATH.<rule>.json)")
     p.add_argument("--json", default=None)
@@ -1123,6 +1142,48 @@ def _add_study_web(st) -> None:
                          "simulated participants are exempt)")
     an.add_argument("--include-partial", action="store_true", help="count participants who have not finished")
     an.set_defaults(fn=cmd_study_analyze, outputs=(("--json", "file"), ("--csv", "file")))
+
+
+def cmd_ablate(args) -> int:
+    from .evaluation.ablate import ABLATION_STEPS, AblationConfig, ablate, table3_markdown
+
+    cfg = AblationConfig(preset=args.preset, steps=args.steps or ABLATION_STEPS, seed=args.seed,
+                         spread_seed=None if args.no_spread else args.seed + 1, weights=args.weights,
+                         env_settings=tuple(sorted(_settings(args).items())),
+                         splits=tuple(args.split or ("apartments/test", "lofts/test")),
+                         episodes_per_scene=args.episodes_per_scene)
+    t3 = ablate(cfg, args.out, only=args.only, resume=args.resume, overwrite=args.overwrite,
+                bank_cache=args.bank_cache, device=args.device)
+    print(table3_markdown(t3))
+    print(f"table III: {(Path(args.out) / 'table3.json').resolve()} ({len(t3['variants'])} of {len(cfg.variants)} "
+          "variants evaluated)")
+    return 0
+
+
+def _add_ablate(sub) -> None:
+    """``autophoto ablate``: Table III."""
+    from .evaluation.ablate import ABLATION_STEPS, VARIANTS
+    from .evaluation.protocol import MAX_START_STATES
+
+    ab = sub.add_parser("ablate", help="Table III: train and evaluate the ablation variants (resumable grid)")
+    ab.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    ab.add_argument("--out", required=True, help="the grid's folder: a run per variant and seed, eval/, table3.*")
+    ab.add_argument("--only", nargs="+", choices=list(VARIANTS), default=None, metavar="VARIANT",
+                    help=f"run these variants only ({', '.join(VARIANTS)})")
+    ab.add_argument("--steps", type=_int_range(1, 100_000_000), default=None,
+                    help=f"training steps of every variant (default {ABLATION_STEPS:,})")
+    ab.add_argument("--seed", type=SEED, default=0, help="training seed (the second seed of full and no-lstm: +1)")
+    ab.add_argument("--no-spread", action="store_true", help="no second training seed")
+    ab.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
+    ab.add_argument("--split", action="append", default=None,
+                    help="evaluation splits (default: apartments/test and lofts/test)")
+    ab.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=20)
+    ab.add_argument("--resume", action="store_true", help="continue the grid in --out (the same configuration)")
+    ab.add_argument("--overwrite", action="store_true", help="delete the grid in --out and start again")
+    ab.add_argument("--bank-cache", default=BANK_CACHE)
+    ab.add_argument("--device", default="cpu")
+    _add_settings(ab, "--set world=2")
+    ab.set_defaults(fn=cmd_ablate, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
 
 def _breakdown_results(path) -> dict:
@@ -1212,7 +1273,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The `autophoto` parser: one small function per command group."""
     ap = argparse.ArgumentParser(prog="autophoto", description="AutoPhoto: aesthetic photo capture in MuJoCo homes")
     sub = ap.add_subparsers(dest="command", required=True)
-    for add in (_add_scenes, _add_bench, _add_aesthetics, _add_data, _add_bank, _add_train, _add_agent, _add_imitation, _add_evaluation, _add_breakdown, _add_capture, _add_tour):
+    for add in (_add_scenes, _add_bench, _add_aesthetics, _add_data, _add_bank, _add_train, _add_agent, _add_imitation, _add_evaluation, _add_breakdown, _add_ablate, _add_capture, _add_tour):
         add(sub)
     return ap
 

@@ -97,3 +97,67 @@ def test_a_tiny_grid_trains_evaluates_resumes_and_writes_table3(scorer, tmp_path
     md = (out / "table3.md").read_text()
     assert "**our full method**" in md and "w/o 10, 90 deg rotation" in md and "81.7 ± 0.9" in md
     assert json.loads((out / "table3.json").read_text())["variants"].keys() == t3["variants"].keys()
+
+
+def test_cli_checks_its_input_before_any_work(tmp_path, capsys):
+    from autophoto.cli import main
+
+    out = tmp_path / "g"
+    with pytest.raises(SystemExit):  # a misspelt setting: refused by the parser
+        main(["ablate", "--out", str(out), "--set", "bank_sise=60"])
+    assert "bank_sise" in capsys.readouterr().err and not out.exists()
+    with pytest.raises(SystemExit):  # a bad value of a real key
+        main(["ablate", "--out", str(out), "--set", "tau_rule=nearest"])
+    assert "must be one of knn, radius" in capsys.readouterr().err and not out.exists()
+    assert main(["ablate", "--out", str(out), "--set", "mode=train"]) == 2  # the protocol's own setting
+    assert not out.exists()
+    assert main(["ablate", "--out", str(out), "--weights", str(tmp_path / "none.pt")]) == 2
+    assert not out.exists()
+    with pytest.raises(SystemExit):
+        main(["ablate", "--out", str(out), "--only", "no-memory"])
+    assert "invalid choice: 'no-memory'" in capsys.readouterr().err
+
+
+_GRID_SCRIPT = """
+import sys
+sys.path.insert(0, {tests!r})
+import torch
+from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
+from autophoto.evaluation import ablate as A
+from test_ablate import _cfg
+torch.manual_seed(0)
+scorer = Scorer(make_model(ModelPreset("tiny", 8, 32)))
+A.ablate(_cfg(variants=("five-actions", "full")), {out!r}, resume={resume}, scorer=scorer,
+         bank_cache={banks!r}, progress=False)
+"""
+
+
+@pytest.mark.slow
+def test_a_grid_killed_between_points_continues_where_it_stopped(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    out, banks = tmp_path / "grid", tmp_path / "banks"
+    tests = str(Path(__file__).parent)
+    env = {**os.environ, "AUTOPHOTO_QUICK": "1"}
+    code = _GRID_SCRIPT.format(tests=tests, out=str(out), resume=False, banks=str(banks))
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE, text=True)
+    first = out / "eval" / "five-actions-s0.json"
+    deadline = time.monotonic() + 900
+    while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert first.exists(), proc.stderr.read() if proc.poll() is not None else "the first point never finished"
+    proc.send_signal(signal.SIGKILL)  # mid-way through the second point
+    proc.wait()
+    assert not (out / "eval" / "full-s0.json").exists()
+    stamp = (out / "five-actions-s0" / "final.pt").stat().st_mtime_ns
+    code = _GRID_SCRIPT.format(tests=tests, out=str(out), resume=True, banks=str(banks))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (out / "five-actions-s0" / "final.pt").stat().st_mtime_ns == stamp  # not trained again
+    t3 = json.loads((out / "table3.json").read_text())
+    assert set(t3["variants"]) == {"five-actions", "full"}
