@@ -22,7 +22,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "autophoto"
 LAYERS = ("cli", "bench", "viz", "evaluation", "runtime", "agents", "env", "aesthetics", "world")
-LEAVES = ("_io", "_lazy", "constants", "versions", "paths", "errors", "runs")
+LEAVES = ("_io", "_lazy", "_proc", "constants", "versions", "paths", "errors", "runs")
 
 
 def _module_name(path: Path) -> str:

@@ -16,14 +16,13 @@ viewer and its websocket) with two differences:
   parent is gone (it was re-parented).
 
 It prints ``zmq_url=...`` and ``web_url=...`` on stdout, as upstream's server does, once both sockets are
-listening. Only meshcat and the standard library are imported.
+listening. Only meshcat, the standard library and the leaf :mod:`autophoto._proc` are imported.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import ctypes
 import os
 import signal
 import sys
@@ -31,25 +30,14 @@ import threading
 import time
 import warnings
 
+from .._proc import set_death_signal
+
 #: The only address any socket of the server is bound to.
 HOST = "127.0.0.1"
 #: Seconds between two looks at the parent pid.
 WATCH_INTERVAL_S = 0.5
 #: Seconds the event loop gets to stop cleanly before the watch thread ends the process.
 STOP_GRACE_S = 2.0
-_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-
-
-def set_death_signal(sig: int = signal.SIGTERM) -> bool:
-    """Ask Linux to send ``sig`` to this process when its parent (thread) exits. False where unsupported."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(_PR_SET_PDEATHSIG, ctypes.c_ulong(int(sig)), ctypes.c_ulong(0), ctypes.c_ulong(0),
-                          ctypes.c_ulong(0)) == 0
-    except (OSError, AttributeError):
-        return False
 
 
 def watch_parent(parent_pid: int, on_orphaned, interval: float = WATCH_INTERVAL_S) -> threading.Thread:

@@ -14,7 +14,6 @@ simulate``) or as a child process tied to its parent (:func:`spawn_server`).
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import os
 import queue
 import re
@@ -26,11 +25,12 @@ import threading
 import time
 from pathlib import Path
 
+from ..._proc import set_death_signal
+
 LOOPBACK = "127.0.0.1"
 MAX_CONNECTIONS = 256
 WATCH_INTERVAL_S = 0.5
 STOP_GRACE_S = 3.0
-_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 SERVING = re.compile(r"serving the study on (http://\S+)")
 
 
@@ -106,19 +106,6 @@ class InProcessServer:
 
 
 # ------------------------------------------------------------------------------ tied to the parent
-def set_death_signal(sig: int = signal.SIGTERM) -> bool:
-    """Ask Linux to send ``sig`` to this process when its parent (thread) exits; False where
-    unsupported."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(_PR_SET_PDEATHSIG, ctypes.c_ulong(int(sig)), ctypes.c_ulong(0), ctypes.c_ulong(0),
-                          ctypes.c_ulong(0)) == 0
-    except (OSError, AttributeError):
-        return False
-
-
 def tie_to_parent(parent_pid: int, server) -> None:
     """End this process with its parent ``parent_pid``: the death signal (Linux), and a watch
     thread that asks ``server`` to stop (and kills the process if it has not stopped within
