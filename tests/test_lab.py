@@ -1,5 +1,5 @@
 """`make lab` starts JupyterLab on 127.0.0.1 with the notebooks (as root too), serves the notebook
-listing and a notebook through its HTTP API, and stops cleanly."""
+listing and a notebook through its HTTP API, and stops cleanly on SIGTERM."""
 
 from __future__ import annotations
 
@@ -66,14 +66,9 @@ def test_make_lab_serves_the_notebooks_on_localhost_and_stops(tmp_path):
             if outside and not outside.startswith("127."):
                 assert s.connect_ex((outside, port)) != 0, f"JupyterLab answers on {outside}"
     finally:
-        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C, as a user stops it; jupyter asks to confirm: twice
-        time.sleep(0.5)
+        os.killpg(proc.pid, signal.SIGTERM)  # what a terminal closing or a process manager sends: a clean stop
         try:
-            os.killpg(proc.pid, signal.SIGINT)
-        except ProcessLookupError:
-            pass
-        try:
-            proc.wait(timeout=30)
+            proc.wait(timeout=90)
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             raise

@@ -202,7 +202,8 @@ def test_capture_replaces_the_whole_set_or_nothing(scorer, tmp_path, monkeypatch
     out = tmp_path / "cap"
     _capture(scorer, out, tmp_path)
     old = _snapshot(out)
-    assert {"initial.png", "captured.png", "filmstrip.png", "topdown.png", "result.json"} == set(old)
+    video = {"episode.mp4"} if "episode.mp4" in old else {"episode.gif"}
+    assert {"initial.png", "captured.png", "filmstrip.png", "topdown.png", "result.json"} | video == set(old)
     # a killed run's staging folder (dead process) is reclaimed by the next run
     left = tmp_path / f".cap.staging-{_dead_pid()}"
     left.mkdir()
