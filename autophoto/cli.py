@@ -25,6 +25,7 @@ import json
 import os
 import signal
 import sys
+import threading
 from pathlib import Path
 
 from ._io import load_card, read_json
@@ -1278,26 +1279,51 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+_SIGINT_SEEN: list[bool] = []
+
+
+def _note_sigint(signum, frame):
+    """Python's own SIGINT behaviour (raise KeyboardInterrupt), remembering that it happened: a
+    Ctrl-C that lands inside a C extension's import (``import mujoco`` at the first render) comes
+    back as an ImportError, which would otherwise be reported as a broken OpenGL install."""
+    _SIGINT_SEEN.append(True)
+    signal.default_int_handler(signum, frame)
+
+
+def _interrupted() -> int:
+    # a second Ctrl-C (or one still pending) while the process winds down must not turn the
+    # exit into a death by SIGINT: we have answered the first one
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    print("\nautophoto: interrupted", file=sys.stderr)
+    return 130
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(_join_pose(argv))
     args.argv = argv  # what cards record as the command
+    _SIGINT_SEEN.clear()
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where SIGINT is ignored
+        signal.signal(signal.SIGINT, _note_sigint)
     try:
         _check_outputs(args)  # an unwritable path fails now, not after the work
         return int(args.fn(args) or 0)
     except (ValueError, FileNotFoundError, RuntimeError) as e:
+        if _SIGINT_SEEN:  # the error is the interrupt, seen through an extension module
+            return _interrupted()
         print(f"autophoto: error: {e}", file=sys.stderr)
         return 2
     except OSError as e:  # a disk full, a path that changed under the run...: one line, no traceback
+        if _SIGINT_SEEN:
+            return _interrupted()
         where = f"{e.filename}: " if e.filename else ""
         print(f"autophoto: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C: the command saved what it saves on interrupt; no traceback
-        # a second Ctrl-C (or one still pending) while the process winds down must not turn the
-        # exit into a death by SIGINT: we have answered the first one
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        print("\nautophoto: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted()
+    finally:
+        if signal.getsignal(signal.SIGINT) is _note_sigint:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 if __name__ == "__main__":  # pragma: no cover

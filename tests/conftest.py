@@ -7,6 +7,7 @@ takes ~0.1 s to generate, a renderer ~0.5 s to compile and set up GL.
 from __future__ import annotations
 
 import math
+import signal
 
 import pytest
 
@@ -19,6 +20,16 @@ LOFT_KEY = ("lofts", 2000)
 WORLD_KEYS = APARTMENT_KEYS + (LOFT_KEY,)
 
 SKIN_OFFSET_M = 0.052  # wall coverings (the visible wall planes) sit this far from the wall line
+
+
+@pytest.fixture(autouse=True)
+def _sigint_handler_restored():
+    """``autophoto.cli.main`` ignores SIGINT once it has answered a Ctrl-C (the process is
+    winding down); in-process tests of that must not leave the rest of the run deaf to Ctrl-C."""
+    before = signal.getsignal(signal.SIGINT)
+    yield
+    if signal.getsignal(signal.SIGINT) is not before:
+        signal.signal(signal.SIGINT, before)
 
 
 @pytest.fixture(scope="session")

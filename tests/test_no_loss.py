@@ -248,8 +248,38 @@ def test_ctrl_c_prints_one_line_and_exits_130(monkeypatch, capsys):
         rc = main(["scenes", "info"])
     except KeyboardInterrupt:
         pytest.fail("KeyboardInterrupt escaped autophoto.cli.main")
+    finally:  # main ignores further Ctrl-Cs as it winds down; give pytest its own back
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     err = capsys.readouterr().err
     assert rc == 130 and [line for line in err.splitlines() if line.strip()] == ["autophoto: interrupted"]
+
+
+def test_a_ctrl_c_an_extension_turns_into_an_error_is_still_an_interrupt(monkeypatch, capsys):
+    """A SIGINT landing inside ``import mujoco`` (the first render) came back as ImportError
+    "initialization failed", and the CLI reported a broken OpenGL install (seen in CI)."""
+    from autophoto import cli
+
+    def extension_import(args):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1)  # the handler runs here
+        except KeyboardInterrupt:
+            raise RuntimeError("MuJoCo could not set up OpenGL ... (ImportError: initialization failed)") from None
+        pytest.fail("SIGINT did not reach the command")
+
+    monkeypatch.setattr(cli, "cmd_info", extension_import)
+    try:
+        rc = main(["scenes", "info"])
+    finally:  # main ignores further Ctrl-Cs as it winds down; give pytest its own back
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    err = capsys.readouterr().err
+    assert rc == 130 and [line for line in err.splitlines() if line.strip()] == ["autophoto: interrupted"]
+
+    def plain_error(args):  # without a SIGINT the same error is reported as itself
+        raise RuntimeError("MuJoCo could not set up OpenGL")
+
+    monkeypatch.setattr(cli, "cmd_info", plain_error)
+    assert main(["scenes", "info"]) == 2 and "could not set up OpenGL" in capsys.readouterr().err
 
 
 @pytest.mark.slow
