@@ -7,7 +7,7 @@ OUT    ?= out/demo
 
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-fast browser lab lint notebooks mutants clean
+.PHONY: install demo test test-fast browser lab lint notebooks docs mutants clean
 
 install: $(STAMP)
 
@@ -52,6 +52,15 @@ lab: install
 notebooks: install
 	@for src in notebooks/src/*.py; do \
 	  nb=notebooks/$$(basename $$src .py).ipynb; $(PY) tools/nbbuild.py $$src $$nb && echo "built $$nb"; done
+
+# The documentation site, built offline into docs/_build/site (tools/docs.py; open its index.html):
+# the API reference (pdoc), every notebook executed as a page with the quick budgets (DOCS_FULL=1:
+# the real ones), the README as the index. A page newer than its source and the package is kept;
+# DOCS_ARGS adds options, e.g. make docs DOCS_ARGS="--only 02" (or --api-only, --force).
+DOCS_FULL ?=
+DOCS_ARGS ?=
+docs: install
+	$(PY) tools/docs.py $(if $(filter 1,$(DOCS_FULL)),--full) $(DOCS_ARGS)
 
 # ruff, then the layers contract of pyproject.toml ([tool.importlinter]); make test runs it first.
 lint: install

@@ -1,0 +1,227 @@
+"""`make docs` (tools/docs.py): the API reference holds the public modules (no private one) with
+their docstrings, importing them for it starts nothing, the index links every notebook and the
+API with relative links, and a notebook page is built from its source (executed), kept while
+fresh, rebuilt when its source or the package changes, and never left half-written by a failing
+cell, whose error names the notebook, the cell and its line."""
+
+from __future__ import annotations
+
+import ast
+import html
+import importlib.util
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def docs():
+    spec = importlib.util.spec_from_file_location("docs_tool", ROOT / "tools" / "docs.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    yield mod
+    sys.modules.pop(spec.name, None)
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """``tools/docs.py --api-only`` into a fresh folder (pdoc over the whole package, ~20 s)."""
+    out = tmp_path_factory.mktemp("site")
+    r = subprocess.run([sys.executable, str(ROOT / "tools" / "docs.py"), "--api-only", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return out
+
+
+def text_of(page: Path) -> str:
+    """A page's text: tags dropped, entities decoded, whitespace collapsed."""
+    return " ".join(html.unescape(re.sub(r"<[^>]+>", " ", page.read_text(encoding="utf-8"))).split())
+
+
+def first_line(path: Path, name: str | None = None) -> str:
+    """The first line of a module's docstring (or of its class or function ``name``)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    node = tree if name is None else next(n for n in tree.body if getattr(n, "name", None) == name)
+    return ast.get_docstring(node).splitlines()[0].strip()
+
+
+def readme_opening() -> str:
+    """The README's first words of prose (up to its first markup)."""
+    line = next(x for x in (ROOT / "README.md").read_text(encoding="utf-8").splitlines() if x and x[0].isalpha())
+    return re.split(r"[*`\[]", line)[0].strip()
+
+
+def hrefs(page: Path) -> list[str]:
+    return re.findall(r'<a\s[^>]*href="([^"]+)"', page.read_text(encoding="utf-8"))
+
+
+def test_public_modules_leave_private_ones_out(docs):
+    mods = docs.public_modules()
+    assert mods[0] == "autophoto"
+    for name in ("autophoto.env", "autophoto.env.photo_env", "autophoto.evaluation.protocol",
+                 "autophoto.evaluation.studyweb.app", "autophoto.world.textures.art", "autophoto.cli"):
+        assert name in mods, name
+    assert not [m for m in mods if any(part.startswith("_") for part in m.split("."))]
+    for m in mods:  # each is a file of the package
+        rel = Path(*m.split("."))
+        assert (ROOT / rel).with_suffix(".py").is_file() or (ROOT / rel / "__init__.py").is_file(), m
+
+
+@pytest.mark.slow
+def test_api_reference_has_the_public_modules_and_their_docstrings(site):
+    api = site / "api"
+    protocol = api / "autophoto" / "evaluation" / "protocol.html"
+    env, photo_env = api / "autophoto" / "env.html", api / "autophoto" / "env" / "photo_env.html"
+    for page in (api / "index.html", api / "autophoto.html", env, photo_env, protocol):
+        assert page.is_file(), page
+    text = text_of(protocol)
+    assert first_line(ROOT / "autophoto/evaluation/protocol.py") in text
+    assert first_line(ROOT / "autophoto/evaluation/protocol.py", "PerViewScorer") in text
+    assert 'id="evaluate"' in protocol.read_text(encoding="utf-8")
+    # a lazy public name is documented on its package's page; the package lists its submodules
+    doc = first_line(ROOT / "autophoto/env/photo_env.py", "AutoPhotoEnv")
+    assert doc in text_of(env) and doc in text_of(photo_env)
+    assert "env/photo_env.html" in hrefs(env) and "../index.html" in hrefs(api / "autophoto.html")
+    pages = [p.relative_to(api) for p in api.rglob("*.html")]
+    assert len(pages) >= 60
+    assert not [p for p in pages if any(part.startswith("_") for part in p.parts)]
+    for page in (protocol, env, api / "autophoto" / "runtime" / "body.html"):
+        body = page.read_text(encoding="utf-8")
+        assert "<code>~" not in body, page  # :class:`~a.b.C` is linked as a.b.C
+        assert not [h for h in hrefs(page) if h.startswith(("/", "file:"))], page
+
+
+@pytest.mark.slow
+def test_importing_every_public_module_starts_nothing(docs):
+    """What pdoc does to document the package (import each module, read each public name)
+    leaves no thread, child process, socket or OpenGL context behind."""
+    code = ("import importlib, sys, threading, psutil\n"
+            f"sys.path.insert(0, {str(ROOT / 'tools')!r})\n"
+            "import docs\n"
+            "for m in docs.public_modules():\n"
+            "    mod = importlib.import_module(m)\n"
+            "    [getattr(mod, n) for n in getattr(mod, '__all__', ())]\n"
+            "p = psutil.Process()\n"
+            "print(len(threading.enumerate()), len(p.children(recursive=True)), len(p.net_connections()),\n"
+            "      'OpenGL' in sys.modules)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.stdout.split() == ["1", "0", "0", "False"], r.stdout
+
+
+@pytest.mark.slow
+def test_the_index_links_every_notebook_and_the_api(docs, tmp_path):
+    sources = docs.notebook_sources()
+    assert [s.stem[:2] for s in sources] == [f"{i:02d}" for i in range(1, len(sources) + 1)]
+    for src in sources[:-1]:  # every page but the last one is built
+        docs.page_of(src, tmp_path).parent.mkdir(parents=True, exist_ok=True)
+        docs.page_of(src, tmp_path).write_text("<html></html>\n<!-- autophoto-docs mode=quick -->\n")
+    (tmp_path / "api" / "autophoto").mkdir(parents=True)
+    (tmp_path / "api" / "autophoto.html").write_text("")
+    (tmp_path / "api" / "autophoto" / "env.html").write_text("")
+    index = docs.build_index(tmp_path, sources)
+    links = hrefs(index)
+    pages = [h for h in links if h.startswith("notebooks/")]
+    assert pages == [f"notebooks/{s.stem}.html" for s in sources[:-1]]  # in order, the missing one not linked
+    assert sources[-1].name in text_of(index)  # but named, as not built yet
+    assert "api/autophoto.html" in links and "api/autophoto/env.html" in links
+    assert readme_opening() in text_of(index)  # the README
+    local = [h for h in links if "://" not in h and not h.startswith(("#", "mailto:"))]
+    assert not [h for h in local if h.startswith("/") or str(tmp_path) in h], local
+    imgs = re.findall(r'<img[^>]+src="([^"]+)"', index.read_text(encoding="utf-8"))
+    assert "docs/table2.png" in imgs and (tmp_path / "docs" / "table2.png").is_file()
+
+
+TINY = """\
+# %% [markdown]
+# # 01 · A tiny notebook
+#
+# An image beside the sources: ![pic](../docs/pic.png)
+
+# %%
+import os
+print("quick:", os.environ.get("AUTOPHOTO_QUICK"), "in", os.path.basename(os.getcwd()))
+
+# %%
+from IPython.display import HTML
+HTML("<b>an HTML output</b>")
+"""
+
+
+@pytest.mark.slow
+def test_a_notebook_page_is_built_kept_while_fresh_and_rebuilt_when_its_inputs_change(docs, tmp_path):
+    src = tmp_path / "nb" / "src" / "01_tiny.py"
+    src.parent.mkdir(parents=True)
+    src.write_text(TINY)
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "pic.png").write_bytes(b"\x89PNG fake")
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "mod.py").write_text("x = 1\n")
+    out = tmp_path / "site"
+    page, status = docs.build_notebook(src, out, deps=(pkg,))
+    assert status == "built" and page == out / "notebooks" / "01_tiny.html"
+    text = text_of(page)
+    assert "quick: 1 in nb" in text and "an HTML output" in text and "A tiny notebook" in text
+    assert "quick mode" in text and docs.page_mode(page) == "quick"
+    assert (out / "docs" / "pic.png").read_bytes() == b"\x89PNG fake"  # ../docs/pic.png holds in the site
+    assert "../index.html" in hrefs(page)
+    built = page.stat().st_mtime_ns
+
+    assert docs.build_notebook(src, out, deps=(pkg,)) == (page, "fresh")
+    assert page.stat().st_mtime_ns == built
+    for changed in (src, pkg / "mod.py"):  # the source, then a file of the package, changes
+        past = time.time() - 10
+        os.utime(page, (past, past))
+        changed.touch()
+        assert docs.build_notebook(src, out, deps=(pkg,))[1] == "built", changed
+    assert docs.build_notebook(src, out, deps=(pkg,))[1] == "fresh"
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+
+
+@pytest.mark.slow
+def test_a_failing_cell_names_the_notebook_and_cell_and_writes_no_page(docs, tmp_path):
+    src = tmp_path / "nb" / "src" / "02_broken.py"
+    src.parent.mkdir(parents=True)
+    src.write_text("# %% [markdown]\n# # 02 · Broken\n\n# %%\nx = 1\n\n# %%\nraise ValueError('no view here')\n")
+    out = tmp_path / "site"
+    page = docs.page_of(src, out)
+    page.parent.mkdir(parents=True)
+    page.write_text("the previous page")
+    past = time.time() - 10
+    os.utime(page, (past, past))  # older than its source: rebuilt
+    with pytest.raises(docs.NotebookError) as e:
+        docs.build_notebook(src, out, deps=())
+    msg = str(e.value)
+    assert "notebook 02_broken: cell 3 of 3" in msg and f"{src}, line 8" in msg, msg
+    assert "ValueError: no view here" in msg, msg
+    assert [p for p in out.rglob("*") if p.is_file()] == [page]  # no partial page, no temporary
+    assert page.read_text() == "the previous page"
+
+
+def test_a_page_of_another_mode_is_not_fresh_unless_it_is_a_full_one(docs, tmp_path):
+    src, page = tmp_path / "01_x.py", tmp_path / "site" / "notebooks" / "01_x.html"
+    src.write_text("# %%\n")
+    page.parent.mkdir(parents=True)
+    for built, wanted, fresh in (("quick", "quick", True), ("quick", "full", False), ("full", "quick", True),
+                                 ("full", "full", True), (None, "quick", False)):
+        page.write_text("<html></html>" + (f"\n<!-- autophoto-docs mode={built} -->\n" if built else ""))
+        assert docs.is_fresh(src, page, wanted, deps=()) is fresh, (built, wanted)
+    page.write_text("<html></html>\n<!-- autophoto-docs mode=full -->\n")
+    past = time.time() - 10
+    os.utime(page, (past, past))
+    assert not docs.is_fresh(src, page, "full", deps=())  # older than its source
+
+
+def test_only_names_a_notebook_that_exists(docs, capsys):
+    with pytest.raises(SystemExit) as e:
+        docs.main(["--only", "99_nothing", "--out", "unused"])
+    assert e.value.code == 2 and "01_aesthetics" in capsys.readouterr().err

@@ -1,0 +1,401 @@
+"""`make docs`: the documentation site, built offline.
+
+Usage: python tools/docs.py [--out DIR] [--full] [--only NAME ...] [--api-only] [--force] [--timeout S]
+
+Writes into DIR (default docs/_build/site, ignored by git)::
+
+    index.html              the README, with links to every page below (relative links only)
+    api/                    the API reference of the autophoto package (pdoc): its public modules
+                            (no ``_x`` module), each with its public names
+    notebooks/NAME.html     each notebook of notebooks/src/NAME.py, built as `make notebooks` does
+                            and executed (nbconvert) in notebooks/, with AUTOPHOTO_QUICK=1
+                            unless --full
+    docs/...                the README's and notebooks' local images, at their paths in the repo
+
+A notebook is executed again only when its page is older than its source or any file of the
+package, or was made in another mode (a fresh --full page is kept by a quick build; --force
+rebuilds). Every page is written to a temporary file and renamed into place, so a failing
+notebook leaves its previous page (or none), never a partial one; the build goes on with the
+others and exits 1, naming the notebook, the cell and the line of its source.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import datetime
+import importlib.util
+import os
+import re
+import shutil
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "autophoto"
+SOURCES = ROOT / "notebooks" / "src"
+DEFAULT_OUT = ROOT / "docs" / "_build" / "site"
+TEMPLATES = Path(__file__).resolve().parent / "pdoc"
+MARK = re.compile(rb"<!-- autophoto-docs mode=(\w+) -->\s*$")
+IMAGE = re.compile(r"!\[[^\]]*\]\(([^)\s]+)")
+# reST that pdoc leaves as is: ``:class:`~a.b.C``` (pdoc links ``a.b.C``, not ``~a.b.C``) and the
+# ``::`` that ends a paragraph before a literal block (reST shows ``:``)
+RST_TILDE = re.compile(r"(:[a-z]+:`)~")
+RST_LITERAL = re.compile(r"(?<=\S)::[ \t]*$(?=\n[ \t]*\n)", re.M)
+
+
+class NotebookError(RuntimeError):
+    """A notebook cell failed: the message names the notebook, the cell and its source line."""
+
+
+# ---- the API reference -------------------------------------------------------------------------
+
+def public_modules(package: Path = PACKAGE) -> list[str]:
+    """Every module of ``package`` whose dotted name has no part starting with ``_`` (packages by
+    their ``__init__``), sorted, the package first."""
+    names = []
+    for path in sorted(package.rglob("*.py")):
+        parts = list(path.relative_to(package.parent).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts.pop()
+        if "__pycache__" in path.parts or any(p.startswith("_") for p in parts):
+            continue
+        names.append(".".join(parts))
+    return sorted(names, key=lambda n: (n.count(".") > 0, n))
+
+
+def build_api(out: Path, modules: list[str] | None = None) -> Path:
+    """The pdoc reference of ``modules`` (default: :func:`public_modules`) into ``out/api``
+    (replaced whole). Fails on any warning pdoc gives (a module that does not import, a docstring
+    it cannot convert)."""
+    import jinja2
+    import pdoc
+    import pdoc.render
+
+    modules = modules or public_modules()
+    pdoc.render.configure(docformat="restructuredtext", template_directory=TEMPLATES,
+                          footer_text=f"AutoPhoto {_version()}")
+
+    def public_submodules(name: str) -> list[str]:
+        return [m for m in modules if m.rpartition(".")[0] == name]
+
+    pdoc.render.env.globals["public_submodules"] = public_submodules
+    to_markdown = pdoc.render.env.filters["to_markdown"]
+    to_markdown = getattr(to_markdown, "__wrapped__", to_markdown)
+
+    @jinja2.pass_context
+    def rst_to_markdown(context, docstring: str) -> str:
+        return to_markdown(context, RST_LITERAL.sub(":", RST_TILDE.sub(r"\1", docstring)))
+
+    rst_to_markdown.__wrapped__ = to_markdown
+    pdoc.render.env.filters["to_markdown"] = rst_to_markdown
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".api.", suffix=".tmp", dir=out))
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            pdoc.pdoc(*modules, output_directory=tmp)
+        ours = [w for w in caught if "pdoc" in Path(w.filename).parts]
+        if ours:
+            raise RuntimeError("pdoc: " + "\n".join(str(w.message) for w in ours))
+        _replace_dir(tmp, out / "api")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out / "api"
+
+
+# ---- the notebooks -----------------------------------------------------------------------------
+
+def notebook_sources(src_dir: Path = SOURCES) -> list[Path]:
+    """The notebooks' percent-format sources, in their order (01_..., 02_...)."""
+    return sorted(src_dir.glob("*.py"))
+
+
+def page_of(src: Path, out: Path) -> Path:
+    return out / "notebooks" / f"{src.stem}.html"
+
+
+def title_of(src: Path) -> str:
+    """The first markdown heading of a notebook source (``# # 02 · MuJoCo scenes...``)."""
+    for line in src.read_text(encoding="utf-8").splitlines():
+        if line.startswith("# #"):
+            return line.lstrip("# ").strip()
+    return src.stem
+
+
+def page_mode(page: Path) -> str | None:
+    """The mode (quick / full) a page was built in, None if it is not one of ours."""
+    try:
+        with open(page, "rb") as f:
+            f.seek(max(0, page.stat().st_size - 200))
+            m = MARK.search(f.read())
+    except OSError:
+        return None
+    return m.group(1).decode() if m else None
+
+
+def newest_mtime(paths) -> float:
+    """The newest modification time of the files in ``paths`` (folders: every file in them)."""
+    newest = 0.0
+    for p in map(Path, paths):
+        files = (f for f in p.rglob("*") if f.is_file() and "__pycache__" not in f.parts) if p.is_dir() else [p]
+        for f in files:
+            newest = max(newest, f.stat().st_mtime)
+    return newest
+
+
+def is_fresh(src: Path, page: Path, mode: str, deps=(PACKAGE,)) -> bool:
+    """The page exists, is newer than ``src`` and every file of ``deps``, and was built in
+    ``mode`` (or in full mode: a full page is kept by a quick build)."""
+    built = page_mode(page)
+    if built is None or (built != mode and built != "full"):
+        return False
+    return page.stat().st_mtime > newest_mtime([src, *deps])
+
+
+def _nbbuild():
+    spec = importlib.util.spec_from_file_location("nbbuild", Path(__file__).resolve().parent / "nbbuild.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@contextlib.contextmanager
+def _quick_env(full: bool):
+    """AUTOPHOTO_QUICK=1 (unset with ``full``) for the kernels started inside."""
+    old = os.environ.get("AUTOPHOTO_QUICK")
+    if full:
+        os.environ.pop("AUTOPHOTO_QUICK", None)
+    else:
+        os.environ["AUTOPHOTO_QUICK"] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("AUTOPHOTO_QUICK", None)
+        else:
+            os.environ["AUTOPHOTO_QUICK"] = old
+
+
+def _cell_line(src: Path, index: int) -> int:
+    """The line of ``src`` where cell ``index``'s text starts (after its ``# %%`` marker), 1-based."""
+    markers = [i + 2 for i, line in enumerate(src.read_text(encoding="utf-8").splitlines())
+               if line.startswith("# %%")]
+    return markers[index] if index < len(markers) else 0
+
+
+def _strip_ansi(text: str) -> str:
+    return re.sub(r"\x1b\[[0-9;]*m", "", text)
+
+
+def _live_server_views(nb) -> int:
+    """How many outputs show a page from a live server (an iframe onto http://localhost...,
+    meshcat's ``jupyter_cell()``), which a saved page cannot reach."""
+    live = re.compile(r"<iframe[^>]*\ssrc=[\"']https?://(127\.0\.0\.1|localhost|0\.0\.0\.0)", re.I)
+    n = 0
+    for cell in nb.cells:
+        for o in cell.get("outputs", []):
+            html = o.get("data", {}).get("text/html", "")
+            n += bool(live.search("".join(html) if isinstance(html, list) else html))
+    return n
+
+
+def _banner(src: Path, mode: str, seconds: float, nb) -> str:
+    how = ("in quick mode (`AUTOPHOTO_QUICK=1`: small budgets, as `make test` runs it)" if mode == "quick"
+           else "with its real budgets (`make docs DOCS_FULL=1`)")
+    text = (f"*This page: `notebooks/src/{src.name}` executed {how}, "
+            f"{datetime.date.today().isoformat()}, in {seconds:.0f} s. [Back to the index](../index.html).*")
+    if "meshcat" in src.read_text(encoding="utf-8"):
+        text += ("\n\n*The meshcat views below are static snapshots embedded in the page "
+                 "(`render_static`): they need no server; drag to orbit, and press play in the "
+                 "viewer's Animations panel to replay a path.*")
+    live = _live_server_views(nb)
+    if live:
+        text += (f"\n\n**{live} view(s) below showed a live server of the run that made this page "
+                 "(an iframe onto localhost); that server is gone, so they stay empty here. Run the "
+                 "notebook (`make lab`) to see them.**")
+    return text
+
+
+def build_notebook(src: Path, out: Path, *, full: bool = False, timeout: int = 1800, force: bool = False,
+                   deps=(PACKAGE,)) -> tuple[Path, str]:
+    """Execute the notebook of ``src`` (run in ``src``'s notebooks folder, as nbmake and
+    `make lab` do) and write its HTML page; ``(page, "built" | "fresh")``. Raises
+    :class:`NotebookError` for a failing cell, writing nothing."""
+    import nbformat
+    from nbconvert import HTMLExporter
+    from nbconvert.preprocessors import CellExecutionError, ExecutePreprocessor
+
+    mode = "full" if full else "quick"
+    page = page_of(src, out)
+    if not force and is_fresh(src, page, mode, deps):
+        return page, "fresh"
+    nb = _nbbuild().build(src.read_text(encoding="utf-8"))
+    workdir = src.parent.parent
+    t0 = time.monotonic()
+    running = [None]  # the index of the cell being executed
+
+    def on_cell_execute(cell, cell_index):
+        running[0] = cell_index
+
+    with _quick_env(full):
+        try:
+            ExecutePreprocessor(timeout=timeout, kernel_name="python3", on_cell_execute=on_cell_execute).preprocess(
+                nb, {"metadata": {"path": str(workdir)}})
+        except Exception as e:  # a cell's error, a cell's timeout, a dead kernel
+            index = running[0]
+            where = (f"cell {index + 1} of {len(nb.cells)} ({src}, line {_cell_line(src, index)})"
+                     if index is not None else f"{src}, before its first cell")
+            what = (f"raised {e.ename}: {e.evalue}\n{_strip_ansi(e.traceback)[-3000:]}"
+                    if isinstance(e, CellExecutionError) else f"failed: {type(e).__name__}: {e}")
+            raise NotebookError(f"notebook {src.stem}: {where} {what}") from None
+    seconds = time.monotonic() - t0
+    nb.cells.insert(0, nbformat.v4.new_markdown_cell(_banner(src, mode, seconds, nb)))
+    nb.metadata["title"] = title_of(src)
+    html, _ = HTMLExporter(template_name="lab").from_notebook_node(
+        nb, resources={"metadata": {"name": src.stem, "path": str(workdir)}})
+    markdown = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
+    _copy_images(markdown, workdir, page.parent, out)
+    _write_atomic(page, html + f"\n<!-- autophoto-docs mode={mode} -->\n")
+    return page, "built"
+
+
+# ---- the index ---------------------------------------------------------------------------------
+
+def build_index(out: Path, sources: list[Path] | None = None, readme: Path = ROOT / "README.md") -> Path:
+    """``out/index.html``: links to the API reference and to each notebook's page that exists (in
+    the order of ``sources``), then the README, rendered by nbconvert as a notebook's markdown."""
+    import nbformat
+    from nbconvert import HTMLExporter
+
+    sources = notebook_sources() if sources is None else sources
+    lines = [f"# AutoPhoto documentation\n\nBuilt by `make docs` on {datetime.date.today().isoformat()} "
+             f"(autophoto {_version()}); every link is relative, so this folder can be opened from disk or "
+             "served (`python -m http.server --bind 127.0.0.1`). Formulas are typeset by MathJax, which "
+             "the browser fetches when it is online; offline they show as TeX.\n",
+             "## The notebooks, executed\n"]
+    for i, src in enumerate(sources, 1):
+        page = page_of(src, out)
+        if page.exists():
+            mode = page_mode(page) or "?"
+            lines.append(f"{i}. [{title_of(src)}](notebooks/{page.name}) (executed, {mode} mode)")
+        else:
+            lines.append(f"{i}. {title_of(src)} (`notebooks/src/{src.name}`: not built yet, `make docs`)")
+    lines.append("\n## API reference\n")
+    api = out / "api"
+    if (api / "autophoto.html").exists():
+        subs = sorted(p.stem for p in (api / "autophoto").glob("*.html"))
+        lines.append("[`autophoto`](api/autophoto.html): the package and its public modules, "
+                     + ", ".join(f"[{s}](api/autophoto/{s}.html)" for s in subs) + ".")
+    else:
+        lines.append("Not built yet (`make docs`).")
+    text = readme.read_text(encoding="utf-8")
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell("\n".join(lines)),
+                                         nbformat.v4.new_markdown_cell(text)])
+    nb.metadata["title"] = "AutoPhoto documentation"
+    html, _ = HTMLExporter(template_name="lab").from_notebook_node(
+        nb, resources={"metadata": {"name": "index", "path": str(readme.parent)}})
+    _copy_images(text, readme.parent, out, out)
+    _write_atomic(out / "index.html", html)
+    return out / "index.html"
+
+
+# ---- helpers -----------------------------------------------------------------------------------
+
+def _version() -> str:
+    text = (PACKAGE / "__init__.py").read_text(encoding="utf-8")
+    m = re.search(r'__version__ = "([^"]+)"', text)
+    return m.group(1) if m else "?"
+
+
+def _copy_images(markdown: str, src_dir: Path, page_dir: Path, out: Path) -> None:
+    """Copy the local images ``markdown`` (written in ``src_dir``) shows to the same place
+    relative to ``page_dir``, so that its relative links hold in the site."""
+    for href in IMAGE.findall(markdown):
+        if "://" in href or href.startswith(("data:", "/", "#")):
+            continue
+        source = (src_dir / href).resolve()
+        target = (page_dir / href).resolve()
+        if source.is_file() and target.is_relative_to(out.resolve()):
+            target.parent.mkdir(parents=True, exist_ok=True)
+            if not target.exists() or target.stat().st_mtime < source.stat().st_mtime:
+                shutil.copy2(source, target)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _replace_dir(new: Path, dest: Path) -> None:
+    old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
+    if dest.exists():
+        os.replace(dest, old)
+    os.replace(new, dest)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="the site's folder (default %(default)s)")
+    p.add_argument("--full", action="store_true", help="execute the notebooks with their real budgets")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--only", metavar="NAME", action="append",
+                   help="only this notebook (its name or number, e.g. 02; repeatable), and the index")
+    which.add_argument("--api-only", action="store_true", help="only the API reference (and the index)")
+    p.add_argument("--force", action="store_true", help="execute notebooks even when their page is fresh")
+    p.add_argument("--timeout", type=int, default=1800, help="seconds a cell may run (default %(default)s)")
+    a = p.parse_args(argv)
+    out = a.out.resolve()
+    sources = notebook_sources()
+    todo = [] if a.api_only else sources
+    if a.only:
+        unknown = [n for n in a.only if not any(n in (s.stem, s.stem.split("_")[0]) for s in sources)]
+        if unknown:
+            p.error(f"--only {unknown[0]}: no such notebook; there are {', '.join(s.stem for s in sources)}")
+        todo = [s for s in sources if s.stem in a.only or s.stem.split("_")[0] in a.only]
+    failed = []
+    if not a.only:
+        t0 = time.monotonic()
+        print("api: pdoc autophoto ...", flush=True)
+        try:
+            api = build_api(out)
+        except Exception as e:  # an import error, a docstring pdoc cannot convert
+            print(f"api: FAILED {type(e).__name__}: {e}", file=sys.stderr, flush=True)
+            return 1
+        print(f"api: {sum(1 for _ in api.rglob('*.html'))} pages in {time.monotonic() - t0:.0f} s -> {os.path.relpath(api)}",
+              flush=True)
+    for i, src in enumerate(todo, 1):
+        t0 = time.monotonic()
+        print(f"[{i}/{len(todo)}] {src.stem} ({'full' if a.full else 'quick'}) ...", flush=True)
+        try:
+            page, status = build_notebook(src, out, full=a.full, timeout=a.timeout, force=a.force)
+        except NotebookError as e:
+            failed.append(src.stem)
+            print(f"[{i}/{len(todo)}] FAILED {e}", file=sys.stderr, flush=True)
+            continue
+        print(f"[{i}/{len(todo)}] {src.stem}: "
+              + (f"built in {time.monotonic() - t0:.0f} s" if status == "built" else "fresh, skipped")
+              + f" -> {os.path.relpath(page)}", flush=True)
+    index = build_index(out, sources)
+    print(f"index: {os.path.relpath(index)}", flush=True)
+    if failed:
+        print(f"docs: {len(failed)} notebook(s) failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
