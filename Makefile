@@ -23,6 +23,18 @@ $(STAMP): environment.txt pyproject.toml
 demo: install
 	$(VENV)/bin/autophoto capture --family lofts --seed 2003 --start 1 --out $(OUT)
 
+# The whole chain from nothing into ROOT (autophoto reproduce: data, aesthetic and VEN-like models,
+# Table I, view banks, agent, imitation, Table II at 100 episodes a scene, the study, Table III),
+# resumable: a done stage is skipped, a partial one resumed, a stale one refused. PLAN=1 only prints
+# the stages, what ROOT holds already, their durations on our 2-core CPU and the total (about 9 h);
+# ONLY="agent imitation" runs those stages only.
+ROOT ?= runs/reproduce
+PLAN ?=
+ONLY ?=
+.PHONY: reproduce
+reproduce: install
+	$(VENV)/bin/autophoto reproduce --root $(ROOT)$(if $(filter-out 0,$(PLAN)), --plan)$(if $(ONLY), --only $(ONLY))
+
 # Lint, the unit tests, then every notebook under nbmake, all with the quick budgets.
 test: install lint browser
 	AUTOPHOTO_QUICK=1 $(PY) -m pytest -p no:nbmake tests/ -q

@@ -11,6 +11,7 @@
     autophoto study serve --results T2.json --db study.sqlite      # the study with people, in a browser
     autophoto study analyze --db study.sqlite --json study.json
     autophoto capture --family lofts --seed 2003 --out out/capture
+    autophoto reproduce --plan                                     # the whole chain (make reproduce)
 
 The commands that build environments (train, evaluate, study, imitation train, capture) take
 ``--set KEY=VALUE`` (repeatable) for any field of :class:`~autophoto.env.config.EnvConfig` (and
@@ -1187,6 +1188,34 @@ def _add_ablate(sub) -> None:
     ab.set_defaults(fn=cmd_ablate, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
 
+def cmd_reproduce(args) -> int:
+    from . import reproduce as R
+
+    if args.plan:
+        print(R.format_plan(R.plan(args.root, only=args.only), args.root))
+        return 0
+    if os.environ.get("AUTOPHOTO_QUICK") == "1":
+        raise ValueError("AUTOPHOTO_QUICK=1 shrinks every recipe, and the chain makes the full-size results (its "
+                         "stages check the recipes' configurations): unset it, or use --plan")
+    _check_out(args.root, "--root", "dir")
+    return R.run(args.root, only=args.only)
+
+
+def _add_reproduce(sub) -> None:
+    """``autophoto reproduce``: the whole chain from nothing (``make reproduce``)."""
+    from .reproduce import DEFAULT_ROOT, STAGES
+
+    rp = sub.add_parser("reproduce", help="the whole chain from nothing (data, models, agent, Tables I-III, study) "
+                                          "into one folder, resumable: skips what is done, resumes what is partial")
+    rp.add_argument("--plan", action="store_true",
+                    help="only print the stages, what exists already under --root, their durations on our CPU and "
+                         "the total")
+    rp.add_argument("--root", default=DEFAULT_ROOT, help=f"the output folder of every stage (default {DEFAULT_ROOT})")
+    rp.add_argument("--only", nargs="+", choices=[s.name for s in STAGES], default=None, metavar="STAGE",
+                    help=f"run (or plan) these stages only ({', '.join(s.name for s in STAGES)})")
+    rp.set_defaults(fn=cmd_reproduce)
+
+
 def _breakdown_results(path) -> dict:
     """An ``evaluate --json`` file checked for what a breakdown reads: every method's episodes
     with scene, family, scene_seed, success, steps and forced_capture."""
@@ -1274,7 +1303,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The `autophoto` parser: one small function per command group."""
     ap = argparse.ArgumentParser(prog="autophoto", description="AutoPhoto: aesthetic photo capture in MuJoCo homes")
     sub = ap.add_subparsers(dest="command", required=True)
-    for add in (_add_scenes, _add_bench, _add_aesthetics, _add_data, _add_bank, _add_train, _add_agent, _add_imitation, _add_evaluation, _add_breakdown, _add_ablate, _add_capture, _add_tour):
+    for add in (_add_scenes, _add_bench, _add_aesthetics, _add_data, _add_bank, _add_train, _add_agent, _add_imitation, _add_evaluation, _add_breakdown, _add_ablate, _add_capture, _add_tour, _add_reproduce):
         add(sub)
     return ap
 

@@ -1,7 +1,7 @@
 """The package's layers (README "Layout"), checked over the AST so that pytest enforces them too:
 every import of an autophoto module, at module level or inside a function, goes downwards
 
-    cli > bench > viz > evaluation > runtime > agents > env > aesthetics > world > leaves
+    cli > reproduce > bench > viz > evaluation > runtime > agents > env > aesthetics > world > leaves
 
 (a module may import its own layer; the leaves, ``_io``, ``constants``, ``versions``, ``paths`` and
 ``errors``, ``runs``, and the package root are usable by all). The same order is the import-linter contract
@@ -21,7 +21,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "autophoto"
-LAYERS = ("cli", "bench", "viz", "evaluation", "runtime", "agents", "env", "aesthetics", "world")
+LAYERS = ("cli", "reproduce", "bench", "viz", "evaluation", "runtime", "agents", "env", "aesthetics", "world")
 LEAVES = ("_io", "_lazy", "_proc", "constants", "versions", "paths", "errors", "runs")
 
 

@@ -1,0 +1,509 @@
+"""The whole chain from nothing, as one resumable driver: ``make reproduce`` /
+``autophoto reproduce [--plan] [--root DIR] [--only STAGE ...]``.
+
+Every stage is one ``autophoto`` command (:data:`STAGES`, in chain order): the synthetic AVA-like
+and CPC-like sets, the aesthetic model and the VEN-like one, Table I, the view banks, the agent,
+the imitation policy, Table II at the paper's 100 episodes a scene, the preference study,
+Table III, and the aesthetics loss ablation (declared, not built yet). Everything goes under one
+output root (default ``runs/reproduce``), and each stage reads the earlier stages' outputs from
+it (the agent trains on the root's aesthetic model and the root's view banks, never the shipped
+ones), so nothing in ``runs/`` or in the shipped ``autophoto/weights`` is ever written.
+
+:func:`plan` says, for each stage, what its outputs under the root are: ``done`` (every output
+there, its recorded configuration the one the stage asks for), ``partial (resumes)`` (a run was
+started; the stage's command continues it, with its resume flag), ``partial (restarts)`` (the
+command cannot continue it: it starts that part again), ``missing``, ``stale: <what differs>``
+(a recorded configuration field differs, or a stage it depends on was remade after it), or
+``not built yet``; with the stage's duration as measured on our 2-core CPU and where that number
+comes from. It reads a few JSON files and file times, nothing heavy.
+
+:func:`run` runs the stages in order: a done stage is skipped, a partial one resumed, a missing one
+run. A stale stage is refused, never overwritten and never redone beside the old outputs: the
+later stages read fixed paths under the root, so a second copy would leave them reading one or
+the other; the message names the field and the folder to delete (or another ``--root``). A stage
+that fails stops the chain, naming the stage and the command that reruns (and resumes) it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .paths import WEIGHTS_DIR
+
+DEFAULT_ROOT = "runs/reproduce"
+LOG_FILE = "reproduce.jsonl"  # one JSON line per stage run: command, exit status, wall time
+
+# The scenes the stages use (autophoto.world.scenes.SPLITS; tests/test_reproduce.py checks them):
+TRAIN_SCENES = tuple(range(32))  # the cpu agent's and imitation's training apartments (0-31 of apartments/train)
+TEST_APARTMENTS = tuple(range(1000, 1020))  # apartments/test
+TEST_LOFTS = tuple(range(2000, 2018))  # lofts/test
+#: Table III's grid points (autophoto.evaluation.ablate.AblationConfig().points(); checked by the tests)
+ABLATION_POINTS = ("no-score-diff-exploration-s0", "no-score-diff-s0", "no-exploration-s0", "no-lstm-s0",
+                   "last-layer-s0", "five-actions-s0", "full-s0", "full-s1", "no-lstm-s1")
+
+AESTHETIC = "{root}/aesthetics/ours/aesthetic-cpu.pt"  # the root's aesthetic model, read by every later stage
+BANKS = "{root}/banks"
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One step of the chain.
+
+    ``argv``: the ``autophoto`` command (without the program name), ``{root}`` standing for the
+    output root. ``outputs``: paths under the root (shell patterns allowed, each must match) that
+    are all there when the stage is done; ``partial``: paths whose presence means a run was
+    started. ``config_files`` (JSON, under the root; ``config_key`` the object inside them, None
+    for the whole file) record the configuration the outputs were made with; ``config`` (a
+    mapping, or a function of the root) is what those fields must be. ``resume_args`` are added
+    to ``argv`` to continue a partial run (``resumable``: whether the command can continue one at
+    all). ``duration_s``: the stage's wall time on our 2-core CPU, ``source`` where that number
+    comes from (``estimated``: part of it is an estimate, not a measurement). ``built``: False
+    for a stage whose command does not exist yet."""
+
+    name: str
+    argv: tuple[str, ...]
+    outputs: tuple[str, ...]
+    what: str = ""
+    partial: tuple[str, ...] = ()
+    config_files: tuple[str, ...] = ()
+    config_key: str | None = None
+    config: Mapping | Callable[[str], Mapping] | None = None
+    depends: tuple[str, ...] = ()
+    resume_args: tuple[str, ...] = ()
+    resumable: bool = True
+    duration_s: float | None = None
+    source: str = ""
+    estimated: bool = False
+    built: bool = True
+
+    def command(self, root) -> list[str]:
+        """``argv`` with the root filled in."""
+        return [a.format(root=_norm(root)) for a in self.argv]
+
+    def expected_config(self, root) -> dict | None:
+        cfg = self.config(_norm(root)) if callable(self.config) else self.config
+        return None if cfg is None else json.loads(json.dumps(dict(cfg), default=str))
+
+
+def _norm(root) -> str:
+    return os.path.normpath(str(root))
+
+
+def _card_config(name: str) -> Callable[[str], dict]:
+    """The ``config`` of the shipped artifact card ``weights/NAME`` (the run that made the shipped
+    artifact), read when needed."""
+    def read(root: str) -> dict:
+        return dict(json.loads((WEIGHTS_DIR / name).read_text(encoding="utf-8"))["config"])
+
+    return read
+
+
+def _table2_config(root: str) -> dict:
+    scenes = [["apartments", s] for s in TEST_APARTMENTS] + [["lofts", s] for s in TEST_LOFTS]
+    return {"protocol": "autophoto-eval-v1", "scenes": scenes, "episodes_per_scene": 100, "seed": 0,
+            "budget_limit": 16, "bank_size": 2000, "size": 128, "env_kwargs": {}}
+
+
+def _ablate_config(root: str) -> dict:
+    """The ``ablate.json`` that ``autophoto ablate --preset cpu --weights ROOT/...`` writes."""
+    from .evaluation.ablate import AblationConfig
+
+    return AblationConfig(preset="cpu", weights=AESTHETIC.format(root=root)).to_json()
+
+
+def _banks(family: str, seeds) -> tuple[str, ...]:
+    return tuple(f"banks/{family}-{s}-*.npz" for s in seeds)
+
+
+_AES_CARD = "aesthetic-cpu.json (notes)"
+STAGES: tuple[Stage, ...] = (
+    Stage("data-ava", ("data", "ava-like", "--out", "{root}/data/ava-train", "--n", "6000", "--split",
+                       "apartments/train", "--seed", "0", "--size", "128"),
+          ("data/ava-train/meta.json",), what="the AVA-like training set (6000 rated views)",
+          partial=("data/.ava-train.building-*",), config_files=("data/ava-train/meta.json",),
+          config={"split": "apartments/train", "n": 6000, "seed": 0, "size": 128, "world": 1}, resumable=False,
+          duration_s=150, source="README (Table I): 'data generation about 4 min' for both training sets, shared "
+                                 "by the per-image times measured here (ava-like 19 ms, cpc-like 132 ms)"),
+    Stage("data-cpc", ("data", "cpc-like", "--out", "{root}/data/cpc-train", "--n", "500", "--split",
+                       "apartments/train", "--seed", "0", "--width", "192", "--height", "144"),
+          ("data/cpc-train/meta.json",), what="the CPC-like training set (500 wide views x 24 scored crops)",
+          partial=("data/.cpc-train.building-*",), config_files=("data/cpc-train/meta.json",),
+          config={"split": "apartments/train", "n": 500, "seed": 0, "size": [192, 144], "hfov_deg": 115.0,
+                  "n_crops": 24, "n_annotators": 6, "world": 1}, resumable=False,
+          duration_s=90, source="README (Table I): 'data generation about 4 min' for both training sets, shared "
+                                "by the per-image times measured here (ava-like 19 ms, cpc-like 132 ms)"),
+    Stage("aesthetic", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics", "--data",
+                        "{root}/data", "--mode", "full"),
+          ("aesthetics/ours/aesthetic-cpu.pt", "aesthetics/ours/aesthetic-cpu.json"),
+          what="our aesthetic model (4500 iterations, rank + similarity + exposure losses)",
+          partial=("aesthetics/ours/checkpoint.pt", "aesthetics/ours/config.json"),
+          config_files=("aesthetics/ours/config.json",), config=_card_config("aesthetic-cpu.json"),
+          depends=("data-ava", "data-cpc"), resume_args=("--resume",),
+          duration_s=4500 * 0.72, source=f"{_AES_CARD}: 0.72 s an iteration alone on our CPU x 4500 iterations"),
+    Stage("ven", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics", "--data", "{root}/data",
+                  "--mode", "ven"),
+          ("aesthetics/ven/aesthetic-cpu-ven.pt", "aesthetics/ven/aesthetic-cpu-ven.json"),
+          what="the VEN-like model (same backbone, CPC-like crops only, ranking loss only)",
+          partial=("aesthetics/ven/checkpoint.pt", "aesthetics/ven/config.json"),
+          config_files=("aesthetics/ven/config.json",), config=_card_config("aesthetic-cpu-ven.json"),
+          depends=("data-ava", "data-cpc"), resume_args=("--resume",),
+          duration_s=4500 * 0.36, source="aesthetic-cpu-ven.json (notes): 'alone: about 0.36 s an iteration' "
+                                         "x 4500 iterations"),
+    Stage("table1", ("aesthetics", "evaluate", "--weights", AESTHETIC, "--ven",
+                     "{root}/aesthetics/ven/aesthetic-cpu-ven.pt", "--data", "{root}/data", "--json",
+                     "{root}/table1/table1.json"),
+          ("table1/table1.json",), what="Table I on held-out apartments/test sets (generated in ROOT/data)",
+          depends=("aesthetic", "ven"), duration_s=120, estimated=True,
+          source="estimate, not measured: the held-out sets (1500 + 120 images) at the data stages' rates, "
+                 "and about 8000 images a model at 3.5 ms (README, Aesthetics)"),
+    Stage("banks-train", ("bank", "build", "--split", "apartments/train", "--max-scenes", "32", "--n", "2000",
+                          "--cache", BANKS, "--weights", AESTHETIC),
+          _banks("apartments", TRAIN_SCENES), what="view banks (2000 views) of the 32 training apartments",
+          depends=("aesthetic",), duration_s=32 * 17,
+          source="agents/ppo.py (cpu preset): 'the one-time view banks of its 32 training scenes (~17 s each)'"),
+    Stage("banks-test", ("bank", "build", "--split", "apartments/test", "--n", "2000", "--cache", BANKS,
+                         "--weights", AESTHETIC),
+          _banks("apartments", TEST_APARTMENTS), what="view banks of the 20 apartments/test homes",
+          depends=("aesthetic",), duration_s=20 * 17,
+          source="20 scenes x ~17 s a bank (agents/ppo.py, cpu preset)"),
+    Stage("banks-lofts", ("bank", "build", "--split", "lofts/test", "--n", "2000", "--cache", BANKS,
+                          "--weights", AESTHETIC),
+          _banks("lofts", TEST_LOFTS), what="view banks of the 18 lofts/test homes",
+          depends=("aesthetic",), duration_s=18 * 17,
+          source="18 scenes x ~17 s a bank (agents/ppo.py, cpu preset)"),
+    Stage("agent", ("train", "--preset", "cpu", "--out", "{root}/agent", "--weights", AESTHETIC, "--bank-cache",
+                    BANKS),
+          ("agent/final.pt",), what="the AutoPhoto agent (PPO-LSTM, 400k steps on the root's aesthetic model)",
+          partial=("agent/checkpoints/latest.pt", "agent/config.json"), config_files=("agent/config.json",),
+          config=_card_config("agent-cpu.json"), depends=("aesthetic", "banks-train"), resume_args=("--resume",),
+          duration_s=78.9 * 60 - 32 * 17,
+          source="agent-cpu.json: wall_minutes 78.9, less its 32 view banks (the banks-train stage)"),
+    Stage("imitation", ("imitation", "train", "--preset", "cpu", "--out", "{root}/imitation", "--weights", AESTHETIC,
+                        "--bank-cache", BANKS),
+          ("imitation/imitation.pt", "imitation/imitation.json"),
+          what="the imitation baseline (2000 Greedy demonstrations, behaviour cloning)",
+          partial=("imitation/config.json", "imitation/demos.npz", "imitation/bc_checkpoint.pt"),
+          config_files=("imitation/config.json",), config=_card_config("imitation-cpu.json"),
+          depends=("aesthetic", "banks-train"),  # it continues its own run: no flag
+          duration_s=1194 + 48,
+          source="imitation-cpu.json: data.generation_s 1194 + training_s 48 (a CPU shared with other jobs)"),
+    Stage("table2", ("evaluate", "--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene",
+                     "100", "--agent", "{root}/agent/final.pt", "--imitation", "{root}/imitation/imitation.pt",
+                     "--weights", AESTHETIC, "--bank-cache", BANKS, "--checkpoint", "{root}/eval/ck", "--json",
+                     "{root}/eval/table2.json", "--figures", "{root}/eval"),
+          ("eval/table2.json",), what="Table II: every method from the same 100 starts in each unseen home",
+          partial=("eval/ck.moves.json", "eval/ck.actions.json"),
+          config_files=("eval/table2.json", "eval/ck.moves.json", "eval/ck.actions.json"), config_key="config",
+          config=_table2_config, depends=("agent", "imitation", "banks-test", "banks-lofts"),
+          # continued by its --checkpoint, which the command always passes
+          duration_s=3600, source="README (Table II): '--episodes-per-scene 100 is the full protocol, about an "
+                                  "hour' (after the view banks)"),
+    Stage("study", ("study", "--results", "{root}/eval/table2.json", "--json", "{root}/eval/study.json",
+                    "--bank-cache", BANKS),
+          ("eval/study.json",), what="the simulated preference study (64 pairs, 46 participants)",
+          config_files=("eval/study.json",),
+          config={"method": "autophoto", "n_pairs": 64, "n_participants": 46, "seed": 0, "careless_rate": 0.4},
+          depends=("table2",), duration_s=30, estimated=True,
+          source="estimate: 3.9 s measured here for the Table II fixture's 15 pairs in 3 homes (beside a "
+                 "training job); 64 pairs in up to 38 homes at ~0.6 s a home's renderer (tests/conftest.py)"),
+    Stage("table3", ("ablate", "--preset", "cpu", "--out", "{root}/ablate", "--weights", AESTHETIC, "--bank-cache",
+                     BANKS),
+          ("ablate/table3.json",) + tuple(f"ablate/eval/{p}.json" for p in ABLATION_POINTS),
+          what="Table III: 7 ablation variants (+ a second seed of two), 150k steps each, evaluated at 20 "
+               "episodes a scene",
+          partial=("ablate/ablate.json",), config_files=("ablate/ablate.json",), config=_ablate_config,
+          depends=("aesthetic", "banks-train", "banks-test", "banks-lofts"), resume_args=("--resume",),
+          duration_s=9 * 30 * 60 + 9 * 120, estimated=True,
+          source="evaluation/ablate.py: '150k costs about 30 minutes a run on our 2-core CPU' x 9 runs; plus an "
+                 "estimate of ~2 min to evaluate each (760 episodes of ~15 actions at the batched env's "
+                 "~100 steps/s, README)"),
+    Stage("aes-loss-ablation", ("aesthetics", "ablate", "--preset", "cpu", "--out", "{root}/aesthetics-ablation",
+                                "--data", "{root}/data"),
+          ("aesthetics-ablation/table.json",),
+          what="the aesthetic model's loss ablation (each loss term removed in turn)",
+          depends=("data-ava", "data-cpc"), built=False,
+          source="not built yet: `autophoto aesthetics` has no loss-ablation command"),
+)
+
+
+# ------------------------------------------------------------------------------ states
+def _matches(root: Path, pattern: str) -> list[Path]:
+    if any(c in pattern for c in "*?["):
+        return sorted(root.glob(pattern))
+    p = root / pattern
+    return [p] if p.exists() else []
+
+
+def _newest(paths) -> float | None:
+    times = []
+    for p in paths:
+        try:
+            times.append(p.stat().st_mtime)
+        except OSError:
+            pass
+    return max(times) if times else None
+
+
+def _config_diff(stage: Stage, root: Path) -> str | None:
+    """What differs between the stage's recorded configurations and the one it asks for (None:
+    nothing), e.g. ``"agent/config.json: total_steps 1000 stored, 400000 expected"``."""
+    want = stage.expected_config(root) if stage.config_files else None
+    if want is None:
+        return None
+    for name in stage.config_files:
+        path = root / name
+        if not path.is_file():
+            continue
+        try:
+            got = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            return f"{name} is not readable JSON ({e})"
+        if stage.config_key is not None:
+            got = got.get(stage.config_key) if isinstance(got, dict) else None
+        if not isinstance(got, dict):
+            return f"{name} holds no configuration{f' ({stage.config_key!r})' if stage.config_key else ''}"
+        missing = object()
+        diff = [(k, got.get(k, missing), v) for k, v in want.items() if got.get(k, missing) != v]
+        if diff:
+            shown = "; ".join(f"{k} {'absent' if old is missing else _short(old)} stored, {_short(new)} expected"
+                              for k, old, new in diff[:3])
+            more = f"; and {len(diff) - 3} more field(s)" if len(diff) > 3 else ""
+            return f"{name}: {shown}{more}"
+    return None
+
+
+def _short(v) -> str:
+    s = json.dumps(v, default=str)
+    return s if len(s) <= 160 else s[:157] + "..."
+
+
+def stage_state(stage: Stage, root, stages: Sequence[Stage] = STAGES) -> str:
+    """``done``, ``partial (resumes)``, ``partial (restarts)``, ``missing``, ``stale: <what
+    differs>`` or ``not built yet`` (see the module docstring)."""
+    root = Path(_norm(root))
+    if not stage.built:
+        return "not built yet"
+    found = [_matches(root, p) for p in stage.outputs]
+    started = [m for p in stage.partial for m in _matches(root, p)]
+    mine = [m for ms in found for m in ms] + started
+    if not mine:
+        return "missing"
+    diff = _config_diff(stage, root)
+    if diff:
+        return f"stale: {diff}"
+    state = "done" if all(found) else "partial (resumes)" if stage.resumable else "partial (restarts)"
+    if state == "partial (restarts)":
+        return state  # what it left is discarded: it starts again from the inputs as they are now
+    by_name = {s.name: s for s in stages}
+    own = _newest(mine)
+    for dep in stage.depends:
+        d = by_name.get(dep)
+        t = _newest([m for p in d.outputs for m in _matches(root, p)]) if d is not None else None
+        if t is not None and own is not None and t > own:
+            return f"stale: older than the outputs of {dep} (remade since)"
+    return state
+
+
+def _select(stages: Sequence[Stage], only) -> list[Stage]:
+    if not only:
+        return list(stages)
+    names = [s.name for s in stages]
+    bad = [n for n in only if n not in names]
+    if bad:
+        raise ValueError(f"unknown stage(s) {', '.join(bad)}; the stages are {', '.join(names)}")
+    return [s for s in stages if s.name in set(only)]
+
+
+def plan(root=DEFAULT_ROOT, only=None, stages: Sequence[Stage] = STAGES) -> list[dict]:
+    """One row a stage (chain order; ``only``: those stages): ``stage``, ``state``, ``duration_s``
+    (None: unknown), ``estimated``, ``source``, ``depends``, ``command`` (the autophoto argv, with
+    the resume flag when it would be resumed) and ``what``."""
+    rows = []
+    for s in _select(stages, only):
+        state = stage_state(s, root, stages)
+        argv = s.command(root) + (list(s.resume_args) if state == "partial (resumes)" else [])
+        rows.append({"stage": s.name, "state": state, "duration_s": s.duration_s, "estimated": s.estimated,
+                     "source": s.source, "depends": list(s.depends), "command": argv, "what": s.what})
+    return rows
+
+
+def format_duration(seconds: float | None) -> str:
+    if seconds is None:
+        return "?"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    minutes = seconds / 60
+    if minutes < 10:
+        return f"{minutes:.1f} min"
+    if minutes < 90:
+        return f"{minutes:.0f} min"
+    h, m = divmod(round(minutes), 60)
+    return f"{h} h {m} min"
+
+
+def total_s(rows_or_stages) -> float:
+    """The summed duration of the stages (or plan rows) whose duration is known."""
+    return float(sum((r["duration_s"] if isinstance(r, Mapping) else r.duration_s) or 0 for r in rows_or_stages))
+
+
+def format_plan(rows: Sequence[Mapping], root=DEFAULT_ROOT) -> str:
+    """The plan as text: a line a stage (state, duration on our CPU, what it makes), its command and
+    where its duration comes from; then the total and what is left to run."""
+    root = _norm(root)
+    width = max(len(r["stage"]) for r in rows)
+    swidth = max(len(r["state"]) if not r["state"].startswith("stale") else 5 for r in rows)
+    lines = [f"autophoto reproduce: {len(rows)} stages into {root}/ (durations: our 2-core CPU; ~ partly "
+             "estimated)", ""]
+    for i, r in enumerate(rows, 1):
+        t = ("~" if r["estimated"] else "") + format_duration(r["duration_s"])
+        state = r["state"]
+        head = f"{i:2d}. {r['stage']:<{width}}  {t:>11}  "
+        if state.startswith("stale"):
+            lines.append(f"{head}{'STALE':<{swidth}}  {r['what']}")
+            lines.append(f"      {state}")
+        else:
+            lines.append(f"{head}{state:<{swidth}}  {r['what']}")
+        lines.append(f"      $ autophoto {shlex.join(r['command'])}")
+        lines.append(f"      time: {r['source']}")
+    known = [r for r in rows if r["duration_s"] is not None]
+    unknown = [r["stage"] for r in rows if r["duration_s"] is None]
+    left = [r for r in known if r["state"] != "done"]
+    done = sum(r["state"] == "done" for r in rows)
+    lines.append("")
+    lines.append(f"total: {format_duration(total_s(known))} on our 2-core CPU"
+                 + (f" (without {', '.join(unknown)}: no duration)" if unknown else "")
+                 + f"; {done} of {len(rows)} stages done, {format_duration(total_s(left))} left to run")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------ running
+class StageError(RuntimeError):
+    """A stage failed, or cannot run; the message names the stage and the command to rerun."""
+
+
+#: how a stage's command runs: the autophoto entry point of this interpreter, in a process of its own
+_MAIN = "import sys; from autophoto.cli import main; sys.exit(main())"
+
+
+def execute(argv: Sequence[str]) -> int:
+    """Run ``autophoto ARGV`` in a child process and return its exit status. A Ctrl-C reaches the
+    child too (it saves its checkpoint and exits 130); this waits for it, and only a second
+    Ctrl-C ends it (SIGTERM; a third: SIGKILL)."""
+    proc = subprocess.Popen([sys.executable, "-c", _MAIN, *argv])
+    interrupts = 0
+    while True:
+        try:
+            return proc.wait()
+        except KeyboardInterrupt:
+            interrupts += 1
+            if interrupts == 2:
+                proc.terminate()
+            elif interrupts > 2:
+                proc.kill()
+
+
+def _rerun_hint(stage: Stage, root: str) -> str:
+    return f"autophoto reproduce --root {shlex.quote(root)} --only {stage.name}"
+
+
+def _log(root: Path, record: dict) -> None:
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        with open(root / LOG_FILE, "a", encoding="utf-8") as f:
+            f.write(json.dumps(record) + "\n")
+    except OSError:
+        pass  # a log we cannot write is no reason to stop the chain
+
+
+def run(root=DEFAULT_ROOT, only=None, stages: Sequence[Stage] = STAGES,
+        execute: Callable[[Sequence[str]], int] = execute, echo: Callable[[str], None] | None = None) -> int:
+    """Run the chain (``only``: those stages, whose other dependencies must be done) into ``root``:
+    skip a done stage, resume a partial one, run a missing one; refuse a stale one (before
+    anything runs when it is stale already); stop at the first failure with a
+    :class:`StageError`. Returns 0; a Ctrl-C in a stage raises KeyboardInterrupt once its command
+    has saved what it saves."""
+    echo = echo or (lambda s: print(s, flush=True))
+    root_s = _norm(root)
+    root_p = Path(root_s)
+    selected = _select(stages, only)
+    by_name = {s.name: s for s in stages}
+    names = {s.name for s in selected}
+    for s in selected:  # refusals before any work
+        if only and not s.built:
+            raise StageError(f"stage {s.name} is not built yet ({s.source}); its command would be: "
+                             f"autophoto {shlex.join(s.command(root_s))}")
+        state = stage_state(s, root_s, stages)
+        if state.startswith("stale"):
+            raise StageError(_stale_message(s, state, root_s))
+        for dep in s.depends:
+            if dep not in names and dep in by_name and stage_state(by_name[dep], root_s, stages) != "done":
+                raise StageError(f"stage {s.name} needs {dep}, which is not done "
+                                 f"({stage_state(by_name[dep], root_s, stages)}); run it first: "
+                                 f"{_rerun_hint(by_name[dep], root_s)}, or the whole chain: "
+                                 f"autophoto reproduce --root {shlex.quote(root_s)}")
+    not_built = []
+    for i, s in enumerate(selected, 1):
+        head = f"[{i}/{len(selected)}] {s.name}"
+        state = stage_state(s, root_s, stages)
+        if state == "not built yet":
+            not_built.append(s)
+            echo(f"{head}: not built yet, skipped ({s.source})")
+            continue
+        if state == "done":
+            echo(f"{head}: done, skipped")
+            continue
+        if state.startswith("stale"):
+            raise StageError(_stale_message(s, state, root_s))
+        for dep in s.depends:
+            if dep in by_name and stage_state(by_name[dep], root_s, stages) != "done":
+                raise StageError(f"stage {s.name} needs {dep}, which is not done; run it first: "
+                                 f"{_rerun_hint(by_name[dep], root_s)}")
+        argv = s.command(root_s) + (list(s.resume_args) if state == "partial (resumes)" else [])
+        how = {"missing": "running", "partial (resumes)": "resuming", "partial (restarts)": "restarting"}[state]
+        echo(f"{head}: {how} ({format_duration(s.duration_s)} on our CPU): autophoto {shlex.join(argv)}")
+        t0 = time.monotonic()
+        rc = execute(argv)
+        wall = time.monotonic() - t0
+        _log(root_p, {"stage": s.name, "command": ["autophoto", *argv], "state_before": state, "exit": rc,
+                      "wall_s": round(wall, 1), "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})
+        if rc == 130:
+            echo(f"{head}: interrupted after {format_duration(wall)}; `autophoto reproduce --root {root_s}` "
+                 "(or make reproduce) resumes it")
+            raise KeyboardInterrupt
+        if rc != 0:
+            raise StageError(f"stage {s.name} failed (exit status {rc}) after {format_duration(wall)}: autophoto "
+                             f"{shlex.join(argv)}; the chain stopped there. Fix what it reported, then rerun it "
+                             f"with {_rerun_hint(s, root_s)} (it resumes where it can), or the rest of the chain "
+                             f"with autophoto reproduce --root {shlex.quote(root_s)}")
+        after = stage_state(s, root_s, stages)
+        if after != "done":
+            missing = [p for p in s.outputs if not _matches(root_p, p)]
+            raise StageError(f"stage {s.name}: its command finished but the stage is {after}"
+                             + (f" (missing: {', '.join(missing[:5])})" if missing else "")
+                             + f"; rerun it with {_rerun_hint(s, root_s)}")
+        echo(f"{head}: done in {format_duration(wall)}")
+    left = f"; not built yet: {', '.join(s.name for s in not_built)}" if not_built else ""
+    what = f"stage(s) {', '.join(s.name for s in selected)}" if only else "the chain"
+    echo(f"{what}: done in {root_s}/{left}")
+    return 0
+
+
+def _stale_message(stage: Stage, state: str, root: str) -> str:
+    folders = {Path(p).parent for p in stage.outputs}
+    folders = {f for f in folders if not any(o != f and o in f.parents for o in folders)}  # outermost only
+    paths = sorted(str(Path(root) / f) for f in folders)
+    return (f"stage {stage.name} is {state}. Its outputs are neither overwritten nor redone beside them (the later "
+            f"stages read them from fixed paths): delete {' '.join(paths)} to redo the stage, or run the chain into "
+            "another --root")
+
+
+__all__ = ["Stage", "STAGES", "DEFAULT_ROOT", "StageError", "plan", "run", "stage_state", "format_plan",
+           "format_duration", "total_s", "execute"]
