@@ -161,3 +161,60 @@ def test_a_grid_killed_between_points_continues_where_it_stopped(tmp_path):
     assert (out / "five-actions-s0" / "final.pt").stat().st_mtime_ns == stamp  # not trained again
     t3 = json.loads((out / "table3.json").read_text())
     assert set(t3["variants"]) == {"five-actions", "full"}
+
+
+def _fake_t3():
+    def fam(p, n=100):
+        return {"n": n, "success_rate": p, "success_se": (p * (1 - p) / n) ** 0.5, "median_steps": 5.0,
+                "forced_capture_rate": 0.0, "mean_distance_m": 0.1}
+
+    curve = [{"steps": 1000 * i, "success_rate": 0.1 * i, "ep_length": 10.0 - i} for i in range(5)]
+    rows = {
+        "no-lstm": {"label": A.VARIANTS["no-lstm"].label, "paper": PAPER_TABLE_III["success_pct"]["no-lstm"],
+                    "families": {"apartments": fam(0.5), "lofts": fam(0.4)},
+                    "seeds": {"0": {"learning_curve": curve}, "1": {"learning_curve": curve[:3]}},
+                    "seed_spread": {"apartments": 0.05, "lofts": 0.02}},
+        "full": {"label": A.VARIANTS["full"].label, "paper": PAPER_TABLE_III["success_pct"]["full"],
+                 "families": {"apartments": fam(0.9)}, "seeds": {"0": {"learning_curve": curve}}},
+    }
+    return {"config": {"steps": 5000}, "variants": rows}
+
+
+def test_table3_figures_draw_every_variant_the_paper_and_the_spread():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from autophoto.viz import evaluation as V
+
+    fig = V.table3_bars(_fake_t3())
+    ax = fig.axes[0]
+    bars = [p for p in ax.patches]
+    assert len(bars) == 4  # 2 variants x 2 families, in VARIANTS order (no-lstm before full)
+    heights = [b.get_height() for b in bars]
+    assert heights[:2] == pytest.approx([50.0, 90.0]) and heights[2] == pytest.approx(40.0)
+    assert heights[3] != heights[3]  # the full model has no loft row here: NaN, not 0
+    assert [t.get_text() for t in ax.get_xticklabels()] == [A.VARIANTS["no-lstm"].label, A.VARIANTS["full"].label]
+    diamonds = [ln for ln in ax.lines if ln.get_marker() == "D"]
+    ys = sorted(y for ln in diamonds for y in ln.get_ydata())
+    assert ys == sorted([62.7, 81.7, 55.4, 77.8])
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "seed-to-seed spread (sd)" in labels and "paper (Gibson / Replica)" in labels
+    fig = V.table3_learning_curves(_fake_t3())
+    lines = fig.axes[0].get_lines()
+    assert len(lines) == 3 and [len(ln.get_xdata()) for ln in lines] == [5, 3, 5]
+    assert lines[1].get_linestyle() == "--"  # the second seed dashed
+    with pytest.raises(ValueError, match="no finished variant"):
+        V.table3_bars({"variants": {}})
+    with pytest.raises(ValueError, match="no learning curve"):
+        V.table3_learning_curves(_fake_t3(), key="ep_reward")
+
+
+def test_the_shipped_table3_loads_as_json_or_is_refused(tmp_path):
+    assert A.load_shipped_table3(tmp_path / "none.json") is None
+    good = tmp_path / "t3.json"
+    good.write_text(json.dumps(_fake_t3()))
+    assert set(A.load_shipped_table3(good)["variants"]) == {"no-lstm", "full"}
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"rows": []}))
+    with pytest.raises(ValueError, match="not a Table III"):
+        A.load_shipped_table3(bad)

@@ -35,6 +35,8 @@ from .names import PAPER_TABLE_III
 ABLATION_STEPS = 150_000
 #: variants trained with a second seed: the seed-to-seed spread beside the binomial errors
 SPREAD_VARIANTS = ("full", "no-lstm")
+#: Table III as shipped (the summaries of a finished grid, from ``autophoto ablate``), when it is
+SHIPPED_TABLE3 = Path(__file__).resolve().parents[1] / "weights" / "table3.json"
 
 
 @dataclass(frozen=True)
@@ -313,6 +315,20 @@ def table3_markdown(t3: Mapping) -> str:
     return "\n".join(lines)
 
 
+def load_shipped_table3(path=None) -> dict | None:
+    """The shipped Table III (``weights/table3.json``, or ``path``) as :func:`table3` returns it,
+    or None where none is shipped. JSON only; a file that is not a Table III is refused."""
+    import json
+
+    path = Path(path) if path is not None else SHIPPED_TABLE3
+    if not path.is_file():
+        return None
+    t3 = json.loads(path.read_text())
+    if not isinstance(t3, dict) or not isinstance(t3.get("variants"), dict) or "config" not in t3:
+        raise ValueError(f"{path} is not a Table III (no 'variants' and 'config'); write one with `autophoto ablate`")
+    return t3
+
+
 def write_table3(cfg: AblationConfig, out) -> dict:
     """:func:`table3` written to ``out/table3.json`` and ``out/table3.md`` (atomically)."""
     from ..runs import write_json, write_text
@@ -325,4 +341,4 @@ def write_table3(cfg: AblationConfig, out) -> dict:
 
 __all__ = ["ABLATION_STEPS", "SPREAD_VARIANTS", "VARIANTS", "Variant", "AblationConfig", "agent_config",
            "train_point", "evaluate_point", "run_point", "ablate", "table3", "table3_markdown", "write_table3",
-           "point_name", "open_grid"]
+           "point_name", "open_grid", "SHIPPED_TABLE3", "load_shipped_table3"]

@@ -198,7 +198,8 @@ def agent_learning_curves(rows: Sequence[Mapping], title: str | None = None, pap
     return fig
 
 
-__all__ = ["table2_bars", "episode_length_hist", "initial_vs_captured", "agent_learning_curves"]
+__all__ = ["table2_bars", "episode_length_hist", "initial_vs_captured", "agent_learning_curves", "action_histogram",
+           "policy_trace_figure", "table3_bars", "table3_learning_curves"]
 
 
 def action_histogram(actions: Sequence[int], ax=None, title: str | None = None, n_actions: int = 9):
@@ -251,5 +252,89 @@ def policy_trace_figure(trace: Mapping, actions: Sequence[int] | None = None, ti
     a2.legend(fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _table3_rows(t3: Mapping) -> list[tuple[str, Mapping]]:
+    from ..evaluation.ablate import VARIANTS
+
+    rows = [(v, t3["variants"][v]) for v in VARIANTS if v in t3.get("variants", {})]
+    if not rows:
+        raise ValueError("no finished variant in this Table III (run `autophoto ablate` first)")
+    return rows
+
+
+def table3_bars(t3: Mapping, ax=None, paper: bool = True, title: str | None = None):
+    """Table III as grouped bars: success (%) per variant x family with binomial-SE error bars
+    (and, where a variant has a second training seed, the seeds' spread as a thicker bar), the
+    paper's row (Gibson for apartments, Replica for lofts) as black diamonds. ``t3``: from
+    :func:`autophoto.evaluation.ablate.table3`. Returns the figure."""
+    plt = pyplot()
+    rows = _table3_rows(t3)
+    fams = sorted({f for _, r in rows for f in r["families"]}, key=ep.family_sort_key)
+    if ax is None:
+        _, ax = plt.subplots(figsize=(max(5.5, 1.2 * len(rows) + 1.5), 3.6))
+    fig = ax.figure
+    width = 0.8 / max(len(fams), 1)
+    x = np.arange(len(rows))
+    marked = spread_marked = False
+    for k, fam in enumerate(fams):
+        off = (k - (len(fams) - 1) / 2) * width
+        vals = [100 * r["families"][fam]["success_rate"] if fam in r["families"] else np.nan for _, r in rows]
+        errs = [100 * r["families"][fam]["success_se"] if fam in r["families"] else 0.0 for _, r in rows]
+        ax.bar(x + off, vals, width * 0.95, yerr=errs, capsize=2, color=_family_color(fam, k),
+               label=ep.FAMILY_LABELS.get(fam, fam), error_kw=dict(linewidth=0.8))
+        for xi, (_, r), v in zip(x, rows, vals):
+            sp = r.get("seed_spread", {}).get(fam)
+            if sp is not None:
+                ax.errorbar(xi + off, v, yerr=100 * sp, fmt="none", ecolor="#333333", elinewidth=2.2, capsize=0,
+                            label=None if spread_marked else "seed-to-seed spread (sd)")
+                spread_marked = True
+        if paper:
+            pts = [(xi + off, r["paper"][fam][0]) for xi, (_, r) in zip(x, rows) if (r.get("paper") or {}).get(fam)]
+            if pts:
+                px, py = zip(*pts)
+                ax.plot(px, py, "D", color="black", markersize=4, zorder=5,
+                        label=None if marked else "paper (Gibson / Replica)")
+                marked = True
+    ax.set_xticks(x)
+    ax.set_xticklabels([r["label"] for _, r in rows], rotation=20, ha="right", fontsize=8)
+    ax.set_ylabel("success  phi(s_T) > tau  (%)", fontsize=8)
+    ax.set_ylim(0, 100)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left")
+    steps = t3.get("config", {}).get("steps")
+    ax.set_title(title if title is not None else f"Table III: ablations ({steps:,} training steps each)" if steps
+                 else "Table III: ablations", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def table3_learning_curves(t3: Mapping, key: str = "success_rate", title: str | None = None):
+    """The training curves of every variant (every seed) of a Table III in one figure: the
+    training success rate (or ``key``: ``ep_length``) against environment steps."""
+    plt = pyplot()
+    rows = _table3_rows(t3)
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    cmap = plt.get_cmap("tab10")
+    drawn = 0
+    for k, (_, r) in enumerate(rows):
+        for j, (seed, s) in enumerate(sorted(r["seeds"].items())):
+            pts = [(c["steps"], c[key]) for c in s.get("learning_curve", ()) if key in c and c[key] is not None]
+            if not pts:
+                continue
+            xs, ys = np.array(pts, dtype=np.float64).T
+            ax.plot(xs, ys, color=cmap(k % 10), linestyle="-" if j == 0 else "--", linewidth=1.3,
+                    label=f"{r['label']} (seed {seed})" if len(r["seeds"]) > 1 else r["label"])
+            drawn += 1
+    if not drawn:
+        raise ValueError(f"no learning curve with {key!r} in this Table III")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel({"success_rate": "training success (last 200 episodes)", "ep_length": "episode length"}.get(key, key),
+                  fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(title or "Table III: the variants' training curves", fontsize=9)
     fig.tight_layout()
     return fig
