@@ -24,9 +24,10 @@ demo: install
 	$(VENV)/bin/autophoto capture --family lofts --seed 2003 --start 1 --out $(OUT)
 
 # The whole chain from nothing into ROOT (autophoto reproduce: data, aesthetic and VEN-like models,
-# Table I, view banks, agent, imitation, Table II at 100 episodes a scene, the study, Table III),
+# Table I, view banks, agent, imitation, Table II at 100 episodes a scene, the study, Table III, the
+# aesthetics loss ablation),
 # resumable: a done stage is skipped, a partial one resumed, a stale one refused. PLAN=1 only prints
-# the stages, what ROOT holds already, their durations on our 2-core CPU and the total (about 9 h);
+# the stages, what ROOT holds already, their durations on our 2-core CPU and the total (about 11 h);
 # ONLY="agent imitation" runs those stages only.
 ROOT ?= runs/reproduce
 PLAN ?=

@@ -356,6 +356,18 @@ def cmd_aes_train(args) -> int:
     return 0
 
 
+def cmd_aes_ablate_loss(args) -> int:
+    from .aesthetics.loss_ablation import LossAblationConfig, loss_ablation, loss_ablation_markdown
+
+    cfg = LossAblationConfig(preset=args.preset, iterations=args.iterations, seed=args.seed, world=args.world or 1)
+    res = loss_ablation(cfg, args.out, data_root=args.data, only=args.only, resume=args.resume,
+                        command="autophoto " + " ".join(args.argv))
+    for split in cfg.splits:
+        print(f"## Table I on {split}\n{loss_ablation_markdown(res, split)}\n")
+    print(f"json: {(Path(args.out) / 'loss_ablation.json').resolve()}")
+    return 0
+
+
 def cmd_aes_evaluate(args) -> int:
     from .aesthetics.evaluate import format_table, write_json
     from .aesthetics.model import load_weights
@@ -906,6 +918,8 @@ def _add_bench(sub) -> None:
 
 def _add_aesthetics(sub) -> None:
     """``autophoto aesthetics``: train and evaluate the aesthetic model."""
+    from .aesthetics.loss_ablation import LOSS_ABLATION_ITERS  # constants only
+
     ae = sub.add_parser("aesthetics", help="train and evaluate the aesthetic model").add_subparsers(
         dest="sub", required=True)
     at = ae.add_parser("train", help="generate the training sets, train ours and the VEN-like baseline")
@@ -923,6 +937,18 @@ def _add_aesthetics(sub) -> None:
     at.add_argument("--overwrite", action="store_true", help="delete the run already in OUT and train afresh")
     _add_world(at)
     at.set_defaults(fn=cmd_aes_train, outputs=(("--out", "dir"), ("--data", "dir")))
+    la = ae.add_parser("ablate-loss", help="the loss ablation: Table I of rank only, rank + sim, rank + expo, the "
+                       "full loss and two other lambdas, each trained from scratch at one common budget")
+    la.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    la.add_argument("--out", required=True)
+    la.add_argument("--data", default=None, help="where the synthetic sets live (default OUT/data)")
+    la.add_argument("--iterations", type=_int_range(1, 10**8), default=LOSS_ABLATION_ITERS,
+                    help=f"every variant's budget (default {LOSS_ABLATION_ITERS})")
+    la.add_argument("--seed", type=_int_range(0, 2**31 - 1), default=0)
+    la.add_argument("--only", nargs="+", default=None, metavar="VARIANT", help="train these variants only")
+    la.add_argument("--resume", action="store_true", help="continue the grid in OUT")
+    _add_world(la)
+    la.set_defaults(fn=cmd_aes_ablate_loss, outputs=(("--out", "dir"), ("--data", "dir")))
     ev = ae.add_parser("evaluate", help="Table I on held-out sets (apartments/val, apartments/test or lofts/test)")
     ev.add_argument("--weights", default=str(_default_weights()), help="our model (default: the shipped weights)")
     ev.add_argument("--ven", default=None, help="VEN-like baseline weights to compare against")

@@ -4,7 +4,7 @@
 Every stage is one ``autophoto`` command (:data:`STAGES`, in chain order): the synthetic AVA-like
 and CPC-like sets, the aesthetic model and the VEN-like one, Table I, the view banks, the agent,
 the imitation policy, Table II at the paper's 100 episodes a scene, the preference study,
-Table III, and the aesthetics loss ablation (declared, not built yet). Everything goes under one
+Table III, and the aesthetics loss ablation. Everything goes under one
 output root (default ``runs/reproduce``), and each stage reads the earlier stages' outputs from
 it (the agent trains on the root's aesthetic model and the root's view banks, never the shipped
 ones), so nothing in ``runs/`` or in the shipped ``autophoto/weights`` is ever written.
@@ -36,6 +36,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from .aesthetics.loss_ablation import LOSS_ABLATION_ITERS, LOSS_VARIANTS, LossAblationConfig
 from .paths import WEIGHTS_DIR
 
 DEFAULT_ROOT = "runs/reproduce"
@@ -225,12 +226,18 @@ STAGES: tuple[Stage, ...] = (
           source="evaluation/ablate.py: '150k costs about 30 minutes a run on our 2-core CPU' x 9 runs; plus an "
                  "estimate of ~2 min to evaluate each (760 episodes of ~15 actions at the batched env's "
                  "~100 steps/s, README)"),
-    Stage("aes-loss-ablation", ("aesthetics", "ablate", "--preset", "cpu", "--out", "{root}/aesthetics-ablation",
+    Stage("aes-loss-ablation", ("aesthetics", "ablate-loss", "--preset", "cpu", "--out", "{root}/loss-ablation",
                                 "--data", "{root}/data"),
-          ("aesthetics-ablation/table.json",),
-          what="the aesthetic model's loss ablation (each loss term removed in turn)",
-          depends=("data-ava", "data-cpc"), built=False,
-          source="not built yet: `autophoto aesthetics` has no loss-ablation command"),
+          ("loss-ablation/loss_ablation.json",) + tuple(f"loss-ablation/{v}/aesthetic-cpu.pt" for v in LOSS_VARIANTS),
+          what="the aesthetic model's loss ablation: rank only, rank + sim, rank + expo, the full loss and two "
+               "other lambdas, each from scratch at 1500 iterations, Table I on val, test and lofts",
+          partial=("loss-ablation/loss_ablation.json", "loss-ablation/*/checkpoint.pt"),
+          config_files=("loss-ablation/loss_ablation.json",), config_key="config",
+          config=lambda root: LossAblationConfig().to_json(),
+          depends=("data-ava", "data-cpc"), resume_args=("--resume",),
+          duration_s=len(LOSS_VARIANTS) * (LOSS_ABLATION_ITERS * 0.72 + 120), estimated=True,
+          source="aesthetic-cpu.json (notes): 0.72 s an iteration alone x 1500 iterations x 6 variants; plus an "
+                 "estimate of ~2 min for each variant's Table I on three held-out splits"),
 )
 
 

@@ -65,14 +65,11 @@ def test_the_plan_of_an_empty_root_lists_every_stage_missing_with_a_duration_and
     rows = R.plan(root)
     assert [r["stage"] for r in rows] == [s.name for s in R.STAGES]
     for r in rows:
-        if r["stage"] == "aes-loss-ablation":
-            assert r["state"] == "not built yet" and "not built yet" in r["source"]
-        else:
-            assert r["state"] == "missing", r
-            assert r["duration_s"] > 0 and len(r["source"]) > 10, r  # a number and where it comes from
+        assert r["state"] == "missing", r
+        assert r["duration_s"] > 0 and len(r["source"]) > 10, r  # a number and where it comes from
     text = R.format_plan(rows, root)
     total = sum(s.duration_s for s in BUILT)
-    assert R.total_s(rows) == pytest.approx(total) and 8 * 3600 < total < 10 * 3600
+    assert R.total_s(rows) == pytest.approx(total) and 10 * 3600 < total < 12 * 3600
     assert f"total: {R.format_duration(total)} on our 2-core CPU" in text
     assert f"0 of {len(rows)} stages done, {R.format_duration(total)} left to run" in text
     for s in R.STAGES:
@@ -254,9 +251,7 @@ def test_every_real_stage_command_parses_with_autophotos_parser_and_stays_in_its
                 if value is not None:  # every output, and every model it reads, is the root's
                     assert str(value).startswith(root + "/"), (s.name, dest, value)
         assert set(s.depends) <= {t.name for t in R.STAGES[:R.STAGES.index(s)]}, s.name  # chain order
-    (todo,) = [s for s in R.STAGES if not s.built]
-    with pytest.raises(SystemExit):  # when its command exists, this fails: mark the stage built
-        parser.parse_args(todo.command(root))
+    assert BUILT == list(R.STAGES)  # every stage's command exists
 
 
 def test_a_real_stage_with_another_config_is_stale_naming_the_field(tmp_path):
@@ -297,9 +292,9 @@ def test_the_real_chain_runs_every_stage_once_in_order_then_skips_them(tmp_path)
     said = []
     assert R.run(tmp_path, execute=fake, echo=said.append) == 0
     assert order == [s.name for s in BUILT]
-    assert said[-1] == f"the chain: done in {tmp_path}/; not built yet: aes-loss-ablation"
+    assert said[-1] == f"the chain: done in {tmp_path}/"
     rows = R.plan(tmp_path)
-    assert [r["state"] for r in rows] == ["done"] * len(BUILT) + ["not built yet"]
+    assert [r["state"] for r in rows] == ["done"] * len(BUILT)
     assert "0 s left to run" in R.format_plan(rows, tmp_path)
     order.clear()
     R.run(tmp_path, execute=fake, echo=lambda s: None)

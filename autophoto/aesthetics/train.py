@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from .._io import atomic_write
-from ..constants import AES_BATCH_SIZE, AES_TRAIN_ITERS
+from ..constants import AES_BATCH_SIZE, AES_LAMBDA, AES_LAMBDA_EXPO, AES_LAMBDA_SIM, AES_TRAIN_ITERS
 from ..errors import RunExistsError  # noqa: F401 - re-exported
 from ..runs import CONFIG_FILE, VERSIONS_FILE, RunDir, write_text
 from ..versions import versions
@@ -72,10 +72,19 @@ class TrainConfig:
     # shipped file is checked against its card's SHA-256) instead of a fresh initialisation:
     # fine-tuning, e.g. the world-1 model on world-2 sets (issue 13). None: from scratch.
     init: str | None = None
+    # The loss weights of eq. 3 (Sec. 5): L = lam rank + (1 - lam) (lam_sim sim + lam_expo expo).
+    # The paper's values; the loss ablation (aesthetics.loss_ablation) changes them.
+    lam: float = AES_LAMBDA
+    lam_sim: float = AES_LAMBDA_SIM
+    lam_expo: float = AES_LAMBDA_EXPO
 
     def __post_init__(self):
         if self.mode not in ("full", "ven"):
             raise ValueError(f"mode must be 'full' or 'ven', got {self.mode!r}")
+        for name in ("lam", "lam_sim", "lam_expo"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= float(v) <= 1.0:
+                raise ValueError(f"{name} must be a number in [0, 1] (a weight of eq. 3), got {v!r}")
         get_preset(self.preset)
         if self.iterations < 1 or self.batch_pairs < 1:
             raise ValueError("iterations and batch_pairs must be >= 1")
@@ -226,7 +235,7 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
         init_card = _init_from(model, cfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     rng = np.random.default_rng(cfg.seed)
-    loss_fn = AestheticLoss()
+    loss_fn = AestheticLoss(lam=cfg.lam, lam_sim=cfg.lam_sim, lam_expo=cfg.lam_expo)
     ck_path = out / "checkpoint.pt"
     start, log, wall_before = 0, [], 0.0
     if rundir.resuming:

@@ -1,0 +1,200 @@
+"""The aesthetics loss ablation: what each robustness term of eq. 3 buys (Sec. 5, 6.1).
+
+Each variant trains the ``cpu`` model from scratch on the same training sets, with the same
+seed and a common shorter budget (:data:`LOSS_ABLATION_ITERS`), changing only the loss weights
+of :class:`~autophoto.aesthetics.train.TrainConfig` (``lam``, ``lam_sim``, ``lam_expo``), then
+measures Table I on the same held-out sets (val: apartments/val; test: apartments/test; lofts:
+lofts/test). A removed term has its weight set to 0 and the other weights kept, so the
+variants differ in exactly one thing.
+
+    autophoto aesthetics ablate-loss --out runs/loss-ablation [--world 2] [--only rank full] [--resume]
+
+Writes ``out/<variant>/`` (a resumable training run each, weights kept there) and
+``out/loss_ablation.json`` (written atomically after every variant): the configuration, the
+data, every variant's Table I per split and training curve, versions. The results are shipped
+(``weights/loss-ablation.json``), not the weights.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..constants import AES_LAMBDA, AES_LAMBDA_EXPO, AES_LAMBDA_SIM
+from ..paths import WEIGHTS_DIR
+
+#: the common budget of every variant (the shipped world-2 model was fine-tuned for 1500 iterations;
+#: from scratch 1500 iterations of the cpu recipe take ~18 min on our 2-core CPU)
+LOSS_ABLATION_ITERS = 1500
+#: Table I's splits, the held-out sets every variant is measured on
+LOSS_ABLATION_SPLITS = ("val", "test", "lofts")
+#: the shipped results (no weights)
+SHIPPED_LOSS_ABLATION = WEIGHTS_DIR / "loss-ablation.json"
+
+
+@dataclass(frozen=True)
+class LossVariant:
+    """One row: its name, a label, and the loss weights of eq. 3 it uses."""
+
+    name: str
+    label: str
+    lam: float = AES_LAMBDA
+    lam_sim: float = AES_LAMBDA_SIM
+    lam_expo: float = AES_LAMBDA_EXPO
+    what: str = ""
+
+
+#: rank only; each robustness term alone beside the ranking loss; the full loss; the full loss
+#: with the ranking weight lambda lower and higher than the paper's 0.6
+LOSS_VARIANTS: dict[str, LossVariant] = {v.name: v for v in (
+    LossVariant("rank", "rank only", lam=1.0, what="both robustness terms (lambda = 1)"),
+    LossVariant("rank+sim", "rank + sim", lam_expo=0.0, what="the exposure term"),
+    LossVariant("rank+expo", "rank + expo", lam_sim=0.0, what="the minimal-crop similarity term"),
+    LossVariant("full", "full loss (paper)", what="nothing"),
+    LossVariant("full-lam0.3", "full, lambda 0.3", lam=0.3, what="half the ranking weight"),
+    LossVariant("full-lam0.9", "full, lambda 0.9", lam=0.9, what="more ranking weight"),
+)}
+
+
+@dataclass(frozen=True)
+class LossAblationConfig:
+    """The grid: preset, common budget, seed, variants, world and held-out splits."""
+
+    preset: str = "cpu"
+    iterations: int = LOSS_ABLATION_ITERS
+    seed: int = 0
+    variants: tuple = tuple(LOSS_VARIANTS)
+    world: int = 1
+    splits: tuple = LOSS_ABLATION_SPLITS
+
+    def __post_init__(self):
+        from .recipe import heldout_names
+
+        bad = [v for v in self.variants if v not in LOSS_VARIANTS]
+        if bad:
+            raise ValueError(f"unknown loss variant(s) {', '.join(bad)}; known: {', '.join(LOSS_VARIANTS)}")
+        if isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1:
+            raise ValueError(f"iterations must be an integer >= 1, got {self.iterations!r}")
+        for sp in self.splits:
+            heldout_names(sp)
+
+    def to_json(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["variants"], d["splits"] = list(self.variants), list(self.splits)
+        return d
+
+
+def train_config(cfg: LossAblationConfig, variant: str, quick: bool | None = None):
+    """The :class:`~autophoto.aesthetics.train.TrainConfig` of one variant: the preset's recipe
+    at the common budget and seed, with the variant's loss weights."""
+    from .recipe import QUICK, recipe
+
+    v = LOSS_VARIANTS[variant]
+    t = copy.deepcopy(recipe(cfg.preset, QUICK if quick is None else quick)["train"])
+    t.iterations, t.seed = int(cfg.iterations), int(cfg.seed)
+    t.warmup = min(t.warmup, max(1, t.iterations // 10))
+    t.lam, t.lam_sim, t.lam_expo = v.lam, v.lam_sim, v.lam_expo
+    t.__post_init__()
+    return t
+
+
+def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[str] | None = None,
+                  resume: bool = False, progress: bool = True, quick: bool | None = None, device=None,
+                  command: str | None = None) -> dict:
+    """Train (or continue) every variant of ``cfg`` (``only``: some of them) into ``out/<variant>``
+    and measure its Table I on ``cfg.splits``; returns and writes ``out/loss_ablation.json`` with
+    every variant finished so far. A folder that holds a grid needs ``resume`` and the same
+    configuration (differences named)."""
+    from .._io import sha256_file
+    from ..runs import RunDir, write_json
+    from ..versions import versions
+    from .data import AVADataset, CPCDataset
+    from .recipe import QUICK, ensure_sets, evaluate_weights, recipe
+    from .train import train, weights_file
+
+    quick = QUICK if quick is None else quick
+    only = list(only or [])
+    bad = [v for v in only if v not in cfg.variants]
+    if bad:
+        raise ValueError(f"--only {', '.join(bad)}: not in this grid's variants ({', '.join(cfg.variants)})")
+    tcfgs = {v: train_config(cfg, v, quick) for v in cfg.variants}  # a bad preset fails here
+    out = Path(out)
+    data_root = Path(data_root) if data_root else out / "data"
+    stored = None
+    run = RunDir(out, cfg.to_json(), resume=resume, marks=("loss_ablation.json",),
+                 owned=("loss_ablation.json", "data", *cfg.variants), what="loss ablation")
+    if run.resuming:
+        import json
+
+        stored = json.loads((out / "loss_ablation.json").read_text())["config"]
+    run.check_config(stored=stored, ignore=("variants",), made_with="another loss-ablation configuration")
+    run.prepare()
+    paths = ensure_sets(data_root, cfg.preset, ("ava-train", "cpc-train"), quick=quick, progress=progress,
+                        world=cfg.world)
+    cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
+    ava = AVADataset(paths["ava-train"], cache_images=10**6)
+    path = out / "loss_ablation.json"
+    results = {"kind": "aesthetics-loss-ablation", "command": command or "", "config": cfg.to_json(),
+               "citation": "AlZayer, Lin, Bala. AutoPhoto (IROS 2021), Sec. 5 eq. 3 and Sec. 6.1",
+               "data": {"ava": ava.describe(), "cpc": cpc.describe(), "recipe_data": recipe(cfg.preset, quick)["data"]},
+               "quick": bool(quick), "variants": {}}
+    if run.resuming:
+        import json
+
+        results["variants"] = json.loads(path.read_text()).get("variants", {})
+    for name in cfg.variants:
+        if only and name not in only:
+            continue
+        tcfg = tcfgs[name]
+        sub = out / name
+        weights = weights_file(tcfg, sub)
+        done = name in results["variants"] and weights.is_file()
+        if done:
+            continue
+        res = train(tcfg, cpc, ava, sub, resume=(sub / "checkpoint.pt").exists(), progress=progress, device=device)
+        table = {sp: evaluate_weights({name: res.weights}, data_root, cfg.preset, quick=quick, pixel_baseline=False,
+                                      progress=progress, split=sp, world=cfg.world)[name] for sp in cfg.splits}
+        v = LOSS_VARIANTS[name]
+        results["variants"][name] = {
+            "label": v.label, "removes": v.what, "loss_weights": {"lam": v.lam, "lam_sim": v.lam_sim,
+                                                                   "lam_expo": v.lam_expo},
+            "table1": table, "final_loss": res.log[-1] if res.log else None,
+            "learning_curve": res.log[:: max(1, len(res.log) // 100)], "train_wall_s": round(res.wall_s, 1),
+            "weights_sha256": sha256_file(res.weights)}
+        results["versions"] = versions()
+        write_json(path, results)
+    write_json(path, {**results, "versions": versions()})
+    return results
+
+
+def load_loss_ablation(path=None) -> dict | None:
+    """The shipped loss-ablation results (or ``path``), or None where none is shipped."""
+    import json
+
+    path = Path(path) if path is not None else SHIPPED_LOSS_ABLATION
+    if not path.is_file():
+        return None
+    d = json.loads(path.read_text())
+    if not isinstance(d, dict) or d.get("kind") != "aesthetics-loss-ablation":
+        raise ValueError(f"{path} is not a loss-ablation result (kind 'aesthetics-loss-ablation'); write one with "
+                         "`autophoto aesthetics ablate-loss`")
+    return d
+
+
+def loss_ablation_markdown(res, split: str = "test") -> str:
+    """Table I on held-out ``split`` with one column a variant (the rows of
+    :func:`autophoto.aesthetics.evaluate.format_table`)."""
+    from .evaluate import format_table
+
+    rows = {r["label"]: r["table1"][split] for n, r in
+            ((n, res["variants"][n]) for n in LOSS_VARIANTS if n in res.get("variants", {})) if split in r["table1"]}
+    if not rows:
+        raise ValueError(f"no finished variant with a Table I on {split!r} in these results")
+    return format_table(rows)
+
+
+__all__ = ["LOSS_ABLATION_ITERS", "LOSS_ABLATION_SPLITS", "LOSS_VARIANTS", "LossVariant", "LossAblationConfig",
+           "train_config", "loss_ablation", "load_loss_ablation", "loss_ablation_markdown", "SHIPPED_LOSS_ABLATION"]

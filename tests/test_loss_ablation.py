@@ -1,0 +1,90 @@
+"""The aesthetics loss ablation (aesthetics/loss_ablation.py): each variant changes only the loss
+weights of eq. 3, the weights reach the loss that is optimised, and a tiny grid trains, measures
+Table I per split, resumes without retraining and refuses another configuration."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from autophoto.aesthetics import loss_ablation as L
+from autophoto.constants import AES_LAMBDA, AES_LAMBDA_EXPO, AES_LAMBDA_SIM
+from autophoto.errors import RunConfigError, RunExistsError
+
+
+def test_every_variant_changes_only_its_loss_weights():
+    cfg = L.LossAblationConfig()
+    full = L.train_config(cfg, "full", quick=False)
+    assert (full.lam, full.lam_sim, full.lam_expo) == (AES_LAMBDA, AES_LAMBDA_SIM, AES_LAMBDA_EXPO)
+    assert full.iterations == L.LOSS_ABLATION_ITERS and full.seed == 0
+    want = {"rank": (1.0, AES_LAMBDA_SIM, AES_LAMBDA_EXPO), "rank+sim": (AES_LAMBDA, AES_LAMBDA_SIM, 0.0),
+            "rank+expo": (AES_LAMBDA, 0.0, AES_LAMBDA_EXPO), "full-lam0.3": (0.3, AES_LAMBDA_SIM, AES_LAMBDA_EXPO),
+            "full-lam0.9": (0.9, AES_LAMBDA_SIM, AES_LAMBDA_EXPO)}
+    for name, weights in want.items():
+        t = L.train_config(cfg, name, quick=False)
+        assert (t.lam, t.lam_sim, t.lam_expo) == weights, name
+        other = {k: v for k, v in vars(t).items() if k not in ("lam", "lam_sim", "lam_expo")}
+        assert other == {k: v for k, v in vars(full).items() if k not in ("lam", "lam_sim", "lam_expo")}, name
+    with pytest.raises(ValueError, match="unknown loss variant.*rank-only"):
+        L.LossAblationConfig(variants=("rank-only",))
+    with pytest.raises(ValueError, match="iterations must be an integer"):
+        L.LossAblationConfig(iterations=0)
+    with pytest.raises(ValueError, match="unknown held-out split"):
+        L.LossAblationConfig(splits=("train",))
+    from autophoto.aesthetics.train import TrainConfig
+
+    with pytest.raises(ValueError, match="lam_expo must be a number in"):
+        TrainConfig(lam_expo=1.5)
+
+
+def test_the_weights_reach_the_optimised_loss(tmp_path):
+    """With lambda = 1 the logged loss is the ranking loss alone; with lam_sim = 0 it is
+    lam rank + (1 - lam) lam_expo expo (eq. 3), so a variant trains what it says."""
+    import numpy as np
+
+    from autophoto.aesthetics.train import TrainConfig, train
+
+    class Pairs:  # a tiny stand-in for the AVA/CPC sets: random images, the first of a pair better
+        def __init__(self, seed):
+            self.rng = np.random.default_rng(seed)
+
+        def sample_pairs(self, n, rng):
+            return [(self.rng.integers(0, 255, (32, 32, 3), dtype=np.uint8),
+                     self.rng.integers(0, 255, (32, 32, 3), dtype=np.uint8)) for _ in range(n)]
+
+    for lam, lam_sim, check in ((1.0, AES_LAMBDA_SIM, lambda r: r["loss"] - r["rank"]),
+                                (0.6, 0.0, lambda r: r["loss"] - (0.6 * r["rank"] + 0.4 * AES_LAMBDA_EXPO * r["expo"]))):
+        cfg = TrainConfig(preset="cpu", iterations=2, batch_pairs=2, warmup=1, log_every=1, lam=lam, lam_sim=lam_sim,
+                          checkpoint_every=100)
+        res = train(cfg, Pairs(0), Pairs(1), tmp_path / f"l{lam}-{lam_sim}", progress=False)
+        assert all(abs(check(r)) < 1e-5 for r in res.log) and res.log[0]["rank"] > 0
+
+
+@pytest.mark.slow
+def test_a_tiny_grid_trains_measures_resumes_and_refuses_another_config(tmp_path):
+    cfg = L.LossAblationConfig(iterations=3, variants=("rank", "full"), splits=("val",))
+    out, data = tmp_path / "grid", tmp_path / "data"
+    res = L.loss_ablation(cfg, out, data_root=data, only=["rank"], progress=False, quick=True, command="test")
+    assert set(res["variants"]) == {"rank"} and not (out / "full").exists()
+    row = res["variants"]["rank"]
+    assert row["loss_weights"]["lam"] == 1.0 and set(row["table1"]) == {"val"}
+    assert 0.0 <= row["table1"]["val"]["exposure"] <= 1.0 and row["table1"]["val"]["n_views"] > 0
+    stored = json.loads((out / "loss_ablation.json").read_text())
+    assert stored["kind"] == "aesthetics-loss-ablation" and stored["config"]["iterations"] == 3
+    with pytest.raises(RunExistsError, match="--resume"):
+        L.loss_ablation(cfg, out, data_root=data, progress=False, quick=True)
+    with pytest.raises(RunConfigError, match="iterations: 3 stored, 4 now"):
+        L.loss_ablation(L.LossAblationConfig(iterations=4, variants=("rank", "full"), splits=("val",)), out,
+                        data_root=data, resume=True, progress=False, quick=True)
+    w = out / "rank" / "aesthetic-cpu.pt"
+    stamp = w.stat().st_mtime_ns
+    res = L.loss_ablation(cfg, out, data_root=data, resume=True, progress=False, quick=True)
+    assert set(res["variants"]) == {"rank", "full"} and w.stat().st_mtime_ns == stamp  # rank not retrained
+    assert L.load_loss_ablation(out / "loss_ablation.json")["variants"].keys() == {"rank", "full"}
+    md = L.loss_ablation_markdown(res, "val")
+    assert "| rank only | full loss (paper) |" in md.splitlines()[0].replace("| metric ", "")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    with pytest.raises(ValueError, match="not a loss-ablation result"):
+        L.load_loss_ablation(bad)
