@@ -151,8 +151,10 @@ import os
 print("quick:", os.environ.get("AUTOPHOTO_QUICK"), "in", os.path.basename(os.getcwd()))
 
 # %%
-from IPython.display import HTML
-HTML("<b>an HTML output</b>")
+from IPython.display import HTML, display
+display(HTML("<b>an HTML output</b>"))
+display(HTML('<iframe srcdoc="&lt;p&gt;a viewer held in the page&lt;/p&gt;"></iframe>'))  # render_static()
+HTML('<iframe src="http://127.0.0.1:7000/static/"></iframe>')  # jupyter_cell(): a live server
 """
 
 
@@ -172,6 +174,8 @@ def test_a_notebook_page_is_built_kept_while_fresh_and_rebuilt_when_its_inputs_c
     text = text_of(page)
     assert "quick: 1 in nb" in text and "an HTML output" in text and "A tiny notebook" in text
     assert "quick mode" in text and docs.page_mode(page) == "quick"
+    assert "The 1 meshcat view(s) below are static snapshots" in text
+    assert "1 view(s) below showed a live server" in text
     assert (out / "docs" / "pic.png").read_bytes() == b"\x89PNG fake"  # ../docs/pic.png holds in the site
     assert "../index.html" in hrefs(page)
     built = page.stat().st_mtime_ns

@@ -12,7 +12,8 @@ Writes into DIR (default docs/_build/site, ignored by git)::
                             unless --full
     docs/...                the README's and notebooks' local images, at their paths in the repo
 
-A notebook is executed again only when its page is older than its source or any file of the
+The API reference is rebuilt when a file of the package (or this tool) is newer than it; a
+notebook is executed again only when its page is older than its source or any file of the
 package, or was made in another mode (a fresh --full page is kept by a quick build; --force
 rebuilds). Every page is written to a temporary file and renamed into place, so a failing
 notebook leaves its previous page (or none), never a partial one; the build goes on with the
@@ -43,6 +44,10 @@ MARK = re.compile(rb"<!-- autophoto-docs mode=(\w+) -->\s*$")
 IMAGE = re.compile(r"!\[[^\]]*\]\(([^)\s]+)")
 # reST that pdoc leaves as is: ``:class:`~a.b.C``` (pdoc links ``a.b.C``, not ``~a.b.C``) and the
 # ``::`` that ends a paragraph before a literal block (reST shows ``:``)
+# a meshcat view in a cell's output: a snapshot held in the page (``vis.render_static()``), or an
+# iframe onto the live server of the kernel that ran it (``vis.jupyter_cell()``), gone in a saved page
+STATIC_VIEW = re.compile(r"<iframe\s+srcdoc=", re.I)
+LIVE_VIEW = re.compile(r"<iframe[^>]*\ssrc=[\"']https?://(127\.0\.0\.1|localhost|0\.0\.0\.0)", re.I)
 RST_TILDE = re.compile(r"(:[a-z]+:`)~")
 RST_LITERAL = re.compile(r"(?<=\S)::[ \t]*$(?=\n[ \t]*\n)", re.M)
 
@@ -67,10 +72,14 @@ def public_modules(package: Path = PACKAGE) -> list[str]:
     return sorted(names, key=lambda n: (n.count(".") > 0, n))
 
 
-def build_api(out: Path, modules: list[str] | None = None) -> Path:
+def build_api(out: Path, modules: list[str] | None = None, force: bool = True) -> tuple[Path, str]:
     """The pdoc reference of ``modules`` (default: :func:`public_modules`) into ``out/api``
-    (replaced whole). Fails on any warning pdoc gives (a module that does not import, a docstring
-    it cannot convert)."""
+    (replaced whole), ``(folder, "built" | "fresh")``; without ``force`` kept while newer than
+    every file of the package and of this tool. Fails on any warning pdoc gives (a module that
+    does not import, a docstring it cannot convert)."""
+    root = out / "api" / "autophoto.html"
+    if not force and root.exists() and root.stat().st_mtime > newest_mtime([PACKAGE, __file__, TEMPLATES]):
+        return out / "api", "fresh"
     import jinja2
     import pdoc
     import pdoc.render
@@ -104,7 +113,7 @@ def build_api(out: Path, modules: list[str] | None = None) -> Path:
         _replace_dir(tmp, out / "api")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return out / "api"
+    return out / "api", "built"
 
 
 # ---- the notebooks -----------------------------------------------------------------------------
@@ -191,15 +200,13 @@ def _strip_ansi(text: str) -> str:
     return re.sub(r"\x1b\[[0-9;]*m", "", text)
 
 
-def _live_server_views(nb) -> int:
-    """How many outputs show a page from a live server (an iframe onto http://localhost...,
-    meshcat's ``jupyter_cell()``), which a saved page cannot reach."""
-    live = re.compile(r"<iframe[^>]*\ssrc=[\"']https?://(127\.0\.0\.1|localhost|0\.0\.0\.0)", re.I)
+def _count_outputs(nb, pattern: re.Pattern) -> int:
+    """How many cell outputs of ``nb`` hold HTML that matches ``pattern``."""
     n = 0
     for cell in nb.cells:
         for o in cell.get("outputs", []):
             html = o.get("data", {}).get("text/html", "")
-            n += bool(live.search("".join(html) if isinstance(html, list) else html))
+            n += bool(pattern.search("".join(html) if isinstance(html, list) else html))
     return n
 
 
@@ -208,11 +215,12 @@ def _banner(src: Path, mode: str, seconds: float, nb) -> str:
            else "with its real budgets (`make docs DOCS_FULL=1`)")
     text = (f"*This page: `notebooks/src/{src.name}` executed {how}, "
             f"{datetime.date.today().isoformat()}, in {seconds:.0f} s. [Back to the index](../index.html).*")
-    if "meshcat" in src.read_text(encoding="utf-8"):
-        text += ("\n\n*The meshcat views below are static snapshots embedded in the page "
+    static = _count_outputs(nb, STATIC_VIEW)
+    if static:
+        text += (f"\n\n*The {static} meshcat view(s) below are static snapshots embedded in the page "
                  "(`render_static`): they need no server; drag to orbit, and press play in the "
                  "viewer's Animations panel to replay a path.*")
-    live = _live_server_views(nb)
+    live = _count_outputs(nb, LIVE_VIEW)
     if live:
         text += (f"\n\n**{live} view(s) below showed a live server of the run that made this page "
                  "(an iframe onto localhost); that server is gone, so they stay empty here. Run the "
@@ -355,7 +363,7 @@ def main(argv=None) -> int:
     which.add_argument("--only", metavar="NAME", action="append",
                    help="only this notebook (its name or number, e.g. 02; repeatable), and the index")
     which.add_argument("--api-only", action="store_true", help="only the API reference (and the index)")
-    p.add_argument("--force", action="store_true", help="execute notebooks even when their page is fresh")
+    p.add_argument("--force", action="store_true", help="rebuild pages even when they are fresh")
     p.add_argument("--timeout", type=int, default=1800, help="seconds a cell may run (default %(default)s)")
     a = p.parse_args(argv)
     out = a.out.resolve()
@@ -371,12 +379,13 @@ def main(argv=None) -> int:
         t0 = time.monotonic()
         print("api: pdoc autophoto ...", flush=True)
         try:
-            api = build_api(out)
+            api, status = build_api(out, force=a.force)
         except Exception as e:  # an import error, a docstring pdoc cannot convert
             print(f"api: FAILED {type(e).__name__}: {e}", file=sys.stderr, flush=True)
             return 1
-        print(f"api: {sum(1 for _ in api.rglob('*.html'))} pages in {time.monotonic() - t0:.0f} s -> {os.path.relpath(api)}",
-              flush=True)
+        print(f"api: {sum(1 for _ in api.rglob('*.html'))} pages "
+              + (f"built in {time.monotonic() - t0:.0f} s" if status == "built" else "fresh, kept")
+              + f" -> {os.path.relpath(api)}", flush=True)
     for i, src in enumerate(todo, 1):
         t0 = time.monotonic()
         print(f"[{i}/{len(todo)}] {src.stem} ({'full' if a.full else 'quick'}) ...", flush=True)
