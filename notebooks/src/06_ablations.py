@@ -1,0 +1,298 @@
+# %% [markdown]
+# # 06 · Ablations: what each design choice buys (Table III)
+#
+# The paper argues its design choices with ablations (Sec. 7.5, Table III): take one piece away,
+# train again with the same recipe, and measure on the same unseen homes from the same starts.
+# If the row drops, the piece mattered. Six pieces are tested:
+#
+# * **The score-difference reward** $\phi(s_{t+1}) - \phi(s_t)$, which pays the agent for every
+#   move that improves the view (notebook 03). Without it the only signal about aesthetics is
+#   the capture reward at the very end of an episode: a sparse reward, hard to credit to the
+#   moves that earned it.
+# * **The exploration bonus**, which pays for visiting poses not seen yet in the episode and
+#   fades over training. Without it an early policy that captures at once is never pushed to
+#   look around.
+# * **The LSTM.** $\tau$ is not in the observation, so to know when a view is good *here* the
+#   agent must remember what it has seen (notebook 04). Sec. 4: a memoryless agent "might
+#   re-explore regions with low aesthetics, and potentially lead to a non-terminating loop".
+# * **Multi-layer features.** The observation concatenates the pooled outputs of all four ResNet
+#   stages; early stages describe colour, texture and layout, the last one what the aesthetic
+#   head reads. Last-layer-only features keep the score but lose the rest.
+# * **The 10 and 90 degree turns.** With only forward, backward and 30 degree turns (5 actions)
+#   the agent can still reach every heading, but fine framing and quick looks behind take more
+#   moves.
+#
+# Every variant is one set of `AgentConfig` overrides in `autophoto.evaluation.ablate.VARIANTS`;
+# one grid point is `(variant, training seed)` and is a pure function of the grid's
+# configuration, so the grid can be split across workers. The full model is retrained at the
+# ablation budget too, so every row is comparable, and the full model and the w/o-LSTM variant
+# get a second training seed: the spread between seeds is the part of a row's difference that
+# the binomial error bar does not show.
+#
+# The command that makes Table III (hours on a 2-core CPU, resumable: kill it, rerun it, it
+# continues):
+#
+# ```
+# autophoto ablate --preset cpu --out runs/ablate [--only full no-lstm] [--resume]
+# ```
+#
+# In quick mode (`AUTOPHOTO_QUICK=1`) this notebook trains tiny variants for a few thousand
+# steps, so the mechanics run in minutes; their numbers say nothing about the variants.
+
+# %%
+import json
+import os
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from IPython.display import Markdown, display
+
+import autophoto
+from autophoto.env.photo_env import default_scorer
+from autophoto.evaluation import ablate as A
+from autophoto.evaluation.names import PAPER_TABLE_III
+from autophoto.viz import evaluation as V
+
+QUICK = os.environ.get("AUTOPHOTO_QUICK") == "1"
+scorer = default_scorer()
+display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|:---|:---|:---:|\n" + "\n".join(
+    f"| {v.label} | {v.removes} | {' / '.join(str(x[0]) for x in PAPER_TABLE_III['success_pct'][name].values())} |"
+    for name, v in A.VARIANTS.items())))
+
+# %% [markdown]
+# ## 1. The grid
+#
+# The ablation budget is one number for every variant: 150k environment steps (the shipped
+# agent passes 0.88 training success near 100k steps and levels off by about 150k; 150k costs
+# about 30 minutes a run on our CPU). The full protocol then evaluates every variant with
+# Table II's seeded starts on `apartments/test` and `lofts/test`.
+#
+# Full mode reads a finished grid from `runs/ablate` (or the shipped `table3.json` where one
+# is shipped) and otherwise runs the grid there, continuing whatever is already trained. Quick
+# mode runs a tiny grid: three variants, two training homes, 2 environments, a few thousand
+# steps, evaluated on one apartment and one loft.
+
+# %%
+if QUICK:
+    tiny = (("n_envs", 2), ("n_steps", 64), ("n_minibatches", 2), ("n_epochs", 2), ("bank_size", 300),
+            ("milestones", ()), ("checkpoint_minutes", 1.0), ("scenes", (("apartments", 0), ("apartments", 1))))
+    cfg = A.AblationConfig(steps=1536, variants=("no-lstm", "five-actions", "full"), spread_seed=None,
+                           splits=("apartments/1003", "lofts/2003"), episodes_per_scene=3, bank_size=300,
+                           agent_overrides=tiny)
+    grid = Path("runs/nb06_quick")
+else:
+    cfg = A.AblationConfig()
+    grid = Path("runs/ablate")
+shipped = A.load_shipped_table3()
+if not QUICK and shipped is not None and not (grid / "table3.json").exists():
+    t3 = shipped
+    print(f"the shipped Table III ({A.SHIPPED_TABLE3}); the agents below are trained into {grid} as needed")
+else:
+    t3 = A.ablate(cfg, grid, resume=(grid / "ablate.json").exists(), scorer=scorer, progress=not QUICK)
+print(f"{len(t3['variants'])} variants, {cfg.steps:,} steps each")
+display(Markdown(A.table3_markdown(t3)))
+
+# %% [markdown]
+# Success rate (%) ± binomial standard error per family, the paper's row beside it, then
+# each variant's median episode length, its forced-capture rate (episodes that reached the
+# 100-action cap without choosing CAPTURE) and how far from the start it captured, in metres.
+# The last column tells a variant that walks to a better place from one that turns on the spot.
+
+# %%
+V.table3_bars(t3)
+plt.show()
+V.table3_learning_curves(t3)
+plt.show()
+
+# %% [markdown]
+# ## 2. Drops against the full model, ours and the paper's
+#
+# A row of Table III means most as a difference from the full model of the same table: the
+# absolute levels of our world and the paper's differ (our apartments are easier than Gibson
+# for the full agent), but a piece that matters should cost points in both. The error of a
+# difference of two independent rates is $\sqrt{SE_1^2 + SE_2^2}$.
+
+# %%
+full = t3["variants"].get("full")
+lines = ["| variant | apartments: ours | apartments: paper | lofts: ours | lofts: paper |", "|:---|:---:|:---:|:---:|:---:|"]
+for name, row in t3["variants"].items():
+    if name == "full" or full is None:
+        continue
+    cells = []
+    for fam in ("apartments", "lofts"):
+        a, b = row["families"].get(fam), full["families"].get(fam)
+        if a is None or b is None:
+            cells += ["-", "-"]
+            continue
+        d = 100 * (a["success_rate"] - b["success_rate"])
+        se = 100 * np.hypot(a["success_se"], b["success_se"])
+        p = PAPER_TABLE_III["success_pct"]
+        cells += [f"{d:+.1f} ± {se:.1f}", f"{p[name][fam][0] - p['full'][fam][0]:+.1f}"]
+    lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
+display(Markdown("\n".join(lines)))
+
+# %% [markdown]
+# ## 3. Without memory: the w/o-LSTM agent beside the full agent, from the same starts
+#
+# Table III says how often each succeeds; it does not show *how* the memoryless agent fails.
+# Both agents start from the same seeded poses of one unseen loft. Watch for what Sec. 4
+# predicts: does it loop (revisit the same poses), and does it fail to stop?
+
+# %%
+from autophoto.agents.ppo import load_agent
+from autophoto.constants import CAPTURE_ACTION
+from autophoto.env.photo_env import AutoPhotoEnv
+from autophoto.evaluation.capture import run_recorded
+from autophoto.evaluation.protocol import start_states
+from autophoto.viz import figures
+from autophoto.world.navigation import Pose
+
+
+def trained(variant):
+    """The agent of one grid point (trained into the grid now if it is not there yet)."""
+    path = grid / A.point_name(variant, cfg.seed) / "final.pt"
+    if not path.exists():
+        A.train_point(cfg, variant, cfg.seed, grid, scorer=scorer, progress=not QUICK)
+    return load_agent(path)
+
+
+def episodes(agent, variant, key, n):
+    """``n`` recorded episodes of ``agent`` from the protocol's first ``n`` starts of ``key``."""
+    acfg = A.agent_config(cfg, variant, cfg.seed)
+    starts = start_states(key, n, seed=cfg.eval_seed)
+    env = AutoPhotoEnv(scenes=[key], mode="eval", scorer=scorer, start_states=starts, bank_cache="runs/banks",
+                       bank_size=cfg.bank_size, n_actions=acfg.n_actions, features=acfg.features)
+    out = []
+    for _ in starts:
+        env.reset()
+        out.append(run_recorded(agent, env))
+    scene, nav = env.scene, env.nav
+    env.close()
+    return out, scene, nav
+
+
+key = ("lofts", 2003)
+n_eps = 2 if QUICK else 10
+runs = {v: episodes(trained(v), v, key, n_eps) for v in ("full", "no-lstm")}
+for v, (eps, _, _) in runs.items():
+    steps = [r["info"]["steps"] for r in eps]
+    poses = [[tuple(s["pose"]) for s in r["steps"] if s.get("action") != CAPTURE_ACTION] for r in eps]
+    revisits = [len(p) - len(set(p)) for p in poses]  # poses seen before in the same episode
+    print(f"{A.VARIANTS[v].label:>20}: success {np.mean([r['info']['success'] for r in eps]):.0%}, "
+          f"forced {np.mean([r['info'].get('forced_capture', False) for r in eps]):.0%}, "
+          f"median length {np.median(steps):g}, revisited poses per episode {np.mean(revisits):.1f}")
+
+# %%
+from autophoto.constants import ACTION_NAMES
+
+fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+for ax, (v, (eps, scene, nav)) in zip(axes, runs.items()):
+    rec = eps[0]
+    figures.topdown_map(scene, nav, path=[Pose(*s["pose"]) for s in rec["steps"]], ax=ax, legend=False)
+    ax.set_title(f"{A.VARIANTS[v].label}: {rec['info']['steps']} actions, "
+                 f"{'success' if rec['info']['success'] else 'below tau'}", fontsize=9)
+plt.show()
+for v, (eps, _, _) in runs.items():
+    rec = eps[0]
+    caps = [f"start {rec['steps'][0]['score']:.2f}"] + [
+        f"{ACTION_NAMES[s['action']]} {s['score']:.2f}" for s in rec["steps"][1:len(rec["views"])]]
+    figures.filmstrip(rec["views"][:16], caps[:16], ncols=8, title=f"{A.VARIANTS[v].label}: the first 16 views")
+    plt.show()
+
+# %% [markdown]
+# Both paths in one meshcat scene (ceilings hidden): the full agent's in red, the memoryless
+# agent's in blue, from the same start (green sphere).
+
+# %%
+from autophoto.viz import meshcat_viz as mv
+from autophoto.viz.scene3d import show_scene
+
+with mv.open_visualizer() as session:
+    show_scene(session.vis, runs["full"][1])
+    for v, color in (("full", 0xFF3366), ("no-lstm", 0x3366FF)):
+        rec = runs[v][0][0]
+        mv.show_trajectory(session.vis, [Pose(*s["pose"]) for s in rec["steps"]], views=[rec["views"][-1]],
+                           prefix=f"trajectory/{v}", color=color)
+    mv.overview_camera(session.vis, [Pose(*s["pose"]) for v in runs for s in runs[v][0][0]["steps"]])
+    html = mv.save_html(session.vis, "out/06_full_vs_no_lstm.html")
+    inline = session.vis.render_static(height=420)
+print("standalone replay:", html)
+inline
+
+# %% [markdown]
+# ## 4. Nine actions or five: what the agents do with them
+#
+# The 5-action agent keeps forward, backward, the 30 degree turns and CAPTURE. Where the full
+# agent uses its 90 degree turns to look behind in one move, the reduced agent needs three;
+# where it uses the 10 degree turns to frame, the reduced one cannot. The action histograms and
+# the episode lengths show what changed.
+
+# %%
+acts, lengths = {}, {}
+for v in ("full", "five-actions"):
+    eps, _, _ = runs[v] if v in runs else episodes(trained(v), v, key, n_eps)
+    acts[v] = [s["action"] for r in eps for s in r["steps"][1:]]
+    lengths[v] = [r["info"]["steps"] for r in eps]
+fig, axes = plt.subplots(1, 2, figsize=(12, 2.8))
+for ax, v in zip(axes, acts):
+    V.action_histogram(acts[v], ax=ax, n_actions=A.agent_config(cfg, v, cfg.seed).n_actions,
+                       title=f"{A.VARIANTS[v].label}: {len(acts[v])} actions")
+plt.show()
+
+# %% [markdown]
+# Episode lengths of every variant over the whole evaluation (from the grid's Table II
+# records): a memoryless or a coarse-moving agent that does not know when to stop shows up as
+# a long tail at the 100-action cap.
+
+# %%
+from autophoto.evaluation.protocol import load_results
+
+evals = {v: load_results(grid / "eval" / f"{A.point_name(v, cfg.seed)}.json")
+         for v in A.VARIANTS if (grid / "eval" / f"{A.point_name(v, cfg.seed)}.json").exists()}
+if evals:
+    merged = {"episodes": {A.VARIANTS[v].label: r["episodes"]["autophoto"] for v, r in evals.items()}, "config": {}}
+    V.episode_length_hist(merged, methods=list(merged["episodes"]), title="episode lengths per variant")
+    plt.show()
+else:
+    print(f"no per-episode records in {grid / 'eval'} (the shipped table3.json holds the summaries only)")
+
+# %% [markdown]
+# ## Exercises
+#
+# **Question 1.** The paper's w/o-LSTM agent loses 19 points at home (81.7 to 62.7 %). Using
+# section 3's revisit count, is our memoryless agent looping, or is it stopping too early? Which
+# column of Table III separates the two?
+#
+# <details><summary>Answer</summary>
+#
+# A looping agent revisits poses and runs to the cap: its revisits per episode and its
+# forced-capture rate are high and its median length is long. An agent that stops too early
+# has short episodes, few revisits, and a low better-than-initial rate. The forced-capture column
+# of Table III (and the median steps) tells them apart; compare them for `no-lstm` and `full`.
+# </details>
+#
+# **Question 2.** Add a variant: change `AblationConfig(variants=...)` to include a variant of
+# your own. Add an entry to `A.VARIANTS`, e.g. `A.Variant("no-time-penalty", "w/o time penalty",
+# (("env_settings", (("reward.time_penalty", False),)),), "the per-step time penalty")`, and run
+# it in quick mode. What does the agent do with its moves when moving is free?
+#
+# <details><summary>Answer</summary>
+#
+# Without the time penalty the only cost of a move is the discount; episodes get longer, and
+# with the exploration bonus an agent can earn more by wandering than by capturing early. Look
+# at the median steps and the forced-capture rate; the success rate may even rise, because the
+# longer search sees more views, which is exactly why Table II caps the baselines' budget.
+# </details>
+#
+# **Question 3.** Our apartments rows are closer to each other than the paper's Gibson rows.
+# Give one reason a simulator can make an ablation look smaller than it is, and one experiment
+# that would test it.
+#
+# <details><summary>Answer</summary>
+#
+# When the task is easy for every variant (a local threshold that a few turns on the spot
+# beat, notebook 04), every row sits near the ceiling and differences shrink: a ceiling effect.
+# Re-run the grid with the scene-wide threshold (`--set tau_k=2000`), which only a walk to a
+# better place can beat; the distance column shows whether the variants then differ.
+# </details>
