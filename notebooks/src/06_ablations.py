@@ -40,7 +40,6 @@
 # steps, so the mechanics run in minutes; their numbers say nothing about the variants.
 
 # %%
-import json
 import os
 from pathlib import Path
 
@@ -48,7 +47,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-import autophoto
 from autophoto.env.photo_env import default_scorer
 from autophoto.evaluation import ablate as A
 from autophoto.evaluation.names import PAPER_TABLE_III
