@@ -38,6 +38,7 @@ def test_every_variant_changes_only_its_loss_weights():
         TrainConfig(lam_expo=1.5)
 
 
+@pytest.mark.slow
 def test_the_weights_reach_the_optimised_loss(tmp_path):
     """With lambda = 1 the logged loss is the ranking loss alone; with lam_sim = 0 it is
     lam rank + (1 - lam) lam_expo expo (eq. 3), so a variant trains what it says."""
@@ -88,3 +89,23 @@ def test_a_tiny_grid_trains_measures_resumes_and_refuses_another_config(tmp_path
     bad.write_text("{}")
     with pytest.raises(ValueError, match="not a loss-ablation result"):
         L.load_loss_ablation(bad)
+
+
+def test_the_table_and_its_picture_follow_the_variants_order():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from autophoto.viz.aesthetics import table1_bars
+
+    t = {"cpc_crop_ranking": 0.8, "ava_cross_view": 0.9, "exposure": 0.99, "furnished_small_margin_acc": 0.85,
+         "min_crop_mse": 0.01, "min_crop_mse_z": 0.02, "spearman": 0.8, "furnished_spearman": 0.85}
+    res = {"variants": {"full": {"label": "full loss (paper)", "table1": {"val": t}},
+                        "rank": {"label": "rank only", "table1": {"val": {**t, "exposure": 0.6}}}}}
+    table = L.loss_ablation_table(res, "val")
+    assert list(table) == ["rank only", "full loss (paper)"]  # LOSS_VARIANTS order, not the file's
+    md = L.loss_ablation_markdown(res, "val")
+    assert "| exposure ranking accuracy (x4 and x0.5) | 60.0 % | 99.0 % |" in md
+    fig = table1_bars(table)
+    assert len(fig.axes[0].patches) == 2 * 4  # two variants x four accuracy rows
+    with pytest.raises(ValueError, match="no finished variant with a Table I on 'test'"):
+        L.loss_ablation_table(res, "test")

@@ -184,17 +184,23 @@ def load_loss_ablation(path=None) -> dict | None:
     return d
 
 
+def loss_ablation_table(res, split: str = "test") -> dict:
+    """``{variant label: Table I metrics}`` on held-out ``split``, in :data:`LOSS_VARIANTS` order
+    (what :func:`autophoto.viz.aesthetics.table1_bars` and ``format_table`` draw)."""
+    rows = {r["label"]: r["table1"][split] for r in
+            (res["variants"][n] for n in LOSS_VARIANTS if n in res.get("variants", {})) if split in r["table1"]}
+    if not rows:
+        raise ValueError(f"no finished variant with a Table I on {split!r} in these results")
+    return rows
+
+
 def loss_ablation_markdown(res, split: str = "test") -> str:
     """Table I on held-out ``split`` with one column a variant (the rows of
     :func:`autophoto.aesthetics.evaluate.format_table`)."""
     from .evaluate import format_table
 
-    rows = {r["label"]: r["table1"][split] for n, r in
-            ((n, res["variants"][n]) for n in LOSS_VARIANTS if n in res.get("variants", {})) if split in r["table1"]}
-    if not rows:
-        raise ValueError(f"no finished variant with a Table I on {split!r} in these results")
-    return format_table(rows)
+    return format_table(loss_ablation_table(res, split))
 
 
 __all__ = ["LOSS_ABLATION_ITERS", "LOSS_ABLATION_SPLITS", "LOSS_VARIANTS", "LossVariant", "LossAblationConfig",
-           "train_config", "loss_ablation", "load_loss_ablation", "loss_ablation_markdown", "SHIPPED_LOSS_ABLATION"]
+           "train_config", "loss_ablation", "load_loss_ablation", "loss_ablation_table", "loss_ablation_markdown", "SHIPPED_LOSS_ABLATION"]

@@ -14,7 +14,7 @@ ACCURACY_ROWS = (("cpc_crop_ranking", "crop ranking"), ("ava_cross_view", "cross
                  ("exposure", "exposure"), ("furnished_small_margin_acc", "furnished pairs"))
 ERROR_ROWS = (("min_crop_mse_z", "minimal-crop MSE (z)"),)
 CORRELATION_ROWS = (("spearman", "Spearman"), ("furnished_spearman", "furnished Spearman"))
-_COLORS = ("#7f7f7f", "#4f81bd", "#c0504d", "#9bbb59", "#8064a2")
+_COLORS = ("#7f7f7f", "#4f81bd", "#c0504d", "#9bbb59", "#8064a2", "#f79646", "#4bacc6")
 
 
 def table1_bars(table: Mapping[str, Mapping], title: str | None = "Table I on held-out views"):

@@ -179,6 +179,11 @@ plt.show()
 # for exposure. Ranking is the task; the other two are regularisers. A $\times 4$ or
 # $\times 0.5$ copy is far from its original, so that ranking is easy to learn and a small weight
 # is enough: the exposure row of Table I is near 100 % in the paper (99.7 %) and here.
+#
+# What each term buys is measured, not only argued, in notebook 06, section 5 (the loss
+# ablation, `autophoto aesthetics ablate-loss`): rank only, rank + sim, rank + expo, the full
+# loss and two other values of $\lambda$, each trained from scratch at one budget and measured
+# with this notebook's Table I.
 
 # %% [markdown]
 # ## 4. Training

@@ -256,6 +256,48 @@ else:
     print(f"no per-episode records in {grid / 'eval'} (the shipped table3.json holds the summaries only)")
 
 # %% [markdown]
+# ## 5. The aesthetics loss ablation: what each robustness term buys
+#
+# Notebook 01 builds the aesthetic model's loss (Sec. 5, eq. 3) from a ranking term and two
+# robustness terms:
+#
+# $$L = \lambda\, \ell_\text{rank} + (1 - \lambda)\,\big(\lambda_\text{sim}\, \ell_\text{sim}
+#   + \lambda_\text{expo}\, \ell_\text{expo}\big), \qquad \lambda = 0.6,\;
+#   \lambda_\text{sim} = 0.875,\; \lambda_\text{expo} = 0.125 .$$
+#
+# The paper gives no ablation of these terms; we measure one. Each variant trains the model
+# from scratch on the same training sets with the same seed at one common budget (1500
+# iterations), setting a removed term's weight to 0 and keeping the others, then measures
+# Table I on the same held-out views. The similarity term should show in the minimal-crop
+# error (a view and the same view 1-5 px smaller should score alike) and the exposure term in
+# the exposure row (a well-exposed view should beat its x4 and x0.5 copies); rank only shows
+# what the ranking data teach by themselves. Two more values of $\lambda$ show how the balance
+# between ranking and robustness moves the rows.
+#
+# ```
+# autophoto aesthetics ablate-loss --out runs/loss-ablation [--world 2] [--resume]
+# ```
+#
+# Full mode reads the shipped results (`weights/loss-ablation.json`, results only, no weights)
+# or runs the ablation into `runs/loss-ablation`; quick mode trains two variants for a few
+# iterations on tiny sets, so its bars say nothing.
+
+# %%
+from autophoto.aesthetics import loss_ablation as LA
+from autophoto.viz.aesthetics import table1_bars
+
+la = None if QUICK else LA.load_loss_ablation()
+if la is None:
+    la_cfg = (LA.LossAblationConfig(iterations=20, variants=("rank", "full"), splits=("val",)) if QUICK
+              else LA.LossAblationConfig())
+    la_out = Path("runs/nb06_loss_quick" if QUICK else "runs/loss-ablation")
+    la = LA.loss_ablation(la_cfg, la_out, resume=(la_out / "loss_ablation.json").exists(), progress=not QUICK)
+for split in la["config"]["splits"]:
+    table1_bars(LA.loss_ablation_table(la, split), title=f"the loss ablation: Table I on {split}")
+    plt.show()
+display(Markdown(LA.loss_ablation_markdown(la, la["config"]["splits"][0])))
+
+# %% [markdown]
 # ## Exercises
 #
 # **Question 1.** The paper's w/o-LSTM agent loses 19 points at home (81.7 to 62.7 %). Using
