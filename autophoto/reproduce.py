@@ -38,6 +38,7 @@ from pathlib import Path
 
 from .aesthetics.loss_ablation import LOSS_ABLATION_ITERS, LOSS_VARIANTS, LossAblationConfig
 from .paths import WEIGHTS_DIR
+from .runs import config_diff
 
 DEFAULT_ROOT = "runs/reproduce"
 LOG_FILE = "reproduce.jsonl"  # one JSON line per stage run: command, exit status, wall time
@@ -259,7 +260,7 @@ def _newest(paths) -> float | None:
     return max(times) if times else None
 
 
-def _config_diff(stage: Stage, root: Path) -> str | None:
+def _stage_config_diff(stage: Stage, root: Path) -> str | None:
     """What differs between the stage's recorded configurations and the one it asks for (None:
     nothing), e.g. ``"agent/config.json: total_steps 1000 stored, 400000 expected"``."""
     want = stage.expected_config(root) if stage.config_files else None
@@ -277,10 +278,10 @@ def _config_diff(stage: Stage, root: Path) -> str | None:
             got = got.get(stage.config_key) if isinstance(got, dict) else None
         if not isinstance(got, dict):
             return f"{name} holds no configuration{f' ({stage.config_key!r})' if stage.config_key else ''}"
-        missing = object()
-        diff = [(k, got.get(k, missing), v) for k, v in want.items() if got.get(k, missing) != v]
+        diff = config_diff(got, want, keys=list(want))
+        diff += [(k, None, v) for k, v in want.items() if v is None and k not in got]  # absent vs a stored null
         if diff:
-            shown = "; ".join(f"{k} {'absent' if old is missing else _short(old)} stored, {_short(new)} expected"
+            shown = "; ".join(f"{k} {'absent' if k not in got else _short(old)} stored, {_short(new)} expected"
                               for k, old, new in diff[:3])
             more = f"; and {len(diff) - 3} more field(s)" if len(diff) > 3 else ""
             return f"{name}: {shown}{more}"
@@ -303,7 +304,7 @@ def stage_state(stage: Stage, root, stages: Sequence[Stage] = STAGES) -> str:
     mine = [m for ms in found for m in ms] + started
     if not mine:
         return "missing"
-    diff = _config_diff(stage, root)
+    diff = _stage_config_diff(stage, root)
     if diff:
         return f"stale: {diff}"
     state = "done" if all(found) else "partial (resumes)" if stage.resumable else "partial (restarts)"

@@ -36,9 +36,12 @@ def test_shipped_model_is_the_recipe_and_its_card_meets_the_targets():
     from autophoto.aesthetics.train import RECIPES
 
     card = json.loads((WEIGHTS / "aesthetic-cpu.json").read_text())
-    recipe = dataclasses.asdict(RECIPES["cpu"]["train"])
-    recipe = {k: v for k, v in recipe.items() if k in card["config"] or v is not None}  # fields added since: defaults
-    assert card["config"] == {**card["config"], **recipe}  # the recipe, as is
+    from autophoto.aesthetics.train import TrainConfig
+
+    recipe, default = dataclasses.asdict(RECIPES["cpu"]["train"]), dataclasses.asdict(TrainConfig())
+    added = {k for k in recipe if k not in card["config"]}  # fields added since: the recipe keeps their defaults
+    assert {k: recipe[k] for k in added} == {k: default[k] for k in added}
+    assert card["config"] == {k: v for k, v in recipe.items() if k not in added}  # the recipe, as is
     t = card["table1"]
     ours, pix = t["ours"], t["pixel statistics"]
     # issue 3's targets on the held-out furnished subset and on the full held-out set

@@ -32,8 +32,12 @@ def test_card_says_where_it_was_made_and_chosen():
     assert cmd.startswith("autophoto aesthetics train --preset cpu") and "--world 2" in cmd
     assert "--init autophoto/weights/aesthetic-cpu.pt" in cmd and "--iterations 1500" in cmd
     cfg, base = CARD["config"], dataclasses.asdict(RECIPES["cpu"]["train"])
+    from autophoto.aesthetics.train import TrainConfig
+
+    added = {k for k in base if k not in cfg}  # fields added since: the recipe keeps their defaults
+    assert {k: base[k] for k in added} == {k: getattr(TrainConfig(), k) for k in added}
     assert {k: v for k, v in cfg.items() if k not in ("iterations", "lr", "warmup", "init")} == {
-        k: v for k, v in base.items() if k not in ("iterations", "lr", "warmup", "init")}
+        k: v for k, v in base.items() if k not in ("iterations", "lr", "warmup", "init") and k not in added}
     assert cfg["iterations"] == CARD["iterations"] == 1500
     assert CARD["init"]["path"] == cfg["init"] == "autophoto/weights/aesthetic-cpu.pt"
     from autophoto._io import sha256_file
