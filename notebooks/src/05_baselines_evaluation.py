@@ -79,6 +79,29 @@ V.initial_vs_captured([recs[m] for m in names], k=len(names), pick="first",
 plt.show()
 
 # %% [markdown]
+# All six paths in one meshcat scene (ceilings hidden), one colour a method, from the shared
+# start (green sphere) to each capture (gold sphere): where the maps above need six panels, the
+# 3D view shows at a glance which methods stayed put and which went somewhere.
+
+# %%
+from autophoto.viz import meshcat_viz as mv
+from autophoto.viz.scene3d import show_scene
+
+COLORS = {"random": 0x7F7F7F, "rule-of-thirds": 0x9BBB59, "greedy": 0x8064A2, "keyframe": 0xF79646,
+          "imitation": 0x4BACC6, "autophoto": 0xFF3366}
+with mv.open_visualizer() as session:
+    show_scene(session.vis, scene)
+    for m in names:
+        mv.show_trajectory(session.vis, [Pose(*p) for p in recs[m]["trajectory"]], prefix=f"methods/{m}",
+                           color=COLORS[m])
+    mv.overview_camera(session.vis, [Pose(*p) for m in names for p in recs[m]["trajectory"]],
+                       roots=("scene", "methods"))
+    html = mv.save_html(session.vis, "out/05_methods.html")
+    inline = session.vis.render_static(height=420)
+print("standalone replay:", html, "| colours:", ", ".join(f"{P.method_label(m)} #{COLORS[m]:06x}" for m in names))
+inline
+
+# %% [markdown]
 # ### What Rule of Thirds sees
 # The spectral residual saliency of the start view, its dominant blob, and the lower third
 # intersections it aims for.

@@ -199,6 +199,21 @@ for v, (eps, _, _) in runs.items():
     plt.show()
 
 # %% [markdown]
+# The same two episodes as videos, each frame captioned with the action that led to it and its
+# score: watch whether the memoryless agent comes back to views it has already seen.
+
+# %%
+from autophoto.viz.video import caption_frames, write_video
+from autophoto.viz.video import inline as inline_video
+
+for v, (eps, _, _) in runs.items():
+    rec = eps[0]
+    caps = [f"{A.VARIANTS[v].label}: start {rec['steps'][0]['score']:.2f}"] + [
+        f"{A.VARIANTS[v].label}: {ACTION_NAMES[s['action']]} {s['score']:.2f}"
+        for s in rec["steps"][1:len(rec["views"])]]
+    display(inline_video(write_video(caption_frames(rec["views"], caps), f"out/06_{v}_episode")))
+
+# %% [markdown]
 # Both paths in one meshcat scene (ceilings hidden): the full agent's in red, the memoryless
 # agent's in blue, from the same start (green sphere).
 
