@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -123,36 +124,27 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
     tcfgs = {v: train_config(cfg, v, quick) for v in cfg.variants}  # a bad preset fails here
     out = Path(out)
     data_root = Path(data_root) if data_root else out / "data"
-    stored = None
-    run = RunDir(out, cfg.to_json(), resume=resume, marks=("loss_ablation.json",),
-                 owned=("loss_ablation.json", "data", *cfg.variants), what="loss ablation")
-    if run.resuming:
-        import json
-
-        stored = json.loads((out / "loss_ablation.json").read_text())["config"]
-    run.check_config(stored=stored, ignore=("variants",), made_with="another loss-ablation configuration")
+    path = out / "loss_ablation.json"
+    run = RunDir(out, cfg.to_json(), resume=resume, marks=(path.name,),
+                 owned=(path.name, "data", *cfg.variants), what="loss ablation")
+    before = json.loads(path.read_text()) if run.resuming else {}
+    run.check_config(stored=before.get("config"), ignore=("variants",), made_with="another loss-ablation configuration")
     run.prepare()
     paths = ensure_sets(data_root, cfg.preset, ("ava-train", "cpc-train"), quick=quick, progress=progress,
                         world=cfg.world)
     cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
     ava = AVADataset(paths["ava-train"], cache_images=10**6)
-    path = out / "loss_ablation.json"
     results = {"kind": "aesthetics-loss-ablation", "command": command or "", "config": cfg.to_json(),
                "citation": "AlZayer, Lin, Bala. AutoPhoto (IROS 2021), Sec. 5 eq. 3 and Sec. 6.1",
                "data": {"ava": ava.describe(), "cpc": cpc.describe(), "recipe_data": recipe(cfg.preset, quick)["data"]},
-               "quick": bool(quick), "variants": {}}
-    if run.resuming:
-        import json
-
-        results["variants"] = json.loads(path.read_text()).get("variants", {})
+               "quick": bool(quick), "variants": dict(before.get("variants", {})), "versions": versions()}
     for name in cfg.variants:
         if only and name not in only:
             continue
         tcfg = tcfgs[name]
         sub = out / name
         weights = weights_file(tcfg, sub)
-        done = name in results["variants"] and weights.is_file()
-        if done:
+        if name in results["variants"] and weights.is_file():
             continue
         res = train(tcfg, cpc, ava, sub, resume=(sub / "checkpoint.pt").exists(), progress=progress, device=device)
         table = {sp: evaluate_weights({name: res.weights}, data_root, cfg.preset, quick=quick, pixel_baseline=False,
@@ -164,16 +156,13 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
             "table1": table, "final_loss": res.log[-1] if res.log else None,
             "learning_curve": res.log[:: max(1, len(res.log) // 100)], "train_wall_s": round(res.wall_s, 1),
             "weights_sha256": sha256_file(res.weights)}
-        results["versions"] = versions()
         write_json(path, results)
-    write_json(path, {**results, "versions": versions()})
+    write_json(path, results)  # also when every variant was done already
     return results
 
 
 def load_loss_ablation(path=None) -> dict | None:
     """The shipped loss-ablation results (or ``path``), or None where none is shipped."""
-    import json
-
     path = Path(path) if path is not None else SHIPPED_LOSS_ABLATION
     if not path.is_file():
         return None
