@@ -428,6 +428,8 @@ def cmd_train(args) -> int:
     for flag, key in (("no_lstm", "lstm"), ("no_score_diff", "score_diff"), ("no_exploration", "exploration")):
         if getattr(args, flag):
             over[key] = False
+    if args.init_from is not None:
+        over["init_from"] = args.init_from
     cfg = ppo.preset(args.preset, **over)
     if _settings(args):  # --set: the agent's own fields, the rest in cfg.env_settings (checked now)
         cfg = cfg.with_env_settings(_settings(args))
@@ -1033,6 +1035,9 @@ def _add_train(sub) -> None:
     tr.add_argument("--no-lstm", action="store_true", help="ablation: MLP policy")
     tr.add_argument("--no-score-diff", action="store_true", help="ablation: no score-difference reward")
     tr.add_argument("--no-exploration", action="store_true", help="ablation: no exploration bonus")
+    tr.add_argument("--init-from", metavar="CHECKPOINT",
+                    help="fine-tune: start from another run's training checkpoint (its checkpoints/latest.pt, "
+                         "step_N.pt or final.pt): its weights, optimiser and zeta; this run's steps count from 0")
     _add_settings(tr, "--set reward.time_penalty=0")
     tr.set_defaults(fn=cmd_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 

@@ -259,3 +259,53 @@ def test_ship_writes_a_card_and_does_not_inherit_another_runs_metrics(scorer, tm
     ppo.ship(out, dest=dest, command="autophoto train --preset test --out elsewhere")  # another run: nothing stale
     card = json.loads(dest.with_suffix(".json").read_text())
     assert card["metrics"] == {} and "notes" not in card
+
+
+@pytest.mark.slow
+def test_a_fine_tune_starts_from_another_runs_checkpoint(scorer, tmp_path):
+    from dataclasses import replace
+
+    from autophoto.agents import network
+
+    src = tmp_path / "src"
+    # the source from another seed than the fine-tune's, so that ignoring the start would show
+    ppo.train(_cfg(total_steps=32, milestones=(), seed=3), src, scorer=scorer, bank_cache=tmp_path, device="cpu",
+              progress=False)
+    src_state = json.loads((src / "checkpoints" / "state.json").read_text())
+    # another reward, from the source's weights: steps count from 0, zeta carries over
+    cfg = _cfg(total_steps=32, milestones=(), init_from=str(src / "final.pt")).with_env_settings(
+        {"reward.time_penalty_coef": 0.001})
+    model, state = ppo.train(cfg, tmp_path / "ft", scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
+    assert model.num_timesteps == 32  # one rollout of this run, not the source's 32 + 32
+    assert state["init_from"]["num_timesteps"] == 32 and state["init_from"]["zeta"] == src_state["zeta"]
+    assert state["zeta"] > src_state["zeta"]  # the exploration counter went on from the source's
+    assert len(state["init_from"]["sha256"]) == 64
+    stored = json.loads((tmp_path / "ft" / "config.json").read_text())
+    assert stored["init_from"] == str(src / "final.pt")
+    # started from the source's weights, not fresh ones: one short update moves them only a little
+    a = network.read_checkpoint(src / "final.pt")["state_dict"]
+    b = network.read_checkpoint(tmp_path / "ft" / "final.pt")["state_dict"]
+    other = replace(cfg, seed=1)  # a fresh start, for scale
+    fresh = ppo.make_model(other, ppo.make_env(other, scorer=scorer, bank_cache=tmp_path)).policy.state_dict()
+    k = "features_extractor.net.0.weight"
+    assert (b[k] - a[k]).abs().max() < 0.1 * (fresh[k] - a[k]).abs().max()
+    # a policy of another kind is refused before any environment is built
+    with pytest.raises(CheckpointError, match="--no-lstm"):
+        ppo.train(_cfg(lstm=False, init_from=str(src / "final.pt")), tmp_path / "mlp", scorer=scorer,
+                  bank_cache=tmp_path, progress=False)
+    assert not (tmp_path / "mlp").exists()
+    # resuming the fine-tune needs the same start
+    with pytest.raises(CheckpointError, match="another config"):
+        ppo.train(_cfg(total_steps=32, milestones=(), init_from=str(src / "checkpoints" / "latest.pt")),
+                  tmp_path / "ft", resume=True, scorer=scorer, bank_cache=tmp_path, progress=False)
+
+
+def test_a_fine_tune_refuses_a_start_it_cannot_use(scorer, tmp_path):
+    with pytest.raises(CheckpointError, match="no such file"):
+        ppo.train(_cfg(init_from=str(tmp_path / "nope.pt")), tmp_path / "a", scorer=scorer, bank_cache=tmp_path,
+                  progress=False)
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="training checkpoint"):
+        ppo.train(_cfg(init_from=str(tmp_path / "junk.pt")), tmp_path / "b", scorer=scorer, bank_cache=tmp_path,
+                  progress=False)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()  # refused before any work

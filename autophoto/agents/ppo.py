@@ -98,6 +98,9 @@ class AgentConfig:
     # every other EnvConfig setting of the training envs, as sorted (key, value) pairs
     # (autophoto.env.settings: 'tau_k', 'reward.time_penalty_coef', ...); empty: the paper's
     env_settings: tuple = ()
+    # a fine-tune: the training checkpoint (latest.pt, step_N.pt, final.pt of another run) whose
+    # policy weights, optimiser state and exploration counter zeta start this run; None: from scratch
+    init_from: str | None = None
 
     # the EnvConfig settings this config holds in fields of its own: setting key -> field
     ENV_FIELDS = {"split": "split", "scenes": "scenes", "features": "features", "n_actions": "n_actions",
@@ -165,6 +168,8 @@ class AgentConfig:
             d["env_settings"] = dict(self.env_settings)
         else:
             del d["env_settings"]  # the paper's environment: the JSON of earlier versions
+        if d["init_from"] is None:
+            del d["init_from"]  # trained from scratch: the JSON of earlier versions
         d["batch_size"] = self.batch_size
         return d
 
@@ -334,6 +339,51 @@ def _saved_state(ck: Path) -> tuple[dict, dict | None]:
         raise CheckpointError(f"{ck / 'state.json'} is missing or corrupt ({e}); delete {ck} to start over") from e
 
 
+def read_init(cfg: AgentConfig) -> dict:
+    """The checkpoint payload a fine-tune (``cfg.init_from``) starts from, checked against the
+    config's policy (recurrent or not, number of actions) before any environment is built."""
+    path = Path(cfg.init_from)
+    if not path.is_file():
+        raise CheckpointError(f"--init-from {path}: no such file; give a training checkpoint of another run "
+                              "(its checkpoints/latest.pt, a checkpoints/step_N.pt or its final.pt)")
+    try:
+        payload = network.read_checkpoint(path)
+    except CheckpointError as e:
+        raise CheckpointError(f"--init-from: {e}. A fine-tune starts from a training checkpoint (it holds the "
+                              "optimiser state); a shipped agent file holds the policy only") from None
+    spec = network.PolicySpec.from_json(payload.get("spec"))
+    if spec.lstm != cfg.lstm or spec.n_actions != cfg.n_actions:
+        raise CheckpointError(f"--init-from {path} holds a policy of {spec}, but this run trains one with "
+                              f"lstm={cfg.lstm}, n_actions={cfg.n_actions}; fine-tune with the flags it was "
+                              "trained with (--no-lstm, --n-actions)")
+    return payload
+
+
+def _start_from(model, payload: dict, path, scorer_hash: str) -> dict:
+    """Load a fine-tune's start (weights, optimiser) into ``model``; the steps of this run count
+    from 0. Returns what the run records of it (the file, its SHA-256, its steps and zeta)."""
+    import hashlib
+
+    spec = network.PolicySpec.from_json(payload.get("spec"))
+    if spec != network.spec_of(model.policy):
+        raise CheckpointError(f"--init-from {path} holds a policy of {spec}, not the configured "
+                              f"{network.spec_of(model.policy)} (another --features?)")
+    if payload.get("scorer_hash") not in (None, scorer_hash):
+        raise CheckpointError(f"--init-from {path} was trained on the features of aesthetic model "
+                              f"{payload['scorer_hash']}, not of the one loaded now ({scorer_hash}); give its "
+                              "--weights")
+    try:
+        src = json.loads(payload["counters"]["state_json"])
+        model.policy.load_state_dict(payload["state_dict"], strict=True)
+        model.policy.optimizer.load_state_dict(payload["optimizer"])
+    except (KeyError, RuntimeError, TypeError, ValueError, json.JSONDecodeError) as e:
+        raise CheckpointError(f"--init-from {path} is incomplete or corrupt ({type(e).__name__}: "
+                              f"{str(e)[:200]})") from None
+    return {"path": str(path), "sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest(),
+            "num_timesteps": int(src.get("num_timesteps", payload["counters"]["num_timesteps"])),
+            "zeta": int(src.get("zeta", 0))}
+
+
 def _restore(model, ck: Path, payload: dict | None, state: dict) -> None:
     if payload is not None:
         network.restore_checkpoint(model, payload, ck / "latest.pt")
@@ -363,6 +413,7 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=B
 
     out = Path(out)
     ck = out / "checkpoints"
+    init = read_init(cfg) if cfg.init_from is not None else None  # checked before any long work
     run = open_run(cfg, out, resume, overwrite)
     state = {"num_timesteps": 0, "zeta": 0, "wall_s": 0.0, "milestones_saved": [], "config": cfg.to_json()}
     payload = None
@@ -397,6 +448,13 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=B
     model = make_model(cfg, env, device=device)
     if state["num_timesteps"] > 0:
         _restore(model, ck, payload, state)  # weights, optimiser, counters and (latest.pt) RNG states
+    elif init is not None:
+        try:
+            state["init_from"] = _start_from(model, init, cfg.init_from, scorer_hash)
+        except CheckpointError:
+            env.close()
+            raise
+        state["zeta"] = state["init_from"]["zeta"]
         env.venv.seed(cfg.seed + int(state["num_timesteps"]))  # new episodes, not a replay of the first
     if payload is None:  # a fresh run (or one saved without RNG states)
         torch.manual_seed(cfg.seed + state["num_timesteps"])
