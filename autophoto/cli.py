@@ -1294,6 +1294,38 @@ def _add_breakdown(sub) -> None:
     bd.set_defaults(fn=cmd_breakdown, outputs=(("--json", "file"),))
 
 
+def cmd_compare(args) -> int:
+    from .evaluation.compare import compare, compare_markdown
+    from .evaluation.protocol import canonical_method
+
+    names = [n.strip() for n in args.names.split(",")] if args.names else [Path(f).stem for f in args.results]
+    if len(names) != len(args.results) or len(set(names)) != len(names):
+        raise ValueError(f"--names gives {len(names)} distinct name(s) for {len(args.results)} results file(s); give "
+                         "one name a file, comma-separated and all different")
+    runs = {n: read_json(f, "results file (autophoto evaluate --json)") for n, f in zip(names, args.results)}
+    rows = compare(runs, method=canonical_method(args.method))
+    print(compare_markdown(rows))
+    if args.json:
+        from .runs import write_text
+
+        write_text(Path(args.json), json.dumps({"method": args.method, "results": dict(zip(names, args.results)),
+                                                "rows": rows}, indent=1))
+        print(f"comparison: {Path(args.json).resolve()}")
+    return 0
+
+
+def _add_compare(sub) -> None:
+    """``autophoto compare``: runs evaluated from the same starts, paired episode by episode."""
+    cm = sub.add_parser("compare", help="paired comparison of evaluate --json files from the same starts (which "
+                                        "lever matters)")
+    cm.add_argument("results", nargs="+", help="`autophoto evaluate --json` files of the same protocol; the first "
+                                               "is the base")
+    cm.add_argument("--names", default=None, help="comma-separated row names (default: the files' stems)")
+    cm.add_argument("--method", default="autophoto", help="the method compared (default autophoto)")
+    cm.add_argument("--json", default=None, help="write the rows as JSON here")
+    cm.set_defaults(fn=cmd_compare, outputs=(("--json", "file"),))
+
+
 def _add_capture(sub) -> None:
     """``autophoto capture``: the main job."""
     from .evaluation.protocol import (
@@ -1334,7 +1366,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The `autophoto` parser: one small function per command group."""
     ap = argparse.ArgumentParser(prog="autophoto", description="AutoPhoto: aesthetic photo capture in MuJoCo homes")
     sub = ap.add_subparsers(dest="command", required=True)
-    for add in (_add_scenes, _add_bench, _add_aesthetics, _add_data, _add_bank, _add_train, _add_agent, _add_imitation, _add_evaluation, _add_breakdown, _add_ablate, _add_capture, _add_tour, _add_reproduce):
+    for add in (_add_scenes, _add_bench, _add_aesthetics, _add_data, _add_bank, _add_train, _add_agent, _add_imitation, _add_evaluation, _add_breakdown, _add_compare, _add_ablate, _add_capture, _add_tour, _add_reproduce):
         add(sub)
     return ap
 

@@ -289,6 +289,19 @@ def test_a_fine_tune_starts_from_another_runs_checkpoint(scorer, tmp_path):
     fresh = ppo.make_model(other, ppo.make_env(other, scorer=scorer, bank_cache=tmp_path)).policy.state_dict()
     k = "features_extractor.net.0.weight"
     assert (b[k] - a[k]).abs().max() < 0.1 * (fresh[k] - a[k]).abs().max()
+    assert state["init_from"]["wall_s"] == pytest.approx(src_state["wall_s"])
+    # shipped with its whole history: steps and wall time count the start's, one learning curve
+    dest = tmp_path / "w" / "ft.pt"
+    dest.parent.mkdir()
+    ppo.ship(tmp_path / "ft", dest=dest, aesthetic_model="weights/x.pt", source_run=src)
+    card = json.loads(dest.with_suffix(".json").read_text())
+    assert card["steps"] == 64 and card["init_from"]["num_timesteps"] == 32 and card["init_from"]["run"] == str(src)
+    assert card["wall_minutes"] == round((src_state["wall_s"] + state["wall_s"]) / 60, 1)
+    assert card["aesthetic_model"] == "weights/x.pt" and card["config"]["init_from"] == str(src / "final.pt")
+    steps = [r["steps"] for r in card["learning_curve"]]
+    assert steps == sorted(steps) and steps[0] <= 32 < steps[-1] == 64
+    with pytest.raises(ValueError, match="from scratch"):
+        ppo.ship(src, dest=tmp_path / "w" / "src.pt", source_run=src)
     # a policy of another kind is refused before any environment is built
     with pytest.raises(CheckpointError, match="--no-lstm"):
         ppo.train(_cfg(lstm=False, init_from=str(src / "final.pt")), tmp_path / "mlp", scorer=scorer,

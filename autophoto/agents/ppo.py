@@ -381,7 +381,7 @@ def _start_from(model, payload: dict, path, scorer_hash: str) -> dict:
                               f"{str(e)[:200]})") from None
     return {"path": str(path), "sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest(),
             "num_timesteps": int(src.get("num_timesteps", payload["counters"]["num_timesteps"])),
-            "zeta": int(src.get("zeta", 0))}
+            "zeta": int(src.get("zeta", 0)), "wall_s": float(src.get("wall_s", 0.0))}
 
 
 def _restore(model, ck: Path, payload: dict | None, state: dict) -> None:
@@ -631,11 +631,32 @@ def export_sb3(agent, path) -> Path:
 package_versions = versions  # the old name (autophoto.versions holds the one record)
 
 
+def _start_wall_s(init: dict) -> float:
+    """Training seconds of a fine-tune's start: recorded with it, else read from the start's file
+    when it is still there unchanged (runs started before the record held it), else 0."""
+    if "wall_s" in init:
+        return float(init["wall_s"])
+    import hashlib
+
+    path = Path(init["path"])
+    if path.is_file() and hashlib.sha256(path.read_bytes()).hexdigest() == init.get("sha256"):
+        return float(json.loads(network.read_checkpoint(path)["counters"]["state_json"]).get("wall_s", 0.0))
+    return 0.0
+
+
 def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str | None = None,
-         notes: str | None = None) -> Path:
+         notes: str | None = None, aesthetic_model: str = "autophoto/weights/aesthetic-cpu.pt",
+         source_run=None, choices_made_on: str | None = None) -> Path:
     """Write ``run_dir/final.pt`` as an agent file (fp16 weights, no optimiser; tensors plus
     JSON) to ``dest`` with a JSON card: command, config, seed, steps, wall time, learning curve,
-    metrics (Table II), versions and the file's SHA-256.
+    metrics (Table II), versions and the file's SHA-256. ``aesthetic_model``: the weights whose
+    features it was trained on, as the card names them; ``choices_made_on``: the split its recipe
+    choices (budget, levers) were made on.
+
+    A fine-tune (a run trained ``--init-from`` another run's checkpoint) is shipped with its whole
+    history: ``steps`` and ``wall_minutes`` count the start's too, ``init_from`` names the start
+    (path, SHA-256, steps), and with ``source_run`` (the start's run folder) the learning curve is
+    the start's up to its steps followed by the fine-tune's.
 
     Re-shipping the same run (same command, steps and aesthetic model) keeps the metrics and
     notes already recorded in ``dest``'s card; a new run starts with ``metrics`` (default none:
@@ -650,11 +671,20 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
     state = json.loads(network.read_checkpoint(final)["counters"]["state_json"])
     policy, _ = network.read_agent_file(final)
     curve = read_progress(run_dir)
+    init = state.get("init_from")
+    steps, wall_s = int(state["num_timesteps"]), float(state["wall_s"])
+    if init:
+        steps, wall_s = steps + int(init["num_timesteps"]), wall_s + _start_wall_s(init)
+        curve = [{**r, "steps": r["steps"] + init["num_timesteps"]} for r in curve]
+        if source_run is not None:
+            curve = [r for r in read_progress(source_run) if r["steps"] <= init["num_timesteps"]] + curve
+    elif source_run is not None:
+        raise ValueError(f"source_run is for a fine-tune, but {run_dir} was trained from scratch")
     step = max(1, len(curve) // 150)
     old = read_card(dest) or {}
     command = command or f"autophoto train --preset {cfg.preset} --out {run_dir}"
     same_run = (old.get("command"), old.get("steps"), old.get("aesthetic_hash")) == (
-        command, int(state["num_timesteps"]), state.get("scorer_hash"))
+        command, steps, state.get("scorer_hash"))
     if not same_run:
         old = {}
     network.save_agent_file(policy, dest, scorer_hash=state.get("scorer_hash"))
@@ -668,15 +698,21 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
         "command": command,
         "config": cfg.to_json(),
         "seed": cfg.seed,
-        "steps": int(state["num_timesteps"]),
-        "wall_minutes": round(state["wall_s"] / 60, 1),
+        "steps": steps,
+        "wall_minutes": round(wall_s / 60, 1),
         "data": {"scenes": [list(k) for k in cfg.scene_keys()], "bank_size": cfg.bank_size},
-        "aesthetic_model": "autophoto/weights/aesthetic-cpu.pt",
+        "aesthetic_model": str(aesthetic_model),
         "aesthetic_hash": state.get("scorer_hash"),
         "learning_curve": curve[::step] + ([curve[-1]] if curve and (len(curve) - 1) % step else []),
         "metrics": metrics if metrics is not None else old.get("metrics", {}),
         "versions": package_versions(),
     }
+    if choices_made_on:
+        card["choices_made_on"] = str(choices_made_on)
+    if init:
+        card["init_from"] = {k: init[k] for k in ("path", "sha256", "num_timesteps") if k in init}
+        if source_run is not None:
+            card["init_from"]["run"] = str(source_run)
     if notes or old.get("notes"):
         card["notes"] = str(notes or old["notes"])
     write_card(dest, card)
