@@ -11,8 +11,9 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 WEIGHTS_DIR = PACKAGE_DIR / "weights"
 SHIPPED_AESTHETIC = WEIGHTS_DIR / "aesthetic-cpu.pt"
 SHIPPED_VEN = WEIGHTS_DIR / "aesthetic-cpu-ven.pt"
-SHIPPED_AESTHETIC_W2 = WEIGHTS_DIR / "aesthetic-cpu-w2.pt"  # world 2 (issue 13); no shipped agent uses it yet
+SHIPPED_AESTHETIC_W2 = WEIGHTS_DIR / "aesthetic-cpu-w2.pt"  # world 2 (issue 13)
 SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.pt"
+SHIPPED_AGENT_W2 = WEIGHTS_DIR / "agent-cpu-w2.pt"  # world 2, trained on aesthetic-cpu-w2 (issue 13)
 SHIPPED_IMITATION = WEIGHTS_DIR / "imitation-cpu.pt"
 #: the default view-bank cache (relative to the working directory, like every run folder)
 BANK_CACHE = "runs/banks"

@@ -294,6 +294,9 @@ def test_card_table2_keeps_headline_numbers():
     assert c["autophoto"]["all"]["n"] == 40 and c["autophoto"]["all"]["success_rate"] == pytest.approx(pooled)
     with pytest.raises(ValueError, match="no method 'keyframe'"):
         P.card_table2(res, "keyframe", "x")
+    assert "env_kwargs" not in c  # the paper's environment: the card format of earlier versions
+    res["config"]["env_kwargs"] = {"world": 2}  # another environment: the card says which
+    assert P.card_table2(res, "autophoto", "x")["env_kwargs"] == {"world": 2}
 
 
 @pytest.mark.slow

@@ -263,8 +263,11 @@ def card_table2(results: Mapping, method: str, command: str) -> dict:
     if pooled is not None:
         block["all"] = {k: pooled[k] for k in ("n", "success_rate", "success_se")}
     cfg = results.get("config", {})
-    return {"command": command, "episodes_per_scene": cfg.get("episodes_per_scene"), "seed": cfg.get("seed"),
-            "scorer_hash": cfg.get("scorer_hash"), method: block}
+    out = {"command": command, "episodes_per_scene": cfg.get("episodes_per_scene"), "seed": cfg.get("seed"),
+           "scorer_hash": cfg.get("scorer_hash"), method: block}
+    if cfg.get("env_kwargs"):  # not the paper's environment (e.g. world 2): the numbers hold there only
+        out["env_kwargs"] = dict(cfg["env_kwargs"])
+    return out
 
 
 # The protocol a shipped card's Table II follows: both test splits, at the episodes per scene and
