@@ -49,7 +49,7 @@ def test_paper_preset_holds_reference_hyperparameters():
 
 
 @pytest.mark.slow
-def test_train_checkpoints_and_resumes(scorer, tmp_path):
+def test_train_checkpoints_and_resumes(scorer, tmp_path, monkeypatch):
     out = tmp_path / "run"
     cfg = _cfg()
     model, state = ppo.train(cfg, out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
@@ -67,9 +67,20 @@ def test_train_checkpoints_and_resumes(scorer, tmp_path):
     # another config cannot resume it
     with pytest.raises(CheckpointError, match="another config"):
         ppo.train(_cfg(ent_coef=0.5), out, resume=True, scorer=scorer, bank_cache=tmp_path, progress=False)
-    # resuming with a larger budget continues from the checkpoint: steps and zeta go on
+    # resuming with a larger budget continues from the checkpoint: steps and zeta go on, and the
+    # environments are re-seeded past the steps done (new episodes, not a replay of the first)
+    from autophoto.env.vector import BatchedAutoPhotoVecEnv
+
+    seeds, seed_of = [], BatchedAutoPhotoVecEnv.seed
+
+    def recording_seed(self, seed=None):
+        seeds.append(seed)
+        return seed_of(self, seed)
+
+    monkeypatch.setattr(BatchedAutoPhotoVecEnv, "seed", recording_seed)
     model2, state2 = ppo.train(_cfg(total_steps=96), out, resume=True, scorer=scorer, bank_cache=tmp_path,
                                device="cpu", progress=False)
+    assert 0 + 64 in seeds  # cfg.seed + the 64 steps done
     assert model2.num_timesteps == 96 and state2["zeta"] > saved["zeta"]
     assert state2["wall_s"] > saved["wall_s"]
     # the learning curve keeps both parts (SB3's CSV logger would truncate the first)

@@ -163,6 +163,13 @@ MUTANTS: tuple[Mutant, ...] = (
     M("lstm-state-dropped", "autophoto/agents/ppo.py", "self.model.predict(obs, state=state,",
       "self.model.predict(obs, state=None,", (PPO_T + "test_run_episode_passes_state_and_episode_start",),
       "the LSTM state is not carried between decisions"),
+    M("resume-replays-episodes", "autophoto/agents/ppo.py",
+      "        env.venv.seed(cfg.seed + int(state[\"num_timesteps\"]))", "        pass",
+      (PPO_T + "test_train_checkpoints_and_resumes",),
+      "a resumed run's environments are not re-seeded (they replay the first part's episodes)"),
+    M("fine-tune-ignores-start", "autophoto/agents/ppo.py", "    elif init is not None:",
+      "    elif init is not None and False:", (PPO_T + "test_a_fine_tune_starts_from_another_runs_checkpoint",),
+      "--init-from builds a fresh policy instead of loading the start's weights"),
     # --- the tests issue 12 found weak ------------------------------------------------------------
     M("gallery-picks-worst", "autophoto/viz/figures.py", "key=lambda i: -_showcase_score(views[i])",
       "key=lambda i: _showcase_score(views[i])", ("tests/test_cli_and_viz.py::test_gallery_pick_furnished_prefers_furniture",),

@@ -448,6 +448,7 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=B
     model = make_model(cfg, env, device=device)
     if state["num_timesteps"] > 0:
         _restore(model, ck, payload, state)  # weights, optimiser, counters and (latest.pt) RNG states
+        env.venv.seed(cfg.seed + int(state["num_timesteps"]))  # new episodes, not a replay of the first
     elif init is not None:
         try:
             state["init_from"] = _start_from(model, init, cfg.init_from, scorer_hash)
@@ -455,7 +456,6 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=B
             env.close()
             raise
         state["zeta"] = state["init_from"]["zeta"]
-        env.venv.seed(cfg.seed + int(state["num_timesteps"]))  # new episodes, not a replay of the first
     if payload is None:  # a fresh run (or one saved without RNG states)
         torch.manual_seed(cfg.seed + state["num_timesteps"])
     if (out / "progress.csv").exists():
