@@ -1295,7 +1295,7 @@ def _add_breakdown(sub) -> None:
 
 
 def cmd_compare(args) -> int:
-    from .evaluation.compare import compare, compare_markdown
+    from .evaluation.paired import compare, compare_markdown
     from .evaluation.protocol import canonical_method
 
     names = [n.strip() for n in args.names.split(",")] if args.names else [Path(f).stem for f in args.results]

@@ -4,7 +4,7 @@
 * :mod:`.protocol`: seeded start states shared by every method, :func:`evaluate` with
   checkpoint/resume, :func:`summarize` (success rate with its binomial standard error),
   :func:`table2_markdown` and :func:`merge_results`;
-* :mod:`.compare`: :func:`compare`, runs evaluated from the same starts paired episode by
+* :mod:`.paired`: :func:`compare`, runs evaluated from the same starts paired episode by
   episode (the paired difference of success rates and its standard error);
 * :mod:`.study`: :func:`preference_study`, the "initial view vs captured photo" study with
   simulated participants drawn from the aesthetics :class:`~autophoto.aesthetics.rater.Panel`.
@@ -12,7 +12,7 @@
 
 from __future__ import annotations
 
-from .compare import compare, compare_markdown
+from .paired import compare, compare_markdown
 from .names import FAMILY_LABELS, METHOD_LABELS, METHOD_ORDER, PAPER_TABLE_II
 from .protocol import (
     evaluate,

@@ -1,4 +1,4 @@
-"""Paired comparison of evaluations from the same starts (autophoto.evaluation.compare)."""
+"""Paired comparison of evaluations from the same starts (autophoto.evaluation.paired)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from autophoto.evaluation.compare import compare, compare_markdown
+from autophoto.evaluation.paired import compare, compare_markdown
 
 
 def _results(successes, steps=None, poses=None, method="autophoto"):
