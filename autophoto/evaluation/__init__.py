@@ -12,8 +12,8 @@
 
 from __future__ import annotations
 
-from .paired import compare, compare_markdown
 from .names import FAMILY_LABELS, METHOD_LABELS, METHOD_ORDER, PAPER_TABLE_II
+from .paired import compare, compare_markdown
 from .protocol import (
     evaluate,
     load_results,
