@@ -268,6 +268,9 @@ def test_a_ctrl_c_an_extension_turns_into_an_error_is_still_an_interrupt(monkeyp
         pytest.fail("SIGINT did not reach the command")
 
     monkeypatch.setattr(cli, "cmd_info", extension_import)
+    # as from a terminal: pytest started as a background job has SIGINT ignored, and main rightly
+    # leaves an ignored SIGINT alone (the conftest fixture puts the original back afterwards)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         rc = main(["scenes", "info"])
     finally:  # main ignores further Ctrl-Cs as it winds down; give pytest its own back
