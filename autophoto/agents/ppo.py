@@ -362,7 +362,7 @@ def read_init(cfg: AgentConfig) -> dict:
 def _start_from(model, payload: dict, path, scorer_hash: str) -> dict:
     """Load a fine-tune's start (weights, optimiser) into ``model``; the steps of this run count
     from 0. Returns what the run records of it (the file, its SHA-256, its steps and zeta)."""
-    import hashlib
+    from .._io import sha256_file
 
     spec = network.PolicySpec.from_json(payload.get("spec"))
     if spec != network.spec_of(model.policy):
@@ -379,7 +379,7 @@ def _start_from(model, payload: dict, path, scorer_hash: str) -> dict:
     except (KeyError, RuntimeError, TypeError, ValueError, json.JSONDecodeError) as e:
         raise CheckpointError(f"--init-from {path} is incomplete or corrupt ({type(e).__name__}: "
                               f"{str(e)[:200]})") from None
-    return {"path": str(path), "sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest(),
+    return {"path": str(path), "sha256": sha256_file(path),
             "num_timesteps": int(src.get("num_timesteps", payload["counters"]["num_timesteps"])),
             "zeta": int(src.get("zeta", 0)), "wall_s": float(src.get("wall_s", 0.0))}
 
@@ -636,10 +636,10 @@ def _start_wall_s(init: dict) -> float:
     when it is still there unchanged (runs started before the record held it), else 0."""
     if "wall_s" in init:
         return float(init["wall_s"])
-    import hashlib
+    from .._io import sha256_file
 
     path = Path(init["path"])
-    if path.is_file() and hashlib.sha256(path.read_bytes()).hexdigest() == init.get("sha256"):
+    if path.is_file() and sha256_file(path) == init.get("sha256"):
         return float(json.loads(network.read_checkpoint(path)["counters"]["state_json"]).get("wall_s", 0.0))
     return 0.0
 
