@@ -867,6 +867,30 @@ def imitation_recipe(out, preset: str = "cpu", scorer=None, bank_cache=BANK_CACH
     return path
 
 
+def ship(src, dest, notes: str | None = None, choices_made_on: str | None = None) -> Path:
+    """Ship the imitation policy ``src`` (an ``imitation_recipe`` output, its checksum verified) to
+    ``dest`` with its card, once its Table II is recorded in it (``autophoto evaluate --methods
+    imitation --imitation SRC --record-cards``): a policy is shipped with the numbers it makes.
+    ``notes`` and ``choices_made_on`` (the split the recipe was chosen on) are added to the card."""
+    src, dest = Path(src), Path(dest)
+    if src.resolve() == dest.resolve():
+        raise ValueError(f"{src} is already at {dest}: ship a run's imitation.pt into another path")
+    from .._io import read_card
+
+    policy = load_policy(src)
+    card = {**(policy.card or {}), **(read_card(src) or {})}  # the JSON card holds what evaluate recorded
+    t2 = (card.get("metrics") or {}).get("table2")
+    if not t2 or "imitation" not in t2:
+        raise ValueError(f"{src}'s card has no Table II: record it first with autophoto evaluate --methods imitation "
+                         f"--imitation {src} --record-cards (and the same --set options it was trained with)")
+    card.pop("sha256", None)
+    if notes is not None:
+        card["notes"] = str(notes)
+    if choices_made_on is not None:
+        card["choices_made_on"] = str(choices_made_on)
+    return save_policy(policy, dest, card)
+
+
 __all__ = ["Demos", "generate_demos", "BCPolicy", "sequence_loss", "pad_batch", "evaluate_bc", "split_demos",
            "train_bc", "save_policy", "load_policy", "ImitationAgent", "ImitationConfig", "IMITATION_PRESETS",
-           "imitation_recipe"]
+           "imitation_recipe", "ship"]
