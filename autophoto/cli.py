@@ -31,11 +31,21 @@ from pathlib import Path
 
 from ._io import load_card, read_json
 from .constants import MAX_EPISODE_ACTIONS
-from .paths import BANK_CACHE, SHIPPED_AESTHETIC
+from .paths import BANK_CACHE
 
 
-def _default_weights() -> Path:
-    return SHIPPED_AESTHETIC
+def _world_of(args) -> int | None:
+    """The world a command runs in: its ``--set world=W``, else its ``--world``, else None (the
+    default world)."""
+    return _settings(args).get("world", getattr(args, "world", None))
+
+
+def _weights_of(args) -> str:
+    """``--weights``, or the shipped aesthetic model of the command's world."""
+    from .paths import shipped
+    from .world.scenes import check_world
+
+    return args.weights or str(shipped("aesthetic", check_world(_world_of(args))))
 
 
 def _family(value: str) -> str:
@@ -373,7 +383,7 @@ def cmd_aes_evaluate(args) -> int:
     from .aesthetics.model import load_weights
     from .aesthetics.recipe import evaluate_weights
 
-    weights = {"ours": args.weights}
+    weights = {"ours": _weights_of(args)}
     if args.ven:
         weights = {"VEN-like": args.ven, **weights}
     for w in weights.values():  # a missing or corrupt file fails now, not after the held-out sets are made
@@ -474,8 +484,8 @@ def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
         run_names = [m for m in names if k == 0 or m in PROBING]
         if not run_names:
             continue
-        methods = {m: make_method(m, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic)
-                   for m in run_names}
+        methods = {m: make_method(m, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic,
+                                  world=_world_of(args)) for m in run_names}
         ck = None
         if args.checkpoint:
             ck = Path(f"{args.checkpoint}.{rule}.json")
@@ -513,10 +523,11 @@ def _invocation(args, drop=RECORD_FLAGS) -> str:
 
 def _artifact_card(method: str, args) -> Path:
     """The JSON card beside the artifact a learned method was loaded from."""
-    from .agents.ppo import SHIPPED_AGENT
-    from .evaluation.methods import SHIPPED_IMITATION
+    from .paths import shipped
+    from .world.scenes import check_world
 
-    path = Path((args.agent or SHIPPED_AGENT) if method == "autophoto" else (args.imitation or SHIPPED_IMITATION))
+    mine = args.agent if method == "autophoto" else args.imitation
+    path = Path(mine or shipped("agent" if method == "autophoto" else "imitation", check_world(_world_of(args))))
     card = path.with_suffix(".json")
     if not card.exists():
         raise FileNotFoundError(f"{card}: no card beside {path} to record the metrics in; write one first or drop "
@@ -740,9 +751,10 @@ def cmd_capture(args) -> int:
     pose = _parse_pose(args.pose) if args.pose else None
     env_config(args.family, args.seed, bank_cache=args.bank_cache, env_kwargs=_settings(args))  # a bad --set: now
     if args.method == "autophoto":
-        agent = load_agent(args.agent, deterministic=args.deterministic)
+        agent = load_agent(args.agent, deterministic=args.deterministic, world=_world_of(args))
     else:
-        agent = make_method(args.method, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic)
+        agent = make_method(args.method, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic,
+                            world=_world_of(args))
         if not hasattr(agent, "act"):
             raise ValueError(f"capture runs a learned agent (autophoto or imitation), not {args.method!r}")
     res = capture(args.family, args.seed, args.out, agent=agent, start=args.start, start_seed=args.start_seed,
@@ -813,7 +825,7 @@ def cmd_bank_build(args) -> int:
     family, seeds = split_seeds(args.split)
     if args.max_scenes:
         seeds = seeds[: args.max_scenes]
-    scorer = Scorer(load_weights(args.weights))
+    scorer = Scorer(load_weights(_weights_of(args)))
     print("| scene | views | scene mean | scene std | beat tau (knn) | beat tau (radius 2 m) |\n|---|---|---|---|---|---|")
     for seed in seeds:
         bank = build_bank(make_scene(family, seed, args.world), scorer.score, scorer.hash, n=args.n, cache_dir=args.cache,
@@ -830,7 +842,7 @@ def cmd_bank_levels(args) -> int:
     from .runs import write_json
     from .world.scenes import split_seeds
 
-    scorer = Scorer(load_weights(args.weights))
+    scorer = Scorer(load_weights(_weights_of(args)))
     rows = []
     for split in args.split:
         family, seeds = split_seeds(split)
@@ -841,7 +853,7 @@ def cmd_bank_levels(args) -> int:
     for by in args.by or ("split", "split+mood"):
         print(format_levels(summarise_levels(rows, by=tuple(by.split("+")))) + "\n")
     if args.json:
-        print(f"json: {write_json(args.json, {'world': args.world, 'n': args.n, 'weights': str(args.weights), 'rows': rows}).resolve()}")
+        print(f"json: {write_json(args.json, {'world': args.world, 'n': args.n, 'weights': _weights_of(args), 'rows': rows}).resolve()}")
     return 0
 
 
@@ -952,7 +964,7 @@ def _add_aesthetics(sub) -> None:
     _add_world(la)
     la.set_defaults(fn=cmd_aes_ablate_loss, outputs=(("--out", "dir"), ("--data", "dir")))
     ev = ae.add_parser("evaluate", help="Table I on held-out sets (apartments/val, apartments/test or lofts/test)")
-    ev.add_argument("--weights", default=str(_default_weights()), help="our model (default: the shipped weights)")
+    ev.add_argument("--weights", default=None, help="our model (default: the shipped model of --world)")
     ev.add_argument("--ven", default=None, help="VEN-like baseline weights to compare against")
     ev.add_argument("--data", default="runs/data", help="where the held-out sets are (generated when missing)")
     ev.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
@@ -998,7 +1010,7 @@ def _add_bank(sub) -> None:
     bb.add_argument("--split", default="apartments/train")
     bb.add_argument("--n", type=_int_range(2, 100_000), default=2000, help="views per scene (paper: 2000)")
     bb.add_argument("--cache", default=BANK_CACHE)
-    bb.add_argument("--weights", default=str(_default_weights()))
+    bb.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of --world)")
     bb.add_argument("--max-scenes", type=_int_range(1), default=None)
     bb.add_argument("--quiet", action="store_true")
     _add_world(bb)
@@ -1008,7 +1020,7 @@ def _add_bank(sub) -> None:
     bl.add_argument("--n", type=_int_range(10, 100_000), default=500,
                     help="views per scene (tau's K scales with it: 25 of 500 as 100 of 2000)")
     bl.add_argument("--cache", default=BANK_CACHE)
-    bl.add_argument("--weights", default=str(_default_weights()))
+    bl.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of --world)")
     bl.add_argument("--max-scenes", type=_int_range(1), default=None)
     bl.add_argument("--by", action="append", default=None,
                     help="group by a row key or keys joined by + (default: split, split+mood)")
@@ -1027,7 +1039,7 @@ def _add_train(sub) -> None:
     tr.add_argument("--seed", type=SEED, default=None)
     tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/latest.pt")
     tr.add_argument("--overwrite", action="store_true", help="delete the run already in OUT and train afresh")
-    tr.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
+    tr.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of the --set world)")
     tr.add_argument("--bank-cache", default=BANK_CACHE)
     tr.add_argument("--device", default="auto")
     tr.add_argument("--features", choices=["multi", "last"], default=None, help="last: the w/o multi-layer ablation")
@@ -1065,7 +1077,7 @@ def _add_imitation(sub) -> None:
     it.add_argument("--out", required=True)
     it.add_argument("--demos", type=_int_range(1, 10**7), default=None, help="override the preset's number of demonstrations")
     it.add_argument("--epochs", type=_int_range(1, 10**5), default=None)
-    it.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
+    it.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of the --set world)")
     it.add_argument("--bank-cache", default=BANK_CACHE)
     _add_settings(it, "--set tau_rule=radius")
     it.set_defaults(fn=cmd_imitation_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
@@ -1084,12 +1096,12 @@ def _eval_common(p, episodes: int) -> None:
     p.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=episodes)
     p.add_argument("--seed", type=SEED, default=0, help="seed of the start states")
     p.add_argument("--budget-limit", type=_int_range(0, MAX_EPISODE_ACTIONS), default=16, help="baselines' budget (paper: 16)")
-    p.add_argument("--agent", default=None, help="PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent)")
-    p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one)")
+    p.add_argument("--agent", default=None, help="PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent of the --set world)")
+    p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one of the --set world)")
     p.add_argument("--deterministic", action="store_true", help="learned agents act greedily (default: sample)")
     p.add_argument("--bank-cache", default=BANK_CACHE)
     p.add_argument("--weights", default=None,
-                   help="aesthetic model every method scores with (default: the shipped one; a learned agent "
+                   help="aesthetic model every method scores with (default: the shipped one of the --set world; a learned agent "
                         "trained on another is refused)")
     p.add_argument("--n-envs", type=N_ENVS, default=8)
     p.add_argument("--checkpoint", default=None, help="resumable partial results (PATH.<rule>.json)")
@@ -1207,7 +1219,7 @@ def _add_ablate(sub) -> None:
                     help=f"training steps of every variant (default {ABLATION_STEPS:,})")
     ab.add_argument("--seed", type=SEED, default=0, help="training seed (the second seed of full and no-lstm: +1)")
     ab.add_argument("--no-spread", action="store_true", help="no second training seed")
-    ab.add_argument("--weights", default=None, help="aesthetic model (default: the shipped weights)")
+    ab.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of the --set world)")
     ab.add_argument("--split", action="append", default=None,
                     help="evaluation splits (default: apartments/test and lofts/test)")
     ab.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=20)

@@ -17,5 +17,24 @@ SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.pt"
 SHIPPED_AGENT_W2 = WEIGHTS_DIR / "agent-cpu-w2.pt"  # world 2, trained on aesthetic-cpu-w2 (issue 13)
 SHIPPED_IMITATION = WEIGHTS_DIR / "imitation-cpu.pt"
 SHIPPED_IMITATION_W2 = WEIGHTS_DIR / "imitation-cpu-w2.pt"  # world 2, on aesthetic-cpu-w2's features
+#: the shipped chain of each world (autophoto.world.WORLDS): the aesthetic model, the VEN-like model, the
+#: agent and the imitation policy trained in it; what every default reads for the world it runs in
+SHIPPED_CHAINS = {
+    1: {"aesthetic": SHIPPED_AESTHETIC, "ven": SHIPPED_VEN, "agent": SHIPPED_AGENT, "imitation": SHIPPED_IMITATION},
+    2: {"aesthetic": SHIPPED_AESTHETIC_W2, "ven": SHIPPED_VEN_W2, "agent": SHIPPED_AGENT_W2,
+        "imitation": SHIPPED_IMITATION_W2},
+}
+
+
+def shipped(kind: str, world: int = 1) -> Path:
+    """The shipped artifact ``kind`` ('aesthetic', 'ven', 'agent', 'imitation') of ``world``."""
+    if world not in SHIPPED_CHAINS:
+        raise ValueError(f"no shipped chain for world {world!r}; worlds: {', '.join(map(str, SHIPPED_CHAINS))}")
+    chain = SHIPPED_CHAINS[world]
+    if kind not in chain:
+        raise ValueError(f"unknown shipped artifact {kind!r}; known: {', '.join(chain)}")
+    return chain[kind]
+
+
 #: the default view-bank cache (relative to the working directory, like every run folder)
 BANK_CACHE = "runs/banks"

@@ -95,9 +95,25 @@ def check_scorer(agent, scorer) -> None:
     trained on (its observations would mean something else). Agents of unknown origin pass."""
     want = getattr(agent, "scorer_hash", None)
     if want is not None and str(want) != str(scorer.hash):
+        hint = _shipped_model_hint(str(want))
         raise ValueError(f"the agent {getattr(agent, 'name', '?')!r} was trained on the features of aesthetic model "
                          f"{want}, but this run scores with {scorer.hash}; use the aesthetic weights it was trained "
-                         "with, or retrain it on these (`autophoto train --preset cpu --out DIR`)")
+                         f"with{hint}, or retrain it on these (`autophoto train --preset cpu --out DIR`)")
+
+
+def _shipped_model_hint(scorer_hash: str) -> str:
+    """`` (world W's shipped model, PATH: --set world=W)`` when ``scorer_hash`` is a shipped
+    aesthetic model's, else empty (read only to word an error)."""
+    from ..aesthetics.model import Scorer, load_weights
+    from ..paths import SHIPPED_CHAINS
+
+    for world, chain in SHIPPED_CHAINS.items():
+        try:
+            if Scorer(load_weights(chain["aesthetic"])).hash == scorer_hash:
+                return f" (world {world}'s shipped model, {chain['aesthetic'].name}: --set world={world})"
+        except (OSError, ValueError):
+            continue
+    return ""
 
 
 __all__ = ["Budget", "BUDGET_RULES", "move", "probe", "capture", "check_scorer"]

@@ -339,7 +339,7 @@ def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=
     if max_moves >= env_cfg.max_actions:
         raise ValueError(f"max_moves {max_moves} must stay below the env's cap of {env_cfg.max_actions} actions")
     keys = [tuple(k) for k in env_cfg.scene_keys()]
-    scorer = scorer if scorer is not None else default_scorer()
+    scorer = scorer if scorer is not None else default_scorer(env_cfg.world)
     obs_dim = int(scorer.model.feature_dim(env_cfg.features))
     config = _demo_config(keys, n_demos, seed, max_moves, scorer.hash, env_cfg)
     out = Path(out) if out is not None else None

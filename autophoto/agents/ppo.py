@@ -57,7 +57,7 @@ from ..constants import (
     PPO_VF_COEF,
     VIEW_BANK_SIZE,
 )
-from ..paths import BANK_CACHE, SHIPPED_AGENT, WEIGHTS_DIR  # noqa: F401 - re-exported
+from ..paths import BANK_CACHE, SHIPPED_AGENT, WEIGHTS_DIR, shipped  # noqa: F401 - re-exported
 from ..runs import RunDir, write_json
 from ..versions import versions
 from . import network
@@ -603,14 +603,20 @@ def _run_scorer_hash(path: Path) -> str | None:
         raise CheckpointError(f"{state} is corrupt ({e}); delete it or restore it") from None
 
 
-def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name: str = "autophoto") -> PPOAgent:
-    """Load an agent (default: the shipped ``weights/agent-cpu.pt``): an agent file, a training
+def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name: str = "autophoto",
+               world: int | None = None) -> PPOAgent:
+    """Load an agent (default: the shipped agent of ``world``, :data:`autophoto.paths.SHIPPED_CHAINS`;
+    world 1's is ``weights/agent-cpu.pt``, world 2's ``weights/agent-cpu-w2.pt``): an agent file, a training
     checkpoint (``latest.pt``, ``final.pt``) or an SB3 zip, which is read through its
     ``policy.pth`` tensors only. Nothing is unpickled; a file with a card is first checked
     against the card's SHA-256. Clear errors for a missing, corrupt or foreign file."""
     from .._io import read_card
 
-    path = Path(path) if path is not None else SHIPPED_AGENT
+    if path is None:
+        from ..world.scenes import check_world
+
+        path = shipped("agent", check_world(world))
+    path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no agent at {path}; train one with `autophoto train --preset cpu --out DIR` "
                                 "or pass --agent PATH")

@@ -73,7 +73,7 @@ class AblationConfig:
     steps: int = ABLATION_STEPS
     seed: int = 0
     spread_seed: int | None = 1  # second training seed of SPREAD_VARIANTS (None: none)
-    weights: str | None = None  # aesthetic model (None: the shipped one)
+    weights: str | None = None  # aesthetic model (None: the shipped one of the env settings' world)
     env_settings: tuple = ()  # ((key, value), ...): autophoto.env.settings
     splits: tuple = ("apartments/test", "lofts/test")
     episodes_per_scene: int = 20
@@ -125,7 +125,7 @@ def _scorer(cfg: AblationConfig):
     from ..aesthetics.model import Scorer, load_weights
     from ..env.photo_env import default_scorer
 
-    return Scorer(load_weights(cfg.weights)) if cfg.weights else default_scorer()
+    return Scorer(load_weights(cfg.weights)) if cfg.weights else default_scorer(dict(cfg.env_settings).get("world"))
 
 
 def _agent_env_kwargs(acfg) -> dict:

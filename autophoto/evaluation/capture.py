@@ -186,8 +186,8 @@ def _capture(out: Path, stage: Path, env_cfg, *, family, seed, agent, start, sta
     from ..world.render import Renderer
     from .protocol import start_states
 
-    agent = agent if agent is not None else load_agent()
-    scorer = scorer if scorer is not None else default_scorer()
+    agent = agent if agent is not None else load_agent(world=env_cfg.world)
+    scorer = scorer if scorer is not None else default_scorer(env_cfg.world)
     check_scorer(agent, scorer)
     key = (family, int(seed))
     if pose is not None:

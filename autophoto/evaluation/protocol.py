@@ -276,7 +276,7 @@ STANDARD_SPLITS = ("apartments/test", "lofts/test")
 
 
 def standard_protocol(card: Mapping, path="card") -> dict:
-    """``{'scenes', 'episodes_per_scene', 'seed'}`` of the protocol whose numbers ``card`` keeps
+    """``{"scenes", "episodes_per_scene", "seed", "env_kwargs"}`` of the protocol whose numbers ``card`` keeps
     (see :data:`STANDARD_SPLITS`)."""
     metrics = card.get("metrics")
     t2 = metrics.get("table2") if isinstance(metrics, Mapping) else None
@@ -286,7 +286,17 @@ def standard_protocol(card: Mapping, path="card") -> dict:
         raise ValueError(f"{path}: metrics.table2 must record integer episodes_per_scene and seed, "
                          f"got {eps!r}, {seed!r}")
     scenes = [list(k) for k in scene_keys(list(STANDARD_SPLITS))]
-    return {"scenes": scenes, "episodes_per_scene": eps, "seed": seed}
+    return {"scenes": scenes, "episodes_per_scene": eps, "seed": seed, "env_kwargs": _trained_world(card)}
+
+
+def _trained_world(card: Mapping) -> dict:
+    """``{'world': W}`` when the card's artifact was trained in world W != 1 (its config's
+    ``env_settings``), else ``{}``: the world is part of a chain, so evaluating an artifact in the
+    world it was made for is its standard protocol."""
+    cfg = card.get("config")
+    env = cfg.get("env_settings") if isinstance(cfg, Mapping) else None
+    world = dict(env).get("world") if isinstance(env, (Mapping, list, tuple)) else None
+    return {"world": world} if world not in (None, 1) else {}
 
 
 def _protocol_diff(got: Mapping, want: Mapping) -> list[str]:
@@ -299,8 +309,10 @@ def _protocol_diff(got: Mapping, want: Mapping) -> list[str]:
     for k in ("episodes_per_scene", "seed"):
         if got.get(k) != want[k]:
             out.append(f"{k} {got.get(k)!r} instead of {want[k]!r}")
-    if got.get("env_kwargs"):  # --set: not the paper's environment
-        out.append(f"environment settings {json.dumps(got['env_kwargs'], default=str)} instead of the paper's")
+    own = want.get("env_kwargs") or {}
+    if dict(got.get("env_kwargs") or {}) != own:  # --set: not the environment the artifact was made for
+        out.append(f"environment settings {json.dumps(got.get('env_kwargs') or {}, default=str)} instead of "
+                   + (f"{json.dumps(own)} (the world it was trained in)" if own else "the paper's"))
     return out
 
 
@@ -505,7 +517,7 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     for n, v, lo in (("episodes_per_scene", episodes_per_scene, 1), ("seed", seed, 0), ("n_envs", n_envs, 1)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise ValueError(f"{n} must be an integer >= {lo}, got {v!r}")
-    scorer = scorer if scorer is not None else default_scorer()
+    scorer = scorer if scorer is not None else default_scorer((env_kwargs or {}).get("world"))
     for meth in methods.values():
         check_scorer(meth, scorer)
     view_scorer = PerViewScorer(scorer)

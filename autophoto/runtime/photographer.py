@@ -79,11 +79,11 @@ class PolicyPhotographer:
     def __init__(self, agent, scorer=None, features: str = "multi", fast: bool = False, n_actions: int = N_ACTIONS,
                  backend: str = "torchscript"):
         from ..agents.common import check_scorer
-        from ..env.photo_env import default_scorer
+        from ..env.photo_env import scorer_for
         from .fast import BACKENDS
 
         self.agent = agent
-        self.scorer = scorer if scorer is not None else default_scorer()
+        self.scorer = scorer if scorer is not None else scorer_for(agent)  # the shipped model it was trained on
         check_scorer(agent, self.scorer)
         self.features, self.n_actions = features, int(n_actions)
         self.name = getattr(agent, "name", type(agent).__name__)
