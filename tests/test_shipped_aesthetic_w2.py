@@ -72,3 +72,25 @@ def test_world2_model_holds_on_fresh_views(tmp_path_factory, split, key):
     rho = spearman(phi[fm], np.array([r["score"] for r in rows])[fm])
     # ~100 furnished views here against the card's ~900: allow 0.1
     assert fm.sum() >= 50 and rho >= card["furnished_spearman"] - 0.1, (rho, int(fm.sum()), card["furnished_spearman"])
+
+
+@pytest.mark.slow
+def test_world2_ven_like_holds_on_fresh_val_views_and_ours_beats_it_on_exposure(tmp_path_factory):
+    """The world-2 VEN-like model re-measured on fresh val sets (another seed): its crop ranking as
+    its card says, and the gap that the robustness losses buy (exposure) still there."""
+    from autophoto.aesthetics.datagen import make_cpc_like
+    from autophoto.aesthetics.evaluate import load_heldout, table1
+
+    ven_w = WEIGHTS / "aesthetic-cpu-w2-ven.pt"
+    ven_card = json.loads(ven_w.with_suffix(".json").read_text())
+    assert ven_card["world"] == 2 and ven_card["config"]["mode"] == "ven"
+    assert "--init autophoto/weights/aesthetic-cpu-ven.pt" in ven_card["command"]
+    root = tmp_path_factory.mktemp("ven-val")
+    make_ava_like(root / "ava", 160, "apartments/val", seed=12345, size=128, max_scenes=8, progress=False, world=2)
+    make_cpc_like(root / "cpc", 12, "apartments/val", seed=12345, max_scenes=8, progress=False, world=2)
+    held = load_heldout(root / "ava", root / "cpc")
+    ven, ours = table1(model_score_fn(ven_w), held), table1(model_score_fn(W2), held)
+    want = ven_card["table1_by_split"]["val"]["VEN-like"]
+    # 12 wide images here against the card's 120: allow 8 points
+    assert ven["cpc_crop_ranking"] >= want["cpc_crop_ranking"] - 0.08, (ven["cpc_crop_ranking"], want)
+    assert ours["exposure"] - ven["exposure"] >= 0.08, (ours["exposure"], ven["exposure"])

@@ -12,7 +12,8 @@ import autophoto  # noqa: F401
 from autophoto.agents.baselines import make_baseline
 from autophoto.agents.ppo import load_agent
 from autophoto.evaluation import protocol as P
-from autophoto.paths import SHIPPED_AESTHETIC_W2, SHIPPED_AGENT_W2
+from autophoto.evaluation.methods import make_method
+from autophoto.paths import SHIPPED_AESTHETIC_W2, SHIPPED_AGENT_W2, SHIPPED_IMITATION_W2
 
 CARD = json.loads(SHIPPED_AGENT_W2.with_suffix(".json").read_text())
 # two apartments and one loft of the test splits, 16 fresh starts each (seed 777, not the
@@ -50,7 +51,8 @@ def test_on_fresh_world_2_starts_it_beats_random_and_matches_its_card():
     from autophoto.aesthetics.model import Scorer, load_weights
 
     scorer = Scorer(load_weights(SHIPPED_AESTHETIC_W2))
-    methods = {"autophoto": load_agent(SHIPPED_AGENT_W2), "random": make_baseline("random")}
+    methods = {"autophoto": load_agent(SHIPPED_AGENT_W2), "random": make_baseline("random"),
+               "imitation": make_method("imitation", world=2)}
     res = P.evaluate(methods, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED, scorer=scorer,
                      env_kwargs={"world": 2}, progress=False)
     ours, rnd = res["methods"]["autophoto"]["all"], res["methods"]["random"]["all"]
@@ -60,3 +62,16 @@ def test_on_fresh_world_2_starts_it_beats_random_and_matches_its_card():
     assert ours["forced_capture_rate"] <= 0.05  # the failure issue 13 was filed for
     ref = CARD["metrics"]["table2"]["autophoto"]["all"]["success_rate"]
     assert abs(ours["success_rate"] - ref) <= 4 * max(ours["success_se"], 0.05)
+    # the world-2 imitation policy (card: 35.0 / 28.1 % against Random's 15.1 / 15.0 %) in line with its card
+    il = res["methods"]["imitation"]["all"]
+    il_card = json.loads(SHIPPED_IMITATION_W2.with_suffix(".json").read_text())
+    assert il_card["config"]["env_settings"] == {"world": 2}
+    il_ref = il_card["metrics"]["table2"]["imitation"]["all"]["success_rate"]
+    assert abs(il["success_rate"] - il_ref) <= 4 * max(il["success_se"], 0.05), (il, il_ref)
+    assert ours["success_rate"] - il["success_rate"] >= 0.2, (ours, il)
+
+
+def test_its_preference_study_is_recorded_from_its_own_table2():
+    study = CARD["metrics"]["preference_study"]
+    assert "--set world=2" in study["command"] and "table2_autophoto600k" in study["command"]
+    assert study["n_kept"] >= 16 and study["mean"] > 0.5 and study["t"] > 3
