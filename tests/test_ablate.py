@@ -218,3 +218,13 @@ def test_the_shipped_table3_loads_as_json_or_is_refused(tmp_path):
     bad.write_text(json.dumps({"rows": []}))
     with pytest.raises(ValueError, match="not a Table III"):
         A.load_shipped_table3(bad)
+
+
+def test_a_grid_config_round_trips_through_json_and_names_its_world():
+    cfg = A.AblationConfig(steps=2048, env_settings=(("world", 2), ("tau_k", 50)), variants=("no-lstm", "full"),
+                           agent_overrides=(("scenes", (("apartments", 0), ("apartments", 1))), ("n_envs", 2)))
+    back = A.AblationConfig.from_json(json.loads(json.dumps(cfg.to_json())))
+    assert back == cfg and back.world == 2 and A.AblationConfig().world == 1
+    assert A.agent_config(back, "no-lstm", 0) == A.agent_config(cfg, "no-lstm", 0)
+    with pytest.raises(ValueError, match="not fields of an ablation grid's config: stepz"):
+        A.AblationConfig.from_json({**cfg.to_json(), "stepz": 1})

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -106,6 +106,43 @@ class AblationConfig:
         d["agent_overrides"] = [list(p) for p in self.agent_overrides]
         return d
 
+    @classmethod
+    def from_json(cls, d: Mapping) -> AblationConfig:
+        """The config :meth:`to_json` wrote (a grid's ``ablate.json``, a Table III's ``config``);
+        an unknown field is refused, naming it."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"not fields of an ablation grid's config: {', '.join(unknown)}; known: "
+                             f"{', '.join(sorted(names))}")
+        d = dict(d)
+        for k in ("env_settings", "agent_overrides"):
+            if k in d:
+                d[k] = tuple((str(a), _frozen(b)) for a, b in d[k])
+        for k in ("splits", "variants"):
+            if k in d:
+                d[k] = tuple(d[k])
+        return cls(**d)
+
+    @property
+    def world(self) -> int:
+        """The world every run and evaluation of the grid is built in."""
+        from ..world.scenes import check_world
+
+        return check_world(dict(self.env_settings).get("world"))
+
+    def scorer(self):
+        """The grid's aesthetic model as a Scorer: ``weights``, else the shipped model of its world."""
+        from ..aesthetics.model import Scorer, load_weights
+        from ..env.photo_env import default_scorer
+
+        return Scorer(load_weights(self.weights)) if self.weights else default_scorer(self.world)
+
+
+def _frozen(v):
+    """A JSON value as the frozen config holds it (lists as tuples, recursively)."""
+    return tuple(_frozen(x) for x in v) if isinstance(v, list) else v
+
 
 def point_name(variant: str, seed: int) -> str:
     return f"{variant}-s{int(seed)}"
@@ -122,10 +159,7 @@ def agent_config(cfg: AblationConfig, variant: str, seed: int):
 
 
 def _scorer(cfg: AblationConfig):
-    from ..aesthetics.model import Scorer, load_weights
-    from ..env.photo_env import default_scorer
-
-    return Scorer(load_weights(cfg.weights)) if cfg.weights else default_scorer(dict(cfg.env_settings).get("world"))
+    return cfg.scorer()
 
 
 def _agent_env_kwargs(acfg) -> dict:

@@ -47,13 +47,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from autophoto.env.photo_env import default_scorer
 from autophoto.evaluation import ablate as A
 from autophoto.evaluation.names import PAPER_TABLE_III
 from autophoto.viz import evaluation as V
 
 QUICK = os.environ.get("AUTOPHOTO_QUICK") == "1"
-scorer = default_scorer()
 display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|:---|:---|:---:|\n" + "\n".join(
     f"| {v.label} | {v.removes} | {' / '.join(str(x[0]) for x in PAPER_TABLE_III['success_pct'][name].values())} |"
     for name, v in A.VARIANTS.items())))
@@ -79,11 +77,15 @@ if QUICK:
                            splits=("apartments/1003", "lofts/2003"), episodes_per_scene=3, bank_size=300,
                            agent_overrides=tiny)
     grid = Path("runs/nb06_quick")
+    shipped = None
 else:
-    cfg = A.AblationConfig()
+    shipped = A.load_shipped_table3()
+    # the shipped grid's configuration (its world, aesthetic model, budget), so that the agents this
+    # notebook trains or reads below are those of the shipped table
+    cfg = A.AblationConfig.from_json(shipped["config"]) if shipped is not None else A.AblationConfig()
     grid = Path("runs/ablate")
-shipped = A.load_shipped_table3()
-if not QUICK and shipped is not None and not (grid / "table3.json").exists():
+scorer = cfg.scorer()  # the grid's aesthetic model: its weights, else the shipped model of its world
+if shipped is not None and not (grid / "table3.json").exists():
     t3 = shipped
     print(f"the shipped Table III ({A.SHIPPED_TABLE3}); the agents below are trained into {grid} as needed")
 else:
@@ -160,7 +162,7 @@ def episodes(agent, variant, key, n):
     acfg = A.agent_config(cfg, variant, cfg.seed)
     starts = start_states(key, n, seed=cfg.eval_seed)
     env = AutoPhotoEnv(scenes=[key], mode="eval", scorer=scorer, start_states=starts, bank_cache="runs/banks",
-                       bank_size=cfg.bank_size, n_actions=acfg.n_actions, features=acfg.features)
+                       bank_size=cfg.bank_size, n_actions=acfg.n_actions, features=acfg.features, world=cfg.world)
     out = []
     for _ in starts:
         env.reset()
