@@ -27,7 +27,7 @@ demo: install
 # Table I, view banks, agent, imitation, Table II at 100 episodes a scene, the study, Table III, the
 # aesthetics loss ablation),
 # resumable: a done stage is skipped, a partial one resumed, a stale one refused. PLAN=1 only prints
-# the stages, what ROOT holds already, their durations on our 2-core CPU and the total (about 11 h);
+# the stages, what ROOT holds already, their durations on our 2-core CPU and the total (about 15 h);
 # ONLY="agent imitation" runs those stages only.
 ROOT ?= runs/reproduce
 PLAN ?=

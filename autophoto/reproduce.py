@@ -52,7 +52,13 @@ ABLATION_POINTS = ("no-score-diff-exploration-s0", "no-score-diff-s0", "no-explo
                    "last-layer-s0", "five-actions-s0", "full-s0", "full-s1", "no-lstm-s1")
 
 AESTHETIC = "{root}/aesthetics/ours/aesthetic-cpu.pt"  # the root's aesthetic model, read by every later stage
+VEN = "{root}/aesthetics/ven/aesthetic-cpu-ven.pt"
 BANKS = "{root}/banks"
+# world 2's chain (issue 13): the world-1 models fine-tuned on world-2 sets, and everything after them
+AESTHETIC_W2 = "{root}/aesthetics-w2/ours/aesthetic-cpu.pt"
+VEN_W2 = "{root}/aesthetics-w2/ven/aesthetic-cpu-ven.pt"
+W2 = ("--set", "world=2")
+BANKS_W2 = "{root}/banks-w2"  # their own folder: a bank's file name says its scene, not its world or model
 
 
 @dataclass(frozen=True)
@@ -99,30 +105,41 @@ def _norm(root) -> str:
     return os.path.normpath(str(root))
 
 
-def _card_config(name: str) -> Callable[[str], dict]:
+def _card_config(name: str, **paths: str) -> Callable[[str], dict]:
     """The ``config`` of the shipped artifact card ``weights/NAME`` (the run that made the shipped
-    artifact), read when needed."""
+    artifact), read when needed; ``paths``: config fields that name a file, set to the root's
+    file instead (a fine-tune starts from the root's model, not from the shipped one)."""
     def read(root: str) -> dict:
-        return dict(json.loads((WEIGHTS_DIR / name).read_text(encoding="utf-8"))["config"])
+        cfg = dict(json.loads((WEIGHTS_DIR / name).read_text(encoding="utf-8"))["config"])
+        cfg.update({k: v.format(root=root) for k, v in paths.items()})
+        return cfg
 
     return read
 
 
-def _table2_config(root: str) -> dict:
+def _table2_config(root: str, env_kwargs: Mapping | None = None) -> dict:
     scenes = [["apartments", s] for s in TEST_APARTMENTS] + [["lofts", s] for s in TEST_LOFTS]
     return {"protocol": "autophoto-eval-v1", "scenes": scenes, "episodes_per_scene": 100, "seed": 0,
-            "budget_limit": 16, "bank_size": 2000, "size": 128, "env_kwargs": {}}
+            "budget_limit": 16, "bank_size": 2000, "size": 128, "env_kwargs": dict(env_kwargs or {})}
 
 
 def _ablate_config(root: str) -> dict:
-    """The ``ablate.json`` that ``autophoto ablate --preset cpu --weights ROOT/...`` writes."""
+    """The ``ablate.json`` that ``autophoto ablate --preset cpu --weights ROOT/... --set world=2``
+    writes: Table III is measured on world 2's chain (the ablations issue)."""
     from .evaluation.ablate import AblationConfig
 
-    return AblationConfig(preset="cpu", weights=AESTHETIC.format(root=root)).to_json()
+    return AblationConfig(preset="cpu", weights=AESTHETIC_W2.format(root=root), env_settings=(("world", 2),)).to_json()
 
 
-def _banks(family: str, seeds) -> tuple[str, ...]:
-    return tuple(f"banks/{family}-{s}-*.npz" for s in seeds)
+def _agent_w2_config(root: str) -> dict:
+    """The first part of world 2's agent: the cpu preset, 400k steps, in world 2."""
+    from .agents import ppo
+
+    return ppo.preset("cpu").with_env_settings({"world": 2}).to_json()
+
+
+def _banks(family: str, seeds, folder: str = "banks") -> tuple[str, ...]:
+    return tuple(f"{folder}/{family}-{s}-*.npz" for s in seeds)
 
 
 _AES_CARD = "aesthetic-cpu.json (notes)"
@@ -216,26 +233,120 @@ STAGES: tuple[Stage, ...] = (
           depends=("table2",), duration_s=30, estimated=True,
           source="estimate: 3.9 s measured here for the Table II fixture's 15 pairs in 3 homes (beside a "
                  "training job); 64 pairs in up to 38 homes at ~0.6 s a home's renderer (tests/conftest.py)"),
-    Stage("table3", ("ablate", "--preset", "cpu", "--out", "{root}/ablate", "--weights", AESTHETIC, "--bank-cache",
-                     BANKS),
+    # ---- world 2 (issue 13): the world-1 models fine-tuned on world-2 sets, then the same chain there
+    Stage("data-ava-w2", ("data", "ava-like", "--out", "{root}/data-w2/ava-train", "--n", "6000", "--split",
+                          "apartments/train", "--seed", "0", "--size", "128", "--world", "2"),
+          ("data-w2/ava-train/meta.json",), what="world 2's AVA-like training set (6000 rated views)",
+          partial=("data-w2/.ava-train.building-*",), config_files=("data-w2/ava-train/meta.json",),
+          config={"split": "apartments/train", "n": 6000, "seed": 0, "size": 128, "world": 2}, resumable=False,
+          duration_s=150, source="as data-ava (the same per-image times)"),
+    Stage("data-cpc-w2", ("data", "cpc-like", "--out", "{root}/data-w2/cpc-train", "--n", "500", "--split",
+                          "apartments/train", "--seed", "0", "--width", "192", "--height", "144", "--world", "2"),
+          ("data-w2/cpc-train/meta.json",), what="world 2's CPC-like training set (500 wide views x 24 crops)",
+          partial=("data-w2/.cpc-train.building-*",), config_files=("data-w2/cpc-train/meta.json",),
+          config={"split": "apartments/train", "n": 500, "seed": 0, "size": [192, 144], "hfov_deg": 115.0,
+                  "n_crops": 24, "n_annotators": 6, "world": 2}, resumable=False,
+          duration_s=90, source="as data-cpc (the same per-image times)"),
+    Stage("aesthetic-w2", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics-w2", "--world", "2",
+                           "--mode", "full", "--data", "{root}/data-w2", "--iterations", "1500", "--lr", "0.0003",
+                           "--warmup", "50", "--init", AESTHETIC),
+          ("aesthetics-w2/ours/aesthetic-cpu.pt", "aesthetics-w2/ours/aesthetic-cpu.json"),
+          what="world 2's aesthetic model: the root's model fine-tuned 1500 iterations on world-2 sets",
+          partial=("aesthetics-w2/ours/checkpoint.pt", "aesthetics-w2/ours/config.json"),
+          config_files=("aesthetics-w2/ours/config.json",), config=_card_config("aesthetic-cpu-w2.json", init=AESTHETIC),
+          depends=("aesthetic", "data-ava-w2", "data-cpc-w2"), resume_args=("--resume",),
+          duration_s=2084.9, source="aesthetic-cpu-w2.json: train_wall_s 2085 (a CPU shared with other jobs)"),
+    Stage("ven-w2", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics-w2", "--world", "2",
+                     "--mode", "ven", "--data", "{root}/data-w2", "--iterations", "1500", "--lr", "0.0003",
+                     "--warmup", "50", "--init", VEN),
+          ("aesthetics-w2/ven/aesthetic-cpu-ven.pt", "aesthetics-w2/ven/aesthetic-cpu-ven.json"),
+          what="world 2's VEN-like model: the root's VEN-like model fine-tuned the same way",
+          partial=("aesthetics-w2/ven/checkpoint.pt", "aesthetics-w2/ven/config.json"),
+          config_files=("aesthetics-w2/ven/config.json",), config=_card_config("aesthetic-cpu-w2-ven.json", init=VEN),
+          depends=("ven", "data-ava-w2", "data-cpc-w2"), resume_args=("--resume",),
+          duration_s=578.2, source="aesthetic-cpu-w2-ven.json: train_wall_s 578"),
+    Stage("table1-w2", ("aesthetics", "evaluate", "--weights", AESTHETIC_W2, "--ven", VEN_W2, "--data",
+                        "{root}/data-w2", "--world", "2", "--split", "test", "--json", "{root}/table1-w2/test.json"),
+          ("table1-w2/test.json",), what="Table I of world 2's models on world-2 apartments/test sets",
+          depends=("aesthetic-w2", "ven-w2"), duration_s=120, estimated=True, source="as table1 (an estimate)"),
+    Stage("table1-w2-lofts", ("aesthetics", "evaluate", "--weights", AESTHETIC_W2, "--ven", VEN_W2, "--data",
+                              "{root}/data-w2", "--world", "2", "--split", "lofts", "--json",
+                              "{root}/table1-w2/lofts.json"),
+          ("table1-w2/lofts.json",), what="Table I of world 2's models on lofts/test sets (the unseen family)",
+          depends=("aesthetic-w2", "ven-w2"), duration_s=120, estimated=True, source="as table1 (an estimate)"),
+    Stage("banks-train-w2", ("bank", "build", "--split", "apartments/train", "--max-scenes", "32", "--n", "2000",
+                             "--cache", BANKS_W2, "--weights", AESTHETIC_W2, "--world", "2"),
+          _banks("apartments", TRAIN_SCENES, "banks-w2"), what="view banks of the 32 world-2 training apartments",
+          depends=("aesthetic-w2",), duration_s=32 * 17, source="as banks-train"),
+    Stage("banks-test-w2", ("bank", "build", "--split", "apartments/test", "--n", "2000", "--cache", BANKS_W2,
+                            "--weights", AESTHETIC_W2, "--world", "2"),
+          _banks("apartments", TEST_APARTMENTS, "banks-w2"), what="view banks of the 20 world-2 apartments/test homes",
+          depends=("aesthetic-w2",), duration_s=20 * 17, source="as banks-test"),
+    Stage("banks-lofts-w2", ("bank", "build", "--split", "lofts/test", "--n", "2000", "--cache", BANKS_W2,
+                             "--weights", AESTHETIC_W2, "--world", "2"),
+          _banks("lofts", TEST_LOFTS, "banks-w2"), what="view banks of the 18 lofts/test homes, scored by world 2's model",
+          depends=("aesthetic-w2",), duration_s=18 * 17, source="as banks-lofts"),
+    Stage("agent-w2", ("train", "--preset", "cpu", "--out", "{root}/agent-w2", "--weights", AESTHETIC_W2, *W2,
+                       "--bank-cache", BANKS_W2),
+          ("agent-w2/final.pt",), what="world 2's agent, first part (the cpu recipe's 400k steps in world 2)",
+          partial=("agent-w2/checkpoints/latest.pt", "agent-w2/config.json"), config_files=("agent-w2/config.json",),
+          config=_agent_w2_config, depends=("aesthetic-w2", "banks-train-w2"), resume_args=("--resume",),
+          duration_s=400_384 * 2173 / 200_704, estimated=True,
+          source="the second part's measured rate (200,704 steps in 2173 s, its run state) x 400k steps; the "
+                 "shipped first part took longer, over three sessions on a CPU shared at times"),
+    Stage("agent-w2-ft", ("train", "--preset", "cpu", "--out", "{root}/agent-w2-ft", "--weights", AESTHETIC_W2,
+                          *W2, "--init-from", "{root}/agent-w2/final.pt", "--steps", "200000", "--bank-cache", BANKS_W2),
+          ("agent-w2-ft/final.pt",), what="world 2's agent: 200k more steps from the first part (600k in all, "
+                                          "the budget chosen on apartments/val)",
+          partial=("agent-w2-ft/checkpoints/latest.pt", "agent-w2-ft/config.json"),
+          config_files=("agent-w2-ft/config.json",),
+          config=_card_config("agent-cpu-w2.json", init_from="{root}/agent-w2/final.pt"),
+          depends=("agent-w2",), resume_args=("--resume",), duration_s=2173,
+          source="the shipped fine-tune's run state: wall_s 2173"),
+    Stage("imitation-w2", ("imitation", "train", "--preset", "cpu", "--out", "{root}/imitation-w2", "--weights",
+                           AESTHETIC_W2, *W2, "--bank-cache", BANKS_W2),
+          ("imitation-w2/imitation.pt", "imitation-w2/imitation.json"),
+          what="world 2's imitation baseline", partial=("imitation-w2/config.json", "imitation-w2/demos.npz",
+                                                         "imitation-w2/bc_checkpoint.pt"),
+          config_files=("imitation-w2/config.json",), config=_card_config("imitation-cpu-w2.json"),
+          depends=("aesthetic-w2", "banks-train-w2"), duration_s=541 + 45,
+          source="imitation-cpu-w2.json: data.generation_s 541 + training_s 45"),
+    Stage("table2-w2", ("evaluate", "--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene",
+                        "100", "--agent", "{root}/agent-w2-ft/final.pt", "--imitation", "{root}/imitation-w2/imitation.pt",
+                        "--weights", AESTHETIC_W2, *W2, "--bank-cache", BANKS_W2, "--checkpoint", "{root}/eval-w2/ck",
+                        "--json", "{root}/eval-w2/table2.json", "--figures", "{root}/eval-w2"),
+          ("eval-w2/table2.json",), what="Table II in world 2: every method from the same 100 starts a home",
+          partial=("eval-w2/ck.moves.json", "eval-w2/ck.actions.json"),
+          config_files=("eval-w2/table2.json", "eval-w2/ck.moves.json", "eval-w2/ck.actions.json"),
+          config_key="config", config=lambda root: _table2_config(root, {"world": 2}),
+          depends=("agent-w2-ft", "imitation-w2", "banks-test-w2", "banks-lofts-w2"), duration_s=3600,
+          estimated=True, source="as table2 (world 2's AutoPhoto part alone took 9 min)"),
+    Stage("study-w2", ("study", "--results", "{root}/eval-w2/table2.json", *W2, "--json", "{root}/eval-w2/study.json",
+                       "--bank-cache", BANKS_W2),
+          ("eval-w2/study.json",), what="the simulated preference study of world 2's agent",
+          config_files=("eval-w2/study.json",),
+          config={"method": "autophoto", "n_pairs": 64, "n_participants": 46, "seed": 0, "careless_rate": 0.4},
+          depends=("table2-w2",), duration_s=20, source="measured: 20 s for the shipped world-2 agent's study"),
+    Stage("table3", ("ablate", "--preset", "cpu", "--out", "{root}/ablate", "--weights", AESTHETIC_W2, *W2,
+                     "--bank-cache", BANKS_W2),
           ("ablate/table3.json",) + tuple(f"ablate/eval/{p}.json" for p in ABLATION_POINTS),
-          what="Table III: 7 ablation variants (+ a second seed of two), 150k steps each, evaluated at 20 "
-               "episodes a scene",
+          what="Table III on world 2's chain: 7 ablation variants (+ a second seed of two), 150k steps each, "
+               "evaluated at 20 episodes a scene",
           partial=("ablate/ablate.json",), config_files=("ablate/ablate.json",), config=_ablate_config,
-          depends=("aesthetic", "banks-train", "banks-test", "banks-lofts"), resume_args=("--resume",),
+          depends=("aesthetic-w2", "banks-train-w2", "banks-test-w2", "banks-lofts-w2"), resume_args=("--resume",),
           duration_s=9 * 30 * 60 + 9 * 120, estimated=True,
           source="evaluation/ablate.py: '150k costs about 30 minutes a run on our 2-core CPU' x 9 runs; plus an "
                  "estimate of ~2 min to evaluate each (760 episodes of ~15 actions at the batched env's "
                  "~100 steps/s, README)"),
     Stage("aes-loss-ablation", ("aesthetics", "ablate-loss", "--preset", "cpu", "--out", "{root}/loss-ablation",
-                                "--data", "{root}/data"),
+                                "--data", "{root}/data-w2", "--world", "2"),
           ("loss-ablation/loss_ablation.json",) + tuple(f"loss-ablation/{v}/aesthetic-cpu.pt" for v in LOSS_VARIANTS),
           what="the aesthetic model's loss ablation: rank only, rank + sim, rank + expo, the full loss and two "
-               "other lambdas, each from scratch at 1500 iterations, Table I on val, test and lofts",
+               "other lambdas, each from scratch at 1500 iterations on world-2 sets, Table I on val, test and lofts",
           partial=("loss-ablation/loss_ablation.json", "loss-ablation/*/checkpoint.pt"),
           config_files=("loss-ablation/loss_ablation.json",), config_key="config",
-          config=lambda root: LossAblationConfig().to_json(),
-          depends=("data-ava", "data-cpc"), resume_args=("--resume",),
+          config=lambda root: LossAblationConfig(world=2).to_json(),
+          depends=("data-ava-w2", "data-cpc-w2"), resume_args=("--resume",),
           duration_s=len(LOSS_VARIANTS) * (LOSS_ABLATION_ITERS * 0.72 + 120), estimated=True,
           source="aesthetic-cpu.json (notes): 0.72 s an iteration alone x 1500 iterations x 6 variants; plus an "
                  "estimate of ~2 min for each variant's Table I on three held-out splits"),

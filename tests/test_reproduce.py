@@ -69,7 +69,7 @@ def test_the_plan_of_an_empty_root_lists_every_stage_missing_with_a_duration_and
         assert r["duration_s"] > 0 and len(r["source"]) > 10, r  # a number and where it comes from
     text = R.format_plan(rows, root)
     total = sum(s.duration_s for s in BUILT)
-    assert R.total_s(rows) == pytest.approx(total) and 10 * 3600 < total < 12 * 3600
+    assert R.total_s(rows) == pytest.approx(total) and 14 * 3600 < total < 17 * 3600  # both worlds' chains
     assert f"total: {R.format_duration(total)} on our 2-core CPU" in text
     assert f"0 of {len(rows)} stages done, {R.format_duration(total)} left to run" in text
     for s in R.STAGES:
@@ -264,10 +264,11 @@ def test_a_real_stage_with_another_config_is_stale_naming_the_field(tmp_path):
     assert R.stage_state(next(s for s in R.STAGES if s.name == "agent"), tmp_path) == "done"
     table3 = next(s for s in R.STAGES if s.name == "table3")
     grid = table3.expected_config(tmp_path)
-    assert grid["weights"] == f"{tmp_path}/aesthetics/ours/aesthetic-cpu.pt"  # the root's model, not the shipped
+    # the root's world-2 model, not the shipped one: Table III is measured on world 2's chain
+    assert grid["weights"] == f"{tmp_path}/aesthetics-w2/ours/aesthetic-cpu.pt" and grid["env_settings"] == [["world", 2]]
     _write(tmp_path / "ablate/ablate.json", json.dumps({**grid, "weights": None}))
     assert R.stage_state(table3, tmp_path) == (f"stale: ablate/ablate.json: weights null stored, "
-                                               f"\"{tmp_path}/aesthetics/ours/aesthetic-cpu.pt\" expected")
+                                               f"\"{tmp_path}/aesthetics-w2/ours/aesthetic-cpu.pt\" expected")
 
 
 def _materialise(stage, root: Path) -> None:
@@ -360,6 +361,26 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
     want = st["study"].expected_config(root)
     assert (want["n_pairs"], want["n_participants"], want["method"]) == (study.photos, study.participants, study.method)
     assert list(R.ABLATION_POINTS) == [point_name(v, s) for v, s in AblationConfig().points()]
+    # world 2's chain: the agent in two parts (400k, then 200k from its final.pt), imitation, the fine-tunes
+    w2 = {"world": 2}
+    assert norm(ppo.preset("cpu").with_env_settings(w2).to_json()) == st["agent-w2"].expected_config(root)
+    ft = parser.parse_args(st["agent-w2-ft"].command(root))
+    assert (ft.init_from, ft.steps) == (f"{root}/agent-w2/final.pt", 200_000)
+    want_ft = ppo.preset("cpu", total_steps=200_000, init_from=f"{root}/agent-w2/final.pt").with_env_settings(w2)
+    assert norm(want_ft.to_json()) == st["agent-w2-ft"].expected_config(root)
+    assert norm(IMITATION_PRESETS["cpu"].with_env_settings(w2).to_json()) == st["imitation-w2"].expected_config(root)
+    for name, mode, init in (("aesthetic-w2", "full", R.AESTHETIC), ("ven-w2", "ven", R.VEN)):
+        a = parser.parse_args(st[name].command(root))
+        assert (a.world, a.iterations, a.lr, a.warmup, a.init) == (2, 1500, 3e-4, 50, init.format(root=root)), name
+        train = norm(dataclasses.asdict(dataclasses.replace(cpu["train"], mode=mode, iterations=1500, lr=3e-4,
+                                                            warmup=50, init=init.format(root=root))))
+        want = st[name].expected_config(root)
+        assert {k: train.get(k) for k in want} == want, name
+    assert st["table2-w2"].expected_config(root)["env_kwargs"] == w2
+    from autophoto.aesthetics.loss_ablation import LossAblationConfig
+
+    la = parser.parse_args(st["aes-loss-ablation"].command(root))
+    assert la.world == 2 and st["aes-loss-ablation"].expected_config(root) == norm(LossAblationConfig(world=2).to_json())
     # the grid configuration `autophoto ablate` builds from the stage's command (what ablate.json stores)
     import autophoto.evaluation.ablate as A
     from autophoto.cli import main
