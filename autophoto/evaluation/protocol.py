@@ -368,17 +368,59 @@ def dumps_results(results: Mapping) -> str:
     return "{\n" + ",\n".join(parts) + "\n}\n"
 
 
+#: the most a gzipped results file may inflate to (a larger one is refused, not read to the end)
+MAX_RESULTS_BYTES = 256 * 2**20
+
+
 def save_results(results: Mapping, path) -> Path:
-    """Write results JSON atomically (temporary file, then ``os.replace``)."""
-    return write_text(Path(path), dumps_results(results))
+    """Write results JSON atomically (temporary file, then ``os.replace``); gzipped when ``path``
+    ends in ``.gz`` (about 7x smaller for a whole Table II)."""
+    path = Path(path)
+    if path.suffix == ".gz":
+        import gzip
+
+        from .._io import atomic_write
+
+        data = gzip.compress(dumps_results(results).encode("utf-8"), compresslevel=9, mtime=0)
+        return atomic_write(path, lambda f: f.write(data))
+    return write_text(path, dumps_results(results))
 
 
 def load_results(path) -> dict:
+    """The results :func:`save_results` wrote (``.gz``: gzipped, refused past
+    :data:`MAX_RESULTS_BYTES` inflated)."""
     path = Path(path)
     try:
+        if path.suffix == ".gz":
+            import gzip
+
+            with gzip.open(path, "rb") as f:
+                raw = f.read(MAX_RESULTS_BYTES + 1)
+            if len(raw) > MAX_RESULTS_BYTES:
+                raise ValueError(f"{path} inflates past {MAX_RESULTS_BYTES >> 20} MiB: not a results file we read")
+            return json.loads(raw.decode("utf-8"))
         return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path} is not a readable results file ({e})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError, EOFError) as e:
+        if isinstance(e, FileNotFoundError):
+            raise
+        raise ValueError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None
+
+
+def shipped_table2_path(world: int = 2) -> Path:
+    """Where the shipped Table II of ``world``'s chain lies (every method, 100 episodes a scene)."""
+    return PACKAGE_DIR / "weights" / f"table2-w{int(world)}.gz"
+
+
+def load_shipped_table2(world: int = 2) -> dict | None:
+    """The shipped Table II results of ``world``'s chain (its per-episode records without the
+    trajectories), checked against its card's SHA-256; None where none is shipped."""
+    from .._io import verify_artifact
+
+    path = shipped_table2_path(world)
+    if not path.is_file():
+        return None
+    verify_artifact(path, required=True)
+    return load_results(path)
 
 
 # ------------------------------------------------------------------------------ evaluate
@@ -661,7 +703,7 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
 
 
 __all__ = ["env_config", "protocol_env", "PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
-           "card_table2", "CARD_KEYS", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
+           "card_table2", "CARD_KEYS", "load_shipped_table2", "shipped_table2_path", "MAX_RESULTS_BYTES", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
            "FAMILY_ORDER", "FAMILY_LABELS", "MATCH_KEYS", "PROTOCOL", "CHECKPOINT_FORMAT"]

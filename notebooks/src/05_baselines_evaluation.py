@@ -7,7 +7,7 @@
 # get 16 steps, the learned agent's median episode length in the paper, because "an unlimited
 # number of steps would trivially achieve high accuracy" (Sec. 7.2): Greedy and Key Frame would
 # eventually find a good view by brute force. We keep the paper's 16 for comparability, although
-# our agent's own median differs (README: 6 actions in apartments, 23 in lofts):
+# our agent's own median differs (7 actions in both families, in Table II below):
 #
 # * **Random**: uniform random moves, then capture.
 # * **Rule of Thirds**: find the salient object (the paper used BASNet; offline we use the
@@ -20,6 +20,12 @@
 # The paper does not say whether Greedy's probes and undos count as steps. Its Greedy
 # score (56.6 %, far above Random) suggests they did not, so we run both rules:
 # **16 moves** (probes free) and **16 actions** (each probe costs a move and its undo).
+#
+# This notebook runs **world 2's chain** (`WORLD = 2`): homes re-dressed with the full range of
+# looks and light, from bright daylight to night-lit concrete, and the aesthetic model, agent and
+# imitation policy trained there (README, issue 13). One `world=` argument picks the whole chain:
+# `default_scorer(WORLD)`, `make_method(name, world=WORLD)` and `env_kwargs={"world": WORLD}`
+# for the environments. Set `WORLD = 1` to see the original homes with world 1's chain.
 
 # %%
 import json
@@ -38,9 +44,11 @@ from autophoto.viz import figures
 
 QUICK = os.environ.get("AUTOPHOTO_QUICK") == "1"
 BANK = 300 if QUICK else 2000
-scorer = default_scorer()
+WORLD = 2
+ENV = {"world": WORLD}
+scorer = default_scorer(WORLD)
 names = ["random", "rule-of-thirds", "greedy", "keyframe", "imitation", "autophoto"]
-methods = {m: make_method(m) for m in names}
+methods = {m: make_method(m, world=WORLD) for m in names}
 
 # %% [markdown]
 # ## 1. Every method from the same start
@@ -58,13 +66,14 @@ methods = {m: make_method(m) for m in names}
 
 # %%
 key = ("apartments", 1004)
-one = P.evaluate(methods, [key], episodes_per_scene=1, seed=3, scorer=scorer, bank_size=BANK, progress=False)
+one = P.evaluate(methods, [key], episodes_per_scene=1, seed=3, scorer=scorer, bank_size=BANK, env_kwargs=ENV,
+                 progress=False)
 recs = {m: one["episodes"][m][0] for m in names}
 fig, axes = plt.subplots(2, 3, figsize=(14, 9))
 from autophoto.world import make_scene
 from autophoto.world.navigation import Navigator, Pose
 
-scene = make_scene(*key)
+scene = make_scene(*key, world=WORLD)
 nav = Navigator(scene)
 for ax, m in zip(axes.flat, names):
     r = recs[m]
@@ -131,14 +140,17 @@ print("dominant blob (spectral):", B.dominant_blob(sal))
 # ## 2. Table II
 # 100 episodes per unseen scene in the paper (20 apartments and 18 lofts here: N = 2000 and
 # 1800), success rate with the binomial standard error $\sqrt{p(1-p)/N}$. The full run is
-# `autophoto evaluate --split apartments/test --split lofts/test --json runs/eval/table2.json`
-# (resumable with `--checkpoint`); this notebook reads its JSON when it exists. In quick mode
-# it runs a small version: 2 scenes per family, 3 episodes each.
+# `autophoto evaluate --split apartments/test --split lofts/test --set world=2 --json T2.json`
+# (resumable with `--checkpoint`; about 3 h on our 2-core CPU, most of it Greedy's probes). Its
+# result is shipped: `autophoto/weights/table2-w2.gz`, every method's 3800 episodes with the
+# commands that made them in its card, which full mode reads (`P.load_shipped_table2`, checked
+# against the card's SHA-256 first). In quick mode this cell runs a small version: 2 scenes per
+# family, 3 episodes each.
 
 # %%
-full = Path("runs/eval/table2.json")
-if not QUICK and full.exists():
-    results = P.load_results(full)
+shipped_t2 = None if QUICK else P.load_shipped_table2(WORLD)
+if shipped_t2 is not None:
+    results = shipped_t2
 else:
     scenes = [("apartments", 1000), ("apartments", 1001), ("lofts", 2000), ("lofts", 2001)]
     eps = 3 if QUICK else 100
@@ -146,7 +158,7 @@ else:
     for k, rule in enumerate(("moves", "actions")):
         ms = {m: v for m, v in methods.items() if k == 0 or m not in ("autophoto", "imitation")}
         by_rule[rule] = P.evaluate(ms, scenes, episodes_per_scene=eps, budget_rule=rule, scorer=scorer,
-                                   bank_size=BANK, progress=not QUICK,
+                                   bank_size=BANK, env_kwargs=ENV, progress=not QUICK,
                                    checkpoint=None if QUICK else f"runs/eval/nb05.{rule}.json")
     results = P.combine_budget_rules(by_rule)
 display(Markdown(P.table2_markdown(results)))
@@ -164,8 +176,8 @@ plt.show()
 # $N$ independent episodes is binomial, and the observed rate $\hat p$ has variance $p(1-p)/N$.
 # The $\pm$ is its estimate, $\sqrt{\hat p(1-\hat p)/N}$, as in the paper. It is largest at
 # $p = 0.5$ and shrinks only as $1/\sqrt N$: four times the episodes halve it. For example, the
-# README's AutoPhoto row in apartments, 95.8 % over $N = 400$, gives
-# $\sqrt{0.958 \cdot 0.042 / 400} \approx 0.010$, the $\pm 1.0$ shown. It treats episodes as
+# shipped AutoPhoto row in apartments, 87.0 % over $N = 2000$, gives
+# $\sqrt{0.870 \cdot 0.130 / 2000} \approx 0.0075$, the $\pm 0.8$ shown. It treats episodes as
 # independent; episodes in the same scene share that scene, so it somewhat understates how much
 # a rate would move on other homes.
 #
@@ -175,7 +187,7 @@ plt.show()
 # once: it captures at its start, and its rate is Random's (README). Under **16 moves**, probes
 # are free: Greedy looks at about 29 neighbouring views an episode without paying for them, and
 # climbs the very score the success test uses, so a local maximum of one-move neighbours nearly
-# always beats mean + std (96.2 / 93.3 % in the README). The paper's 56.6 % lies between the two
+# always beats mean + std (95.5 / 93.8 % in the shipped table). The paper's 56.6 % lies between the two
 # readings, and ours reproduces neither; both are shown rather than one chosen.
 
 # %% [markdown]
@@ -208,7 +220,7 @@ from autophoto.evaluation.study import format_study, pairs_from_records, prefere
 
 lofts = [r for r in results["episodes"]["autophoto"] if r["family"] == "lofts"]
 pairs = pairs_from_records(lofts, n=min(64, len(lofts)), seed=0)
-study = preference_study(pairs, n_participants=8 if QUICK else 46, seed=0)
+study = preference_study(pairs, n_participants=8 if QUICK else 46, seed=0, world=WORLD)  # views rendered in WORLD
 print(format_study(study))
 print(json.dumps({k: study[k] for k in ("n_kept", "n_dropped", "answers") if k in study}, default=str))
 
@@ -280,8 +292,8 @@ if QUICK:
 #
 # Each asks for a small change to a cell above; rerun that cell (and the ones after it that use
 # its results) and think about the result before opening the answer. The Table II cell runs its
-# own small evaluation in quick mode or when `runs/eval/table2.json` is absent; otherwise it
-# loads that file, so point `full` at a missing file to make it recompute.
+# own small evaluation in quick mode; otherwise it loads the shipped table, so set
+# `shipped_t2 = None` in that cell to make it recompute.
 
 # %% [markdown]
 # **Question 1.** In quick mode the Table II cell runs `eps = 3` episodes in each of 2 scenes

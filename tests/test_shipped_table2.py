@@ -1,0 +1,72 @@
+"""The shipped Table II of world 2's chain (weights/table2-w2.gz): every method at the paper's 100
+episodes a scene, consistent with the cards of the artifacts it measured, checked against its own
+card before it is read; and the gzipped results format it uses (bounded when inflated)."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import shutil
+
+import pytest
+
+from autophoto._io import ArtifactError, read_card, verify_artifact
+from autophoto.evaluation import protocol as P
+from autophoto.paths import shipped
+
+T2 = P.load_shipped_table2(2)
+
+
+def test_it_holds_every_method_at_100_episodes_from_the_standard_starts():
+    assert T2 is not None and P.load_shipped_table2(1) is None  # world 1's is not shipped
+    cfg = T2["config"]
+    assert cfg["episodes_per_scene"] == 100 and cfg["seed"] == 0 and cfg["env_kwargs"] == {"world": 2}
+    assert sorted(map(tuple, cfg["scenes"])) == sorted(P.scene_keys(list(P.STANDARD_SPLITS)))
+    assert set(T2["methods"]) == {"random", "rule-of-thirds", "greedy", "greedy@actions", "keyframe", "imitation",
+                                  "autophoto"}
+    for m, recs in T2["episodes"].items():
+        assert len(recs) == 3800 and "trajectory" not in recs[0] and "final_pose" in recs[0], m
+        assert P.summarize(recs)["success_rate"] == pytest.approx(T2["methods"][m]["all"]["success_rate"]), m
+
+
+@pytest.mark.slow
+def test_it_agrees_with_the_cards_of_what_it_measured():
+    from autophoto.env.photo_env import default_scorer
+
+    assert T2["config"]["scorer_hash"] == default_scorer(2).hash
+    for kind, method in (("agent", "autophoto"), ("imitation", "imitation")):
+        card = read_card(shipped(kind, 2))["metrics"]["table2"][method]
+        for fam in ("apartments", "lofts"):
+            assert T2["methods"][method]["families"][fam]["success_rate"] == pytest.approx(
+                card[fam]["success_rate"]), (kind, fam)
+    own = read_card(P.shipped_table2_path(2))
+    assert own["metrics"]["table2"]["autophoto"]["lofts"]["n"] == 1800 and own["command"].count("autophoto evaluate") == 3
+
+
+def test_a_corrupt_copy_is_refused_before_it_is_read(tmp_path):
+    src = P.shipped_table2_path(2)
+    copy = tmp_path / src.name
+    shutil.copyfile(src, copy)
+    shutil.copyfile(src.with_suffix(".json"), copy.with_suffix(".json"))
+    assert verify_artifact(copy, required=True)["artifact"] == src.name
+    data = bytearray(copy.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    copy.write_bytes(bytes(data))
+    with pytest.raises(ArtifactError, match="does not match its card"):
+        verify_artifact(copy, required=True)
+
+
+def test_gzipped_results_round_trip_and_are_bounded(tmp_path, monkeypatch):
+    small = {"config": {"seed": 0}, "versions": {}, "methods": {}, "episodes": {"random": [{"success": True}]}}
+    path = P.save_results(small, tmp_path / "t2.gz")
+    assert path.read_bytes()[:2] == b"\x1f\x8b" and P.load_results(path) == small
+    assert P.save_results(small, tmp_path / "again.gz").read_bytes() == path.read_bytes()  # reproducible bytes
+    (tmp_path / "bomb.gz").write_bytes(gzip.compress(b" " * 4096 + json.dumps(small).encode()))
+    monkeypatch.setattr(P, "MAX_RESULTS_BYTES", 1024)
+    with pytest.raises(ValueError, match="inflates past"):
+        P.load_results(tmp_path / "bomb.gz")
+    (tmp_path / "bad.gz").write_bytes(b"\x1f\x8b not gzip")
+    with pytest.raises(ValueError, match="not a readable results file"):
+        P.load_results(tmp_path / "bad.gz")
+    with pytest.raises(FileNotFoundError):
+        P.load_results(tmp_path / "missing.gz")
