@@ -142,6 +142,20 @@ def _banks(family: str, seeds, folder: str = "banks") -> tuple[str, ...]:
     return tuple(f"{folder}/{family}-{s}-*.npz" for s in seeds)
 
 
+def _finetune_w2(name: str, mode: str, init: str, card: str, start_stage: str, **kw) -> Stage:
+    """A world-1 model of the root (``init``, made by ``start_stage``) fine-tuned on world-2 sets as
+    the shipped ``card``'s model was: 1500 iterations, lr 3e-4, 50 warm-up iterations."""
+    sub = "ours" if mode == "full" else "ven"
+    weights = f"aesthetics-w2/{sub}/aesthetic-cpu{'' if mode == 'full' else '-ven'}"
+    return Stage(name, ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics-w2", "--world", "2",
+                        "--mode", mode, "--data", "{root}/data-w2", "--iterations", "1500", "--lr", "0.0003",
+                        "--warmup", "50", "--init", init),
+                 (f"{weights}.pt", f"{weights}.json"),
+                 partial=(f"aesthetics-w2/{sub}/checkpoint.pt", f"aesthetics-w2/{sub}/config.json"),
+                 config_files=(f"aesthetics-w2/{sub}/config.json",), config=_card_config(card, init=init),
+                 depends=(start_stage, "data-ava-w2", "data-cpc-w2"), resume_args=("--resume",), **kw)
+
+
 _AES_CARD = "aesthetic-cpu.json (notes)"
 STAGES: tuple[Stage, ...] = (
     Stage("data-ava", ("data", "ava-like", "--out", "{root}/data/ava-train", "--n", "6000", "--split",
@@ -247,24 +261,12 @@ STAGES: tuple[Stage, ...] = (
           config={"split": "apartments/train", "n": 500, "seed": 0, "size": [192, 144], "hfov_deg": 115.0,
                   "n_crops": 24, "n_annotators": 6, "world": 2}, resumable=False,
           duration_s=90, source="as data-cpc (the same per-image times)"),
-    Stage("aesthetic-w2", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics-w2", "--world", "2",
-                           "--mode", "full", "--data", "{root}/data-w2", "--iterations", "1500", "--lr", "0.0003",
-                           "--warmup", "50", "--init", AESTHETIC),
-          ("aesthetics-w2/ours/aesthetic-cpu.pt", "aesthetics-w2/ours/aesthetic-cpu.json"),
-          what="world 2's aesthetic model: the root's model fine-tuned 1500 iterations on world-2 sets",
-          partial=("aesthetics-w2/ours/checkpoint.pt", "aesthetics-w2/ours/config.json"),
-          config_files=("aesthetics-w2/ours/config.json",), config=_card_config("aesthetic-cpu-w2.json", init=AESTHETIC),
-          depends=("aesthetic", "data-ava-w2", "data-cpc-w2"), resume_args=("--resume",),
-          duration_s=2084.9, source="aesthetic-cpu-w2.json: train_wall_s 2085 (a CPU shared with other jobs)"),
-    Stage("ven-w2", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics-w2", "--world", "2",
-                     "--mode", "ven", "--data", "{root}/data-w2", "--iterations", "1500", "--lr", "0.0003",
-                     "--warmup", "50", "--init", VEN),
-          ("aesthetics-w2/ven/aesthetic-cpu-ven.pt", "aesthetics-w2/ven/aesthetic-cpu-ven.json"),
-          what="world 2's VEN-like model: the root's VEN-like model fine-tuned the same way",
-          partial=("aesthetics-w2/ven/checkpoint.pt", "aesthetics-w2/ven/config.json"),
-          config_files=("aesthetics-w2/ven/config.json",), config=_card_config("aesthetic-cpu-w2-ven.json", init=VEN),
-          depends=("ven", "data-ava-w2", "data-cpc-w2"), resume_args=("--resume",),
-          duration_s=578.2, source="aesthetic-cpu-w2-ven.json: train_wall_s 578"),
+    _finetune_w2("aesthetic-w2", "full", AESTHETIC, "aesthetic-cpu-w2.json", "aesthetic",
+                 what="world 2's aesthetic model: the root's model fine-tuned 1500 iterations on world-2 sets",
+                 duration_s=2084.9, source="aesthetic-cpu-w2.json: train_wall_s 2085 (a CPU shared with other jobs)"),
+    _finetune_w2("ven-w2", "ven", VEN, "aesthetic-cpu-w2-ven.json", "ven",
+                 what="world 2's VEN-like model: the root's VEN-like model fine-tuned the same way",
+                 duration_s=578.2, source="aesthetic-cpu-w2-ven.json: train_wall_s 578"),
     Stage("table1-w2", ("aesthetics", "evaluate", "--weights", AESTHETIC_W2, "--ven", VEN_W2, "--data",
                         "{root}/data-w2", "--world", "2", "--split", "test", "--json", "{root}/table1-w2/test.json"),
           ("table1-w2/test.json",), what="Table I of world 2's models on world-2 apartments/test sets",
