@@ -128,6 +128,67 @@ def write_card(path, card: dict) -> Path:
     return atomic_write(card_path(path), lambda f: f.write((json.dumps(card, indent=1, default=str) + "\n").encode()))
 
 
+# -- gzipped JSON results (shipped tables) --------------------------------------------------------
+#: the most a gzipped JSON file may inflate to before it is refused (a shipped Table II is ~9 MB)
+MAX_JSON_GZ_BYTES = 256 * 2**20
+
+
+def write_json_gz(path, text: str) -> Path:
+    """Write JSON ``text`` gzipped to ``path`` atomically, with reproducible bytes (no mtime)."""
+    import gzip
+
+    data = gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0)
+    return atomic_write(path, lambda f: f.write(data))
+
+
+def read_json_gz(path, max_bytes: int | None = None):
+    """The JSON in gzipped file ``path``, refused (``ValueError``) past ``max_bytes`` inflated
+    (default :data:`MAX_JSON_GZ_BYTES`) or when it is not gzipped UTF-8 JSON; a missing file
+    raises ``FileNotFoundError``."""
+    import gzip
+    import json
+
+    path = Path(path)
+    limit = MAX_JSON_GZ_BYTES if max_bytes is None else int(max_bytes)
+    try:
+        with gzip.open(path, "rb") as f:
+            raw = f.read(limit + 1)
+        if len(raw) > limit:
+            raise ValueError(f"{path} inflates past {limit >> 20} MiB: not a results file we read")
+        return json.loads(raw.decode("utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError, EOFError) as e:
+        if isinstance(e, FileNotFoundError):
+            raise
+        raise ValueError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None
+
+
+def ship_results(text: str, dest, card: dict) -> Path:
+    """Ship a results table: JSON ``text`` gzipped into ``dest`` (``weights/NAME.gz``) and its
+    card ``NAME.json`` (``card``: command, config, seed, data, metrics, versions; the SHA-256 is
+    added), both atomically. :func:`load_shipped_results` reads it back, verified."""
+    dest = Path(dest)
+    if dest.suffix != ".gz":
+        raise ValueError(f"{dest}: a shipped results file ends in .gz (its card is {dest.stem}.json)")
+    write_json_gz(dest, text)
+    write_card(dest, {"artifact": dest.name, **card})
+    return dest
+
+
+def load_shipped_results(path, kind: str | None = None):
+    """The results of shipped file ``path`` (see :func:`ship_results`), checked against its
+    card's SHA-256 first; None where the file is not there. ``kind``: the ``kind`` field the
+    results must hold (a different file is refused, naming what it is)."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    verify_artifact(path, required=True)
+    res = read_json_gz(path)
+    if kind is not None and (not isinstance(res, dict) or res.get("kind") != kind):
+        got = res.get("kind") if isinstance(res, dict) else type(res).__name__
+        raise ValueError(f"{path} holds {got!r} results, not {kind!r}")
+    return res
+
+
 # -- leftovers of killed runs ------------------------------------------------------------------
 # Tagged with the writer's process id: the '.NAME.building-PID' and '.NAME.old-PID' folders of
 # the synthetic sets (aesthetics.datagen), '.NAME.staging-PID' of a capture, '.NAME.tmp-PID' of

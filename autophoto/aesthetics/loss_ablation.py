@@ -32,8 +32,11 @@ from ..paths import WEIGHTS_DIR
 LOSS_ABLATION_ITERS = 1500
 #: Table I's splits, the held-out sets every variant is measured on
 LOSS_ABLATION_SPLITS = ("val", "test", "lofts")
-#: the shipped results (no weights)
-SHIPPED_LOSS_ABLATION = WEIGHTS_DIR / "loss-ablation.json"
+#: the shipped results of world 2's grid (no weights): gzipped, with its card
+#: ``loss-ablation-w2.json`` (``tools/ship_ablations.py`` writes both)
+SHIPPED_LOSS_ABLATION = WEIGHTS_DIR / "loss-ablation-w2.gz"
+#: the ``kind`` of a loss-ablation results file
+LOSS_ABLATION_KIND = "aesthetics-loss-ablation"
 
 
 @dataclass(frozen=True)
@@ -134,7 +137,7 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
                         world=cfg.world)
     cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
     ava = AVADataset(paths["ava-train"], cache_images=10**6)
-    results = {"kind": "aesthetics-loss-ablation", "command": command or "", "config": cfg.to_json(),
+    results = {"kind": LOSS_ABLATION_KIND, "command": command or "", "config": cfg.to_json(),
                "citation": "AlZayer, Lin, Bala. AutoPhoto (IROS 2021), Sec. 5 eq. 3 and Sec. 6.1",
                "data": {"ava": ava.describe(), "cpc": cpc.describe(), "recipe_data": recipe(cfg.preset, quick)["data"]},
                "quick": bool(quick), "variants": dict(before.get("variants", {})), "versions": versions()}
@@ -162,13 +165,22 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
 
 
 def load_loss_ablation(path=None) -> dict | None:
-    """The shipped loss-ablation results (or ``path``), or None where none is shipped."""
-    path = Path(path) if path is not None else SHIPPED_LOSS_ABLATION
-    if not path.is_file():
+    """The shipped loss-ablation results (:data:`SHIPPED_LOSS_ABLATION`, checked against its card
+    first), or those at ``path`` (a grid's ``loss_ablation.json``, or a shipped-style ``.gz``);
+    None where there are none."""
+    from .._io import load_shipped_results, read_json_gz
+
+    if path is None:
+        d, path = load_shipped_results(SHIPPED_LOSS_ABLATION), SHIPPED_LOSS_ABLATION
+    else:
+        path = Path(path)
+        if not path.is_file():
+            return None
+        d = read_json_gz(path) if path.suffix == ".gz" else json.loads(path.read_text())
+    if d is None:
         return None
-    d = json.loads(path.read_text())
-    if not isinstance(d, dict) or d.get("kind") != "aesthetics-loss-ablation":
-        raise ValueError(f"{path} is not a loss-ablation result (kind 'aesthetics-loss-ablation'); write one with "
+    if not isinstance(d, dict) or d.get("kind") != LOSS_ABLATION_KIND:
+        raise ValueError(f"{path} is not a loss-ablation result (kind {LOSS_ABLATION_KIND!r}); write one with "
                          "`autophoto aesthetics ablate-loss`")
     return d
 
@@ -192,4 +204,5 @@ def loss_ablation_markdown(res, split: str = "test") -> str:
 
 
 __all__ = ["LOSS_ABLATION_ITERS", "LOSS_ABLATION_SPLITS", "LOSS_VARIANTS", "LossVariant", "LossAblationConfig",
-           "train_config", "loss_ablation", "load_loss_ablation", "loss_ablation_table", "loss_ablation_markdown", "SHIPPED_LOSS_ABLATION"]
+           "train_config", "loss_ablation", "load_loss_ablation", "loss_ablation_table", "loss_ablation_markdown", "SHIPPED_LOSS_ABLATION",
+           "LOSS_ABLATION_KIND"]

@@ -35,8 +35,11 @@ from .names import PAPER_TABLE_III
 ABLATION_STEPS = 150_000
 #: variants trained with a second seed: the seed-to-seed spread beside the binomial errors
 SPREAD_VARIANTS = ("full", "no-lstm")
-#: Table III as shipped (the summaries of a finished grid, from ``autophoto ablate``), when it is
-SHIPPED_TABLE3 = Path(__file__).resolve().parents[1] / "weights" / "table3.json"
+#: Table III as shipped (world 2's chain: the summaries of a finished grid from ``autophoto
+#: ablate``, gzipped, with its card ``table3-w2.json``; ``tools/ship_ablations.py`` writes both)
+SHIPPED_TABLE3 = Path(__file__).resolve().parents[1] / "weights" / "table3-w2.gz"
+#: the ``kind`` of a Table III results file
+TABLE3_KIND = "table3"
 
 
 @dataclass(frozen=True)
@@ -314,7 +317,8 @@ def table3(cfg: AblationConfig, out) -> dict:
         if len(seeds) > 1:
             row["seed_spread"] = {f: float(np.std([s["families"][f]["success_rate"] for s in seeds if
                                                    f in s["families"]], ddof=1)) for f in row["families"]}
-    return {"config": cfg.to_json(), "citation": PAPER_TABLE_III["citation"], "variants": rows}
+    return {"kind": TABLE3_KIND, "config": cfg.to_json(), "citation": PAPER_TABLE_III["citation"],
+            "variants": rows}
 
 
 def _cell(row: Mapping, fam: str) -> str:
@@ -350,14 +354,24 @@ def table3_markdown(t3: Mapping) -> str:
 
 
 def load_shipped_table3(path=None) -> dict | None:
-    """The shipped Table III (``weights/table3.json``, or ``path``) as :func:`table3` returns it,
-    or None where none is shipped. JSON only; a file that is not a Table III is refused."""
+    """The shipped Table III (:data:`SHIPPED_TABLE3`, checked against its card first), or the
+    Table III at ``path`` (an ``autophoto ablate`` folder's ``table3.json``, or a shipped-style
+    ``.gz``), as :func:`table3` returns it; None where there is none. JSON only; a file that is
+    not a Table III is refused."""
     import json
 
-    path = Path(path) if path is not None else SHIPPED_TABLE3
-    if not path.is_file():
+    from .._io import load_shipped_results, read_json_gz
+
+    if path is None:
+        t3 = load_shipped_results(SHIPPED_TABLE3)
+        path = SHIPPED_TABLE3
+    else:
+        path = Path(path)
+        if not path.is_file():
+            return None
+        t3 = read_json_gz(path) if path.suffix == ".gz" else json.loads(path.read_text())
+    if t3 is None:
         return None
-    t3 = json.loads(path.read_text())
     if not isinstance(t3, dict) or not isinstance(t3.get("variants"), dict) or "config" not in t3:
         raise ValueError(f"{path} is not a Table III (no 'variants' and 'config'); write one with `autophoto ablate`")
     return t3
@@ -375,4 +389,4 @@ def write_table3(cfg: AblationConfig, out) -> dict:
 
 __all__ = ["ABLATION_STEPS", "SPREAD_VARIANTS", "VARIANTS", "Variant", "AblationConfig", "agent_config",
            "train_point", "evaluate_point", "run_point", "ablate", "table3", "table3_markdown", "write_table3",
-           "point_name", "open_grid", "SHIPPED_TABLE3", "load_shipped_table3"]
+           "point_name", "open_grid", "SHIPPED_TABLE3", "TABLE3_KIND", "load_shipped_table3"]

@@ -377,12 +377,9 @@ def save_results(results: Mapping, path) -> Path:
     ends in ``.gz`` (about 7x smaller for a whole Table II)."""
     path = Path(path)
     if path.suffix == ".gz":
-        import gzip
+        from .._io import write_json_gz
 
-        from .._io import atomic_write
-
-        data = gzip.compress(dumps_results(results).encode("utf-8"), compresslevel=9, mtime=0)
-        return atomic_write(path, lambda f: f.write(data))
+        return write_json_gz(path, dumps_results(results))
     return write_text(path, dumps_results(results))
 
 
@@ -390,17 +387,13 @@ def load_results(path) -> dict:
     """The results :func:`save_results` wrote (``.gz``: gzipped, refused past
     :data:`MAX_RESULTS_BYTES` inflated)."""
     path = Path(path)
-    try:
-        if path.suffix == ".gz":
-            import gzip
+    if path.suffix == ".gz":
+        from .._io import read_json_gz
 
-            with gzip.open(path, "rb") as f:
-                raw = f.read(MAX_RESULTS_BYTES + 1)
-            if len(raw) > MAX_RESULTS_BYTES:
-                raise ValueError(f"{path} inflates past {MAX_RESULTS_BYTES >> 20} MiB: not a results file we read")
-            return json.loads(raw.decode("utf-8"))
+        return read_json_gz(path, MAX_RESULTS_BYTES)
+    try:
         return json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError, OSError, EOFError) as e:
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
         if isinstance(e, FileNotFoundError):
             raise
         raise ValueError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None

@@ -64,10 +64,11 @@ display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|
 # about 30 minutes a run on our CPU). The full protocol then evaluates every variant with
 # Table II's seeded starts on `apartments/test` and `lofts/test`.
 #
-# Full mode reads a finished grid from `runs/ablate` (or the shipped `table3.json` where one
-# is shipped) and otherwise runs the grid there, continuing whatever is already trained. Quick
-# mode runs a tiny grid: three variants, two training homes, 2 environments, a few thousand
-# steps, evaluated on one apartment and one loft.
+# Full mode reads a finished grid from `runs/ablate` (or the shipped Table III,
+# `autophoto/weights/table3-w2.gz` with its card `table3-w2.json`, where one is shipped) and
+# otherwise runs the grid there, continuing whatever is already trained. Quick mode runs a tiny
+# grid: three variants, two training homes, 2 environments, a few thousand steps, evaluated on
+# one apartment and one loft.
 
 # %%
 if QUICK:
@@ -270,7 +271,7 @@ if evals:
     V.episode_length_hist(merged, methods=list(merged["episodes"]), title="episode lengths per variant")
     plt.show()
 else:
-    print(f"no per-episode records in {grid / 'eval'} (the shipped table3.json holds the summaries only)")
+    print(f"no per-episode records in {grid / 'eval'} (the shipped Table III holds the summaries only)")
 
 # %% [markdown]
 # ## 5. The aesthetics loss ablation: what each robustness term buys
@@ -295,7 +296,8 @@ else:
 # autophoto aesthetics ablate-loss --out runs/loss-ablation [--world 2] [--resume]
 # ```
 #
-# Full mode reads the shipped results (`weights/loss-ablation.json`, results only, no weights)
+# Full mode reads the shipped results (`autophoto/weights/loss-ablation-w2.gz` and its card
+# `loss-ablation-w2.json`: results only, no weights)
 # or runs the ablation into `runs/loss-ablation`; quick mode trains two variants for a few
 # iterations on tiny sets, so its bars say nothing.
 
@@ -306,7 +308,7 @@ from autophoto.viz.aesthetics import table1_bars
 la = None if QUICK else LA.load_loss_ablation()
 if la is None:
     la_cfg = (LA.LossAblationConfig(iterations=20, variants=("rank", "full"), splits=("val",)) if QUICK
-              else LA.LossAblationConfig())
+              else LA.LossAblationConfig(world=2))
     la_out = Path("runs/nb06_loss_quick" if QUICK else "runs/loss-ablation")
     la = LA.loss_ablation(la_cfg, la_out, resume=(la_out / "loss_ablation.json").exists(), progress=not QUICK)
 for split in la["config"]["splits"]:

@@ -1,0 +1,104 @@
+"""Ship the ablations' results (no weights) as the notebooks and the README read them:
+
+    python tools/ship_ablations.py table3 runs/ablate-w2 --command "autophoto ablate ..."
+    python tools/ship_ablations.py loss runs/loss-ablation-w2 --command "autophoto aesthetics ablate-loss ..."
+
+``table3`` gathers the grid's finished points (``autophoto.evaluation.ablate.table3``) into
+``autophoto/weights/table3-w<W>.gz`` and its card ``table3-w<W>.json``; ``loss`` ships the grid's
+``loss_ablation.json`` as ``loss-ablation-w<W>.gz`` and its card. A grid with points or variants
+missing is refused unless ``--partial`` (the card then names what is missing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _table3(a) -> int:
+    from autophoto._io import ship_results
+    from autophoto.evaluation import ablate as A
+    from autophoto.runs import plain
+    from autophoto.versions import versions
+
+    grid = Path(a.grid)
+    cfg = A.AblationConfig.from_json(json.loads((grid / "ablate.json").read_text()))
+    t3 = A.table3(cfg, grid)
+    missing = [A.point_name(v, s) for v, s in cfg.points()
+               if str(s) not in t3["variants"].get(v, {}).get("seeds", {})]
+    if missing and not a.partial:
+        raise SystemExit(f"{grid}: points not finished: {', '.join(missing)} (finish them with `autophoto ablate "
+                         "... --resume`, or ship what is there with --partial)")
+    dest = A.SHIPPED_TABLE3
+    if f"-w{cfg.world}." not in dest.name:
+        raise SystemExit(f"the grid is of world {cfg.world}; {dest.name} holds world 2's Table III")
+    metrics = {v: {f: {k: s[k] for k in ("n", "success_rate", "success_se", "median_steps", "forced_capture_rate",
+                                         "mean_distance_m") if k in s}
+                   for f, s in row["families"].items()} for v, row in t3["variants"].items()}
+    card = {"what": f"Table III (Sec. 7.5) of world {cfg.world}'s chain: every ablation variant trained by the same "
+                    "recipe and evaluated from the same starts (summaries and learning curves, no weights); "
+                    "autophoto.evaluation.ablate.load_shipped_table3 reads it after checking this card",
+            "command": a.command, "config": plain(cfg.to_json()), "seed": {"train": cfg.seed, "spread": cfg.spread_seed, "eval": cfg.eval_seed},
+            "data": {"grid": str(grid), "points": [A.point_name(v, s) for v, s in cfg.points()],
+                     "missing": missing},
+            "metrics": {"table3": metrics, "markdown": A.table3_markdown(t3)},
+            "versions": versions(), "notes": a.notes}
+    ship_results(json.dumps(t3, indent=1, allow_nan=False), dest, card)
+    print(A.table3_markdown(t3))
+    print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB) and its card {dest.with_suffix('.json').name}")
+    return 0
+
+
+def _loss(a) -> int:
+    from autophoto._io import ship_results
+    from autophoto.aesthetics import loss_ablation as L
+    from autophoto.versions import versions
+
+    path = Path(a.grid)
+    path = path / "loss_ablation.json" if path.is_dir() else path
+    res = L.load_loss_ablation(path)
+    if res is None:
+        raise SystemExit(f"{path}: no loss-ablation results there")
+    if res.get("quick"):
+        raise SystemExit(f"{path}: a quick-mode grid (AUTOPHOTO_QUICK=1); ship a real one")
+    cfg = res["config"]
+    missing = [v for v in cfg["variants"] if v not in res["variants"]]
+    if missing and not a.partial:
+        raise SystemExit(f"{path}: variants not finished: {', '.join(missing)} (finish them with `autophoto "
+                         "aesthetics ablate-loss ... --resume`, or ship what is there with --partial)")
+    dest = L.SHIPPED_LOSS_ABLATION
+    if f"-w{cfg['world']}." not in dest.name:
+        raise SystemExit(f"the grid is of world {cfg['world']}; {dest.name} holds world 2's loss ablation")
+    metrics = {v: r["table1"] for v, r in res["variants"].items()}
+    card = {"what": f"the aesthetic model's loss ablation (Sec. 5 eq. 3, Sec. 6.1) on world {cfg['world']}'s sets: "
+                    "each variant trained from scratch at a common budget, Table I on val, test and lofts (results "
+                    "only, no weights); autophoto.aesthetics.loss_ablation.load_loss_ablation reads it after "
+                    "checking this card",
+            "command": a.command or res.get("command", ""), "config": cfg, "seed": cfg["seed"],
+            "data": {**res["data"], "results": str(path), "missing": missing},
+            "metrics": {"table1": metrics,
+                        "markdown": {sp: L.loss_ablation_markdown(res, sp) for sp in cfg["splits"]}},
+            "versions": versions(), "notes": a.notes}
+    ship_results(json.dumps(res, indent=1, allow_nan=False), dest, card)
+    for sp in cfg["splits"]:
+        print(f"## {sp}\n{L.loss_ablation_markdown(res, sp)}\n")
+    print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB) and its card {dest.with_suffix('.json').name}")
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("what", choices=("table3", "loss"))
+    ap.add_argument("grid", help="the grid's folder (table3: an `autophoto ablate --out` folder; loss: an "
+                                 "`ablate-loss --out` folder or its loss_ablation.json)")
+    ap.add_argument("--command", required=True, help="the command that made the grid")
+    ap.add_argument("--notes", default="")
+    ap.add_argument("--partial", action="store_true", help="ship a grid with points missing (named in the card)")
+    a = ap.parse_args(argv)
+    return _table3(a) if a.what == "table3" else _loss(a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
