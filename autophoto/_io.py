@@ -174,6 +174,18 @@ def ship_results(text: str, dest, card: dict) -> Path:
     return dest
 
 
+def load_results_file(path=None, shipped=None):
+    """``(results, path)``: those of shipped file ``shipped`` (checked against its card first)
+    when ``path`` is None, else those at ``path`` (gzipped when it ends in ``.gz``, else JSON);
+    ``(None, path)`` where the file is not there."""
+    if path is None:
+        return load_shipped_results(shipped), Path(shipped)
+    path = Path(path)
+    if not path.is_file():
+        return None, path
+    return (read_json_gz(path) if path.suffix == ".gz" else read_json(path, "results file")), path
+
+
 def load_shipped_results(path, kind: str | None = None):
     """The results of shipped file ``path`` (see :func:`ship_results`), checked against its
     card's SHA-256 first; None where the file is not there. ``kind``: the ``kind`` field the

@@ -17,6 +17,16 @@ import sys
 from pathlib import Path
 
 
+def _shippable(where, what, missing, command, partial, dest, world) -> Path:
+    """``dest``, where a grid of ``world`` with ``missing`` parts may be shipped; else exit naming why."""
+    if missing and not partial:
+        raise SystemExit(f"{where}: {what} not finished: {', '.join(missing)} (finish them with `{command} ... "
+                         "--resume`, or ship what is there with --partial)")
+    if f"-w{world}." not in Path(dest).name:
+        raise SystemExit(f"the grid is of world {world}; {Path(dest).name} holds another world's results")
+    return Path(dest)
+
+
 def _table3(a) -> int:
     from autophoto._io import ship_results
     from autophoto.evaluation import ablate as A
@@ -28,12 +38,7 @@ def _table3(a) -> int:
     t3 = A.table3(cfg, grid)
     missing = [A.point_name(v, s) for v, s in cfg.points()
                if str(s) not in t3["variants"].get(v, {}).get("seeds", {})]
-    if missing and not a.partial:
-        raise SystemExit(f"{grid}: points not finished: {', '.join(missing)} (finish them with `autophoto ablate "
-                         "... --resume`, or ship what is there with --partial)")
-    dest = A.SHIPPED_TABLE3
-    if f"-w{cfg.world}." not in dest.name:
-        raise SystemExit(f"the grid is of world {cfg.world}; {dest.name} holds world 2's Table III")
+    dest = _shippable(grid, "points", missing, "autophoto ablate", a.partial, A.SHIPPED_TABLE3, cfg.world)
     metrics = {v: {f: {k: s[k] for k in ("n", "success_rate", "success_se", "median_steps", "forced_capture_rate",
                                          "mean_distance_m") if k in s}
                    for f, s in row["families"].items()} for v, row in t3["variants"].items()}
@@ -65,12 +70,8 @@ def _loss(a) -> int:
         raise SystemExit(f"{path}: a quick-mode grid (AUTOPHOTO_QUICK=1); ship a real one")
     cfg = res["config"]
     missing = [v for v in cfg["variants"] if v not in res["variants"]]
-    if missing and not a.partial:
-        raise SystemExit(f"{path}: variants not finished: {', '.join(missing)} (finish them with `autophoto "
-                         "aesthetics ablate-loss ... --resume`, or ship what is there with --partial)")
-    dest = L.SHIPPED_LOSS_ABLATION
-    if f"-w{cfg['world']}." not in dest.name:
-        raise SystemExit(f"the grid is of world {cfg['world']}; {dest.name} holds world 2's loss ablation")
+    dest = _shippable(path, "variants", missing, "autophoto aesthetics ablate-loss", a.partial,
+                      L.SHIPPED_LOSS_ABLATION, cfg["world"])
     metrics = {v: r["table1"] for v, r in res["variants"].items()}
     card = {"what": f"the aesthetic model's loss ablation (Sec. 5 eq. 3, Sec. 6.1) on world {cfg['world']}'s sets: "
                     "each variant trained from scratch at a common budget, Table I on val, test and lofts (results "

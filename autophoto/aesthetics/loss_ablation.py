@@ -168,15 +168,9 @@ def load_loss_ablation(path=None) -> dict | None:
     """The shipped loss-ablation results (:data:`SHIPPED_LOSS_ABLATION`, checked against its card
     first), or those at ``path`` (a grid's ``loss_ablation.json``, or a shipped-style ``.gz``);
     None where there are none."""
-    from .._io import load_shipped_results, read_json_gz
+    from .._io import load_results_file
 
-    if path is None:
-        d, path = load_shipped_results(SHIPPED_LOSS_ABLATION), SHIPPED_LOSS_ABLATION
-    else:
-        path = Path(path)
-        if not path.is_file():
-            return None
-        d = read_json_gz(path) if path.suffix == ".gz" else json.loads(path.read_text())
+    d, path = load_results_file(path, SHIPPED_LOSS_ABLATION)
     if d is None:
         return None
     if not isinstance(d, dict) or d.get("kind") != LOSS_ABLATION_KIND:

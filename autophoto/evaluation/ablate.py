@@ -358,18 +358,9 @@ def load_shipped_table3(path=None) -> dict | None:
     Table III at ``path`` (an ``autophoto ablate`` folder's ``table3.json``, or a shipped-style
     ``.gz``), as :func:`table3` returns it; None where there is none. JSON only; a file that is
     not a Table III is refused."""
-    import json
+    from .._io import load_results_file
 
-    from .._io import load_shipped_results, read_json_gz
-
-    if path is None:
-        t3 = load_shipped_results(SHIPPED_TABLE3)
-        path = SHIPPED_TABLE3
-    else:
-        path = Path(path)
-        if not path.is_file():
-            return None
-        t3 = read_json_gz(path) if path.suffix == ".gz" else json.loads(path.read_text())
+    t3, path = load_results_file(path, SHIPPED_TABLE3)
     if t3 is None:
         return None
     if not isinstance(t3, dict) or not isinstance(t3.get("variants"), dict) or "config" not in t3:
