@@ -572,6 +572,9 @@ def cmd_evaluate(args) -> int:
     if args.json:
         P.save_results(res, args.json)
     print(P.table2_markdown(res))
+    print("Where the captures are (distance from the start; success against the scene-wide threshold, mean + std "
+          "of the whole home's bank):\n")
+    print(P.table2_places_markdown(res))
     if args.figures:
         from .viz.evaluation import episode_length_hist, table2_bars
         from .viz.figures import save_figure

@@ -45,6 +45,7 @@ def test_radius_rule_and_its_degenerate_cases():
 def test_bank_validation_and_scene_stats():
     bank = _line_bank()
     assert bank.scene_mean == 5.0 and bank.scene_std == pytest.approx(np.arange(11).std())
+    assert bank.scene_tau == pytest.approx(5.0 + np.arange(11).std())
     with pytest.raises(ValueError, match="poses but"):
         ViewBank("x", "h", "s", np.zeros((3, 3)), np.zeros(2))
     with pytest.raises(ValueError, match="finite"):

@@ -103,8 +103,11 @@ def test_evaluate_schema_shared_starts_and_determinism(scorer, banks):
         assert res["methods"][m]["families"]["apartments"]["n"] == 3
         rec = res["episodes"][m][0]
         for k in ("scene", "start_pose", "final_pose", "start_score", "final_score", "tau", "success",
-                  "better_than_init", "steps", "probes", "collisions", "forced_capture", "trajectory"):
+                  "better_than_init", "steps", "probes", "collisions", "forced_capture", "trajectory",
+                  "scene_tau", "success_scene"):
             assert k in rec
+        assert all(r["success_scene"] == (r["final_score"] > r["scene_tau"]) for r in res["episodes"][m])
+        assert len({r["scene_tau"] for r in res["episodes"][m]}) == 1  # one threshold for the whole scene
     # every method started from the protocol's start poses, with the same start scores
     want = [list(st["pose"]) for st in P.start_states(SCENE, 3, 0)]
     for m in res["episodes"]:
@@ -182,6 +185,27 @@ def test_table2_markdown_and_merge():
     bad["config"]["seed"] = 1
     with pytest.raises(ValueError, match="seed"):
         P.merge_results(parts[0], bad)
+
+
+def test_where_the_captures_are_distance_and_the_scene_wide_threshold():
+    res, _ = _synthetic_results()
+    s = res["methods"]["random"]["families"]["apartments"]
+    assert s["mean_distance_m"] == pytest.approx(0.5) and s["success_scene_rate"] is None  # not recorded then
+    assert "| Random | 0.50 | 0.50 | — | — |" in P.table2_places_markdown(res)
+    taus = {"apartments/1000": 5.0, "lofts/2000": 9.0}
+    wide = P.add_scene_wide(res, taus)
+    recs = wide["episodes"]["autophoto"]
+    assert all(r["success_scene"] == (r["final_score"] > taus[r["scene"]]) for r in recs)
+    apt = [r for r in recs if r["family"] == "apartments"]
+    q = np.mean([r["final_score"] > 5.0 for r in apt])
+    fam = wide["methods"]["autophoto"]["families"]
+    assert fam["apartments"]["success_scene_rate"] == pytest.approx(q) and 0 < q < 1
+    assert fam["lofts"]["success_scene_rate"] == 0.0  # nothing beats 9 here
+    assert fam["apartments"]["success_rate"] == res["methods"]["autophoto"]["families"]["apartments"]["success_rate"]
+    md = P.table2_places_markdown(wide)
+    assert "above scene-wide tau (%)" in md.splitlines()[0] and f"{100 * q:.1f} ± " in md
+    with pytest.raises(ValueError, match="no scene-wide threshold for lofts/2000"):
+        P.add_scene_wide(res, {"apartments/1000": 5.0})
 
 
 # ------------------------------------------------------------------------------ user study

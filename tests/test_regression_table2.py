@@ -32,6 +32,9 @@ FIXTURE = FIXTURES / "table2_regression.json"
 MACHINE = FIXTURES / "table2_regression.env.json"
 ARGS = ["evaluate", "--split", "apartments/1000-1001", "--split", "lofts/2000", "--episodes-per-scene", "5"]
 TOL = 1e-6
+#: fields added to the records and summaries after the fixture was made (issue 14: where the captures
+#: are); they are checked for consistency and left out of the comparison with the fixture
+ADDED_SINCE = ("scene_tau", "success_scene", "mean_distance_m", "success_scene_rate", "success_scene_se")
 # what a byte-for-byte float result depends on besides the code
 LIBRARIES = ("torch", "numpy", "mujoco", "scipy", "opencv-python-headless", "gymnasium", "stable-baselines3",
              "sb3-contrib")
@@ -89,6 +92,15 @@ def versions_block(results: dict) -> str:
     return json.dumps(results["versions"], indent=1).replace("\n", "\n ")
 
 
+def without_added(obj):
+    """``obj`` without the :data:`ADDED_SINCE` fields, anywhere in it."""
+    if isinstance(obj, dict):
+        return {k: without_added(v) for k, v in obj.items() if k not in ADDED_SINCE}
+    if isinstance(obj, list):
+        return [without_added(v) for v in obj]
+    return obj
+
+
 @pytest.fixture(scope="module")
 def rerun(tmp_path_factory) -> Path:
     """Today's code on the fixture's protocol (a fresh bank folder; the shipped models)."""
@@ -132,8 +144,12 @@ def test_table2_reproduces_the_fixture(rerun):
     want = json.loads(FIXTURE.read_text(encoding="utf-8"))
     got = json.loads(rerun.read_text(encoding="utf-8"))
     assert set(got["versions"]) >= set(want["versions"])
+    for m, recs in got["episodes"].items():  # the fields added since: present and consistent
+        assert all(r["success_scene"] == (r["final_score"] > r["scene_tau"]) for r in recs), m
+        assert got["methods"][m]["all"]["success_scene_rate"] == pytest.approx(
+            sum(r["success_scene"] for r in recs) / len(recs)), m
     want.pop("versions"), got.pop("versions")
-    diff = mismatches(want, got)
+    diff = mismatches(want, without_added(got))
     assert diff == [], f"{len(diff)} differences, first: " + "; ".join(diff[:10])
 
 
@@ -144,8 +160,10 @@ def test_table2_byte_for_byte(rerun):
     if here != recorded:
         pytest.skip(f"byte-for-byte needs the fixture's machine and libraries: recorded {recorded}, here {here} "
                     "(test_table2_reproduces_the_fixture still compares every field)")
+    from autophoto.evaluation.protocol import dumps_results
+
     want_text = FIXTURE.read_text(encoding="utf-8")
-    got_text = rerun.read_text(encoding="utf-8")
+    got_text = dumps_results(without_added(json.loads(rerun.read_text(encoding="utf-8"))))
     want, got = json.loads(want_text), json.loads(got_text)
     assert versions_block(got) in got_text
     assert got_text.replace(versions_block(got), versions_block(want)) == want_text

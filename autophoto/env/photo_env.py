@@ -348,8 +348,10 @@ class AutoPhotoEnv(gym.Env):
                 "pose": self.pose, "score": self.phi, "tau": self.tau, "steps": self.t, "collisions": self.collisions,
                 "trajectory": list(self.trajectory)}
         if done:
+            scene_tau = self.bank.scene_tau
             info.update(final_pose=self.pose, final_score=self.phi, success=bool(self.phi > self.tau),
-                        better_than_init=bool(self.phi > self.start["score"]), forced_capture=forced)
+                        better_than_init=bool(self.phi > self.start["score"]), forced_capture=forced,
+                        scene_tau=scene_tau, success_scene=bool(self.phi > scene_tau))
         return info
 
     def peek(self, action) -> tuple[Pose, float, bool]:

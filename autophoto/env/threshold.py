@@ -63,6 +63,12 @@ class ViewBank:
     def scene_std(self) -> float:
         return float(self.scores.std())  # population
 
+    @property
+    def scene_tau(self) -> float:
+        """The scene-wide threshold: mean + std of the whole bank (tau with K = N), against
+        which a capture is a good photo of the home, not only of where the agent started."""
+        return self.scene_mean + self.scene_std
+
     def save(self, path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)

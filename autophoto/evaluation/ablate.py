@@ -19,7 +19,6 @@ with another configuration is refused, naming what differs.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -281,12 +280,6 @@ def _learning_curve(run: Path) -> list[dict]:
     return [{k: r[k] for k in keep if k in r} for r in rows]
 
 
-def _moves_walked(records) -> float:
-    """Mean straight-line distance (m) from the start to the captured pose."""
-    d = [math.dist(r["start_pose"][:2], r["final_pose"][:2]) for r in records]
-    return float(np.mean(d)) if d else float("nan")
-
-
 def table3(cfg: AblationConfig, out) -> dict:
     """Every finished point's Table II rows, per variant and family: success ± SE, median steps,
     forced-capture rate, better-than-initial rate, mean score gain, mean distance from the start
@@ -304,9 +297,7 @@ def table3(cfg: AblationConfig, out) -> dict:
         fams = {}
         for fam in sorted({r["family"] for r in recs}):
             mine = [r for r in recs if r["family"] == fam]
-            s = summarize(mine)
-            s["mean_distance_m"] = _moves_walked(mine)
-            fams[fam] = s
+            fams[fam] = summarize(mine)
         row = rows.setdefault(variant, {"label": VARIANTS[variant].label, "removes": VARIANTS[variant].removes,
                                         "paper": PAPER_TABLE_III["success_pct"].get(variant), "seeds": {}})
         row["seeds"][str(seed)] = {"families": fams,
@@ -335,8 +326,8 @@ def table3_markdown(t3: Mapping) -> str:
     forced captures and distance walked."""
     fams = ("apartments", "lofts")
     head = ("| variant | apartments (%) | lofts (%) | paper: Gibson / Replica | median steps | forced (%) | "
-            "from start (m) |")
-    lines = [head, "|:---|:---:|:---:|:---:|:---:|:---:|:---:|"]
+            "from start (m) | above scene-wide tau (%) |")
+    lines = [head, "|:---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
     for name in VARIANTS:
         row = t3["variants"].get(name)
         if row is None:
@@ -347,9 +338,11 @@ def table3_markdown(t3: Mapping) -> str:
         med = " / ".join(f"{f[x]['median_steps']:g}" for x in fams if x in f)
         forced = " / ".join(f"{100 * f[x]['forced_capture_rate']:.0f}" for x in fams if x in f)
         dist = " / ".join(f"{f[x]['mean_distance_m']:.2f}" for x in fams if x in f)
+        wide = " / ".join(f"{100 * f[x]['success_scene_rate']:.0f}" if f[x].get("success_scene_rate") is not None
+                          else "-" for x in fams if x in f)
         label = row["label"] if name != "full" else f"**{row['label']}**"
         lines.append(f"| {label} | {_cell(row, 'apartments')} | {_cell(row, 'lofts')} | {pcell} | {med} | {forced} | "
-                     f"{dist} |")
+                     f"{dist} | {wide} |")
     return "\n".join(lines)
 
 

@@ -209,6 +209,8 @@ def episode_record(info: Mapping, start: Mapping, episode: int, method: str = "?
         "better_than_init": bool(info["better_than_init"]), "steps": int(info["steps"]),
         "probes": int(info.get("probes", 0)), "collisions": int(info.get("collisions", 0)),
         "forced_capture": bool(info.get("forced_capture", False)),
+        **({"scene_tau": float(info["scene_tau"]), "success_scene": bool(info["success_scene"])}
+           if "scene_tau" in info else {}),
         "trajectory": [_pose_list(p) for p in info.get("trajectory", ())],
     }
 
@@ -216,11 +218,14 @@ def episode_record(info: Mapping, start: Mapping, episode: int, method: str = "?
 def summarize(records: Sequence[Mapping]) -> dict:
     """Success rate and its binomial standard error ``sqrt(p (1 - p) / N)``, the
     better-than-initial rate, median / mean steps (the final CAPTURE counts as a step),
-    mean score gain (final - start), mean collisions and probes, forced-capture rate, N.
-    With no records every statistic is None."""
+    mean score gain (final - start), mean collisions and probes, forced-capture rate, N; where
+    the captures are: the mean straight-line distance from the start (m) and the success rate
+    against the scene-wide threshold (mean + std of the whole bank; None for records made
+    before it was recorded, see :func:`add_scene_wide`). With no records every statistic is None."""
     n = len(records)
     keys = ("success_rate", "success_se", "better_than_init_rate", "median_steps", "mean_steps", "mean_score_gain",
-            "mean_start_score", "mean_final_score", "mean_collisions", "mean_probes", "forced_capture_rate")
+            "mean_start_score", "mean_final_score", "mean_collisions", "mean_probes", "forced_capture_rate",
+            "mean_distance_m", "success_scene_rate", "success_scene_se")
     if n == 0:
         return {"n": 0, **{k: None for k in keys}}
 
@@ -243,7 +248,37 @@ def summarize(records: Sequence[Mapping]) -> dict:
         "mean_collisions": float(col("collisions").mean()),
         "mean_probes": float(col("probes").mean()),
         "forced_capture_rate": float(col("forced_capture").mean()),
+        "mean_distance_m": (float(np.mean([math.dist(r["start_pose"][:2], r["final_pose"][:2]) for r in records]))
+                            if all("start_pose" in r and "final_pose" in r for r in records) else None),
+        **_scene_wide(records),
     }
+
+
+def _scene_wide(records: Sequence[Mapping]) -> dict:
+    if not all("success_scene" in r for r in records):
+        return {"success_scene_rate": None, "success_scene_se": None}
+    q = float(np.mean([bool(r["success_scene"]) for r in records]))
+    return {"success_scene_rate": q, "success_scene_se": math.sqrt(q * (1.0 - q) / len(records))}
+
+
+def add_scene_wide(results: Mapping, scene_tau: Mapping[str, float]) -> dict:
+    """``results`` with every record's ``scene_tau`` and ``success_scene`` (final score above the
+    scene-wide threshold) from ``scene_tau`` (``{'apartments/1000': tau, ...}``: each scene's
+    :attr:`~autophoto.env.threshold.ViewBank.scene_tau` under the results' scorer), and the
+    summaries recomputed: for results made before the episode records carried them. A scene
+    missing from ``scene_tau`` is refused, naming it."""
+    missing = sorted({r["scene"] for recs in results["episodes"].values() for r in recs} - set(scene_tau))
+    if missing:
+        raise ValueError(f"no scene-wide threshold for {', '.join(missing)}")
+    blocks: dict = {}
+    for m, recs in results["episodes"].items():
+        for r in recs:
+            t = float(scene_tau[r["scene"]])
+            blocks.setdefault((r["scene"], m), []).append({**r, "scene_tau": t,
+                                                          "success_scene": bool(r["final_score"] > t)})
+    cfg = results["config"]
+    return _assemble(dict(cfg), dict(results.get("versions", {})), blocks, list(results["episodes"]),
+                     [f"{f}/{int(s)}" for f, s in cfg["scenes"]])
 
 
 CARD_KEYS = ("n", "success_rate", "success_se", "better_than_init_rate", "median_steps", "mean_score_gain",
@@ -656,6 +691,26 @@ def merge_results(a: Mapping, b: Mapping) -> dict:
     return _assemble(config, vers, blocks, method_names, [f"{f}/{int(s)}" for f, s in scenes])
 
 
+def table2_places_markdown(results: Mapping) -> str:
+    """Where each method's captures are, per family: the mean distance from the start (m) and
+    the success rate against the scene-wide threshold (mean + std of the whole home's bank) ±
+    SE. Under the local tau, turning on the spot can be enough; these columns show which methods
+    find better places in the home, not only better directions."""
+    methods, cfg = results["methods"], results.get("config", {})
+    names = sorted(methods, key=method_sort_key)
+    fams = sorted({f for m in methods.values() for f in m["families"]}, key=family_sort_key)
+    head = (["Method"] + [f"{FAMILY_LABELS.get(f, f)}: from start (m)" for f in fams]
+            + [f"{FAMILY_LABELS.get(f, f)}: above scene-wide tau (%)" for f in fams])
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join([":---"] + [":---:"] * (len(head) - 1)) + "|"]
+    for m in names:
+        fs = [methods[m]["families"].get(f) or {} for f in fams]
+        dist = [f"{s['mean_distance_m']:.2f}" if s.get("mean_distance_m") is not None else "—" for s in fs]
+        wide = [f"{100 * s['success_scene_rate']:.1f} ± {100 * s['success_scene_se']:.1f}"
+                if s.get("success_scene_rate") is not None else "—" for s in fs]
+        lines.append("| " + " | ".join([method_label(m, cfg.get("budget_limit"))] + dist + wide) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def _cell(summary: Mapping | None) -> str:
     if not summary or not summary.get("n"):
         return "—"
@@ -696,7 +751,7 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
 
 
 __all__ = ["env_config", "protocol_env", "PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
-           "card_table2", "CARD_KEYS", "load_shipped_table2", "shipped_table2_path", "MAX_RESULTS_BYTES", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
+           "card_table2", "CARD_KEYS", "add_scene_wide", "table2_places_markdown", "load_shipped_table2", "shipped_table2_path", "MAX_RESULTS_BYTES", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
            "FAMILY_ORDER", "FAMILY_LABELS", "MATCH_KEYS", "PROTOCOL", "CHECKPOINT_FORMAT"]
