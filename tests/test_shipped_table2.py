@@ -70,3 +70,27 @@ def test_gzipped_results_round_trip_and_are_bounded(tmp_path, monkeypatch):
         P.load_results(tmp_path / "bad.gz")
     with pytest.raises(FileNotFoundError):
         P.load_results(tmp_path / "missing.gz")
+
+
+def test_every_record_says_whether_its_capture_beats_the_whole_homes_threshold():
+    for m, recs in T2["episodes"].items():
+        assert all(r["success_scene"] == (r["final_score"] > r["scene_tau"]) for r in recs), m
+        taus = {}
+        for r in recs:
+            taus.setdefault(r["scene"], set()).add(r["scene_tau"])
+        assert all(len(t) == 1 for t in taus.values()), m  # one threshold a home
+    for m, v in T2["methods"].items():
+        for fam, s in v["families"].items():
+            assert 0.0 <= s["success_scene_rate"] <= 1.0 and s["mean_distance_m"] >= 0.0, (m, fam)
+    assert "above scene-wide tau" in read_card(P.shipped_table2_path(2))["metrics"]["places_markdown"]
+
+
+@pytest.mark.slow
+def test_a_homes_scene_wide_threshold_is_re_measured_from_a_fresh_bank(tmp_path):
+    """The bank of one loft, built anew with the shipped world-2 model, gives the recorded tau."""
+    from autophoto.env.photo_env import default_scorer
+
+    one = {**T2, "config": {**T2["config"], "scenes": [["lofts", 2003]]}}
+    tau = P.scene_taus(one, default_scorer(2), bank_cache=tmp_path, progress=False)["lofts/2003"]
+    (recorded,) = {r["scene_tau"] for r in T2["episodes"]["autophoto"] if r["scene"] == "lofts/2003"}
+    assert recorded == pytest.approx(tau, abs=1e-4)

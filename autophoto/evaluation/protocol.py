@@ -691,6 +691,27 @@ def merge_results(a: Mapping, b: Mapping) -> dict:
     return _assemble(config, vers, blocks, method_names, [f"{f}/{int(s)}" for f, s in scenes])
 
 
+def scene_taus(results: Mapping, scorer, bank_cache=BANK_CACHE, progress: bool = True) -> dict[str, float]:
+    """Each scene's scene-wide threshold (:attr:`~autophoto.env.threshold.ViewBank.scene_tau`)
+    under the results' protocol: its world, bank size and frame size, with ``scorer`` (which must
+    be the results' scorer: its hash is checked first), from the bank cache (built where missing).
+    For :func:`add_scene_wide`."""
+    from ..env.threshold import build_bank
+    from ..world.scenes import make_scene
+
+    cfg = results["config"]
+    if cfg.get("scorer_hash") != scorer.hash:
+        raise ValueError(f"the results were scored by {cfg.get('scorer_hash')}, not by this scorer ({scorer.hash}): "
+                         "pass the aesthetic model the results were made with")
+    world = dict(cfg.get("env_kwargs") or {}).get("world", 1)
+    out = {}
+    for fam, seed in cfg["scenes"]:
+        bank = build_bank(make_scene(fam, int(seed), world=world), scorer.score, scorer.hash, n=int(cfg["bank_size"]),
+                          size=int(cfg["size"]), cache_dir=bank_cache, progress=progress)
+        out[f"{fam}/{int(seed)}"] = bank.scene_tau
+    return out
+
+
 def table2_places_markdown(results: Mapping) -> str:
     """Where each method's captures are, per family: the mean distance from the start (m) and
     the success rate against the scene-wide threshold (mean + std of the whole home's bank) ±
@@ -751,7 +772,7 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
 
 
 __all__ = ["env_config", "protocol_env", "PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
-           "card_table2", "CARD_KEYS", "add_scene_wide", "table2_places_markdown", "load_shipped_table2", "shipped_table2_path", "MAX_RESULTS_BYTES", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
+           "card_table2", "CARD_KEYS", "add_scene_wide", "scene_taus", "table2_places_markdown", "load_shipped_table2", "shipped_table2_path", "MAX_RESULTS_BYTES", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
            "FAMILY_ORDER", "FAMILY_LABELS", "MATCH_KEYS", "PROTOCOL", "CHECKPOINT_FORMAT"]

@@ -64,11 +64,12 @@ display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|
 # about 30 minutes a run on our CPU). The full protocol then evaluates every variant with
 # Table II's seeded starts on `apartments/test` and `lofts/test`.
 #
-# Full mode reads a finished grid from `runs/ablate` (or the shipped Table III,
-# `autophoto/weights/table3-w2.gz` with its card `table3-w2.json`, where one is shipped) and
-# otherwise runs the grid there, continuing whatever is already trained. Quick mode runs a tiny
-# grid: three variants, two training homes, 2 environments, a few thousand steps, evaluated on
-# one apartment and one loft.
+# Full mode reads a finished grid from `runs/ablate` (or from the folder named by
+# `AUTOPHOTO_ABLATE_GRID`); else it shows the shipped Table III
+# (`autophoto/weights/table3-w2.gz` with its card `table3-w2.json`) and trains the three agents
+# sections 3 and 4 watch into that folder; with neither, it runs the grid there, continuing
+# whatever is already trained. Quick mode runs a tiny grid: three variants, two training homes,
+# 2 environments, a few thousand steps, evaluated on one apartment and one loft.
 
 # %%
 if QUICK:
@@ -84,7 +85,9 @@ else:
     # the shipped grid's configuration (its world, aesthetic model, budget), so that the agents this
     # notebook trains or reads below are those of the shipped table
     cfg = A.AblationConfig.from_json(shipped["config"]) if shipped is not None else A.AblationConfig()
-    grid = Path("runs/ablate")
+    # AUTOPHOTO_ABLATE_GRID: a finished grid elsewhere (e.g. the one `autophoto ablate` made for the
+    # shipped table), so that the agents below are read from it rather than trained again
+    grid = Path(os.environ.get("AUTOPHOTO_ABLATE_GRID", "runs/ablate"))
 scorer = cfg.scorer()  # the grid's aesthetic model: its weights, else the shipped model of its world
 if shipped is not None and not (grid / "table3.json").exists():
     t3 = shipped
