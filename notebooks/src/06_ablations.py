@@ -347,9 +347,9 @@ display(Markdown(LA.loss_ablation_markdown(la, la["config"]["splits"][0])))
 # longer search sees more views, which is exactly why Table II caps the baselines' budget.
 # </details>
 #
-# **Question 3.** Our apartments rows are closer to each other than the paper's Gibson rows.
-# Give one reason a simulator can make an ablation look smaller than it is, and one experiment
-# that would test it.
+# **Question 3.** Compare the spread of our rows (section 2's drops) with the paper's. Give one
+# reason a simulator can make an ablation look smaller than it is, and one experiment that would
+# test it.
 #
 # <details><summary>Answer</summary>
 #
