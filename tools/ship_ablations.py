@@ -40,12 +40,13 @@ def _table3(a) -> int:
                if str(s) not in t3["variants"].get(v, {}).get("seeds", {})]
     dest = _shippable(grid, "points", missing, "autophoto ablate", a.partial, A.SHIPPED_TABLE3, cfg.world)
     metrics = {v: {f: {k: s[k] for k in ("n", "success_rate", "success_se", "median_steps", "forced_capture_rate",
-                                         "mean_distance_m") if k in s}
+                                         "mean_distance_m", "success_scene_rate", "success_scene_se") if k in s}
                    for f, s in row["families"].items()} for v, row in t3["variants"].items()}
     card = {"what": f"Table III (Sec. 7.5) of world {cfg.world}'s chain: every ablation variant trained by the same "
                     "recipe and evaluated from the same starts (summaries and learning curves, no weights); "
                     "autophoto.evaluation.ablate.load_shipped_table3 reads it after checking this card",
-            "command": a.command, "config": plain(cfg.to_json()), "seed": {"train": cfg.seed, "spread": cfg.spread_seed, "eval": cfg.eval_seed},
+            "command": a.command, "config": plain(cfg.to_json()),
+            "seed": {"train": cfg.seed, "spread": cfg.spread_seed, "eval": cfg.eval_seed},
             "data": {"grid": str(grid), "points": [A.point_name(v, s) for v, s in cfg.points()],
                      "missing": missing},
             "metrics": {"table3": metrics, "markdown": A.table3_markdown(t3)},
