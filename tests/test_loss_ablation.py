@@ -109,3 +109,10 @@ def test_the_table_and_its_picture_follow_the_variants_order():
     assert len(fig.axes[0].patches) == 2 * 4  # two variants x four accuracy rows
     with pytest.raises(ValueError, match="no finished variant with a Table I on 'test'"):
         L.loss_ablation_table(res, "test")
+    from autophoto.viz.aesthetics import loss_ablation_bars
+
+    fig = loss_ablation_bars({**res, "config": {"splits": ["val"], "iterations": 1500}})
+    assert len(fig.axes) == 3 and "1500 iterations" in fig._suptitle.get_text()
+    assert [round(b.get_height(), 3) for b in fig.axes[2].patches] == [0.01, 0.01]  # the raw minimal-crop MSE
+    with pytest.raises(ValueError, match="no held-out split to draw"):
+        loss_ablation_bars(res)

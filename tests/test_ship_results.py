@@ -74,13 +74,16 @@ def test_the_tool_ships_a_finished_loss_ablation_and_refuses_an_unfinished_or_qu
     grid.mkdir()
     (grid / "loss_ablation.json").write_text(json.dumps(_loss_results(["rank", "full"])))
     with pytest.raises(SystemExit, match="variants not finished: rank\\+sim"):
-        tool.main(["loss", str(grid), "--command", "c"])
+        tool.main(["loss", str(grid), "--command", "c", "--figure", ""])
     assert not dest.exists()
     (grid / "loss_ablation.json").write_text(json.dumps(_loss_results(list(L.LOSS_VARIANTS), quick=True)))
     with pytest.raises(SystemExit, match="quick-mode grid"):
-        tool.main(["loss", str(grid), "--command", "c"])
+        tool.main(["loss", str(grid), "--command", "c", "--figure", ""])
     (grid / "loss_ablation.json").write_text(json.dumps(_loss_results(list(L.LOSS_VARIANTS))))
-    assert tool.main(["loss", str(grid), "--command", "autophoto aesthetics ablate-loss --world 2"]) == 0
+    fig = tmp_path / "docs" / "loss_ablation.png"
+    assert tool.main(["loss", str(grid), "--command", "autophoto aesthetics ablate-loss --world 2",
+                      "--figure", str(fig)]) == 0
+    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 20_000  # the README's figure
     shipped = L.load_loss_ablation()
     assert set(shipped["variants"]) == set(L.LOSS_VARIANTS)
     card = json.loads(dest.with_suffix(".json").read_text())
@@ -96,7 +99,7 @@ def test_the_tool_refuses_a_table3_grid_with_points_missing(tmp_path, monkeypatc
     cfg = A.AblationConfig(env_settings=(("world", 2),), variants=("no-lstm", "full"))
     (grid / "ablate.json").write_text(json.dumps(cfg.to_json()))
     with pytest.raises(SystemExit, match="points not finished: no-lstm-s0, full-s0, full-s1, no-lstm-s1"):
-        tool.main(["table3", str(grid), "--command", "c"])
-    assert tool.main(["table3", str(grid), "--command", "c", "--partial"]) == 0  # an empty table, named so
+        tool.main(["table3", str(grid), "--command", "c", "--figure", ""])
+    assert tool.main(["table3", str(grid), "--command", "c", "--partial", "--figure", ""]) == 0  # an empty table, named so
     card = json.loads((tmp_path / "weights" / "table3-w2.json").read_text())
     assert len(card["data"]["missing"]) == 4 and A.load_shipped_table3()["kind"] == A.TABLE3_KIND

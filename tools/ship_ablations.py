@@ -27,6 +27,16 @@ def _shippable(where, what, missing, command, partial, dest, world) -> Path:
     return Path(dest)
 
 
+def _figure(draw, path) -> None:
+    """Draw the README's figure of the shipped results into ``path`` (written atomically)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from autophoto.viz.figures import save_figure
+
+    print(f"{save_figure(draw(), path)}")
+
+
 def _table3(a) -> int:
     from autophoto._io import ship_results
     from autophoto.evaluation import ablate as A
@@ -52,6 +62,10 @@ def _table3(a) -> int:
             "metrics": {"table3": metrics, "markdown": A.table3_markdown(t3)},
             "versions": versions(), "notes": a.notes}
     ship_results(json.dumps(t3, indent=1, allow_nan=False), dest, card)
+    if a.figure:
+        from autophoto.viz.evaluation import table3_bars
+
+        _figure(lambda: table3_bars(t3), a.figure)
     print(A.table3_markdown(t3))
     print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB) and its card {dest.with_suffix('.json').name}")
     return 0
@@ -84,6 +98,10 @@ def _loss(a) -> int:
                         "markdown": {sp: L.loss_ablation_markdown(res, sp) for sp in cfg["splits"]}},
             "versions": versions(), "notes": a.notes}
     ship_results(json.dumps(res, indent=1, allow_nan=False), dest, card)
+    if a.figure:
+        from autophoto.viz.aesthetics import loss_ablation_bars
+
+        _figure(lambda: loss_ablation_bars(res), a.figure)
     for sp in cfg["splits"]:
         print(f"## {sp}\n{L.loss_ablation_markdown(res, sp)}\n")
     print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB) and its card {dest.with_suffix('.json').name}")
@@ -98,7 +116,12 @@ def main(argv=None) -> int:
     ap.add_argument("--command", required=True, help="the command that made the grid")
     ap.add_argument("--notes", default="")
     ap.add_argument("--partial", action="store_true", help="ship a grid with points missing (named in the card)")
+    ap.add_argument("--figure", default=None,
+                    help="the README's figure of it (default docs/table3.png or docs/loss_ablation.png; '' for none)")
     a = ap.parse_args(argv)
+    if a.figure is None:
+        a.figure = str(Path(__file__).resolve().parents[1] / "docs" /
+                       ("table3.png" if a.what == "table3" else "loss_ablation.png"))
     return _table3(a) if a.what == "table3" else _loss(a)
 
 

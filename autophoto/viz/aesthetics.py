@@ -13,22 +13,31 @@ from .figures import pyplot
 ACCURACY_ROWS = (("cpc_crop_ranking", "crop ranking"), ("ava_cross_view", "cross-view"),
                  ("exposure", "exposure"), ("furnished_small_margin_acc", "furnished pairs"))
 ERROR_ROWS = (("min_crop_mse_z", "minimal-crop MSE (z)"),)
+RAW_ERROR_ROWS = (("min_crop_mse", "minimal-crop MSE"),)
 CORRELATION_ROWS = (("spearman", "Spearman"), ("furnished_spearman", "furnished Spearman"))
 _COLORS = ("#7f7f7f", "#4f81bd", "#c0504d", "#9bbb59", "#8064a2", "#f79646", "#4bacc6")
 
 
-def table1_bars(table: Mapping[str, Mapping], title: str | None = "Table I on held-out views"):
+def table1_bars(table: Mapping[str, Mapping], title: str | None = "Table I on held-out views", axes=None,
+                error_rows: Sequence[tuple[str, str]] = ERROR_ROWS):
     """Table I (``{model: metrics}``, what :func:`autophoto.aesthetics.recipe.evaluate_weights`
     returns) as grouped bars: accuracies (%), correlations with the rater, and the minimal-crop
-    error (lower is better). Returns the figure."""
+    error (lower is better; ``error_rows`` picks which, e.g. :data:`RAW_ERROR_ROWS`). Draws into
+    ``axes`` (three axes, e.g. one row of a bigger figure) or a new figure; returns the figure."""
     plt = pyplot()
     names = list(table)
     if not names:
         raise ValueError("an empty Table I: give {model name: metrics}")
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), gridspec_kw={"width_ratios": [4, 2, 1.2]})
+    if axes is None:
+        fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), gridspec_kw={"width_ratios": [4, 2, 1.2]})
+        own = True
+    else:
+        if len(axes) != 3:
+            raise ValueError(f"table1_bars draws three panels; got {len(axes)} axes")
+        fig, own = axes[0].figure, False
     for ax, rows, scale, ylabel in ((axes[0], ACCURACY_ROWS, 100.0, "accuracy (%)"),
                                     (axes[1], CORRELATION_ROWS, 1.0, "Spearman rho"),
-                                    (axes[2], ERROR_ROWS, 1.0, "MSE (lower is better)")):
+                                    (axes[2], tuple(error_rows), 1.0, "MSE (lower is better)")):
         x = np.arange(len(rows))
         w = 0.8 / len(names)
         for k, n in enumerate(names):
@@ -36,11 +45,39 @@ def table1_bars(table: Mapping[str, Mapping], title: str | None = "Table I on he
             ax.bar(x + (k - (len(names) - 1) / 2) * w, vals, w, label=n, color=_COLORS[k % len(_COLORS)])
         ax.set_xticks(x, [lab for _, lab in rows], fontsize=8)
         ax.set_ylabel(ylabel, fontsize=8)
+        lo = np.nanmin([scale * float(table[n].get(key, np.nan)) for n in names for key, _ in rows] + [np.inf])
+        if ax is axes[0] and np.isfinite(lo) and lo > 50:
+            ax.set_ylim(40, 100)  # differences of a few points stay visible above chance (50 %)
+        elif ax is axes[1] and np.isfinite(lo) and lo > 0.3:
+            ax.set_ylim(lo - 0.2, 1.0)
         ax.tick_params(axis="y", labelsize=8)
     axes[0].axhline(50, color="k", lw=0.6, ls=":")  # chance for a pair
     axes[0].legend(fontsize=7, loc="lower right")
     if title:
-        fig.suptitle(title, fontsize=10)
+        (fig.suptitle if own else axes[0].set_title)(title, fontsize=10, **({} if own else {"loc": "left"}))
+    if own:
+        fig.tight_layout()
+    return fig
+
+
+def loss_ablation_bars(res: Mapping, splits: Sequence[str] | None = None):
+    """The aesthetics loss ablation (:func:`autophoto.aesthetics.loss_ablation.loss_ablation`'s
+    results, or the shipped ones) as Table I bars, one row of panels per held-out split (default:
+    every split of its config), the raw minimal-crop MSE in the error panel (the row the similarity
+    term moves). Returns the figure."""
+    from ..aesthetics.loss_ablation import loss_ablation_table
+
+    plt = pyplot()
+    splits = list(splits or res.get("config", {}).get("splits", ()))
+    if not splits:
+        raise ValueError("no held-out split to draw: give splits=[...] (e.g. 'val', 'test', 'lofts')")
+    fig, axes = plt.subplots(len(splits), 3, figsize=(11, 3.0 * len(splits)),
+                             gridspec_kw={"width_ratios": [4, 2, 1.2]}, squeeze=False)
+    for row, sp in zip(axes, splits):
+        table1_bars(loss_ablation_table(res, sp), title=f"Table I on {sp}", axes=row, error_rows=RAW_ERROR_ROWS)
+    budget = res.get("config", {}).get("iterations")
+    fig.suptitle("the aesthetics loss ablation" + (f": every variant from scratch, {budget} iterations"
+                                                   if budget else ""), fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -81,4 +118,4 @@ def score_scatter(rater_scores, model_scores, ax=None, title: str | None = None)
     return ax.figure
 
 
-__all__ = ["table1_bars", "shift_stability", "score_scatter"]
+__all__ = ["table1_bars", "loss_ablation_bars", "shift_stability", "score_scatter"]

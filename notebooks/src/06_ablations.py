@@ -306,7 +306,7 @@ else:
 
 # %%
 from autophoto.aesthetics import loss_ablation as LA
-from autophoto.viz.aesthetics import table1_bars
+from autophoto.viz.aesthetics import loss_ablation_bars
 
 la = None if QUICK else LA.load_loss_ablation()
 if la is None:
@@ -314,10 +314,10 @@ if la is None:
               else LA.LossAblationConfig(world=2))
     la_out = Path("runs/nb06_loss_quick" if QUICK else "runs/loss-ablation")
     la = LA.loss_ablation(la_cfg, la_out, resume=(la_out / "loss_ablation.json").exists(), progress=not QUICK)
+loss_ablation_bars(la)
+plt.show()
 for split in la["config"]["splits"]:
-    table1_bars(LA.loss_ablation_table(la, split), title=f"the loss ablation: Table I on {split}")
-    plt.show()
-display(Markdown(LA.loss_ablation_markdown(la, la["config"]["splits"][0])))
+    display(Markdown(f"**Table I on {split}**\n\n" + LA.loss_ablation_markdown(la, split)))
 
 # %% [markdown]
 # ## Exercises
