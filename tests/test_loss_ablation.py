@@ -116,3 +116,20 @@ def test_the_table_and_its_picture_follow_the_variants_order():
     assert [round(b.get_height(), 3) for b in fig.axes[2].patches] == [0.01, 0.01]  # the raw minimal-crop MSE
     with pytest.raises(ValueError, match="no held-out split to draw"):
         loss_ablation_bars(res)
+
+
+def test_the_effects_table_gives_each_variant_against_rank_only_with_errors():
+    t = {"n_views": 1000, "exposure": 0.75, "exposure_over": 0.5, "min_crop_mse": 0.08, "furnished_spearman": 0.80}
+    res = {"config": {"splits": ["val", "lofts"]},
+           "variants": {"rank": {"label": "rank only", "table1": {"val": t, "lofts": t}},
+                        "rank+expo": {"label": "rank + expo", "table1": {
+                            "val": {**t, "exposure": 0.95, "exposure_over": 0.9, "min_crop_mse": 0.04},
+                            "lofts": {**t, "furnished_spearman": 0.75}}}}}
+    md = L.loss_ablation_effects(res)
+    head, _, row = md.splitlines()
+    assert "cells: val / lofts" in head
+    # val: +20 points on 2000 exposure pairs, SE sqrt(.95*.05/2000 + .75*.25/2000) = 1.1 points
+    assert row.startswith("| rank + expo | +20.0 ± 1.1 / +0.0 ± 1.4 | +40.0 ± 1.8 / +0.0 ± 2.2 | 0.50 / 1.00 |")
+    assert row.endswith("| +0.000 / -0.050 |")
+    with pytest.raises(ValueError, match="baseline variant 'full' is not finished"):
+        L.loss_ablation_effects(res, baseline="full")

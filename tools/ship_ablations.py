@@ -95,7 +95,8 @@ def _loss(a) -> int:
             "command": a.command or res.get("command", ""), "config": cfg, "seed": cfg["seed"],
             "data": {**res["data"], "results": str(path), "missing": missing},
             "metrics": {"table1": metrics,
-                        "markdown": {sp: L.loss_ablation_markdown(res, sp) for sp in cfg["splits"]}},
+                        "markdown": {sp: L.loss_ablation_markdown(res, sp) for sp in cfg["splits"]},
+                        "effects_markdown": L.loss_ablation_effects(res) if "rank" in res["variants"] else ""},
             "versions": versions(), "notes": a.notes}
     ship_results(json.dumps(res, indent=1, allow_nan=False), dest, card)
     if a.figure:
@@ -104,6 +105,7 @@ def _loss(a) -> int:
         _figure(lambda: loss_ablation_bars(res), a.figure)
     for sp in cfg["splits"]:
         print(f"## {sp}\n{L.loss_ablation_markdown(res, sp)}\n")
+    print(card["metrics"]["effects_markdown"])
     print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB) and its card {dest.with_suffix('.json').name}")
     return 0
 

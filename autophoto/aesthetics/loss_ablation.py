@@ -12,7 +12,7 @@ variants differ in exactly one thing.
 Writes ``out/<variant>/`` (a resumable training run each, weights kept there) and
 ``out/loss_ablation.json`` (written atomically after every variant): the configuration, the
 data, every variant's Table I per split and training curve, versions. The results are shipped
-(``weights/loss-ablation.json``), not the weights.
+(:data:`SHIPPED_LOSS_ABLATION` and its card, by ``tools/ship_ablations.py loss``), not the weights.
 """
 
 from __future__ import annotations
@@ -197,6 +197,58 @@ def loss_ablation_markdown(res, split: str = "test") -> str:
     return format_table(loss_ablation_table(res, split))
 
 
+def _diff_cell(a: float, b: float, n: int | None, scale: float = 100.0, digits: int = 1) -> str:
+    """``a - b`` (scaled) with the standard error of a difference of two rates on ``n`` trials each."""
+    d = scale * (a - b)
+    if not n:
+        return f"{d:+.{digits}f}"
+    import math
+
+    se = scale * math.sqrt(max(a * (1 - a), 0.0) / n + max(b * (1 - b), 0.0) / n)
+    return f"{d:+.{digits}f} ± {se:.{digits}f}"
+
+
+def loss_ablation_effects(res, baseline: str = "rank", splits: Sequence[str] | None = None) -> str:
+    """What each variant buys over ``baseline`` (default: rank only), as a markdown table with one
+    cell per held-out split (``val / test / lofts``): the exposure row and its harder half (the x4
+    over-exposed copy), in points with the standard error of a difference of two rates; the
+    minimal-crop MSE as a ratio to the baseline's; the furnished views' Spearman, as a difference.
+    The errors treat the two models as independent, although they are measured on the same views:
+    conservative."""
+    variants = res.get("variants", {})
+    if baseline not in variants:
+        raise ValueError(f"the baseline variant {baseline!r} is not finished in these results "
+                         f"(finished: {', '.join(variants) or 'none'})")
+    splits = [sp for sp in (splits or res.get("config", {}).get("splits", ())) if sp in variants[baseline]["table1"]]
+    if not splits:
+        raise ValueError("no held-out split that the baseline was measured on")
+    base = variants[baseline]["table1"]
+    head = " / ".join(splits)
+    lines = [f"| against {variants[baseline]['label']} (cells: {head}) | exposure (points) | x4 over-exposed copies "
+             f"(points) | minimal-crop MSE (ratio) | furnished Spearman |",
+             "|:---|:---:|:---:|:---:|:---:|"]
+    for name in LOSS_VARIANTS:
+        if name == baseline or name not in variants:
+            continue
+        t = variants[name]["table1"]
+        cells = {k: [] for k in ("expo", "over", "mse", "rho")}
+        for sp in splits:
+            a, b = t.get(sp), base[sp]
+            if a is None:
+                for c in cells.values():
+                    c.append("-")
+                continue
+            n = int(b.get("n_views", 0)) or None
+            cells["expo"].append(_diff_cell(a["exposure"], b["exposure"], 2 * n if n else None))
+            cells["over"].append(_diff_cell(a.get("exposure_over", float("nan")), b.get("exposure_over", float("nan")), n)
+                                 if "exposure_over" in a and "exposure_over" in b else "-")
+            cells["mse"].append(f"{a['min_crop_mse'] / b['min_crop_mse']:.2f}" if b.get("min_crop_mse") else "-")
+            cells["rho"].append(f"{a['furnished_spearman'] - b['furnished_spearman']:+.3f}")
+        lines.append(f"| {variants[name]['label']} | " + " | ".join(" / ".join(cells[k]) for k in cells) + " |")
+    return "\n".join(lines)
+
+
 __all__ = ["LOSS_ABLATION_ITERS", "LOSS_ABLATION_SPLITS", "LOSS_VARIANTS", "LossVariant", "LossAblationConfig",
-           "train_config", "loss_ablation", "load_loss_ablation", "loss_ablation_table", "loss_ablation_markdown", "SHIPPED_LOSS_ABLATION",
+           "train_config", "loss_ablation", "load_loss_ablation", "loss_ablation_table", "loss_ablation_markdown",
+           "loss_ablation_effects", "SHIPPED_LOSS_ABLATION",
            "LOSS_ABLATION_KIND"]

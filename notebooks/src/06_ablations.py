@@ -320,6 +320,16 @@ for split in la["config"]["splits"]:
     display(Markdown(f"**Table I on {split}**\n\n" + LA.loss_ablation_markdown(la, split)))
 
 # %% [markdown]
+# The same numbers as differences from rank only: what adding a term buys. The exposure row
+# averages two comparisons per view, the view against its x0.5 copy (easy: a dark copy shows
+# less) and against its x4 copy (hard: a washed-out copy can look brighter and "airier"), so
+# the x4 half is shown on its own. Errors are binomial standard errors of a difference.
+
+# %%
+if "rank" in la["variants"]:
+    display(Markdown(LA.loss_ablation_effects(la)))
+
+# %% [markdown]
 # ## Exercises
 #
 # **Question 1.** The paper's w/o-LSTM agent loses 19 points at home (81.7 to 62.7 %). Using
