@@ -1,8 +1,10 @@
-"""Benchmarks (``autophoto bench ...``): speeds as ratios against a baseline run in the same process."""
+"""Benchmarks (``autophoto bench ...``): speeds as ratios against a baseline run in the same process
+(``bench train``: in the same invocation, its workers being processes of their own)."""
 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -200,4 +202,119 @@ def format_decide(res: dict) -> str:
     if not same:
         lines.append("identical actions: torchscript " + ("yes" if res["identical_actions"] else "NO")
                      + (", onnx " + ("yes" if res["identical_actions_onnx"] else "NO") if onnx else ""))
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------ training throughput
+def _train_worker(out: str, steps: int, seed: int, threads: int, n_scenes: int, bank_cache: str, bank_size: int,
+                  world: int, weights: str | None, overrides: dict) -> None:
+    """One training process of :func:`bench_train`: the cpu recipe (its envs, rollout, network)
+    on the first ``n_scenes`` training apartments for ``steps`` steps, with ``threads`` threads
+    for torch and for llvmpipe (set before either starts)."""
+    import os
+
+    os.environ["OMP_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = os.environ["LP_NUM_THREADS"] = str(threads)
+    import torch
+
+    torch.set_num_threads(threads)
+    from .agents import ppo
+
+    cfg = ppo.preset("cpu", total_steps=int(steps), seed=int(seed), scenes=_bench_scenes(n_scenes),
+                     bank_size=int(bank_size), milestones=(), checkpoint_minutes=10_000.0, **overrides)
+    if world != 1:
+        cfg = cfg.with_env_settings({"world": world})
+    ppo.train(cfg, out, scorer=_bench_scorer(world, weights), bank_cache=bank_cache, device="cpu", progress=False)
+
+
+def _bench_scenes(n_scenes: int) -> tuple:
+    from .world.scenes import split_seeds
+
+    family, seeds = split_seeds("apartments/train")
+    return tuple((family, int(s)) for s in seeds[:n_scenes])
+
+
+def _bench_scorer(world: int, weights: str | None):
+    from .aesthetics.model import Scorer, load_weights
+    from .env.photo_env import default_scorer
+
+    return default_scorer(world) if weights is None else Scorer(load_weights(weights))
+
+
+def _steps_per_s(run: Path) -> tuple[float, int]:
+    """Env steps/s of a finished worker's run between its first and last logged rollouts (setup,
+    bank loading and the first rollout left out), and the number of rollouts that spans."""
+    import csv
+
+    rows = [r for r in csv.DictReader((run / "progress.csv").open())
+            if r.get("time/wall_minutes") and r.get("time/total_timesteps")]
+    if len(rows) < 2:
+        raise RuntimeError(f"{run}: fewer than two logged rollouts; give more --steps")
+    (s0, t0), (s1, t1) = [(float(r["time/total_timesteps"]), float(r["time/wall_minutes"])) for r in (rows[0], rows[-1])]
+    return (s1 - s0) / (60 * (t1 - t0)), len(rows) - 1
+
+
+def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n_scenes: int = 4,
+                bank_cache=None, bank_size: int = 2000, world: int = 2, weights: str | None = None,
+                progress: bool = True, overrides: dict | None = None) -> list[dict]:
+    """Aggregate training throughput (env steps/s) of the cpu recipe when the machine's
+    ``threads`` (default: its cores) are given to W concurrent training processes, each with
+    ``threads // W`` threads, for each W in ``layouts``: how an ablation grid's points are best
+    run on one machine. The first layout is the baseline of the ratios. Banks come from
+    ``bank_cache`` (built there first when missing, before any timing). ``overrides``: AgentConfig
+    fields for every worker (small configurations in the tests)."""
+    import multiprocessing as mp
+    import os
+    import tempfile
+
+    from .paths import BANK_CACHE
+
+    threads = int(threads or os.cpu_count() or 1)
+    bank_cache = str(bank_cache or BANK_CACHE)
+    bad = [w for w in layouts if not isinstance(w, int) or w < 1 or w > threads]
+    if not layouts or bad:
+        raise ValueError(f"layouts must be worker counts between 1 and {threads} (the threads), got {list(layouts)}")
+    # the banks first, so that no timed worker builds one
+    from .env.threshold import build_bank
+    from .world.scenes import make_scene
+
+    scorer = _bench_scorer(world, weights)
+    for family, seed in _bench_scenes(n_scenes):
+        build_bank(make_scene(family, seed, world), scorer.score, scorer.hash, n=bank_size, cache_dir=bank_cache,
+                   progress=progress)
+    del scorer
+    ctx = mp.get_context("spawn")
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="autophoto-bench-train-") as tmp:
+        for w in layouts:
+            each = max(1, threads // w)
+            procs = [ctx.Process(target=_train_worker, args=(f"{tmp}/w{w}-{k}", steps, k, each, n_scenes, bank_cache,
+                                                             bank_size, world, weights, dict(overrides or {})))
+                     for k in range(w)]
+            t0 = time.perf_counter()
+            for pr in procs:
+                pr.start()
+            for pr in procs:
+                pr.join()
+            failed = [k for k, pr in enumerate(procs) if pr.exitcode != 0]
+            if failed:
+                raise RuntimeError(f"bench train: worker(s) {failed} of the {w}-worker layout failed (exit codes "
+                                   f"{[procs[k].exitcode for k in failed]})")
+            rates = [_steps_per_s(Path(f"{tmp}/w{w}-{k}")) for k in range(w)]
+            rows.append({"workers": w, "threads_each": each, "steps_each": int(steps),
+                         "steps_per_s_each": [round(r, 2) for r, _ in rates], "steps_per_s": sum(r for r, _ in rates),
+                         "rollouts_timed": [n for _, n in rates], "wall_s": time.perf_counter() - t0})
+            if progress:
+                print(f"{w} worker(s) x {each} thread(s): {rows[-1]['steps_per_s']:.1f} steps/s", flush=True)
+    base = rows[0]["steps_per_s"]
+    for r in rows:
+        r["ratio"] = r["steps_per_s"] / base
+    return rows
+
+
+def format_train(rows: list[dict]) -> str:
+    """The table :func:`bench_train` prints."""
+    lines = ["| workers x threads | steps/s (all workers) | per worker | ratio |", "|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['workers']} x {r['threads_each']} | {r['steps_per_s']:.1f} | "
+                     f"{', '.join(f'{x:.1f}' for x in r['steps_per_s_each'])} | {r['ratio']:.2f}x |")
     return "\n".join(lines)

@@ -302,6 +302,15 @@ def cmd_bench_env(args) -> int:
     return 0
 
 
+def cmd_bench_train(args) -> int:
+    from .bench import bench_train, format_train
+
+    print(format_train(bench_train(tuple(args.layouts), steps=args.steps, threads=args.threads,
+                                   n_scenes=args.n_scenes, bank_cache=args.bank_cache, bank_size=args.bank_size,
+                                   world=args.world, weights=args.weights, progress=not args.quiet)))
+    return 0
+
+
 def cmd_bench_decide(args) -> int:
     from .bench import bench_decide, format_decide
 
@@ -931,6 +940,19 @@ def _add_bench(sub) -> None:
     bd.add_argument("--threads", type=_int_range(1, 256), default=1, help="torch threads (the issue's: 1)")
     bd.add_argument("--min-time", type=_float_range(0.01, 3600), default=2.0, help="seconds per measurement")
     bd.set_defaults(fn=cmd_bench_decide)
+    bt = b.add_parser("train", help="training steps/s of the cpu recipe: one process with every thread vs W "
+                                    "concurrent processes sharing them (how to run a grid's points)")
+    bt.add_argument("--layouts", type=_int_range(1, 256), nargs="+", default=[1, 2],
+                    help="worker counts to compare; the first is the baseline")
+    bt.add_argument("--steps", type=_int_range(2048, 10**7), default=6144, help="training steps per worker")
+    bt.add_argument("--threads", type=_int_range(1, 256), default=None, help="threads in all (default: the cores)")
+    bt.add_argument("--n-scenes", type=_int_range(1, 1000), default=4, help="first training apartments to use")
+    bt.add_argument("--bank-size", type=_int_range(2, 100_000), default=2000)
+    bt.add_argument("--bank-cache", default=BANK_CACHE)
+    bt.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of --world)")
+    bt.add_argument("--quiet", action="store_true")
+    _add_world(bt)
+    bt.set_defaults(fn=cmd_bench_train, outputs=(("--bank-cache", "dir"),))
 
 
 def _add_aesthetics(sub) -> None:

@@ -161,3 +161,19 @@ def test_save_figure_is_atomic_and_readable(tmp_path):
     assert p.exists() and oct(p.stat().st_mode & 0o777) == "0o644"
     assert [f.name for f in p.parent.iterdir()] == ["f.png"]
     plt.close("all")
+
+
+@pytest.mark.slow
+def test_bench_train_times_one_worker_against_two_sharing_the_threads(tmp_path):
+    from autophoto.bench import bench_train, format_train
+
+    tiny = {"n_envs": 2, "n_steps": 32, "n_minibatches": 2, "n_epochs": 1}
+    rows = bench_train((1, 2), steps=192, threads=2, n_scenes=1, bank_cache=tmp_path, bank_size=40, world=1,
+                       progress=False, overrides=tiny)
+    assert [(r["workers"], r["threads_each"]) for r in rows] == [(1, 2), (2, 1)]
+    assert rows[0]["ratio"] == 1.0 and len(rows[1]["steps_per_s_each"]) == 2
+    assert all(x > 0 for r in rows for x in r["steps_per_s_each"]) and rows[0]["rollouts_timed"] == [2]
+    assert rows[1]["steps_per_s"] == pytest.approx(sum(rows[1]["steps_per_s_each"]), rel=1e-2)
+    assert "| 2 x 1 |" in format_train(rows)
+    with pytest.raises(ValueError, match="worker counts between 1 and 2"):
+        bench_train((3,), threads=2, bank_cache=tmp_path)
