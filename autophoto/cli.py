@@ -1223,7 +1223,7 @@ def cmd_ablate(args) -> int:
                          splits=tuple(args.split or ("apartments/test", "lofts/test")),
                          episodes_per_scene=args.episodes_per_scene)
     t3 = ablate(cfg, args.out, only=args.only, resume=args.resume, overwrite=args.overwrite,
-                bank_cache=args.bank_cache, device=args.device)
+                bank_cache=args.bank_cache, device=args.device, workers=args.workers)
     print(table3_markdown(t3))
     print(f"table III: {(Path(args.out) / 'table3.json').resolve()} ({len(t3['variants'])} of {len(cfg.variants)} "
           "variants evaluated)")
@@ -1252,6 +1252,9 @@ def _add_ablate(sub) -> None:
     ab.add_argument("--overwrite", action="store_true", help="delete the grid in --out and start again")
     ab.add_argument("--bank-cache", default=BANK_CACHE)
     ab.add_argument("--device", default="cpu")
+    ab.add_argument("--workers", type=_int_range(1, 64), default=1,
+                    help="points run at once, a process each, the cores shared out (2 on a 2-core CPU: 1.6x the "
+                         "steps a second, `autophoto bench train`)")
     _add_settings(ab, "--set world=2")
     ab.set_defaults(fn=cmd_ablate, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 

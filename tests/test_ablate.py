@@ -228,3 +228,26 @@ def test_a_grid_config_round_trips_through_json_and_names_its_world():
     assert A.agent_config(back, "no-lstm", 0) == A.agent_config(cfg, "no-lstm", 0)
     with pytest.raises(ValueError, match="not fields of an ablation grid's config: stepz"):
         A.AblationConfig.from_json({**cfg.to_json(), "stepz": 1})
+
+
+@pytest.mark.slow
+def test_two_workers_run_the_points_at_once_and_name_a_failed_point(tmp_path):
+    cfg = _cfg(variants=("no-lstm", "five-actions", "full"))
+    out, banks = tmp_path / "grid", tmp_path / "banks"
+    # a point whose folder holds a checkpoint of unknown origin fails in its worker; the others go on
+    bad = out / "no-lstm-s0"
+    (bad / "checkpoints").mkdir(parents=True)
+    (bad / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
+    (out / "ablate.json").write_text(json.dumps(cfg.to_json()))
+    with pytest.raises(RuntimeError, match=r"ablation points failed: no-lstm-s0: .*rerun with --resume"):
+        A.ablate(cfg, out, resume=True, bank_cache=banks, progress=False, workers=2, threads=1)
+    assert (out / "eval" / "five-actions-s0.json").is_file() and (out / "eval" / "full-s0.json").is_file()
+    r_full = json.loads((out / "eval" / "full-s0.json").read_text())
+    r_five = json.loads((out / "eval" / "five-actions-s0.json").read_text())
+    assert [e["start_pose"] for e in r_full["episodes"]["autophoto"]] == \
+        [e["start_pose"] for e in r_five["episodes"]["autophoto"]]  # the same starts in either process
+    import shutil
+
+    shutil.rmtree(bad)
+    t3 = A.ablate(cfg, out, resume=True, bank_cache=banks, progress=False, workers=2, threads=1)
+    assert set(t3["variants"]) == {"no-lstm", "five-actions", "full"}

@@ -133,3 +133,17 @@ def test_the_effects_table_gives_each_variant_against_rank_only_with_errors():
     assert row.endswith("| +0.000 / -0.050 |")
     with pytest.raises(ValueError, match="baseline variant 'full' is not finished"):
         L.loss_ablation_effects(res, baseline="full")
+
+
+def test_two_processes_of_one_grid_keep_each_others_variants(tmp_path):
+    # --only splits a grid across processes: each started from the file as it was, and each
+    # writes after every variant; neither may drop what the other finished meanwhile
+    path = tmp_path / "loss_ablation.json"
+    cfg = L.LossAblationConfig(world=2).to_json()
+    a = {"kind": L.LOSS_ABLATION_KIND, "config": cfg, "variants": {"rank": {"label": "rank only"}}}
+    b = {"kind": L.LOSS_ABLATION_KIND, "config": cfg, "variants": {"full": {"label": "full loss (paper)"}}}
+    L._write_merged(path, a)
+    got = L._write_merged(path, b)
+    assert set(got["variants"]) == set(json.loads(path.read_text())["variants"]) == {"rank", "full"}
+    other = {**b, "config": {**cfg, "iterations": 10}, "variants": {"full": {}}}  # another grid: not merged
+    assert set(L._write_merged(path, other)["variants"]) == {"full"}

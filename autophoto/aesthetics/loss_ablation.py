@@ -10,7 +10,8 @@ variants differ in exactly one thing.
     autophoto aesthetics ablate-loss --out runs/loss-ablation [--world 2] [--only rank full] [--resume]
 
 Writes ``out/<variant>/`` (a resumable training run each, weights kept there) and
-``out/loss_ablation.json`` (written atomically after every variant): the configuration, the
+``out/loss_ablation.json`` (written atomically after every variant, keeping the variants that
+other processes of the same grid wrote: ``--only`` splits a grid across processes): the configuration, the
 data, every variant's Table I per split and training curve, versions. The results are shipped
 (:data:`SHIPPED_LOSS_ABLATION` and its card, by ``tools/ship_ablations.py loss``), not the weights.
 """
@@ -113,7 +114,7 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
     every variant finished so far. A folder that holds a grid needs ``resume`` and the same
     configuration (differences named)."""
     from .._io import sha256_file
-    from ..runs import RunDir, write_json
+    from ..runs import RunDir
     from ..versions import versions
     from .data import AVADataset, CPCDataset
     from .recipe import QUICK, ensure_sets, evaluate_weights, recipe
@@ -129,7 +130,7 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
     data_root = Path(data_root) if data_root else out / "data"
     path = out / "loss_ablation.json"
     run = RunDir(out, cfg.to_json(), resume=resume, marks=(path.name,),
-                 owned=(path.name, "data", *cfg.variants), what="loss ablation")
+                 owned=(path.name, f".{path.name}.lock", "data", *cfg.variants), what="loss ablation")
     before = json.loads(path.read_text()) if run.resuming else {}
     run.check_config(stored=before.get("config"), ignore=("variants",), made_with="another loss-ablation configuration")
     run.prepare()
@@ -159,8 +160,27 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
             "table1": table, "final_loss": res.log[-1] if res.log else None,
             "learning_curve": res.log[:: max(1, len(res.log) // 100)], "train_wall_s": round(res.wall_s, 1),
             "weights_sha256": sha256_file(res.weights)}
+        results = _write_merged(path, results)
+    return _write_merged(path, results)  # also when every variant was done already
+
+
+def _write_merged(path: Path, results: dict) -> dict:
+    """Write ``results`` to ``path`` atomically, keeping the variants that another process of the
+    same grid (``--only`` other variants, in parallel) has written there meanwhile; under a lock
+    file beside it. Returns what was written."""
+    import fcntl
+
+    from ..runs import write_json
+
+    with open(path.with_name(f".{path.name}.lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            disk = json.loads(path.read_text()) if path.is_file() else {}
+        except (OSError, ValueError):
+            disk = {}
+        if isinstance(disk, dict) and disk.get("config") == results["config"]:
+            results = {**results, "variants": {**disk.get("variants", {}), **results["variants"]}}
         write_json(path, results)
-    write_json(path, results)  # also when every variant was done already
     return results
 
 

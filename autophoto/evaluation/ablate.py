@@ -246,10 +246,13 @@ def open_grid(cfg: AblationConfig, out, resume: bool = False, overwrite: bool = 
 
 def ablate(cfg: AblationConfig, out, only: Sequence[str] | None = None, resume: bool = False,
            overwrite: bool = False, bank_cache=BANK_CACHE, progress: bool = True, device: str = "cpu",
-           scorer=None) -> dict:
+           scorer=None, workers: int = 1, threads: int | None = None) -> dict:
     """Run (or continue) the grid's points (``only``: those variants), then write and return
     :func:`table3` of every point finished so far. ``scorer``: the aesthetic model as a Scorer
-    (default: ``cfg.weights``, else the shipped model)."""
+    (default: ``cfg.weights``, else the shipped model). ``workers`` > 1 runs that many points at
+    once, each in a process of its own with ``threads`` threads (default: the cores shared out);
+    on our 2-core CPU two single-threaded workers train 1.6x as many steps a second as one
+    process with both threads (``autophoto bench train``)."""
     from ..runs import write_json
 
     only = list(only or [])
@@ -262,11 +265,71 @@ def ablate(cfg: AblationConfig, out, only: Sequence[str] | None = None, resume: 
     run = open_grid(cfg, out, resume=resume, overwrite=overwrite)
     run.prepare(reclaim=("eval",))
     write_json(Path(out) / "ablate.json", cfg.to_json())
-    for variant, seed in cfg.points():
-        if only and variant not in only:
-            continue
+    todo = [(v, sd) for v, sd in cfg.points() if not only or v in only]
+    if workers > 1 and len(todo) > 1:
+        _run_parallel(cfg, todo, out, workers, threads, bank_cache=bank_cache, progress=progress, device=device)
+        return write_table3(cfg, out)
+    for variant, seed in todo:
         run_point(cfg, variant, seed, out, scorer=scorer, bank_cache=bank_cache, progress=progress, device=device)
     return write_table3(cfg, out)
+
+
+def _worker_init(threads: int) -> None:
+    """A grid worker process: ``threads`` threads for torch and llvmpipe; it dies with its parent."""
+    import os
+
+    from .._proc import set_death_signal
+
+    set_death_signal()
+    for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "LP_NUM_THREADS"):
+        os.environ[k] = str(threads)
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def _run_point_quiet(cfg: AblationConfig, variant: str, seed: int, out: str, bank_cache, device: str) -> str:
+    run_point(cfg, variant, seed, out, bank_cache=bank_cache, progress=False, device=device)
+    return point_name(variant, seed)
+
+
+def _run_parallel(cfg: AblationConfig, todo, out, workers: int, threads: int | None, bank_cache, progress: bool,
+                  device: str) -> None:
+    """Run the ``todo`` points on ``workers`` processes (each takes the next point when it is
+    done with one); the progress bar counts every running point's checkpointed steps. A failed
+    point does not stop the others; the failures are raised together at the end, by name."""
+    import os
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from multiprocessing import get_context
+
+    from tqdm.auto import tqdm
+
+    threads = int(threads or max(1, (os.cpu_count() or 1) // workers))
+    names = [point_name(v, sd) for v, sd in todo]
+    budget = sum(agent_config(cfg, v, sd).total_steps for v, sd in todo)
+    failed = {}
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init,
+                             initargs=(threads,)) as pool, \
+            tqdm(total=budget, desc=f"ablate x{workers}", unit="step", disable=not progress) as bar:
+        pending = {pool.submit(_run_point_quiet, cfg, v, sd, str(out), bank_cache, device): n
+                   for (v, sd), n in zip(todo, names)}
+        done_names = []
+        while pending:
+            finished, _ = wait(pending, timeout=30, return_when=FIRST_COMPLETED)
+            for f in finished:
+                name = pending.pop(f)
+                try:
+                    f.result()
+                    done_names.append(name)
+                except Exception as e:  # noqa: BLE001 - reported with its point's name below
+                    failed[name] = f"{type(e).__name__}: {e}"
+            steps = sum(min(_steps_done(Path(out) / n), agent_config(cfg, v, sd).total_steps)
+                        for (v, sd), n in zip(todo, names))
+            bar.update(steps - bar.n)
+            bar.set_postfix_str(f"{len(done_names)} of {len(names)} points done", refresh=False)
+    if failed:
+        raise RuntimeError("ablation points failed: " + "; ".join(f"{n}: {m}" for n, m in failed.items())
+                           + " (fix the cause and rerun with --resume: finished points are kept)")
 
 
 def _learning_curve(run: Path) -> list[dict]:
