@@ -330,14 +330,15 @@ STAGES: tuple[Stage, ...] = (
           config={"method": "autophoto", "n_pairs": 64, "n_participants": 46, "seed": 0, "careless_rate": 0.4},
           depends=("table2-w2",), duration_s=20, source="measured: 20 s for the shipped world-2 agent's study"),
     Stage("table3", ("ablate", "--preset", "cpu", "--out", "{root}/ablate", "--weights", AESTHETIC_W2, *W2,
-                     "--bank-cache", BANKS_W2),
+                     "--bank-cache", BANKS_W2, "--workers", "2"),
           ("ablate/table3.json",) + tuple(f"ablate/eval/{p}.json" for p in ABLATION_POINTS),
           what="Table III on world 2's chain: 7 ablation variants (+ a second seed of two), 150k steps each, "
                "evaluated at 20 episodes a scene",
           partial=("ablate/ablate.json",), config_files=("ablate/ablate.json",), config=_ablate_config,
           depends=("aesthetic-w2", "banks-train-w2", "banks-test-w2", "banks-lofts-w2"), resume_args=("--resume",),
-          duration_s=9 * 30 * 60 + 9 * 120, estimated=True,
-          source="evaluation/ablate.py: '150k costs about 30 minutes a run on our 2-core CPU' x 9 runs; plus an "
+          duration_s=round(9 * 30 * 60 / 1.64) + 9 * 120, estimated=True,
+          source="evaluation/ablate.py: '150k costs about 30 minutes a run on our 2-core CPU' x 9 runs, two at a "
+                 "time (--workers 2: 1.64x the steps a second, `autophoto bench train`, README); plus an "
                  "estimate of ~2 min to evaluate each (760 episodes of ~15 actions at the batched env's "
                  "~100 steps/s, README)"),
     Stage("aes-loss-ablation", ("aesthetics", "ablate-loss", "--preset", "cpu", "--out", "{root}/loss-ablation",

@@ -69,7 +69,7 @@ def test_the_plan_of_an_empty_root_lists_every_stage_missing_with_a_duration_and
         assert r["duration_s"] > 0 and len(r["source"]) > 10, r  # a number and where it comes from
     text = R.format_plan(rows, root)
     total = sum(s.duration_s for s in BUILT)
-    assert R.total_s(rows) == pytest.approx(total) and 14 * 3600 < total < 17 * 3600  # both worlds' chains
+    assert R.total_s(rows) == pytest.approx(total) and 12 * 3600 < total < 17 * 3600  # both worlds' chains
     assert f"total: {R.format_duration(total)} on our 2-core CPU" in text
     assert f"0 of {len(rows)} stages done, {R.format_duration(total)} left to run" in text
     for s in R.STAGES:

@@ -33,7 +33,7 @@
 # continues):
 #
 # ```
-# autophoto ablate --preset cpu --out runs/ablate [--only full no-lstm] [--resume]
+# autophoto ablate --preset cpu --out runs/ablate [--only full no-lstm] [--workers 2] [--resume]
 # ```
 #
 # In quick mode (`AUTOPHOTO_QUICK=1`) this notebook trains tiny variants for a few thousand
@@ -61,8 +61,11 @@ display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|
 #
 # The ablation budget is one number for every variant: 150k environment steps (the shipped
 # agent passes 0.88 training success near 100k steps and levels off by about 150k; 150k costs
-# about 30 minutes a run on our CPU). The full protocol then evaluates every variant with
-# Table II's seeded starts on `apartments/test` and `lofts/test`.
+# about 30 minutes a run on our CPU). The points are independent, so `--workers 2` runs two at
+# a time, a process and a core each: on a 2-core CPU that trains 1.6 times as many steps a
+# second as one process with both threads (`autophoto bench train`), because one process spends
+# much of its time in single-threaded Python. The full protocol then evaluates every variant
+# with Table II's seeded starts on `apartments/test` and `lofts/test`.
 #
 # Full mode reads a finished grid from `runs/ablate` (or from the folder named by
 # `AUTOPHOTO_ABLATE_GRID`); else it shows the shipped Table III
