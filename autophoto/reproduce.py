@@ -352,7 +352,8 @@ STAGES: tuple[Stage, ...] = (
           depends=("data-ava-w2", "data-cpc-w2"), resume_args=("--resume",),
           duration_s=len(LOSS_VARIANTS) * (LOSS_ABLATION_ITERS * 0.72 + 120), estimated=True,
           source="aesthetic-cpu.json (notes): 0.72 s an iteration alone x 1500 iterations x 6 variants; plus an "
-                 "estimate of ~2 min for each variant's Table I on three held-out splits"),
+                 "estimate of ~2 min for each variant's Table I on three held-out splits (measured on the ~2x "
+                 "slower AMD machine: 2303 s for rank + sim alone, loss-ablation-w2.gz)"),
 )
 
 

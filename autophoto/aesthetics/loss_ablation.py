@@ -29,7 +29,8 @@ from ..constants import AES_LAMBDA, AES_LAMBDA_EXPO, AES_LAMBDA_SIM
 from ..paths import WEIGHTS_DIR
 
 #: the common budget of every variant (the shipped world-2 model was fine-tuned for 1500 iterations;
-#: from scratch 1500 iterations of the cpu recipe take ~18 min on our 2-core CPU)
+#: from scratch 1500 iterations of the cpu recipe take ~18 min on our 2-core Intel CPU, 38 min on the
+#: AMD one, measured with Table I on three splits: loss-ablation-w2.gz)
 LOSS_ABLATION_ITERS = 1500
 #: Table I's splits, the held-out sets every variant is measured on
 LOSS_ABLATION_SPLITS = ("val", "test", "lofts")

@@ -333,6 +333,22 @@ if "rank" in la["variants"]:
     display(Markdown(LA.loss_ablation_effects(la)))
 
 # %% [markdown]
+# What the shipped grid shows (full mode; world 2's sets, six models from scratch at 1500
+# iterations; README, "The aesthetics loss ablation"):
+#
+# * The ranking data teach the ranking rows by themselves: cross-view, crop ranking and the
+#   Spearman rows move by about a point at most between variants.
+# * The exposure term buys the exposure row, and all of it through the x4 copy: rank only
+#   prefers a view to its x0.5 copy almost always but to its washed-out x4 copy only about
+#   half the time on apartments; with the term, over 93 %.
+# * The similarity term buys crop stability: the minimal-crop error falls to about 0.4-0.5 of
+#   rank only's on every split, and nothing else moves.
+# * On the unseen lofts the terms interact: the exposure term alone makes a loft's score jump
+#   under a 1-5 px crop (2.7 times rank only's error); the full loss halves that but does not
+#   reach rank + sim. A robustness term can cost robustness of another kind, away from the
+#   training family, which is why each is measured on a family the model never saw.
+
+# %% [markdown]
 # ## Exercises
 #
 # **Question 1.** The paper's w/o-LSTM agent loses 19 points at home (81.7 to 62.7 %). Using
