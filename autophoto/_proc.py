@@ -1,7 +1,10 @@
-"""Child processes that die with their parent (a leaf: standard library only).
+"""Child processes that die with their parent (a leaf: the standard library, and torch inside
+:func:`limit_threads`).
 
 Used by the meshcat server (:mod:`autophoto.viz._meshcat_server`) and the study server
-(:mod:`autophoto.evaluation.studyweb.server`): servers end with the process that started them.
+(:mod:`autophoto.evaluation.studyweb.server`): servers end with the process that started them;
+and by worker processes (the ablation grid, the training benchmark), which also share out the
+cores (:func:`limit_threads`).
 """
 
 from __future__ import annotations
@@ -26,4 +29,21 @@ def set_death_signal(sig: int = signal.SIGTERM) -> bool:
         return False
 
 
-__all__ = ["set_death_signal"]
+#: the variables that set how many threads torch (OpenMP, MKL) and llvmpipe (MuJoCo's software GL) use
+THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "LP_NUM_THREADS")
+
+
+def limit_threads(threads: int) -> None:
+    """Make this process use ``threads`` threads for torch and llvmpipe: the environment
+    variables for the libraries not yet started, and torch's own setting (torch is imported
+    here, so call it before any work)."""
+    import os
+
+    for k in THREAD_VARS:
+        os.environ[k] = str(int(threads))
+    import torch
+
+    torch.set_num_threads(int(threads))
+
+
+__all__ = ["set_death_signal", "limit_threads", "THREAD_VARS"]

@@ -211,12 +211,9 @@ def _train_worker(out: str, steps: int, seed: int, threads: int, n_scenes: int, 
     """One training process of :func:`bench_train`: the cpu recipe (its envs, rollout, network)
     on the first ``n_scenes`` training apartments for ``steps`` steps, with ``threads`` threads
     for torch and for llvmpipe (set before either starts)."""
-    import os
+    from ._proc import limit_threads
 
-    os.environ["OMP_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = os.environ["LP_NUM_THREADS"] = str(threads)
-    import torch
-
-    torch.set_num_threads(threads)
+    limit_threads(threads)
     from .agents import ppo
 
     cfg = ppo.preset("cpu", total_steps=int(steps), seed=int(seed), scenes=_bench_scenes(n_scenes),

@@ -94,6 +94,8 @@ def test_a_tiny_grid_trains_evaluates_resumes_and_writes_table3(scorer, tmp_path
     assert [e["start_pose"] for e in r_full["episodes"]["autophoto"]] == \
         [e["start_pose"] for e in r_five["episodes"]["autophoto"]]
     assert r_five["config"]["methods"]["autophoto"]["env_kwargs"] == {"n_actions": 5}
+    # every move of every episode is counted (an episode's steps are its moves plus the final CAPTURE)
+    assert sum(fam["moves"].values()) == sum(n - 1 for n in fam["episode_steps"]) and len(fam["episode_steps"]) == 2
     md = (out / "table3.md").read_text()
     assert "**our full method**" in md and "w/o 10, 90 deg rotation" in md and "81.7 ± 0.9" in md
     assert json.loads((out / "table3.json").read_text())["variants"].keys() == t3["variants"].keys()
@@ -251,3 +253,76 @@ def test_two_workers_run_the_points_at_once_and_name_a_failed_point(tmp_path):
     shutil.rmtree(bad)
     t3 = A.ablate(cfg, out, resume=True, bank_cache=banks, progress=False, workers=2, threads=1)
     assert set(t3["variants"]) == {"no-lstm", "five-actions", "full"}
+
+
+def test_moves_are_read_back_from_the_trajectory():
+    import math
+
+    from autophoto.evaluation.protocol import MOVE_KINDS, move_counts
+
+    c, sn = math.cos(math.radians(-30)), math.sin(math.radians(-30))
+    traj = [[0.0, 0.0, 0], [0.25, 0.0, 0], [0.25, 0.0, 330], [0.25, 0.0, 330],  # forward, right30, blocked
+            [0.25 - 0.25 * c, -0.25 * sn, 330], [0.25 - 0.25 * c, -0.25 * sn, 60],  # backward, left90
+            [0.25 - 0.25 * c, -0.25 * sn, 50], [0.25 - 0.25 * c, -0.25 * sn, 320]]  # right10, right90 (across 0)
+    got = move_counts([{"trajectory": traj}, {"trajectory": [[1.0, 1.0, 0]]}, {}])
+    assert set(got) == set(MOVE_KINDS) and "capture" not in got
+    assert {k: v for k, v in got.items() if v} == {"forward": 1, "right30": 1, "blocked": 1, "backward": 1,
+                                                   "left90": 1, "right10": 1, "right90": 1}
+    with pytest.raises(ValueError, match="heading change of 20 degrees is no action's"):
+        move_counts([{"trajectory": [[0, 0, 0], [0, 0, 20]], "scene": "lofts/2000", "episode": 3}])
+
+
+def test_the_move_mix_figure_stacks_each_variants_moves():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from autophoto.viz import evaluation as V
+
+    t3 = _fake_t3()
+    with pytest.raises(ValueError, match="no move counts"):
+        V.move_mix_bars(t3)
+    t3["variants"]["full"]["families"]["apartments"]["moves"] = {"forward": 1, "right30": 2, "right10": 1,
+                                                                "blocked": 0, "backward": 0}
+    t3["variants"]["no-lstm"]["families"]["apartments"]["moves"] = {"forward": 0, "left30": 3, "blocked": 1}
+    t3["variants"]["no-lstm"]["families"]["lofts"]["moves"] = {"forward": 4}
+    fig = V.move_mix_bars(t3)
+    widths = [round(b.get_width()) for b in fig.axes[0].patches]  # per group, the variants in table order
+    # no-lstm pooled: 4 forward of 8 moves, 3 left, 1 blocked; full: 1 forward, 3 right of 4
+    assert widths == [50, 25, 0, 0, 0, 75, 38, 0, 12, 0]
+    fig = V.move_mix_bars(t3, family="lofts")
+    assert [round(b.get_width()) for b in fig.axes[0].patches][:2] == [100, 0]  # full has no loft moves: 0
+
+
+@pytest.mark.slow
+def test_shipped_agents_of_a_grid_are_used_for_exactly_their_point(tmp_path, monkeypatch):
+    import importlib.util
+    from pathlib import Path
+
+    from autophoto._io import read_card
+
+    spec = importlib.util.spec_from_file_location("ship_ablations",
+                                                  Path(__file__).resolve().parents[1] / "tools" / "ship_ablations.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    weights = tmp_path / "weights"
+    monkeypatch.setattr(A, "SHIPPED_TABLE3", weights / "table3-w1.gz")
+    monkeypatch.setattr(A, "WEIGHTS_DIR", weights)
+    cfg = _cfg(variants=("five-actions",))
+    grid, banks = tmp_path / "grid", tmp_path / "banks"
+    A.ablate(cfg, grid, bank_cache=banks, progress=False)
+    assert tool.main(["table3", str(grid), "--command", "autophoto ablate --out grid", "--figure", ""]) == 0
+    assert not A.shipped_agent_path("full", 1).exists()  # not in this grid: not shipped
+    path = A.shipped_agent_path("five-actions", 1)
+    card = read_card(path)
+    assert card["metrics"]["table3"]["point"] == "five-actions-s0" and card["policy"]["n_actions"] == 5
+    assert card["command"] == "autophoto ablate --out grid --only five-actions" and "5 actions" in card["what"]
+    # an empty grid of the same configuration uses the shipped agent, set up for a 5-action env
+    agent = A.point_agent(cfg, "five-actions", 0, tmp_path / "empty", train=False)
+    assert agent.env_kwargs == {"n_actions": 5} and not (tmp_path / "empty").exists()
+    # another configuration (or another seed) is not that point: it is trained, or refused with the fix
+    with pytest.raises(FileNotFoundError, match="no shipped agent is this point.*--only five-actions"):
+        A.point_agent(_cfg(variants=("five-actions",), steps=128), "five-actions", 0, tmp_path / "empty", train=False)
+    with pytest.raises(FileNotFoundError, match="not trained"):
+        A.point_agent(cfg, "five-actions", 1, tmp_path / "empty", train=False)
+    with pytest.raises(SystemExit, match="--agents full: not finished"):
+        tool.main(["table3", str(grid), "--command", "c", "--figure", "", "--agents", "full"])

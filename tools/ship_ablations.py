@@ -4,7 +4,9 @@
     python tools/ship_ablations.py loss runs/loss-ablation-w2 --command "autophoto aesthetics ablate-loss ..."
 
 ``table3`` gathers the grid's finished points (``autophoto.evaluation.ablate.table3``) into
-``autophoto/weights/table3-w<W>.gz`` and its card ``table3-w<W>.json``; ``loss`` ships the grid's
+``autophoto/weights/table3-w<W>.gz`` and its card ``table3-w<W>.json``, and ships the agents of
+``--agents`` (default ``ablate.SHIPPED_AGENT_VARIANTS``, the grid's main seed) as
+``ablate-w<W>-<variant>.pt`` with a card each, their Table III rows as metrics; ``loss`` ships the grid's
 ``loss_ablation.json`` as ``loss-ablation-w<W>.gz`` and its card. A grid with points or variants
 missing is refused unless ``--partial`` (the card then names what is missing).
 """
@@ -61,14 +63,45 @@ def _table3(a) -> int:
                      "missing": missing},
             "metrics": {"table3": metrics, "markdown": A.table3_markdown(t3)},
             "versions": versions(), "notes": a.notes}
+    # default: those of SHIPPED_AGENT_VARIANTS that are finished (a missing one was refused above unless --partial)
+    agents = [v for v in A.SHIPPED_AGENT_VARIANTS if v in t3["variants"]] if a.agents is None else list(a.agents)
+    unknown = [v for v in agents if v not in t3["variants"]]
+    if unknown:
+        raise SystemExit(f"--agents {', '.join(unknown)}: not finished in {grid}; finished: "
+                         f"{', '.join(t3['variants']) or 'none'}")
     ship_results(json.dumps(t3, indent=1, allow_nan=False), dest, card)
-    if a.figure:
-        from autophoto.viz.evaluation import table3_bars
+    for v in agents:
+        _ship_agent(a, cfg, grid, v, t3["variants"][v])
+    if a.figure:  # the README's two figures: the bars, and the move mix beside them (<figure>_moves.png)
+        from autophoto.viz.evaluation import move_mix_bars, table3_bars
 
         _figure(lambda: table3_bars(t3), a.figure)
+        if any("moves" in f for row in t3["variants"].values() for f in row["families"].values()):
+            fig = Path(a.figure)
+            _figure(lambda: move_mix_bars(t3), fig.with_name(f"{fig.stem}_moves{fig.suffix}"))
     print(A.table3_markdown(t3))
     print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB) and its card {dest.with_suffix('.json').name}")
     return 0
+
+
+def _ship_agent(a, cfg, grid, variant, row) -> None:
+    """Ship the agent of ``variant``'s main-seed point beside the table, its Table III row as metrics."""
+    from autophoto.agents import ppo
+    from autophoto.evaluation import ablate as A
+    from autophoto.paths import shipped
+
+    point = A.point_name(variant, cfg.seed)
+    dest = A.shipped_agent_path(variant, cfg.world)
+    aes = cfg.weights or f"autophoto/weights/{shipped('aesthetic', cfg.world).name}"
+    metrics = {"table3": {"point": point, "families": row["seeds"][str(cfg.seed)]["families"],
+                          "splits": list(cfg.splits), "episodes_per_scene": cfg.episodes_per_scene,
+                          "eval_seed": cfg.eval_seed}}
+    notes = (f"Table III point {point} ({A.VARIANTS[variant].label}: without {A.VARIANTS[variant].removes}); "
+             f"trained by the grid's command with the ablation budget of {cfg.steps:,} steps, chosen from the "
+             "shipped agent's learning curve on training homes. " + (a.notes or "")).strip()
+    ppo.ship(grid / point, dest=dest, metrics=metrics, command=f"{a.command} --only {variant}", notes=notes,
+             aesthetic_model=aes, choices_made_on="training homes (the budget: the shipped agent's learning curve)")
+    print(f"{dest} ({dest.stat().st_size / 1e6:.1f} MB) and its card {dest.with_suffix('.json').name}")
 
 
 def _loss(a) -> int:
@@ -118,8 +151,12 @@ def main(argv=None) -> int:
     ap.add_argument("--command", required=True, help="the command that made the grid")
     ap.add_argument("--notes", default="")
     ap.add_argument("--partial", action="store_true", help="ship a grid with points missing (named in the card)")
+    ap.add_argument("--agents", nargs="*", default=None,
+                    help="table3: the variants whose main-seed agents are shipped too (default: "
+                         "ablate.SHIPPED_AGENT_VARIANTS; none: --agents with no names)")
     ap.add_argument("--figure", default=None,
-                    help="the README's figure of it (default docs/table3.png or docs/loss_ablation.png; '' for none)")
+                    help="the README's figure of it (default docs/table3.png, with docs/table3_moves.png beside it, "
+                         "or docs/loss_ablation.png; '' for none)")
     a = ap.parse_args(argv)
     if a.figure is None:
         a.figure = str(Path(__file__).resolve().parents[1] / "docs" /

@@ -650,6 +650,16 @@ def _start_wall_s(init: dict) -> float:
     return 0.0
 
 
+def _agent_what(spec) -> str:
+    """The card's one-line description of an agent of ``spec``."""
+    net = ("RecurrentPPO (sb3-contrib) policy, features -> FC 512 -> LSTM 256 -> FC 256 x2" if spec.lstm else
+           "PPO policy without memory (the w/o-LSTM ablation: an MLP of the same widths), features -> FC 512 "
+           "-> FC 256 x3")
+    return (f"AutoPhoto agent: {net} -> heads FC 128, {spec.n_actions} actions; fp16 weights and a policy spec, "
+            "tensors only (load with autophoto.agents.ppo.load_agent; autophoto.agents.ppo.export_sb3 writes an "
+            "SB3 zip)")
+
+
 def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str | None = None,
          notes: str | None = None, aesthetic_model: str = "autophoto/weights/aesthetic-cpu.pt",
          source_run=None, choices_made_on: str | None = None) -> Path:
@@ -696,9 +706,7 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
     network.save_agent_file(policy, dest, scorer_hash=state.get("scorer_hash"))
     card = {
         "artifact": dest.name,
-        "what": "AutoPhoto agent: RecurrentPPO (sb3-contrib) policy, features -> FC 512 -> LSTM 256 -> FC 256 x2 "
-                "-> heads FC 128; fp16 weights and a policy spec, tensors only (load with "
-                "autophoto.agents.ppo.load_agent; autophoto.agents.ppo.export_sb3 writes an SB3 zip)",
+        "what": _agent_what(network.spec_of(policy)),
         "format": network.AGENT_FORMAT,
         "policy": network.spec_of(policy).to_json(),
         "command": command,

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import VIEW_BANK_SIZE
-from ..paths import BANK_CACHE
+from ..paths import BANK_CACHE, WEIGHTS_DIR
 from .names import PAPER_TABLE_III
 
 #: the step budget of every ablation run (the shipped agent's training success passes 0.88 near
@@ -39,6 +39,10 @@ SPREAD_VARIANTS = ("full", "no-lstm")
 SHIPPED_TABLE3 = Path(__file__).resolve().parents[1] / "weights" / "table3-w2.gz"
 #: the ``kind`` of a Table III results file
 TABLE3_KIND = "table3"
+#: the grid points whose agents are shipped beside the shipped Table III (notebook 06 and the docs
+#: watch them without training): the full model, the memoryless one and the 5-action one, each as
+#: ``weights/ablate-w<W>-<variant>.pt`` with its card (:func:`shipped_agent_path`)
+SHIPPED_AGENT_VARIANTS = ("full", "no-lstm", "five-actions")
 
 
 @dataclass(frozen=True)
@@ -227,6 +231,54 @@ def run_point(cfg: AblationConfig, variant: str, seed: int, out, **kw) -> dict:
     return evaluate_point(cfg, variant, seed, out, scorer=scorer, **ev_kw)
 
 
+def shipped_agent_path(variant: str, world: int = 2) -> Path:
+    """Where the agent of ``variant`` (the grid's main seed) is shipped for ``world``'s Table III."""
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown ablation variant {variant!r}; known: {', '.join(VARIANTS)}")
+    return WEIGHTS_DIR / f"ablate-w{int(world)}-{variant}.pt"
+
+
+def _shipped_point(cfg: AblationConfig, variant: str, seed: int) -> Path | None:
+    """The shipped agent of this grid point, if one is shipped and its card says it is this very
+    point (the same agent config, trained to the budget, on the grid's aesthetic model)."""
+    import json
+
+    from .._io import read_card
+
+    path = shipped_agent_path(variant, cfg.world)
+    card = read_card(path) if path.is_file() else None
+    if not card:
+        return None
+    want = json.loads(json.dumps(agent_config(cfg, variant, seed).to_json()))
+    ok = card.get("config") == want and int(card.get("steps", 0)) >= int(cfg.steps)
+    if ok and cfg.weights:
+        ok = Path(str(card.get("aesthetic_model", ""))).name == Path(cfg.weights).name
+    return path if ok else None
+
+
+def point_agent(cfg: AblationConfig, variant: str, seed: int, out, train: bool = True, **train_kw):
+    """The trained agent of one grid point, set up for the protocol's environments (its
+    ``env_kwargs``: the action count and features the point was trained with): the grid's own
+    ``out/<point>/final.pt`` when trained to the budget; else the shipped agent of that point
+    (:data:`SHIPPED_AGENT_VARIANTS`, used only when its card's config is the point's); else it is
+    trained into ``out`` now (``train``; ``train_kw`` go to :func:`train_point`), or
+    FileNotFoundError says how to make it."""
+    from ..agents.ppo import load_agent
+
+    run = Path(out) / point_name(variant, seed)
+    acfg = agent_config(cfg, variant, seed)
+    if (run / "final.pt").is_file() and _steps_done(run) >= acfg.total_steps:
+        path = run / "final.pt"
+    elif (path := _shipped_point(cfg, variant, seed)) is None:
+        if not train:
+            raise FileNotFoundError(f"{run / 'final.pt'}: not trained, and no shipped agent is this point; "
+                                    f"train it with `autophoto ablate ... --out {out} --only {variant} --resume`")
+        path = train_point(cfg, variant, seed, out, **train_kw) / "final.pt"
+    agent = load_agent(path)
+    agent.env_kwargs = _agent_env_kwargs(acfg)
+    return agent
+
+
 # ------------------------------------------------------------------------------ the grid
 def open_grid(cfg: AblationConfig, out, resume: bool = False, overwrite: bool = False):
     """The grid's folder (:class:`autophoto.runs.RunDir`, ``ablate.json``): a folder that holds
@@ -276,16 +328,10 @@ def ablate(cfg: AblationConfig, out, only: Sequence[str] | None = None, resume: 
 
 def _worker_init(threads: int) -> None:
     """A grid worker process: ``threads`` threads for torch and llvmpipe; it dies with its parent."""
-    import os
-
-    from .._proc import set_death_signal
+    from .._proc import limit_threads, set_death_signal
 
     set_death_signal()
-    for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "LP_NUM_THREADS"):
-        os.environ[k] = str(threads)
-    import torch
-
-    torch.set_num_threads(threads)
+    limit_threads(threads)
 
 
 def _run_point_quiet(cfg: AblationConfig, variant: str, seed: int, out: str, bank_cache, device: str) -> str:
@@ -346,9 +392,10 @@ def _learning_curve(run: Path) -> list[dict]:
 def table3(cfg: AblationConfig, out) -> dict:
     """Every finished point's Table II rows, per variant and family: success ± SE, median steps,
     forced-capture rate, better-than-initial rate, mean score gain, mean distance from the start
-    (m), and the learning curve; the variants with a second seed also get the spread of the
+    (m), every episode's length (``episode_steps``), the moves of all its episodes (``moves``:
+    :func:`~autophoto.evaluation.protocol.move_counts`), and the learning curve; the variants with a second seed also get the spread of the
     seeds' success rates. The paper's row is beside each."""
-    from .protocol import load_results, summarize
+    from .protocol import load_results, move_counts, summarize
 
     rows = {}
     for variant, seed in cfg.points():
@@ -360,7 +407,9 @@ def table3(cfg: AblationConfig, out) -> dict:
         fams = {}
         for fam in sorted({r["family"] for r in recs}):
             mine = [r for r in recs if r["family"] == fam]
-            fams[fam] = summarize(mine)
+            # the summary, plus what the figures need: every episode's length and its moves
+            fams[fam] = {**summarize(mine), "episode_steps": [int(r["steps"]) for r in mine],
+                         "moves": move_counts(mine)}
         row = rows.setdefault(variant, {"label": VARIANTS[variant].label, "removes": VARIANTS[variant].removes,
                                         "paper": PAPER_TABLE_III["success_pct"].get(variant), "seeds": {}})
         row["seeds"][str(seed)] = {"families": fams,
@@ -436,4 +485,5 @@ def write_table3(cfg: AblationConfig, out) -> dict:
 
 __all__ = ["ABLATION_STEPS", "SPREAD_VARIANTS", "VARIANTS", "Variant", "AblationConfig", "agent_config",
            "train_point", "evaluate_point", "run_point", "ablate", "table3", "table3_markdown", "write_table3",
-           "point_name", "open_grid", "SHIPPED_TABLE3", "TABLE3_KIND", "load_shipped_table3"]
+           "point_name", "open_grid", "SHIPPED_TABLE3", "TABLE3_KIND", "load_shipped_table3", "SHIPPED_AGENT_VARIANTS",
+           "shipped_agent_path", "point_agent"]

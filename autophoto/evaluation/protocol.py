@@ -39,7 +39,15 @@ import numpy as np
 
 from .._io import load_card
 from ..agents.common import check_scorer
-from ..constants import BASELINE_BUDGET_STEPS, EVAL_EPISODES_PER_SCENE, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
+from ..constants import (
+    ACTION_NAMES,
+    ACTION_YAW_DEG,
+    BASELINE_BUDGET_STEPS,
+    CAPTURE_ACTION,
+    EVAL_EPISODES_PER_SCENE,
+    MAX_EPISODE_ACTIONS,
+    VIEW_BANK_SIZE,
+)
 from ..paths import BANK_CACHE, PACKAGE_DIR
 from ..runs import RunDir, check_config, config_diff, write_text
 from ..versions import versions
@@ -252,6 +260,36 @@ def summarize(records: Sequence[Mapping]) -> dict:
                             if all("start_pose" in r and "final_pose" in r for r in records) else None),
         **_scene_wide(records),
     }
+
+
+#: what :func:`move_counts` counts: every move action by name (CAPTURE is not a move), and
+#: "blocked" for a move a collision stopped (the pose does not change, so which move it was is lost)
+MOVE_KINDS = (*(n for i, n in enumerate(ACTION_NAMES) if i != CAPTURE_ACTION), "blocked")
+
+
+def move_counts(records: Sequence[Mapping]) -> dict:
+    """How often each move appears in the records' trajectories (:data:`MOVE_KINDS`), read back
+    from consecutive poses: a change of heading is the turn of that size (left: positive yaw),
+    a change of position is forward or backward along the heading, no change is a blocked move.
+    The final CAPTURE is not counted. E.g. the share of right turns says whether an agent spins
+    in place; forward and backward whether it walks."""
+    turns = {int(d): ACTION_NAMES[i] for i, d in enumerate(ACTION_YAW_DEG) if d}
+    out = dict.fromkeys(MOVE_KINDS, 0)
+    for r in records:
+        traj = r.get("trajectory") or ()
+        for (x0, y0, a0), (x1, y1, a1) in zip(traj, traj[1:]):
+            turn = (int(a1) - int(a0) + 180) % 360 - 180
+            if turn:
+                if turn not in turns:
+                    raise ValueError(f"{r.get('scene', '?')} episode {r.get('episode', '?')}: a heading change of "
+                                     f"{turn} degrees is no action's")
+                out[turns[turn]] += 1
+            elif (x1, y1) == (x0, y0):
+                out["blocked"] += 1
+            else:
+                ahead = (x1 - x0) * math.cos(math.radians(a0)) + (y1 - y0) * math.sin(math.radians(a0))
+                out["forward" if ahead > 0 else "backward"] += 1
+    return out
 
 
 def _scene_wide(records: Sequence[Mapping]) -> dict:
@@ -771,7 +809,7 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
-__all__ = ["env_config", "protocol_env", "PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
+__all__ = ["MOVE_KINDS", "move_counts", "env_config", "protocol_env", "PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
            "card_table2", "CARD_KEYS", "add_scene_wide", "scene_taus", "table2_places_markdown", "load_shipped_table2", "shipped_table2_path", "MAX_RESULTS_BYTES", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",

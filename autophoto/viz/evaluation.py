@@ -199,7 +199,7 @@ def agent_learning_curves(rows: Sequence[Mapping], title: str | None = None, pap
 
 
 __all__ = ["table2_bars", "episode_length_hist", "initial_vs_captured", "agent_learning_curves", "action_histogram",
-           "policy_trace_figure", "table3_bars", "table3_learning_curves"]
+           "policy_trace_figure", "table3_bars", "table3_learning_curves", "move_mix_bars"]
 
 
 def action_histogram(actions: Sequence[int], ax=None, title: str | None = None, n_actions: int = 9):
@@ -307,6 +307,56 @@ def table3_bars(t3: Mapping, ax=None, paper: bool = True, title: str | None = No
     steps = t3.get("config", {}).get("steps")
     ax.set_title(title if title is not None else f"Table III: ablations ({steps:,} training steps each)" if steps
                  else "Table III: ablations", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+#: how :func:`move_mix_bars` groups the moves, with a colour each
+_MOVE_GROUPS = (("forward", ("forward",), "#2e7d32"), ("backward", ("backward",), "#81c784"),
+                ("turn right", ("right10", "right30", "right90"), "#1f77b4"),
+                ("turn left", ("left10", "left30", "left90"), "#aec7e8"), ("blocked", ("blocked",), "#bbbbbb"))
+
+
+def move_mix_bars(t3: Mapping, family: str | None = None, ax=None, title: str | None = None):
+    """Where every variant's moves go, over its whole evaluation: one stacked bar a variant,
+    the share (%) of forward, backward, right-turn, left-turn and blocked moves (from the Table
+    III rows' ``moves``, :func:`autophoto.evaluation.protocol.move_counts`; ``family``: one
+    family, default all pooled), the mean number of moves per episode beside each bar. A
+    variant that walks shows green; one that spins in place, blue. Returns the figure."""
+    plt = pyplot()
+    rows = [(n, r) for n, r in _table3_rows(t3) if any("moves" in f for f in r["families"].values())]
+    if not rows:
+        raise ValueError("no move counts in this Table III (rows made before `moves` was recorded): rebuild it "
+                         "with autophoto.evaluation.ablate.table3 from the grid's eval records")
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 0.45 * len(rows) + 1.4))
+    fig = ax.figure
+    y = np.arange(len(rows))[::-1]
+    left = np.zeros(len(rows))
+    totals, eps = [], []
+    for _, r in rows:
+        fams = [f for k, f in r["families"].items() if (family is None or k == family) and "moves" in f]
+        counts = {k: sum(f["moves"].get(k, 0) for f in fams) for k in {k for f in fams for k in f["moves"]}}
+        totals.append(counts)
+        eps.append(sum(int(f["n"]) for f in fams))
+    for label, kinds, color in _MOVE_GROUPS:
+        share = np.array([100 * sum(c.get(k, 0) for k in kinds) / max(sum(c.values()), 1) for c in totals])
+        ax.barh(y, share, left=left, color=color, label=label, height=0.7)
+        for yi, l0, w in zip(y, left, share):
+            if w >= 6:
+                ax.text(l0 + w / 2, yi, f"{w:.0f}", ha="center", va="center", fontsize=7)
+        left += share
+    for yi, c, n in zip(y, totals, eps):
+        ax.text(101, yi, f"{sum(c.values()) / max(n, 1):.1f} moves/ep.", va="center", fontsize=7)
+    ax.set_yticks(y)
+    ax.set_yticklabels([r["label"] for _, r in rows], fontsize=8)
+    ax.set_xlim(0, 118)
+    ax.set_xticks([0, 25, 50, 75, 100])
+    ax.set_xlabel("share of moves (%)", fontsize=8)
+    ax.legend(fontsize=7, ncol=5, loc="upper center", bbox_to_anchor=(0.45, -0.18 if len(rows) > 3 else -0.3),
+              frameon=False)
+    fam = ep.FAMILY_LABELS.get(family, family) if family else "all families"
+    ax.set_title(title if title is not None else f"Moves of each variant over its evaluation ({fam})", fontsize=9)
     fig.tight_layout()
     return fig
 

@@ -69,9 +69,10 @@ display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|
 #
 # Full mode reads a finished grid from `runs/ablate` (or from the folder named by
 # `AUTOPHOTO_ABLATE_GRID`); else it shows the shipped Table III
-# (`autophoto/weights/table3-w2.gz` with its card `table3-w2.json`) and trains the three agents
-# sections 3 and 4 watch into that folder; with neither, it runs the grid there, continuing
-# whatever is already trained. Quick mode runs a tiny grid: three variants, two training homes,
+# (`autophoto/weights/table3-w2.gz` with its card `table3-w2.json`) and watches the three
+# agents shipped beside it (`ablate-w2-full.pt`, `ablate-w2-no-lstm.pt`,
+# `ablate-w2-five-actions.pt`, each with its card), so nothing is trained; with neither, it runs
+# the grid there, continuing whatever is already trained. Quick mode runs a tiny grid: three variants, two training homes,
 # 2 environments, a few thousand steps, evaluated on one apartment and one loft.
 
 # %%
@@ -94,7 +95,7 @@ else:
 scorer = cfg.scorer()  # the grid's aesthetic model: its weights, else the shipped model of its world
 if shipped is not None and not (grid / "table3.json").exists():
     t3 = shipped
-    print(f"the shipped Table III ({A.SHIPPED_TABLE3}); the agents below are trained into {grid} as needed")
+    print(f"the shipped Table III ({A.SHIPPED_TABLE3}) and the agents shipped beside it")
 else:
     t3 = A.ablate(cfg, grid, resume=(grid / "ablate.json").exists(), scorer=scorer, progress=not QUICK)
 print(f"{len(t3['variants'])} variants, {cfg.steps:,} steps each")
@@ -157,11 +158,9 @@ from autophoto.world.navigation import Pose
 
 
 def trained(variant):
-    """The agent of one grid point (trained into the grid now if it is not there yet)."""
-    path = grid / A.point_name(variant, cfg.seed) / "final.pt"
-    if not path.exists():
-        A.train_point(cfg, variant, cfg.seed, grid, scorer=scorer, progress=not QUICK)
-    return load_agent(path)
+    """The agent of one grid point: the grid's own, else the shipped agent of that very point
+    (`autophoto/weights/ablate-w2-<variant>.pt`), else trained into the grid now."""
+    return A.point_agent(cfg, variant, cfg.seed, grid, scorer=scorer, progress=not QUICK)
 
 
 def episodes(agent, variant, key, n):
@@ -263,21 +262,29 @@ for ax, v in zip(axes, acts):
 plt.show()
 
 # %% [markdown]
-# Episode lengths of every variant over the whole evaluation (from the grid's Table II
-# records): a memoryless or a coarse-moving agent that does not know when to stop shows up as
-# a long tail at the 100-action cap.
+# Episode lengths of every variant over the whole evaluation (every episode's length is kept in
+# the Table III rows): a memoryless or a coarse-moving agent that does not know when to stop
+# shows up as a long tail at the 100-action cap.
 
 # %%
-from autophoto.evaluation.protocol import load_results
-
-evals = {v: load_results(grid / "eval" / f"{A.point_name(v, cfg.seed)}.json")
-         for v in A.VARIANTS if (grid / "eval" / f"{A.point_name(v, cfg.seed)}.json").exists()}
-if evals:
-    merged = {"episodes": {A.VARIANTS[v].label: r["episodes"]["autophoto"] for v, r in evals.items()}, "config": {}}
-    V.episode_length_hist(merged, methods=list(merged["episodes"]), title="episode lengths per variant")
+lengths_all = {row["label"]: [{"steps": n} for fam in row["families"].values() for n in fam.get("episode_steps", ())]
+               for row in t3["variants"].values()}
+lengths_all = {k: v for k, v in lengths_all.items() if v}
+if lengths_all:
+    V.episode_length_hist({"episodes": lengths_all, "config": {}}, methods=list(lengths_all),
+                          title="episode lengths per variant (Table III's evaluation)")
     plt.show()
-else:
-    print(f"no per-episode records in {grid / 'eval'} (the shipped Table III holds the summaries only)")
+
+# %% [markdown]
+# And where their moves go. The move mix is read back from every evaluated trajectory (a change
+# of heading is a turn, a change of place a step forward or back, no change a move a wall
+# blocked). Under the local threshold, turning on the spot is often enough: a stacked bar that
+# is mostly blue belongs to an agent that spins and captures, green to one that walks.
+
+# %%
+if any("moves" in f for row in t3["variants"].values() for f in row["families"].values()):
+    V.move_mix_bars(t3)
+    plt.show()
 
 # %% [markdown]
 # ## 5. The aesthetics loss ablation: what each robustness term buys
