@@ -326,3 +326,16 @@ def test_shipped_agents_of_a_grid_are_used_for_exactly_their_point(tmp_path, mon
         A.point_agent(cfg, "five-actions", 1, tmp_path / "empty", train=False)
     with pytest.raises(SystemExit, match="--agents full: not finished"):
         tool.main(["table3", str(grid), "--command", "c", "--figure", "", "--agents", "full"])
+
+
+def test_drops_against_the_full_model_carry_the_se_of_a_difference():
+    t3 = _fake_t3()
+    d = A.table3_drops(t3)
+    assert list(d) == ["no-lstm"] and list(d["no-lstm"]) == ["apartments"]  # the full row has no lofts here
+    c = d["no-lstm"]["apartments"]
+    se = 100 * ((0.5 * 0.5 / 100) + (0.9 * 0.1 / 100)) ** 0.5
+    assert c["ours"] == pytest.approx(-40.0) and c["se"] == pytest.approx(se) and c["z"] == pytest.approx(-40 / se)
+    assert c["paper"] == pytest.approx(62.7 - 81.7)
+    md = A.table3_drops_markdown(t3)
+    assert f"| w/o LSTM | -40.0 ± {se:.1f} | -19.0 | - | - |" in md
+    assert A.table3_drops({"variants": {"no-lstm": t3["variants"]["no-lstm"]}}) == {}

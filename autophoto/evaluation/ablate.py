@@ -458,6 +458,47 @@ def table3_markdown(t3: Mapping) -> str:
     return "\n".join(lines)
 
 
+def table3_drops(t3: Mapping) -> dict:
+    """Each variant's difference from the full model of the same table, per family: ours in
+    success points ± the SE of a difference of two independent rates, ``sqrt(SE_1^2 + SE_2^2)``
+    (and ``z``, the difference in those SEs), beside the paper's difference (Gibson for
+    apartments, Replica for lofts). ``{variant: {family: {"ours", "se", "z", "paper"}}}``;
+    empty without a full row."""
+    full = t3["variants"].get("full")
+    if full is None:
+        return {}
+    paper = PAPER_TABLE_III["success_pct"]
+    out = {}
+    for name in VARIANTS:
+        row = t3["variants"].get(name)
+        if row is None or name == "full":
+            continue
+        cells = {}
+        for fam in ("apartments", "lofts"):
+            a, b = row["families"].get(fam), full["families"].get(fam)
+            if a is None or b is None:
+                continue
+            d = 100 * (a["success_rate"] - b["success_rate"])
+            se = 100 * float(np.hypot(a["success_se"], b["success_se"]))
+            cells[fam] = {"ours": d, "se": se, "z": d / se if se else float("nan"),
+                          "paper": paper[name][fam][0] - paper["full"][fam][0]}
+        out[name] = cells
+    return out
+
+
+def table3_drops_markdown(t3: Mapping) -> str:
+    """:func:`table3_drops` as markdown: one row a variant, ours ± SE beside the paper's, per family."""
+    lines = ["| variant | apartments: ours | apartments: paper (Gibson) | lofts: ours | lofts: paper (Replica) |",
+             "|:---|:---:|:---:|:---:|:---:|"]
+    for name, cells in table3_drops(t3).items():
+        row = []
+        for fam in ("apartments", "lofts"):
+            c = cells.get(fam)
+            row += [f"{c['ours']:+.1f} ± {c['se']:.1f}", f"{c['paper']:+.1f}"] if c else ["-", "-"]
+        lines.append(f"| {t3['variants'][name]['label']} | " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
 def load_shipped_table3(path=None) -> dict | None:
     """The shipped Table III (:data:`SHIPPED_TABLE3`, checked against its card first), or the
     Table III at ``path`` (an ``autophoto ablate`` folder's ``table3.json``, or a shipped-style
@@ -486,4 +527,4 @@ def write_table3(cfg: AblationConfig, out) -> dict:
 __all__ = ["ABLATION_STEPS", "SPREAD_VARIANTS", "VARIANTS", "Variant", "AblationConfig", "agent_config",
            "train_point", "evaluate_point", "run_point", "ablate", "table3", "table3_markdown", "write_table3",
            "point_name", "open_grid", "SHIPPED_TABLE3", "TABLE3_KIND", "load_shipped_table3", "SHIPPED_AGENT_VARIANTS",
-           "shipped_agent_path", "point_agent"]
+           "shipped_agent_path", "point_agent", "table3_drops", "table3_drops_markdown"]

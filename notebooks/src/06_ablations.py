@@ -122,23 +122,7 @@ plt.show()
 # difference of two independent rates is $\sqrt{SE_1^2 + SE_2^2}$.
 
 # %%
-full = t3["variants"].get("full")
-lines = ["| variant | apartments: ours | apartments: paper | lofts: ours | lofts: paper |", "|:---|:---:|:---:|:---:|:---:|"]
-for name, row in t3["variants"].items():
-    if name == "full" or full is None:
-        continue
-    cells = []
-    for fam in ("apartments", "lofts"):
-        a, b = row["families"].get(fam), full["families"].get(fam)
-        if a is None or b is None:
-            cells += ["-", "-"]
-            continue
-        d = 100 * (a["success_rate"] - b["success_rate"])
-        se = 100 * np.hypot(a["success_se"], b["success_se"])
-        p = PAPER_TABLE_III["success_pct"]
-        cells += [f"{d:+.1f} ± {se:.1f}", f"{p[name][fam][0] - p['full'][fam][0]:+.1f}"]
-    lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
-display(Markdown("\n".join(lines)))
+display(Markdown(A.table3_drops_markdown(t3)))
 
 # %% [markdown]
 # ## 3. Without memory: the w/o-LSTM agent beside the full agent, from the same starts
