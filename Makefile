@@ -67,13 +67,15 @@ notebooks: install
 	  nb=notebooks/$$(basename $$src .py).ipynb; $(PY) tools/nbbuild.py $$src $$nb && echo "built $$nb"; done
 
 # The documentation site, built offline into docs/_build/site (tools/docs.py; open its index.html):
-# the API reference (pdoc), every notebook executed as a page with the quick budgets (DOCS_FULL=1:
-# the real ones), the README as the index. A page newer than its source and the package is kept;
-# DOCS_ARGS adds options, e.g. make docs DOCS_ARGS="--only 02" (or --api-only, --force).
-DOCS_FULL ?=
+# the API reference (pdoc), every notebook executed as a page with its real budgets against the
+# shipped artifacts (DOCS_QUICK=1: the quick ones, as make test runs them), the README as the index;
+# the full pages are also published into docs/notebooks/, which git keeps. A page newer than its
+# source and the package is kept; DOCS_ARGS adds options, e.g. make docs DOCS_ARGS="--only 02"
+# (or --api-only, --force).
+DOCS_QUICK ?=
 DOCS_ARGS ?=
 docs: install
-	$(PY) tools/docs.py $(if $(filter 1,$(DOCS_FULL)),--full) $(DOCS_ARGS)
+	$(PY) tools/docs.py $(if $(filter 1,$(DOCS_QUICK)),--quick) $(DOCS_ARGS)
 
 # ruff, then the layers contract of pyproject.toml ([tool.importlinter]); make test runs it first.
 lint: install

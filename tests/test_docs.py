@@ -11,6 +11,7 @@ import html
 import importlib.util
 import os
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -19,6 +20,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
 @pytest.fixture(scope="module")
@@ -174,6 +176,7 @@ def test_a_notebook_page_is_built_kept_while_fresh_and_rebuilt_when_its_inputs_c
     text = text_of(page)
     assert "quick: 1 in nb" in text and "an HTML output" in text and "A tiny notebook" in text
     assert "quick mode" in text and docs.page_mode(page) == "quick"
+    assert docs.page_source(page) == docs.source_sha256(src)  # the source it was executed from
     assert "The 1 meshcat view(s) below are static snapshots" in text
     assert "1 view(s) below showed a live server" in text
     assert (out / "docs" / "pic.png").read_bytes() == b"\x89PNG fake"  # ../docs/pic.png holds in the site
@@ -229,3 +232,69 @@ def test_only_names_a_notebook_that_exists(docs, capsys):
     with pytest.raises(SystemExit) as e:
         docs.main(["--only", "99_nothing", "--out", "unused"])
     assert e.value.code == 2 and "01_aesthetics" in capsys.readouterr().err
+
+
+def _fake_full_page(site: Path, bundle: str) -> Path:
+    """A site page as a full build writes it: two meshcat snapshots (each the viewer's code and its
+    scene's data), a local image and the link back to the index."""
+    viewer = f"<html><body><script>{bundle}</script><script>var viewer = new MeshCat.Viewer(); load('scene')</script>"
+    frame = '<iframe srcdoc="' + html.escape(viewer, quote=True) + '"></iframe>'
+    page = site / "notebooks" / "05_x.html"
+    page.parent.mkdir(parents=True)
+    page.write_text(f'<a href="../index.html">back</a><img src="../docs/pic.png">{frame}<p>and</p>{frame}'
+                    f"\n<!-- autophoto-docs mode=full source={'a' * 64} -->\n")
+    return page
+
+
+def test_a_full_page_is_published_with_one_shared_viewer_and_the_repos_images(docs, tmp_path):
+    bundle = "/*webpack*/ window.MeshCat = {};" + "x" * 120_000
+    site, repo = tmp_path / "site", tmp_path / "repo"
+    page = _fake_full_page(site, bundle)
+    (repo / "docs").mkdir(parents=True)
+    (repo / "docs" / "pic.png").write_bytes(b"\x89PNG")
+    dest = repo / "docs" / "notebooks"
+    stale = dest / "_static" / "meshcat-000000000000.js"  # a viewer no page uses any more
+    stale.parent.mkdir(parents=True)
+    stale.write_text("old")
+    pub = docs.publish_page(page, site, dest, repo=repo)
+    text = pub.read_text()
+    shared = list((dest / "_static").glob("meshcat-*.js"))
+    assert len(shared) == 1 and shared[0].read_text() == bundle and not stale.exists()
+    assert text.count(f"_static/{shared[0].name}") == 2 and "x" * 1000 not in text
+    assert text.count("new MeshCat.Viewer()") == 2  # each scene's own data stays in its page
+    assert 'src="../pic.png"' in text and 'href="../../README.md"' in text  # the repo's image and README
+    assert docs.page_mode(pub) == "full" and docs.page_source(pub) == "a" * 64
+    page.write_text(page.read_text().replace("mode=full", "mode=quick"))
+    with pytest.raises(ValueError, match="only full-mode pages are published"):
+        docs.publish_page(page, site, dest, repo=repo)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on PATH: `apt-get install chromium` (make test installs "
+                                             "it where apt is available) to open a published page in a browser")
+def test_a_published_meshcat_snapshot_loads_its_shared_viewer_in_a_browser(docs, tmp_path):
+    import numpy as np
+    from test_replay_browser import screenshot
+
+    from autophoto.viz import meshcat_viz as mv
+    from autophoto.viz.scene3d import show_episode
+    from autophoto.world.navigation import Navigator
+    from autophoto.world.scenes import make_scene
+
+    scene = make_scene("apartments", 1000)
+    nav = Navigator(scene)
+    start = nav.sample_pose(np.random.default_rng(0))
+    poses = [start, nav.move(start, 1)[0], nav.move(nav.move(start, 1)[0], 1)[0]]
+    views = [np.full((16, 16, 3), 128, np.uint8)] * len(poses)
+    with mv.open_visualizer() as session:
+        show_episode(session.vis, scene, poses, views)
+        snapshot = session.vis.render_static(height=600)
+    frame = snapshot if isinstance(snapshot, str) else snapshot.data
+    site = tmp_path / "site"
+    page = site / "notebooks" / "02_x.html"
+    page.parent.mkdir(parents=True)
+    page.write_text(f'<html><body style="margin:0">{frame}</body></html>\n<!-- autophoto-docs mode=full -->\n')
+    pub = docs.publish_page(page, site, tmp_path / "pub")
+    assert "_static/meshcat-" in pub.read_text() and pub.stat().st_size < page.stat().st_size - 500_000
+    img = screenshot(pub, tmp_path / "shot.png").astype(int)
+    assert img.std(axis=(0, 1)).min() > 20, "the published snapshot shows one flat colour: its viewer did not load"

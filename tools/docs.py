@@ -1,6 +1,6 @@
 """`make docs`: the documentation site, built offline.
 
-Usage: python tools/docs.py [--out DIR] [--full] [--only NAME ...] [--api-only] [--force] [--timeout S]
+Usage: python tools/docs.py [--out DIR] [--quick] [--only NAME ...] [--api-only] [--force] [--timeout S]
 
 Writes into DIR (default docs/_build/site, ignored by git)::
 
@@ -8,9 +8,16 @@ Writes into DIR (default docs/_build/site, ignored by git)::
     api/                    the API reference of the autophoto package (pdoc): its public modules
                             (no ``_x`` module), each with its public names
     notebooks/NAME.html     each notebook of notebooks/src/NAME.py, built as `make notebooks` does
-                            and executed (nbconvert) in notebooks/, with AUTOPHOTO_QUICK=1
-                            unless --full
+                            and executed (nbconvert) in notebooks/ with its real budgets against the
+                            shipped artifacts, or with AUTOPHOTO_QUICK=1 (--quick)
     docs/...                the README's and notebooks' local images, at their paths in the repo
+
+and publishes every full-mode page into docs/notebooks/NAME.html, which git keeps, so that the
+notebooks can be read with their outputs without running anything (the README's notebook table
+links them): there each meshcat snapshot's viewer code (~0.85 MB) is one shared file,
+``docs/notebooks/_static/meshcat-<sha>.js``, the local images point at the repo's own files, and
+the page records the SHA-256 of the source it was executed from (a test checks that every
+published page is its notebook's current source, run in full mode).
 
 The API reference is rebuilt when a file of the package (or this tool) is newer than it; a
 notebook is executed again only when its page is older than its source or any file of the
@@ -40,7 +47,12 @@ PACKAGE = ROOT / "autophoto"
 SOURCES = ROOT / "notebooks" / "src"
 DEFAULT_OUT = ROOT / "docs" / "_build" / "site"
 TEMPLATES = Path(__file__).resolve().parent / "pdoc"
-MARK = re.compile(rb"<!-- autophoto-docs mode=(\w+) -->\s*$")
+PUBLISHED = ROOT / "docs" / "notebooks"
+MARK = re.compile(rb"<!-- autophoto-docs mode=(\w+)(?: source=([0-9a-f]{64}))? -->\s*$")
+# the viewer's own code inside a meshcat snapshot (render_static): a webpack bundle of ~0.85 MB
+MESHCAT_BUNDLE = re.compile(r"<script>((?:(?!</script>).){100000,})</script>", re.S)
+SRCDOC = re.compile(r'(<iframe\s[^>]*?srcdoc=")([^"]*)(")', re.I | re.S)
+IMG_SRC = re.compile(r'(<img\s[^>]*?src=")([^"]+)(")', re.I)
 IMAGE = re.compile(r"!\[[^\]]*\]\(([^)\s]+)")
 # reST that pdoc leaves as is: ``:class:`~a.b.C``` (pdoc links ``a.b.C``, not ``~a.b.C``) and the
 # ``::`` that ends a paragraph before a literal block (reST shows ``:``)
@@ -135,15 +147,31 @@ def title_of(src: Path) -> str:
     return src.stem
 
 
-def page_mode(page: Path) -> str | None:
-    """The mode (quick / full) a page was built in, None if it is not one of ours."""
+def _mark(page: Path):
     try:
         with open(page, "rb") as f:
-            f.seek(max(0, page.stat().st_size - 200))
-            m = MARK.search(f.read())
+            f.seek(max(0, page.stat().st_size - 300))
+            return MARK.search(f.read())
     except OSError:
         return None
+
+
+def page_mode(page: Path) -> str | None:
+    """The mode (quick / full) a page was built in, None if it is not one of ours."""
+    m = _mark(page)
     return m.group(1).decode() if m else None
+
+
+def page_source(page: Path) -> str | None:
+    """The SHA-256 of the notebook source a page was executed from (None: not recorded)."""
+    m = _mark(page)
+    return m.group(2).decode() if m and m.group(2) else None
+
+
+def source_sha256(src: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(src.read_bytes()).hexdigest()
 
 
 def newest_mtime(paths) -> float:
@@ -212,7 +240,7 @@ def _count_outputs(nb, pattern: re.Pattern) -> int:
 
 def _banner(src: Path, mode: str, seconds: float, nb) -> str:
     how = ("in quick mode (`AUTOPHOTO_QUICK=1`: small budgets, as `make test` runs it)" if mode == "quick"
-           else "with its real budgets (`make docs DOCS_FULL=1`)")
+           else "with its real budgets, against the shipped artifacts (`make docs`)")
     text = (f"*This page: `notebooks/src/{src.name}` executed {how}, "
             f"{datetime.date.today().isoformat()}, in {seconds:.0f} s. [Back to the index](../index.html).*")
     static = _count_outputs(nb, STATIC_VIEW)
@@ -267,8 +295,68 @@ def build_notebook(src: Path, out: Path, *, full: bool = False, timeout: int = 1
         nb, resources={"metadata": {"name": src.stem, "path": str(workdir)}})
     markdown = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
     _copy_images(markdown, workdir, page.parent, out)
-    _write_atomic(page, html + f"\n<!-- autophoto-docs mode={mode} -->\n")
+    _write_atomic(page, html + f"\n<!-- autophoto-docs mode={mode} source={source_sha256(src)} -->\n")
     return page, "built"
+
+
+# ---- the published pages -------------------------------------------------------------------------
+
+def publish_page(page: Path, out: Path, dest: Path = PUBLISHED, repo: Path = ROOT) -> Path:
+    """Copy the site's full-mode ``page`` into ``dest`` (docs/notebooks/, kept in git): each
+    meshcat snapshot's viewer code moved into one shared ``dest/_static/meshcat-<sha>.js`` (a
+    snapshot's ``srcdoc`` document resolves it against the page's own address), the local images
+    re-pointed from the site's copies to the repo's files (``repo``), the link back to the index
+    pointed at the README. Refuses a quick-mode page: what is published is the real result."""
+    import hashlib
+    import html as _html
+
+    if page_mode(page) != "full":
+        raise ValueError(f"{page}: built in {page_mode(page) or 'no known'} mode; only full-mode pages are "
+                         "published (make docs, without DOCS_QUICK=1)")
+    text = page.read_text(encoding="utf-8")
+    static = dest / "_static"
+
+    def shared(m: re.Match) -> str:
+        doc = _html.unescape(m.group(2))
+
+        def to_file(b: re.Match) -> str:
+            code = b.group(1)
+            if "webpack" not in code or "MeshCat" not in code:  # the viewer's code, not the scene's data
+                return b.group(0)
+            name = f"meshcat-{hashlib.sha256(code.encode()).hexdigest()[:12]}.js"
+            if not (static / name).is_file():
+                _write_atomic(static / name, code)
+            return f'<script src="_static/{name}"></script>'
+
+        return m.group(1) + _html.escape(MESHCAT_BUNDLE.sub(to_file, doc), quote=True) + m.group(3)
+
+    def image(m: re.Match) -> str:
+        href = m.group(2)
+        if "://" in href or href.startswith(("data:", "/", "#")):
+            return m.group(0)
+        in_site = (page.parent / href).resolve()
+        if not in_site.is_relative_to(out.resolve()):
+            return m.group(0)
+        target = repo / in_site.relative_to(out.resolve())
+        return m.group(1) + os.path.relpath(target, dest) + m.group(3) if target.is_file() else m.group(0)
+
+    text = IMG_SRC.sub(image, SRCDOC.sub(shared, text))
+    text = text.replace('href="../index.html"', f'href="{os.path.relpath(repo / "README.md", dest)}"')
+    _write_atomic(dest / page.name, text)
+    prune_static(dest)
+    return dest / page.name
+
+
+def prune_static(dest: Path = PUBLISHED) -> list[Path]:
+    """Remove the shared files of ``dest/_static`` that no published page uses any more (a
+    viewer of an older meshcat); returns them."""
+    used = set()
+    for page in dest.glob("*.html"):
+        used.update(re.findall(r"_static/(meshcat-[0-9a-f]{12}\.js)", page.read_text(encoding="utf-8")))
+    gone = [f for f in (dest / "_static").glob("meshcat-*.js") if f.name not in used]
+    for f in gone:
+        f.unlink()
+    return gone
 
 
 # ---- the index ---------------------------------------------------------------------------------
@@ -358,7 +446,11 @@ def _replace_dir(new: Path, dest: Path) -> None:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="the site's folder (default %(default)s)")
-    p.add_argument("--full", action="store_true", help="execute the notebooks with their real budgets")
+    p.add_argument("--quick", action="store_true",
+                   help="execute the notebooks with AUTOPHOTO_QUICK=1 (small budgets; nothing is published)")
+    p.add_argument("--full", action="store_true", help="(the default) the notebooks' real budgets")
+    p.add_argument("--publish", type=Path, default=PUBLISHED,
+                   help="where full-mode pages are published (default %(default)s; kept in git)")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--only", metavar="NAME", action="append",
                    help="only this notebook (its name or number, e.g. 02; repeatable), and the index")
@@ -366,6 +458,9 @@ def main(argv=None) -> int:
     p.add_argument("--force", action="store_true", help="rebuild pages even when they are fresh")
     p.add_argument("--timeout", type=int, default=1800, help="seconds a cell may run (default %(default)s)")
     a = p.parse_args(argv)
+    if a.quick and a.full:
+        p.error("--quick and --full: choose one (full is the default)")
+    a.full = not a.quick
     out = a.out.resolve()
     sources = notebook_sources()
     todo = [] if a.api_only else sources
@@ -398,6 +493,10 @@ def main(argv=None) -> int:
         print(f"[{i}/{len(todo)}] {src.stem}: "
               + (f"built in {time.monotonic() - t0:.0f} s" if status == "built" else "fresh, skipped")
               + f" -> {os.path.relpath(page)}", flush=True)
+        if a.full and page_mode(page) == "full":
+            pub = publish_page(page, out, a.publish.resolve())
+            print(f"[{i}/{len(todo)}] {src.stem}: published ({pub.stat().st_size / 1e6:.1f} MB) -> "
+                  f"{os.path.relpath(pub)}", flush=True)
     index = build_index(out, sources)
     print(f"index: {os.path.relpath(index)}", flush=True)
     if failed:

@@ -65,13 +65,10 @@ def draw_pictures(stage: Path, ep, html: bool = True, video: bool = True) -> dic
         files["video"] = write_video(caption_frames(strip_views, caps), stage / "episode").name
     if html:
         from . import meshcat_viz as mv
-        from .scene3d import show_scene
+        from .scene3d import show_episode
 
         with mv.open_visualizer() as session:
-            show_scene(session.vis, ep.scene)
-            mv.show_trajectory(session.vis, poses, views=[views[-1]])
-            mv.animate_trajectory(session.vis, poses, views=strip_views[: len(poses)], fps=2)
-            mv.overview_camera(session.vis, poses)  # opens above and behind the path, not in a wall
+            show_episode(session.vis, ep.scene, poses, views, fps=2, strip_views=strip_views)
             mv.save_html(session.vis, stage / "replay.html")
         files["replay"] = "replay.html"
     return files

@@ -353,11 +353,12 @@ def move_mix_bars(t3: Mapping, family: str | None = None, ax=None, title: str | 
     ax.set_xlim(0, 118)
     ax.set_xticks([0, 25, 50, 75, 100])
     ax.set_xlabel("share of moves (%)", fontsize=8)
-    ax.legend(fontsize=7, ncol=5, loc="upper center", bbox_to_anchor=(0.45, -0.18 if len(rows) > 3 else -0.3),
-              frameon=False)
+    handles, labels = ax.get_legend_handles_labels()
     fam = ep.FAMILY_LABELS.get(family, family) if family else "all families"
     ax.set_title(title if title is not None else f"Moves of each variant over its evaluation ({fam})", fontsize=9)
-    fig.tight_layout()
+    bottom = 0.3 / fig.get_figheight()  # room under the axes for one row of legend, in figure units
+    fig.legend(handles, labels, fontsize=7, ncol=5, loc="lower center", frameon=False)
+    fig.tight_layout(rect=(0, bottom, 1, 1))
     return fig
 
 

@@ -27,6 +27,17 @@ def show_scene(vis, scene, textures: bool = False, hide_categories: Sequence[str
     return n
 
 
+def show_episode(vis, scene, poses, views, fps: float = 2.0, strip_views=None) -> None:
+    """An episode as a meshcat replay: the home (ceilings hidden), the path with the last view at
+    its end, the camera's walk along it as an animation (``strip_views``: the frames it shows,
+    default ``views``), and the viewer opening above and behind the path, not inside a wall."""
+    show_scene(vis, scene)
+    mv.show_trajectory(vis, poses, views=[views[-1]])
+    mv.animate_trajectory(vis, poses, views=list(strip_views if strip_views is not None else views)[: len(poses)],
+                          fps=fps)
+    mv.overview_camera(vis, poses)
+
+
 def show_trajectory(vis, poses, views=None, **kw) -> None:
     mv.show_trajectory(vis, poses, views=views, **kw)
 

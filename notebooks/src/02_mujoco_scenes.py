@@ -171,7 +171,7 @@ plt.show()
 
 # %%
 from autophoto.viz import meshcat_viz as mv
-from autophoto.viz.scene3d import random_walk, show_scene
+from autophoto.viz.scene3d import random_walk, show_episode
 
 walk_scene = make_scene("lofts", 2003)
 walk_nav = Navigator(walk_scene)
@@ -181,9 +181,7 @@ with Renderer(walk_scene, 128, 128) as r:
     views = [r.render_rgb(q) for q in poses]
 os.makedirs("out", exist_ok=True)
 with mv.open_visualizer() as session:
-    show_scene(session.vis, walk_scene)
-    mv.show_trajectory(session.vis, poses, views=[views[-1]])
-    mv.animate_trajectory(session.vis, poses, views=views, fps=3)
+    show_episode(session.vis, walk_scene, poses, views, fps=3)  # opens above the path
     html_path = mv.save_html(session.vis, "out/02_random_walk.html")
     inline = session.vis.render_static(height=420)
 print(f"{sum(hits)} of {len(actions)} actions collided; saved {html_path} ({html_path.stat().st_size / 1e6:.1f} MB)")

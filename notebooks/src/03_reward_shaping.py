@@ -248,13 +248,11 @@ plt.show()
 
 # %%
 from autophoto.viz import meshcat_viz as mv
-from autophoto.viz.scene3d import show_scene
+from autophoto.viz.scene3d import show_episode
 
 os.makedirs("out", exist_ok=True)
 with mv.open_visualizer() as session:
-    show_scene(session.vis, scene)
-    mv.show_trajectory(session.vis, poses, views=[views[-1]])
-    mv.animate_trajectory(session.vis, poses, views=views, fps=2)
+    show_episode(session.vis, scene, poses, views, fps=2)  # opens above the path
     html = mv.save_html(session.vis, "out/03_episode.html")
     inline = session.vis.render_static(height=420)
 env.close()

@@ -213,14 +213,12 @@ inline_video(write_video(caption_frames(rec["views"], caps), "out/04_episode"))
 
 # %%
 from autophoto.viz import meshcat_viz as mv
-from autophoto.viz.scene3d import show_scene
+from autophoto.viz.scene3d import show_episode
 
 poses = [Pose(*s["pose"]) for s in rec["steps"]]
 views = list(rec["views"]) + [rec["views"][-1]] * (len(poses) - len(rec["views"]))
 with mv.open_visualizer() as session:
-    show_scene(session.vis, ev.scene)
-    mv.show_trajectory(session.vis, poses, views=[views[-1]])
-    mv.animate_trajectory(session.vis, poses, views=views, fps=2)
+    show_episode(session.vis, ev.scene, poses, views, fps=2)  # opens above and behind the path
     html = mv.save_html(session.vis, "out/04_episode.html")
     inline = session.vis.render_static(height=420)
 ev.close()
