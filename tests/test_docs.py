@@ -157,6 +157,11 @@ from IPython.display import HTML, display
 display(HTML("<b>an HTML output</b>"))
 display(HTML('<iframe srcdoc="&lt;p&gt;a viewer held in the page&lt;/p&gt;"></iframe>'))  # render_static()
 HTML('<iframe src="http://127.0.0.1:7000/static/"></iframe>')  # jupyter_cell(): a live server
+
+# %%
+from autophoto._progress import tqdm
+for _ in tqdm(range(3), desc="a progress bar"):
+    pass
 """
 
 
@@ -179,6 +184,8 @@ def test_a_notebook_page_is_built_kept_while_fresh_and_rebuilt_when_its_inputs_c
     assert docs.page_source(page) == docs.source_sha256(src)  # the source it was executed from
     assert "The 1 meshcat view(s) below are static snapshots" in text
     assert "1 view(s) below showed a live server" in text
+    # no progress bar's states and no tqdm warning about ipywidgets in a page
+    assert "a progress bar:" not in text and "IProgress" not in text and "TqdmWarning" not in text
     assert (out / "docs" / "pic.png").read_bytes() == b"\x89PNG fake"  # ../docs/pic.png holds in the site
     assert "../index.html" in hrefs(page)
     built = page.stat().st_mtime_ns

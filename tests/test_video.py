@@ -90,3 +90,13 @@ def test_capture_writes_the_episode_video(scorer, tmp_path):
     res = capture(*KEY, out=tmp_path / "cap", agent=_ScriptedAgent(), scorer=scorer, bank_cache=tmp_path,
                   bank_size=60, size=32, photo_size=64, html=False, video=False)
     assert not list((tmp_path / "cap").glob("episode.*"))  # the set is replaced whole
+
+
+def test_probing_for_h264_prints_nothing():
+    import subprocess
+    import sys
+
+    code = "from autophoto.viz.video import h264_available as h; print(h(), h())"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.split() in (["True", "True"], ["False", "False"])
+    assert out.stderr == "", out.stderr  # OpenCV's and FFmpeg's own lines stay out of a notebook

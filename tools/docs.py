@@ -202,19 +202,24 @@ def _nbbuild():
 
 @contextlib.contextmanager
 def _quick_env(full: bool):
-    """AUTOPHOTO_QUICK=1 (unset with ``full``) for the kernels started inside."""
-    old = os.environ.get("AUTOPHOTO_QUICK")
-    if full:
-        os.environ.pop("AUTOPHOTO_QUICK", None)
-    else:
-        os.environ["AUTOPHOTO_QUICK"] = "1"
+    """The environment of the kernels started inside: AUTOPHOTO_QUICK=1 (unset with ``full``),
+    and TQDM_DISABLE=1, since a page is read after the run and its progress bars would be
+    hundreds of lines of a bar's states."""
+    want = {"AUTOPHOTO_QUICK": None if full else "1", "TQDM_DISABLE": "1"}
+    old = {k: os.environ.get(k) for k in want}
+    for k, v in want.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
     try:
         yield
     finally:
-        if old is None:
-            os.environ.pop("AUTOPHOTO_QUICK", None)
-        else:
-            os.environ["AUTOPHOTO_QUICK"] = old
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _cell_line(src: Path, index: int) -> int:

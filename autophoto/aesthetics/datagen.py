@@ -187,8 +187,7 @@ def make_ava_like(out, n: int, split: str = "apartments/train", seed: int = 0, s
     was made from exactly these scenes.
     Returns a summary with the output path and the generation speed (views/s).
     """
-    from tqdm.auto import tqdm
-
+    from .._progress import tqdm
     from ..world.render import Renderer
 
     n = _check_n(n)
@@ -284,8 +283,7 @@ def make_cpc_like(out, n: int, split: str = "apartments/train", seed: int = 0, s
     Every crop is scored by the same ``n_annotators`` distinct panel raters of that image
     (:meth:`Panel.crop_scores`, integers 1..5). Returns a summary with images/s.
     """
-    from tqdm.auto import tqdm
-
+    from .._progress import tqdm
     from ..world.render import Renderer
 
     n = _check_n(n)

@@ -216,7 +216,7 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
     in 'ven' mode). ``stop_after`` ends this call after that many iterations (a simulated
     interruption: the checkpoint is written, then the call returns). An existing run in
     ``out`` needs ``resume`` or ``overwrite`` (see :func:`check_run_dir`)."""
-    from tqdm.auto import tqdm
+    from .._progress import tqdm
 
     out = Path(out)
     if cfg.mode == "full" and ava is None:

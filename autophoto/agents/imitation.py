@@ -371,7 +371,7 @@ def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=
                 "attempts_total": int(attempts.sum())}
         return Demos.from_episodes(episodes, obs_dim, attempts, info)
 
-    from tqdm.auto import tqdm
+    from .._progress import tqdm
 
     vec = BatchedAutoPhotoVecEnv(1, scorer=scorer, config=env_cfg)
     env = vec.envs[0]
@@ -562,7 +562,7 @@ def train_bc(demos: Demos, epochs: int = IMITATION_EPOCHS, lr: float = IMITATION
     is written atomically after every epoch; ``resume=True`` continues it exactly (an existing
     checkpoint without ``resume`` or ``overwrite`` is an error, as is resuming with other data or
     hyper-parameters; ``epochs`` may grow); ``overwrite=True`` deletes it first."""
-    from tqdm.auto import tqdm
+    from .._progress import tqdm
 
     if len(demos) < 1:
         raise ValueError("no demonstrations to train on")

@@ -262,7 +262,7 @@ class TrainCallback(BaseCallback):
         self.recent: list[dict] = []
 
     def _on_training_start(self) -> None:
-        from tqdm.auto import tqdm
+        from .._progress import tqdm
 
         # SB3's learn() starts with a seeded env.reset(), which restarts zeta: restore it
         self.zeta.value = int(self.state["zeta"])

@@ -37,8 +37,7 @@ def score_levels(scene_keys: Sequence, scorer, world: int | None = None, n: int 
     """One row per ``(family, seed)``: world, mood, palette, sparse, bank mean and std, the mean
     and the 10th percentile of tau over :data:`N_STARTS` bank positions (KNN rule, k from
     :func:`region_k`), and the share of tau below zero."""
-    from tqdm.auto import tqdm
-
+    from .._progress import tqdm
     from ..world.scenes import make_scene
 
     k = region_k(n)

@@ -190,8 +190,7 @@ def soak(family: str = "apartments", seeds=50, n_actions: int = 10_000, seed: in
     Returns ``{"family", "seeds", "scenes", "actions", "full_actions", "collisions", "captures",
     "episodes", "truncations", "violations": {kind: count}, "problems": [first descriptions],
     "seconds"}``; a crash raises ``RuntimeError`` naming the scene, action and pose."""
-    from tqdm.auto import tqdm
-
+    from .._progress import tqdm
     from .photo_env import default_scorer
 
     for n, v in (("n_actions", n_actions), ("full_actions", full_actions), ("bank_size", bank_size)):

@@ -151,8 +151,7 @@ def build_bank(scene, score_fn: Callable[[list], np.ndarray], scorer_hash: str, 
                navigator=None) -> ViewBank:
     """Sample ``n`` navigable poses (seeded), render and score them in batches. With
     ``cache_dir``, reuse a bank of the same scene hash, scorer hash, n and seed."""
-    from tqdm.auto import tqdm
-
+    from .._progress import tqdm
     from ..world.navigation import Navigator
     from ..world.render import Renderer
 

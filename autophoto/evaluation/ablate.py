@@ -348,7 +348,7 @@ def _run_parallel(cfg: AblationConfig, todo, out, workers: int, threads: int | N
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from multiprocessing import get_context
 
-    from tqdm.auto import tqdm
+    from .._progress import tqdm
 
     threads = int(threads or max(1, (os.cpu_count() or 1) // workers))
     names = [point_name(v, sd) for v, sd in todo]

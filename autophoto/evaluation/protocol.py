@@ -611,8 +611,7 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     Returns ``{"config", "versions", "methods": {name: {"families": {family: summary},
     "scenes": {scene: summary}, "all": summary}}, "episodes": {name: [record]}}``.
     """
-    from tqdm.auto import tqdm
-
+    from .._progress import tqdm
     from ..agents.common import Budget
     from ..env.photo_env import default_scorer
     from ..env.vector import BatchedAutoPhotoVecEnv

@@ -173,8 +173,7 @@ def scene_gallery(scenes: Sequence, n_views: int = 4, size: int = 160, seed: int
     if pick not in ("random", "furnished"):
         raise ValueError(f"pick must be 'random' or 'furnished', got {pick!r}")
     plt = pyplot()
-    from tqdm.auto import tqdm
-
+    from .._progress import tqdm
     from ..world.navigation import Navigator
     from ..world.render import Renderer
 

@@ -12,6 +12,7 @@ JupyterLab (:func:`inline`) and in a README.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -51,16 +52,30 @@ def caption_frames(views: Sequence[np.ndarray], captions: Sequence[str], height:
     return out
 
 
+@functools.cache
 def h264_available() -> bool:
-    """Whether this OpenCV can write H.264 MP4 (an ``avc1`` VideoWriter opens)."""
+    """Whether this OpenCV can write H.264 MP4 (an ``avc1`` VideoWriter opens); probed once a
+    process, with OpenCV's and FFmpeg's logs silenced meanwhile, so that a missing encoder is an
+    answer, not lines of errors in a notebook's output."""
+    import os
     import tempfile
 
     import cv2
 
-    with tempfile.TemporaryDirectory() as tmp:
-        w = cv2.VideoWriter(str(Path(tmp) / "probe.mp4"), cv2.VideoWriter_fourcc(*"avc1"), 2, (16, 16))
-        ok = w.isOpened()
-        w.release()
+    level, env = cv2.utils.logging.getLogLevel(), os.environ.get("OPENCV_FFMPEG_LOGLEVEL")
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    os.environ["OPENCV_FFMPEG_LOGLEVEL"] = "-8"  # AV_LOG_QUIET
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            w = cv2.VideoWriter(str(Path(tmp) / "probe.mp4"), cv2.VideoWriter_fourcc(*"avc1"), 2, (16, 16))
+            ok = w.isOpened()
+            w.release()
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+        if env is None:
+            os.environ.pop("OPENCV_FFMPEG_LOGLEVEL", None)
+        else:
+            os.environ["OPENCV_FFMPEG_LOGLEVEL"] = env
     return bool(ok)
 
 

@@ -80,8 +80,7 @@ def _resolve_scenes(scenes):
 def sample_views(scenes, n_views: int, size: int = 128, seed: int = 0, progress: bool = False):
     """``n_views`` random navigable views spread evenly over ``scenes`` (Scenes, (family,
     seed) pairs or a split name). Yields ``(scene_index, scene, pose, View)``."""
-    from tqdm.auto import tqdm
-
+    from ..._progress import tqdm
     from ...world.navigation import Navigator
     from ...world.render import Renderer
 

@@ -1,0 +1,31 @@
+"""Progress bars (a leaf: tqdm and the standard library only).
+
+:func:`tqdm` is ``tqdm.auto.tqdm``: the notebook bar in a Jupyter kernel that has ipywidgets, the
+text bar everywhere else, without the warning tqdm prints when a kernel lacks ipywidgets (the
+tutorial runs without them, and the warning would sit in every notebook's first cell). tqdm reads
+``TQDM_*`` environment variables as defaults: ``TQDM_DISABLE=1`` turns every bar off, as the
+documentation build does for its executed pages.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+
+
+@functools.cache
+def _bar_class():
+    from tqdm import TqdmWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TqdmWarning)
+        from tqdm.auto import tqdm as cls
+    return cls
+
+
+def tqdm(*args, **kwargs):
+    """A progress bar, as ``tqdm.auto.tqdm(*args, **kwargs)`` makes it."""
+    return _bar_class()(*args, **kwargs)
+
+
+__all__ = ["tqdm"]
