@@ -36,7 +36,7 @@ ABLATION_STEPS = 150_000
 SPREAD_VARIANTS = ("full", "no-lstm")
 #: Table III as shipped (world 2's chain: the summaries of a finished grid from ``autophoto
 #: ablate``, gzipped, with its card ``table3-w2.json``; ``tools/ship_ablations.py`` writes both)
-SHIPPED_TABLE3 = Path(__file__).resolve().parents[1] / "weights" / "table3-w2.gz"
+SHIPPED_TABLE3 = WEIGHTS_DIR / "table3-w2.gz"
 #: the ``kind`` of a Table III results file
 TABLE3_KIND = "table3"
 #: the grid points whose agents are shipped beside the shipped Table III (notebook 06 and the docs
@@ -185,11 +185,16 @@ def train_point(cfg: AblationConfig, variant: str, seed: int, out, scorer=None, 
 
     run = Path(out) / point_name(variant, seed)
     acfg = agent_config(cfg, variant, seed)
-    if (run / "final.pt").is_file() and _steps_done(run) >= acfg.total_steps:
+    if _trained(run, acfg):
         return run
     ppo.train(acfg, run, resume=(run / "config.json").exists(), scorer=scorer or _scorer(cfg),
               bank_cache=bank_cache, device=device, progress=progress)
     return run
+
+
+def _trained(run: Path, acfg) -> bool:
+    """Whether the point's folder ``run`` holds a ``final.pt`` trained to ``acfg``'s step budget."""
+    return (run / "final.pt").is_file() and _steps_done(run) >= acfg.total_steps
 
 
 def _steps_done(run: Path) -> int:
@@ -267,7 +272,7 @@ def point_agent(cfg: AblationConfig, variant: str, seed: int, out, train: bool =
 
     run = Path(out) / point_name(variant, seed)
     acfg = agent_config(cfg, variant, seed)
-    if (run / "final.pt").is_file() and _steps_done(run) >= acfg.total_steps:
+    if _trained(run, acfg):
         path = run / "final.pt"
     elif (path := _shipped_point(cfg, variant, seed)) is None:
         if not train:
