@@ -100,3 +100,37 @@ def test_probing_for_h264_prints_nothing():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.split() in (["True", "True"], ["False", "False"])
     assert out.stderr == "", out.stderr  # OpenCV's and FFmpeg's own lines stay out of a notebook
+
+
+def test_tile_clips_plays_clips_side_by_side_and_holds_ended_ones():
+    from autophoto.viz.video import tile_clips
+
+    a, b, c = _views(3), _views(1), _views(2)
+    b = [np.full_like(b[0], 7)]
+    out = tile_clips([a, b, c], ncols=2)
+    assert len(out) == 3 and {f.shape for f in out} == {(96, 128, 3)}
+    for t in range(3):
+        assert np.array_equal(out[t][:48, :64], a[t])
+        assert np.array_equal(out[t][:48, 64:], b[0])  # b ended after one frame: held
+        assert np.array_equal(out[t][48:, :64], c[min(t, 1)])
+        assert not out[t][48:, 64:].any()  # the empty cell stays black
+    assert len(tile_clips([a, b], max_frames=2)) == 2
+    with pytest.raises(ValueError, match="same size"):
+        tile_clips([a, _views(2, h=32)])
+    with pytest.raises(ValueError, match="no empty clip"):
+        tile_clips([a, []])
+
+
+def test_path_views_render_the_view_at_each_pose():
+    from autophoto.viz.video import path_views
+    from autophoto.world import make_scene
+    from autophoto.world.navigation import Navigator
+
+    scene = make_scene("apartments", 1000)
+    p = Navigator(scene).sample_pose(np.random.default_rng(0))
+    views = path_views(scene, [p, (p.x, p.y, p.yaw_deg), (p.x, p.y, p.yaw_deg + 180)], size=32)
+    assert len(views) == 3 and {v.shape for v in views} == {(32, 32, 3)}
+    assert np.array_equal(views[0], views[1])  # a Pose and its tuple are the same view
+    assert not np.array_equal(views[0], views[2])  # turned round: another view
+    with pytest.raises(ValueError, match="no poses"):
+        path_views(scene, [])

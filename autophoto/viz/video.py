@@ -52,6 +52,45 @@ def caption_frames(views: Sequence[np.ndarray], captions: Sequence[str], height:
     return out
 
 
+def path_views(scene, poses: Sequence, size: int = 128) -> list:
+    """The first-person view (``size`` x ``size`` RGB) at each pose of a path (``Pose`` or
+    ``(x, y, heading)``), rendered offscreen: for episodes whose records keep only the poses."""
+    from autophoto.world.navigation import Pose
+    from autophoto.world.render import Renderer
+
+    if not len(poses):
+        raise ValueError("no poses to render")
+    with Renderer(scene, size, size) as r:
+        return [r.render(p if isinstance(p, Pose) else Pose(*p)).rgb for p in poses]
+
+
+def tile_clips(clips: Sequence[Sequence[np.ndarray]], ncols: int = 3, max_frames: int | None = None) -> list:
+    """Several clips (each a list of equal-sized frames, e.g. from :func:`caption_frames`) played
+    side by side in a grid of ``ncols`` columns: frame ``t`` of the result shows frame ``t`` of
+    every clip, a clip that has ended holding its last frame, an empty cell staying black. At
+    most ``max_frames`` frames (None: the longest clip's length)."""
+    clips = [list(c) for c in clips]
+    if not clips or any(not c for c in clips):
+        raise ValueError("tile_clips needs at least one clip, and no empty clip")
+    if ncols < 1:
+        raise ValueError(f"ncols must be >= 1, got {ncols}")
+    shape = np.asarray(clips[0][0]).shape
+    if any(np.asarray(f).shape != shape for c in clips for f in c):
+        raise ValueError("every frame of every clip must have the same size (use caption_frames)")
+    n = max(len(c) for c in clips) if max_frames is None else min(max(len(c) for c in clips), max_frames)
+    ncols = min(ncols, len(clips))
+    nrows = -(-len(clips) // ncols)
+    h, w = shape[:2]
+    out = []
+    for t in range(n):
+        grid = np.zeros((nrows * h, ncols * w, 3), np.uint8)
+        for i, c in enumerate(clips):
+            r, q = divmod(i, ncols)
+            grid[r * h:(r + 1) * h, q * w:(q + 1) * w] = c[min(t, len(c) - 1)]
+        out.append(grid)
+    return out
+
+
 @functools.cache
 def h264_available() -> bool:
     """Whether this OpenCV can write H.264 MP4 (an ``avc1`` VideoWriter opens); probed once a
@@ -137,4 +176,4 @@ def inline(path, width: int = 384):
     return HTML(f'<img width="{width}" src="data:image/gif;base64,{data}"/>')
 
 
-__all__ = ["VIDEO_FPS", "caption_frames", "h264_available", "write_video", "inline"]
+__all__ = ["VIDEO_FPS", "caption_frames", "path_views", "tile_clips", "h264_available", "write_video", "inline"]

@@ -254,6 +254,11 @@ inline
 #   left is an accident of the run. Backward steps plausibly serve wall close-ups: stepping back
 #   widens the framing of what the camera faces.
 #
+# Notebook 06 tests both claims on the seven agents of Table III, each trained again with one
+# piece removed (its move-mix figure counts every evaluated move): every one of them spins,
+# most of their moves being turns, so spinning is what this reward asks for; but some settle on
+# left turns and others on right, so the direction is the run's.
+#
 # Its weakness fits the same picture. In the four night-lit lofts it often never captures
 # (README: forced at the 100-action cap in 65-100 % of their episodes): no heading there
 # reaches the score level it learnt to expect in the brighter apartments it trained in.

@@ -111,6 +111,30 @@ print("standalone replay:", html, "| colours:", ", ".join(f"{P.method_label(m)} 
 inline
 
 # %% [markdown]
+# The same six episodes as one video, played side by side from the shared start: frame $t$
+# shows every method's view after its $t$-th move, and a method that has captured holds its
+# photo (its score in the caption; $\tau$ is printed above the video). Watch who looks
+# around, who walks and who stops at once (at most the first 40 moves are shown).
+
+# %%
+from autophoto.viz.video import caption_frames, path_views, tile_clips, write_video
+from autophoto.viz.video import inline as inline_video
+
+clips = []
+for m in names:
+    r = recs[m]
+    path = [list(p) for p in r["trajectory"]] or [r["start_pose"]]
+    if list(r["final_pose"]) != path[-1]:
+        path.append(list(r["final_pose"]))  # the captured view, where a method captures another pose
+    caps = [f"{P.method_label(m)}: move {i}" for i in range(len(path))]
+    caps[0] = f"{P.method_label(m)}: start {r['start_score']:.2f}"
+    caps[-1] = f"{P.method_label(m)}: photo {r['final_score']:.2f}"
+    clips.append(caption_frames(path_views(scene, path), caps, height=128))
+video = write_video(tile_clips(clips, ncols=3, max_frames=40), "out/05_methods")
+print(f"{video} ({video.stat().st_size / 1e6:.1f} MB); tau of this start: {recs['random']['tau']:.2f}")
+inline_video(video, width=600)
+
+# %% [markdown]
 # ### What Rule of Thirds sees
 # The spectral residual saliency of the start view, its dominant blob, and the lower third
 # intersections it aims for.
