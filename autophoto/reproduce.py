@@ -336,11 +336,11 @@ STAGES: tuple[Stage, ...] = (
                "evaluated at 20 episodes a scene",
           partial=("ablate/ablate.json",), config_files=("ablate/ablate.json",), config=_ablate_config,
           depends=("aesthetic-w2", "banks-train-w2", "banks-test-w2", "banks-lofts-w2"), resume_args=("--resume",),
-          duration_s=round(9 * 30 * 60 / 1.64) + 9 * 120, estimated=True,
-          source="evaluation/ablate.py: '150k costs about 30 minutes a run on our 2-core CPU' x 9 runs, two at a "
-                 "time (--workers 2: 1.64x the steps a second, `autophoto bench train`, README); plus an "
-                 "estimate of ~2 min to evaluate each (760 episodes of ~15 actions at the batched env's "
-                 "~100 steps/s, README)"),
+          duration_s=round((493 + 9 * 4) * 60 / 2), estimated=True,
+          source="measured for the shipped Table III (runs/ablate-w2, 150,528 steps a point): the nine points' "
+                 "training took 28-70 min each, 493 min in all (each point's progress.csv, time/wall_minutes), "
+                 "two at a time (--workers 2), beside other work for part of it; plus about 4 min to evaluate "
+                 "each (760 episodes; the evaluate bar, not recorded in a file), so part of it is an estimate"),
     Stage("aes-loss-ablation", ("aesthetics", "ablate-loss", "--preset", "cpu", "--out", "{root}/loss-ablation",
                                 "--data", "{root}/data-w2", "--world", "2"),
           ("loss-ablation/loss_ablation.json",) + tuple(f"loss-ablation/{v}/aesthetic-cpu.pt" for v in LOSS_VARIANTS),

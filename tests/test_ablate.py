@@ -272,6 +272,19 @@ def test_moves_are_read_back_from_the_trajectory():
         move_counts([{"trajectory": [[0, 0, 0], [0, 0, 20]], "scene": "lofts/2000", "episode": 3}])
 
 
+def test_headings_seen_count_each_heading_of_an_episode_once():
+    from autophoto.evaluation.protocol import summarize
+
+    def rec(traj):
+        return {"trajectory": traj, "success": True, "steps": len(traj), "start_score": 0.0, "final_score": 1.0}
+
+    spin = rec([[0.0, 0.0, 0], [0.0, 0.0, 90], [0.0, 0.0, 180], [0.0, 0.0, 270], [0.0, 0.0, 360]])  # 360 is 0
+    walk = rec([[0.0, 0.0, 0], [0.25, 0.0, 0], [0.25, 0.0, 350]])
+    assert summarize([spin])["mean_headings"] == 4.0
+    assert summarize([spin, walk])["mean_headings"] == 3.0  # (4 + 2) / 2
+    assert summarize([spin, {**walk, "trajectory": []}])["mean_headings"] is None  # not recorded: unknown
+
+
 def test_the_move_mix_figure_stacks_each_variants_moves():
     import matplotlib
 
@@ -339,3 +352,19 @@ def test_drops_against_the_full_model_carry_the_se_of_a_difference():
     md = A.table3_drops_markdown(t3)
     assert f"| w/o LSTM | -40.0 ± {se:.1f} | -19.0 | - | - |" in md
     assert A.table3_drops({"variants": {"no-lstm": t3["variants"]["no-lstm"]}}) == {}
+
+
+def test_table3_markdown_shows_headings_and_each_seed_of_the_spread_variants():
+    t3 = _fake_t3()
+    nl = t3["variants"]["no-lstm"]
+    nl["families"]["apartments"]["mean_headings"] = 4.25
+    nl["seeds"]["0"]["families"] = nl["families"]
+    nl["seeds"]["1"]["families"] = {"apartments": {**nl["families"]["apartments"], "success_rate": 0.6,
+                                                   "success_se": 0.049, "mean_headings": 7.0}}
+    md = A.table3_markdown(t3)
+    assert "| headings seen |" in md.splitlines()[0]
+    assert "| 0.10 / 0.10 | 4.2 / - |" in md  # apartments recorded, lofts from before it was: '-'
+    seeds = A.table3_seeds_markdown(t3).splitlines()
+    assert len(seeds) == 4  # the header, its rule and no-lstm's two seeds; full has one seed: no row
+    assert seeds[2] == "| w/o LSTM | 0 | 50.0 ± 5.0 | 40.0 ± 4.9 | 5 / 5 | 4.2 / - |"
+    assert seeds[3] == "| w/o LSTM | 1 | 60.0 ± 4.9 | - | 5 | 7.0 |"

@@ -440,11 +440,12 @@ def _cell(row: Mapping, fam: str) -> str:
 
 def table3_markdown(t3: Mapping) -> str:
     """Table III as markdown: our success ± SE per family beside the paper's, median steps,
-    forced captures and distance walked."""
+    forced captures, distance walked, headings looked at and success against the scene-wide
+    threshold (each "apartments / lofts")."""
     fams = ("apartments", "lofts")
     head = ("| variant | apartments (%) | lofts (%) | paper: Gibson / Replica | median steps | forced (%) | "
-            "from start (m) | above scene-wide tau (%) |")
-    lines = [head, "|:---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
+            "from start (m) | headings seen | above scene-wide tau (%) |")
+    lines = [head, "|:---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
     for name in VARIANTS:
         row = t3["variants"].get(name)
         if row is None:
@@ -459,7 +460,32 @@ def table3_markdown(t3: Mapping) -> str:
                           else "-" for x in fams if x in f)
         label = row["label"] if name != "full" else f"**{row['label']}**"
         lines.append(f"| {label} | {_cell(row, 'apartments')} | {_cell(row, 'lofts')} | {pcell} | {med} | {forced} | "
-                     f"{dist} | {wide} |")
+                     f"{dist} | {_headings(f, fams)} | {wide} |")
+    return "\n".join(lines)
+
+
+def _headings(f: Mapping, fams) -> str:
+    return " / ".join(f"{f[x]['mean_headings']:.1f}" if f[x].get("mean_headings") is not None else "-"
+                      for x in fams if x in f)
+
+
+def table3_seeds_markdown(t3: Mapping) -> str:
+    """The variants trained at more than one seed (:data:`SPREAD_VARIANTS`), one row a seed:
+    success ± SE per family, median steps and headings seen, so that the seed-to-seed spread
+    (the ``seeds ±`` of Table III) can be read off its rows."""
+    fams = ("apartments", "lofts")
+    lines = ["| variant | training seed | apartments (%) | lofts (%) | median steps | headings seen |",
+             "|:---|:---:|:---:|:---:|:---:|:---:|"]
+    for name in VARIANTS:
+        row = t3["variants"].get(name)
+        if row is None or len(row.get("seeds", {})) < 2:
+            continue
+        for seed, s in sorted(row["seeds"].items(), key=lambda kv: int(kv[0])):
+            f = s["families"]
+            cells = [f"{100 * f[x]['success_rate']:.1f} ± {100 * f[x]['success_se']:.1f}" if x in f else "-"
+                     for x in fams]
+            med = " / ".join(f"{f[x]['median_steps']:g}" for x in fams if x in f)
+            lines.append(f"| {row['label']} | {seed} | {cells[0]} | {cells[1]} | {med} | {_headings(f, fams)} |")
     return "\n".join(lines)
 
 
@@ -532,4 +558,4 @@ def write_table3(cfg: AblationConfig, out) -> dict:
 __all__ = ["ABLATION_STEPS", "SPREAD_VARIANTS", "VARIANTS", "Variant", "AblationConfig", "agent_config",
            "train_point", "evaluate_point", "run_point", "ablate", "table3", "table3_markdown", "write_table3",
            "point_name", "open_grid", "SHIPPED_TABLE3", "TABLE3_KIND", "load_shipped_table3", "SHIPPED_AGENT_VARIANTS",
-           "shipped_agent_path", "point_agent", "table3_drops", "table3_drops_markdown"]
+           "shipped_agent_path", "point_agent", "table3_drops", "table3_drops_markdown", "table3_seeds_markdown"]

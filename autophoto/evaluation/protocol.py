@@ -227,13 +227,15 @@ def summarize(records: Sequence[Mapping]) -> dict:
     """Success rate and its binomial standard error ``sqrt(p (1 - p) / N)``, the
     better-than-initial rate, median / mean steps (the final CAPTURE counts as a step),
     mean score gain (final - start), mean collisions and probes, forced-capture rate, N; where
-    the captures are: the mean straight-line distance from the start (m) and the success rate
+    the captures are: the mean straight-line distance from the start (m), the mean number of
+    distinct headings the camera faced in an episode (``mean_headings``: how much of the room
+    around it an agent looked at; None where a record has no trajectory) and the success rate
     against the scene-wide threshold (mean + std of the whole bank; None for records made
     before it was recorded, see :func:`add_scene_wide`). With no records every statistic is None."""
     n = len(records)
     keys = ("success_rate", "success_se", "better_than_init_rate", "median_steps", "mean_steps", "mean_score_gain",
             "mean_start_score", "mean_final_score", "mean_collisions", "mean_probes", "forced_capture_rate",
-            "mean_distance_m", "success_scene_rate", "success_scene_se")
+            "mean_distance_m", "mean_headings", "success_scene_rate", "success_scene_se")
     if n == 0:
         return {"n": 0, **{k: None for k in keys}}
 
@@ -258,6 +260,8 @@ def summarize(records: Sequence[Mapping]) -> dict:
         "forced_capture_rate": float(col("forced_capture").mean()),
         "mean_distance_m": (float(np.mean([math.dist(r["start_pose"][:2], r["final_pose"][:2]) for r in records]))
                             if all("start_pose" in r and "final_pose" in r for r in records) else None),
+        "mean_headings": (float(np.mean([len({int(round(p[2])) % 360 for p in r["trajectory"]}) for r in records]))
+                          if all(r.get("trajectory") for r in records) else None),
         **_scene_wide(records),
     }
 

@@ -104,8 +104,18 @@ display(Markdown(A.table3_markdown(t3)))
 # %% [markdown]
 # Success rate (%) ± binomial standard error per family, the paper's row beside it, then
 # each variant's median episode length, its forced-capture rate (episodes that reached the
-# 100-action cap without choosing CAPTURE) and how far from the start it captured, in metres.
-# The last column tells a variant that walks to a better place from one that turns on the spot.
+# 100-action cap without choosing CAPTURE), how far from the start it captured, in metres, how
+# many distinct headings it faced in an episode, and its success against the whole home's
+# threshold (mean + std of every view of the scene's bank) rather than the start's. Distance
+# tells a variant that walks to a better place from one that turns on the spot; headings how
+# much of the room around it an agent looked at before it captured.
+#
+# The full model and the w/o-LSTM variant were trained at two seeds; their rows above are seed
+# 0 (the seed of every other row), with the spread between seeds in brackets, and each seed
+# here:
+
+# %%
+display(Markdown(A.table3_seeds_markdown(t3)))
 
 # %%
 V.table3_bars(t3)

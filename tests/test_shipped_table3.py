@@ -1,0 +1,121 @@
+"""The shipped Table III (weights/table3-w2.gz) and the three agents shipped beside it
+(weights/ablate-w2-{full,no-lstm,five-actions}.pt): the card is verified before the table is read;
+the grid is the one the code defines (variants, budget, seeds, world-2 chain, protocol); every row
+is complete and its numbers are those of its own episodes; the card's, the README's and the
+figure's numbers are the file's; and each shipped agent, re-measured on fresh starts (a seed no
+evaluation of it used), is in line with its row."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autophoto._io import ArtifactError, read_card, verify_artifact
+from autophoto.evaluation import ablate as A
+from autophoto.evaluation.protocol import scene_keys
+from autophoto.paths import SHIPPED_AESTHETIC_W2
+
+ROOT = Path(__file__).resolve().parents[1]
+T3 = A.load_shipped_table3()
+CFG = A.AblationConfig.from_json(T3["config"]) if T3 else None
+# fresh starts: seed 777 (the table's evaluation used seed 0), one apartment and one loft of the test
+# splits (those test_shipped_agent_w2 uses too, so their view banks are built once)
+FRESH_SCENES = [("apartments", 1005), ("lofts", 2009)]
+FRESH_SEED = 777
+EPISODES = 16
+
+
+def test_it_is_the_grid_the_code_defines():
+    assert T3 is not None and T3["kind"] == A.TABLE3_KIND
+    want = A.AblationConfig(weights="autophoto/weights/aesthetic-cpu-w2.pt", env_settings=(("world", 2),))
+    assert CFG == want and CFG.steps == A.ABLATION_STEPS and CFG.world == 2
+    assert set(T3["variants"]) == set(A.VARIANTS)
+    n_scenes = {fam: sum(1 for f, _ in scene_keys(list(CFG.splits)) if f == fam) for fam in ("apartments", "lofts")}
+    for name, row in T3["variants"].items():
+        v = A.VARIANTS[name]
+        assert row["label"] == v.label and row["removes"] == v.removes, name
+        want_seeds = {"0", "1"} if name in A.SPREAD_VARIANTS else {"0"}
+        assert set(row["seeds"]) == want_seeds, name
+        for seed, s in row["seeds"].items():
+            assert s["learning_curve"][-1]["steps"] >= CFG.steps - 8192, (name, seed)  # trained to the budget
+            for fam, f in s["families"].items():
+                n = n_scenes[fam] * CFG.episodes_per_scene
+                assert f["n"] == n == len(f["episode_steps"]), (name, seed, fam)
+                p = f["success_rate"]
+                assert f["success_se"] == pytest.approx(math.sqrt(p * (1 - p) / n))
+                # the summary is its own episodes': median length, and every move counted
+                assert f["median_steps"] == float(np.median(f["episode_steps"])), (name, seed, fam)
+                assert sum(f["moves"].values()) == sum(k - 1 for k in f["episode_steps"]), (name, seed, fam)
+        assert row["families"] == row["seeds"]["0"]["families"]
+        if name in A.SPREAD_VARIANTS:
+            for fam, sd in row["seed_spread"].items():
+                rates = [row["seeds"][s]["families"][fam]["success_rate"] for s in ("0", "1")]
+                assert sd == pytest.approx(abs(rates[0] - rates[1]) / math.sqrt(2)), (name, fam)
+
+
+def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
+    card = read_card(A.SHIPPED_TABLE3)
+    assert card["command"].startswith("autophoto ablate --preset cpu") and "--set world=2" in card["command"]
+    assert card["data"]["missing"] == [] and card["seed"] == {"train": 0, "spread": 1, "eval": 0}
+    assert card["metrics"]["markdown"] == A.table3_markdown(T3)
+    for name, row in T3["variants"].items():
+        for fam, f in row["families"].items():
+            assert card["metrics"]["table3"][name][fam]["success_rate"] == f["success_rate"], (name, fam)
+    copy = tmp_path / A.SHIPPED_TABLE3.name
+    shutil.copyfile(A.SHIPPED_TABLE3, copy)
+    shutil.copyfile(A.SHIPPED_TABLE3.with_suffix(".json"), copy.with_suffix(".json"))
+    data = bytearray(copy.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    copy.write_bytes(bytes(data))
+    with pytest.raises(ArtifactError, match="does not match its card"):
+        verify_artifact(copy, required=True)
+
+
+def test_the_readme_gives_the_table_the_command_and_the_figure():
+    readme = (ROOT / "README.md").read_text()
+    section = readme[readme.index("### Table III: the ablations"):]
+    section = section[: section.index("\n### ", 10)]
+    assert read_card(A.SHIPPED_TABLE3)["command"] in section
+    assert A.table3_markdown(T3) in section and A.table3_drops_markdown(T3) in section
+    assert A.table3_seeds_markdown(T3) in section
+    for png in ("table3.png", "table3_moves.png"):
+        assert f"](docs/{png})" in section and (ROOT / "docs" / png).read_bytes()[:4] == b"\x89PNG", png
+
+
+@pytest.mark.slow
+def test_the_shipped_agents_are_the_tables_points():
+    from autophoto.aesthetics.model import Scorer, load_weights
+    from autophoto.agents.ppo import load_agent
+
+    h = Scorer(load_weights(SHIPPED_AESTHETIC_W2)).hash
+    for v in A.SHIPPED_AGENT_VARIANTS:
+        path = A.shipped_agent_path(v, 2)
+        card = read_card(path)
+        assert card["config"] == json.loads(json.dumps(A.agent_config(CFG, v, 0).to_json())), v
+        assert card["steps"] >= CFG.steps and card["aesthetic_hash"] == h == load_agent(path).scorer_hash, v
+        assert card["metrics"]["table3"]["families"] == T3["variants"][v]["seeds"]["0"]["families"], v
+        assert card["command"] == f"{read_card(A.SHIPPED_TABLE3)['command']} --only {v}", v
+        assert A.point_agent(CFG, v, 0, ROOT / "runs" / "no-such-grid", train=False).scorer_hash == h
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", A.SHIPPED_AGENT_VARIANTS)
+def test_each_shipped_agent_on_fresh_starts_is_in_line_with_its_row(variant, tmp_path):
+    from autophoto.evaluation import protocol as P
+
+    agent = A.point_agent(CFG, variant, 0, tmp_path / "grid", train=False)
+    res = P.evaluate({"autophoto": agent}, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED,
+                     scorer=CFG.scorer(), env_kwargs=dict(CFG.env_settings), progress=False)
+    assert not (tmp_path / "grid").exists()  # nothing was trained
+    for fam in ("apartments", "lofts"):
+        ours = P.summarize([r for r in res["episodes"]["autophoto"] if r["family"] == fam])
+        ref = T3["variants"][variant]["families"][fam]
+        assert ours["n"] == EPISODES
+        # 4 standard errors at N = 16 (floored at 0.1: a rate near 0 or 1 has a tiny binomial SE)
+        assert abs(ours["success_rate"] - ref["success_rate"]) <= 4 * max(ours["success_se"], 0.1), (fam, ours, ref)
+        assert ours["forced_capture_rate"] <= ref["forced_capture_rate"] + 0.3, (fam, ours, ref)
