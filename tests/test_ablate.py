@@ -368,3 +368,30 @@ def test_table3_markdown_shows_headings_and_each_seed_of_the_spread_variants():
     assert len(seeds) == 4  # the header, its rule and no-lstm's two seeds; full has one seed: no row
     assert seeds[2] == "| w/o LSTM | 0 | 50.0 ± 5.0 | 40.0 ± 4.9 | 5 / 5 | 4.2 / - |"
     assert seeds[3] == "| w/o LSTM | 1 | 60.0 ± 4.9 | - | 5 | 7.0 |"
+
+
+def test_headings_vs_success_plots_every_trained_agent_per_family():
+    import matplotlib
+    import numpy as np
+
+    matplotlib.use("Agg")
+    from autophoto.viz import evaluation as V
+
+    t3 = _fake_t3()
+    with pytest.raises(ValueError, match="no headings seen"):
+        V.headings_vs_success(t3)
+    nl = t3["variants"]["no-lstm"]
+    nl["seeds"]["0"]["families"] = {"apartments": {**nl["families"]["apartments"], "mean_headings": 4.0},
+                                    "lofts": {**nl["families"]["lofts"], "mean_headings": 3.0}}
+    nl["seeds"]["1"]["families"] = {"apartments": {**nl["families"]["apartments"], "success_rate": 0.7,
+                                                   "mean_headings": 6.0}}
+    t3["variants"]["full"]["families"]["apartments"]["mean_headings"] = 9.0
+    fig = V.headings_vs_success(t3)
+    ax = fig.axes[0]
+    texts = sorted(t.get_text() for t in ax.texts)
+    assert texts == sorted(["w/o LSTM (seed 0)", "w/o LSTM (seed 0)", "w/o LSTM (seed 1)", "our full method"])
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert legend[0].startswith("apartments") and "over 3 agents" in legend[0]
+    r = np.corrcoef([4.0, 6.0, 9.0], [50.0, 70.0, 90.0])[0, 1]
+    assert f"r = {r:.2f}" in legend[0]
+    assert "over 1 agents" in legend[1]  # lofts: one agent, no correlation

@@ -83,7 +83,7 @@ def test_the_readme_gives_the_table_the_command_and_the_figure():
     assert read_card(A.SHIPPED_TABLE3)["command"] in section
     assert A.table3_markdown(T3) in section and A.table3_drops_markdown(T3) in section
     assert A.table3_seeds_markdown(T3) in section
-    for png in ("table3.png", "table3_moves.png"):
+    for png in ("table3.png", "table3_moves.png", "table3_headings.png"):
         assert f"](docs/{png})" in section and (ROOT / "docs" / png).read_bytes()[:4] == b"\x89PNG", png
 
 

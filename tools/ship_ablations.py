@@ -72,13 +72,17 @@ def _table3(a) -> int:
     ship_results(json.dumps(t3, indent=1, allow_nan=False), dest, card)
     for v in agents:
         _ship_agent(a, cfg, grid, v, t3["variants"][v])
-    if a.figure:  # the README's two figures: the bars, and the move mix beside them (<figure>_moves.png)
-        from autophoto.viz.evaluation import move_mix_bars, table3_bars
+    if a.figure:  # the README's figures: the bars, and beside them the move mix (<figure>_moves.png) and
+        # headings seen against success (<figure>_headings.png), where the rows record them
+        from autophoto.viz.evaluation import headings_vs_success, move_mix_bars, table3_bars
 
         _figure(lambda: table3_bars(t3), a.figure)
-        if any("moves" in f for row in t3["variants"].values() for f in row["families"].values()):
-            fig = Path(a.figure)
+        fams = [f for row in t3["variants"].values() for s in row["seeds"].values() for f in s["families"].values()]
+        fig = Path(a.figure)
+        if any("moves" in f for f in fams):
             _figure(lambda: move_mix_bars(t3), fig.with_name(f"{fig.stem}_moves{fig.suffix}"))
+        if any(f.get("mean_headings") is not None for f in fams):
+            _figure(lambda: headings_vs_success(t3), fig.with_name(f"{fig.stem}_headings{fig.suffix}"))
     print(A.table3_markdown(t3))
     print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB) and its card {dest.with_suffix('.json').name}")
     return 0
@@ -155,7 +159,8 @@ def main(argv=None) -> int:
                     help="table3: the variants whose main-seed agents are shipped too (default: "
                          "ablate.SHIPPED_AGENT_VARIANTS; none: --agents with no names)")
     ap.add_argument("--figure", default=None,
-                    help="the README's figure of it (default docs/table3.png, with docs/table3_moves.png beside it, "
+                    help="the README's figure of it (default docs/table3.png, with docs/table3_moves.png and "
+                         "docs/table3_headings.png beside it, "
                          "or docs/loss_ablation.png; '' for none)")
     a = ap.parse_args(argv)
     if a.figure is None:

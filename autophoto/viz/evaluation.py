@@ -199,7 +199,7 @@ def agent_learning_curves(rows: Sequence[Mapping], title: str | None = None, pap
 
 
 __all__ = ["table2_bars", "episode_length_hist", "initial_vs_captured", "agent_learning_curves", "action_histogram",
-           "policy_trace_figure", "table3_bars", "table3_learning_curves", "move_mix_bars"]
+           "policy_trace_figure", "table3_bars", "table3_learning_curves", "move_mix_bars", "headings_vs_success"]
 
 
 def action_histogram(actions: Sequence[int], ax=None, title: str | None = None, n_actions: int = 9):
@@ -360,6 +360,43 @@ def move_mix_bars(t3: Mapping, family: str | None = None, ax=None, title: str | 
     fig.legend(handles, labels, fontsize=7, ncol=5, loc="lower center", frameon=False)
     fig.tight_layout(rect=(0, bottom, 1, 1))
     return fig
+
+
+def headings_vs_success(t3: Mapping, ax=None, title: str | None = None):
+    """One point per trained agent of a Table III (every variant, every seed) and family: the
+    mean number of distinct headings it faced in an episode (``mean_headings``) against its
+    success rate (%), with the SE as an error bar, the variant's label beside it, and the
+    correlation per family in the legend. Does an agent that looks around more succeed more?
+    Returns the figure."""
+    plt = pyplot()
+    pts: dict[str, list] = {}
+    for name, r in _table3_rows(t3):
+        for seed, s in sorted(r.get("seeds", {"0": {"families": r["families"]}}).items()):
+            for fam, f in s.get("families", r["families"] if seed == "0" else {}).items():
+                if f.get("mean_headings") is not None:
+                    tag = r["label"] + (f" (seed {seed})" if len(r.get("seeds", {})) > 1 else "")
+                    pts.setdefault(fam, []).append((f["mean_headings"], 100 * f["success_rate"],
+                                                    100 * f["success_se"], tag))
+    if not pts:
+        raise ValueError("no headings seen in this Table III (rows made before `mean_headings` was recorded): "
+                         "rebuild it with autophoto.evaluation.ablate.table3 from the grid's eval records")
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 4.5))
+    for k, (fam, rows) in enumerate(pts.items()):
+        x, y, e, tags = (np.array(c) if i < 3 else c for i, c in enumerate(zip(*rows)))
+        r = np.corrcoef(x, y)[0, 1] if len(rows) > 2 else float("nan")
+        ax.errorbar(x, y, yerr=e, fmt="o", color=_family_color(fam, k), capsize=2, ms=5,
+                    label=f"{ep.FAMILY_LABELS.get(fam, fam)}: r = {r:.2f} over {len(rows)} agents")
+        for xi, yi, t in zip(x, y, tags):
+            ax.annotate(t, (xi, yi), xytext=(4, 2), textcoords="offset points", fontsize=6)
+    ax.set_xlabel("distinct headings faced in an episode (mean)", fontsize=8)
+    ax.set_ylabel("success (%)", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(title if title is not None else "Looking around and succeeding: every trained agent of Table III",
+                 fontsize=9)
+    ax.figure.tight_layout()
+    return ax.figure
 
 
 def table3_learning_curves(t3: Mapping, key: str = "success_rate", title: str | None = None):

@@ -127,12 +127,44 @@ plt.show()
 # ## 2. Drops against the full model, ours and the paper's
 #
 # A row of Table III means most as a difference from the full model of the same table: the
-# absolute levels of our world and the paper's differ (our apartments are easier than Gibson
-# for the full agent), but a piece that matters should cost points in both. The error of a
+# absolute levels of our world and the paper's differ (our lofts are harder than Replica for
+# the full agent), but a piece that matters should cost points in both. The error of a
 # difference of two independent rates is $\sqrt{SE_1^2 + SE_2^2}$.
 
 # %%
 display(Markdown(A.table3_drops_markdown(t3)))
+
+# %% [markdown]
+# ### Reading the shipped rows
+#
+# What follows reads the shipped Table III (full mode); the quick mode's tiny variants above
+# say nothing about the variants.
+#
+# * **Memory matters most, as in the paper.** Without the LSTM the agent loses the most at home
+#   at both seeds (-24.3 points at seed 0, -18.7 at seed 1; the paper's -19.0), and stops
+#   earliest (median 4 actions against 7). Section 3 watches it.
+# * **In lofts, one training seed decides a lot.** The full model's two seeds agree at home
+#   (81.2 and 84.2 %) but not in the unseen family (66.9 and 84.2 %). A lofts drop smaller than
+#   about 15-20 points cannot be told from the luck of one training run; the apartments column
+#   can rank the variants. To say more about lofts, train the grid again at other seeds
+#   (`autophoto ablate ... --seed 2 --out runs/ablate-s2`, one folder a seed) and compare rows
+#   seed by seed.
+# * **Where we disagree with the paper.** The 5-action agent loses more than the paper's
+#   (-13.2 / -19.7 against -8.0 / -5.0): our agents turn on the spot (section 4), so the turn
+#   sizes are most of their action space. Last-layer features cost little (-2.7 / -6.7 against
+#   -19.4 / -15.7): the aesthetic head reads the last stage, so both variants see the score, and
+#   our procedural homes vary in fewer ways than Gibson's scans, so the earlier stages' colour
+#   and texture add little the policy needs (an explanation we have not measured). The shaping
+#   terms cost about the paper's amount at home (-7 to -9 points).
+# * **Looking around goes with success.** Across the nine trained agents, those that faced more
+#   distinct headings in an episode succeeded more often (the figure below): with a local
+#   threshold, the best of more headings is more likely to clear mean + std (notebook 04,
+#   section 6). The full model's better seed looks at 9-11 headings, the others at 4-7.
+
+# %%
+if any(f.get("mean_headings") is not None for row in t3["variants"].values() for f in row["families"].values()):
+    V.headings_vs_success(t3)
+    plt.show()
 
 # %% [markdown]
 # ## 3. Without memory: the w/o-LSTM agent beside the full agent, from the same starts
