@@ -36,5 +36,17 @@ def shipped(kind: str, world: int = 1) -> Path:
     return chain[kind]
 
 
+def resolve_shipped(path) -> Path:
+    """``path``, unless it is relative, names no file from the working directory, and is a shipped
+    file as the repository spells it (``autophoto/weights/NAME``): then that file of this package.
+    Records made at the repository's root (a grid's configuration, a card) name the shipped
+    models that way; resolved here, they are found from any folder (a notebook runs in
+    ``notebooks/``) and from an installed package."""
+    p = Path(path)
+    if p.is_absolute() or p.exists() or p.parts[:2] != ("autophoto", "weights") or len(p.parts) != 3:
+        return p
+    return WEIGHTS_DIR / p.name
+
+
 #: the default view-bank cache (relative to the working directory, like every run folder)
 BANK_CACHE = "runs/banks"

@@ -5,6 +5,7 @@ where it stopped and writes table3.json / table3.md beside the paper's rows."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -395,3 +396,26 @@ def test_headings_vs_success_plots_every_trained_agent_per_family():
     r = np.corrcoef([4.0, 6.0, 9.0], [50.0, 70.0, 90.0])[0, 1]
     assert f"r = {r:.2f}" in legend[0]
     assert "over 1 agents" in legend[1]  # lofts: one agent, no correlation
+
+
+@pytest.mark.slow
+def test_a_grid_naming_a_shipped_model_from_the_repo_root_finds_it_from_any_folder(tmp_path, monkeypatch):
+    # the shipped Table III records its model as autophoto/weights/aesthetic-cpu-w2.pt, relative to the
+    # repository's root; notebook 06 runs in notebooks/
+    from autophoto.paths import SHIPPED_AESTHETIC_W2, resolve_shipped
+
+    monkeypatch.chdir(tmp_path)
+    assert resolve_shipped("autophoto/weights/aesthetic-cpu-w2.pt") == SHIPPED_AESTHETIC_W2
+    (tmp_path / "autophoto" / "weights").mkdir(parents=True)
+    own = tmp_path / "autophoto" / "weights" / "aesthetic-cpu-w2.pt"
+    own.write_bytes(b"x")
+    assert resolve_shipped("autophoto/weights/aesthetic-cpu-w2.pt") == Path("autophoto/weights/aesthetic-cpu-w2.pt")
+    own.unlink()  # a file of that name here is the user's, and wins; without it the shipped one is used
+    for other in ("runs/model.pt", "weights/aesthetic-cpu-w2.pt", "/abs/autophoto/weights/x.pt"):
+        assert resolve_shipped(other) == Path(other)
+    cfg = A.AblationConfig(weights="autophoto/weights/aesthetic-cpu-w2.pt", env_settings=(("world", 2),))
+    from autophoto.aesthetics.model import Scorer, load_weights
+
+    assert cfg.scorer().hash == Scorer(load_weights(SHIPPED_AESTHETIC_W2)).hash
+    with pytest.raises(FileNotFoundError, match="no aesthetic checkpoint at runs/nothing.pt"):
+        A.AblationConfig(weights="runs/nothing.pt").scorer()

@@ -141,8 +141,9 @@ class AblationConfig:
         """The grid's aesthetic model as a Scorer: ``weights``, else the shipped model of its world."""
         from ..aesthetics.model import Scorer, load_weights
         from ..env.photo_env import default_scorer
+        from ..paths import resolve_shipped
 
-        return Scorer(load_weights(self.weights)) if self.weights else default_scorer(self.world)
+        return Scorer(load_weights(resolve_shipped(self.weights))) if self.weights else default_scorer(self.world)
 
 
 def _frozen(v):

@@ -370,7 +370,7 @@ def headings_vs_success(t3: Mapping, ax=None, title: str | None = None):
     Returns the figure."""
     plt = pyplot()
     pts: dict[str, list] = {}
-    for name, r in _table3_rows(t3):
+    for _, r in _table3_rows(t3):
         for seed, s in sorted(r.get("seeds", {"0": {"families": r["families"]}}).items()):
             for fam, f in s.get("families", r["families"] if seed == "0" else {}).items():
                 if f.get("mean_headings") is not None:
