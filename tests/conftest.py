@@ -227,3 +227,19 @@ def render_frames(key, size: int, seed: int, n: int = 10) -> list:
     rng = np.random.default_rng(seed)
     with Renderer(scene, size, size) as r:
         return [r.render_rgb(nav.sample_pose(rng)) for _ in range(n)]
+
+
+def corrupted_copy(src, folder):
+    """A copy of the shipped file ``src`` and its card in ``folder``, with the file's middle byte
+    flipped: what a damaged download looks like to ``verify_artifact``."""
+    import shutil
+    from pathlib import Path
+
+    src = Path(src)
+    copy = Path(folder) / src.name
+    shutil.copyfile(src, copy)
+    shutil.copyfile(src.with_suffix(".json"), copy.with_suffix(".json"))
+    data = bytearray(copy.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    copy.write_bytes(bytes(data))
+    return copy

@@ -7,7 +7,6 @@ those of the file, not hand-copied ones."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import pytest
@@ -49,12 +48,9 @@ def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
     for sp in L.LOSS_ABLATION_SPLITS:
         assert card["metrics"]["markdown"][sp] == L.loss_ablation_markdown(RES, sp)
     assert card["metrics"]["effects_markdown"] == L.loss_ablation_effects(RES)
-    copy = tmp_path / L.SHIPPED_LOSS_ABLATION.name
-    shutil.copyfile(L.SHIPPED_LOSS_ABLATION, copy)
-    shutil.copyfile(L.SHIPPED_LOSS_ABLATION.with_suffix(".json"), copy.with_suffix(".json"))
-    data = bytearray(copy.read_bytes())
-    data[len(data) // 2] ^= 0xFF
-    copy.write_bytes(bytes(data))
+    from conftest import corrupted_copy
+
+    copy = corrupted_copy(L.SHIPPED_LOSS_ABLATION, tmp_path)
     with pytest.raises(ArtifactError, match="does not match its card"):
         verify_artifact(copy, required=True)
 

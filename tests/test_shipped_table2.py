@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import gzip
 import json
-import shutil
 
 import pytest
 
@@ -45,13 +44,10 @@ def test_it_agrees_with_the_cards_of_what_it_measured():
 
 def test_a_corrupt_copy_is_refused_before_it_is_read(tmp_path):
     src = P.shipped_table2_path(2)
-    copy = tmp_path / src.name
-    shutil.copyfile(src, copy)
-    shutil.copyfile(src.with_suffix(".json"), copy.with_suffix(".json"))
-    assert verify_artifact(copy, required=True)["artifact"] == src.name
-    data = bytearray(copy.read_bytes())
-    data[len(data) // 2] ^= 0xFF
-    copy.write_bytes(bytes(data))
+    from conftest import corrupted_copy
+
+    assert verify_artifact(src, required=True)["artifact"] == src.name
+    copy = corrupted_copy(src, tmp_path)
     with pytest.raises(ArtifactError, match="does not match its card"):
         verify_artifact(copy, required=True)
 

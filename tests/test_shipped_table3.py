@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -66,12 +65,9 @@ def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
     for name, row in T3["variants"].items():
         for fam, f in row["families"].items():
             assert card["metrics"]["table3"][name][fam]["success_rate"] == f["success_rate"], (name, fam)
-    copy = tmp_path / A.SHIPPED_TABLE3.name
-    shutil.copyfile(A.SHIPPED_TABLE3, copy)
-    shutil.copyfile(A.SHIPPED_TABLE3.with_suffix(".json"), copy.with_suffix(".json"))
-    data = bytearray(copy.read_bytes())
-    data[len(data) // 2] ^= 0xFF
-    copy.write_bytes(bytes(data))
+    from conftest import corrupted_copy
+
+    copy = corrupted_copy(A.SHIPPED_TABLE3, tmp_path)
     with pytest.raises(ArtifactError, match="does not match its card"):
         verify_artifact(copy, required=True)
 

@@ -371,7 +371,8 @@ def headings_vs_success(t3: Mapping, ax=None, title: str | None = None):
     plt = pyplot()
     pts: dict[str, list] = {}
     for _, r in _table3_rows(t3):
-        for seed, s in sorted(r.get("seeds", {"0": {"families": r["families"]}}).items()):
+        for seed, s in sorted((r.get("seeds") or {"0": {}}).items()):
+            # a seed without its own summaries is the main seed, whose summaries are the row's
             for fam, f in s.get("families", r["families"] if seed == "0" else {}).items():
                 if f.get("mean_headings") is not None:
                     tag = r["label"] + (f" (seed {seed})" if len(r.get("seeds", {})) > 1 else "")
