@@ -36,9 +36,10 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from ._io import mark_folder
 from .aesthetics.loss_ablation import LOSS_ABLATION_ITERS, LOSS_VARIANTS, LossAblationConfig
 from .paths import WEIGHTS_DIR
-from .runs import config_diff
+from .runs import check_own_folder, config_diff
 
 DEFAULT_ROOT = "runs/reproduce"
 LOG_FILE = "reproduce.jsonl"  # one JSON line per stage run: command, exit status, wall time
@@ -161,14 +162,14 @@ STAGES: tuple[Stage, ...] = (
     Stage("data-ava", ("data", "ava-like", "--out", "{root}/data/ava-train", "--n", "6000", "--split",
                        "apartments/train", "--seed", "0", "--size", "128"),
           ("data/ava-train/meta.json",), what="the AVA-like training set (6000 rated views)",
-          partial=("data/.ava-train.building-*",), config_files=("data/ava-train/meta.json",),
+          partial=("data/.autophoto-building-*.ava-train",), config_files=("data/ava-train/meta.json",),
           config={"split": "apartments/train", "n": 6000, "seed": 0, "size": 128, "world": 1}, resumable=False,
           duration_s=150, source="README (Table I): 'data generation about 4 min' for both training sets, shared "
                                  "by the per-image times measured here (ava-like 19 ms, cpc-like 132 ms)"),
     Stage("data-cpc", ("data", "cpc-like", "--out", "{root}/data/cpc-train", "--n", "500", "--split",
                        "apartments/train", "--seed", "0", "--width", "192", "--height", "144"),
           ("data/cpc-train/meta.json",), what="the CPC-like training set (500 wide views x 24 scored crops)",
-          partial=("data/.cpc-train.building-*",), config_files=("data/cpc-train/meta.json",),
+          partial=("data/.autophoto-building-*.cpc-train",), config_files=("data/cpc-train/meta.json",),
           config={"split": "apartments/train", "n": 500, "seed": 0, "size": [192, 144], "hfov_deg": 115.0,
                   "n_crops": 24, "n_annotators": 6, "world": 1}, resumable=False,
           duration_s=90, source="README (Table I): 'data generation about 4 min' for both training sets, shared "
@@ -251,13 +252,13 @@ STAGES: tuple[Stage, ...] = (
     Stage("data-ava-w2", ("data", "ava-like", "--out", "{root}/data-w2/ava-train", "--n", "6000", "--split",
                           "apartments/train", "--seed", "0", "--size", "128", "--world", "2"),
           ("data-w2/ava-train/meta.json",), what="world 2's AVA-like training set (6000 rated views)",
-          partial=("data-w2/.ava-train.building-*",), config_files=("data-w2/ava-train/meta.json",),
+          partial=("data-w2/.autophoto-building-*.ava-train",), config_files=("data-w2/ava-train/meta.json",),
           config={"split": "apartments/train", "n": 6000, "seed": 0, "size": 128, "world": 2}, resumable=False,
           duration_s=150, source="as data-ava (the same per-image times)"),
     Stage("data-cpc-w2", ("data", "cpc-like", "--out", "{root}/data-w2/cpc-train", "--n", "500", "--split",
                           "apartments/train", "--seed", "0", "--width", "192", "--height", "144", "--world", "2"),
           ("data-w2/cpc-train/meta.json",), what="world 2's CPC-like training set (500 wide views x 24 crops)",
-          partial=("data-w2/.cpc-train.building-*",), config_files=("data-w2/cpc-train/meta.json",),
+          partial=("data-w2/.autophoto-building-*.cpc-train",), config_files=("data-w2/cpc-train/meta.json",),
           config={"split": "apartments/train", "n": 500, "seed": 0, "size": [192, 144], "hfov_deg": 115.0,
                   "n_crops": 24, "n_annotators": 6, "world": 2}, resumable=False,
           duration_s=90, source="as data-cpc (the same per-image times)"),
@@ -559,6 +560,7 @@ def run(root=DEFAULT_ROOT, only=None, stages: Sequence[Stage] = STAGES,
     selected = _select(stages, only)
     by_name = {s.name: s for s in stages}
     names = {s.name for s in selected}
+    _check_root(root_p)
     for s in selected:  # refusals before any work
         if only and not s.built:
             raise StageError(f"stage {s.name} is not built yet ({s.source}); its command would be: "
@@ -572,6 +574,7 @@ def run(root=DEFAULT_ROOT, only=None, stages: Sequence[Stage] = STAGES,
                                  f"({stage_state(by_name[dep], root_s, stages)}); run it first: "
                                  f"{_rerun_hint(by_name[dep], root_s)}, or the whole chain: "
                                  f"autophoto reproduce --root {shlex.quote(root_s)}")
+    mark_folder(root_p, "reproduce root")
     not_built = []
     for i, s in enumerate(selected, 1):
         head = f"[{i}/{len(selected)}] {s.name}"
@@ -617,6 +620,14 @@ def run(root=DEFAULT_ROOT, only=None, stages: Sequence[Stage] = STAGES,
     what = f"stage(s) {', '.join(s.name for s in selected)}" if only else "the chain"
     echo(f"{what}: done in {root_s}/{left}")
     return 0
+
+
+def _check_root(root: Path) -> None:
+    """Refuse a ``--root`` that holds files autophoto did not make (a root of an earlier autophoto,
+    which did not mark its folders, is known by its log)."""
+    if root.is_dir() and (root / LOG_FILE).is_file():
+        return
+    check_own_folder(root, "reproduce root", flag="--root")
 
 
 def _stale_message(stage: Stage, state: str, root: str) -> str:

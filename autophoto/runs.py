@@ -26,7 +26,7 @@ import shutil
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
-from ._io import atomic_write, reclaim_stale
+from ._io import MARK_FILE, atomic_write, foreign_entries, is_marked, mark_folder, reclaim_stale
 from .errors import RunConfigError, RunExistsError
 from .versions import versions
 
@@ -80,6 +80,44 @@ def check_config(stored: Mapping, now: Mapping, keys: Iterable[str] | None = Non
         raise RunConfigError(f"{where} was made with {made_with} ({describe_diff(diff)}); {hint}")
 
 
+# -- whose folder it is -------------------------------------------------------------------------
+def legacy_run(folder) -> bool:
+    """Whether ``folder`` holds a run of an autophoto that did not mark its folders yet: its
+    ``versions.json`` lists sessions of autophoto."""
+    try:
+        obj = json.loads((Path(folder) / VERSIONS_FILE).read_text(encoding="utf-8"))
+        sessions = obj["sessions"]
+        return bool(sessions) and all("autophoto" in s["versions"] for s in sessions)
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+        return False
+
+
+def owns_folder(folder) -> bool:
+    """Whether autophoto may write into ``folder``: missing, empty (but for autophoto's own
+    temporaries), marked as autophoto's (:func:`autophoto._io.mark_folder`), or a run of an earlier
+    autophoto (:func:`legacy_run`)."""
+    folder = Path(folder)
+    if not folder.exists():
+        return True
+    return folder.is_dir() and (not foreign_entries(folder) or is_marked(folder) or legacy_run(folder))
+
+
+def check_own_folder(folder, what: str = "run", flag: str = "--out") -> None:
+    """Refuse (:class:`~autophoto.errors.RunExistsError`) a ``folder`` that holds files autophoto
+    did not make: a run goes into a new or empty folder, or one autophoto made."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise RunExistsError(f"{flag} {folder} is a file, not a folder; give a folder for the {what}")
+    if owns_folder(folder):
+        return
+    other = foreign_entries(folder)
+    more = f" and {len(other) - 5} more" if len(other) > 5 else ""
+    raise RunExistsError(
+        f"{flag} {folder} holds files autophoto did not make ({', '.join(other[:5])}{more}); nothing in it was "
+        f"touched. Give a new or empty folder for the {what} (autophoto marks the folders it makes with "
+        f"{MARK_FILE})")
+
+
 # -- run folders --------------------------------------------------------------------------------
 class RunDir:
     """An output folder holding one run of ``config`` (a JSON-able dict).
@@ -87,13 +125,15 @@ class RunDir:
     Opening it checks, and changes nothing: a folder where any of ``marks`` exists holds a run,
     which needs ``resume`` (continued when one of ``resumable`` exists, default ``marks``) or
     ``overwrite``, else :class:`~autophoto.errors.RunExistsError`; ``resume`` and ``overwrite``
-    together are a ValueError. ``resuming`` says whether there is a run to continue. Then
-    :meth:`prepare` creates the folder, reclaims a killed run's temporaries and, for
+    together are a ValueError; with ``must_resume``, ``resume`` without a run to continue is a
+    RunExistsError (a long grid is not started by a misspelt --out). A folder that holds files
+    autophoto did not make is refused (:func:`check_own_folder`). ``resuming`` says whether there is a run to continue. Then
+    :meth:`prepare` creates and marks the folder, reclaims a killed run's temporaries and, for
     ``overwrite``, deletes the old run's ``owned`` files (default ``marks``)."""
 
     def __init__(self, path, config: Mapping | None = None, *, resume: bool = False, overwrite: bool = False,
                  marks: Sequence[str] = (CONFIG_FILE,), resumable: Sequence[str] | None = None,
-                 owned: Sequence[str] | None = None, what: str = "training run"):
+                 owned: Sequence[str] | None = None, what: str = "training run", must_resume: bool = False):
         if resume and overwrite:
             raise ValueError("give --resume (continue the run) or --overwrite (replace it), not both")
         self.path = Path(path)
@@ -102,9 +142,14 @@ class RunDir:
         self.marks = tuple(marks)
         self.resumable = tuple(resumable) if resumable is not None else self.marks
         self.owned = tuple(owned) if owned is not None else self.marks
+        check_own_folder(self.path, what)
         self.found = [self.path / m for m in self.marks if (self.path / m).exists()]
         self.resuming = bool(resume) and any((self.path / r).exists() for r in self.resumable)
         self.overwrite = bool(overwrite) and bool(self.found)
+        if must_resume and resume and not self.resuming:
+            why = "no such folder" if not self.path.exists() else f"no {' or '.join(self.resumable)} there"
+            raise RunExistsError(f"--resume: {self.path} holds no {what} to continue ({why}); check --out, or "
+                                 f"drop --resume to start a new {what}")
         if self.found and not (self.overwrite or self.resuming):
             names = ", ".join(f.relative_to(self.path).as_posix() for f in self.found)
             if resume:
@@ -125,7 +170,8 @@ class RunDir:
         """Create the folder, reclaim the temporaries of killed runs in it (and in the ``reclaim``
         subfolders), and for ``overwrite`` delete the old run. Returns ``self``."""
         old = self.old_files() if self.overwrite else []
-        self.path.mkdir(parents=True, exist_ok=True)
+        check_own_folder(self.path, self.what)  # nothing of the user's arrived since the run was opened
+        mark_folder(self.path, self.what)
         for folder in (self.path, *(self.path / r for r in reclaim)):
             reclaim_stale(folder)
         for p in old:
@@ -197,4 +243,5 @@ class RunDir:
 
 
 __all__ = ["RunDir", "config_diff", "describe_diff", "check_config", "write_json", "write_text", "plain",
-           "CONFIG_FILE", "VERSIONS_FILE", "RESUME_HINT", "RunExistsError", "RunConfigError"]
+           "CONFIG_FILE", "VERSIONS_FILE", "RESUME_HINT",
+           "check_own_folder", "owns_folder", "legacy_run", "RunExistsError", "RunConfigError"]

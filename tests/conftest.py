@@ -243,3 +243,42 @@ def corrupted_copy(src, folder):
     data[len(data) // 2] ^= 0xFF
     copy.write_bytes(bytes(data))
     return copy
+
+
+# -- leftovers of killed runs (autophoto._io's marked temporaries) ------------------------------
+def dead_pid() -> int:
+    """The id of a process that has exited."""
+    import subprocess
+    import sys
+
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def stale_temp_name(kind: str, target: str, reused: bool = False) -> str:
+    """The name of a marked temporary of ``target`` that a killed autophoto process left: its
+    writer has exited, or (``reused``) its pid is now another live process's (this one's, with
+    another start time)."""
+    import os
+
+    from autophoto._io import host_id, process_start
+
+    pid = os.getpid() if reused else dead_pid()
+    start = (process_start(pid) - 5000) if reused else 1234567
+    return f".autophoto-{kind}-{host_id()}-{pid}-{start}-dead0001.{target}"
+
+
+def stale_temp_dir(parent, kind: str, target: str, reused: bool = False):
+    """A marked temporary folder (its owner record inside) that a killed run left in ``parent``."""
+    import json
+
+    from autophoto._io import MARK_FILE, host_id, parse_temp
+
+    d = parent / stale_temp_name(kind, target, reused)
+    d.mkdir(parents=True)
+    t = parse_temp(d.name)
+    (d / MARK_FILE).write_text(json.dumps({"made_by": "autophoto", "what": "test", "host": host_id(),
+                                           "pid": t["pid"], "start": t["start"]}))
+    (d / "half.bin").write_bytes(b"half")
+    return d

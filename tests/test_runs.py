@@ -11,14 +11,17 @@ import pytest
 
 import autophoto  # noqa: F401
 from autophoto import runs
+from autophoto._io import MARK_FILE, mark_folder
 from autophoto.errors import CheckpointError, RunConfigError, RunExistsError
+
+from conftest import stale_temp_dir, stale_temp_name
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 # --- RunDir ---------------------------------------------------------------------------------------
 def test_a_folder_that_holds_a_run_is_refused_with_one_message(tmp_path):
-    (tmp_path / "run").mkdir()
+    mark_folder(tmp_path / "run", "run")
     (tmp_path / "run" / "ck.pt").write_bytes(b"old")
     with pytest.raises(RunExistsError) as e:
         runs.RunDir(tmp_path / "run", {"a": 1}, marks=("ck.pt",))
@@ -39,20 +42,61 @@ def test_a_folder_that_holds_a_run_is_refused_with_one_message(tmp_path):
 
 def test_overwrite_deletes_the_old_run_and_prepare_reclaims_leftovers(tmp_path):
     out = tmp_path / "run"
+    mark_folder(out, "run")
     (out / "checkpoints").mkdir(parents=True)
     for name in ("checkpoints/latest.pt", "progress.csv", "progress.part1.csv", "progress.part2.csv", "notes.txt"):
         (out / name).write_text("old")
-    stale = out / ".state.json.abcd1234.tmp"
-    stale.write_text("half")
-    import os
-    import time
-
-    os.utime(stale, (time.time() - 7200, time.time() - 7200))
+    (out / stale_temp_name("tmp", "state.json")).write_text("half")  # a killed run's
+    stale_temp_dir(out, "staging", "x", reused=True)  # its pid now another process's
+    theirs = [".state.json.abcd1234.tmp", ".notes.old-20240101", ".x.building-99999"]  # not autophoto's names
+    for name in theirs:
+        (out / name).write_text("the user's")
     run = runs.RunDir(out, {}, overwrite=True, marks=("checkpoints/latest.pt",),
                       owned=("checkpoints", "progress.csv", "progress.part*.csv"))
     assert run.overwrite and (out / "checkpoints" / "latest.pt").exists()  # nothing deleted before prepare
     run.prepare()
-    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]  # only what the run owns goes
+    assert sorted(p.name for p in out.iterdir()) == sorted([MARK_FILE, "notes.txt", *theirs])  # only the run's goes
+
+
+def test_a_folder_of_the_users_is_not_a_run(tmp_path):
+    """A non-empty folder autophoto did not mark is refused, naming what is there, even with
+    --overwrite or --resume; nothing in it changes. An empty or new one is marked on prepare."""
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "config.json").write_text('{"my": "settings"}')
+    (mine / "notes.txt").write_text("x")
+    for kw in ({}, {"overwrite": True}, {"resume": True}):
+        with pytest.raises(RunExistsError, match=r"holds files autophoto did not make \(config.json, notes.txt\)"):
+            runs.RunDir(mine, {"a": 1}, **kw)
+    assert sorted(p.name for p in mine.iterdir()) == ["config.json", "notes.txt"]
+    assert (mine / "config.json").read_text() == '{"my": "settings"}'
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(RunExistsError, match="is a file, not a folder"):
+        runs.RunDir(tmp_path / "afile")
+    (tmp_path / "empty").mkdir()
+    runs.RunDir(tmp_path / "empty").prepare()
+    assert runs.owns_folder(tmp_path / "empty") and (tmp_path / "empty" / MARK_FILE).is_file()
+    # a folder the user filled between opening and preparing the run is refused too
+    late = runs.RunDir(tmp_path / "late")
+    (tmp_path / "late").mkdir()
+    (tmp_path / "late" / "thesis.tex").write_text("x")
+    with pytest.raises(RunExistsError, match="thesis.tex"):
+        late.prepare()
+    # a run of an earlier autophoto (no mark, but its versions.json) is still one
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "config.json").write_text("{}")
+    (old / "versions.json").write_text(json.dumps({"sessions": [{"resumed": False, "versions": {"autophoto": "0.1"}}]}))
+    assert runs.RunDir(old, {}, resume=True, marks=("config.json",)).resuming
+
+
+def test_resume_of_nothing_is_refused_where_the_caller_says_so(tmp_path):
+    with pytest.raises(RunExistsError, match="no such folder"):
+        runs.RunDir(tmp_path / "nosuch", resume=True, marks=("ablate.json",), what="ablation grid", must_resume=True)
+    assert not (tmp_path / "nosuch").exists()
+    mark_folder(tmp_path / "g", "grid")
+    with pytest.raises(RunExistsError, match="no ablate.json there"):
+        runs.RunDir(tmp_path / "g", resume=True, marks=("ablate.json",), must_resume=True)
 
 
 def test_check_config_lists_each_differing_key_stored_vs_now(tmp_path):
@@ -91,7 +135,7 @@ def test_config_versions_and_state_are_written_atomically(tmp_path):
     assert [s["resumed"] for s in sessions] == [False, True]
     run.write_state({"step": 3}, "checkpoints/state.json")
     assert run.read_state("checkpoints/state.json") == {"step": 3}
-    assert not [p for p in (tmp_path / "r").rglob(".*")]  # no temporary file left behind
+    assert [p.name for p in (tmp_path / "r").rglob(".*")] == [MARK_FILE]  # no temporary file left behind
 
 
 # --- the four jobs use it ---------------------------------------------------------------------------
@@ -191,6 +235,7 @@ def test_imitation_recipe_refuses_another_config_before_any_demonstration(tmp_pa
     from autophoto.agents import imitation as IM
 
     monkeypatch.setattr(IM, "generate_demos", lambda *a, **k: pytest.fail("demonstrations before the refusal"))
+    mark_folder(tmp_path, "imitation run")  # a run autophoto made
     (tmp_path / "config.json").write_text(json.dumps({**IM.IMITATION_PRESETS["cpu"].to_json(), "lr": 0.5}))
     with pytest.raises(RunConfigError, match=r"another imitation config \(lr: 0\.5 stored, 0\.0001 now\)"):
         IM.imitation_recipe(tmp_path, preset="cpu", progress=False)

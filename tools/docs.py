@@ -37,10 +37,11 @@ import os
 import re
 import shutil
 import sys
-import tempfile
 import time
 import warnings
 from pathlib import Path
+
+from autophoto._io import atomic_write, make_temp_dir, temp_name
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "autophoto"
@@ -114,7 +115,7 @@ def build_api(out: Path, modules: list[str] | None = None, force: bool = True) -
     rst_to_markdown.__wrapped__ = to_markdown
     pdoc.render.env.filters["to_markdown"] = rst_to_markdown
     out.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".api.", suffix=".tmp", dir=out))
+    tmp = make_temp_dir(out, "building", "api", "API reference")
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -427,21 +428,12 @@ def _copy_images(markdown: str, src_dir: Path, page_dir: Path, out: Path) -> Non
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    data = text.encode("utf-8")
+    atomic_write(path, lambda f: f.write(data))
 
 
 def _replace_dir(new: Path, dest: Path) -> None:
-    old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
+    old = dest.with_name(temp_name("old", dest.name))
     if dest.exists():
         os.replace(dest, old)
     os.replace(new, dest)

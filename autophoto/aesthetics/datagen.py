@@ -30,14 +30,21 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_write, pid_alive, reclaim_stale  # noqa: F401 - re-exported
+from .._io import (  # noqa: F401
+    atomic_write,
+    foreign_entries,
+    is_marked,
+    make_temp_dir,
+    mark_folder,
+    pid_alive,
+    reclaim_stale,
+    swap_in,
+)
 from ..runs import write_text as write_text_atomic  # noqa: F401 - the one atomic text write, re-exported
 from ..world.scenes import family_world
 from .rater import Panel, compute_terms, crop_view
@@ -63,9 +70,8 @@ def _write_jpeg(path: Path, rgb: np.ndarray) -> None:
     ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[:, :, ::-1]), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
     if not ok:
         raise RuntimeError(f"could not encode {path}")
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(buf.tobytes())
-    os.replace(tmp, path)
+    data = buf.tobytes()
+    atomic_write(path, lambda f: f.write(data))
 
 
 def _assign_scenes(n: int, n_scenes: int) -> np.ndarray:
@@ -91,7 +97,8 @@ def _check_n(n) -> int:
 def _prepare(out, meta: dict, overwrite: bool):
     """The temporary build directory, or None when ``out`` already holds this exact set."""
     out = Path(out)
-    if out.exists():
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):  # an empty folder is a new one
+        _check_ours(out)
         mp = out / "meta.json"
         if mp.is_file():
             try:
@@ -109,23 +116,30 @@ def _prepare(out, meta: dict, overwrite: bool):
             raise FileExistsError(f"{out} exists and does not hold this set (different arguments or incomplete); "
                                   "choose another --out or pass overwrite=True (--overwrite)")
     out.parent.mkdir(parents=True, exist_ok=True)
-    reclaim_stale(out.parent)  # the half-built sets of killed runs
-    tmp = out.parent / f".{out.name}.building-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    return tmp
+    reclaim_stale(out.parent, target=out.name)  # this set's half-built copies of killed runs, nothing else
+    return make_temp_dir(out.parent, "building", out.name, "data set")
+
+
+def _check_ours(out: Path) -> None:
+    """Refuse an ``out`` that is not a set autophoto made (marked, or the ``meta.json`` of a set of
+    an earlier autophoto, which is marked now): nothing of the user's is replaced."""
+    if not out.is_dir():
+        raise FileExistsError(f"--out {out} is a file, not a folder; choose a folder for the set")
+    if is_marked(out) or not foreign_entries(out):
+        return
+    try:
+        legacy = json.loads((out / "meta.json").read_text(encoding="utf-8")).get("format") in (AVA_FORMAT, CPC_FORMAT)
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+        legacy = False
+    if not legacy:
+        other = foreign_entries(out)
+        raise FileExistsError(f"--out {out} holds files autophoto did not make ({', '.join(other[:5])}), so it is "
+                              "not replaced; choose a new or empty folder for the set")
+    mark_folder(out, "data set")
 
 
 def _finish(tmp: Path, out) -> None:
-    out = Path(out)
-    if out.exists():
-        old = out.parent / f".{out.name}.old-{os.getpid()}"
-        os.replace(out, old)
-        os.replace(tmp, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(tmp, out)
+    swap_in(tmp, Path(out))
 
 
 def split_scene_seeds(split: str, max_scenes: int | None = None) -> tuple[str, tuple[int, ...]]:

@@ -131,7 +131,8 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
     data_root = Path(data_root) if data_root else out / "data"
     path = out / "loss_ablation.json"
     run = RunDir(out, cfg.to_json(), resume=resume, marks=(path.name,),
-                 owned=(path.name, f".{path.name}.lock", "data", *cfg.variants), what="loss ablation")
+                 owned=(path.name, f".{path.name}.lock", "data", *cfg.variants), what="loss ablation",
+                 must_resume=True)
     before = json.loads(path.read_text()) if run.resuming else {}
     run.check_config(stored=before.get("config"), ignore=("variants",), made_with="another loss-ablation configuration")
     run.prepare()

@@ -18,7 +18,6 @@ through its pickled members; :func:`export_sb3` writes an SB3 zip for ``Recurren
 from __future__ import annotations
 
 import io
-import os
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -28,7 +27,7 @@ import torch
 import torch.nn as nn
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from .._io import atomic_write, verify_artifact
+from .._io import atomic_write, temp_name, verify_artifact
 from ..constants import N_ACTIONS, N_ACTIONS_REDUCED, POLICY_HEAD, POLICY_LSTM, POLICY_PRE_LSTM, POLICY_TRUNK
 from ..errors import CheckpointError  # noqa: F401 - re-exported
 
@@ -298,7 +297,7 @@ def export_sb3(policy, path, lstm: bool | None = None) -> Path:
     model.policy.load_state_dict({k: v.float() for k, v in policy.state_dict().items()})
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")  # a killed export's leftover is reclaimable
+    tmp = path.with_name(temp_name("tmp", path.name))  # a killed export's leftover is marked
     try:
         model.save(tmp)
         tmp.replace(path)

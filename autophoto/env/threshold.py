@@ -16,13 +16,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .._io import mark_folder, temp_file
 from ..constants import TAU_K, TAU_RADIUS_M, VIEW_BANK_SIZE
 from ..errors import ThresholdError  # noqa: F401 - re-exported
 
@@ -71,10 +71,11 @@ class ViewBank:
 
     def save(self, path) -> Path:
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        if not path.parent.exists():
+            mark_folder(path.parent, "view-bank cache")  # a cache folder autophoto made (its own to reclaim in)
         meta = {"format": BANK_FORMAT, "scene": self.scene, "scene_hash": self.scene_hash,
                 "scorer_hash": self.scorer_hash, "seed": int(self.seed)}
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp.npz")
+        fd, tmp = temp_file(path)  # a marked temporary (its name ends in .npz)
         os.close(fd)
         try:
             np.savez(tmp, poses=self.poses, scores=self.scores, meta=np.array(json.dumps(meta)))

@@ -292,7 +292,8 @@ def open_grid(cfg: AblationConfig, out, resume: bool = False, overwrite: bool = 
     from ..runs import RunDir
 
     run = RunDir(out, cfg.to_json(), resume=resume, overwrite=overwrite, marks=("ablate.json",),
-                 owned=("ablate.json", "table3.json", "table3.md", "eval", "*-s[0-9]*"), what="ablation grid")
+                 owned=("ablate.json", "table3.json", "table3.md", "eval", "*-s[0-9]*"), what="ablation grid",
+                 must_resume=True)
     stored = None
     if run.resuming:
         import json

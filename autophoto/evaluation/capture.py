@@ -11,16 +11,18 @@ pose of a scene and writes, in ``out``:
   ``replay.html`` (a standalone meshcat replay), so that this layer imports no viz;
 * ``result.json``: scores, tau, success, steps, the poses and actions, and the files written.
 
-The set is written into a staging folder beside ``out`` (``.NAME.staging-PID``) and moved in
-at the end, replacing the previous set in two renames: a reader finds the old complete set or
-the new one, never pictures of one run beside the result.json of another. A killed run's
-staging folder is deleted by the next run (``autophoto._io.reclaim_stale``).
+The set is written into a marked staging folder beside ``out``
+(``.autophoto-staging-...NAME``, see :mod:`autophoto._io`) and moved in at the end, replacing the
+previous set in two renames: a reader finds the old complete set or the new one, never pictures
+of one run beside the result.json of another. A set is marked as autophoto's (``.autophoto.json``),
+and only such a folder (or a new or empty one) is replaced. A killed run's staging folder is
+deleted by the next capture into the same ``out`` (``autophoto._io.reclaim_stale``); nothing else
+beside ``out`` is touched.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import zlib
 from collections.abc import Callable, Mapping
@@ -71,37 +73,32 @@ CAPTURE_ENV_FIXED = {"split": "give the scene with --family and --seed", "scenes
 
 
 def _staging(out: Path) -> Path:
-    """A fresh staging folder beside ``out``; refuses an ``out`` that holds anything but a capture
-    set (the whole folder is replaced)."""
-    from .._io import reclaim_stale
+    """A fresh marked staging folder beside ``out``; refuses an ``out`` that is not a capture set
+    autophoto made (the whole folder is replaced)."""
+    from .._io import foreign_entries, is_marked, make_temp_dir, reclaim_stale
 
     real = out.resolve()
     if out.exists():
         if not out.is_dir():
             raise ValueError(f"--out {out} is a file, not a folder; choose a folder for the capture set")
-        other = sorted(p.name for p in out.iterdir() if p.name not in OUTPUTS and ".tmp" not in p.name)
-        if other:
-            raise ValueError(f"--out {out} holds other files ({', '.join(other[:5])}): a capture replaces "
+        other = foreign_entries(out)
+        if other and not is_marked(out):
+            raise ValueError(f"--out {out} holds files autophoto did not make ({', '.join(other[:5])}): a capture "
+                             "replaces the whole folder, so choose a new or empty folder (or one of an earlier capture)")
+        extra = [n for n in other if n not in OUTPUTS]
+        if extra:
+            raise ValueError(f"--out {out} holds other files ({', '.join(extra[:5])}): a capture replaces "
                              "the whole folder, so choose a new or empty folder (or one of an earlier capture)")
     real.parent.mkdir(parents=True, exist_ok=True)
-    reclaim_stale(real.parent)  # the staging folders of killed runs
-    stage = real.parent / f".{real.name}.staging-{os.getpid()}"
-    shutil.rmtree(stage, ignore_errors=True)
-    stage.mkdir()
-    return stage
+    reclaim_stale(real.parent, target=real.name)  # this set's own staging folders of killed runs, nothing else
+    return make_temp_dir(real.parent, "staging", real.name, "capture set")
 
 
 def _move_in(stage: Path, out: Path) -> None:
     """Replace ``out`` by ``stage`` (old set renamed away, new one renamed in, old one deleted)."""
-    real = out.resolve()
-    if real.exists():
-        old = real.parent / f".{real.name}.old-{os.getpid()}"
-        shutil.rmtree(old, ignore_errors=True)
-        os.replace(real, old)
-        os.replace(stage, real)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(stage, real)
+    from .._io import swap_in
+
+    swap_in(stage, out.resolve())
 
 
 def run_recorded(agent, env, seed: int | None = None) -> dict:

@@ -49,7 +49,7 @@ from ..constants import (
     VIEW_BANK_SIZE,
 )
 from ..paths import BANK_CACHE, PACKAGE_DIR
-from ..runs import RunDir, check_config, config_diff, write_text
+from ..runs import check_config, config_diff, write_text
 from ..versions import versions
 from .names import (  # noqa: F401  (re-exported: the names' old home)
     FAMILY_LABELS,
@@ -569,11 +569,13 @@ def _load_checkpoint(path: Path, config: dict, method_info: dict) -> tuple[dict,
     hint = f"delete {path} or pass another checkpoint path to start afresh"
     try:
         ck = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as e:
-        raise ValueError(f"checkpoint {path} is not readable ({type(e).__name__}: {e}); {hint}") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"--checkpoint {path} is not a readable evaluation checkpoint ({type(e).__name__}: {e}), "
+                         "so it is not touched; give another --checkpoint path") from None
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path} is not an evaluation checkpoint (format {ck.get('format') if isinstance(ck, dict) else None!r}); "
-                         f"{hint}")
+        raise ValueError(f"--checkpoint {path} is not an evaluation checkpoint (format "
+                         f"{ck.get('format') if isinstance(ck, dict) else None!r}), so it is not touched; give "
+                         "another --checkpoint path (a new file, or one an earlier evaluate wrote)")
     stored = ck.get("config")
     check_config(stored if isinstance(stored, dict) else {}, config, RESUME_KEYS, where=f"checkpoint {path}",
                  made_with="the settings of a different evaluation", hint=hint)
@@ -650,10 +652,13 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     if bank_cache:
         reclaim_stale(bank_cache)  # a killed run's half-written view banks
     if ck_path is not None:
-        # the checkpoint file is the run: always continued when its config agrees (RESUME_KEYS)
-        run = RunDir(ck_path.parent, config, resume=True, marks=(ck_path.name,), what="evaluation checkpoint")
-        run.prepare()  # its folder, and a killed run's temporary files there
-        if run.resuming:
+        # the checkpoint file is the run: always continued when its config agrees (RESUME_KEYS); its
+        # folder may be the user's, so only this file's own temporaries are reclaimed there
+        if ck_path.is_dir():
+            raise ValueError(f"--checkpoint {ck_path} is a folder; give the checkpoint's file name")
+        ck_path.parent.mkdir(parents=True, exist_ok=True)
+        reclaim_stale(ck_path.parent, target=ck_path.name)
+        if ck_path.exists():
             blocks, ck_methods = _load_checkpoint(ck_path, config, method_info)
     # blocks of methods not in this run stay in the checkpoint (but not in the results)
     ck_config = {**config, "methods": {**ck_methods, **method_info}}

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from .._io import temp_file
 from ..world.geometry import CATEGORIES
 
 # Colours for the top-down map, per category (others fall back to grey).
@@ -208,7 +208,7 @@ def save_figure(fig, path, dpi: int = 110) -> Path:
     """Save atomically (temp file, then rename); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
+    fd, tmp = temp_file(path)  # a marked temporary, of the same suffix (the format)
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi, bbox_inches="tight")

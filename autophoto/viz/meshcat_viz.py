@@ -47,7 +47,6 @@ import re
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 import warnings
@@ -56,6 +55,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .._io import temp_file
 
 __all__ = [
     "MeshcatSession",
@@ -817,7 +818,7 @@ def save_html(vis, path) -> Path:
         raise RuntimeError(f"meshcat HTML references an external URL: {snippet!r}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = temp_file(path)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(html)
