@@ -1265,6 +1265,7 @@ def cmd_reproduce(args) -> int:
     if args.plan:
         print(R.format_plan(R.plan(args.root, only=args.only), args.root))
         return 0
+    R.check_root(Path(args.root))  # a folder of the user's is refused first
     if os.environ.get("AUTOPHOTO_QUICK") == "1":
         raise ValueError("AUTOPHOTO_QUICK=1 shrinks every recipe, and the chain makes the full-size results (its "
                          "stages check the recipes' configurations): unset it, or use --plan")

@@ -560,7 +560,7 @@ def run(root=DEFAULT_ROOT, only=None, stages: Sequence[Stage] = STAGES,
     selected = _select(stages, only)
     by_name = {s.name: s for s in stages}
     names = {s.name for s in selected}
-    _check_root(root_p)
+    check_root(root_p)
     for s in selected:  # refusals before any work
         if only and not s.built:
             raise StageError(f"stage {s.name} is not built yet ({s.source}); its command would be: "
@@ -622,7 +622,7 @@ def run(root=DEFAULT_ROOT, only=None, stages: Sequence[Stage] = STAGES,
     return 0
 
 
-def _check_root(root: Path) -> None:
+def check_root(root: Path) -> None:
     """Refuse a ``--root`` that holds files autophoto did not make (a root of an earlier autophoto,
     which did not mark its folders, is known by its log)."""
     if root.is_dir() and (root / LOG_FILE).is_file():
@@ -639,5 +639,5 @@ def _stale_message(stage: Stage, state: str, root: str) -> str:
             "another --root")
 
 
-__all__ = ["Stage", "STAGES", "DEFAULT_ROOT", "StageError", "plan", "run", "stage_state", "format_plan",
+__all__ = ["check_root", "Stage", "STAGES", "DEFAULT_ROOT", "StageError", "plan", "run", "stage_state", "format_plan",
            "format_duration", "total_s", "execute"]

@@ -15,8 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import stale_temp_dir, stale_temp_name
 
 import autophoto  # noqa: F401
+from autophoto._io import mark_folder
 from autophoto.cli import main
 
 KEY = ("apartments", 1000)
@@ -41,7 +43,7 @@ def _aes_cfg(**kw):
 
 
 def _old_run(out: Path) -> dict:
-    out.mkdir(parents=True)
+    mark_folder(out, "training run")  # a run autophoto made
     for name in ("checkpoint.pt", "train_log.csv", "aesthetic-cpu.pt", "aesthetic-cpu.json"):
         (out / name).write_bytes(b"the old run: " + name.encode())
     return _snapshot(out)
@@ -78,7 +80,7 @@ def test_aesthetics_train_api_refuses_and_overwrite_replaces(tmp_path):
     assert _snapshot(out) == old
     # overwrite deletes the old run first (nothing of it stays beside the new one), then trains
     train(_aes_cfg(), object(), object(), out, progress=False, overwrite=True, stop_after=0)
-    assert sorted(p.name for p in out.iterdir()) == []
+    assert sorted(p.name for p in out.iterdir()) == [".autophoto.json"]  # the mark stays
 
 
 # ------------------------------------------------------------------------------ --record-cards
@@ -205,9 +207,7 @@ def test_capture_replaces_the_whole_set_or_nothing(scorer, tmp_path, monkeypatch
     video = {"episode.mp4"} if "episode.mp4" in old else {"episode.gif"}
     assert {"initial.png", "captured.png", "filmstrip.png", "topdown.png", "result.json"} | video == set(old)
     # a killed run's staging folder (dead process) is reclaimed by the next run
-    left = tmp_path / f".cap.staging-{_dead_pid()}"
-    left.mkdir()
-    (left / "initial.png").write_bytes(b"half a set")
+    left = stale_temp_dir(tmp_path, "staging", "cap")
     real_save = figures.save_figure
 
     def interrupted(*a, **k):  # Ctrl-C after the two photographs were written
@@ -218,7 +218,7 @@ def test_capture_replaces_the_whole_set_or_nothing(scorer, tmp_path, monkeypatch
         _capture(scorer, out, tmp_path, start=1)
     assert _snapshot(out) == old  # the old complete set, untouched
     assert not left.exists()
-    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".cap.")]
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".autophoto-")]
     monkeypatch.setattr(figures, "save_figure", real_save)
     res = _capture(scorer, out, tmp_path, start=1)
     new = _snapshot(out)
@@ -304,44 +304,68 @@ def test_sigint_of_a_data_run_then_the_next_run_reclaims_its_folder(tmp_path):
     assert p.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
     assert [line for line in err.splitlines() if line.startswith("autophoto")] == ["autophoto: interrupted"]
-    kill = tmp_path / f".ava.building-{_dead_pid()}"  # and one a SIGKILLed run left
-    kill.mkdir()
+    stale_temp_dir(tmp_path, "building", "ava")  # and one a SIGKILLed run left
     from autophoto.aesthetics.datagen import make_ava_like
 
     make_ava_like(out, 2, size=32, max_scenes=1, progress=False)
     assert sorted(q.name for q in tmp_path.iterdir()) == ["ava"]
 
 
-def test_reclaim_stale_deletes_only_dead_runs_temporaries(tmp_path):
-    from autophoto._io import reclaim_stale
+def test_reclaim_stale_deletes_only_dead_runs_marked_temporaries(tmp_path):
+    from autophoto._io import owner, reclaim_stale, temp_name
 
-    dead, live = _dead_pid(), os.getpid()
-    dirs = [f".set.building-{dead}", f".set.old-{dead}", f".cap.staging-{dead}"]
-    files = [f".meta.json.tmp-{dead}", ".checkpoint.pt.k3j_9x0a.tmp", ".bank.npz.abcdefgh.tmp.npz"]
-    keep = [f".set.building-{live}", f".card.json.tmp-{live}", ".result.json.zz9_8y7x.tmp", "notes.txt", ".hidden",
-            "run.building-1"]
-    for d in dirs + [keep[0]]:
-        (tmp_path / d).mkdir()
-        (tmp_path / d / "x").write_text("x")
-    for f in files + keep[1:]:
+    dead_dirs = [stale_temp_dir(tmp_path, k, t).name for k, t in (("building", "set"), ("old", "set"),
+                                                                   ("staging", "cap"))]
+    reused = stale_temp_dir(tmp_path, "staging", "cap2", reused=True).name  # its pid is another process's now
+    dead_files = [stale_temp_name("tmp", "meta.json"), stale_temp_name("tmp", "bank.npz", reused=True)]
+    live_dir = temp_name("building", "set")  # this (live) process's own
+    (tmp_path / live_dir).mkdir()
+    mark = json.dumps({"made_by": "autophoto", **owner()})
+    (tmp_path / live_dir / ".autophoto.json").write_text(mark)
+    forged = stale_temp_name("building", "x")  # our name, but no owner record inside: not ours
+    (tmp_path / forged).mkdir()
+    (tmp_path / forged / "keep").write_text("x")
+    keep = [live_dir, temp_name("tmp", "card.json"), forged, "notes.txt", ".hidden", "run.building-1",
+            *THEIRS]
+    for f in dead_files + keep[1:2] + ["notes.txt", ".hidden", "run.building-1"]:
         (tmp_path / f).write_text("x")
-    hour_ago = time.time() - 7200
-    for f in files[1:]:  # untagged temporaries: deleted once old
-        os.utime(tmp_path / f, (hour_ago, hour_ago))
+    _make_theirs(tmp_path)
+    assert sorted(p.name for p in reclaim_stale(tmp_path, target="cap")) == [dead_dirs[2]]  # that target's only
     removed = reclaim_stale(tmp_path)
-    assert sorted(p.name for p in removed) == sorted(dirs + files)
+    assert sorted(p.name for p in removed) == sorted(dead_dirs[:2] + [reused] + dead_files)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(keep)
     assert reclaim_stale(tmp_path / "missing") == []
+
+
+# the names of other programs' files that the stale-file sweep of earlier versions deleted
+THEIRS = (".mozilla.old-99999", ".notes.old-20240101", ".thesis.backup01.tmp", ".bashrc.old-20240101",
+          ".project.old-31999", ".x.old-20240101", ".vimrc", ".gitconfig", ".bash_history", ".profile",
+          ".Xauthority", ".lesshst", ".viminfo.tmp", ".zsh_history.old-1", ".ssh", ".cache.building-2",
+          ".config.staging-3", ".python_history", ".wget-hsts", ".draft.abcdefgh.tmp", ".bank.npz.abcdefgh.tmp.npz")
+
+
+def _make_theirs(folder: Path) -> dict:
+    """Create :data:`THEIRS` in ``folder`` (old, and the folders with a file inside); returns a snapshot."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in THEIRS:
+        p = folder / name
+        if name in (".mozilla.old-99999", ".project.old-31999", ".ssh"):
+            p.mkdir(exist_ok=True)
+            (p / "prefs.js").write_text("the user's")
+        else:
+            p.write_text("the user's")
+        os.utime(p, (time.time() - 7200,) * 2)
+    return {p.relative_to(folder).as_posix(): (p.read_bytes() if p.is_file() else None) for p in folder.rglob("*")
+            if p.relative_to(folder).parts[0] in THEIRS}
 
 
 def test_aesthetics_train_reclaims_a_killed_checkpoint_write(tmp_path):
     from autophoto.aesthetics.train import train
 
     out = tmp_path / "ours"
-    out.mkdir()
-    left = out / ".checkpoint.pt.abc_1234.tmp"
+    mark_folder(out, "training run")
+    left = out / stale_temp_name("tmp", "checkpoint.pt")
     left.write_bytes(b"half a checkpoint")
-    os.utime(left, (time.time() - 7200,) * 2)
     train(_aes_cfg(), object(), object(), out, progress=False, stop_after=0)
     assert not left.exists()
 

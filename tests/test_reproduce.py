@@ -15,6 +15,8 @@ from pathlib import Path
 import pytest
 
 from autophoto import reproduce as R
+from autophoto._io import MARK_FILE, mark_folder
+from autophoto.errors import RunExistsError
 
 ROOT = Path(__file__).resolve().parents[1]
 BUILT = [s for s in R.STAGES if s.built]
@@ -92,6 +94,7 @@ def test_format_duration():
 
 # ------------------------------------------------------------------------------ run: skip, resume, run
 def test_a_done_stage_with_a_matching_config_is_skipped(tmp_path):
+    mark_folder(tmp_path, "reproduce root")  # a root of an earlier reproduce
     stages = fake_chain()
     _write(tmp_path / "a/out.txt", "a")
     _write(tmp_path / "a/config.json", json.dumps({"n": 3, "mode": "x", "threads": None}))  # other fields: free
@@ -119,6 +122,7 @@ def test_missing_stages_run_in_order_each_reading_the_earlier_outputs(tmp_path):
 
 
 def test_a_partial_stage_resumes_with_its_commands_flag_and_one_that_cannot_restarts(tmp_path):
+    mark_folder(tmp_path, "reproduce root")  # a root of an earlier reproduce
     stages = fake_chain()
     _write(tmp_path / "a/part.txt", "half")
     _write(tmp_path / "a/config.json", json.dumps({"n": 3, "mode": "x"}))
@@ -131,7 +135,20 @@ def test_a_partial_stage_resumes_with_its_commands_flag_and_one_that_cannot_rest
     assert ex.calls[1][-1] != "--resume"  # b has no resume flag: its command starts that part again
 
 
+def test_a_root_of_the_users_is_refused_before_any_stage(tmp_path):
+    stages = fake_chain()
+    _write(tmp_path / "thesis/chapter1.tex", "mine")
+    ex = Executor(tmp_path)
+    with pytest.raises(RunExistsError, match=r"--root .* holds files autophoto did not make \(thesis\)"):
+        R.run(tmp_path, stages=stages, execute=ex, echo=lambda s: None)
+    assert ex.calls == [] and sorted(p.name for p in tmp_path.iterdir()) == ["thesis"]
+    # a new root is marked as autophoto's when the chain starts
+    R.run(tmp_path / "new", stages=stages, execute=Executor(tmp_path / "new"), echo=lambda s: None)
+    assert (tmp_path / "new" / MARK_FILE).is_file()
+
+
 def test_a_changed_config_is_stale_naming_the_field_and_run_refuses_it_before_any_work(tmp_path):
+    mark_folder(tmp_path, "reproduce root")  # a root of an earlier reproduce
     stages = fake_chain()
     b = R.Stage("b", ("make-b",), ("b/out.txt",), config_files=("b/meta.json",), config_key="config",
                 config={"episodes": 100, "seed": 0}, depends=("a",), duration_s=1, source="test")

@@ -8,13 +8,12 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import stale_temp_dir, stale_temp_name
 
 import autophoto  # noqa: F401
 from autophoto import runs
 from autophoto._io import MARK_FILE, mark_folder
 from autophoto.errors import CheckpointError, RunConfigError, RunExistsError
-
-from conftest import stale_temp_dir, stale_temp_name
 
 ROOT = Path(__file__).resolve().parents[1]
 
