@@ -672,7 +672,7 @@ def _check_web_study(args):
     """``(results or None, methods or None)`` of serve / simulate, every input checked (the results
     file and each method's episodes; a ``--db`` that is not a study database; no ``--results`` for a
     database that does not exist) before any port is bound or photograph rendered."""
-    from .evaluation.studyweb.store import DEFAULTS, read_meta
+    from .evaluation.studyweb.store import DEFAULTS, check_servable, read_meta
 
     methods = _web_methods(args)
     res = None
@@ -680,7 +680,7 @@ def _check_web_study(args):
         for m in methods or DEFAULTS["methods"]:
             res = _study_results(args.results, m)
     if Path(args.db).exists():
-        read_meta(args.db)
+        check_servable(args.db, read_meta(args.db))
     elif res is None:
         raise FileNotFoundError(f"--db {args.db}: no study database there; give --results T2.json (an `autophoto "
                                 f"evaluate --json` file) to make one")
@@ -699,23 +699,33 @@ def _prepare_web_study(args, checked, progress=print) -> dict:
 
 def cmd_study_serve(args) -> int:
     from .evaluation.studyweb.app import make_app
-    from .evaluation.studyweb.server import LOOPBACK, bind, make_server, tie_to_parent, url_of
+    from .evaluation.studyweb.server import (
+        bind,
+        is_loopback,
+        make_server,
+        served_hosts,
+        tie_to_parent,
+        url_of,
+    )
 
     _study_word_first(args)
     checked = _check_web_study(args)
     sock = bind(args.host, args.port)  # a port in use fails now, before any photograph is rendered
     try:
-        if args.host != LOOPBACK:
+        if not is_loopback(sock):
             print(f"autophoto: warning: --host {args.host}: the study is open to every machine that can reach this "
                   "address (anyone on the network can take it and add answers); the default 127.0.0.1 keeps it "
                   "on this machine", file=sys.stderr, flush=True)
         meta = _prepare_web_study(args, checked)
-        server = make_server(make_app(args.db), log_level="warning" if args.quiet else "info",
-                             access_log=not args.quiet)
+        server = make_server(make_app(args.db, hosts=served_hosts(args.host)),
+                             log_level="warning" if args.quiet else "info", access_log=not args.quiet)
         if args.parent_pid is not None:
             tie_to_parent(args.parent_pid, server)
-        print(f"serving the study on {url_of(sock)} ({meta['n_pairs']} pairs + {meta['n_sentinels']} sentinels "
+        url = url_of(sock)
+        print(f"serving the study on {url} ({meta['n_pairs']} pairs + {meta['n_sentinels']} sentinels "
               f"per participant; judgements in {Path(args.db).resolve()}); Ctrl-C to stop", flush=True)
+        print(f"next participant at the same browser: open {url}new (ends the browser's session and shows the "
+              "consent page)", flush=True)
         server.run(sockets=[sock])
     finally:
         sock.close()
@@ -735,11 +745,27 @@ def cmd_study_simulate(args) -> int:
 
 
 def cmd_study_analyze(args) -> int:
-    from .evaluation.studyweb.analysis import analyze, format_analysis, judgements_csv
+    from .evaluation.studyweb.analysis import (
+        analyze,
+        completion_codes,
+        find_code,
+        format_analysis,
+        format_codes,
+        judgements_csv,
+    )
 
     _study_word_first(args)
     res = analyze(args.db, min_median_ms=1000.0 * args.min_median_s, include_partial=args.include_partial)
-    print(format_analysis(res))
+    if args.code is not None:
+        found = find_code(res, args.code)
+        if found is None:
+            raise ValueError(f"--code {args.code}: no participant of {args.db} finished with this completion code "
+                             "(`autophoto study analyze --codes` lists them)")
+        print(format_codes([found]))
+    elif args.codes:
+        print(format_codes(completion_codes(res)))
+    else:
+        print(format_analysis(res))
     if args.json:
         from .runs import write_text
 
@@ -1178,6 +1204,25 @@ def _web_study_inputs(p) -> None:
     p.add_argument("--seed", type=SEED, default=None, help="seed of the pair choice and the participants (default 0)")
 
 
+STUDY_SERVE_EPILOG = """\
+several participants on one machine (a lab):
+  Start the server once; it prints the study's address and a "new participant" link
+  (http://127.0.0.1:PORT/new). Each person reads the consent page, answers every pair and
+  ends on a page with their completion code; their last answer ends their session in
+  that browser, so the next person to open the study's address starts as a new
+  participant. Before seating someone at a browser where the previous person did not
+  finish (or to be sure), open the /new link: it ends that browser's session and shows
+  the consent page. A person who stops half-way can go on later from the address of
+  their own study page (/s/...), which the page shows; a browser keeps an unfinished
+  session for 4 hours. One server serves several browsers (or browser profiles) at
+  once. `autophoto study analyze --codes` lists the completion codes and `--code CODE`
+  finds the participant of one.
+
+the server answers only requests for the address it serves (127.0.0.1, localhost or
+[::1] with its port, or --host) and from its own pages; the database is readable by
+its owner only and the request log shows no session token."""
+
+
 def _add_study_web(st) -> None:
     """``autophoto study serve | simulate | analyze``: the study with people, in a browser."""
     st.epilog = ("the preference study with people: `autophoto study serve --results T2.json --db study.sqlite` "
@@ -1186,7 +1231,8 @@ def _add_study_web(st) -> None:
                  "see `autophoto study serve --help`")
     words = st.add_subparsers(dest="study_command", required=False, metavar="{serve,simulate,analyze}",
                               title="the study with people (put the word right after `study`)")
-    sv = words.add_parser("serve", help="serve the study as a local web page; judgements go to a SQLite database")
+    sv = words.add_parser("serve", help="serve the study as a local web page; judgements go to a SQLite database",
+                          formatter_class=argparse.RawDescriptionHelpFormatter, epilog=STUDY_SERVE_EPILOG)
     _web_study_inputs(sv)
     sv.add_argument("--port", type=_int_range(0, 65535), default=8765, help="TCP port (0: a free one)")
     sv.add_argument("--host", default="127.0.0.1",
@@ -1211,6 +1257,11 @@ def _add_study_web(st) -> None:
                     help="drop a person whose median response time is under this (default 1, the paper's; "
                          "simulated participants are exempt)")
     an.add_argument("--include-partial", action="store_true", help="count participants who have not finished")
+    an.add_argument("--codes", action="store_true",
+                    help="list the completion codes of the participants who finished (participant, when, kept or "
+                         "dropped) instead of the statistics")
+    an.add_argument("--code", default=None, metavar="CODE",
+                    help="the participant who finished with this completion code (case and dashes ignored)")
     an.set_defaults(fn=cmd_study_analyze, outputs=(("--json", "file"), ("--csv", "file")))
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import socket
@@ -140,7 +141,18 @@ def _start(c: Client) -> str:
     return r["token"]
 
 
+def _plan(db, token: str) -> list[dict]:
+    con = sqlite3.connect(str(db))
+    try:
+        return json.loads(con.execute("SELECT plan FROM participants WHERE token = ?", (token,)).fetchone()[0])
+    finally:
+        con.close()
+
+
 def test_a_participant_sees_every_pair_and_three_sentinels_in_its_own_order(study_copy):
+    from autophoto.evaluation.studyweb.simulation import ShownPhotos
+
+    shown = ShownPhotos(study_copy)
     with InProcessServer(make_app(study_copy)) as s:
         c = Client(s.url)
         plans = []
@@ -150,17 +162,20 @@ def test_a_participant_sees_every_pair_and_three_sentinels_in_its_own_order(stud
             seen = []
             while not st["done"]:
                 assert st["total"] == PHOTOS + 3
-                seen.append((st["item"]["id"], st["item"]["left"], st["item"]["right"]))
+                seen.append((st["item"]["id"], shown(st["item"]["left"]), shown(st["item"]["right"])))
                 status, st = c.call("POST", f"/api/s/{tok}/answer",
                                     {"position": st["position"], "item": st["item"]["id"], "answer": "left"})
                 assert status == 200, st
-            plans.append(seen)
+            plans.append((seen, _plan(study_copy, tok)))
         c.close()
-    for seen in plans:
-        ids = [i for i, _, _ in seen]
-        assert sorted(ids) == sorted([f"p{j}" for j in range(PHOTOS)] + ["s0", "s1", "s2"])
-        assert all((left == right) == i.startswith("s") for i, left, right in seen)  # sentinels: one image twice
-    assert len({tuple(i for i, _, _ in p) for p in plans}) > 1  # a random order per participant
+    shown.close()
+    for seen, plan in plans:
+        assert [i for i, _, _ in seen] == [step["item"] for step in plan]
+        assert sorted(step["pair"] for step in plan if step["kind"] == "pair") == list(range(PHOTOS))
+        assert sum(step["kind"] == "sentinel" for step in plan) == 3
+        # a sentinel shows one photograph twice, a pair two
+        assert all((left == right) == (step["kind"] == "sentinel") for (_, left, right), step in zip(seen, plan))
+    assert len({tuple(step["pair"] for step in plan) for _, plan in plans}) > 1  # a random order per participant
     rows = dump(study_copy)["judgements"]
     assert len(rows) == 3 * (PHOTOS + 3)
     # placement: each pair's captured photo on either side, across participants
@@ -211,7 +226,7 @@ def test_bad_requests_get_4xx_and_write_nothing(study_copy):
         first = st["item"]["id"]
         status, st = c.call("POST", f"/api/s/{tok}/answer", {"position": 0, "item": first, "answer": "left"})
         assert status == 200
-        other = next(f"p{j}" for j in range(PHOTOS) if f"p{j}" not in (first, st["item"]["id"]))
+        other = next(step["item"] for step in _plan(study_copy, tok) if step["item"] not in (first, st["item"]["id"]))
         ctx = {"first": first, "next": st["item"]["id"], "other": other}
         before = dump(study_copy)
         for what, build, want in BAD:
@@ -271,6 +286,189 @@ def test_the_server_listens_on_loopback_only(study_copy):
         for a in addrs:  # another address of this machine: refused
             with pytest.raises(OSError):
                 socket.create_connection((a, port), timeout=2).close()
+
+
+# ------------------------------------------------------------------------------ sessions, privacy, the network
+def _raw(url: str, method: str, path: str, body=None, headers=None):
+    """``(status, response headers, raw body)`` of one request with exactly these headers (a
+    ``Host`` among them replaces the one http.client would send)."""
+    import http.client
+
+    h = http.client.HTTPConnection("127.0.0.1", _port(url), timeout=30)
+    try:
+        data = json.dumps(body).encode() if body is not None else None
+        h.request(method, path, body=data, headers={**({"Content-Type": "application/json"} if data else {}),
+                                                     **(headers or {})})
+        r = h.getresponse()
+        return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
+    finally:
+        h.close()
+
+
+def _set_cookie(headers) -> tuple[str, int | None]:
+    """The study cookie a response sets: ``(value, max-age)``."""
+    from http.cookies import SimpleCookie
+
+    jar = SimpleCookie(headers.get("set-cookie", ""))
+    assert "autophoto_study" in jar, headers
+    age = jar["autophoto_study"]["max-age"]
+    return jar["autophoto_study"].value, int(age) if age else None
+
+
+def test_a_finished_participant_ends_their_session_and_the_next_visitor_starts_anew(study_copy):
+    with InProcessServer(make_app(study_copy)) as s:
+        status, headers, raw = _raw(s.url, "POST", "/api/start", {"consent": True})
+        tok = json.loads(raw)["token"]
+        value, age = _set_cookie(headers)
+        assert status == 201 and value == tok and 0 < age <= 24 * 3600  # kept for hours, not months
+        cookie = {"Cookie": f"autophoto_study={tok}"}
+        status, headers, _ = _raw(s.url, "GET", "/", headers=cookie)
+        assert status == 303 and headers["location"] == f"/s/{tok}"  # unfinished: back to their page
+        plan = _plan(study_copy, tok)
+        for k, step in enumerate(plan):
+            status, headers, raw = _raw(s.url, "POST", f"/api/s/{tok}/answer",
+                                        {"position": k, "item": step["item"], "answer": "tie"}, cookie)
+            assert status == 200
+        assert json.loads(raw)["done"] and _set_cookie(headers) == ("", 0)  # the last answer ends the session
+        # the next person at this browser (the cookie still sent): the consent page, the cookie removed
+        status, headers, raw = _raw(s.url, "GET", "/", headers=cookie)
+        assert status == 200 and b'id="consent-page"' in raw and _set_cookie(headers) == ("", 0)
+        status, _, raw = _raw(s.url, "POST", "/api/start", {"consent": True}, cookie)
+        assert status == 201 and json.loads(raw)["token"] != tok
+    con = sqlite3.connect(str(study_copy))
+    assert con.execute("SELECT COUNT(*) FROM participants").fetchone()[0] == 2
+    con.close()
+
+
+def test_the_new_participant_link_ends_the_browser_session(study_copy):
+    with InProcessServer(make_app(study_copy)) as s:
+        status, _, raw = _raw(s.url, "POST", "/api/start", {"consent": True})
+        tok = json.loads(raw)["token"]
+        cookie = {"Cookie": f"autophoto_study={tok}"}
+        step = _plan(study_copy, tok)[0]
+        assert _raw(s.url, "POST", f"/api/s/{tok}/answer", {"position": 0, "item": step["item"], "answer": "left"},
+                    cookie)[0] == 200
+        status, headers, _ = _raw(s.url, "GET", "/new", headers=cookie)  # the one before left half-way
+        assert status == 303 and headers["location"] == "/" and _set_cookie(headers) == ("", 0)
+        status, _, raw = _raw(s.url, "GET", "/")
+        assert status == 200 and b'id="consent-page"' in raw
+        # the one before can still go on from their own page's address
+        status, _, raw = _raw(s.url, "GET", f"/api/s/{tok}/next")
+        assert status == 200 and json.loads(raw)["position"] == 1
+
+
+def test_nothing_the_api_shows_tells_a_sentinel_from_a_pair(study_copy):
+    with InProcessServer(make_app(study_copy)) as s:
+        c = Client(s.url)
+        tok = _start(c)
+        plan = _plan(study_copy, tok)
+        states, images = [], {}
+        _, st = c.call("GET", f"/api/s/{tok}/next")
+        while not st["done"]:
+            states.append(st)
+            for side in ("left", "right"):
+                status, headers, raw = _raw(s.url, "GET", st["item"][side])
+                assert status == 200 and raw[:4] == b"\x89PNG"
+                images[st["item"][side]] = {k: v for k, v in headers.items() if k not in ("content-length", "date")}
+            _, st = c.call("POST", f"/api/s/{tok}/answer", {"position": st["position"], "item": st["item"]["id"],
+                                                            "answer": "tie"})
+        c.close()
+    kinds = [step["kind"] for step in plan]
+    assert kinds.count("sentinel") == 3 and kinds.count("pair") == PHOTOS  # the server knows which is which
+    ids = [x["item"]["id"] for x in states]
+    urls = [x["item"][side] for x in states for side in ("left", "right")]
+    assert len(set(ids)) == len(ids) and all(re.fullmatch(r"[0-9a-f]{16}", i) for i in ids)  # one form of id
+    assert len(set(urls)) == len(urls) and all(re.fullmatch(r"/img/[0-9a-f]{20}\.png", u) for u in urls)
+    assert {json.dumps(sorted(x["item"])) for x in states} == {json.dumps(["id", "left", "right"])}
+    assert len({json.dumps(h, sort_keys=True) for h in images.values()}) == 1  # no ETag / Last-Modified to compare
+    from autophoto.evaluation.studyweb.simulation import ShownPhotos
+
+    shown = ShownPhotos(study_copy)
+    try:  # yet a sentinel's two URLs show one photograph, a pair's two
+        assert [shown(x["item"]["left"]) == shown(x["item"]["right"]) for x in states] == [k == "sentinel" for k in kinds]
+    finally:
+        shown.close()
+
+
+def test_a_foreign_host_or_origin_is_refused_and_writes_nothing(study_copy):
+    with InProcessServer(make_app(study_copy)) as s:
+        port = _port(s.url)
+        for host in (f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}"):
+            assert _raw(s.url, "GET", "/", headers={"Host": host})[0] == 200, host
+        before = dump(study_copy)
+        for host in (f"attacker.example:{port}", "attacker.example", f"127.0.0.1:{port + 1}", ""):
+            for method, path, body in (("GET", "/", None), ("GET", "/api/info", None),
+                                       ("POST", "/api/start", {"consent": True})):
+                status, _, raw = _raw(s.url, method, path, body, {"Host": host})
+                assert status in (421, 403) and json.loads(raw)["error"], (host, path, status)
+        for origin in ("http://attacker.example", f"http://attacker.example:{port}", "null",
+                       f"https://127.0.0.1:{port}", f"http://127.0.0.1:{port + 1}"):
+            status, _, raw = _raw(s.url, "POST", "/api/start", {"consent": True}, {"Origin": origin})
+            assert status == 403 and "another site" in json.loads(raw)["error"], origin
+        assert _raw(s.url, "POST", "/api/start", {"consent": True}, {"Sec-Fetch-Site": "cross-site"})[0] == 403
+        assert dump(study_copy) == before
+        # the study's own pages (and clients that send no Origin) are served
+        assert _raw(s.url, "POST", "/api/start", {"consent": True}, {"Origin": f"http://127.0.0.1:{port}"})[0] == 201
+        assert _raw(s.url, "POST", "/api/start", {"consent": True})[0] == 201
+
+
+def test_the_database_and_its_wal_are_readable_by_their_owner_only(tmp_path):
+    old = os.umask(0o022)
+    try:
+        db = tmp_path / "private.sqlite"
+        prepare_study(db, fake_results(), write_results(tmp_path / "T2.json"), photos=1, photo_size=SIZE,
+                      progress=None)
+        assert db.stat().st_mode & 0o777 == 0o600
+        study = Study(db)
+        try:
+            study.new_participant()  # a write: the WAL and its index exist while the study is open
+            sidecars = [Path(f"{db}{x}") for x in ("-wal", "-shm", "-journal") if Path(f"{db}{x}").exists()]
+            assert sidecars and all(p.stat().st_mode & 0o777 == 0o600 for p in sidecars), sidecars
+        finally:
+            study.close()
+        # a database readable by others (copied with another umask) is made private when opened
+        os.chmod(db, 0o644)
+        prepare_study(db, progress=None)
+        assert db.stat().st_mode & 0o777 == 0o600
+    finally:
+        os.umask(old)
+
+
+def _serve_logged(db, log: Path, *extra) -> tuple[subprocess.Popen, str]:
+    """`autophoto study serve` with its output (request log included) in ``log``; its URL."""
+    out = log.open("w")
+    proc = subprocess.Popen([sys.executable, "-m", "autophoto.cli", "study", "serve", "--db", str(db), "--port", "0",
+                             *extra, "--parent-pid", str(os.getpid())], stdout=out, stderr=subprocess.STDOUT,
+                            text=True, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    out.close()
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 60:
+        m = re.search(r"serving the study on (http://\S+)", log.read_text())
+        if m:
+            return proc, m.group(1)
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.1)
+    proc.kill()
+    raise AssertionError(f"no URL printed: {log.read_text()}")
+
+
+@pytest.mark.slow
+def test_the_access_log_shows_no_session_token(study_copy, tmp_path):
+    log = tmp_path / "serve.log"
+    proc, url = _serve_logged(study_copy, log)
+    try:
+        c = Client(url)
+        tok = _start(c)
+        assert c.call("GET", f"/s/{tok}")[0] == 200
+        _, st = c.call("GET", f"/api/s/{tok}/next?t={tok}")
+        assert c.call("POST", f"/api/s/{tok}/answer", {"position": 0, "item": st["item"]["id"], "answer": "left"})[0] == 200
+        c.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=15)
+    text = log.read_text()
+    assert '"POST /api/s/<session>/answer HTTP/1.1" 200' in text and '"GET /s/<session> HTTP/1.1" 200' in text
+    assert tok not in text and tok[:8] not in text
 
 
 @pytest.mark.slow
@@ -371,13 +569,19 @@ def test_the_server_dies_with_its_parent(study_copy):
 
 
 # ------------------------------------------------------------------------------ the analysis
-def _answer_all(c: Client, tok: str, choose, response_ms=1500) -> None:
+def _answer_all(db, c: Client, tok: str, choose, response_ms=1500) -> dict:
+    """Answer every item of participant ``tok``: ``choose(sentinel, state)`` (which items are
+    sentinels: from the plan in ``db``, the server's side); returns the last state."""
+    kinds = None
     _, st = c.call("GET", f"/api/s/{tok}/next")
     while not st["done"]:
-        sentinel = st["item"]["left"] == st["item"]["right"]
+        if kinds is None:
+            kinds = {step["item"]: step["kind"] for step in _plan(db, tok)}
+        sentinel = kinds[st["item"]["id"]] == "sentinel"
         status, st = c.call("POST", f"/api/s/{tok}/answer", {"position": st["position"], "item": st["item"]["id"],
                                                              "answer": choose(sentinel, st), "response_ms": response_ms})
         assert status == 200
+    return st
 
 
 @pytest.mark.slow
@@ -385,11 +589,11 @@ def test_analyze_filters_on_the_sentinels_and_response_time_and_computes_the_sim
     with InProcessServer(make_app(study_copy)) as s:
         c = Client(s.url)
         good = _start(c)  # ties on sentinels, prefers the left photo
-        _answer_all(c, good, lambda sentinel, st: "tie" if sentinel else "left")
+        _answer_all(study_copy, c, good, lambda sentinel, st: "tie" if sentinel else "left")
         careless = _start(c)  # says 'left' to everything: fails the sentinels
-        _answer_all(c, careless, lambda sentinel, st: "left")
+        _answer_all(study_copy, c, careless, lambda sentinel, st: "left")
         fast = _start(c)  # passes the sentinels but answers in 0.2 s
-        _answer_all(c, fast, lambda sentinel, st: "tie" if sentinel else "right", response_ms=200)
+        _answer_all(study_copy, c, fast, lambda sentinel, st: "tie" if sentinel else "right", response_ms=200)
         partial = _start(c)  # has not finished
         _, st = c.call("GET", f"/api/s/{partial}/next")
         c.call("POST", f"/api/s/{partial}/answer", {"position": 0, "item": st["item"]["id"], "answer": "left"})
@@ -418,7 +622,7 @@ def test_analyze_per_method(tmp_path):
     with InProcessServer(make_app(db)) as s:
         c = Client(s.url)
         for _ in range(2):
-            _answer_all(c, _start(c), lambda sentinel, st: "tie" if sentinel else "left")
+            _answer_all(db, c, _start(c), lambda sentinel, st: "tie" if sentinel else "left")
         c.close()
     res = analyze(db)
     assert set(res["per_method"]) == {"autophoto", "imitation"}
@@ -547,7 +751,7 @@ def test_cli_refuses_bad_inputs_before_any_work(tmp_path, capsys, study_copy):
 def test_cli_analyze_writes_json_and_csv(study_copy, tmp_path, capsys):
     with InProcessServer(make_app(study_copy)) as s:
         c = Client(s.url)
-        _answer_all(c, _start(c), lambda sentinel, st: "tie" if sentinel else "left")
+        _answer_all(study_copy, c, _start(c), lambda sentinel, st: "tie" if sentinel else "left")
         c.close()
     assert main(["study", "analyze", "--db", str(study_copy), "--json", str(tmp_path / "a.json"),
                  "--csv", str(tmp_path / "a.csv")]) == 0
@@ -570,3 +774,57 @@ def test_cli_serve_warns_when_opened_beyond_loopback(study_copy):
         proc.terminate()
         _, err = proc.communicate(timeout=15)
     assert "warning: --host 0.0.0.0" in err and "anyone on the network" in err
+
+
+def test_cli_analyze_lists_completion_codes_and_finds_a_participant_by_code(study_copy, capsys):
+    codes = {}
+    with InProcessServer(make_app(study_copy)) as s:
+        c = Client(s.url)
+        for _ in range(2):
+            tok = _start(c)
+            last = _answer_all(study_copy, c, tok, lambda sentinel, st: "tie" if sentinel else "left")
+            codes[tok] = last["code"]
+        _start(c)  # one who has not finished: no code
+        c.close()
+    assert len(set(codes.values())) == 2
+    assert all(re.fullmatch(r"[A-Z2-9]{8}", code) and code not in tok for tok, code in codes.items())
+    capsys.readouterr()
+    assert main(["study", "analyze", "--db", str(study_copy), "--codes"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == list(codes.values())
+    assert all(f"participant {i + 1} (person)" in line and line.endswith("kept") for i, line in enumerate(lines))
+    second = list(codes.values())[1]
+    assert main(["study", "analyze", "--db", str(study_copy), "--code", f"{second[:4].lower()}-{second[4:]}"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(second) and "participant 2 (person)" in out and len(out.splitlines()) == 1
+    err = _error(["study", "analyze", "--db", str(study_copy), "--code", "NOPE2345"], capsys)
+    assert "--code NOPE2345: no participant" in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_analyze_of_an_empty_study_says_no_participants_yet(study_copy, tmp_path, capsys):
+    capsys.readouterr()
+    assert main(["study", "analyze", "--db", str(study_copy), "--json", str(tmp_path / "a.json")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("no participants yet") and "nan" not in out.lower() and "failed" not in out
+    assert json.loads((tmp_path / "a.json").read_text())["n_participants"] == 0
+    with InProcessServer(make_app(study_copy)) as s:  # one who started, none finished
+        c = Client(s.url)
+        _start(c)
+        c.close()
+    assert main(["study", "analyze", "--db", str(study_copy)]) == 0
+    assert capsys.readouterr().out.startswith("no participants yet (1 started, none has finished)")
+    assert main(["study", "analyze", "--db", str(study_copy), "--codes"]) == 0
+    assert "no participant has finished" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_cli_serve_on_localhost_gives_no_network_warning_and_prints_the_new_participant_link(study_copy, tmp_path):
+    log = tmp_path / "serve.log"
+    proc, url = _serve_logged(study_copy, log, "--host", "localhost", "--quiet")
+    try:
+        time.sleep(0.3)
+        text = log.read_text()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=15)
+    assert "warning" not in text and f"open {url}new" in text, text

@@ -118,3 +118,46 @@ def test_a_participant_takes_the_study_by_clicks(browser, study_copy):  # noqa: 
     con = sqlite3.connect(str(study_copy))
     assert con.execute("SELECT COUNT(*) FROM participants").fetchone()[0] == 1
     con.close()
+
+
+def _consent_and_start(page, url: str) -> str:
+    """From the study's address: the consent page (not someone's study or "Thank you!"), then start; the token."""
+    page.goto(url)
+    assert page.url == url and page.locator("#consent-page").count() == 1, page.url
+    page.locator("#agree").click()
+    page.locator("#start").click()
+    page.wait_for_url("**/s/*")
+    return page.url.rstrip("/").rsplit("/", 1)[1]
+
+
+def test_the_next_person_at_the_same_browser_is_a_new_participant(browser, study_copy):  # noqa: F811
+    total = PHOTOS + 3
+    with InProcessServer(make_app(study_copy)) as server:
+        context = browser.new_context(viewport={"width": 1100, "height": 700})
+        page = context.new_page()
+        tokens, codes = [], []
+        for _ in range(2):  # two people one after the other, each to the end
+            tokens.append(_consent_and_start(page, server.url))
+            for k in range(total):
+                _wait_ready(page, k)
+                page.keyboard.press("ArrowDown")
+            _wait_ready(page, total)
+            codes.append(page.locator("#code").inner_text())
+        # a third leaves half-way; the experimenter opens the new-participant link for a fourth
+        tokens.append(_consent_and_start(page, server.url))
+        _wait_ready(page, 0)
+        page.keyboard.press("ArrowLeft")
+        _wait_ready(page, 1)
+        page.goto(server.url + "new")
+        assert page.url == server.url and page.locator("#consent-page").count() == 1
+        tokens.append(_consent_and_start(page, server.url))
+        context.close()
+    assert len(set(tokens)) == 4 and len(set(codes)) == 2
+    con = sqlite3.connect(str(study_copy))
+    try:
+        stored = [r[0] for r in con.execute("SELECT code FROM participants ORDER BY id")]
+        answered = [r[0] for r in con.execute("SELECT COUNT(j.id) FROM participants p LEFT JOIN judgements j "
+                                              "ON j.participant = p.id GROUP BY p.id ORDER BY p.id")]
+    finally:
+        con.close()
+    assert stored == codes + [None, None] and answered == [total, total, 1, 0]

@@ -8,6 +8,10 @@ when its median response time is at least ``min_median_ms`` (the paper's second 
 the simulated study, which has no analogue of that filter). The preference score of the kept
 participants' judgements (1 captured / 0.5 tie / 0 initial), its standard error and a one-sample
 t-test against 0.5, overall and per method when the study holds several.
+
+Each participant who finished has a completion code (shown on their last page):
+:func:`completion_codes` lists them with whether each was kept, :func:`find_code` finds the one
+a participant reports (``autophoto study analyze --codes`` / ``--code XXXX``).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ..study import PAPER_STUDY, format_study, passes_sentinels, preference_stats
-from .store import read_rows
+from .store import normalize_code, read_rows
 
 #: The paper's response-time filter: more than 1 s per judgement (median) across all pairs.
 PAPER_MIN_MEDIAN_MS = 1000
@@ -61,6 +65,8 @@ def analyze(db, min_median_ms: float = PAPER_MIN_MEDIAN_MS, include_partial: boo
                        "passed_sentinels": ok_sentinels, "fast": not ok_time, "sentinel_answers": sentinels,
                        "median_response_ms": median, "n_judgements": len(scores),
                        "mean_score": (sum(scores) / len(scores)) if scores else None,
+                       "code": p["code"] if complete else None,
+                       "completed_at": p["completed_at"] or (mine[-1]["answered_at"] if complete and mine else None),
                        **({"note": p["note"]} if p["note"] else {})})
         for r in mine:
             r["kept"] = kept
@@ -94,7 +100,15 @@ def analyze(db, min_median_ms: float = PAPER_MIN_MEDIAN_MS, include_partial: boo
 def format_analysis(res: Mapping) -> str:
     """The simulated study's paragraph for the web study, then who was left out and, with several
     methods, one line per method."""
-    lines = [format_study(res)]
+    if not res["n_participants"]:
+        started = f" ({res['n_incomplete']} started, none has finished)" if res["n_incomplete"] else ""
+        return f"no participants yet{started}: nothing to analyse"
+    if not res["n_judgements"]:
+        why = [f"{res['n_dropped']} failed the sentinels"] if res["n_dropped"] else []
+        why += [f"{res['n_dropped_time']} answered too fast"] if res["n_dropped_time"] else []
+        lines = [f"no judgements kept from the {res['n_participants']} participants ({'; '.join(why)})"]
+    else:
+        lines = [format_study(res)]
     extra = []
     if res["n_dropped_time"]:
         extra.append(f"{res['n_dropped_time']} on response time (median under {res['min_median_ms'] / 1000:g} s)")
@@ -113,6 +127,34 @@ def format_analysis(res: Mapping) -> str:
     return "\n".join(lines)
 
 
+def _status(p: Mapping) -> str:
+    if p["kept"]:
+        return "kept"
+    return "dropped (sentinels)" if not p["passed_sentinels"] else "dropped (response time)" if p["fast"] else "dropped"
+
+
+def completion_codes(res: Mapping) -> list[dict]:
+    """Every participant who finished: ``{"code", "participant", "kind", "completed_at", "status"}``
+    (``status``: kept, or dropped and why), in the order they joined."""
+    return [{"code": p["code"], "participant": p["participant"], "kind": p["kind"], "completed_at": p["completed_at"],
+             "status": _status(p)} for p in res["participants"] if p.get("code")]
+
+
+def find_code(res: Mapping, code: str) -> dict | None:
+    """The finished participant whose completion code is ``code`` (case, spaces and dashes
+    ignored), as :func:`completion_codes` gives it, or None."""
+    want = normalize_code(code)
+    return next((c for c in completion_codes(res) if normalize_code(c["code"]) == want), None)
+
+
+def format_codes(codes) -> str:
+    """One line per completion code: code, participant, kind, when, kept or dropped."""
+    if not codes:
+        return "no completion codes yet: no participant has finished"
+    return "\n".join(f"{c['code']}  participant {c['participant']} ({c['kind']})  finished "
+                     f"{c['completed_at'] or '?'}  {c['status']}" for c in codes)
+
+
 def judgements_csv(res: Mapping) -> str:
     """Every judgement as CSV (:data:`CSV_COLUMNS`), with whether its participant was kept."""
     buf = io.StringIO()
@@ -124,4 +166,4 @@ def judgements_csv(res: Mapping) -> str:
     return buf.getvalue()
 
 
-__all__ = ["analyze", "format_analysis", "judgements_csv", "PAPER_MIN_MEDIAN_MS", "CSV_COLUMNS"]
+__all__ = ["analyze", "format_analysis", "judgements_csv", "completion_codes", "find_code", "format_codes", "PAPER_MIN_MEDIAN_MS", "CSV_COLUMNS"]

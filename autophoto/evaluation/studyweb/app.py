@@ -2,20 +2,30 @@
 
 Routes:
 
-* ``GET /``: the consent and instructions page; a browser that already holds a session (its
-  cookie) is sent back to its study page (close the tab, come back, go on);
+* ``GET /``: the consent and instructions page; a browser that holds the session of a
+  participant who has not finished (its cookie, kept :data:`COOKIE_MAX_AGE_S`) is sent back to
+  its study page (close the tab, come back, go on). A participant's session ends with their last
+  answer (the cookie is removed then): the next visitor starts a new participant;
+* ``GET /new``: the experimenter's link between two people at one browser: ends the browser's
+  session (removes the cookie) and opens the consent page for the next participant (the one
+  before can still go on from their own page's address);
 * ``POST /api/start`` ``{"consent": true}``: a new participant; sets the session cookie and
   returns ``{"token", "url"}`` (``/s/<token>``, the page to come back to from any browser);
 * ``GET /s/<token>``: the study page (photographs side by side, left / same / right buttons, the
   keys left arrow / down arrow or S / right arrow, a progress bar);
-* ``GET /api/s/<token>/next``: ``{"position", "total", "done", "item": {"id", "left", "right"}}``;
+* ``GET /api/s/<token>/next``: ``{"position", "total", "done", "item": {"id", "left", "right"}}``,
+  once done ``{"position", "total", "done": true, "code"}`` (the completion code);
 * ``POST /api/s/<token>/answer`` ``{"position", "item", "answer", "response_ms"}``: the answer is
   committed to the database, then the next item is returned. Refused with a 4xx and nothing
   written: an unknown token (403), an item that is not the one shown now or an answer given twice
-  (409, so a replayed or double submission writes nothing), an unknown item, answer or field (422),
-  a body over :data:`MAX_BODY_BYTES` (413);
-* ``GET /img/<name>.png``: the photographs (names are hashes of what they show);
+  (409, so a replayed or double submission writes nothing), a malformed item, answer or field
+  (422), a body over :data:`MAX_BODY_BYTES` (413);
+* ``GET /img/<name>.png``: the photographs, under the random link names of the participant's
+  plan (a sentinel's two sides are two links; no ETag or modification time that would match);
   ``/static/...``: the page's script and style sheet.
+
+Every request passes :class:`HostCheck` first (a Host that is not this server's: 421; a foreign
+Origin: 403), so a web page elsewhere cannot reach the study through a rebound DNS name.
 
 ``allow_simulated``: ``/api/start`` also takes ``"simulated": {...}`` (a note on the panel
 participant, stored with it): only for the in-process server of ``autophoto study simulate``.
@@ -23,21 +33,77 @@ participant, stored with it): only for the in-process server of ``autophoto stud
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Literal
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse, RedirectResponse
+from fastapi.responses import FileResponse, JSONResponse, RedirectResponse, Response
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
 
-from .store import IMAGE_RE, Study, StudyError
+from .store import Study, StudyError
 
 STATIC = Path(__file__).resolve().parent / "static"
 #: The largest request body accepted (an answer is ~100 bytes).
 MAX_BODY_BYTES = 4096
 COOKIE = "autophoto_study"
+#: How long a browser keeps a session that has not finished (a participant's last answer ends it at once).
+COOKIE_MAX_AGE_S = 4 * 3600
+#: The names this machine's loopback is reached by: a Host header must be one of them (with the
+#: port served), the name the server was started with, or the address the connection reached.
+LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
+SAFE_METHODS = ("GET", "HEAD", "OPTIONS")
+
+
+def host_name(host: str) -> str:
+    """``host`` as a Host header names it: lower case, an IPv6 address in brackets."""
+    host = str(host).strip().lower()
+    return f"[{host}]" if ":" in host and not host.startswith("[") else host
+
+
+class HostCheck:
+    """ASGI middleware against DNS rebinding: a request whose Host header is not this server's
+    (one of :data:`LOOPBACK_NAMES`, the ``hosts`` it serves under, or the IP address the connection
+    reached, each with the port served) gets 421; a request with an Origin header that is not
+    ``http://`` and such a host gets 403 (browsers send Origin on every state-changing request)."""
+
+    def __init__(self, app, hosts=()):
+        self.app = app
+        self.names = {host_name(h) for h in (*LOOPBACK_NAMES, *hosts) if h}
+
+    def allowed(self, scope) -> set[str]:
+        server = scope.get("server") or (None, None)
+        names = set(self.names) | ({host_name(server[0])} if server[0] else set())
+        port = server[1]
+        return {f"{n}:{port}" for n in names} | (names if port in (80, None) else set())
+
+    @staticmethod
+    async def _reject(send, status: int, message: str) -> None:
+        body = json.dumps({"error": message}).encode()
+        await send({"type": "http.response.start", "status": status,
+                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+                                (b"cache-control", b"no-store")]})
+        await send({"type": "http.response.body", "body": body})
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        headers = dict(scope.get("headers", ()))
+        allowed = self.allowed(scope)
+        host = headers.get(b"host", b"").decode("latin-1").strip().lower()
+        if host not in allowed:
+            return await self._reject(send, 421, f"this server does not serve the host {host!r}: open the study at "
+                                                 "the address `autophoto study serve` printed")
+        origin = headers.get(b"origin")
+        if origin is not None or scope.get("method") not in SAFE_METHODS and \
+                headers.get(b"sec-fetch-site", b"").lower() == b"cross-site":
+            text = (origin or b"").decode("latin-1").strip().lower()
+            scheme, _, rest = text.partition("://")
+            if scheme != "http" or rest not in allowed:
+                return await self._reject(send, 403, f"refused a request from another site (Origin {text or '?'!r})")
+        return await self.app(scope, receive, send)
 
 
 class BodyLimit:
@@ -106,9 +172,10 @@ class Answer(BaseModel):
     response_ms: int | None = Field(default=None, ge=0, le=24 * 3600 * 1000)
 
 
-def make_app(db, allow_simulated: bool = False, max_body_bytes: int = MAX_BODY_BYTES):
+def make_app(db, allow_simulated: bool = False, max_body_bytes: int = MAX_BODY_BYTES, hosts=()):
     """The ASGI app serving the study in database ``db`` (made by
-    :func:`~autophoto.evaluation.studyweb.store.prepare_study`)."""
+    :func:`~autophoto.evaluation.studyweb.store.prepare_study`); ``hosts``: names it is served
+    under besides the loopback ones (``--host``; see :class:`HostCheck`)."""
     study = Study(db)
 
     app = FastAPI(title="AutoPhoto preference study", docs_url=None, redoc_url=None, openapi_url=None)
@@ -139,9 +206,18 @@ def make_app(db, allow_simulated: bool = False, max_body_bytes: int = MAX_BODY_B
     @app.get("/")
     def consent(request: Request):
         token = request.cookies.get(COOKIE)
-        if token and study.known(token):
+        if token and study.session(token) == "active":
             return RedirectResponse(f"/s/{token}", status_code=303)
-        return page("consent.html")
+        response = page("consent.html")
+        if token is not None:  # a finished (or foreign) session: the next visitor is a new participant
+            response.delete_cookie(COOKIE)
+        return response
+
+    @app.get("/new")
+    def new_participant():
+        response = RedirectResponse("/", status_code=303)
+        response.delete_cookie(COOKIE)
+        return response
 
     @app.get("/api/info")
     def info():
@@ -155,7 +231,7 @@ def make_app(db, allow_simulated: bool = False, max_body_bytes: int = MAX_BODY_B
         token = (study.new_participant("simulated", body.simulated) if body.simulated is not None
                  else study.new_participant())
         response = JSONResponse({"token": token, "url": f"/s/{token}"}, status_code=201)
-        response.set_cookie(COOKIE, token, max_age=180 * 24 * 3600, httponly=True, samesite="strict")
+        response.set_cookie(COOKIE, token, max_age=COOKIE_MAX_AGE_S, httponly=True, samesite="strict")
         return response
 
     @app.get("/s/{token}")
@@ -169,20 +245,29 @@ def make_app(db, allow_simulated: bool = False, max_body_bytes: int = MAX_BODY_B
         return study.next(token)
 
     @app.post("/api/s/{token}/answer")
-    def answer(token: str, body: Answer):
-        return study.answer(token, body.position, body.item, body.answer, body.response_ms)
+    def answer(token: str, body: Answer, request: Request):
+        state = study.answer(token, body.position, body.item, body.answer, body.response_ms)
+        response = JSONResponse(state)
+        if state["done"] and request.cookies.get(COOKIE) == token:
+            response.delete_cookie(COOKIE)  # the session ends with the last answer
+        return response
 
     @app.get("/img/{name}")
     def image(name: str):
-        path = study.images / name
-        if not IMAGE_RE.fullmatch(name) or not path.is_file():
+        path = study.image(name)
+        try:
+            data = path.read_bytes() if path is not None else None
+        except OSError:
+            data = None
+        if data is None:
             return JSONResponse({"error": f"no photograph {name!r}"}, status_code=404)
-        return FileResponse(path, media_type="image/png", headers={"Cache-Control": "private, max-age=86400"})
+        # the bytes only: no ETag or Last-Modified, which would be the same for a sentinel's two sides
+        return Response(data, media_type="image/png", headers={"Cache-Control": "private, max-age=86400"})
 
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
-    limited = BodyLimit(app, max_body_bytes)
-    limited.study = study  # close its connections once the server has stopped: limited.study.close()
-    return limited
+    checked = HostCheck(BodyLimit(app, max_body_bytes), hosts)
+    checked.study = study  # close its connections once the server has stopped: checked.study.close()
+    return checked
 
 
-__all__ = ["make_app", "BodyLimit", "MAX_BODY_BYTES", "COOKIE"]
+__all__ = ["make_app", "BodyLimit", "HostCheck", "MAX_BODY_BYTES", "COOKIE", "COOKIE_MAX_AGE_S", "LOOPBACK_NAMES"]

@@ -9,11 +9,16 @@ simulate``) or as a child process tied to its parent (:func:`spawn_server`).
   thread that stops the server once the parent pid is gone (checked every 0.5 s).
 * Connections are bounded (``limit_concurrency``), idle keep-alive connections closed after 5 s,
   request bodies limited by :class:`~autophoto.evaluation.studyweb.app.BodyLimit`.
+* The access log (uvicorn's: client, request line, status) never shows a session token: the
+  path segment after ``/s/`` is printed as ``<session>`` and a query string as ``?<query>``
+  (:class:`RedactTokens`); uvicorn logs no header, so no cookie.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ipaddress
+import logging
 import os
 import queue
 import re
@@ -56,18 +61,62 @@ def bind(host: str = LOOPBACK, port: int = 0) -> socket.socket:
     return sock
 
 
+def is_loopback(sock: socket.socket) -> bool:
+    """Whether ``sock`` is bound to a loopback address (127.0.0.0/8, ::1): this machine only."""
+    try:
+        return ipaddress.ip_address(sock.getsockname()[0].split("%")[0]).is_loopback
+    except ValueError:
+        return False
+
+
+def served_hosts(host: str) -> list[str]:
+    """The names a server bound to ``host`` is reached by besides the loopback ones (for
+    :class:`~autophoto.evaluation.studyweb.app.HostCheck`): ``host`` itself, and for 0.0.0.0 /
+    :: this machine's host names (a LAN address typed as such is always accepted)."""
+    names = [host]
+    if host in ("0.0.0.0", "::", ""):
+        with contextlib.suppress(OSError):
+            names += [socket.gethostname(), socket.getfqdn()]
+    return [n for n in names if n]
+
+
 def url_of(sock: socket.socket) -> str:
     host, port = sock.getsockname()[:2]
     shown = LOOPBACK if host in ("0.0.0.0", "::") else host
     return f"http://{'[' + shown + ']' if ':' in shown else shown}:{port}/"
 
 
+_SESSION_IN_PATH = re.compile(r"(/s/)[^/?#\s]+")
+
+
+def redact(path: str) -> str:
+    """A request path as the access log shows it: no session token, no query string."""
+    path, query, _ = str(path).partition("?")
+    return _SESSION_IN_PATH.sub(r"\1<session>", path) + ("?<query>" if query else "")
+
+
+class RedactTokens(logging.Filter):
+    """On ``uvicorn.access``: the request path of each record through :func:`redact`."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        args = record.args
+        if isinstance(args, tuple) and len(args) >= 3 and isinstance(args[2], str):
+            record.args = (*args[:2], redact(args[2]), *args[3:])
+        elif isinstance(record.msg, str):
+            record.msg = redact(record.msg) if "/s/" in record.msg else record.msg
+        return True
+
+
 def make_server(app, log_level: str = "info", access_log: bool = True):
-    """A ``uvicorn.Server`` for ``app`` (run it with ``server.run(sockets=[sock])``)."""
+    """A ``uvicorn.Server`` for ``app`` (run it with ``server.run(sockets=[sock])``); its access
+    log without session tokens (:class:`RedactTokens`)."""
     import uvicorn
 
     config = uvicorn.Config(app, log_level=log_level, access_log=access_log, limit_concurrency=MAX_CONNECTIONS,
                             timeout_keep_alive=5, lifespan="off", server_header=False)
+    access = logging.getLogger("uvicorn.access")  # configured by uvicorn.Config: filter it afterwards
+    if not any(isinstance(f, RedactTokens) for f in access.filters):
+        access.addFilter(RedactTokens())
     return uvicorn.Server(config)
 
 
@@ -165,4 +214,4 @@ def spawn_server(args: list[str], timeout: float = 120.0, env: dict | None = Non
     raise RuntimeError(f"the study server did not start (exit code {proc.returncode}); its output:\n{''.join(tail)}")
 
 
-__all__ = ["bind", "url_of", "make_server", "InProcessServer", "tie_to_parent", "spawn_server", "LOOPBACK"]
+__all__ = ["bind", "url_of", "is_loopback", "served_hosts", "redact", "RedactTokens", "make_server", "InProcessServer", "tie_to_parent", "spawn_server", "LOOPBACK"]

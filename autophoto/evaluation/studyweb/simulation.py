@@ -12,8 +12,8 @@ answers through :class:`~autophoto.evaluation.study.SimulatedParticipant`. What 
 decides the order and the left/right placement: here the server, as for a person. A participant
 sees two photograph URLs; it judges the views they show re-rendered at the simulated study's size
 (:data:`SIM_VIEW_SIZE`) with depth and segmentation, which the panel's raters read (the database
-records what each photograph shows). A sentinel is recognised as a person does: the same image
-twice. Participants already in the database (of earlier runs) are continued: a second run of 10
+records what each photograph shows and which photograph each URL serves: :class:`ShownPhotos`,
+in place of looking at it). A sentinel is recognised as a person does: the same photograph twice. Participants already in the database (of earlier runs) are continued: a second run of 10
 adds participants 10-19.
 """
 
@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import http.client
 import json
+import threading
 import urllib.parse
 from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
@@ -111,10 +112,34 @@ def panel_views(db, panel, size: int = SIM_VIEW_SIZE) -> dict:
     return out
 
 
+class ShownPhotos:
+    """``shown(url) -> photograph name``: what a photograph URL of the study in ``db`` shows (its
+    link in the database), as a participant looking at it sees it; usable from several threads."""
+
+    def __init__(self, db):
+        self.con = connect(db, readonly=True)
+        self.lock = threading.Lock()
+
+    def __call__(self, url: str) -> str:
+        name = str(url).rsplit("/", 1)[-1]
+        with self.lock:
+            row = self.con.execute("SELECT image FROM links WHERE name = ?", (name,)).fetchone()
+        if row is None:
+            raise RuntimeError(f"the study server showed a photograph URL the database does not know: {url!r}")
+        return row[0]
+
+    def close(self) -> None:
+        self.con.close()
+
+
 def take_study(base_url: str, who: SimulatedParticipant, views: Mapping, note: Mapping | None = None,
-               timeout: float = 30.0) -> dict:
-    """One participant through the endpoints: consent, then each item until done. Returns
-    ``{"token", "answers": [(position, item, answer), ...]}`` (every answer the server accepted)."""
+               timeout: float = 30.0, shown: Callable[[str], str] | None = None) -> dict:
+    """One participant through the endpoints: consent, then each item until done; ``shown(url)``
+    says which photograph (a key of ``views``) a URL shows (:class:`ShownPhotos`). Returns
+    ``{"token", "answers": [(position, item, answer), ...], "code"}`` (every answer the server
+    accepted, the completion code)."""
+    if shown is None:
+        raise ValueError("take_study needs shown(url) -> photograph name (ShownPhotos(db))")
     client = Client(base_url, timeout)
     try:
         status, reply = client.call("POST", "/api/start", {"consent": True, "simulated": dict(note or {})})
@@ -125,7 +150,7 @@ def take_study(base_url: str, who: SimulatedParticipant, views: Mapping, note: M
         answers = []
         while status == 200 and not state["done"]:
             item = state["item"]
-            left, right = (item[k].rsplit("/", 1)[-1] for k in ("left", "right"))
+            left, right = (shown(item[k]) for k in ("left", "right"))
             ans = who.answer_sentinel(views[left]) if left == right else who.answer(views[left], views[right])
             body = {"position": state["position"], "item": item["id"], "answer": ans, "response_ms": 0}
             status, state = client.call("POST", f"/api/s/{token}/answer", body)
@@ -135,7 +160,7 @@ def take_study(base_url: str, who: SimulatedParticipant, views: Mapping, note: M
         client.close()
     if status != 200:
         raise RuntimeError(f"the study server answered {status}: {state.get('error', state)}")
-    return {"token": token, "answers": answers}
+    return {"token": token, "answers": answers, "code": state.get("code")}
 
 
 def simulate(db, n_participants: int, *, seed: int | None = None, careless_rate: float = DEFAULT_CARELESS_RATE,
@@ -175,7 +200,7 @@ def simulate(db, n_participants: int, *, seed: int | None = None, careless_rate:
         i, rater, careless, prng = person
         who = SimulatedParticipant(panel, rater, careless, prng)
         note = {"index": i, "rater": rater, "careless": careless, "seed": seed, "panel": panel_id}
-        return {"index": i, "rater": rater, "careless": careless, **take_study(url, who, views, note)}
+        return {"index": i, "rater": rater, "careless": careless, **take_study(url, who, views, note, shown=shown)}
 
     def run(url: str) -> list[dict]:
         if progress:
@@ -183,13 +208,17 @@ def simulate(db, n_participants: int, *, seed: int | None = None, careless_rate:
         with ThreadPoolExecutor(max_workers=int(concurrency)) as pool:
             return list(pool.map(lambda p: one(url, p), people))
 
-    if base_url is not None:
-        return run(base_url)
-    from .app import make_app
-    from .server import InProcessServer
+    shown = ShownPhotos(db)
+    try:
+        if base_url is not None:
+            return run(base_url)
+        from .app import make_app
+        from .server import InProcessServer
 
-    with InProcessServer(make_app(db, allow_simulated=True)) as server:
-        return run(server.url)
+        with InProcessServer(make_app(db, allow_simulated=True)) as server:
+            return run(server.url)
+    finally:
+        shown.close()
 
 
-__all__ = ["simulate", "take_study", "panel_views", "http_json", "SIM_VIEW_SIZE", "MAX_PARTICIPANTS"]
+__all__ = ["simulate", "take_study", "ShownPhotos", "panel_views", "http_json", "SIM_VIEW_SIZE", "MAX_PARTICIPANTS"]

@@ -12,16 +12,23 @@ Tables:
   file names of their two photographs; ``images``: what each photograph shows (scene and pose).
 * ``participants``: a random session token, the participant's plan (its pairs and three
   sentinels in a random order, each pair's left/right placement at random), ``kind`` ('person',
-  or 'simulated' for the panel participants of ``autophoto study simulate``) and which item was
-  last shown, when.
-* ``judgements``: one row per answer: participant, position in the plan, item, pair, placement,
-  answer, score, time, the response time the page measured and the one the server saw.
-  ``UNIQUE(participant, position)``: an item is answered once.
+  or 'simulated' for the panel participants of ``autophoto study simulate``), which item was
+  last shown, when, and, once every item is answered, ``completed_at`` and the completion
+  ``code`` shown on the last page (random, unique, unrelated to the session token).
+* ``links``: the photograph URLs a participant is shown, ``/img/<name>`` (random names, one per
+  side of each item of each plan) and the photograph each serves. Every item of a plan has an
+  id and two image URLs of the same random form, a sentinel's two sides two distinct URLs of one
+  photograph: what a page or the API shows does not tell a sentinel from a pair (which items are
+  sentinels is known to the server and the analysis only).
+* ``judgements``: one row per answer: participant, position in the plan, item, kind (pair or
+  sentinel), pair, placement, answer, score, time, the response time the page measured and the
+  one the server saw. ``UNIQUE(participant, position)``: an item is answered once.
 
 Every answer is written in its own transaction (``BEGIN IMMEDIATE``; ``synchronous=FULL``)
 before the reply that carries the next pair is sent, so a server killed at any moment loses
-nothing that a participant was told was saved. Photograph names are a hash of what they show
-(scene, world, pose, size): they do not say which photo of a pair was captured.
+nothing that a participant was told was saved. The photograph files are named by a hash of what
+they show (scene, world, pose, size); participants only see their links. The database and its
+``-wal`` / ``-shm`` files are readable by their owner only (mode 0600).
 """
 
 from __future__ import annotations
@@ -42,7 +49,9 @@ import numpy as np
 from ...constants import STUDY_SENTINELS
 from ..study import ANSWERS, judgement_score, pairs_from_records, study_items
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: Schemas :func:`read_meta` reads (``study analyze``); serving and simulating need :data:`SCHEMA_VERSION`.
+READABLE_SCHEMAS = (1, 2)
 #: Pairs per method at most (``--photos``): a participant judges every pair of the study.
 MAX_PHOTOS = 1000
 #: Photograph side in pixels (``--photo-size``).
@@ -52,8 +61,17 @@ MAX_PARTICIPANTS = 10_000
 #: The size of a session token in the URL and cookie: ``secrets.token_urlsafe(TOKEN_BYTES)``.
 TOKEN_BYTES = 18
 TOKEN_RE = re.compile(r"[A-Za-z0-9_-]{16,64}")
-ITEM_RE = re.compile(r"[ps][0-9]{1,6}")
+#: An item id: ``secrets.token_hex(ITEM_BYTES)``, the same form for a pair and a sentinel.
+ITEM_BYTES = 8
+ITEM_RE = re.compile(r"[0-9a-f]{16}")
+#: A photograph's file name and the name of a link to it (``/img/<name>``): 20 hex digits.
 IMAGE_RE = re.compile(r"[0-9a-f]{20}\.png")
+#: Completion codes: :data:`CODE_LENGTH` characters of an alphabet without look-alikes (no 0/O, 1/I/L).
+CODE_ALPHABET = "ABCDEFGHJKMNPQRSTUVWXYZ23456789"
+CODE_LENGTH = 8
+#: Mode of the database and its -wal / -shm / -journal files: the owner's only.
+DB_MODE = 0o600
+DB_SIDECARS = ("-wal", "-shm", "-journal")
 #: The settings a database is made with and checked against when it is opened again.
 SETTINGS = ("results_sha256", "methods", "photos", "seed", "photo_size", "world", "n_sentinels")
 DEFAULTS = {"methods": ["autophoto"], "photos": 64, "seed": 0, "photo_size": 512}
@@ -68,7 +86,11 @@ CREATE TABLE pairs (
     initial_image TEXT NOT NULL REFERENCES images(name), captured_image TEXT NOT NULL REFERENCES images(name));
 CREATE TABLE participants (
     id INTEGER PRIMARY KEY, token TEXT NOT NULL UNIQUE, kind TEXT NOT NULL, note TEXT,
-    created_at TEXT NOT NULL, plan TEXT NOT NULL, shown_position INTEGER, shown_at REAL);
+    created_at TEXT NOT NULL, plan TEXT NOT NULL, shown_position INTEGER, shown_at REAL,
+    completed_at TEXT, code TEXT UNIQUE);
+CREATE TABLE links (
+    name TEXT PRIMARY KEY, participant INTEGER NOT NULL REFERENCES participants(id),
+    image TEXT NOT NULL REFERENCES images(name));
 CREATE TABLE judgements (
     id INTEGER PRIMARY KEY, participant INTEGER NOT NULL REFERENCES participants(id),
     position INTEGER NOT NULL, item TEXT NOT NULL, kind TEXT NOT NULL CHECK (kind IN ('pair', 'sentinel')),
@@ -109,8 +131,30 @@ def connect(db, readonly: bool = False) -> sqlite3.Connection:
     return con
 
 
+def normalize_code(code: str) -> str:
+    """A completion code as stored: upper case, without spaces or dashes (``abcd-efgh`` -> ``ABCDEFGH``)."""
+    return re.sub(r"[\s-]+", "", str(code)).upper()
+
+
+def new_code() -> str:
+    return "".join(secrets.choice(CODE_ALPHABET) for _ in range(CODE_LENGTH))
+
+
+def make_private(db) -> None:
+    """Make the database and its -wal / -shm / -journal files the owner's only (:data:`DB_MODE`),
+    where they are readable by others (a file of another owner is left as it is)."""
+    for extra in ("",) + DB_SIDECARS:
+        path = Path(f"{db}{extra}")
+        try:
+            if path.stat().st_mode & 0o077:
+                os.chmod(path, DB_MODE)
+        except OSError:
+            pass
+
+
 def read_meta(db) -> dict:
-    """The ``meta`` table of a study database as ``{key: value}``, or a ValueError naming the file."""
+    """The ``meta`` table of a study database as ``{key: value}``, or a ValueError naming the file
+    (schemas :data:`READABLE_SCHEMAS`)."""
     db = Path(db)
     if not db.is_file():
         raise FileNotFoundError(f"{db}: no study database there; make one with `autophoto study serve --results "
@@ -124,10 +168,18 @@ def read_meta(db) -> dict:
     except sqlite3.DatabaseError as e:
         raise ValueError(f"{db}: not a study database ({e}); give a file made by `autophoto study serve`") from None
     meta = {r["key"]: json.loads(r["value"]) for r in rows}
-    if meta.get("schema") != SCHEMA_VERSION:
+    if meta.get("schema") not in READABLE_SCHEMAS:
         raise ValueError(f"{db}: study database schema {meta.get('schema')!r}, this autophoto reads "
-                         f"{SCHEMA_VERSION}; give a file made by `autophoto study serve`")
+                         f"{', '.join(map(str, READABLE_SCHEMAS))}; give a file made by `autophoto study serve`")
     return meta
+
+
+def check_servable(db, meta: Mapping) -> None:
+    """A ValueError unless the database has the schema this autophoto serves (:data:`SCHEMA_VERSION`)."""
+    if meta.get("schema") != SCHEMA_VERSION:
+        raise ValueError(f"{db}: study database schema {meta.get('schema')!r}: `autophoto study analyze` reads it, "
+                         f"but serving it needs schema {SCHEMA_VERSION} (its pages would let the sentinels be told "
+                         "from the pairs); give another --db for new participants")
 
 
 # ------------------------------------------------------------------------------ making a study
@@ -214,6 +266,8 @@ def prepare_study(db, results: Mapping | None = None, results_path=None, *, meth
            "photo_size": photo_size}
     if db.exists():
         meta = read_meta(db)
+        check_servable(db, meta)
+        make_private(db)
         diff = _differences(meta, now)
         if diff:
             raise ValueError(f"{db} holds a study made from {meta.get('results')} with other settings ("
@@ -268,9 +322,13 @@ def _write_new_db(db: Path, meta: Mapping, pairs: Sequence[Mapping], images: Map
     (a killed run leaves no half-made study; an existing file is never replaced)."""
     db.parent.mkdir(parents=True, exist_ok=True)
     tmp = db.with_name(f".{db.name}.tmp-{os.getpid()}")
-    for extra in ("", "-wal", "-shm", "-journal"):
+    for extra in ("",) + DB_SIDECARS:
         Path(f"{tmp}{extra}").unlink(missing_ok=True)
     try:
+        # made empty with the owner's mode first: SQLite opens it as a new database and gives its
+        # -wal / -shm / -journal files the mode of the database file (the rename keeps it)
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, DB_MODE))
+        os.chmod(tmp, DB_MODE)
         con = sqlite3.connect(str(tmp), isolation_level=None)
         try:
             con.execute("PRAGMA journal_mode = WAL")
@@ -294,7 +352,7 @@ def _write_new_db(db: Path, meta: Mapping, pairs: Sequence[Mapping], images: Map
         except OSError:  # a file system without hard links
             os.replace(tmp, db)
     finally:
-        for extra in ("", "-wal", "-shm"):
+        for extra in ("",) + DB_SIDECARS:
             Path(f"{tmp}{extra}").unlink(missing_ok=True)
 
 
@@ -308,6 +366,8 @@ class Study:
     def __init__(self, db):
         self.db = Path(db)
         self.meta = read_meta(self.db)
+        check_servable(self.db, self.meta)
+        make_private(self.db)
         self._local = threading.local()
         self._all: list[sqlite3.Connection] = []
         self._lock = threading.Lock()
@@ -333,18 +393,19 @@ class Study:
     # -- helpers
     def _plan(self, index: int) -> list[dict]:
         """Participant ``index``'s items in order: every pair once and the sentinels, shuffled,
-        each pair's left/right placement at random (``default_rng([seed, 0x5EB, index])``)."""
+        each pair's left/right placement at random (``default_rng([seed, 0x5EB, index])``); each
+        item with a random id and a random link name for each side (:mod:`secrets`: the same form
+        for a pair and a sentinel)."""
         rng = np.random.default_rng([int(self.meta["seed"]), 0x5EB, int(index)])
         n = len(self.pairs)
-        plan, s = [], 0
+        plan = []
         for kind, j in study_items(rng, n, n, int(self.meta["n_sentinels"])):
             if kind == "pair":
-                plan.append({"item": f"p{j}", "kind": "pair", "pair": j,
-                             "placement": "captured-left" if rng.random() < 0.5 else "captured-right"})
+                placement = "captured-left" if rng.random() < 0.5 else "captured-right"
             else:
-                plan.append({"item": f"s{s}", "kind": "sentinel", "pair": j,
-                             "placement": "initial-both" if rng.random() < 0.5 else "captured-both"})
-                s += 1
+                placement = "initial-both" if rng.random() < 0.5 else "captured-both"
+            plan.append({"item": secrets.token_hex(ITEM_BYTES), "kind": kind, "pair": j, "placement": placement,
+                         "left": f"{secrets.token_hex(10)}.png", "right": f"{secrets.token_hex(10)}.png"})
         return plan
 
     def _images(self, step: Mapping) -> tuple[str, str]:
@@ -373,33 +434,51 @@ class Study:
             index = con.execute("SELECT COUNT(*) FROM participants").fetchone()[0]
             if index >= MAX_PARTICIPANTS:
                 raise StudyError(403, f"the study is full: it has its {MAX_PARTICIPANTS} participants")
-            con.execute("INSERT INTO participants (token, kind, note, created_at, plan) VALUES (?, ?, ?, ?, ?)",
-                        (token, kind, json.dumps(note) if note is not None else None, _now(),
-                         json.dumps(self._plan(index))))
+            plan = self._plan(index)
+            cur = con.execute("INSERT INTO participants (token, kind, note, created_at, plan) VALUES (?, ?, ?, ?, ?)",
+                              (token, kind, json.dumps(note) if note is not None else None, _now(), json.dumps(plan)))
+            links = []
+            for step in plan:
+                left, right = self._images(step)
+                links += [(step["left"], cur.lastrowid, left), (step["right"], cur.lastrowid, right)]
+            con.executemany("INSERT INTO links (name, participant, image) VALUES (?, ?, ?)", links)
             con.execute("COMMIT")
         except BaseException:
             con.execute("ROLLBACK")
             raise
         return token
 
-    def known(self, token: str) -> bool:
+    def session(self, token) -> str | None:
+        """``'active'`` (a participant who has not finished), ``'complete'``, or None (not a token of this study)."""
         try:
-            self._participant(self._con(), token)
-            return True
+            row = self._participant(self._con(), token)
         except StudyError:
-            return False
+            return None
+        return "complete" if row["completed_at"] is not None else "active"
 
-    def _state(self, row, position: int) -> dict:
+    def known(self, token: str) -> bool:
+        return self.session(token) is not None
+
+    def image(self, name: str) -> Path | None:
+        """The photograph file a link name serves, or None."""
+        if not isinstance(name, str) or not IMAGE_RE.fullmatch(name):
+            return None
+        row = self._con().execute("SELECT image FROM links WHERE name = ?", (name,)).fetchone()
+        return self.images / row["image"] if row is not None else None
+
+    def _state(self, row, position: int, code: str | None = None) -> dict:
         plan = json.loads(row["plan"])
         out = {"position": position, "total": len(plan), "done": position >= len(plan)}
-        if not out["done"]:
-            left, right = self._images(plan[position])
-            out["item"] = {"id": plan[position]["item"], "left": f"/img/{left}", "right": f"/img/{right}"}
+        if out["done"]:
+            out["code"] = code or row["code"]
+        else:
+            step = plan[position]
+            out["item"] = {"id": step["item"], "left": f"/img/{step['left']}", "right": f"/img/{step['right']}"}
         return out
 
     def next(self, token: str) -> dict:
-        """The participant's next item (its position, the two photographs' URLs) and progress;
-        records when it was shown (for the server-side response time)."""
+        """The participant's next item (its id, the two photographs' URLs) and progress, or, once
+        done, the completion code; records when the item was shown (for the server-side response time)."""
         con = self._con()
         row = self._participant(con, token)
         position = con.execute("SELECT COUNT(*) FROM judgements WHERE participant = ?", (row["id"],)).fetchone()[0]
@@ -409,19 +488,17 @@ class Study:
         return self._state(row, position)
 
     def answer(self, token: str, position: int, item: str, answer: str, response_ms: int | None) -> dict:
-        """Record one answer, committed before returning the next item. Refused, with nothing
-        written: an unknown token (403), an unknown item (422), an answer to an item that is not the
-        one shown now, a second answer to one (409), an answer not in left / right / tie (422)."""
+        """Record one answer, committed before returning the next item (after the last one: the
+        participant's completion code, made in the same transaction). Refused, with nothing
+        written: an unknown token (403), a malformed item id (422), an answer to an item that is
+        not the one shown now, a second answer to one (409), an answer not in left / right / tie (422)."""
         if answer not in ANSWERS:
             raise StudyError(422, f"answer must be one of {', '.join(ANSWERS)}, got {answer!r}")
         if not isinstance(item, str) or not ITEM_RE.fullmatch(item):
-            raise StudyError(422, f"unknown item {item!r}: items are p<pair> or s<sentinel>")
-        if item[0] == "p" and int(item[1:]) not in self.pairs or item[0] == "s" and int(item[1:]) >= \
-                int(self.meta["n_sentinels"]):
-            raise StudyError(422, f"unknown item {item!r}: this study has pairs p0-p{len(self.pairs) - 1} and "
-                                  f"sentinels s0-s{int(self.meta['n_sentinels']) - 1}")
+            raise StudyError(422, f"unknown item {item!r}: an item id is the one the study's next item carries")
         con = self._con()
         con.execute("BEGIN IMMEDIATE")
+        code = None
         try:
             row = self._participant(con, token)
             plan = json.loads(row["plan"])
@@ -449,25 +526,37 @@ class Study:
                          response_ms, server_ms))
             con.execute("UPDATE participants SET shown_position = ?, shown_at = ? WHERE id = ?",
                         (position + 1, t, row["id"]))
+            if position + 1 == len(plan):  # the last answer: the participant's session ends with a code
+                code = new_code()
+                while con.execute("SELECT 1 FROM participants WHERE code = ?", (code,)).fetchone():
+                    code = new_code()
+                con.execute("UPDATE participants SET completed_at = ?, code = ? WHERE id = ?",
+                            (_now(), code, row["id"]))
             con.execute("COMMIT")
         except BaseException:
             if con.in_transaction:
                 con.execute("ROLLBACK")
             raise
-        return self._state(row, position + 1)
+        return self._state(row, position + 1, code)
 
 
 def read_rows(db) -> tuple[dict, list[dict], list[dict]]:
     """``(meta, participants, judgements)`` of a study database, read-only; participants with
-    their plan length and note decoded, judgements in order."""
+    their plan length, note, ``completed_at`` and completion ``code`` (None until they finish),
+    judgements in order. (A schema-1 database has no codes stored: its page showed the session
+    token's first 8 characters, given here as ``code``.)"""
     meta = read_meta(db)
+    v2 = int(meta["schema"]) >= 2
     con = connect(db, readonly=True)
     try:
         parts = []
-        for r in con.execute("SELECT id, token, kind, note, created_at, plan FROM participants ORDER BY id"):
+        cols = "id, token, kind, note, created_at, plan" + (", completed_at, code" if v2 else "")
+        for r in con.execute(f"SELECT {cols} FROM participants ORDER BY id"):
             parts.append({"participant": int(r["id"]), "kind": r["kind"], "created_at": r["created_at"],
                           "note": json.loads(r["note"]) if r["note"] else None,
-                          "n_items": len(json.loads(r["plan"]))})
+                          "n_items": len(json.loads(r["plan"])),
+                          "completed_at": r["completed_at"] if v2 else None,
+                          "code": r["code"] if v2 else r["token"][:8]})
         js = [dict(r) for r in con.execute(
             "SELECT j.*, p.scene FROM judgements j JOIN pairs p ON p.id = j.pair ORDER BY j.participant, j.position")]
     finally:
@@ -476,4 +565,5 @@ def read_rows(db) -> tuple[dict, list[dict], list[dict]]:
 
 
 __all__ = ["Study", "StudyError", "prepare_study", "read_meta", "read_rows", "images_dir", "image_name",
-           "study_pairs", "connect", "MAX_PHOTOS", "MIN_PHOTO_SIZE", "MAX_PHOTO_SIZE", "SCHEMA_VERSION"]
+           "study_pairs", "connect", "normalize_code", "make_private", "check_servable", "MAX_PHOTOS",
+           "MIN_PHOTO_SIZE", "MAX_PHOTO_SIZE", "SCHEMA_VERSION", "READABLE_SCHEMAS"]

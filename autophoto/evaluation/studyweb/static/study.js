@@ -52,7 +52,7 @@ function studyPage() {
     if (s.done) {
       $("pair").hidden = true;
       $("done").hidden = false;
-      $("code").textContent = token.slice(0, 8);
+      $("code").textContent = s.code || "";
       document.body.dataset.state = "done";
       return;
     }
