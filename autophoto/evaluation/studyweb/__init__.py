@@ -6,9 +6,11 @@ the database and serves the study on 127.0.0.1; ``autophoto study analyze --db s
 computes the simulated study's statistics from the judgements; ``autophoto study simulate`` sends
 the simulated study's panel participants through the same HTTP endpoints.
 
-* :mod:`.store`: the SQLite database (WAL; one committed row per judgement), making a study and
-  refusing to re-make one with other inputs, participants' plans, answers and their checks;
-* :mod:`.app`: the FastAPI app (consent page, study page, JSON API, photographs) and its body limit;
+* :mod:`.store`: the SQLite database (WAL, mode 0600; one committed row per judgement), making a
+  study and refusing to re-make one with other inputs, participants' plans (opaque item ids and
+  photograph links), answers and their checks, completion codes;
+* :mod:`.app`: the FastAPI app (consent page, study page, JSON API, photographs), its body limit
+  and its Host / Origin check;
 * :mod:`.server`: uvicorn on a socket bound first, in the foreground, in a thread, or as a child
   process that dies with its parent;
 * :mod:`.simulation`: simulated participants over HTTP; :mod:`.analysis`: the statistics, CSV.
