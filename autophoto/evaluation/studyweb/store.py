@@ -46,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._io import temp_name
 from ...constants import STUDY_SENTINELS
 from ..study import ANSWERS, judgement_score, pairs_from_records, study_items
 
@@ -321,9 +322,7 @@ def _write_new_db(db: Path, meta: Mapping, pairs: Sequence[Mapping], images: Map
     """Write the new database under a temporary name beside ``db``, then rename it into place
     (a killed run leaves no half-made study; an existing file is never replaced)."""
     db.parent.mkdir(parents=True, exist_ok=True)
-    tmp = db.with_name(f".{db.name}.tmp-{os.getpid()}")
-    for extra in ("",) + DB_SIDECARS:
-        Path(f"{tmp}{extra}").unlink(missing_ok=True)
+    tmp = db.with_name(temp_name("tmp", db.name))  # a marked temporary: a killed run's is reclaimable
     try:
         # made empty with the owner's mode first: SQLite opens it as a new database and gives its
         # -wal / -shm / -journal files the mode of the database file (the rename keeps it)
