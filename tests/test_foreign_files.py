@@ -88,7 +88,7 @@ def test_no_command_deletes_the_users_files_and_each_reclaims_its_own(tmp_path):
     before = {k: make_theirs(f) for k, f in folders.items()}
     # what killed autophoto runs left: each command reclaims those of its own outputs
     own = [stale_temp_dir(home / "t", "staging", "photos"), stale_temp_dir(home / "t2", "building", "set"),
-           home / "ck" / stale_temp_name("tmp", "ck")]
+           home / "ck" / stale_temp_name("tmp", "ck.moves.json")]
     own[-1].write_text("half a checkpoint")
     reused = stale_temp_dir(home / "t", "staging", "photos", reused=True)  # its pid is another process's now
     small = ("--set", "bank_size=20")
