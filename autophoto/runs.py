@@ -3,7 +3,9 @@
 
 Aesthetic training, PPO, behaviour cloning and the evaluation checkpoints all go through it:
 
-* :class:`RunDir` opens an output folder for a run. A folder that already holds one is refused
+* :class:`RunDir` opens an output folder for a run. A folder that holds files autophoto did not
+  make is refused, whatever the flags (:func:`check_own_folder`); the folder is marked as
+  autophoto's (``.autophoto.json``) when the run prepares it. A folder that already holds a run is refused
   unless the caller continues it (``resume``, ``--resume``) or replaces it (``overwrite``,
   ``--overwrite``), with one message naming ``--resume``, ``--overwrite`` and ``--out``;
   ``overwrite`` deletes the old run's files first (:meth:`RunDir.prepare`).

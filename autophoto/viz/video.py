@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._io import temp_name
+
 #: frames a second of an episode video: slow enough to read each caption
 VIDEO_FPS = 2.0
 #: the height a frame is scaled to (nearest neighbour) before its caption is drawn
@@ -137,7 +139,7 @@ def write_video(frames: Sequence[np.ndarray], stem, fps: float = VIDEO_FPS, fmt:
     stem = Path(stem)
     path = stem.with_name(stem.name + "." + fmt) if stem.suffix not in (".mp4", ".gif") else stem.with_suffix("." + fmt)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.partial.{fmt}")
+    tmp = path.with_name(temp_name("tmp", path.name))  # marked, and of the same suffix (the encoder's format)
     try:
         if fmt == "mp4":
             import cv2
