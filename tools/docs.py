@@ -1,16 +1,27 @@
 """`make docs`: the documentation site, built offline.
 
-Usage: python tools/docs.py [--out DIR] [--quick] [--only NAME ...] [--api-only] [--force] [--timeout S]
+Usage: python tools/docs.py [--out DIR] [--quick] [--only NAME ... | --api-only | --pages-only] [--force]
+[--timeout S]
 
 Writes into DIR (default docs/_build/site, ignored by git)::
 
-    index.html              the README, with links to every page below (relative links only)
+    index.html              the README, after links to every page below (relative links only)
+    docs/NAME.html ...      each documentation page, docs/**/*.md (the results, the two worlds, the
+                            library guide, the command line, reliability and safety, building), at its
+                            path in the repo; docs/cli.md takes the generated ``--help`` of every
+                            command. Rendered with mistune into plain HTML, the style inline, no
+                            script and nothing fetched from the network; links between pages, to the
+                            README and to the notebooks' pages are made relative within the site
     api/                    the API reference of the autophoto package (pdoc): its public modules
                             (no ``_x`` module), each with its public names
     notebooks/NAME.html     each notebook of notebooks/src/NAME.py, built as `make notebooks` does
                             and executed (nbconvert) in notebooks/ with its real budgets against the
                             shipped artifacts, or with AUTOPHOTO_QUICK=1 (--quick)
-    docs/...                the README's and notebooks' local images, at their paths in the repo
+    docs/...                the README's, the pages' and the notebooks' local images, at their paths
+                            in the repo
+
+--pages-only builds the documentation pages and the index alone (a second or two: nothing is
+executed), the check to run after editing a page.
 
 and publishes every full-mode page into docs/notebooks/NAME.html, which git keeps, so that the
 notebooks can be read with their outputs without running anything (the README's notebook table
@@ -365,27 +376,237 @@ def prune_static(dest: Path = PUBLISHED) -> list[Path]:
     return gone
 
 
+# ---- the documentation pages (docs/**/*.md) ----------------------------------------------------
+
+#: the pages' order in the index (a page not named here comes after, by path); each is a markdown
+#: file under docs/, built to the same path in the site with .html
+PAGE_ORDER = ("docs/results/table2.md", "docs/results/table1.md", "docs/results/table3.md",
+              "docs/results/loss-ablation.md", "docs/results/study.md", "docs/results/training.md",
+              "docs/results/benchmarks.md", "docs/results/scenes.md", "docs/results/reproduce.md",
+              "docs/worlds.md", "docs/guide.md", "docs/cli.md", "docs/reliability.md", "docs/building.md")
+#: where docs/cli.md takes the generated reference of every command (`autophoto ... --help`)
+CLI_HELP_MARK = "<!-- autophoto-docs: cli-help -->"
+CLI_HELP_COLUMNS = 100
+LINK = re.compile(r"\]\(([^)\s]+)")
+PAGE_CSS = """
+body { font: 15px/1.5 system-ui, -apple-system, "Segoe UI", sans-serif; color: #1b1b1b; margin: 0; }
+main { max-width: 72rem; margin: 0 auto; padding: 1rem 1.5rem 4rem; }
+nav { font-size: 13px; padding: .6rem 1.5rem; background: #f3f4f6; border-bottom: 1px solid #ddd; }
+h1, h2, h3 { line-height: 1.25; } h2 { border-bottom: 1px solid #e5e5e5; padding-bottom: .2rem; }
+code { font: 13px/1.4 ui-monospace, "SFMono-Regular", Menlo, monospace; background: #f3f4f6;
+       padding: .05rem .25rem; border-radius: 3px; }
+pre { background: #f6f8fa; padding: .7rem 1rem; overflow-x: auto; border-radius: 4px; }
+pre code { background: none; padding: 0; }
+table { border-collapse: collapse; margin: .8rem 0; display: block; overflow-x: auto; }
+th, td { border: 1px solid #d0d7de; padding: .25rem .55rem; vertical-align: top; }
+th { background: #f6f8fa; } img { max-width: 100%; }
+"""
+
+
+def page_sources(docs_dir: Path = ROOT / "docs") -> list[Path]:
+    """The documentation pages: every markdown file under ``docs_dir`` (not the built site), in
+    :data:`PAGE_ORDER`, then the others by path."""
+    found = [p for p in docs_dir.rglob("*.md") if "_build" not in p.relative_to(docs_dir).parts]
+    order = {name: i for i, name in enumerate(PAGE_ORDER)}
+
+    def key(p: Path):
+        rel = p.relative_to(docs_dir.parent).as_posix()
+        return (order.get(rel, len(order)), rel)
+
+    return sorted(found, key=key)
+
+
+def page_title(src: Path) -> str:
+    """A page's first ``# `` heading (the file's name when it has none)."""
+    for line in src.read_text(encoding="utf-8").splitlines():
+        if line.startswith("# "):
+            return line[2:].strip()
+    return src.stem
+
+
+def site_path(src: Path, out: Path, repo: Path = ROOT) -> Path:
+    """Where a page of ``repo`` is in the site: the README is ``index.html``, a markdown page its
+    own path with ``.html``."""
+    if src.resolve() == (repo / "README.md").resolve():
+        return out / "index.html"
+    return (out / src.resolve().relative_to(repo.resolve())).with_suffix(".html")
+
+
+def cli_help_markdown(columns: int = CLI_HELP_COLUMNS) -> str:
+    """The reference of the command line: ``autophoto --help`` and the help of every subcommand
+    (nested ones too), each under its own heading, as argparse prints them at ``columns``
+    characters. An alias (``demo`` for ``capture``) is named beside its command."""
+    import argparse
+
+    from autophoto.cli import build_parser
+
+    old = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = str(columns)
+    try:
+        seen: dict[int, list[str]] = {}
+        found: list[tuple[str, argparse.ArgumentParser]] = []
+
+        def walk(parser: argparse.ArgumentParser, path: str) -> None:
+            if id(parser) in seen:
+                seen[id(parser)].append(path)
+                return
+            seen[id(parser)] = []
+            found.append((path, parser))
+            for action in parser._actions:  # noqa: SLF001 - argparse keeps its subcommands here
+                if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+                    for name, sub in action.choices.items():
+                        walk(sub, f"{path} {name}")
+
+        walk(build_parser(), "autophoto")
+        parts = []
+        for path, parser in found:
+            alias = seen[id(parser)]
+            also = f" (also: {', '.join(f'`{a}`' for a in alias)})" if alias else ""
+            parts.append(f"### `{path}`{also}\n\n```text\n{parser.format_help().rstrip()}\n```\n")
+        return "\n".join(parts)
+    finally:
+        if old is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = old
+
+
+def _slug(text: str, used: set) -> str:
+    """A heading's id as GitHub makes it (lower case, punctuation dropped, spaces to hyphens), so
+    that a link to ``page.md#heading`` holds both there and in the site; unique within ``used``."""
+    base = re.sub(r"[^\w\- ]", "", html_text(text).strip().lower()).replace(" ", "-") or "section"
+    slug, n = base, 1
+    while slug in used:
+        n += 1
+        slug = f"{base}-{n}"
+    used.add(slug)
+    return slug
+
+
+def html_text(fragment: str) -> str:
+    import html as _html
+
+    return _html.unescape(re.sub(r"<[^>]+>", "", fragment))
+
+
+def site_href(href: str, src: Path, page: Path, out: Path, repo: Path = ROOT) -> str:
+    """``href``, written in the repo's file ``src``, as a link from the site's ``page``: the README
+    is the index, a markdown page its ``.html``, a published notebook page (docs/notebooks/) the
+    site's own page of that notebook, a local file (an image) its copy in the site at its repo
+    path (copied here). Other addresses are kept."""
+    if "://" in href or href.startswith(("#", "mailto:", "data:", "/")):
+        return href
+    path, _, frag = href.partition("#")
+    target = (src.parent / path).resolve()
+    if not target.is_relative_to(repo.resolve()):
+        return href
+    rel = target.relative_to(repo.resolve())
+    if target == (repo / "README.md").resolve() or target.suffix == ".md":
+        dest = site_path(target, out, repo)
+    elif rel.parts[:2] == ("docs", "notebooks") and target.suffix == ".html":
+        dest = out / "notebooks" / target.name
+    elif target.is_file():
+        dest = out / rel
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        if not dest.exists() or dest.stat().st_mtime < target.stat().st_mtime:
+            shutil.copy2(target, dest)
+    else:
+        return href
+    return os.path.relpath(dest, page.parent) + (f"#{frag}" if frag else "")
+
+
+def render_body(text: str, src: Path, page: Path, out: Path, repo: Path = ROOT, used: set | None = None) -> str:
+    """The markdown ``text`` (written as the file ``src`` of ``repo``) as HTML for the site's
+    ``page``: tables, code blocks, headings with ids (unique within ``used``), every link made
+    relative within the site (:func:`site_href`)."""
+    import mistune
+
+    used = set() if used is None else used
+
+    class Renderer(mistune.HTMLRenderer):
+        def heading(self, text, level, **attrs):
+            return f'<h{level} id="{_slug(text, used)}">{text}</h{level}>\n'
+
+        def link(self, text, url, title=None):
+            return super().link(text, site_href(url, src, page, out, repo), title)
+
+        def image(self, text, url, title=None):
+            return super().image(text, site_href(url, src, page, out, repo), title)
+
+    md = mistune.create_markdown(renderer=Renderer(escape=False), plugins=["table", "strikethrough"])
+    return md(text)
+
+
+def render_page(text: str, src: Path, page: Path, out: Path, title: str, repo: Path = ROOT) -> str:
+    """The markdown ``text`` (the file ``src`` of ``repo``) as a standalone HTML page at
+    ``page`` of the site ``out`` (:func:`render_body`), its style inline: nothing is fetched
+    from the network, so the page reads the same offline."""
+    body = render_body(text, src, page, out, repo)
+    index = os.path.relpath(out / "index.html", page.parent)
+    nav = (f'<nav><a href="{index}">AutoPhoto documentation</a> · autophoto {_version()} · built by '
+           f"<code>make docs</code> from <code>{src.resolve().relative_to(repo.resolve()).as_posix()}</code></nav>")
+    return html_page(title, nav, body)
+
+
+def html_page(title: str, nav: str, body: str) -> str:
+    """A standalone page: ``nav`` above ``body``, the style inline, no script."""
+    import html as _html
+
+    return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+            f'<meta name="viewport" content="width=device-width, initial-scale=1">\n'
+            f"<title>{_html.escape(title)}</title>\n<style>{PAGE_CSS}</style>\n</head>\n<body>\n{nav}\n"
+            f"<main>\n{body}</main>\n</body>\n</html>\n")
+
+
+def page_markdown(src: Path) -> str:
+    """A page's markdown as the site shows it: docs/cli.md with the generated reference of every
+    command in place of :data:`CLI_HELP_MARK`."""
+    text = src.read_text(encoding="utf-8")
+    if CLI_HELP_MARK in text:
+        text = text.replace(CLI_HELP_MARK, cli_help_markdown())
+    return text
+
+
+def build_pages(out: Path, sources: list[Path] | None = None, repo: Path = ROOT) -> list[Path]:
+    """Every documentation page (:func:`page_sources`) as HTML in the site, at its repo path;
+    returns the pages written. Each is rebuilt every time (they take well under a second)."""
+    written = []
+    for src in page_sources() if sources is None else sources:
+        page = site_path(src, out, repo)
+        _write_atomic(page, render_page(page_markdown(src), src, page, out, page_title(src), repo))
+        written.append(page)
+    return written
+
+
 # ---- the index ---------------------------------------------------------------------------------
 
-def build_index(out: Path, sources: list[Path] | None = None, readme: Path = ROOT / "README.md") -> Path:
-    """``out/index.html``: links to the API reference and to each notebook's page that exists (in
-    the order of ``sources``), then the README, rendered by nbconvert as a notebook's markdown."""
-    import nbformat
-    from nbconvert import HTMLExporter
-
+def build_index(out: Path, sources: list[Path] | None = None, readme: Path = ROOT / "README.md",
+                pages: list[Path] | None = None) -> Path:
+    """``out/index.html``: links to each notebook's page that exists (in the order of
+    ``sources``), to every documentation page (:func:`page_sources`) and to the API reference,
+    then the README; rendered like the pages (:func:`render_body`: relative links, the style
+    inline, no script)."""
     sources = notebook_sources() if sources is None else sources
+    pages = page_sources() if pages is None else pages
+    repo = readme.parent
+    index = out / "index.html"
     lines = [f"# AutoPhoto documentation\n\nBuilt by `make docs` on {datetime.date.today().isoformat()} "
-             f"(autophoto {_version()}); every link is relative, so this folder can be opened from disk or "
-             "served (`python -m http.server --bind 127.0.0.1`). Formulas are typeset by MathJax, which "
-             "the browser fetches when it is online; offline they show as TeX.\n",
+             f"(autophoto {_version()}); every link is relative and nothing is fetched from the network, so "
+             "this folder can be opened from disk or served (`python -m http.server --bind 127.0.0.1`). "
+             "The notebooks' pages typeset their formulas with MathJax, which the browser fetches when it is "
+             "online; offline they show as TeX.\n",
              "## The notebooks, executed\n"]
     for i, src in enumerate(sources, 1):
         page = page_of(src, out)
         if page.exists():
             mode = page_mode(page) or "?"
-            lines.append(f"{i}. [{title_of(src)}](notebooks/{page.name}) (executed, {mode} mode)")
+            lines.append(f"{i}. [{title_of(src)}](docs/notebooks/{page.name}) (executed, {mode} mode)")
         else:
             lines.append(f"{i}. {title_of(src)} (`notebooks/src/{src.name}`: not built yet, `make docs`)")
+    lines.append("\n## Documentation pages\n")
+    for src in pages:
+        rel = os.path.relpath(src.resolve(), repo.resolve())
+        lines.append(f"- [{page_title(src)}]({Path(rel).as_posix()})")
     lines.append("\n## API reference\n")
     api = out / "api"
     if (api / "autophoto.html").exists():
@@ -394,15 +615,13 @@ def build_index(out: Path, sources: list[Path] | None = None, readme: Path = ROO
                      + ", ".join(f"[{s}](api/autophoto/{s}.html)" for s in subs) + ".")
     else:
         lines.append("Not built yet (`make docs`).")
-    text = readme.read_text(encoding="utf-8")
-    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell("\n".join(lines)),
-                                         nbformat.v4.new_markdown_cell(text)])
-    nb.metadata["title"] = "AutoPhoto documentation"
-    html, _ = HTMLExporter(template_name="lab").from_notebook_node(
-        nb, resources={"metadata": {"name": "index", "path": str(readme.parent)}})
-    _copy_images(text, readme.parent, out, out)
-    _write_atomic(out / "index.html", html)
-    return out / "index.html"
+    used: set = set()
+    head = render_body("\n".join(lines), readme, index, out, repo, used)
+    body = render_body(readme.read_text(encoding="utf-8"), readme, index, out, repo, used)
+    nav = f"<nav>AutoPhoto documentation · autophoto {_version()}</nav>"
+    _write_atomic(index, html_page("AutoPhoto documentation",
+                                   nav, f'<section id="contents">\n{head}</section>\n<hr>\n{body}'))
+    return index
 
 
 # ---- helpers -----------------------------------------------------------------------------------
@@ -451,7 +670,9 @@ def main(argv=None) -> int:
     which = p.add_mutually_exclusive_group()
     which.add_argument("--only", metavar="NAME", action="append",
                    help="only this notebook (its name or number, e.g. 02; repeatable), and the index")
-    which.add_argument("--api-only", action="store_true", help="only the API reference (and the index)")
+    which.add_argument("--api-only", action="store_true", help="only the API reference (and the pages and the index)")
+    which.add_argument("--pages-only", action="store_true",
+                       help="only the documentation pages of docs/ and the index (no API, no notebook; seconds)")
     p.add_argument("--force", action="store_true", help="rebuild pages even when they are fresh")
     p.add_argument("--timeout", type=int, default=1800, help="seconds a cell may run (default %(default)s)")
     a = p.parse_args(argv)
@@ -460,14 +681,14 @@ def main(argv=None) -> int:
     a.full = not a.quick
     out = a.out.resolve()
     sources = notebook_sources()
-    todo = [] if a.api_only else sources
+    todo = [] if a.api_only or a.pages_only else sources
     if a.only:
         unknown = [n for n in a.only if not any(n in (s.stem, s.stem.split("_")[0]) for s in sources)]
         if unknown:
             p.error(f"--only {unknown[0]}: no such notebook; there are {', '.join(s.stem for s in sources)}")
         todo = [s for s in sources if s.stem in a.only or s.stem.split("_")[0] in a.only]
     failed = []
-    if not a.only:
+    if not a.only and not a.pages_only:
         t0 = time.monotonic()
         print("api: pdoc autophoto ...", flush=True)
         try:
@@ -494,6 +715,13 @@ def main(argv=None) -> int:
             pub = publish_page(page, out, a.publish.resolve())
             print(f"[{i}/{len(todo)}] {src.stem}: published ({pub.stat().st_size / 1e6:.1f} MB) -> "
                   f"{os.path.relpath(pub)}", flush=True)
+    t0 = time.monotonic()
+    try:
+        built = build_pages(out)
+    except Exception as e:  # a page that does not render, `autophoto --help` failing
+        print(f"pages: FAILED {type(e).__name__}: {e}", file=sys.stderr, flush=True)
+        return 1
+    print(f"pages: {len(built)} built in {time.monotonic() - t0:.1f} s -> {os.path.relpath(out / 'docs')}", flush=True)
     index = build_index(out, sources)
     print(f"index: {os.path.relpath(index)}", flush=True)
     if failed:
