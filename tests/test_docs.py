@@ -1,6 +1,8 @@
 """`make docs` (tools/docs.py): the API reference holds the public modules (no private one) with
-their docstrings, importing them for it starts nothing, the index links every notebook and the
-API with relative links, and a notebook page is built from its source (executed), kept while
+their docstrings, importing them for it starts nothing, the index links every notebook, every docs
+page and the API with relative links, the docs pages build alone (--pages-only, a second) into
+pages that read offline, with every link and heading they point at present and the generated
+reference of every command, and a notebook page is built from its source (executed), kept while
 fresh, rebuilt when its source or the package changes, and never left half-written by a failing
 cell, whose error names the notebook, the cell and its line."""
 
@@ -119,8 +121,7 @@ def test_importing_every_public_module_starts_nothing(docs):
     assert r.stdout.split() == ["1", "0", "0", "False"], r.stdout
 
 
-@pytest.mark.slow
-def test_the_index_links_every_notebook_and_the_api(docs, tmp_path):
+def test_the_index_links_every_notebook_every_page_and_the_api(docs, tmp_path):
     sources = docs.notebook_sources()
     assert [s.stem[:2] for s in sources] == [f"{i:02d}" for i in range(1, len(sources) + 1)]
     for src in sources[:-1]:  # every page but the last one is built
@@ -130,16 +131,75 @@ def test_the_index_links_every_notebook_and_the_api(docs, tmp_path):
     (tmp_path / "api" / "autophoto.html").write_text("")
     (tmp_path / "api" / "autophoto" / "env.html").write_text("")
     index = docs.build_index(tmp_path, sources)
-    links = hrefs(index)
+    head = index.read_text(encoding="utf-8").split("<hr>")[0]
+    links = re.findall(r'<a\s[^>]*href="([^"]+)"', head)
     pages = [h for h in links if h.startswith("notebooks/")]
     assert pages == [f"notebooks/{s.stem}.html" for s in sources[:-1]]  # in order, the missing one not linked
     assert sources[-1].name in text_of(index)  # but named, as not built yet
     assert "api/autophoto.html" in links and "api/autophoto/env.html" in links
+    want = [docs.site_path(p, tmp_path).relative_to(tmp_path).as_posix() for p in docs.page_sources()]
+    assert [h for h in links if h.startswith("docs/")] == want and len(want) >= 10  # every page, in order
     assert readme_opening() in text_of(index)  # the README
-    local = [h for h in links if "://" not in h and not h.startswith(("#", "mailto:"))]
-    assert not [h for h in local if h.startswith("/") or str(tmp_path) in h], local
+    local = [h for h in hrefs(index) if "://" not in h and not h.startswith(("#", "mailto:"))]
+    assert not [h for h in local if h.startswith("/") or str(tmp_path) in h or h.endswith(".md")], local
     imgs = re.findall(r'<img[^>]+src="([^"]+)"', index.read_text(encoding="utf-8"))
-    assert "docs/table2.png" in imgs and (tmp_path / "docs" / "table2.png").is_file()
+    assert "docs/capture_initial.jpg" in imgs and (tmp_path / "docs" / "capture_initial.jpg").is_file()
+
+
+@pytest.fixture(scope="module")
+def pages_site(tmp_path_factory):
+    """``tools/docs.py --pages-only`` into a fresh folder: the docs pages and the index (a second)."""
+    out = tmp_path_factory.mktemp("pages")
+    r = subprocess.run([sys.executable, str(ROOT / "tools" / "docs.py"), "--pages-only", "--out", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert not (out / "api").exists() and not (out / "notebooks").exists()  # nothing else was built
+    return out
+
+
+def test_pages_only_builds_every_docs_page_offline(docs, pages_site):
+    built = sorted(p.relative_to(pages_site).as_posix() for p in (pages_site / "docs").rglob("*.html"))
+    want = sorted(docs.site_path(p, pages_site).relative_to(pages_site).as_posix() for p in docs.page_sources())
+    assert built == want and "docs/results/table2.html" in built and "docs/reliability.html" in built
+    for page in [pages_site / "index.html", *(pages_site / b for b in built)]:
+        text = page.read_text(encoding="utf-8")
+        assert "<script" not in text and "<link" not in text, page  # nothing to fetch: it reads offline
+        ids = {}
+        for ref in re.findall(r'(?:href|src)="([^"]+)"', text):
+            assert "://" not in ref and not ref.startswith(("/", "file:")), (page, ref)
+            path, _, frag = ref.partition("#")
+            target = (page.parent / path).resolve() if path else page.resolve()
+            if target.parent == (pages_site / "notebooks").resolve():  # the notebooks' pages: a full build's
+                assert (ROOT / "docs" / "notebooks" / target.name).is_file(), (page, ref)
+                continue
+            assert target.is_file() and target.is_relative_to(pages_site.resolve()), (page, ref)
+            if frag and target.suffix == ".html":
+                if target not in ids:
+                    ids[target] = set(re.findall(r'\sid="([^"]+)"', target.read_text(encoding="utf-8")))
+                assert frag in ids[target], (page, ref)  # the heading it points at exists
+
+
+def test_the_command_line_page_holds_every_commands_help(pages_site):
+    import argparse
+
+    from autophoto.cli import build_parser
+
+    text = html.unescape((pages_site / "docs" / "cli.html").read_text(encoding="utf-8"))
+    assert "autophoto-docs: cli-help" not in text  # the mark was replaced
+
+    def walk(parser, path):
+        yield path, parser
+        for a in parser._actions:  # noqa: SLF001 - argparse keeps its subcommands here
+            if isinstance(a, argparse._SubParsersAction):  # noqa: SLF001
+                for name, sub in a.choices.items():
+                    yield from walk(sub, f"{path} {name}")
+
+    paths = list(walk(build_parser(), "autophoto"))
+    assert len(paths) > 30
+    for path, parser in paths:
+        assert f"<code>{path}</code>" in text or f"(also: <code>{path.split()[-1]}</code>)" in text, path
+        usage = parser.format_usage().split()[1:4]  # the start of its usage line, as argparse prints it
+        assert " ".join(usage) in " ".join(text.split()), path
 
 
 TINY = """\

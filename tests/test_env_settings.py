@@ -245,12 +245,17 @@ def test_evaluate_capture_and_imitation_pass_the_settings_on(monkeypatch, tmp_pa
     assert "--set reward.time_penalty=0" in seen["imitation"]["command"]
 
 
-def test_readme_shows_set():
+def test_the_command_line_page_shows_set():
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    cli_section = text[text.index("## Command line"):text.index("\n## ", text.index("## Command line") + 1)]
+    text = (Path(__file__).resolve().parents[1] / "docs" / "cli.md").read_text(encoding="utf-8")
+    cli_section = text[text.index("## Settings: `--set KEY=VALUE`"):text.index("\n## ", text.index("## Settings") + 1)]
     assert "--set reward.time_penalty=0" in cli_section
+    # and the reference the site generates from --help lists the keys (autophoto.env.settings)
+    from autophoto.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")  # noqa: SLF001 - argparse's own list
+    assert "reward.time_penalty" in sub.choices["train"].format_help()
 
 
 def test_record_cards_refuses_an_evaluation_with_settings(tmp_path, monkeypatch, capsys):

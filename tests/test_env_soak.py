@@ -36,7 +36,7 @@ def test_soak_quick(scorer, family):
 @pytest.mark.slow
 @pytest.mark.parametrize("family", ["apartments", "lofts"])
 def test_soak_longer(scorer, family):
-    # quick mode: 3 scenes x 1000 actions; otherwise 10 x 2000 (README has the full 10^4 x 50 x 2)
+    # quick mode: 3 scenes x 1000 actions; otherwise 10 x 2000 (docs/reliability.md has the full 10^4 x 50 x 2)
     n_scenes, n_actions = (3, 1000) if QUICK else (10, 2000)
     res = soak(family, n_scenes, n_actions=n_actions, seed=1, full_actions=50, scorer=scorer)
     _clean(res)

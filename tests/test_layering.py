@@ -1,4 +1,4 @@
-"""The package's layers (README "Layout"), checked over the AST so that pytest enforces them too:
+"""The package's layers (the README's "Layout", the architecture map), checked over the AST so that pytest enforces them too:
 every import of an autophoto module, at module level or inside a function, goes downwards
 
     cli > reproduce > bench > viz > evaluation > runtime > agents > env > aesthetics > world > leaves

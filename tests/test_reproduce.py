@@ -435,7 +435,10 @@ def test_make_reproduce_plan_runs_in_seconds_and_exits_0(tmp_path):
     assert not (tmp_path / "r").exists()
 
 
-def test_the_readme_gives_the_make_line_and_the_total():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert "make reproduce" in text and "make reproduce PLAN=1" in text
-    assert f"{R.format_duration(R.total_s(R.STAGES))} on our 2-core CPU" in text
+def test_the_readme_gives_the_make_line_and_its_page_the_total():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert "make reproduce" in readme and "make reproduce PLAN=1" in readme
+    assert "](docs/results/reproduce.md)" in readme
+    page = (ROOT / "docs" / "results" / "reproduce.md").read_text(encoding="utf-8")
+    assert "make reproduce" in page and "make reproduce PLAN=1" in page
+    assert f"{R.format_duration(R.total_s(R.STAGES))} on our 2-core CPU" in page

@@ -83,7 +83,7 @@ def test_the_tool_ships_a_finished_loss_ablation_and_refuses_an_unfinished_or_qu
     fig = tmp_path / "docs" / "loss_ablation.png"
     assert tool.main(["loss", str(grid), "--command", "autophoto aesthetics ablate-loss --world 2",
                       "--figure", str(fig)]) == 0
-    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 20_000  # the README's figure
+    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 20_000  # the results page's figure
     shipped = L.load_loss_ablation()
     assert set(shipped["variants"]) == set(L.LOSS_VARIANTS)
     card = json.loads(dest.with_suffix(".json").read_text())

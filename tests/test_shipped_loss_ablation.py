@@ -2,8 +2,8 @@
 issue's choice), so nothing can be re-measured without six trainings. What can be checked is
 checked: the card is verified before the file is read; the grid is the one the code defines
 (variants, loss weights, budget, seed, world, splits); every row is a complete Table I on
-held-out sets of the stated sizes; the card's numbers, the README's tables and its figure are
-those of the file, not hand-copied ones."""
+held-out sets of the stated sizes; the card's numbers, the results page's tables
+(docs/results/loss-ablation.md) and its figure are those of the file, not hand-copied ones."""
 
 from __future__ import annotations
 
@@ -55,20 +55,18 @@ def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
         verify_artifact(copy, required=True)
 
 
-def test_the_readme_gives_the_files_tables_the_command_and_the_figure():
-    readme = (ROOT / "README.md").read_text()
-    section = readme[readme.index("### The aesthetics loss ablation"):]
-    section = section[: section.index("\n### ", 10)]
-    assert "autophoto aesthetics ablate-loss --preset cpu --out runs/loss-ablation-w2" in section
+def test_the_results_page_gives_the_files_tables_the_command_and_the_figure():
+    section = (ROOT / "docs" / "results" / "loss-ablation.md").read_text(encoding="utf-8")
+    assert read_card(L.SHIPPED_LOSS_ABLATION)["command"] in section
     for sp in L.LOSS_ABLATION_SPLITS:
         assert L.loss_ablation_markdown(RES, sp) in section, sp
     assert L.loss_ablation_effects(RES) in section
     png = ROOT / "docs" / "loss_ablation.png"
-    assert "](docs/loss_ablation.png)" in section and png.read_bytes()[:4] == b"\x89PNG"
+    assert "](../loss_ablation.png)" in section and png.read_bytes()[:4] == b"\x89PNG"
 
 
-def test_the_robustness_terms_buy_what_the_readme_says():
-    # the README's reading, as inequalities on the shipped rows (apartments val and test)
+def test_the_robustness_terms_buy_what_the_results_page_says():
+    # the page's reading, as inequalities on the shipped rows (apartments val and test)
     t = {n: r["table1"] for n, r in RES["variants"].items()}
     for sp in ("val", "test"):
         assert t["rank+sim"][sp]["min_crop_mse"] < 0.6 * t["rank"][sp]["min_crop_mse"], sp

@@ -1,8 +1,8 @@
 """The shipped Table III (weights/table3-w2.gz) and the three agents shipped beside it
 (weights/ablate-w2-{full,no-lstm,five-actions}.pt): the card is verified before the table is read;
 the grid is the one the code defines (variants, budget, seeds, world-2 chain, protocol); every row
-is complete and its numbers are those of its own episodes; the card's, the README's and the
-figure's numbers are the file's; and each shipped agent, re-measured on fresh starts (a seed no
+is complete and its numbers are those of its own episodes; the card's, the results page's
+(docs/results/table3.md) and the figure's numbers are the file's; and each shipped agent, re-measured on fresh starts (a seed no
 evaluation of it used), is in line with its row."""
 
 from __future__ import annotations
@@ -72,15 +72,13 @@ def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
         verify_artifact(copy, required=True)
 
 
-def test_the_readme_gives_the_table_the_command_and_the_figure():
-    readme = (ROOT / "README.md").read_text()
-    section = readme[readme.index("### Table III: the ablations"):]
-    section = section[: section.index("\n### ", 10)]
+def test_the_results_page_gives_the_table_the_command_and_the_figure():
+    section = (ROOT / "docs" / "results" / "table3.md").read_text(encoding="utf-8")
     assert read_card(A.SHIPPED_TABLE3)["command"] in section
     assert A.table3_markdown(T3) in section and A.table3_drops_markdown(T3) in section
     assert A.table3_seeds_markdown(T3) in section
     for png in ("table3.png", "table3_moves.png", "table3_headings.png"):
-        assert f"](docs/{png})" in section and (ROOT / "docs" / png).read_bytes()[:4] == b"\x89PNG", png
+        assert f"](../{png})" in section and (ROOT / "docs" / png).read_bytes()[:4] == b"\x89PNG", png
 
 
 @pytest.mark.slow
