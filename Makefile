@@ -68,7 +68,7 @@ notebooks: install
 
 # The documentation site, built offline into docs/_build/site (tools/docs.py; open its index.html):
 # the API reference (pdoc), every notebook executed as a page with its real budgets against the
-# shipped artifacts (DOCS_QUICK=1: the quick ones, as make test runs them), the README as the index;
+# shipped artifacts (DOCS_QUICK=1: the quick ones, as make test runs them), the docs/ pages and the README (index.html);
 # the full pages are also published into docs/notebooks/, which git keeps. A page newer than its
 # source and the package is kept; DOCS_ARGS adds options, e.g. make docs DOCS_ARGS="--only 02"
 # (or --api-only, --force).

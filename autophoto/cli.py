@@ -904,7 +904,7 @@ def _add_world(p) -> None:
     from .world.scenes import DEFAULT_WORLD, WORLDS  # numpy and the textures: only once a parser is built
 
     p.add_argument("--world", type=int, choices=WORLDS, default=DEFAULT_WORLD,
-                   help="1: the original homes (every artifact so far); 2: with issue 13's variety of looks")
+                   help="1: the original homes; 2: the same homes with more variety of looks (palettes, moods, dimmers)")
 
 
 def _add_scenes(sub) -> None:

@@ -11,10 +11,10 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 WEIGHTS_DIR = PACKAGE_DIR / "weights"
 SHIPPED_AESTHETIC = WEIGHTS_DIR / "aesthetic-cpu.pt"
 SHIPPED_VEN = WEIGHTS_DIR / "aesthetic-cpu-ven.pt"
-SHIPPED_AESTHETIC_W2 = WEIGHTS_DIR / "aesthetic-cpu-w2.pt"  # world 2 (issue 13)
+SHIPPED_AESTHETIC_W2 = WEIGHTS_DIR / "aesthetic-cpu-w2.pt"  # world 2
 SHIPPED_VEN_W2 = WEIGHTS_DIR / "aesthetic-cpu-w2-ven.pt"  # world 2's VEN-like model (Table I, the study)
 SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.pt"
-SHIPPED_AGENT_W2 = WEIGHTS_DIR / "agent-cpu-w2.pt"  # world 2, trained on aesthetic-cpu-w2 (issue 13)
+SHIPPED_AGENT_W2 = WEIGHTS_DIR / "agent-cpu-w2.pt"  # world 2, trained on aesthetic-cpu-w2
 SHIPPED_IMITATION = WEIGHTS_DIR / "imitation-cpu.pt"
 SHIPPED_IMITATION_W2 = WEIGHTS_DIR / "imitation-cpu-w2.pt"  # world 2, on aesthetic-cpu-w2's features
 #: the shipped chain of each world (autophoto.world.WORLDS): the aesthetic model, the VEN-like model, the

@@ -55,7 +55,7 @@ ABLATION_POINTS = ("no-score-diff-exploration-s0", "no-score-diff-s0", "no-explo
 AESTHETIC = "{root}/aesthetics/ours/aesthetic-cpu.pt"  # the root's aesthetic model, read by every later stage
 VEN = "{root}/aesthetics/ven/aesthetic-cpu-ven.pt"
 BANKS = "{root}/banks"
-# world 2's chain (issue 13): the world-1 models fine-tuned on world-2 sets, and everything after them
+# world 2's chain: the world-1 models fine-tuned on world-2 sets, and everything after them
 AESTHETIC_W2 = "{root}/aesthetics-w2/ours/aesthetic-cpu.pt"
 VEN_W2 = "{root}/aesthetics-w2/ven/aesthetic-cpu-ven.pt"
 W2 = ("--set", "world=2")
@@ -164,7 +164,7 @@ STAGES: tuple[Stage, ...] = (
           ("data/ava-train/meta.json",), what="the AVA-like training set (6000 rated views)",
           partial=("data/.autophoto-building-*.ava-train",), config_files=("data/ava-train/meta.json",),
           config={"split": "apartments/train", "n": 6000, "seed": 0, "size": 128, "world": 1}, resumable=False,
-          duration_s=150, source="README (Table I): 'data generation about 4 min' for both training sets, shared "
+          duration_s=150, source="docs/results/table1.md: 'Data generation takes about 4 min' for both training sets, shared "
                                  "by the per-image times measured here (ava-like 19 ms, cpc-like 132 ms)"),
     Stage("data-cpc", ("data", "cpc-like", "--out", "{root}/data/cpc-train", "--n", "500", "--split",
                        "apartments/train", "--seed", "0", "--width", "192", "--height", "144"),
@@ -172,7 +172,7 @@ STAGES: tuple[Stage, ...] = (
           partial=("data/.autophoto-building-*.cpc-train",), config_files=("data/cpc-train/meta.json",),
           config={"split": "apartments/train", "n": 500, "seed": 0, "size": [192, 144], "hfov_deg": 115.0,
                   "n_crops": 24, "n_annotators": 6, "world": 1}, resumable=False,
-          duration_s=90, source="README (Table I): 'data generation about 4 min' for both training sets, shared "
+          duration_s=90, source="docs/results/table1.md: 'Data generation takes about 4 min' for both training sets, shared "
                                 "by the per-image times measured here (ava-like 19 ms, cpc-like 132 ms)"),
     Stage("aesthetic", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics", "--data",
                         "{root}/data", "--mode", "full"),
@@ -197,7 +197,7 @@ STAGES: tuple[Stage, ...] = (
           ("table1/table1.json",), what="Table I on held-out apartments/test sets (generated in ROOT/data)",
           depends=("aesthetic", "ven"), duration_s=120, estimated=True,
           source="estimate, not measured: the held-out sets (1500 + 120 images) at the data stages' rates, "
-                 "and about 8000 images a model at 3.5 ms (README, Aesthetics)"),
+                 "and about 8000 images a model at 3.5 ms (docs/guide.md, Aesthetics)"),
     Stage("banks-train", ("bank", "build", "--split", "apartments/train", "--max-scenes", "32", "--n", "2000",
                           "--cache", BANKS, "--weights", AESTHETIC),
           _banks("apartments", TRAIN_SCENES), what="view banks (2000 views) of the 32 training apartments",
@@ -238,7 +238,7 @@ STAGES: tuple[Stage, ...] = (
           config_files=("eval/table2.json", "eval/ck.moves.json", "eval/ck.actions.json"), config_key="config",
           config=_table2_config, depends=("agent", "imitation", "banks-test", "banks-lofts"),
           # continued by its --checkpoint, which the command always passes
-          duration_s=3600, source="README (Table II): '--episodes-per-scene 100 is the full protocol, about an "
+          duration_s=3600, source="docs/results/table2.md: '--episodes-per-scene 100 is the full protocol, about an "
                                   "hour' (after the view banks)"),
     Stage("study", ("study", "--results", "{root}/eval/table2.json", "--json", "{root}/eval/study.json",
                     "--bank-cache", BANKS),
@@ -248,7 +248,7 @@ STAGES: tuple[Stage, ...] = (
           depends=("table2",), duration_s=30, estimated=True,
           source="estimate: 3.9 s measured here for the Table II fixture's 15 pairs in 3 homes (beside a "
                  "training job); 64 pairs in up to 38 homes at ~0.6 s a home's renderer (tests/conftest.py)"),
-    # ---- world 2 (issue 13): the world-1 models fine-tuned on world-2 sets, then the same chain there
+    # ---- world 2: the world-1 models fine-tuned on world-2 sets, then the same chain there
     Stage("data-ava-w2", ("data", "ava-like", "--out", "{root}/data-w2/ava-train", "--n", "6000", "--split",
                           "apartments/train", "--seed", "0", "--size", "128", "--world", "2"),
           ("data-w2/ava-train/meta.json",), what="world 2's AVA-like training set (6000 rated views)",

@@ -70,7 +70,7 @@ class TrainConfig:
     hflip: bool = True
     # Not in the paper: start from the weights of a saved model (a path; read as tensors, and a
     # shipped file is checked against its card's SHA-256) instead of a fresh initialisation:
-    # fine-tuning, e.g. the world-1 model on world-2 sets (issue 13). None: from scratch.
+    # fine-tuning, e.g. the world-1 model on world-2 sets. None: from scratch.
     init: str | None = None
     # The loss weights of eq. 3 (Sec. 5): L = lam rank + (1 - lam) (lam_sim sim + lam_expo expo).
     # The paper's values; the loss ablation (aesthetics.loss_ablation) changes them.
@@ -94,7 +94,7 @@ class TrainConfig:
 # iteration alone on the machine, so 4500 iterations take ~54 min; see the card of
 # autophoto/weights/aesthetic-cpu.pt). 4500 rather than 3000 iterations: at 3000 the furnished-view
 # Spearman stopped at 0.825, and neither a linear probe nor constant-lr fine-tuning moved it; the
-# longer cosine schedule reaches 0.853 (issue 3). `paper`: the paper's configuration, for a GPU.
+# longer cosine schedule reaches 0.853. `paper`: the paper's configuration, for a GPU.
 RECIPES = {
     "cpu": dict(train=TrainConfig(preset="cpu", iterations=4500, batch_pairs=16),
                 data=dict(ava_n=6000, cpc_n=500, size=128, cpc_size=(192, 144))),

@@ -43,8 +43,8 @@ class EnvConfig:
 
     ``split``: a split name (``"apartments/train"``) used when ``scenes`` is None; ``scenes``:
     ``(family, seed)`` pairs (a tuple of tuples once built); ``world``: the world the scenes are
-    built in (:data:`autophoto.world.WORLDS`: 1, the original homes; 2, with issue 13's variety
-    of looks; lofts are the same in both); ``mode``: ``"train"`` (re-sampled
+    built in (:data:`autophoto.world.WORLDS`: 1, the original homes; 2, the same homes with more
+    variety of looks; lofts are the same in both); ``mode``: ``"train"`` (re-sampled
     low starts, truncation at ``max_actions``) or ``"eval"`` (forced CAPTURE at ``max_actions``);
     ``features``: ``"multi"`` (paper) or ``"last"`` (ablation); ``bank_cache``: a folder for the
     view banks (None: not cached); ``tau_rule``: ``"knn"`` (``tau_k`` nearest) or the radius rule.

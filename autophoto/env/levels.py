@@ -1,6 +1,6 @@
 """Score levels: how well a scorer rates each home, and the local threshold tau it implies.
 
-Issue 13 found that the agent fails where every view scores low (tau below zero in night-lit
+The agent can fail where every view scores low (tau below zero in night-lit
 lofts of concrete and black steel). :func:`score_levels` measures, per scene, the mean and
 spread of the bank scores and the mean tau over the bank's own positions, with the scene's
 mood and palette, so splits, families, worlds and moods can be compared:

@@ -1,7 +1,7 @@
 """Table II broken down by what the homes look like: success and forced captures per mood.
 
-Issue 13 asks whether the agent depends on a scene's absolute score level: in night-lit lofts it
-never chose CAPTURE. :func:`breakdown` regroups the episodes of a Table II results JSON (what
+Does the agent depend on a scene's absolute score level? (World 1's agent, in night-lit
+lofts, never chose CAPTURE.) :func:`breakdown` regroups the episodes of a Table II results JSON (what
 :func:`autophoto.evaluation.protocol.evaluate` returns) by the scenes' looks (family, world,
 lighting mood, palette, sparse furnishing), regenerating each scene once from its seed and the
 world the results record, and summarises every group with the protocol's own

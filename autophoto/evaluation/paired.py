@@ -3,8 +3,8 @@
 Two agents evaluated with the same protocol (same scenes, start seed and episodes a scene) face
 the same start states, episode by episode. The difference of their success rates is best
 measured on those pairs: the standard error of the mean per-episode difference is smaller than
-the two binomial errors combined, because the hard starts are hard for both. Issue 13 chose its
-agent's training budget this way on apartments/val:
+the two binomial errors combined, because the hard starts are hard for both. World 2's
+agent's training budget was chosen this way on apartments/val:
 
     rows = compare({"400k": load_results("a.json"), "460k": load_results("b.json")})
     print(compare_markdown(rows))

@@ -42,9 +42,9 @@ SPLITS = {
 MAX_SEEDS = 1000  # most seeds one list may name (a typo such as 1-99999999 would queue 10^8 scenes)
 GENERATOR_VERSION = 1  # world 1's generator; bump only when a change alters the scenes world 1 produces
 
-#: The worlds a seed can be built in. World 1: the original homes (every artifact shipped before
-#: issue 13 was made in it). World 2: the same floor plans and furniture, re-dressed with more
-#: variety of looks (issue 13): apartments also draw dark and urban palettes (concrete, painted
+#: The worlds a seed can be built in. World 1: the original homes (the first artifacts were
+#: made in it). World 2: the same floor plans and furniture, re-dressed with more
+#: variety of looks: apartments also draw dark and urban palettes (concrete, painted
 #: brick, black steel, dark woods), overcast, dusk and night moods, a dimmer on every light and
 #: sparse furnishing a quarter of the time. Lofts are the same in both worlds (the unseen family).
 WORLDS = (1, 2)
@@ -58,7 +58,7 @@ def check_world(world) -> int:
         return DEFAULT_WORLD
     if isinstance(world, (bool, np.bool_)) or not isinstance(world, (int, np.integer)) or int(world) not in WORLDS:
         raise ValueError(f"unknown world {world!r}; worlds are {', '.join(map(str, WORLDS))} "
-                         f"(1: the original homes, 2: with the variety of issue 13)")
+                         f"(1: the original homes, 2: the same homes with more variety of looks)")
     return int(world)
 
 

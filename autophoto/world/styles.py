@@ -69,7 +69,7 @@ PALETTES = {
 }
 
 
-#: World 2 (issue 13): apartments get two more palettes, from bright to dark: ``dark`` (deep
+#: World 2: apartments get two more palettes, from bright to dark: ``dark`` (deep
 #: painted walls, dark woods) and ``urban`` (concrete and painted-brick walls, black steel, concrete
 #: floors). Lofts keep theirs; what stays lofts-only is their open plan, beams and steel windows.
 PALETTES_W2 = {
