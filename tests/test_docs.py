@@ -35,14 +35,19 @@ def docs():
     sys.modules.pop(spec.name, None)
 
 
+def _build(tmp_path_factory, option: str, timeout: int):
+    """``tools/docs.py OPTION`` into a fresh folder."""
+    out = tmp_path_factory.mktemp(option.strip("-"))
+    r = subprocess.run([sys.executable, str(ROOT / "tools" / "docs.py"), option, "--out", str(out)],
+                       capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return out
+
+
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
     """``tools/docs.py --api-only`` into a fresh folder (pdoc over the whole package, ~20 s)."""
-    out = tmp_path_factory.mktemp("site")
-    r = subprocess.run([sys.executable, str(ROOT / "tools" / "docs.py"), "--api-only", "--out", str(out)],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-    return out
+    return _build(tmp_path_factory, "--api-only", 600)
 
 
 def text_of(page: Path) -> str:
@@ -149,10 +154,7 @@ def test_the_index_links_every_notebook_every_page_and_the_api(docs, tmp_path):
 @pytest.fixture(scope="module")
 def pages_site(tmp_path_factory):
     """``tools/docs.py --pages-only`` into a fresh folder: the docs pages and the index (a second)."""
-    out = tmp_path_factory.mktemp("pages")
-    r = subprocess.run([sys.executable, str(ROOT / "tools" / "docs.py"), "--pages-only", "--out", str(out)],
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    out = _build(tmp_path_factory, "--pages-only", 120)
     assert not (out / "api").exists() and not (out / "notebooks").exists()  # nothing else was built
     return out
 
