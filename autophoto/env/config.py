@@ -26,7 +26,8 @@ from ..constants import (
     VIEW_BANK_SIZE,
 )
 from ..world.scenes import DEFAULT_WORLD, WORLDS, check_world
-from .rewards import RewardConfig
+from .ranges import Range
+from .rewards import REWARD_RANGES, RewardConfig
 
 MODES = ("train", "eval")
 FEATURES = ("multi", "last")
@@ -35,6 +36,12 @@ RENDER_MODES = ("rgb_array",)
 #: field -> the values it takes (for ``--set`` and its messages; checked in ``__post_init__``)
 CHOICES = {"mode": MODES, "features": FEATURES, "n_actions": (N_ACTIONS, N_ACTIONS_REDUCED), "tau_rule": TAU_RULES,
            "world": WORLDS, "render_mode": RENDER_MODES}
+#: field -> its range, for every numeric field (``reward.<field>``: RewardConfig's); checked in
+#: ``__post_init__``, and by ``--set`` as it parses a value (:mod:`autophoto.env.settings`)
+RANGES = {"bank_size": Range(2, 100_000, integer=True), "tau_k": Range(1, 100_000, integer=True),
+          "tau_radius": Range(0, 100, open_lo=True), "size": Range(8, 4096, integer=True),
+          "scene_switch": Range(1, 10**9, integer=True), "max_actions": Range(1, 10_000, integer=True),
+          **{f"reward.{k}": r for k, r in REWARD_RANGES.items()}}
 
 
 @dataclass(frozen=True)
@@ -82,6 +89,9 @@ class EnvConfig:
                              f"views within tau_radius m), got {self.tau_rule!r}")
         if self.render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be one of {RENDER_MODES}, got {self.render_mode!r}")
+        for name, r in RANGES.items():
+            if "." not in name:
+                r.check(name, getattr(self, name))
         if self.scenes is not None:
             object.__setattr__(self, "scenes", tuple(tuple(s) for s in self.scenes))
         if self.reward is None:
@@ -124,4 +134,4 @@ def build(base: EnvConfig | None = None, **changes) -> EnvConfig:
     return dataclasses.replace(base, **changes) if changes else base
 
 
-__all__ = ["EnvConfig", "build", "MODES", "FEATURES", "TAU_RULES", "RENDER_MODES", "CHOICES"]
+__all__ = ["EnvConfig", "build", "MODES", "FEATURES", "TAU_RULES", "RENDER_MODES", "CHOICES", "RANGES"]

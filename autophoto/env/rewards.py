@@ -20,6 +20,13 @@ from ..constants import (
     TIME_PENALTY,
     TRUNCATION_REWARD,
 )
+from .ranges import Range
+
+#: field -> its range (checked in ``__post_init__``; ``--set reward.<field>`` reads it through
+#: :data:`autophoto.env.config.RANGES`)
+REWARD_RANGES = {"exploration_scale": Range(0, 100), "exploration_decay": Range(0, 1, open_lo=True),
+                 "time_penalty_coef": Range(0, 100), "success": Range(-100, 100), "failure": Range(-100, 100),
+                 "truncation": Range(-100, 100)}
 
 
 @dataclass(frozen=True)
@@ -38,10 +45,8 @@ class RewardConfig:
     truncation: float = TRUNCATION_REWARD
 
     def __post_init__(self):
-        if not 0.0 < self.exploration_decay <= 1.0:
-            raise ValueError(f"exploration_decay must be in (0, 1], got {self.exploration_decay}")
-        if self.time_penalty_coef < 0 or self.exploration_scale < 0:
-            raise ValueError("time_penalty_coef and exploration_scale must be >= 0")
+        for name, r in REWARD_RANGES.items():
+            r.check(name, getattr(self, name))
 
     def move_terms(self, phi_prev: float, phi_next: float, zeta: int, t: int) -> dict[str, float]:
         """The three terms of a move; ``zeta`` = movement steps since training began,

@@ -6,7 +6,8 @@ What ``autophoto ... --set KEY=VALUE`` parses, what an agent's or an imitation r
 parsed by the field's annotated type (bool, int, float, str, a path, ``none`` for an optional
 field, a JSON list for a tuple, a JSON object for a dataclass such as ``reward``), and checked
 against the field's choices (:func:`choices`: ``mode`` from ``MODES``, ``features`` from
-``FEATURES``...) and by EnvConfig itself. Nothing here names a field: a field added to EnvConfig
+``FEATURES``...), a number against the field's range (:func:`ranges`, EnvConfig's own table
+:data:`~autophoto.env.config.RANGES`) and by EnvConfig itself. Nothing here names a field: a field added to EnvConfig
 (or RewardConfig) is a setting at once.
 
     >>> parse_assignment("reward.time_penalty=0")
@@ -26,7 +27,7 @@ import typing
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from .config import CHOICES, TAU_RULES, EnvConfig  # noqa: F401 - TAU_RULES re-exported
+from .config import CHOICES, RANGES, TAU_RULES, EnvConfig  # noqa: F401 - TAU_RULES re-exported
 
 EXAMPLE = "--set reward.time_penalty=0"
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
@@ -40,6 +41,11 @@ class SettingError(ValueError):
 def choices() -> dict[str, tuple]:
     """``{key: allowed values}`` for the settings that take one of a few values."""
     return {k: tuple(v) for k, v in CHOICES.items()}
+
+
+def ranges() -> dict:
+    """``{key: Range}`` of the numeric settings (EnvConfig's table, :data:`~autophoto.env.config.RANGES`)."""
+    return dict(RANGES)
 
 
 @functools.cache
@@ -111,6 +117,9 @@ def parse_value(key: str, text: str):
     ch = choices().get(key)
     if ch is not None and value not in ch:
         raise SettingError(f"{key}={text}: must be one of {', '.join(map(str, ch))}")
+    r = RANGES.get(key)
+    if r is not None and value is not None and not r.contains(value):
+        raise SettingError(f"{key}={text}: out of range; {key} must be {r.describe()} (e.g. {_example(key)})")
     return value
 
 
@@ -322,6 +331,6 @@ def as_pairs(settings: Mapping | None) -> tuple:
     return tuple(sorted((str(k), _tuples(_plain(v))) for k, v in (settings or {}).items()))
 
 
-__all__ = ["SettingError", "choices", "keys", "field_names", "describe_keys", "parse_value", "parse_assignment",
+__all__ = ["SettingError", "choices", "ranges", "keys", "field_names", "describe_keys", "parse_value", "parse_assignment",
            "format_assignment",
            "parse_settings", "apply", "changes", "changes_from", "route", "as_pairs", "TAU_RULES"]

@@ -1,0 +1,51 @@
+"""The range of a numeric configuration field, said once and checked the same way everywhere.
+
+:data:`autophoto.env.config.RANGES` holds one :class:`Range` per numeric field of EnvConfig (and
+``reward.<field>`` of its RewardConfig): the dataclasses check their values against it, and
+``--set KEY=VALUE`` (:mod:`autophoto.env.settings`) refuses a value outside it as it parses it.
+
+    >>> Range(1, 10_000, integer=True).describe()
+    'an integer in [1, 10000]'
+    >>> Range(0, 1, open_lo=True).describe()
+    'a number in (0, 1]'
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Range:
+    """``lo <= value <= hi`` (``lo < value`` with ``open_lo``); ``integer``: an int, never a bool."""
+
+    lo: float
+    hi: float
+    integer: bool = False
+    open_lo: bool = False
+
+    def __str__(self) -> str:
+        return f"{'(' if self.open_lo else '['}{_num(self.lo)}, {_num(self.hi)}]"
+
+    def describe(self) -> str:
+        return f"{'an integer' if self.integer else 'a number'} in {self}"
+
+    def contains(self, value) -> bool:
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral if self.integer else numbers.Real):
+            return False
+        v = float(value)
+        return math.isfinite(v) and (self.lo < v if self.open_lo else self.lo <= v) and v <= self.hi
+
+    def check(self, name: str, value) -> None:
+        """ValueError ``'NAME must be an integer in [LO, HI], got VALUE'`` unless ``value`` is in range."""
+        if not self.contains(value):
+            raise ValueError(f"{name} must be {self.describe()}, got {value!r}")
+
+
+def _num(v) -> str:
+    return str(int(v)) if float(v).is_integer() else f"{v:g}"
+
+
+__all__ = ["Range"]
