@@ -30,7 +30,7 @@ import threading
 from pathlib import Path
 
 from ._io import load_card, read_json
-from .constants import MAX_EPISODE_ACTIONS
+from .constants import MAX_EPISODE_ACTIONS, MAX_SEED
 from .paths import BANK_CACHE
 
 
@@ -65,6 +65,17 @@ def _seeds(value: str) -> list[int]:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
+def _split(value: str) -> str:
+    """An argparse type: a split name or 'family/seeds', checked (the text is kept)."""
+    from .world.scenes import split_scenes
+
+    try:
+        split_scenes(value)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return value
+
+
 def _number(kind, lo=None, hi=None):
     """An argparse type: a ``kind`` (int or float) in [lo, hi]; the error states the range, and
     argparse prefixes the flag the user typed ('argument --n: must be an integer >= 2, got 1')."""
@@ -93,7 +104,7 @@ def _float_range(lo=None, hi=None):
     return _number(float, lo, hi)
 
 
-SEED = _int_range(0)  # every seed of the project is an integer >= 0
+SEED = _int_range(0, MAX_SEED)  # every seed of the project is an integer in [0, MAX_SEED]
 IMAGE_SIDE = _int_range(8, 4096)  # what the renderer accepts (pixels a side)
 N_ENVS = _int_range(1, 256)
 MAX_WALK_STEPS = 10_000
@@ -983,7 +994,7 @@ def _add_aesthetics(sub) -> None:
     la.add_argument("--data", default=None, help="where the synthetic sets live (default OUT/data)")
     la.add_argument("--iterations", type=_int_range(1, 10**8), default=LOSS_ABLATION_ITERS,
                     help=f"every variant's budget (default {LOSS_ABLATION_ITERS})")
-    la.add_argument("--seed", type=_int_range(0, 2**31 - 1), default=0)
+    la.add_argument("--seed", type=SEED, default=0)
     la.add_argument("--only", nargs="+", default=None, metavar="VARIANT", help="train these variants only")
     la.add_argument("--resume", action="store_true", help="continue the grid in OUT")
     _add_world(la)
@@ -1114,7 +1125,7 @@ def _eval_common(p, episodes: int) -> None:
         MAX_START_STATES,  # not at module level: protocol pulls in numpy and the agents
     )
 
-    p.add_argument("--split", action="append", default=None,
+    p.add_argument("--split", action="append", type=_split, default=None,
                    help="scene split (repeatable; default apartments/test); or --family/--seeds")
     p.add_argument("--family", type=_family, default=None)
     p.add_argument("--seeds", type=_seeds, default=None, help="e.g. 1000-1004")
@@ -1245,7 +1256,7 @@ def _add_ablate(sub) -> None:
     ab.add_argument("--seed", type=SEED, default=0, help="training seed (the second seed of full and no-lstm: +1)")
     ab.add_argument("--no-spread", action="store_true", help="no second training seed")
     ab.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of the --set world)")
-    ab.add_argument("--split", action="append", default=None,
+    ab.add_argument("--split", action="append", type=_split, default=None,
                     help="evaluation splits (default: apartments/test and lofts/test)")
     ab.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=20)
     ab.add_argument("--resume", action="store_true", help="continue the grid in --out (the same configuration)")

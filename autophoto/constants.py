@@ -33,6 +33,7 @@ N_ACTIONS = 9
 N_ACTIONS_REDUCED = 5  # "w/o 10/90 rotation" ablation keeps indices 0-4 (Sec. 7.5, Table III)
 
 # --- Our world (not in the paper: the lattice makes views cacheable by pose) ------------
+MAX_SEED = 2**31 - 1  # every seed (a scene's, a start state's, a training run's) is an integer in [0, MAX_SEED]
 YAW_LATTICE_DEG = 10  # every action turns by a multiple of 10 degrees
 POSITION_LATTICE_M = 0.05  # positions snap to a 5 cm grid (also the occupancy cell)
 AGENT_RADIUS_M = 0.2  # collision radius of the camera platform

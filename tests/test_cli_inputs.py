@@ -47,7 +47,7 @@ def a_file(tmp_path):
     (["scenes", "show", "--steps", "-1"], "--steps", "[0, 10000]"),
     (["scenes", "gallery", "--views", "0"], "--views", "[1, 64]"),
     (["scenes", "gallery", "--size", "0"], "--size", "[8, 4096]"),
-    (["scenes", "info", "--seed", "-1"], "--seed", ">= 0"),
+    (["scenes", "info", "--seed", "-1"], "--seed", "[0, 2147483647]"),
     (["evaluate", "--episodes-per-scene", "0"], "--episodes-per-scene", "[1, 10000]"),
     (["evaluate", "--n-envs", "0"], "--n-envs", "[1, 256]"),
     (["evaluate", "--budget-limit", "-1"], "--budget-limit", "[0, 100]"),
@@ -76,7 +76,7 @@ def test_seed_lists_are_bounded_and_non_negative(capsys):
         parse_seeds("1-99999999")
     with pytest.raises(ValueError, match="1002 seeds"):
         parse_seeds("0-999,5,6")
-    with pytest.raises(ValueError, match=">= 0"):
+    with pytest.raises(ValueError, match=r"integers in \[0, "):
         parse_seeds("-3")
     assert parse_seeds("0-2, 7") == [0, 1, 2, 7]
     err = _usage_error(["evaluate", "--family", "lofts", "--seeds", "1-99999999"], capsys)

@@ -72,3 +72,80 @@ def test_the_ranges_are_envconfigs_own_and_the_parser_reads_them():
     with pytest.raises(ValueError, match=r"success must be a number in \[-100, 100\], got inf"):
         RewardConfig(success=float("inf"))
     assert S.parse_assignment("max_actions=50") == ("max_actions", 50)
+
+
+# ------------------------------------------------------------------------------ seeds: one bound
+HUGE = "99999999999999999999"
+
+
+def _options(parser, path=()):
+    """``(command path, action)`` of every option of ``parser`` and its subcommands."""
+    import argparse
+
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for name, sub in a.choices.items():
+                yield from _options(sub, path + (name,))
+        elif a.option_strings:
+            yield path, a
+
+
+def test_every_seed_option_has_the_one_bound():
+    from autophoto.constants import MAX_SEED
+
+    seeds = [(p, a) for p, a in _options(cli.build_parser()) if any("seed" in o for o in a.option_strings)]
+    assert len(seeds) > 20
+    for path, a in seeds:
+        if a.option_strings == ["--seeds"]:
+            continue
+        assert a.type is cli.SEED, (path, a.option_strings)
+    assert cli.SEED(str(MAX_SEED)) == MAX_SEED
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["capture", "--seed", HUGE], "--seed"),
+    (["capture", "--start-seed", HUGE], "--start-seed"),
+    (["scenes", "show", "--walk-seed", HUGE], "--walk-seed"),
+    (["scenes", "gallery", "--view-seed", HUGE], "--view-seed"),
+    (["train", "--out", "x", "--seed", HUGE], "--seed"),
+    (["aesthetics", "ablate-loss", "--out", "x", "--seed", HUGE], "--seed"),
+    (["evaluate", "--seed", "2147483648"], "--seed"),
+    (["tour", "--seed", HUGE], "--seed"),
+    (["study", "serve", "--db", "s.sqlite", "--seed", HUGE], "--seed"),
+    (["evaluate", "--family", "lofts", "--seeds", f"0-{HUGE}"], "--seeds"),
+    (["scenes", "gallery", "--seeds", "2147483648"], "--seeds"),
+    (["evaluate", "--split", f"lofts/{HUGE}"], "--split"),
+    (["ablate", "--out", "x", "--split", "lofts/2000,2147483648"], "--split"),
+])
+def test_a_seed_past_the_bound_is_refused_at_parse_time(argv, flag, no_work, capsys):
+    from autophoto.constants import MAX_SEED
+
+    err = _usage_error(argv, capsys)
+    assert f"argument {flag}: " in err and f"[0, {MAX_SEED}]" in err
+
+
+def test_the_library_keeps_the_same_seed_bound():
+    from autophoto.constants import MAX_SEED
+    from autophoto.evaluation.protocol import start_states
+    from autophoto.world.scenes import make_scene, parse_seeds
+
+    for call in (lambda: make_scene("lofts", MAX_SEED + 1), lambda: parse_seeds(str(MAX_SEED + 1)),
+                 lambda: start_states(("lofts", 2000), 1, seed=MAX_SEED + 1)):
+        with pytest.raises(ValueError, match=rf"\[0, {MAX_SEED}\]"):
+            call()
+
+
+# ------------------------------------------------------------------------------ splits
+@pytest.mark.parametrize("argv", [["evaluate", "--split", "apartments/nosuch"], ["study", "--split", "apartments/nosuch"],
+                                  ["ablate", "--out", "x", "--split", "apartments/nosuch"],
+                                  ["evaluate", "--split", "castles/3"]])
+def test_an_unknown_split_is_named_with_the_known_ones(argv, no_work, capsys):
+    err = _usage_error(argv, capsys)
+    assert f"argument --split: unknown split {argv[-1]!r}; known: apartments/train" in err and "lofts/test" in err
+    assert "bad seed list" not in err
+    from autophoto.evaluation.protocol import scene_keys
+
+    with pytest.raises(ValueError, match=f"unknown split {argv[-1]!r}"):
+        scene_keys([argv[-1]])
+    assert scene_keys(["lofts/2000-2001", "apartments/test"])[:3] == [("lofts", 2000), ("lofts", 2001),
+                                                                     ("apartments", 1000)]

@@ -46,6 +46,7 @@ from ..constants import (
     CAPTURE_ACTION,
     EVAL_EPISODES_PER_SCENE,
     MAX_EPISODE_ACTIONS,
+    MAX_SEED,
     VIEW_BANK_SIZE,
 )
 from ..paths import BANK_CACHE, PACKAGE_DIR
@@ -147,15 +148,9 @@ def scene_name(key) -> str:
 
 
 def _parse_scene(text: str) -> list[tuple[str, int]]:
-    from ..world.scenes import SPLITS, parse_seeds, split_seeds
+    from ..world.scenes import split_scenes
 
-    if text in SPLITS:
-        fam, seeds = split_seeds(text)
-        return [(fam, int(s)) for s in seeds]
-    fam, sep, seeds = text.partition("/")
-    if not sep:
-        raise ValueError(f"bad scene {text!r}: use a split ({', '.join(SPLITS)}), 'family/seed' or 'family/A-B'")
-    return [(fam, s) for s in parse_seeds(seeds)]
+    return split_scenes(text)
 
 
 def scene_keys(scenes) -> list[tuple[str, int]]:
@@ -185,8 +180,8 @@ def start_states(scene_key, n: int, seed: int = 0) -> list[dict]:
         raise ValueError(f"n must be a positive integer, got {n!r}")
     if n > MAX_START_STATES:
         raise ValueError(f"at most {MAX_START_STATES} start states per scene, asked for {n}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {seed!r}")
     nav = Navigator(make_scene(family, s))
     rng = np.random.default_rng([int(seed), FAMILIES.index(family), s])
     return [{"scene": (family, s), "pose": nav.sample_pose(rng)} for _ in range(int(n))]

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..constants import MAX_SEED
 from .geometry import CATEGORIES, CATEGORY_ID, SceneDescription
 from .layout import FloorPlan, apartment_plan, loft_plan
 from .styles import DIMMER_W2, MOODS, Style, add_lights, dimmed
@@ -77,6 +78,21 @@ def split_seeds(split: str) -> tuple[str, tuple[int, ...]]:
         raise ValueError(f"unknown split {split!r}; known splits: {', '.join(SPLITS)}") from None
 
 
+def split_scenes(text: str) -> list[tuple[str, int]]:
+    """``[(family, seed)]`` of a split name (``'apartments/test'``) or of ``'family/seeds'``
+    (``'lofts/2000-2003'``, the seeds as :func:`parse_seeds` reads them); ValueError naming the
+    known splits otherwise."""
+    text = str(text)
+    if text in SPLITS:
+        family, seeds = SPLITS[text]
+        return [(family, int(s)) for s in seeds]
+    family, sep, seeds = text.partition("/")
+    if not sep or family not in FAMILIES or not seeds.strip() or not set(seeds) <= set("0123456789-, "):
+        raise ValueError(f"unknown split {text!r}; known: {', '.join(SPLITS)}, or FAMILY/SEEDS with FAMILY one of "
+                         f"{', '.join(FAMILIES)} (e.g. lofts/2000-2003)")
+    return [(family, s) for s in parse_seeds(seeds)]
+
+
 def _seed_ranges(text: str) -> list[tuple[int, int]]:
     """'0-7,9' -> [(0, 7), (9, 9)] (ValueError on anything else)."""
     out = []
@@ -93,19 +109,21 @@ def _seed_ranges(text: str) -> list[tuple[int, int]]:
 
 
 def parse_seeds(text: str, max_seeds: int = MAX_SEEDS) -> list[int]:
-    """'0-7' -> [0..7]; '1,5,9' -> [1, 5, 9]; '3' -> [3]. Seeds are integers >= 0 (what
-    :func:`make_scene` accepts), at most ``max_seeds`` of them."""
+    """'0-7' -> [0..7]; '1,5,9' -> [1, 5, 9]; '3' -> [3]. Seeds are integers in [0, MAX_SEED]
+    (what :func:`make_scene` accepts), at most ``max_seeds`` of them."""
     try:
         ranges = _seed_ranges(text)
     except ValueError:
         raise ValueError(f"bad seed list {text!r}: use 'A-B', 'A,B,C' or a single integer") from None
+    if ranges and max(b for _, b in ranges) > MAX_SEED:
+        raise ValueError(f"bad seed list {text!r}: seeds are integers in [0, {MAX_SEED}]")
     n = sum(b - a + 1 for a, b in ranges)
     if not n:
         raise ValueError(f"bad seed list {text!r}: no seeds")
     if n > max_seeds:
         raise ValueError(f"seed list {text!r} names {n} seeds; at most {max_seeds} at a time (split the run)")
     if min(a for a, _ in ranges) < 0:
-        raise ValueError(f"bad seed list {text!r}: seeds are integers >= 0")
+        raise ValueError(f"bad seed list {text!r}: seeds are integers in [0, {MAX_SEED}]")
     return [s for a, b in ranges for s in range(a, b + 1)]
 
 
@@ -245,8 +263,8 @@ def make_scene(family: str, seed: int, world: int | None = None) -> Scene:
     see :data:`WORLDS`). Deterministic and cached."""
     if family not in FAMILIES:
         raise ValueError(f"unknown scene family {family!r}; known families: {', '.join(FAMILIES)}")
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {seed!r}")
     return _make_scene(family, int(seed), family_world(family, world))
 
 
@@ -321,5 +339,5 @@ def category_names() -> tuple[str, ...]:
     return CATEGORIES
 
 
-__all__ = ["Scene", "make_scene", "split_seeds", "parse_seeds", "check_world", "family_world", "MAX_SEEDS", "SPLITS", "FAMILIES",
+__all__ = ["Scene", "make_scene", "split_seeds", "split_scenes", "parse_seeds", "check_world", "family_world", "MAX_SEEDS", "MAX_SEED", "SPLITS", "FAMILIES",
            "WORLDS", "DEFAULT_WORLD", "CATEGORY_ID"]
