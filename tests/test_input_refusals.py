@@ -149,3 +149,124 @@ def test_an_unknown_split_is_named_with_the_known_ones(argv, no_work, capsys):
         scene_keys([argv[-1]])
     assert scene_keys(["lofts/2000-2001", "apartments/test"])[:3] == [("lofts", 2000), ("lofts", 2001),
                                                                      ("apartments", 1000)]
+
+
+# ------------------------------------------------------------------------------ an SB3 zip bomb
+GiB = 2**30
+
+
+def _zip_bomb(path, declared=None, inflated=3 * GiB // 2):
+    """An SB3-like zip whose ``policy.pth`` is ``inflated`` bytes of zeros deflated to ~1.5 MB
+    (its header says ``declared``, default the truth), written by hand in seconds."""
+    import struct
+    import zlib
+
+    c = zlib.compressobj(9, zlib.DEFLATED, -15)
+    piece = c.compress(bytes(16 << 20)) + c.flush(zlib.Z_FULL_FLUSH)  # self-contained: repeatable
+    n = inflated // (16 << 20)
+    data = piece * n + zlib.compressobj(9, zlib.DEFLATED, -15).flush()  # + the final empty block
+    crc = 0
+    for _ in range(n):
+        crc = zlib.crc32(bytes(16 << 20), crc)
+    size = inflated if declared is None else declared
+    out, central = bytearray(), bytearray()
+    for name, body, method, usize, crc_ in ((b"data", b"{}", 0, 2, zlib.crc32(b"{}")),
+                                            (b"policy.pth", data, 8, size, crc)):
+        central += struct.pack("<IHHHHHHIIIHHHHHII", 0x02014B50, 20, 20, 0, method, 0, 0, crc_, len(body), usize,
+                               len(name), 0, 0, 0, 0, 0, len(out)) + name
+        out += struct.pack("<IHHHHHIIIHH", 0x04034B50, 20, 0, method, 0, 0, crc_, len(body), usize, len(name), 0)
+        out += name + body
+    end = struct.pack("<IHHHHIIH", 0x06054B50, 0, 0, 2, 2, len(central), len(out), 0)
+    path.write_bytes(bytes(out + central + end))
+    return path
+
+
+def _peak_while(fn):
+    """``(exception raised by fn, peak bytes allocated meanwhile)``."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        with pytest.raises(Exception) as e:  # noqa: B017 - the caller checks which
+            fn()
+        return e.value, tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_an_sb3_zip_whose_policy_inflates_past_the_cap_is_refused_before_inflating(tmp_path, capsys):
+    import zipfile
+
+    from autophoto.agents import network, ppo
+
+    bomb = _zip_bomb(tmp_path / "bomb.zip")
+    assert bomb.stat().st_size < 4 << 20 and zipfile.ZipFile(bomb).getinfo("policy.pth").file_size == 3 * GiB // 2
+    err, peak = _peak_while(lambda: ppo.load_agent(bomb))
+    assert isinstance(err, network.CheckpointError)
+    assert f"{bomb}: its policy.pth inflates to 1,536 MiB, past the 256 MiB" in str(err)
+    assert "nothing was inflated" in str(err) and peak < 16 << 20
+    out = tmp_path / "back.pt"
+    assert "past the 256 MiB" in _error(["agent", "import", "--zip", str(bomb), "--out", str(out)], capsys)
+    assert not out.exists()
+
+
+def test_an_sb3_zip_whose_header_lies_is_never_inflated_past_it(tmp_path):
+    from autophoto.agents import network, ppo
+
+    liar = _zip_bomb(tmp_path / "liar.zip", declared=1 << 20)  # says 1 MiB, inflates to 1.5 GiB
+    err, peak = _peak_while(lambda: ppo.load_agent(liar))
+    assert isinstance(err, network.CheckpointError) and str(liar) in str(err)
+    assert peak < 32 << 20, peak
+
+
+# ------------------------------------------------------------------------------ load errors
+class _Payload:
+    def __reduce__(self):
+        return (print, ("never run",))
+
+
+def _foreign_files(tmp_path):
+    import torch
+
+    pickled = tmp_path / "pickled.pt"
+    torch.save({"format": "autophoto-ppo-checkpoint/1", "state_dict": _Payload()}, pickled)
+    noise = tmp_path / "noise.pt"
+    noise.write_bytes(b"\x00not a checkpoint" * 100)
+    return pickled, noise
+
+
+def test_no_load_error_passes_on_torchs_advice_to_unpickle(tmp_path):
+    from autophoto.aesthetics.model import load_weights
+    from autophoto.aesthetics.train import load_train_checkpoint
+    from autophoto.agents import network, ppo
+    from autophoto.agents.imitation import load_policy
+
+    for f in _foreign_files(tmp_path):
+        for loader in (ppo.load_agent, load_weights, load_policy, network.read_checkpoint, load_train_checkpoint):
+            with pytest.raises((ValueError, RuntimeError)) as e:
+                loader(f)
+            msg = str(e.value)
+            assert str(f) in msg, (loader, msg)  # names the file
+            assert "weights_only" not in msg and "trust" not in msg and "\n" not in msg, (loader, msg)
+    with pytest.raises(network.CheckpointError, match="holds the Python object print, not only tensors"):
+        network.read_checkpoint(tmp_path / "pickled.pt")
+
+
+def test_init_from_errors_say_what_to_give(tmp_path, capsys):
+    from autophoto.paths import shipped
+
+    run = tmp_path / "run1"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "latest.pt").write_bytes(b"x")
+    out = ["train", "--out", str(tmp_path / "new"), "--init-from"]
+    err = _error([*out, str(run)], capsys)
+    assert f"--init-from {run} is a folder, give the checkpoint file" in err
+    assert f"e.g. {run / 'checkpoints' / 'latest.pt'}" in err
+    agent = shipped("agent", 1)
+    err = _error([*out, str(agent)], capsys)
+    assert f"--init-from: {agent} is not an autophoto training checkpoint (an agent file" in err
+    assert "delete" not in err and "a fine-tune starts from a training checkpoint of another run" in err
+    for f in _foreign_files(tmp_path):
+        err = _error([*out, str(f)], capsys)
+        assert f"--init-from: cannot load {f}" in err and "weights_only" not in err and "delete" not in err
+    assert not (tmp_path / "new").exists()

@@ -33,6 +33,7 @@ from torch import nn
 
 from .._io import verify_artifact
 from ..constants import IMAGENET_MEAN, IMAGENET_STD, PAPER_IMAGE_SIZE
+from ..errors import load_error
 
 # --- Architecture constants (Sec. 6.1; REFERENCE.md "Aesthetic model") -------------------
 RESNET18_LAYERS = (2, 2, 2, 2)  # Sec. 6.1: ResNet18 = BasicBlock x [2, 2, 2, 2]
@@ -446,7 +447,7 @@ def load_checkpoint(path, map_location="cpu") -> dict:
     try:
         ck = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as e:  # truncated zip, random bytes, foreign pickles ...
-        raise _bad_checkpoint(path, f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}") from e
+        raise _bad_checkpoint(path, load_error(e)) from None
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
         got = ck.get("format") if isinstance(ck, dict) else type(ck).__name__
         raise _bad_checkpoint(path, f"format {got!r}, expected {CHECKPOINT_FORMAT!r}")

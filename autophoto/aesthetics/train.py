@@ -38,7 +38,7 @@ import torch
 
 from .._io import atomic_write
 from ..constants import AES_BATCH_SIZE, AES_LAMBDA, AES_LAMBDA_EXPO, AES_LAMBDA_SIM, AES_TRAIN_ITERS
-from ..errors import RunExistsError  # noqa: F401 - re-exported
+from ..errors import RunExistsError, load_error  # noqa: F401 - re-exported
 from ..runs import CONFIG_FILE, VERSIONS_FILE, RunDir, write_text
 from ..versions import versions
 from .losses import AestheticLoss, aesthetic_loss_step, rank_loss
@@ -161,7 +161,7 @@ def load_train_checkpoint(path: Path) -> dict:
     except FileNotFoundError:
         raise
     except Exception as e:
-        raise ValueError(f"{path} is not a readable training checkpoint ({type(e).__name__}: {e}); start "
+        raise ValueError(f"{path} is not a readable training checkpoint ({load_error(e)}); start "
                          "again with --overwrite (without --resume)") from None
     if not isinstance(ck, dict) or ck.get("format") != CKPT_FORMAT:
         raise ValueError(f"{path} is not an autophoto aesthetic training checkpoint; start again with "

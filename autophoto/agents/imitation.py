@@ -69,6 +69,7 @@ from ..constants import (
     POLICY_TRUNK,
     VIEW_BANK_SIZE,
 )
+from ..errors import load_error
 from ..paths import BANK_CACHE
 from ..runs import RunDir, check_config
 from ..versions import versions
@@ -597,7 +598,7 @@ def train_bc(demos: Demos, epochs: int = IMITATION_EPOCHS, lr: float = IMITATION
             if saved.get("format") != TRAIN_FORMAT:
                 raise ValueError(f"format {saved.get('format')!r}")
         except Exception as e:  # noqa: BLE001 - truncated or foreign files raise many types
-            raise CheckpointError(f"cannot load {ck} ({type(e).__name__}: {e}); it may be corrupt: delete it to "
+            raise CheckpointError(f"cannot load {ck} ({load_error(e)}); it may be corrupt: delete it to "
                                   "start over") from e
         run.check_config(saved["config"], where=str(ck), made_with="other data or settings",
                          hint="use another out folder, --overwrite to replace it, or delete it to start over")
@@ -674,8 +675,7 @@ def load_policy(path, map_location="cpu") -> BCPolicy:
     try:
         ck = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as e:  # noqa: BLE001
-        raise ValueError(f"{path} is not an autophoto imitation policy or is corrupt ({type(e).__name__}: "
-                         f"{str(e).splitlines()[0] if str(e) else ''})") from e
+        raise ValueError(f"{path} is not an autophoto imitation policy or is corrupt ({load_error(e)})") from None
     if not isinstance(ck, dict) or ck.get("format") != POLICY_FORMAT:
         got = ck.get("format") if isinstance(ck, dict) else type(ck).__name__
         raise ValueError(f"{path} is not an autophoto imitation policy (format {got!r}, expected {POLICY_FORMAT!r})")

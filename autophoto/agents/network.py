@@ -20,6 +20,7 @@ from __future__ import annotations
 import io
 import os
 import zipfile
+import zlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -28,14 +29,17 @@ import torch
 import torch.nn as nn
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from .._io import atomic_write, verify_artifact
+from .._io import MAX_JSON_GZ_BYTES, atomic_write, verify_artifact
 from ..constants import N_ACTIONS, N_ACTIONS_REDUCED, POLICY_HEAD, POLICY_LSTM, POLICY_PRE_LSTM, POLICY_TRUNK
-from ..errors import CheckpointError  # noqa: F401 - re-exported
+from ..errors import CheckpointError, load_error  # noqa: F401 - re-exported
 
 AGENT_FORMAT = "autophoto-agent/1"
 CHECKPOINT_FORMAT = "autophoto-ppo-checkpoint/1"
 #: upper bound on the observation width a policy file may declare (the paper's 960 features x 4)
 MAX_OBS_DIM = 4096
+#: the most a member of an SB3 zip may inflate to (its header's size is checked before anything is
+#: inflated; a shipped agent's policy.pth is ~4 MB): the cap of the gzipped results files
+MAX_ZIP_MEMBER_BYTES = MAX_JSON_GZ_BYTES
 
 
 # -- the network ---------------------------------------------------------------------------------
@@ -153,9 +157,27 @@ def _torch_read(path, data: bytes | None = None) -> object:
     try:
         return torch.load(io.BytesIO(data) if data is not None else path, map_location="cpu", weights_only=True)
     except Exception as e:  # noqa: BLE001 - truncated zip, random bytes, pickled code ...
-        first = str(e).splitlines()[0] if str(e) else ""
-        raise CheckpointError(f"cannot load {path} ({type(e).__name__}: {first[:200]}); it may be corrupt, or not a "
+        raise CheckpointError(f"cannot load {path} ({load_error(e)}); it may be corrupt, or not a "
                               "tensors-only file (autophoto never unpickles code)") from None
+
+
+def _zip_member(z: zipfile.ZipFile, name: str, path) -> bytes:
+    """Member ``name`` of zip ``z``, refused (naming the file) when its header says it inflates past
+    :data:`MAX_ZIP_MEMBER_BYTES`, before anything is inflated; read in 1 MiB pieces, so a header
+    that lies cannot make one read inflate more."""
+    cap = MAX_ZIP_MEMBER_BYTES
+    why = f"past the {cap >> 20} MiB an agent's {name} may take: not an AutoPhoto policy (nothing was inflated)"
+    size = z.getinfo(name).file_size
+    if size > cap:
+        raise CheckpointError(f"{path}: its {name} inflates to {size / 2**20:,.0f} MiB, {why}")
+    parts, total = [], 0
+    with z.open(name) as f:
+        while piece := f.read(1 << 20):
+            total += len(piece)
+            if total > cap:
+                raise CheckpointError(f"{path}: its {name} inflates {why}")
+            parts.append(piece)
+    return b"".join(parts)
 
 
 def _save_torch(path, payload: dict) -> Path:
@@ -194,13 +216,16 @@ def save_checkpoint(model, path, state: dict) -> Path:
                               "counters": counters, "rng": {"torch": torch.get_rng_state(), "numpy": _np_rng_state()}})
 
 
-def read_checkpoint(path) -> dict:
-    """The payload of a training checkpoint (validated)."""
+def read_checkpoint(path, hint: str | None = None) -> dict:
+    """The payload of a training checkpoint (validated); ``hint``: what the error of a file that is
+    not one tells the reader to do (default: that of a run's own checkpoint)."""
     ck = _torch_read(path)
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
         got = ck.get("format") if isinstance(ck, dict) else type(ck).__name__
-        raise CheckpointError(f"{path} is not an autophoto training checkpoint (format {got!r}); it may be corrupt: "
-                              "delete it to restart from a milestone copy or from scratch")
+        what = ("an agent file: the policy alone, without the optimiser state training continues from"
+                if got == AGENT_FORMAT else f"format {got!r}")
+        raise CheckpointError(f"{path} is not an autophoto training checkpoint ({what}); "
+                              f"{hint or 'it may be corrupt: delete it to restart from a milestone copy or from scratch'}")
     return ck
 
 
@@ -230,10 +255,10 @@ def read_sb3_members(path) -> tuple[dict, dict | None]:
             if "policy.pth" not in names:
                 raise CheckpointError(f"{path}: an SB3 zip without policy.pth; autophoto reads only that member "
                                       "(never the pickled ones)")
-            sd = _torch_read(f"{path}:policy.pth", z.read("policy.pth"))
-            opt = (_torch_read(f"{path}:policy.optimizer.pth", z.read("policy.optimizer.pth"))
+            sd = _torch_read(f"{path}:policy.pth", _zip_member(z, "policy.pth", path))
+            opt = (_torch_read(f"{path}:policy.optimizer.pth", _zip_member(z, "policy.optimizer.pth", path))
                    if "policy.optimizer.pth" in names else None)
-    except (zipfile.BadZipFile, OSError, EOFError) as e:
+    except (zipfile.BadZipFile, OSError, EOFError, zlib.error) as e:
         raise CheckpointError(f"cannot load {path} ({type(e).__name__}: {e}); the file may be corrupt") from None
     if not isinstance(sd, dict):
         raise CheckpointError(f"{path}: policy.pth is not a state_dict")

@@ -343,14 +343,18 @@ def read_init(cfg: AgentConfig) -> dict:
     """The checkpoint payload a fine-tune (``cfg.init_from``) starts from, checked against the
     config's policy (recurrent or not, number of actions) before any environment is built."""
     path = Path(cfg.init_from)
+    what = "a training checkpoint of another run (its checkpoints/latest.pt, a checkpoints/step_N.pt or its final.pt)"
+    if path.is_dir():
+        found = [p for p in (path / "checkpoints" / "latest.pt", path / "final.pt") if p.is_file()]
+        raise CheckpointError(f"--init-from {path} is a folder, give the checkpoint file: {what}"
+                              f"{f', e.g. {found[0]}' if found else ''}")
     if not path.is_file():
-        raise CheckpointError(f"--init-from {path}: no such file; give a training checkpoint of another run "
-                              "(its checkpoints/latest.pt, a checkpoints/step_N.pt or its final.pt)")
+        raise CheckpointError(f"--init-from {path}: no such file; give {what}")
     try:
-        payload = network.read_checkpoint(path)
+        payload = network.read_checkpoint(path, hint=f"a fine-tune starts from {what}")
     except CheckpointError as e:
-        raise CheckpointError(f"--init-from: {e}. A fine-tune starts from a training checkpoint (it holds the "
-                              "optimiser state); a shipped agent file holds the policy only") from None
+        hint = "" if "a fine-tune starts from" in str(e) else f"; a fine-tune starts from {what}"
+        raise CheckpointError(f"--init-from: {e}{hint}") from None
     spec = network.PolicySpec.from_json(payload.get("spec"))
     if spec.lstm != cfg.lstm or spec.n_actions != cfg.n_actions:
         raise CheckpointError(f"--init-from {path} holds a policy of {spec}, but this run trains one with "
