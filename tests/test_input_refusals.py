@@ -270,3 +270,31 @@ def test_init_from_errors_say_what_to_give(tmp_path, capsys):
         err = _error([*out, str(f)], capsys)
         assert f"--init-from: cannot load {f}" in err and "weights_only" not in err and "delete" not in err
     assert not (tmp_path / "new").exists()
+
+
+# ------------------------------------------------------------------------------ poses outside the scene
+@pytest.fixture()
+def no_bank(monkeypatch):
+    """Resetting an environment (which builds its view bank) fails the test."""
+    from autophoto.env.photo_env import AutoPhotoEnv
+
+    monkeypatch.setattr(AutoPhotoEnv, "reset", lambda self, *a, **k: pytest.fail("a view bank was built"))
+
+
+@pytest.mark.parametrize("pose", ["1000,1000,0", "-3,-3,90"])
+def test_capture_from_a_pose_outside_the_scene_is_refused_before_the_bank(pose, tmp_path, no_bank, capsys):
+    out, banks = tmp_path / "out", tmp_path / "banks"
+    err = _error(["capture", "--family", "lofts", "--seed", "2003", "--pose", pose, "--out", str(out),
+                  "--bank-cache", str(banks)], capsys)
+    x, y, yaw = pose.split(",")
+    assert f"start pose {x},{y},{yaw} is not navigable in lofts/2003 (its floor spans x 0 to" in err
+    assert "pick another --pose" in err
+    assert not out.exists() and not banks.exists()
+
+
+def test_a_navigable_pose_is_kept():
+    from autophoto.evaluation.capture import check_start_pose
+    from autophoto.evaluation.protocol import start_states
+
+    st = start_states(("lofts", 2003), 1)[0]
+    assert check_start_pose("lofts", 2003, tuple(st["pose"])) == st["pose"]

@@ -149,6 +149,23 @@ def env_config(family: str, seed: int, bank_cache=BANK_CACHE, size: int = 128, b
     return settings.apply(base, kw)
 
 
+def check_start_pose(family: str, seed: int, pose, world=None):
+    """``pose`` (x, y, yaw) as a :class:`~autophoto.world.navigation.Pose`, or ValueError when it is
+    not navigable in scene ``family/seed`` of ``world``: said by the scene's navigator (cheap),
+    before any view bank is built."""
+    from ..world.navigation import Navigator, Pose
+    from ..world.scenes import make_scene
+
+    p = pose if isinstance(pose, Pose) else Pose(*pose)
+    scene = make_scene(family, int(seed), world)
+    if not Navigator(scene).is_navigable(p.x, p.y):
+        x0, y0, x1, y1 = scene.bounds
+        raise ValueError(f"start pose {p.x:g},{p.y:g},{p.yaw_deg} is not navigable in {scene.name} (its floor spans "
+                         f"x {x0:g} to {x1:g} m, y {y0:g} to {y1:g} m, less walls and furniture); pick another "
+                         "--pose, or --start N for one of the protocol's start states")
+    return p
+
+
 def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=None, start: int = 0,
             start_seed: int = 0, pose=None, scorer=None, bank_cache=BANK_CACHE, photo_size: int = 512,
             size: int = 128, bank_size: int = VIEW_BANK_SIZE, pictures: Pictures | None = None,
@@ -163,6 +180,8 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
 
     env_cfg = env_config(family, seed, bank_cache=bank_cache, size=size, bank_size=bank_size,
                          env_kwargs=env_kwargs)  # a bad setting fails now, before the staging folder
+    if pose is not None:
+        pose = check_start_pose(family, seed, pose, env_cfg.world)  # before the view bank is built
     out = Path(out)
     stage = _staging(out)
     if env_cfg.bank_cache:
@@ -237,4 +256,4 @@ def _save_png(path: Path, rgb: np.ndarray) -> None:
         raise OSError(f"could not write {path}")
 
 
-__all__ = ["capture", "run_recorded"]
+__all__ = ["capture", "check_start_pose", "run_recorded"]
