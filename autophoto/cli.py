@@ -29,7 +29,7 @@ import sys
 import threading
 from pathlib import Path
 
-from ._io import load_card, read_json
+from ._io import load_card
 from .constants import MAX_EPISODE_ACTIONS, MAX_SEED
 from .paths import BANK_CACHE
 
@@ -224,32 +224,14 @@ def _check_card(card: Path) -> None:
                          f"{type(c['metrics']).__name__}; fix or delete that entry, or drop the recording flag")
 
 
-def _study_results(path, method: str) -> dict:
-    """An ``evaluate --json`` file checked for what the study reads: config.scenes and the
-    method's episodes with scene, start_pose and final_pose."""
-    res = read_json(path, "results file (autophoto evaluate --json)")
-    hint = "; give a file written by `autophoto evaluate --json`"
-    if not isinstance(res, dict) or not isinstance(res.get("episodes"), dict):
-        raise ValueError(f"{path}: no 'episodes' object{hint}")
-    if not isinstance(res.get("config"), dict) or "scenes" not in res["config"]:
-        raise ValueError(f"{path}: no 'config' with 'scenes'{hint}")
-    if method not in res["episodes"]:
-        raise ValueError(f"{path} holds no episodes of {method!r} (it has: {', '.join(res['episodes']) or 'none'})")
-    recs = res["episodes"][method]
-    if not isinstance(recs, list) or not recs:
-        raise ValueError(f"{path}: episodes.{method} must be a non-empty list of episode records{hint}")
-    for i, r in enumerate(recs):
-        bad = [k for k in ("scene", "start_pose", "final_pose") if not isinstance(r, dict) or k not in r]
-        if not bad and not all(_is_pose(r[k]) for k in ("start_pose", "final_pose")):
-            bad = ["a pose of three numbers"]
-        if bad:
-            raise ValueError(f"{path}: episode {i} of {method!r} lacks {', '.join(bad)}{hint}")
+def _study_results(path, methods) -> dict:
+    """An ``evaluate --json`` file checked (:func:`autophoto.evaluation.results.read_results`) to
+    hold the episodes of ``methods``, every pose inside its scene: before any photograph is rendered."""
+    from .evaluation.results import check_poses_in_scenes, read_results
+
+    res = read_results(path, methods)
+    check_poses_in_scenes(res, methods, str(path))
     return res
-
-
-def _is_pose(p) -> bool:
-    return (isinstance(p, list) and len(p) == 3
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p))
 
 
 def cmd_gallery(args) -> int:
@@ -622,7 +604,7 @@ def cmd_study(args) -> int:
     _check_eval_settings(args)
     res = None
     if args.results:
-        res = _study_results(args.results, method)
+        res = _study_results(args.results, [method])
     card = None
     if args.record_card:
         from .evaluation.methods import is_learned
@@ -688,8 +670,7 @@ def _check_web_study(args):
     methods = _web_methods(args)
     res = None
     if args.results:
-        for m in methods or DEFAULTS["methods"]:
-            res = _study_results(args.results, m)
+        res = _study_results(args.results, list(methods or DEFAULTS["methods"]))
     if Path(args.db).exists():
         read_meta(args.db)
     elif res is None:
@@ -1298,30 +1279,13 @@ def _add_reproduce(sub) -> None:
     rp.set_defaults(fn=cmd_reproduce)
 
 
-def _breakdown_results(path) -> dict:
-    """An ``evaluate --json`` file checked for what a breakdown reads: every method's episodes
-    with scene, family, scene_seed, success, steps and forced_capture."""
-    res = read_json(path, "results file (autophoto evaluate --json)")
-    hint = "; give a file written by `autophoto evaluate --json`"
-    if not isinstance(res, dict) or not isinstance(res.get("episodes"), dict) or not res["episodes"]:
-        raise ValueError(f"{path}: no 'episodes' object{hint}")
-    need = ("scene", "family", "scene_seed", "success", "steps", "forced_capture")
-    for m, recs in res["episodes"].items():
-        if not isinstance(recs, list) or not recs:
-            raise ValueError(f"{path}: episodes.{m} must be a non-empty list of episode records{hint}")
-        for i, r in enumerate(recs):
-            bad = [k for k in need if not isinstance(r, dict) or k not in r]
-            if bad:
-                raise ValueError(f"{path}: episode {i} of {m!r} lacks {', '.join(bad)}{hint}")
-    return res
-
-
 def cmd_breakdown(args) -> int:
     from .evaluation.breakdown import breakdown, breakdown_markdown
     from .evaluation.protocol import canonical_method
+    from .evaluation.results import read_results
 
-    res = _breakdown_results(args.results)
     methods = [canonical_method(m.strip()) for m in args.methods.split(",") if m.strip()] if args.methods else None
+    res = read_results(args.results, methods)
     rows = breakdown(res, by=args.by, methods=methods)
     print(breakdown_markdown(rows, by=args.by))
     if args.json:
@@ -1348,13 +1312,22 @@ def _add_breakdown(sub) -> None:
 def cmd_compare(args) -> int:
     from .evaluation.paired import compare, compare_markdown
     from .evaluation.protocol import canonical_method
+    from .evaluation.results import read_results
 
+    seen: dict = {}
+    for f in args.results:  # the same file twice compares a run with itself
+        key = Path(f).resolve()
+        if key in seen:
+            raise ValueError(f"{f} is given twice (also as {seen[key]}): compare pairs different runs of one protocol, "
+                             "the first the base; give each results file once")
+        seen[key] = f
     names = [n.strip() for n in args.names.split(",")] if args.names else [Path(f).stem for f in args.results]
     if len(names) != len(args.results) or len(set(names)) != len(names):
         raise ValueError(f"--names gives {len(names)} distinct name(s) for {len(args.results)} results file(s); give "
                          "one name a file, comma-separated and all different")
-    runs = {n: read_json(f, "results file (autophoto evaluate --json)") for n, f in zip(names, args.results)}
-    rows = compare(runs, method=canonical_method(args.method))
+    method = canonical_method(args.method)
+    runs = {n: read_results(f, [method]) for n, f in zip(names, args.results)}
+    rows = compare(runs, method=method)
     print(compare_markdown(rows))
     if args.json:
         from .runs import write_text

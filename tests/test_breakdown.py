@@ -84,6 +84,7 @@ def test_cli_prints_the_table_and_writes_json(tmp_path, capsys):
     assert got["by"] == "mood" and {r["method"] for r in got["rows"]} == {"autophoto"}
     assert sum(r["n"] for r in got["rows"]) == 16
     bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps({"config": {}, "episodes": {"autophoto": [{"scene": "apartments/1"}]}}))
+    bad.write_text(json.dumps({"config": {"scenes": [["apartments", 1]]},
+                               "episodes": {"autophoto": [{"scene": "apartments/1"}]}}))
     assert main(["breakdown", "--results", str(bad)]) == 2
-    assert "lacks family, scene_seed, success, steps, forced_capture" in capsys.readouterr().err
+    assert f"{bad}: episode 0 of 'autophoto' lacks family (and " in capsys.readouterr().err

@@ -155,16 +155,25 @@ def test_corrupt_weights_fail_before_the_held_out_sets(tmp_path, capsys):
     assert not (tmp_path / "data").exists()  # no held-out set was generated
 
 
+_REC = {"scene": "lofts/2000", "family": "lofts", "scene_seed": 2000, "episode": 0, "start_pose": [4.6, 5.55, 260],
+        "final_pose": [4.55, 5.3, 330], "start_score": 1.9, "final_score": 3.4, "tau": 2.9, "success": True,
+        "better_than_init": True, "steps": 17, "probes": 0, "collisions": 2, "forced_capture": False}
+
+
+def _res(**rec):
+    return json.dumps({"config": {"scenes": [["lofts", 2000]]}, "episodes": {"autophoto": [{**_REC, **rec}]}})
+
+
 @pytest.mark.parametrize("content, why", [
     ('{"episodes": {"autophoto": []},\n', "not valid JSON (Expecting property name enclosed in double quotes at line 2"),
-    ("[1, 2]", "no 'episodes' object"),
-    ('{"episodes": {"autophoto": [{"scene": "lofts/2000"}]}}', "no 'config' with 'scenes'"),
-    ('{"episodes": {"greedy": []}, "config": {"scenes": []}}', "holds no episodes of 'autophoto' (it has: greedy)"),
-    ('{"episodes": {"autophoto": []}, "config": {"scenes": []}}', "non-empty list"),
-    ('{"episodes": {"autophoto": [{"scene": "lofts/2000", "start_pose": [0, 0, 0]}]}, "config": {"scenes": []}}',
-     "episode 0 of 'autophoto' lacks final_pose"),
-    ('{"episodes": {"autophoto": [{"scene": "lofts/2000", "start_pose": [0, 0], "final_pose": [0, 0, 0]}]}, '
-     '"config": {"scenes": []}}', "lacks a pose of three numbers"),
+    ("[1, 2]", "a results file is a JSON object with 'config' and 'episodes', got a list"),
+    ('{"episodes": {"autophoto": [{"scene": "lofts/2000"}]}}', "no 'config'"),
+    ('{"episodes": {"greedy": [' + json.dumps(_REC) + ']}, "config": {"scenes": [["lofts", 2000]]}}',
+     "holds no episodes of 'autophoto' (it has: greedy)"),
+    ('{"episodes": {"autophoto": []}, "config": {"scenes": [["lofts", 2000]]}}',
+     "episodes of 'autophoto': must not be empty"),
+    (_res(final_pose=None), "episode 0 of 'autophoto', final_pose: must be a list [x, y, yaw] of three numbers"),
+    (_res(start_pose=[0, 0]), "episode 0 of 'autophoto', start_pose: must be a list [x, y, yaw] of three numbers"),
 ])
 def test_study_results_with_a_wrong_schema_name_the_file_and_the_problem(content, why, tmp_path, capsys):
     f = tmp_path / "res.json"

@@ -298,3 +298,129 @@ def test_a_navigable_pose_is_kept():
 
     st = start_states(("lofts", 2003), 1)[0]
     assert check_start_pose("lofts", 2003, tuple(st["pose"])) == st["pose"]
+
+
+# ------------------------------------------------------------------------------ results files
+def _rec(i, scene="lofts/2000", **kw):
+    family, seed = scene.split("/")
+    return {"scene": scene, "family": family, "scene_seed": int(seed), "episode": i, "start_pose": [4.95, 6.7, 330],
+            "final_pose": [6.95, 1.8, 240], "start_score": 1.9, "final_score": 3.4, "tau": 2.9, "success": True,
+            "better_than_init": True, "steps": 17, "probes": 0, "collisions": 2, "forced_capture": False, **kw}
+
+
+def _hostile(case: str) -> dict:
+    res = {"config": {"scenes": [["lofts", 2000]], "env_kwargs": {}},
+           "episodes": {"autophoto": [_rec(0), _rec(1)]}}
+    second = res["episodes"]["autophoto"][1]
+    if case == "episodes a list":
+        res["episodes"] = [second]
+    elif case == "start_pose 5":
+        second["start_pose"] = 5
+    elif case == "null episode":
+        res["episodes"]["autophoto"][1] = None
+    elif case == "scene not in the config":
+        res["episodes"]["autophoto"][1] = _rec(1, "lofts/2001")
+    elif case == "unknown family":
+        res["config"]["scenes"] = [["castles", 2000]]
+    elif case == "success 'yes'":
+        second["success"] = "yes"
+    elif case == "position '0'":
+        second["start_pose"][0] = "0"
+    elif case == "position true":
+        second["final_pose"][1] = True
+    elif case == "steps 1.5":
+        second["steps"] = 1.5
+    return res
+
+
+HOSTILE = {
+    "episodes a list": "episodes: must be an object {method: [episode records]}, got a list",
+    "start_pose 5": "episode 1 of 'autophoto', start_pose: must be a list [x, y, yaw] of three numbers, got 5",
+    "null episode": "episode 1 of 'autophoto': must be an episode record (an object), got None",
+    "scene not in the config": "episode 1 of 'autophoto' is of scene lofts/2001, which its config.scenes does not list",
+    "unknown family": "config.scenes: scene 0 has the unknown family 'castles'",
+    "success 'yes'": "episode 1 of 'autophoto', success: must be true or false, got 'yes'",
+    "position '0'": "episode 1 of 'autophoto', start_pose[0]: must be a number, got '0'",
+    "position true": "episode 1 of 'autophoto', final_pose[1]: must be a number, got True",
+    "steps 1.5": "episode 1 of 'autophoto', steps: must be an integer, got 1.5",
+}
+
+
+@pytest.fixture()
+def no_results_work(monkeypatch):
+    """What the results commands do once their file is read (pairing, grouping, simulating,
+    rendering a study's photographs) fails the test."""
+    from autophoto.evaluation import breakdown, paired, study
+
+    for mod, name in ((paired, "compare"), (breakdown, "breakdown"), (study, "preference_study"),
+                      (cli, "_prepare_web_study")):
+        monkeypatch.setattr(mod, name, lambda *a, name=name, **k: pytest.fail(f"{name} ran on a bad file"))
+
+
+@pytest.mark.parametrize("command", ["compare", "breakdown", "study", "study serve"])
+@pytest.mark.parametrize("case", list(HOSTILE))
+def test_every_results_command_refuses_a_hostile_file_naming_the_place(command, case, tmp_path, no_results_work,
+                                                                      capsys):
+    import json
+
+    f = tmp_path / "res.json"
+    f.write_text(json.dumps(_hostile(case)))
+    argv = {"compare": ["compare", str(f)], "breakdown": ["breakdown", "--results", str(f)],
+            "study": ["study", "--results", str(f)],
+            "study serve": ["study", "serve", "--results", str(f), "--db", str(tmp_path / "s.sqlite"), "--port", "0"]}
+    err = _error(argv[command], capsys)
+    assert f"error: {f}: {HOSTILE[case]}" in err and "give a file written by `autophoto evaluate --json`" in err
+    assert not (tmp_path / "s.sqlite").exists()
+
+
+def test_the_same_file_twice_is_not_a_comparison(tmp_path, no_results_work, capsys):
+    import json
+
+    f = tmp_path / "a.json"
+    f.write_text(json.dumps(_hostile("none")))
+    err = _error(["compare", str(f), str(tmp_path / ".." / tmp_path.name / "a.json")], capsys)
+    assert "a.json is given twice (also as" in err and "give each results file once" in err
+
+
+@pytest.mark.parametrize("pose", [[1e300, 1e300, 7], [-50.0, 2.0, 0], [4.95, 600.0, 0]])
+def test_a_study_of_poses_outside_their_scenes_is_refused_before_any_photograph(pose, tmp_path, no_results_work,
+                                                                               capsys):
+    import json
+
+    res = _hostile("none")
+    res["episodes"]["autophoto"][1]["final_pose"] = pose
+    f = tmp_path / "res.json"
+    f.write_text(json.dumps(res))
+    db = tmp_path / "s.sqlite"
+    for argv in (["study", "serve", "--results", str(f), "--db", str(db), "--port", "0"],
+                 ["study", "simulate", "--results", str(f), "--db", str(db)], ["study", "--results", str(f)]):
+        err = _error(argv, capsys)
+        assert f"{f}: episode 1 of 'autophoto': its final_pose " in err and "lies outside lofts/2000 (x 0 to" in err
+        assert not db.exists()
+
+
+def test_valid_results_files_validate(tmp_path, capsys):
+    """The shipped Table II, the Table II regression fixture and a file `evaluate --json` writes now."""
+    import json
+    from pathlib import Path
+
+    from autophoto._io import load_results_file, read_json_gz
+    from autophoto.evaluation.protocol import shipped_table2_path
+    from autophoto.evaluation.results import check_poses_in_scenes, check_results, read_results
+
+    shipped = shipped_table2_path(2)
+    res, _ = load_results_file(shipped)
+    assert check_results(res, str(shipped)) is res and read_results(shipped) == read_json_gz(shipped)
+    check_poses_in_scenes(res, list(res["episodes"]), str(shipped))
+    read_results(Path(__file__).parent / "fixtures" / "table2_regression.json", ["autophoto", "random"])
+    out = tmp_path / "ev.json"
+    assert cli.main(["evaluate", "--methods", "random,greedy", "--family", "lofts", "--seeds", "2000",
+                     "--episodes-per-scene", "2", "--set", "bank_size=20", "--bank-cache", str(tmp_path / "banks"),
+                     "--n-envs", "1", "--json", str(out)]) == 0
+    written = read_results(out, ["random", "greedy", "greedy@actions"])
+    assert written == json.loads(out.read_text())
+    copy = tmp_path / "ev2.json"
+    copy.write_text(out.read_text())
+    capsys.readouterr()
+    assert cli.main(["compare", str(out), str(copy), "--method", "greedy"]) == 0
+    assert "| ev2 | 2 |" in capsys.readouterr().out

@@ -13,11 +13,14 @@ from autophoto.evaluation.paired import compare, compare_markdown
 def _results(successes, steps=None, poses=None, method="autophoto"):
     eps = []
     for i, s in enumerate(successes):
-        eps.append({"scene": f"apartments/{500 + i // 2}", "episode": i % 2,
-                    "start_pose": (poses or {}).get(i, [0.5 * i, 1.0, 90]), "success": bool(s),
-                    "steps": (steps or [3] * len(successes))[i], "final_score": 1.0 if s else 0.4, "tau": 0.7,
+        eps.append({"scene": f"apartments/{500 + i // 2}", "family": "apartments", "scene_seed": 500 + i // 2,
+                    "episode": i % 2, "start_pose": (poses or {}).get(i, [0.5 * i, 1.0, 90]),
+                    "final_pose": [0.5 * i, 1.0, 90], "start_score": 0.5, "success": bool(s),
+                    "better_than_init": bool(s), "steps": (steps or [3] * len(successes))[i],
+                    "final_score": 1.0 if s else 0.4, "tau": 0.7, "probes": 0, "collisions": 0,
                     "forced_capture": False})
-    return {"config": {}, "episodes": {method: eps}}
+    return {"config": {"scenes": [["apartments", 500 + k] for k in range((len(successes) + 1) // 2)]},
+            "episodes": {method: eps}}
 
 
 def test_paired_difference_and_its_error_by_hand():

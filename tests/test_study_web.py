@@ -40,8 +40,14 @@ PHOTOS, SIZE = 4, 16  # 4 pairs (+ 3 sentinels) of 16 px photographs: a study in
 def fake_results(world=None) -> dict:
     """An `autophoto evaluate --json`-shaped dict: autophoto's episodes and imitation's (start and
     final swapped, a method worse than its starts)."""
-    eps = [{"scene": s, "start_pose": a, "final_pose": b} for s, a, b in PAIRS]
-    swapped = [{"scene": s, "start_pose": b, "final_pose": a} for s, a, b in PAIRS]
+    def record(i, scene, start, final):
+        family, seed = scene.split("/")
+        return {"scene": scene, "family": family, "scene_seed": int(seed), "episode": i, "start_pose": start,
+                "final_pose": final, "start_score": 0.0, "final_score": 1.0, "tau": 0.5, "success": True,
+                "better_than_init": True, "steps": 5, "probes": 0, "collisions": 0, "forced_capture": False}
+
+    eps = [record(i, s, a, b) for i, (s, a, b) in enumerate(PAIRS)]
+    swapped = [record(i, s, b, a) for i, (s, a, b) in enumerate(PAIRS)]
     kw = {} if world is None else {"world": world}
     return {"config": {"scenes": [["apartments", 1000], ["lofts", 2000]], "env_kwargs": kw},
             "episodes": {"autophoto": eps, "imitation": swapped}}
@@ -508,10 +514,10 @@ def test_cli_ranges(argv, flag, capsys):
 
 def test_cli_refuses_bad_inputs_before_any_work(tmp_path, capsys, study_copy):
     empty = tmp_path / "empty.json"
-    empty.write_text(json.dumps({"config": {"scenes": []}, "episodes": {"autophoto": []}}))
+    empty.write_text(json.dumps({"config": {"scenes": [["lofts", 2000]]}, "episodes": {"autophoto": []}}))
     db = tmp_path / "new.sqlite"
     err = _error(["study", "serve", "--results", str(empty), "--db", str(db)], capsys)
-    assert "episodes.autophoto must be a non-empty list" in err and not db.exists()
+    assert "episodes of 'autophoto': must not be empty" in err and not db.exists()
     assert not images_dir(db).exists()
     err = _error(["study", "serve", "--db", str(db)], capsys)
     assert "no study database there; give --results" in err
