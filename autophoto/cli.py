@@ -748,12 +748,14 @@ def cmd_study_analyze(args) -> int:
 
 def cmd_capture(args) -> int:
     from .agents.ppo import load_agent
-    from .evaluation.capture import env_config
+    from .evaluation.capture import check_start_pose, env_config
     from .evaluation.methods import make_method
     from .viz.capture import capture
 
     pose = _parse_pose(args.pose) if args.pose else None
-    env_config(args.family, args.seed, bank_cache=args.bank_cache, env_kwargs=_settings(args))  # a bad --set: now
+    cfg = env_config(args.family, args.seed, bank_cache=args.bank_cache, env_kwargs=_settings(args))  # a bad --set: now
+    if pose is not None:  # a pose outside the scene: now, before the agent is loaded
+        check_start_pose(args.family, args.seed, pose, cfg.world)
     if args.method == "autophoto":
         agent = load_agent(args.agent, deterministic=args.deterministic, world=_world_of(args))
     else:

@@ -9,7 +9,7 @@ against the schema; every command that reads results files (``compare``, ``break
 ``study --results``, ``study serve --results``) goes through it, and a file that does not fit is
 refused in one line naming the file, the method, the episode and the field:
 
-    >>> check_results({"config": {"scenes": [["lofts", 2000]]}, "episodes": []}, "t2.json")
+    >>> check_results({"config": {"scenes": [["lofts", 2000]]}, "episodes": ["autophoto"]}, "t2.json")
     Traceback (most recent call last):
     ...
     ValueError: t2.json: episodes: must be an object {method: [episode records]}, got a list; give a file written by `autophoto evaluate --json`
