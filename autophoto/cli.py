@@ -29,8 +29,8 @@ import sys
 import threading
 from pathlib import Path
 
-from ._io import load_card, read_json
-from .constants import MAX_EPISODE_ACTIONS
+from ._io import load_card
+from .constants import MAX_EPISODE_ACTIONS, MAX_SEED
 from .paths import BANK_CACHE
 
 
@@ -65,6 +65,17 @@ def _seeds(value: str) -> list[int]:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
+def _split(value: str) -> str:
+    """An argparse type: a split name or 'family/seeds', checked (the text is kept)."""
+    from .world.scenes import split_scenes
+
+    try:
+        split_scenes(value)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return value
+
+
 def _number(kind, lo=None, hi=None):
     """An argparse type: a ``kind`` (int or float) in [lo, hi]; the error states the range, and
     argparse prefixes the flag the user typed ('argument --n: must be an integer >= 2, got 1')."""
@@ -93,7 +104,7 @@ def _float_range(lo=None, hi=None):
     return _number(float, lo, hi)
 
 
-SEED = _int_range(0)  # every seed of the project is an integer >= 0
+SEED = _int_range(0, MAX_SEED)  # every seed of the project is an integer in [0, MAX_SEED]
 IMAGE_SIDE = _int_range(8, 4096)  # what the renderer accepts (pixels a side)
 N_ENVS = _int_range(1, 256)
 MAX_WALK_STEPS = 10_000
@@ -213,32 +224,14 @@ def _check_card(card: Path) -> None:
                          f"{type(c['metrics']).__name__}; fix or delete that entry, or drop the recording flag")
 
 
-def _study_results(path, method: str) -> dict:
-    """An ``evaluate --json`` file checked for what the study reads: config.scenes and the
-    method's episodes with scene, start_pose and final_pose."""
-    res = read_json(path, "results file (autophoto evaluate --json)")
-    hint = "; give a file written by `autophoto evaluate --json`"
-    if not isinstance(res, dict) or not isinstance(res.get("episodes"), dict):
-        raise ValueError(f"{path}: no 'episodes' object{hint}")
-    if not isinstance(res.get("config"), dict) or "scenes" not in res["config"]:
-        raise ValueError(f"{path}: no 'config' with 'scenes'{hint}")
-    if method not in res["episodes"]:
-        raise ValueError(f"{path} holds no episodes of {method!r} (it has: {', '.join(res['episodes']) or 'none'})")
-    recs = res["episodes"][method]
-    if not isinstance(recs, list) or not recs:
-        raise ValueError(f"{path}: episodes.{method} must be a non-empty list of episode records{hint}")
-    for i, r in enumerate(recs):
-        bad = [k for k in ("scene", "start_pose", "final_pose") if not isinstance(r, dict) or k not in r]
-        if not bad and not all(_is_pose(r[k]) for k in ("start_pose", "final_pose")):
-            bad = ["a pose of three numbers"]
-        if bad:
-            raise ValueError(f"{path}: episode {i} of {method!r} lacks {', '.join(bad)}{hint}")
+def _study_results(path, methods) -> dict:
+    """An ``evaluate --json`` file checked (:func:`autophoto.evaluation.results.read_results`) to
+    hold the episodes of ``methods``, every pose inside its scene: before any photograph is rendered."""
+    from .evaluation.results import check_poses_in_scenes, read_results
+
+    res = read_results(path, methods)
+    check_poses_in_scenes(res, methods, str(path))
     return res
-
-
-def _is_pose(p) -> bool:
-    return (isinstance(p, list) and len(p) == 3
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p))
 
 
 def cmd_gallery(args) -> int:
@@ -611,7 +604,7 @@ def cmd_study(args) -> int:
     _check_eval_settings(args)
     res = None
     if args.results:
-        res = _study_results(args.results, method)
+        res = _study_results(args.results, [method])
     card = None
     if args.record_card:
         from .evaluation.methods import is_learned
@@ -677,8 +670,7 @@ def _check_web_study(args):
     methods = _web_methods(args)
     res = None
     if args.results:
-        for m in methods or DEFAULTS["methods"]:
-            res = _study_results(args.results, m)
+        res = _study_results(args.results, list(methods or DEFAULTS["methods"]))
     if Path(args.db).exists():
         check_servable(args.db, read_meta(args.db))
     elif res is None:
@@ -782,12 +774,14 @@ def cmd_study_analyze(args) -> int:
 
 def cmd_capture(args) -> int:
     from .agents.ppo import load_agent
-    from .evaluation.capture import env_config
+    from .evaluation.capture import check_start_pose, env_config
     from .evaluation.methods import make_method
     from .viz.capture import capture
 
     pose = _parse_pose(args.pose) if args.pose else None
-    env_config(args.family, args.seed, bank_cache=args.bank_cache, env_kwargs=_settings(args))  # a bad --set: now
+    cfg = env_config(args.family, args.seed, bank_cache=args.bank_cache, env_kwargs=_settings(args))  # a bad --set: now
+    if pose is not None:  # a pose outside the scene: now, before the agent is loaded
+        check_start_pose(args.family, args.seed, pose, cfg.world)
     if args.method == "autophoto":
         agent = load_agent(args.agent, deterministic=args.deterministic, world=_world_of(args))
     else:
@@ -1009,7 +1003,7 @@ def _add_aesthetics(sub) -> None:
     la.add_argument("--data", default=None, help="where the synthetic sets live (default OUT/data)")
     la.add_argument("--iterations", type=_int_range(1, 10**8), default=LOSS_ABLATION_ITERS,
                     help=f"every variant's budget (default {LOSS_ABLATION_ITERS})")
-    la.add_argument("--seed", type=_int_range(0, 2**31 - 1), default=0)
+    la.add_argument("--seed", type=SEED, default=0)
     la.add_argument("--only", nargs="+", default=None, metavar="VARIANT", help="train these variants only")
     la.add_argument("--resume", action="store_true", help="continue the grid in OUT")
     _add_world(la)
@@ -1140,7 +1134,7 @@ def _eval_common(p, episodes: int) -> None:
         MAX_START_STATES,  # not at module level: protocol pulls in numpy and the agents
     )
 
-    p.add_argument("--split", action="append", default=None,
+    p.add_argument("--split", action="append", type=_split, default=None,
                    help="scene split (repeatable; default apartments/test); or --family/--seeds")
     p.add_argument("--family", type=_family, default=None)
     p.add_argument("--seeds", type=_seeds, default=None, help="e.g. 1000-1004")
@@ -1296,7 +1290,7 @@ def _add_ablate(sub) -> None:
     ab.add_argument("--seed", type=SEED, default=0, help="training seed (the second seed of full and no-lstm: +1)")
     ab.add_argument("--no-spread", action="store_true", help="no second training seed")
     ab.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of the --set world)")
-    ab.add_argument("--split", action="append", default=None,
+    ab.add_argument("--split", action="append", type=_split, default=None,
                     help="evaluation splits (default: apartments/test and lofts/test)")
     ab.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=20)
     ab.add_argument("--resume", action="store_true", help="continue the grid in --out (the same configuration)")
@@ -1339,30 +1333,13 @@ def _add_reproduce(sub) -> None:
     rp.set_defaults(fn=cmd_reproduce)
 
 
-def _breakdown_results(path) -> dict:
-    """An ``evaluate --json`` file checked for what a breakdown reads: every method's episodes
-    with scene, family, scene_seed, success, steps and forced_capture."""
-    res = read_json(path, "results file (autophoto evaluate --json)")
-    hint = "; give a file written by `autophoto evaluate --json`"
-    if not isinstance(res, dict) or not isinstance(res.get("episodes"), dict) or not res["episodes"]:
-        raise ValueError(f"{path}: no 'episodes' object{hint}")
-    need = ("scene", "family", "scene_seed", "success", "steps", "forced_capture")
-    for m, recs in res["episodes"].items():
-        if not isinstance(recs, list) or not recs:
-            raise ValueError(f"{path}: episodes.{m} must be a non-empty list of episode records{hint}")
-        for i, r in enumerate(recs):
-            bad = [k for k in need if not isinstance(r, dict) or k not in r]
-            if bad:
-                raise ValueError(f"{path}: episode {i} of {m!r} lacks {', '.join(bad)}{hint}")
-    return res
-
-
 def cmd_breakdown(args) -> int:
     from .evaluation.breakdown import breakdown, breakdown_markdown
     from .evaluation.protocol import canonical_method
+    from .evaluation.results import read_results
 
-    res = _breakdown_results(args.results)
     methods = [canonical_method(m.strip()) for m in args.methods.split(",") if m.strip()] if args.methods else None
+    res = read_results(args.results, methods)
     rows = breakdown(res, by=args.by, methods=methods)
     print(breakdown_markdown(rows, by=args.by))
     if args.json:
@@ -1389,13 +1366,22 @@ def _add_breakdown(sub) -> None:
 def cmd_compare(args) -> int:
     from .evaluation.paired import compare, compare_markdown
     from .evaluation.protocol import canonical_method
+    from .evaluation.results import read_results
 
+    seen: dict = {}
+    for f in args.results:  # the same file twice compares a run with itself
+        key = Path(f).resolve()
+        if key in seen:
+            raise ValueError(f"{f} is given twice (also as {seen[key]}): compare pairs different runs of one protocol, "
+                             "the first the base; give each results file once")
+        seen[key] = f
     names = [n.strip() for n in args.names.split(",")] if args.names else [Path(f).stem for f in args.results]
     if len(names) != len(args.results) or len(set(names)) != len(names):
         raise ValueError(f"--names gives {len(names)} distinct name(s) for {len(args.results)} results file(s); give "
                          "one name a file, comma-separated and all different")
-    runs = {n: read_json(f, "results file (autophoto evaluate --json)") for n, f in zip(names, args.results)}
-    rows = compare(runs, method=canonical_method(args.method))
+    method = canonical_method(args.method)
+    runs = {n: read_results(f, [method]) for n, f in zip(names, args.results)}
+    rows = compare(runs, method=method)
     print(compare_markdown(rows))
     if args.json:
         from .runs import write_text
