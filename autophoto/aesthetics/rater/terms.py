@@ -332,7 +332,7 @@ def clutter(view) -> float:
     """A moderate number of distinct visible subjects. Soft count
     ``N = sum_o smoothstep(0.002, 0.012, share_o)`` over subjects, then a log-normal bump:
 
-    ``t = exp(-ln((N + 1) / 5)^2 / (2 * 0.5^2))``  (1 at N = 4; 0.25 at N = 1; 0.45 at N = 9)
+    ``t = exp(-ln((N + 1) / 5)^2 / (2 * 0.5^2))``  (1 at N = 4; 0.19 at N = 1; 0.38 at N = 9)
     """
     an = analyse(view)
     nn = float(smoothstep(0.002, 0.012, an.share[an.is_subject]).sum()) if an.share.size else 0.0
