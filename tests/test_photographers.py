@@ -119,6 +119,35 @@ def test_policy_photographer_blocked_never_returns_a_refused_move_and_captures_w
         PolicyPhotographer(LogitAgent(logits), FixedScorer()).blocked(0)
 
 
+class _NoLogitsAgent:
+    """An agent that exposes no distribution: blocked() can only ask its act again. It keeps
+    proposing ``wants`` in turn, recording the memory and episode start it was asked with."""
+
+    name = "no-logits"
+
+    def __init__(self, wants):
+        self.wants, self.asked = list(wants), []
+
+    def act(self, obs, state, episode_start):
+        self.asked.append((state, np.array(episode_start).copy()))
+        a = self.wants[min(len(self.asked) - 1, len(self.wants) - 1)]
+        return np.array([a]), ("memory", len(self.asked))
+
+
+def test_blocked_without_a_distribution_asks_again_from_the_same_memory_and_never_captures_for_it():
+    agent = _NoLogitsAgent([0, 0, 0, 2])  # act: 0; refused; asked again: 0 (refused), 0, then 2
+    ph = PolicyPhotographer(agent, FixedScorer())
+    assert ph.act(_frame()) == 0
+    assert ph.blocked(0) == 2
+    assert [st for st, _ in agent.asked] == [None] * 4 and all(s.tolist() == [True] for _, s in agent.asked)
+    assert ph.state == ("memory", 1)  # the memory act left, not the re-asks'
+    # an agent that insists on a refused move: after 8 re-asks, the first move not refused (not CAPTURE)
+    stubborn = PolicyPhotographer(_NoLogitsAgent([0]), FixedScorer())
+    stubborn.act(_frame())
+    assert stubborn.blocked(0) == 1
+    assert len(stubborn.agent.asked) == 1 + 8
+
+
 def test_a_sampling_policy_redraws_from_the_renormalised_rest():
     # two equal moves carry the mass; refusing one leaves the other certain
     logits = [-50.0] * 9

@@ -249,6 +249,11 @@ def test_clutter_soft_count_by_hand():
     assert clutter(one) == pytest.approx(bump(1), abs=1e-12)
     assert clutter(one) == pytest.approx(0.186527, abs=1e-6)
     assert clutter(Layout().view()) == pytest.approx(bump(0), abs=1e-12)  # nothing: N = 0
+    nine = Layout()
+    for i in range(9):  # nine 4 x 4 plants on a 3 x 3 grid: N = 9 -> exp(-ln(2)^2 / 0.5) = 0.382546
+        r0, c0 = 2 + 10 * (i // 3), 2 + 10 * (i % 3)
+        nine.paint(i, PLANT, (r0, r0 + 3), (c0, c0 + 3))
+    assert clutter(nine.view()) == pytest.approx(0.382546, abs=1e-6)
     # a 7 px subject (share 0.00778): smoothstep(0.002, 0.012, 7/900) = 0.5 of a subject
     lay = Layout(10, 90)  # 900 px
     lay.oid[0, :7], lay.cat[0, :7] = 0, PLANT

@@ -35,6 +35,10 @@ REWARDS = "tests/test_env_threshold_rewards.py::"
 LOSSES = "tests/test_aesthetics_losses.py::"
 NAV = "tests/test_world_navigation.py::"
 PPO_T = "tests/test_agents_ppo.py::"
+TERMS_T = "tests/test_rater_terms.py::"
+FAST_T = "tests/test_fast_tier.py::"
+PHOTO_T = "tests/test_photographers.py::"
+REACH_T = "tests/test_config_reach.py::"
 
 
 @dataclass(frozen=True)
@@ -177,6 +181,71 @@ MUTANTS: tuple[Mutant, ...] = (
     M("study-median", "autophoto/evaluation/study.py", '"mean": float(x.mean()) if n else None',
       '"mean": float(np.median(x)) if n else None', ("tests/test_evaluation.py::test_study_real_panel_smoke",),
       "the study reports the median judgement as its mean"),
+    # --- the fast tier's hand-computed nets (rater terms, config reach, photographers, env rules) ---
+    M("rater-bottom-cut-full", "autophoto/aesthetics/rater/terms.py", "BOTTOM_CUT_WEIGHT = 0.5", "BOTTOM_CUT_WEIGHT = 1.0",
+      (TERMS_T + "test_truncation_counts_subjects_only_and_the_bottom_edge_half",),
+      "a cut by the bottom edge weighs as much as the other edges"),
+    M("rater-band-flat", "autophoto/aesthetics/rater/terms.py", "bw = (band - np.arange(band)) / band",
+      "bw = np.ones(band)", (TERMS_T + "test_border_band_weights_three_lines_3_2_1_on_a_100px_frame",),
+      "the border band weighs its lines equally instead of 3:2:1"),
+    M("rater-main-by-share", "autophoto/aesthetics/rater/terms.py", "k = int(np.argmax(m))",
+      "k = int(np.argmax(an.share))", (TERMS_T + "test_main_subject_by_hand",),
+      "the main subject is the largest object, not the largest saliency mass"),
+    M("rater-clip-hi-strict", "autophoto/aesthetics/rater/terms.py", "clip_hi = float((mx >= 250).mean())",
+      "clip_hi = float((mx > 250).mean())", (TERMS_T + "test_exposure_clipping_and_washed_out_by_hand",),
+      "a channel at exactly 250 is not counted as clipped"),
+    M("tau-manhattan", "autophoto/env/threshold.py",
+      "d2 = (bank.poses[:, 0] - x) ** 2 + (bank.poses[:, 1] - y) ** 2",
+      "d2 = np.abs(bank.poses[:, 0] - x) + np.abs(bank.poses[:, 1] - y)",
+      (FAST_T + "test_knn_tau_is_euclidean_in_x_and_y_by_hand",), "the K nearest views by city-block distance"),
+    M("radius-exclusive", "autophoto/env/threshold.py", "return np.flatnonzero(d2 <= r * r)",
+      "return np.flatnonzero(d2 < r * r)", (FAST_T + "test_knn_tau_is_euclidean_in_x_and_y_by_hand",),
+      "a bank view exactly at the radius is left out"),
+    M("eval-cap-one-late", "autophoto/env/photo_env.py",
+      'return action == CAPTURE_ACTION or (self.mode == "eval" and self.t + 1 >= self.max_actions)',
+      'return action == CAPTURE_ACTION or (self.mode == "eval" and self.t + 1 > self.max_actions)',
+      (FAST_T + "test_evaluation_forces_capture_at_exactly_the_cap",), "evaluation forces CAPTURE one action late"),
+    M("resample-equal-low", "autophoto/env/photo_env.py", 'if self.mode != "train" or phi >= low:',
+      'if self.mode != "train" or phi > low:',
+      (FAST_T + "test_a_start_exactly_at_scene_mean_minus_std_is_kept_and_one_below_is_redrawn",),
+      "a start exactly at scene mean - std is re-drawn"),
+    M("cache-key-without-features", "autophoto/env/vector.py", "key = (env.scene.hash, pose.key, env.features)",
+      "key = (env.scene.hash, pose.key)", (FAST_T + "test_view_cache_key_is_scene_hash_pose_lattice_key_and_feature_mode",),
+      "the view cache serves multi-layer features to a last-layer env"),
+    M("eval-resume-reruns", "autophoto/evaluation/protocol.py",
+      "            todo = [m for m in methods if (sname, m) not in blocks]", "            todo = list(methods)",
+      (FAST_T + "test_evaluation_resume_skips_the_finished_blocks",), "a resumed evaluation runs finished blocks again"),
+    M("blocked-unmasked", "autophoto/runtime/photographer.py", "        masked[sorted(self._refused)] = -torch.inf",
+      "        pass", (PHOTO_T + "test_policy_photographer_acts_on_the_policy_and_blocked_takes_the_next_best",),
+      "blocked() may answer the refused action again"),
+    M("blocked-forgets-memory", "autophoto/runtime/photographer.py", "        obs, state, start = self._last",
+      "        obs, state, start = self._last[0], self.state, self.start",
+      (PHOTO_T + "test_policy_photographer_acts_on_the_policy_and_blocked_takes_the_next_best",),
+      "blocked() re-decides from the memory after the frame instead of the one the frame was seen with"),
+    M("study-side-fixed", "autophoto/evaluation/study.py", "                captured_left = bool(prng.random() < 0.5)",
+      "                captured_left = True",
+      (PHOTO_T + "test_the_study_places_the_captured_photo_on_a_random_side_and_scores_by_side",),
+      "the captured photo is always shown on the left"),
+    M("capture-initial-wrong-pose", "autophoto/evaluation/capture.py",
+      "initial, captured = r.render_rgb(poses[0]), r.render_rgb(poses[-1])",
+      "initial, captured = r.render_rgb(poses[1]), r.render_rgb(poses[-1])",
+      (PHOTO_T + "test_capture_photographs_are_renders_of_the_first_and_final_poses",),
+      "initial.png shows the view after the first move"),
+    M("body-limit-per-chunk", "autophoto/evaluation/studyweb/app.py", "            size += len(chunk)",
+      "            size = len(chunk)", (PHOTO_T + "test_body_limit_refuses_declared_and_streamed_bodies_over_the_limit",),
+      "a chunked body is limited per chunk, not in total"),
+    M("ppo-gae-lambda-ignored", "autophoto/agents/ppo.py", "gae_lambda=cfg.gae_lambda,", "gae_lambda=0.95,",
+      (REACH_T + "test_agent_config_field_reaches_the_built_model",), "cfg.gae_lambda never reaches PPO"),
+    M("env-settings-ignored", "autophoto/agents/ppo.py",
+      "        return settings.apply(base, {**own, **dict(self.env_settings)})", "        return settings.apply(base, own)",
+      (REACH_T + "test_agent_config_field_reaches_the_built_model",), "AgentConfig.env_settings never reach the envs"),
+    M("env-tau-radius-ignored", "autophoto/env/photo_env.py", "self.tau_radius = float(cfg.tau_radius)",
+      "self.tau_radius = 2.0", (REACH_T + "test_envconfig_field_reaches_the_built_env",), "tau_radius never reaches tau"),
+    M("aes-weight-decay-ignored", "autophoto/aesthetics/train.py",
+      "    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)",
+      "    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)",
+      (REACH_T + "test_trainconfig_schedule_optimiser_seed_and_sources_reach_training",),
+      "TrainConfig.weight_decay never reaches the optimiser"),
 )
 
 
