@@ -44,7 +44,7 @@ def test_nothing_else_is_published_and_no_viewer_is_orphaned():
     names = {p.stem for p in PAGES.glob("*.html")}
     assert names == {s.stem for s in SOURCES}
     used = {js for p in PAGES.glob("*.html") for js in re.findall(r"_static/(meshcat-[0-9a-f]{12}\.js)", p.read_text())}
-    assert {p.name for p in (PAGES / "_static").glob("*")} == used
+    assert {p.name for p in (PAGES / "_static").glob("*")} == used | {"mathjax"}  # and the local MathJax
 
 
 def test_the_readme_links_every_published_page():

@@ -312,6 +312,8 @@ def build_notebook(src: Path, out: Path, *, full: bool = False, timeout: int = 1
         nb, resources={"metadata": {"name": src.stem, "path": str(workdir)}})
     markdown = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
     _copy_images(markdown, workdir, page.parent, out)
+    copy_mathjax(page.parent / "_static")
+    html = local_mathjax(html)  # the formulas typeset offline
     _write_atomic(page, html + f"\n<!-- autophoto-docs mode={mode} source={source_sha256(src)} -->\n")
     return page, "built"
 
@@ -357,11 +359,46 @@ def publish_page(page: Path, out: Path, dest: Path = PUBLISHED, repo: Path = ROO
         target = repo / in_site.relative_to(out.resolve())
         return m.group(1) + os.path.relpath(target, dest) + m.group(3) if target.is_file() else m.group(0)
 
-    text = IMG_SRC.sub(image, SRCDOC.sub(shared, text))
+    text = local_mathjax(IMG_SRC.sub(image, SRCDOC.sub(shared, text)))
+    copy_mathjax(static)
     text = text.replace('href="../index.html"', f'href="{os.path.relpath(repo / "README.md", dest)}"')
     _write_atomic(dest / page.name, text)
     prune_static(dest)
     return dest / page.name
+
+
+# MathJax's CDN script and its configuration in a page nbconvert wrote, and the local copy the
+# pages load instead (docs/notebooks/_static/mathjax: MathJax 3, see VENDORED.txt there)
+NBCONVERT_MATHJAX = re.compile(r"<!-- Load mathjax -->.*?<!-- End of mathjax configuration -->", re.S)
+MATHJAX_DIR = PUBLISHED / "_static" / "mathjax"
+MATHJAX_SCRIPT = "tex-chtml-full.js"
+LOCAL_MATHJAX = """<!-- Load mathjax: the local copy, so that the formulas typeset offline -->
+<script>
+window.MathJax = {{
+  tex: {{inlineMath: [['$', '$'], ['\\(', '\\)']], displayMath: [['$$', '$$'], ['\\[', '\\]']],
+        processEscapes: true, processEnvironments: true, tags: 'ams'}},
+  options: {{enableMenu: false}},
+  chtml: {{displayAlign: 'center'}}
+}};
+</script>
+<script src="{src}" id="MathJax-script" async></script>
+<!-- End of mathjax configuration -->"""
+
+
+def local_mathjax(text: str, static: str = "_static") -> str:
+    """``text`` (a page nbconvert wrote) loading MathJax from ``static``/mathjax (relative to the
+    page) instead of a CDN, with the same delimiters; idempotent. A page without MathJax is
+    returned as it is."""
+    block = LOCAL_MATHJAX.format(src=f"{static}/mathjax/{MATHJAX_SCRIPT}")
+    return NBCONVERT_MATHJAX.sub(lambda m: block, text)
+
+
+def copy_mathjax(static_dir: Path) -> Path:
+    """The local MathJax copied into ``static_dir``/mathjax (the site's copy of the vendored one)."""
+    dest = static_dir / "mathjax"
+    if dest.resolve() != MATHJAX_DIR.resolve():
+        shutil.copytree(MATHJAX_DIR, dest, dirs_exist_ok=True)
+    return dest
 
 
 def prune_static(dest: Path = PUBLISHED) -> list[Path]:
