@@ -239,6 +239,10 @@ def test_two_workers_run_the_points_at_once_and_name_a_failed_point(tmp_path):
     out, banks = tmp_path / "grid", tmp_path / "banks"
     # a point whose folder holds a checkpoint of unknown origin fails in its worker; the others go on
     bad = out / "no-lstm-s0"
+    from autophoto._io import mark_folder
+
+    mark_folder(out, "ablation grid")  # a grid, and a point of it, that autophoto made
+    mark_folder(bad, "run")
     (bad / "checkpoints").mkdir(parents=True)
     (bad / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
     (out / "ablate.json").write_text(json.dumps(cfg.to_json()))

@@ -236,7 +236,9 @@ def test_image_size_from_headers(tmp_path):
 
 # ------------------------------------------------------------------------------ synthetic sets
 def _files(root: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+    """A set's files and their bytes (less its mark, which says when and by whom it was made)."""
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file() and p.name != ".autophoto.json"}
 
 
 @pytest.fixture(scope="module")

@@ -56,7 +56,7 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run(sets, tmp_path):
         assert torch.equal(a[k], b[k]), k
     assert [r["iteration"] for r in rest.log] == list(range(1, 7))
     # no temp files left behind
-    assert not [p for p in (tmp_path / "b").iterdir() if p.name.startswith(".")]
+    assert [p.name for p in (tmp_path / "b").iterdir() if p.name.startswith(".")] == [".autophoto.json"]  # its mark
 
 
 @pytest.mark.slow

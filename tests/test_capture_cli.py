@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -93,7 +94,8 @@ def test_evaluation_capture_draws_only_through_its_pictures_callback(scorer, tmp
 
     kw = dict(agent=_ScriptedAgent(), scorer=scorer, bank_cache=tmp_path, bank_size=60, size=32, photo_size=32)
     bare = capture(*KEY, out=tmp_path / "bare", **kw)
-    assert sorted(p.name for p in (tmp_path / "bare").iterdir()) == ["captured.png", "initial.png", "result.json"]
+    assert sorted(p.name for p in (tmp_path / "bare").iterdir()) == [".autophoto.json", "captured.png", "initial.png",
+                                                                        "result.json"]
     assert list(bare["files"]) == ["initial", "captured", "result"]
     seen = []
 
@@ -103,7 +105,11 @@ def test_evaluation_capture_draws_only_through_its_pictures_callback(scorer, tmp
         return {"topdown": "topdown.png"}
 
     res = capture(*KEY, out=tmp_path / "c", pictures=pictures, **kw)
-    assert seen == [(".c.staging-" + seen[0][0].rsplit("-", 1)[1], 5, res["tau"], "scripted", 5)]
+    from autophoto._io import parse_temp
+
+    assert seen == [(seen[0][0], 5, res["tau"], "scripted", 5)]
+    stage = parse_temp(seen[0][0])  # a marked staging folder of this process, for the set c
+    assert stage["kind"] == "staging" and stage["target"] == "c" and stage["pid"] == os.getpid()
     assert list(res["files"]) == ["initial", "captured", "topdown", "result"]
     assert (tmp_path / "c" / "topdown.png").read_bytes() == b"a map"
     with pytest.raises(ValueError, match="a capture set holds only"):

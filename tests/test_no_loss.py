@@ -205,7 +205,8 @@ def test_capture_replaces_the_whole_set_or_nothing(scorer, tmp_path, monkeypatch
     _capture(scorer, out, tmp_path)
     old = _snapshot(out)
     video = {"episode.mp4"} if "episode.mp4" in old else {"episode.gif"}
-    assert {"initial.png", "captured.png", "filmstrip.png", "topdown.png", "result.json"} | video == set(old)
+    assert {".autophoto.json", "initial.png", "captured.png", "filmstrip.png", "topdown.png",
+            "result.json"} | video == set(old)
     # a killed run's staging folder (dead process) is reclaimed by the next run
     left = stale_temp_dir(tmp_path, "staging", "cap")
     real_save = figures.save_figure
