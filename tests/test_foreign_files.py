@@ -174,3 +174,25 @@ def test_resume_of_a_grid_that_is_not_there_is_refused(tmp_path, capsys):
         err = capsys.readouterr().err
         assert "no such folder" in err and "drop --resume" in err, err
         assert not (tmp_path / "nosuch").exists()
+
+
+def test_a_capture_set_of_an_earlier_autophoto_is_still_replaced_but_a_lookalike_is_not(tmp_path):
+    import json as _json
+
+    from autophoto._io import is_marked
+    from autophoto.evaluation.capture import _staging
+
+    old = tmp_path / "demo"
+    old.mkdir()
+    (old / "initial.png").write_bytes(b"png")
+    (old / "result.json").write_text(_json.dumps({k: 0 for k in ("scene", "agent", "start", "captured", "tau",
+                                                                 "trajectory", "files")}))
+    stage = _staging(old)  # an unmarked set made before sets were marked: known by its result.json
+    assert is_marked(old) and stage.parent == tmp_path
+    lookalike = tmp_path / "mine"
+    lookalike.mkdir()
+    (lookalike / "initial.png").write_bytes(b"my photo")
+    (lookalike / "result.json").write_text('{"grade": "A"}')
+    with pytest.raises(ValueError, match="did not make"):
+        _staging(lookalike)
+    assert not is_marked(lookalike) and sorted(p.name for p in lookalike.iterdir()) == ["initial.png", "result.json"]

@@ -75,14 +75,16 @@ CAPTURE_ENV_FIXED = {"split": "give the scene with --family and --seed", "scenes
 def _staging(out: Path) -> Path:
     """A fresh marked staging folder beside ``out``; refuses an ``out`` that is not a capture set
     autophoto made (the whole folder is replaced)."""
-    from .._io import foreign_entries, is_marked, make_temp_dir, reclaim_stale
+    from .._io import foreign_entries, is_marked, make_temp_dir, mark_folder, reclaim_stale
 
     real = out.resolve()
     if out.exists():
         if not out.is_dir():
             raise ValueError(f"--out {out} is a file, not a folder; choose a folder for the capture set")
         other = foreign_entries(out)
-        if other and not is_marked(out):
+        if other and not is_marked(out) and _legacy_set(out, other):
+            mark_folder(out, "capture set")  # a set of an earlier autophoto, which did not mark its sets
+        elif other and not is_marked(out):
             raise ValueError(f"--out {out} holds files autophoto did not make ({', '.join(other[:5])}): a capture "
                              "replaces the whole folder, so choose a new or empty folder (or one of an earlier capture)")
         extra = [n for n in other if n not in OUTPUTS]
@@ -92,6 +94,17 @@ def _staging(out: Path) -> Path:
     real.parent.mkdir(parents=True, exist_ok=True)
     reclaim_stale(real.parent, target=real.name)  # this set's own staging folders of killed runs, nothing else
     return make_temp_dir(real.parent, "staging", real.name, "capture set")
+
+
+def _legacy_set(out: Path, names: list) -> bool:
+    """Whether ``out`` (holding ``names``) is a capture set an earlier autophoto wrote: only a
+    set's files, and its result.json one of a capture's."""
+    try:
+        res = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return (set(names) <= set(OUTPUTS) and isinstance(res, dict)
+            and {"scene", "agent", "start", "captured", "tau", "trajectory", "files"} <= set(res))
 
 
 def _move_in(stage: Path, out: Path) -> None:
