@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .._io import mark_folder, temp_file
+from .._io import atomic_write, mark_folder
 from ..constants import TAU_K, TAU_RADIUS_M, VIEW_BANK_SIZE
 from ..errors import ThresholdError  # noqa: F401 - re-exported
 
@@ -75,15 +74,8 @@ class ViewBank:
             mark_folder(path.parent, "view-bank cache")  # a cache folder autophoto made (its own to reclaim in)
         meta = {"format": BANK_FORMAT, "scene": self.scene, "scene_hash": self.scene_hash,
                 "scorer_hash": self.scorer_hash, "seed": int(self.seed)}
-        fd, tmp = temp_file(path)  # a marked temporary (its name ends in .npz)
-        os.close(fd)
-        try:
-            np.savez(tmp, poses=self.poses, scores=self.scores, meta=np.array(json.dumps(meta)))
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        return path
+        return atomic_write(path, lambda f: np.savez(f, poses=self.poses, scores=self.scores,
+                                                     meta=np.array(json.dumps(meta))))
 
     @classmethod
     def load(cls, path) -> ViewBank:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import temp_file
+from .._io import atomic_write
 from ..world.geometry import CATEGORIES
 
 # Colours for the top-down map, per category (others fall back to grey).
@@ -207,17 +207,8 @@ def scene_gallery(scenes: Sequence, n_views: int = 4, size: int = 160, seed: int
 def save_figure(fig, path, dpi: int = 110) -> Path:
     """Save atomically (temp file, then rename); returns the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = temp_file(path)  # a marked temporary, of the same suffix (the format)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    fmt = path.suffix.lstrip(".").lower() or None  # a file object has no name to infer it from
+    return atomic_write(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi, bbox_inches="tight"))
 
 
 def category_legend() -> dict:

@@ -56,7 +56,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import temp_file
+from .._io import atomic_write
 
 __all__ = [
     "MeshcatSession",
@@ -816,20 +816,5 @@ def save_html(vis, path) -> Path:
     if m is not None:
         snippet = html[m.start() : m.start() + 120]
         raise RuntimeError(f"meshcat HTML references an external URL: {snippet!r}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = temp_file(path)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(html)
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return path
+    data = html.encode("utf-8")
+    return atomic_write(Path(path), lambda f: f.write(data))
