@@ -3,13 +3,15 @@
 :func:`tqdm` is ``tqdm.auto.tqdm``: the notebook bar in a Jupyter kernel that has ipywidgets, the
 text bar everywhere else, without the warning tqdm prints when a kernel lacks ipywidgets (the
 tutorial runs without them, and the warning would sit in every notebook's first cell). tqdm reads
-``TQDM_*`` environment variables as defaults: ``TQDM_DISABLE=1`` turns every bar off, as the
-documentation build does for its executed pages.
+``TQDM_*`` environment variables as defaults; ``TQDM_DISABLE=1`` turns every bar off here even
+where a caller passes ``disable=False`` (tqdm's own default would lose to that), as the
+documentation build needs for its executed pages.
 """
 
 from __future__ import annotations
 
 import functools
+import os
 import warnings
 
 
@@ -24,7 +26,9 @@ def _bar_class():
 
 
 def tqdm(*args, **kwargs):
-    """A progress bar, as ``tqdm.auto.tqdm(*args, **kwargs)`` makes it."""
+    """A progress bar, as ``tqdm.auto.tqdm(*args, **kwargs)`` makes it (off under ``TQDM_DISABLE``)."""
+    if os.environ.get("TQDM_DISABLE", "").strip().lower() in ("1", "true", "yes", "on"):
+        kwargs["disable"] = True
     return _bar_class()(*args, **kwargs)
 
 

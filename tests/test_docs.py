@@ -222,7 +222,7 @@ HTML('<iframe src="http://127.0.0.1:7000/static/"></iframe>')  # jupyter_cell():
 
 # %%
 from autophoto._progress import tqdm
-for _ in tqdm(range(3), desc="a progress bar"):
+for _ in tqdm(range(3), desc="a progress bar", disable=False):  # as the library's bars: progress=True
     pass
 """
 
@@ -367,3 +367,16 @@ def test_a_published_meshcat_snapshot_loads_its_shared_viewer_in_a_browser(docs,
     assert "_static/meshcat-" in pub.read_text() and pub.stat().st_size < page.stat().st_size - 500_000
     img = screenshot(pub, tmp_path / "shot.png").astype(int)
     assert img.std(axis=(0, 1)).min() > 20, "the published snapshot shows one flat colour: its viewer did not load"
+
+
+def test_tqdm_disable_turns_off_the_bars_a_caller_asked_for(monkeypatch, capsys):
+    """The docs build runs its kernels with TQDM_DISABLE=1; the library's bars pass
+    ``disable=not progress``, which tqdm's own environment default would lose to."""
+    from autophoto._progress import tqdm
+
+    monkeypatch.setenv("TQDM_DISABLE", "1")
+    assert tqdm(range(3), disable=False).disable
+    monkeypatch.delenv("TQDM_DISABLE")
+    bar = tqdm(range(3), disable=False)
+    assert not bar.disable
+    bar.close()
