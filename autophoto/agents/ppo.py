@@ -487,7 +487,9 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=B
 CURVE_KEYS = {"time/total_timesteps": "steps", "autophoto/success_rate": "success_rate",
               "rollout/ep_rew_mean": "ep_reward", "rollout/ep_len_mean": "ep_length",
               "autophoto/better_than_init": "better_than_init", "time/wall_minutes": "wall_minutes",
-              "train/entropy_loss": "entropy_loss", "train/value_loss": "value_loss"}
+              "train/entropy_loss": "entropy_loss", "train/value_loss": "value_loss",
+              "train/approx_kl": "approx_kl", "train/clip_fraction": "clip_fraction",
+              "train/policy_gradient_loss": "policy_loss", "train/explained_variance": "explained_variance"}
 
 
 def read_progress(path) -> list[dict]:
