@@ -169,10 +169,15 @@ plt.show()
 #   a move, so any change of $\phi$ that does not come from a real change of composition is
 #   paid out as reward noise; and on a robot the camera never stops on exactly the same pixel
 #   twice (Sec. 5: "images should not be scored differently based on very small translations").
-# * $\ell_\text{expo}$ buys sensible exposure judgements. AVA and CPC hold only well-exposed
-#   photographs (Sec. 5), so without it the model never sees a washed-out or dark frame and
-#   could score one arbitrarily, even highly. Walking through a home, the camera meets windows
-#   and dark corners.
+# * $\ell_\text{expo}$ buys exposure judgements. AVA and CPC hold only well-exposed photographs
+#   (Sec. 5), so the paper's ranking data never say how a washed-out or dark frame compares with
+#   a good one; walking through a home, the camera meets windows and dark corners. Our sets say
+#   more than the paper's: the CPC-like crops include dark and washed-out framings, and in the
+#   Table I of section 5 (full mode, the shipped weights) the VEN-like model, trained with the
+#   ranking loss only, ranks exposure nearly as well as ours. What the term adds is measured by
+#   the loss ablation (next cell): a model trained on the ranking loss alone already prefers a
+#   view to its dark $\times 0.5$ copy, and the whole gain of $\ell_\text{expo}$ is on the
+#   washed-out $\times 4$ copy, which can look brighter and "airier" than the original.
 #
 # The weights say what matters most: $\lambda = 0.6$ for ranking, then
 # $(1-\lambda)\lambda_\text{sim} = 0.35$ for similarity and $(1-\lambda)\lambda_\text{expo} = 0.05$
@@ -183,7 +188,16 @@ plt.show()
 # What each term buys is measured, not only argued, in notebook 06, section 5 (the loss
 # ablation, `autophoto aesthetics ablate-loss`): rank only, rank + sim, rank + expo, the full
 # loss and two other values of $\lambda$, each trained from scratch at one budget and measured
-# with this notebook's Table I.
+# with this notebook's Table I. Its shipped results (`autophoto.aesthetics.loss_ablation`, world
+# 2's sets), as differences from rank only: the exposure row, its $\times 4$ half on its own, and
+# the minimal-crop error as a ratio.
+
+# %%
+from IPython.display import Markdown, display
+
+from autophoto.aesthetics import loss_ablation as LA
+
+display(Markdown(LA.loss_ablation_effects(LA.load_loss_ablation())))
 
 # %% [markdown]
 # ## 4. Training
@@ -204,7 +218,10 @@ plt.show()
 # $\phi$ varies smoothly when the view shifts a little. It is the architectural half of what
 # $\ell_\text{sim}$ trains: a score that does not flicker under small camera motion, hence a
 # reward that follows composition rather than where the pixel grid happens to fall. The price
-# is time: blur pooling adds 30-50 % to a forward pass on our CPU (MEASURED.md).
+# is time: on our 2-core CPU a forward pass of the width-32 ResNet18 at 128 px (eager PyTorch,
+# batches of 8) took 30-50 % longer with blur pooling than the same network without it, measured
+# when the `cpu` preset was chosen. Part of that is the filter; part is that each downsampling
+# block's first convolution runs at full resolution (stride 1) before the blurred subsampling.
 
 # %%
 from autophoto.aesthetics.recipe import train_recipe
@@ -293,6 +310,12 @@ plt.show()
 # pixel of shift; the blurred one changes gradually, in proportion to how much of the picture
 # really changed. That is the property the agent needs from its reward: a 10-degree turn should
 # change the score by what the turn shows, not by where the pixel grid falls.
+#
+# **A caveat: this comparison is confounded.** It strips the blur from a network *trained with
+# it*, so the no-blur curve measures aliasing and, at once, weights that never learnt to work
+# without the filter. The clean comparison is a model of the same architecture trained without
+# blur pooling, by the same recipe; none is shipped and the recipe has no switch for it, so the
+# gap below may overstate what blur pooling buys against a network trained without it.
 
 # %%
 from autophoto.aesthetics.evaluate import shift_sensitivity
@@ -313,11 +336,18 @@ print({k: round(float(v[1]), 3) for k, v in curves.items()}, "(mean |change| at 
 # think about the result before opening the answer.
 
 # %% [markdown]
-# **Question 1.** In the panel cell, replace `panel.compare(best[0], worst[0], rng)` by
-# `panel.compare(best[0], best[1], rng)` and rerun it. How do the ten answers change, and what
-# does that say about which training pairs carry information?
+# **Question 1.** Ask the panel of the panel cell to compare `best[0]` with `best[1]` instead of
+# `worst[0]`, ten times. How do the ten answers change, and what does that say about which
+# training pairs carry information?
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# print("best vs worst:      ", [panel.compare(best[0], worst[0], rng) for _ in range(10)])
+# print("best vs second best:", [panel.compare(best[0], best[1], rng) for _ in range(10)])
+# print(f"noiseless scores: best {rater.score(best[0]):.2f}, second best {rater.score(best[1]):.2f}, "
+#       f"worst {rater.score(worst[0]):.2f}")
+# ```
 #
 # Best against worst, nearly every answer is `'a'`: the two noiseless scores are far apart
 # compared with the noise of one judgement. `best[0]` and `best[1]` are the two best views of
@@ -332,11 +362,26 @@ print({k: round(float(v[1]), 3) for k, v in curves.items()}, "(mean |change| at 
 # </details>
 
 # %% [markdown]
-# **Question 2.** In the hinge cell, change `np.maximum(0, 1 - d)` to `np.maximum(0, 0.5 - d)`
-# (a margin of 0.5). If the whole training used margin 0.5 instead of 1, would the model rank
-# views differently? What would change for the agent?
+# **Question 2.** Draw the hinge of the hinge cell with a margin of 0.5, `np.maximum(0, 0.5 - d)`,
+# beside the margin of 1. If the whole training used margin 0.5 instead of 1, would the model
+# rank views differently? What would change for the agent?
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# plt.figure(figsize=(4, 2.5))
+# plt.plot(d, np.maximum(0, 1 - d), label="margin 1")
+# plt.plot(d, np.maximum(0, 0.5 - d), label="margin 0.5")
+# plt.xlabel(r"$\phi(s_1) - \phi(s_2)$")
+# plt.legend(fontsize=8)
+# plt.show()
+# # scores of a margin-1 model, halved: each hinge term halves, a squared difference quarters
+# s1, s2 = np.random.default_rng(0).normal(size=(2, 1000))
+# hinge = {m: np.maximum(0, s2 / k - s1 / k + m).mean() for m, k in ((1.0, 1), (0.5, 2))}
+# sim = {k: (0.5 * (s1 / k - s2 / k) ** 2).mean() for k in (1, 2)}
+# print(f"hinge: margin 1 {hinge[1.0]:.4f}, margin 0.5 at half the scale {hinge[0.5]:.4f} (ratio {hinge[1.0] / hinge[0.5]:.2f}); "
+#       f"squared difference ratio {sim[1] / sim[2]:.2f}")
+# ```
 #
 # The orders it can represent are the same: multiply every score of a margin-1 model by 0.5 and
 # each hinge term becomes exactly half of what it was, with the same ranking. The margin sets the
@@ -352,18 +397,22 @@ print({k: round(float(v[1]), 3) for k, v in curves.items()}, "(mean |change| at 
 # </details>
 
 # %% [markdown]
-# **Question 3.** In the walk cell, after `phi = ...`, print the change of the model's score
-# at each step beside the action that caused it:
+# **Question 3.** Print the change of the model's score at each step of the walk of section 6
+# beside the action that caused it. Which actions change the score most, which least, and why
+# does that matter for the agent?
+#
+# <details><summary>Answer</summary>
 #
 # ```python
 # from autophoto.constants import ACTION_NAMES
+#
 # for a, dphi in zip(actions, np.diff(phi)):
 #     print(f"{ACTION_NAMES[a]:9s} {dphi:+.3f}")
+# by_action = {}
+# for a, dphi in zip(actions, np.diff(phi)):
+#     by_action.setdefault(ACTION_NAMES[a], []).append(abs(dphi))
+# print({name: round(float(np.mean(v)), 3) for name, v in sorted(by_action.items())}, "(mean |change| per action)")
 # ```
-#
-# Which actions change the score most, which least, and why does that matter for the agent?
-#
-# <details><summary>Answer</summary>
 #
 # Expect the 10-degree turns to change the score least on average and the 90-degree turns most:
 # with a 90-degree field of view, a 10-degree turn keeps most of the frame in view, while a

@@ -213,8 +213,11 @@ renderer.close()
 # before opening the answer.
 
 # %% [markdown]
-# **Question 1.** In the cell of the nine actions (the one that defines `start` and
-# `results`), add
+# **Question 1.** From the `start` pose of the cell of the nine actions, move forward and then
+# backward, and separately turn left by 30 degrees twelve times. When does *forward then
+# backward* bring the camera back exactly, and why do later notebooks care?
+#
+# <details><summary>Answer</summary>
 #
 # ```python
 # fwd, hit = nav.move(start, 0)
@@ -222,13 +225,8 @@ renderer.close()
 # turned = start
 # for _ in range(12):
 #     turned, _ = nav.move(turned, 1)
-# print(hit, back == start, turned == start)
+# print(f"forward collided: {hit}, back at the start: {back == start}, turned back to the start: {turned == start}")
 # ```
-#
-# When does *forward then backward* bring the camera back exactly, and why do later notebooks
-# care?
-#
-# <details><summary>Answer</summary>
 #
 # Whenever the forward move was not refused (`hit` is `False`): the displacement is rounded to
 # whole 5 cm cells in a way that makes forward and backward exact opposites, and twelve 30-degree
@@ -242,11 +240,19 @@ renderer.close()
 # </details>
 
 # %% [markdown]
-# **Question 2.** In the RGB cell, replace `Renderer(scene, SIZE, SIZE)` by
-# `Renderer(scene, 192, 108)` (a 16:9 frame) and rerun it and the next two cells. What is the
-# vertical field of view now, and what does the camera see differently?
+# **Question 2.** Render the view of the RGB cell with `Renderer(scene, 192, 108)` (a 16:9 frame)
+# instead of `Renderer(scene, SIZE, SIZE)`. What is the vertical field of view now, and what does
+# the camera see differently?
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# fovy = np.degrees(2 * np.arctan(np.tan(np.radians(CAMERA_HFOV_DEG / 2)) * 108 / 192))
+# print(f"vertical field of view at 192 x 108: {fovy:.1f} degrees")
+# with Renderer(scene, 192, 108) as wide_renderer:
+#     figures.filmstrip([wide_renderer.render_rgb(pose), view.rgb], ["192 x 108", f"{SIZE} x {SIZE}"], tile=2.5)
+# plt.show()
+# ```
 #
 # By the formula above, $\mathrm{fov}_y = 2\arctan(\tan 45^\circ \cdot 108/192) = 2\arctan(0.5625)
 # \approx 58.7^\circ$. The horizontal field stays $90^\circ$, so the frame shows the same width
@@ -257,16 +263,29 @@ renderer.close()
 # </details>
 
 # %% [markdown]
-# **Question 3.** In the rendering-speed cell, change `sizes=(128,) if QUICK else (128, 224)` to
-# `sizes=(64, 128, 224)` and rerun it. Does the frame rate scale with the number of pixels?
+# **Question 3.** Run the rendering benchmark of section 7 with `sizes=(64, 128, 224)`. Does the
+# frame rate scale with the number of pixels?
 #
 # <details><summary>Answer</summary>
 #
-# No. A 224 px frame has about three times the pixels of a 128 px one, yet the README's
-# measurement gives 211 against 177 frames a second for RGB: far less than three times slower.
-# Most of the cost of a frame does not grow with its size (the scene's several hundred geoms are
-# processed for every frame), so going down to 64 px gains little, while going up to the
-# paper's 224 px costs less than the pixel count suggests. What does change a lot is
-# MuJoCo's stock quality settings: shadows and multisampling (MEASURED.md).
+# ```python
+# speed = bench_render("apartments", 1, sizes=(64, 128, 224), min_time=0.3 if QUICK else 2.0,
+#                      n_poses=20 if QUICK else 100, baseline=False)
+# print(format_render_table(speed))
+# fps = {row["size"]: row["rgb_fps"] for row in speed}
+# slowdown = fps[128] / fps[224]
+# print(f"224 px has {(224 / 128) ** 2:.1f} times the pixels of 128 px and renders RGB {slowdown:.2f} times "
+#       f"slower ({fps[128]:.0f} against {fps[224]:.0f} frames a second); 64 px is {fps[64] / fps[128]:.2f} "
+#       f"times as fast as 128 px")
+# ```
+#
+# No. A 224 px frame has about three times the pixels of a 128 px one, yet it renders far less
+# than three times slower: the printed slowdown was about 1.3 on our 2-core CPU (it varies with
+# the machine and its load; the cell prints this run's). Most of the cost of a frame does not
+# grow with its size (the scene's several hundred geoms are processed for every frame), so going
+# down to 64 px gains little, while going up to the paper's 224 px costs less than the pixel count
+# suggests. What does change a lot is the quality setting: section 7's table runs MuJoCo's stock
+# `mujoco.Renderer` at its default quality (a 4096 shadow map and 4x multisampling) beside ours,
+# and its ratio column prints how many times slower that is.
 #
 # </details>

@@ -146,13 +146,22 @@ inline(write_video(caption_frames(views, caps), "out/03_episode"))
 # Their total depends only on where the episode ends, not on the path: a detour, a loop back to
 # a view already seen, or a wobble of left and right turns earns nothing. This is
 # potential-based shaping (Ng, Harada and Russell 1999) with the aesthetic score as the
-# potential. Ng et al. show that rewards of the form $\gamma\Phi(s') - \Phi(s)$ leave the optimal
-# policy unchanged; here the total is $-\phi(s_0)$, fixed by a start the agent does not choose,
-# plus $\phi(s_T)$, which orders final views exactly as the success test $\phi(s_T) > \tau$
-# does. So the shaping does not change which final view is best. What it changes is how fast
-# the agent learns: instead of one $\pm 1$ at the end of an episode, every move says at once
-# whether the view got better. The ablation bears this out (Table III, Sec. 7.5): without the
-# score difference, 74.4 / 66.7 % against 81.7 / 77.8 % for the full reward.
+# potential. Ng et al. show that, for any potential $\psi$ of the states, adding rewards of the
+# form $\gamma\,\psi(s') - \psi(s)$ leaves the optimal policy unchanged; here $\psi = \phi$, and
+# the total is $-\phi(s_0)$, fixed by a start the agent does not choose, plus $\phi(s_T)$, which
+# orders final views exactly as the success test $\phi(s_T) > \tau$ does. So the shaping does
+# not change which final view is best. What it is meant to change is how fast the agent learns:
+# instead of one $\pm 1$ at the end of an episode, every move says at once whether the view got
+# better.
+#
+# What the ablations show is less direct. The paper's Table III (Sec. 7.5) reports only final
+# success: without the score difference 74.4 / 66.7 % (Gibson / Replica) against 81.7 / 77.8 %
+# for the full reward; it shows no learning curves, so it does not measure the speed. Our
+# ablation does record them (notebook 06, section 1, one training seed a variant): there the
+# training success of the agent without the score difference rises with the other variants'
+# curves, slower than the full model's in the middle of training but within the spread of the
+# others, while its final success on unseen homes is lower (notebook 06, section 2). Faster
+# learning is therefore the argument for the term, not something either ablation shows.
 #
 # Two small caveats. PPO maximises a *discounted* return ($\gamma = 0.99$, notebook 04), for
 # which the exact telescoping form is $\gamma\phi(s_{t+1}) - \phi(s_t)$; the reward here differs
@@ -267,18 +276,43 @@ inline
 # before opening the answer.
 
 # %% [markdown]
-# **Question 1.** In the scripted-episode cell, set `script = [1] * 12 + [3]` (twelve 30-degree
-# left turns, a full circle, then CAPTURE) and add after the loop
-#
-# ```python
-# print({name: round(sum(t_.get(name, 0.0) for _, _, t_ in rows), 3)
-#        for name in ("score_diff", "exploration", "time_penalty")})
-# ```
-#
-# What do the three sums come to? Then add `env.zeta.value = 50_000` on the line after
-# `env.reset(seed=4)` and rerun: what changes?
+# **Question 1.** Replay the scripted episode with `script = [1] * 12 + [3]` (twelve 30-degree
+# left turns, a full circle, then CAPTURE) and sum each reward term over the episode. What do the
+# three sums of the moves come to? Then set `env.zeta.value = 50_000` on the line after
+# `env.reset(seed=4)` and replay it: what changes?
 #
 # <details><summary>Answer</summary>
+#
+# The answer's code replays the scripted-episode cell's loop in a fresh environment (the one
+# above was closed in section 5):
+#
+# ```python
+# env = AutoPhotoEnv(scenes=[("apartments", 1001)], scorer=scorer, bank_size=N_BANK,
+#                    bank_cache="runs/banks", mode="eval")
+#
+#
+# def replay(script, zeta=None):
+#     """The scripted-episode cell's loop for another script; each reward term summed."""
+#     obs, info = env.reset(seed=4)
+#     if zeta is not None:
+#         env.zeta.value = zeta  # after the reset, which restarts zeta at 0
+#     trace = []
+#     for a in script:
+#         before = {"action": a, "phi_prev": env.phi, "zeta": env.zeta.value, "t": env.t}
+#         obs, r, term, trunc, info = env.step(a)
+#         trace.append({**before, "phi": env.phi})
+#         if term or trunc:
+#             break
+#     terms = env.reward_cfg.episode_terms(trace, info["tau"])
+#     return {name: round(sum(t_.get(name, 0.0) for t_ in terms), 4)
+#             for name in ("score_diff", "exploration", "time_penalty", "capture")}
+#
+#
+# sums = replay([1] * 12 + [3])
+# late = replay([1] * 12 + [3], zeta=50_000)
+# print("zeta from 0:     ", sums)
+# print("zeta from 50,000:", late)
+# ```
 #
 # The camera ends where it started (headings live on a 10-degree lattice), so the final view is
 # the start view and the score differences sum to zero, up to rounding, however much the score
@@ -286,18 +320,22 @@ inline
 # $-0.005\,(0 + 1 + \dots + 11) = -0.33$. The seeded reset restarts $\zeta$ at 0, so every move
 # earns nearly the full bonus of 0.1, about $+1.2$ in all: the loop pays about $+0.87$ net,
 # which is the point of the exploration bonus early in training. With $\zeta = 50{,}000$
-# (set after the reset, which would otherwise zero it) the bonus is
-# $0.1 \cdot 0.9999^{50000} \approx 0.0007$ a move, and the same loop costs about $-0.32$: once
-# the bonus has faded, a loop is pure loss. The CAPTURE reward is the same in both runs, and the
-# same as capturing at once: same view, same $\tau$.
+# the bonus is $0.1 \cdot 0.9999^{50000} \approx 0.0007$ a move, and the same loop costs about
+# $-0.32$: once the bonus has faded, a loop is pure loss. The CAPTURE reward is the same in both
+# runs, and the same as capturing at once: same view, same $\tau$.
 #
 # </details>
 
 # %% [markdown]
-# **Question 2.** Set `script = [5] * 29 + [3]` (29 ten-degree left turns, then CAPTURE), keep
-# the sum from Question 1, and compare the total time penalty with the CAPTURE reward.
+# **Question 2.** Replay `script = [5] * 29 + [3]` (29 ten-degree left turns, then CAPTURE) with
+# Question 1's `replay`, and compare the total time penalty with the CAPTURE reward.
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# sums = replay([5] * 29 + [3])
+# print(sums)
+# ```
 #
 # The time penalty is $-0.0025 \cdot 29 \cdot 28 = -2.03$, more than the 2 that separates a failed
 # capture ($-1$) from a successful one ($+1$). Counting only the time penalty and the CAPTURE
@@ -311,11 +349,23 @@ inline
 # </details>
 
 # %% [markdown]
-# **Question 3.** In the cell of section 1 that draws the two maps, set `k = min(20, len(bank))`,
-# rerun it and the beat-rate cell after it; then try `k = 2`. What happens to the region, to
-# $\tau$ and to the beat rate?
+# **Question 3.** Compute $\tau$ for section 1's start and the beat rate with
+# `k = min(20, len(bank))` instead of 100 (in the cell that draws the two maps, and the beat-rate
+# cell after it); then with `k = 2`. What happens to the region, to $\tau$ and to the beat rate?
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# fig, ax = plt.subplots(figsize=(6.5, 5))
+# reg = local_region(bank, start.x, start.y, k=20)
+# figures.bank_map(scene, bank, nav, start=start, region=reg, ax=ax, title=f"knn, K = 20: {len(reg)} samples")
+# plt.show()
+# rates = {}
+# for kk in (2, 20, 100, len(bank)):
+#     rates[kk] = beat_rate(bank, k=kk)
+#     print(f"K = {kk:4d}: tau = {threshold(bank, start, k=kk):.3f}, beat rate {100 * rates[kk]:.1f} %")
+# print(f"scene-wide mean + std: {bank.scene_mean + bank.scene_std:.3f}")
+# ```
 #
 # With $K = 20$ the region on the map is a small patch around the start, and $\tau$ rests on
 # fewer, nearer views: more local, but noisier, since a few good or bad views move it. Growing

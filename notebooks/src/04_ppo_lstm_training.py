@@ -7,7 +7,10 @@
 # stages of 32, 64, 128 and 256 channels (the paper's width-64 network gives
 # 64 + 128 + 256 + 512 = 960). It has to remember where it has been (a single view does not say
 # what lies behind the camera, nor how good the views around it are), so the policy is
-# recurrent. The authors' network (REFERENCE.md):
+# recurrent. The paper describes an MLP with an LSTM layer as the common backbone of actor and
+# critic, trained with stable-baselines' PPO at its default hyper-parameters (Sec. 6.2); the
+# layer sizes below are those of the authors' public code (stable-baselines on TensorFlow), tanh
+# activations throughout:
 #
 # $$\text{features} \xrightarrow{\text{FC }512} \xrightarrow{\text{LSTM }256}
 #   \xrightarrow{\text{FC }256} \xrightarrow{\text{FC }256}
@@ -104,8 +107,9 @@ env.close()
 # - c_e\,\hat{\mathbb{E}}_t[H(\pi_\theta(\cdot \mid h_t))]$ with the return target
 # $\hat R_t = \hat A_t + V_{\theta_\text{old}}(h_t)$, $c_v = 0.5$ and $c_e = 0.01$. The entropy bonus
 # keeps the nine-way policy from collapsing onto one action before its advantages mean
-# anything. The values are the library defaults of the authors' time (REFERENCE.md,
-# `autophoto/agents/ppo.py`) and are recorded in the shipped agent's card (`config`):
+# anything. The values are stable-baselines' defaults of the authors' time, which the paper says
+# it kept ("default hyper parameters", Sec. 6.2); `autophoto/agents/ppo.py` sets them, and the
+# shipped agent's card records them (`config`):
 # $\gamma$ 0.99, $\lambda$ 0.95, clip 0.2, entropy 0.01, value 0.5, learning rate 2.5e-4,
 # gradient norm 0.5, 128 steps, 4 epochs. One change: the `cpu` recipe splits each rollout into
 # 2 minibatches of 512 instead of the authors' 8 of 128, because the update is much faster that
@@ -228,9 +232,9 @@ inline
 # %% [markdown]
 # ## 6. What the shipped agent does, and why
 #
-# Counted on unseen scenes outside the test splits (when issue 15 was filed), the shipped
-# agent's moves were 87 % right turns (-10, -30 and -90 degrees), 9 % backward steps and 0.3 %
-# forward steps; the histogram below counts them again in validation homes.
+# The histogram at the end of this section counts the shipped agent's actions in validation
+# homes, and its cell prints their shares: most are right turns (-10, -30 and -90 degrees), a
+# few are backward steps, forward steps are rare, and one an episode is CAPTURE.
 # It mostly turns on the spot, sometimes steps back, and then captures. It is not the walking
 # photographer one might picture, but given the reward it is a sensible strategy.
 #
@@ -283,6 +287,11 @@ for key in val_keys:
     vev.close()
 action_histogram(acts, title=f"the shipped agent: {len(acts)} actions in {len(val_keys)} validation homes")
 plt.show()
+kinds = {"right turns": ("right10", "right30", "right90"), "left turns": ("left10", "left30", "left90"),
+         "backward": ("backward",), "forward": ("forward",), "capture": ("capture",)}
+named = [ACTION_NAMES[a] for a in acts]
+print(", ".join(f"{kind} {100 * sum(n in names for n in named) / len(named):.1f} %" for kind, names in kinds.items()),
+      f"of the {len(named)} actions")
 
 # %% [markdown]
 # What would make it walk: a scene-wide threshold (`--set tau_k=2000`, the bank's size, gives
@@ -301,11 +310,23 @@ plt.show()
 # its results) and think about the result before opening the answer.
 
 # %% [markdown]
-# **Question 1.** In the policy-network cell, add `features="last"` to the `ppo.preset(...)`
-# call that makes `small`, and rerun the cell. How wide is the first layer's input now, and by
+# **Question 1.** Build the policy network of section 1 again with `features="last"` added to
+# the `ppo.preset(...)` call that makes `small`. How wide is the first layer's input now, and by
 # how many parameters does the network shrink?
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# n_multi = sum(p.numel() for p in model.policy.parameters())
+# last = replace(small, features="last")  # the same as ppo.preset("cpu", features="last", ...)
+# env = ppo.make_env(last, scorer=scorer, bank_cache="runs/banks")
+# model_last = ppo.make_model(last, env, device="cpu")
+# env.close()
+# n_last = sum(p.numel() for p in model_last.policy.parameters())
+# print(model_last.policy.features_extractor)
+# print(f"{n_multi:,} parameters with multi-layer features, {n_last:,} with the last stage only: "
+#       f"{n_multi - n_last:,} fewer")
+# ```
 #
 # With the default `features="multi"` the printed features extractor starts with
 # `Linear(in_features=480, out_features=512)`: the four pooled stages of the cpu model,
@@ -319,11 +340,33 @@ plt.show()
 # </details>
 
 # %% [markdown]
-# **Question 2.** In the cell of section 4, change `key = ("apartments", 1003)` to
-# `key = ("lofts", 2006)`, one of the night-lit industrial lofts, and rerun it and the cells
-# after it. (The first run builds the scene's view bank.) How do the episodes differ?
+# **Question 2.** Run section 4's episodes again with `key = ("lofts", 2006)`, one of the
+# night-lit industrial lofts, instead of `("apartments", 1003)`. (The first run builds the
+# scene's view bank.) How do the episodes differ?
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# def run_episodes(key, n):
+#     """Section 4's cell: the shipped agent from the protocol's first ``n`` starts of ``key``."""
+#     starts = start_states(key, n, seed=0)
+#     ev = AutoPhotoEnv(scenes=[key], mode="eval", scorer=scorer, start_states=starts, bank_cache="runs/banks",
+#                       bank_size=300 if QUICK else 2000)
+#     out = []
+#     for _ in starts:
+#         ev.reset()
+#         out.append(run_recorded(agent, ev))
+#     ev.close()
+#     return out
+#
+#
+# lofts_eps = run_episodes(("lofts", 2006), 3)
+# for rec in lofts_eps:
+#     info = rec["info"]
+#     print(f"start {info['start_score']:.3f} -> captured {info['final_score']:.3f}, tau {info['tau']:.3f}, "
+#           f"{'success' if info['success'] else 'below tau'} in {info['steps']} actions"
+#           + (" (forced at the cap)" if info.get("forced_capture") else ""))
+# ```
 #
 # Expect longer episodes, and often a capture forced at the 100-action cap instead of one the
 # agent chose: the README reports that in the four night-lit lofts (2006, 2011, 2014 and 2015,
@@ -337,23 +380,24 @@ plt.show()
 # </details>
 
 # %% [markdown]
-# **Question 3.** In the cell of section 4, change `start_states(key, 3, seed=0)` to
-# `start_states(key, 10, seed=0)`; then at the end of the filmstrip cell (which imports
-# `ACTION_NAMES`) add
-#
-# ```python
-# from collections import Counter
-# print(Counter(ACTION_NAMES[s["action"]] for r in episodes for s in r["steps"][1:]))
-# ```
-#
-# Which actions dominate, and why?
+# **Question 3.** Run section 4's episodes again from ten starts of `("apartments", 1003)`
+# instead of three, and count the actions the agent took. Which actions dominate, and why?
 #
 # <details><summary>Answer</summary>
 #
+# With Question 2's `run_episodes`:
+#
+# ```python
+# from collections import Counter
+#
+# ten = run_episodes(("apartments", 1003), 10)
+# print(Counter(ACTION_NAMES[s["action"]] for r in ten for s in r["steps"][1:]).most_common())
+# ```
+#
 # Expect mostly right turns (`right10`, `right30`, `right90`), a few backward steps, almost no
 # forward steps, and one `capture` an episode (unless the capture was forced at the cap, where
-# the last entry is the action the agent chose): the pattern measured on unseen scenes outside
-# the test splits (87 % right turns, 9 % backward, 0.3 % forward). Ten episodes of one scene
+# the last entry is the action the agent chose): the pattern of section 6's histogram of the
+# validation homes, whose shares that cell prints. Ten episodes of one scene
 # are a small sample, so your shares will differ. The reasons are those of section 6: $\tau$ is
 # local, turning is the cheapest way to new views near the start, the telescoping score
 # differences pay nothing for the path, and the time penalty grows with every move.

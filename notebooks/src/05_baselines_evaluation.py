@@ -17,13 +17,21 @@
 # * **Key Frame**: explore at random, then walk back to the best view seen.
 # * **Imitation**: behaviour cloning of greedy paths to views that beat $\tau$.
 #
-# The paper does not say whether Greedy's probes and undos count as steps. Its Greedy
-# score (56.6 %, far above Random) suggests they did not, so we run both rules:
-# **16 moves** (probes free) and **16 actions** (each probe costs a move and its undo).
+# Greedy's probes and undos count against the budget. The paper limits "the total number of
+# steps to 16" and says of Greedy that "due to the large number of actions that the policy needs
+# for a single effective step, this policy is very inefficient" (Sec. 7.2), and the authors'
+# public code spends two of the 16 actions on each probe (the move and its undo). That rule is
+# our **16 actions**. Under it our Greedy cannot finish one round of its eight probes before the
+# budget is spent, so it captures at its start and scores like Random, far below the paper's
+# 56.6 %. To show what Greedy's search is worth when looking is free, we also run **16 moves**
+# (probes free, an oracle that sees every neighbouring view before it moves).
 #
 # This notebook runs **world 2's chain** (`WORLD = 2`): homes re-dressed with the full range of
 # looks and light, from bright daylight to night-lit concrete, and the aesthetic model, agent and
-# imitation policy trained there (README, issue 13). One `world=` argument picks the whole chain:
+# imitation policy trained there. World 2 was made because world 1's agent, trained in bright
+# apartments only, was forced to capture at the 100-action cap in most episodes of the night-lit
+# lofts, whose score level no world-1 apartment comes near (notebook 04, section 6;
+# `docs/worlds.md` describes both worlds). One `world=` argument picks the whole chain:
 # `default_scorer(WORLD)`, `make_method(name, world=WORLD)` and `env_kwargs={"world": WORLD}`
 # for the environments. Set `WORLD = 1` to see the original homes with world 1's chain.
 
@@ -205,14 +213,17 @@ plt.show()
 # independent; episodes in the same scene share that scene, so it somewhat understates how much
 # a rate would move on other homes.
 #
-# Greedy's two rows answer a question the paper leaves open (Sec. 7.2 limits "the total number
-# of steps" to 16 but not whether looking counts). Under **16 actions**, each probe costs the
+# Greedy's two rows are the authors' rule and an oracle (see the introduction: Sec. 7.2 limits
+# "the total number of steps" to 16, and the authors' code counts each probe and its undo).
+# Under **16 actions**, each probe costs the
 # move and its undo, so one round of eight probes takes all 16 actions before Greedy has moved
 # once: it captures at its start, and its rate is Random's (README). Under **16 moves**, probes
 # are free: Greedy looks at about 29 neighbouring views an episode without paying for them, and
 # climbs the very score the success test uses, so a local maximum of one-move neighbours nearly
-# always beats mean + std (95.5 / 93.8 % in the shipped table). The paper's 56.6 % lies between the two
-# readings, and ours reproduces neither; both are shown rather than one chosen.
+# always beats mean + std (95.5 / 93.8 % in the shipped table). The paper's 56.6 % lies between
+# the two, and ours reproduces neither: under the authors' own rule our Greedy cannot move at all,
+# so their Greedy must have differed from ours in a way the paper does not describe. Both rows are
+# shown rather than one chosen.
 
 # %% [markdown]
 # ## 3. Initial view vs captured photo
@@ -322,10 +333,14 @@ if QUICK:
 # %% [markdown]
 # **Question 1.** In quick mode the Table II cell runs `eps = 3` episodes in each of 2 scenes
 # per family, $N = 6$ per family. What standard error does a 50 % success rate have at that
-# $N$? Change `eps = 3 if QUICK else 100` to `eps = 12 if QUICK else 100`: what happens to the
-# $\pm$ values?
+# $N$? With `eps = 12` instead of 3, what happens to the $\pm$ values?
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# se = {n: np.sqrt(0.5 * 0.5 / n) for n in (6, 24, 2000)}
+# print({n: round(float(v), 3) for n, v in se.items()}, "(standard error of a 50 % rate at N episodes)")
+# ```
 #
 # $\sqrt{0.5 \cdot 0.5 / 6} \approx 0.20$: 20 points. Two methods would have to differ by about
 # 40 points before the quick table says anything about them; it shows the mechanics, not the
@@ -337,11 +352,25 @@ if QUICK:
 # </details>
 
 # %% [markdown]
-# **Question 2.** In the Table II cell, add `budget_limit=51` to the `P.evaluate(...)` call
-# (and set `checkpoint=None`, since a checkpoint of another configuration is refused). How
-# should Greedy's row under 16 actions (now 51) change, and the rows of Random and Key Frame?
+# **Question 2.** Run the Table II evaluation of the baselines again with `budget_limit=51`
+# passed to `P.evaluate(...)`. How should Greedy's row under 16 actions (now 51) change, and the
+# rows of Random and Key Frame?
 #
 # <details><summary>Answer</summary>
+#
+# The code runs the quick mode's small evaluation (2 scenes a family, 3 episodes each) for the
+# three baselines concerned; at the full protocol's 100 episodes of 38 scenes this takes hours on
+# a 2-core CPU (`autophoto evaluate --methods random,greedy,keyframe --budget-limit 51 --split
+# apartments/test --split lofts/test --set world=2 --json T2-51.json`).
+#
+# ```python
+# small = [("apartments", 1000), ("apartments", 1001), ("lofts", 2000), ("lofts", 2001)]
+# by_rule_51 = {rule: P.evaluate({m: methods[m] for m in ("random", "greedy", "keyframe")}, small,
+#                                episodes_per_scene=3, budget_rule=rule, budget_limit=51, scorer=scorer,
+#                                bank_size=BANK, env_kwargs=ENV, progress=False)
+#               for rule in ("moves", "actions")}
+# display(Markdown(P.table2_markdown(P.combine_budget_rules(by_rule_51))))
+# ```
 #
 # Under the `actions` rule a Greedy round costs 8 probes, 8 undos and the move: 17 actions. With
 # 16 it cannot afford a single round and captures at its start; with 51 it can make up to three
@@ -357,11 +386,17 @@ if QUICK:
 # </details>
 
 # %% [markdown]
-# **Question 3.** In the preference-study cell, pass `careless_rate=0.0` to
-# `preference_study(...)` and rerun; then try `careless_rate=0.8`. What happens to the number of
+# **Question 3.** Run the preference study of section 4 again with `careless_rate=0.0` passed to
+# `preference_study(...)`, then with `careless_rate=0.8`. What happens to the number of
 # participants kept, the mean and its standard error?
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# for rate in (0.0, 0.8):
+#     st = preference_study(pairs, n_participants=8 if QUICK else 46, seed=0, world=WORLD, careless_rate=rate)
+#     print(f"careless_rate {rate}: {format_study(st)}")
+# ```
 #
 # With no careless participants, every participant answers the sentinels "tie" and none is
 # dropped; the mean stays about where it was, since the sentinels had already removed nearly

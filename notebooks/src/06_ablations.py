@@ -3,15 +3,16 @@
 #
 # The paper argues its design choices with ablations (Sec. 7.5, Table III): take one piece away,
 # train again with the same recipe, and measure on the same unseen homes from the same starts.
-# If the row drops, the piece mattered. Six pieces are tested:
+# If the row drops, the piece mattered. Five pieces are tested, in six variants (the two shaping
+# terms are also removed together, the paper's first row):
 #
 # * **The score-difference reward** $\phi(s_{t+1}) - \phi(s_t)$, which pays the agent for every
 #   move that improves the view (notebook 03). Without it the only signal about aesthetics is
 #   the capture reward at the very end of an episode: a sparse reward, hard to credit to the
 #   moves that earned it.
-# * **The exploration bonus**, which pays for visiting poses not seen yet in the episode and
-#   fades over training. Without it an early policy that captures at once is never pushed to
-#   look around.
+# * **The exploration bonus** $0.1 \cdot 0.9999^{\zeta}$, paid for every move whatever pose it
+#   reaches ($\zeta$ counts the movement steps since training began, so it fades over training;
+#   notebook 03). Without it an early policy that captures at once is never pushed to look around.
 # * **The LSTM.** $\tau$ is not in the observation, so to know when a view is good *here* the
 #   agent must remember what it has seen (notebook 04). Sec. 4: a memoryless agent "might
 #   re-explore regions with low aesthetics, and potentially lead to a non-terminating loop".
@@ -159,12 +160,21 @@ display(Markdown(A.table3_drops_markdown(t3)))
 # * **Looking around goes with success.** Across the nine trained agents, those that faced more
 #   distinct headings in an episode succeeded more often (the figure below): with a local
 #   threshold, the best of more headings is more likely to clear mean + std (notebook 04,
-#   section 6). The full model's better seed looks at 9-11 headings, the others at 4-7.
+#   section 6). The cell below prints each agent's mean headings: the full model's better seed
+#   looks at the most in both families (about 9 at home, 11 in lofts); the other agents mostly
+#   at about 4-6, the nearest to it being the w/o-LSTM agent's second seed in lofts (about 8).
 
 # %%
 if any(f.get("mean_headings") is not None for row in t3["variants"].values() for f in row["families"].values()):
     V.headings_vs_success(t3)
     plt.show()
+    for row in t3["variants"].values():
+        for seed, s in sorted((row.get("seeds") or {"0": {}}).items()):
+            # a seed without its own summaries is the main seed, whose summaries are the row's
+            fams = s.get("families") or (row["families"] if seed == "0" else {})
+            print(f"{row['label']:>24} (seed {seed}): distinct headings "
+                  + ", ".join(f"{fam} {f['mean_headings']:.1f}" for fam, f in fams.items()
+                              if f.get("mean_headings") is not None))
 
 # %% [markdown]
 # ## 3. Without memory: the w/o-LSTM agent beside the full agent, from the same starts
@@ -390,23 +400,56 @@ if "rank" in la["variants"]:
 #
 # <details><summary>Answer</summary>
 #
+# ```python
+# for v in ("full", "no-lstm"):
+#     row = t3["variants"][v]
+#     for fam, f in row["families"].items():
+#         print(f"{row['label']:>16} {fam:>10}: median {f['median_steps']:g} actions, "
+#               f"forced {100 * f['forced_capture_rate']:.1f} %, better than initial {100 * f['better_than_init_rate']:.1f} %")
+#     eps = runs[v][0]
+#     poses = [[tuple(s["pose"]) for s in r["steps"] if s.get("action") != CAPTURE_ACTION] for r in eps]
+#     print(f"{'':>16} section 3: {np.mean([len(p) - len(set(p)) for p in poses]):.1f} revisited poses per episode")
+# ```
+#
 # A looping agent revisits poses and runs to the cap: its revisits per episode and its
 # forced-capture rate are high and its median length is long. An agent that stops too early
 # has short episodes, few revisits, and a low better-than-initial rate. The forced-capture column
 # of Table III (and the median steps) tells them apart; compare them for `no-lstm` and `full`.
+# In the shipped table (full mode) the memoryless agent has the shortest median episode of all
+# (4 actions against the full model's 7): it stops too early rather than loops.
+#
 # </details>
 #
-# **Question 2.** Add a variant: change `AblationConfig(variants=...)` to include a variant of
-# your own. Add an entry to `A.VARIANTS`, e.g. `A.Variant("no-time-penalty", "w/o time penalty",
-# (("env_settings", (("reward.time_penalty", False),)),), "the per-step time penalty")`, and run
-# it in quick mode. What does the agent do with its moves when moving is free?
+# **Question 2.** Add a variant of your own: an entry of `A.VARIANTS`, e.g. one without the time
+# penalty, and a grid whose `AblationConfig(variants=...)` includes it. What does the agent do with
+# its moves when moving is free?
 #
 # <details><summary>Answer</summary>
+#
+# The code trains the quick mode's tiny grid (a few thousand steps, two training homes, one
+# apartment and one loft to evaluate on: a few minutes). At the ablation's budget of 150k steps a
+# variant takes about 30 minutes on a 2-core CPU, and its evaluation with Table II's starts more;
+# for that, run `autophoto ablate` with the variant (after adding it to `VARIANTS`), or leave out
+# `steps` and `agent_overrides` below.
+#
+# ```python
+# A.VARIANTS["no-time-penalty"] = A.Variant("no-time-penalty", "w/o time penalty", (("time_penalty", False),),
+#                                           "the per-step time penalty")
+# tiny_grid = (("n_envs", 2), ("n_steps", 64), ("n_minibatches", 2), ("n_epochs", 2), ("bank_size", 300),
+#              ("milestones", ()), ("checkpoint_minutes", 1.0), ("scenes", (("apartments", 0), ("apartments", 1))))
+# mine = A.AblationConfig(steps=1536, variants=("no-time-penalty",), spread_seed=None,
+#                         splits=("apartments/1003", "lofts/2003"), episodes_per_scene=3, bank_size=300,
+#                         agent_overrides=tiny_grid)
+# t3_mine = A.ablate(mine, Path("runs/nb06_no_time_penalty"), scorer=mine.scorer(), progress=False)
+# display(Markdown(A.table3_markdown(t3_mine)))
+# ```
 #
 # Without the time penalty the only cost of a move is the discount; episodes get longer, and
 # with the exploration bonus an agent can earn more by wandering than by capturing early. Look
 # at the median steps and the forced-capture rate; the success rate may even rise, because the
 # longer search sees more views, which is exactly why Table II caps the baselines' budget.
+# A tiny quick-mode grid is too short to show it: its numbers say nothing about the variant.
+#
 # </details>
 #
 # **Question 3.** Compare the spread of our rows (section 2's drops) with the paper's. Give one
@@ -419,4 +462,5 @@ if "rank" in la["variants"]:
 # beat, notebook 04), every row sits near the ceiling and differences shrink: a ceiling effect.
 # Re-run the grid with the scene-wide threshold (`--set tau_k=2000`), which only a walk to a
 # better place can beat; the distance column shows whether the variants then differ.
+#
 # </details>
