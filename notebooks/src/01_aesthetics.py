@@ -332,8 +332,9 @@ print({k: round(float(v[1]), 3) for k, v in curves.items()}, "(mean |change| at 
 # %% [markdown]
 # ## Exercises
 #
-# Each asks for a small change to a cell above; rerun that cell (and the ones it feeds) and
-# think about the result before opening the answer.
+# Each changes something a cell above computed. Think about the result before opening the answer:
+# its code, run as a new cell at the end of the notebook (after running the notebook from the
+# top), makes the change and prints what the answer discusses.
 
 # %% [markdown]
 # **Question 1.** Ask the panel of the panel cell to compare `best[0]` with `best[1]` instead of

@@ -209,8 +209,9 @@ renderer.close()
 # %% [markdown]
 # ## Exercises
 #
-# Each asks for a small change to a cell above; rerun that cell and think about the result
-# before opening the answer.
+# Each changes something a cell above computed. Think about the result before opening the answer:
+# its code, run as a new cell at the end of the notebook (after running the notebook from the
+# top), makes the change and prints what the answer discusses.
 
 # %% [markdown]
 # **Question 1.** From the `start` pose of the cell of the nine actions, move forward and then

@@ -306,8 +306,9 @@ print(", ".join(f"{kind} {100 * sum(n in names for n in named) / len(named):.1f}
 # %% [markdown]
 # ## Exercises
 #
-# Each asks for a small change to a cell above; rerun that cell (and the ones after it that use
-# its results) and think about the result before opening the answer.
+# Each changes something a cell above computed. Think about the result before opening the answer:
+# its code, run as a new cell at the end of the notebook (after running the notebook from the
+# top), makes the change and prints what the answer discusses.
 
 # %% [markdown]
 # **Question 1.** Build the policy network of section 1 again with `features="last"` added to

@@ -325,10 +325,9 @@ if QUICK:
 # %% [markdown]
 # ## Exercises
 #
-# Each asks for a small change to a cell above; rerun that cell (and the ones after it that use
-# its results) and think about the result before opening the answer. The Table II cell runs its
-# own small evaluation in quick mode; otherwise it loads the shipped table, so set
-# `shipped_t2 = None` in that cell to make it recompute.
+# Each changes something a cell above computed. Think about the result before opening the answer:
+# its code, run as a new cell at the end of the notebook (after running the notebook from the
+# top), makes the change and prints what the answer discusses.
 
 # %% [markdown]
 # **Question 1.** In quick mode the Table II cell runs `eps = 3` episodes in each of 2 scenes

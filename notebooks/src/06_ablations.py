@@ -394,6 +394,10 @@ if "rank" in la["variants"]:
 # %% [markdown]
 # ## Exercises
 #
+# Each changes something a cell above computed. Think about the result before opening the answer:
+# its code, run as a new cell at the end of the notebook (after running the notebook from the
+# top), makes the change and prints what the answer discusses.
+#
 # **Question 1.** The paper's w/o-LSTM agent loses 19 points at home (81.7 to 62.7 %). Using
 # section 3's revisit count, is our memoryless agent looping, or is it stopping too early? Which
 # column of Table III separates the two?
@@ -437,10 +441,11 @@ if "rank" in la["variants"]:
 #                                           "the per-step time penalty")
 # tiny_grid = (("n_envs", 2), ("n_steps", 64), ("n_minibatches", 2), ("n_epochs", 2), ("bank_size", 300),
 #              ("milestones", ()), ("checkpoint_minutes", 1.0), ("scenes", (("apartments", 0), ("apartments", 1))))
-# mine = A.AblationConfig(steps=1536, variants=("no-time-penalty",), spread_seed=None,
+# mine = A.AblationConfig(steps=768, variants=("no-time-penalty",), spread_seed=None,
 #                         splits=("apartments/1003", "lofts/2003"), episodes_per_scene=3, bank_size=300,
 #                         agent_overrides=tiny_grid)
-# t3_mine = A.ablate(mine, Path("runs/nb06_no_time_penalty"), scorer=mine.scorer(), progress=False)
+# mine_out = Path("runs/nb06_no_time_penalty")
+# t3_mine = A.ablate(mine, mine_out, resume=(mine_out / "ablate.json").exists(), scorer=mine.scorer(), progress=False)
 # display(Markdown(A.table3_markdown(t3_mine)))
 # ```
 #
@@ -457,6 +462,15 @@ if "rank" in la["variants"]:
 # test it.
 #
 # <details><summary>Answer</summary>
+#
+# ```python
+# drops = A.table3_drops(t3)
+# for fam in ("apartments", "lofts"):
+#     ours = [c[fam]["ours"] for c in drops.values() if fam in c]
+#     paper = [c[fam]["paper"] for c in drops.values() if fam in c]
+#     print(f"{fam}: our drops {min(ours):+.1f} to {max(ours):+.1f} points (std {np.std(ours):.1f}), "
+#           f"the paper's {min(paper):+.1f} to {max(paper):+.1f} (std {np.std(paper):.1f})")
+# ```
 #
 # When the task is easy for every variant (a local threshold that a few turns on the spot
 # beat, notebook 04), every row sits near the ceiling and differences shrink: a ceiling effect.
