@@ -15,7 +15,6 @@ each answer's code in that namespace, and checks it raises nothing. Where an ans
 from __future__ import annotations
 
 import math
-import os
 import re
 import sys
 from pathlib import Path
