@@ -212,6 +212,55 @@ plt.show()
 inline_video(write_video(caption_frames(rec["views"], caps), "out/04_episode"))
 
 # %% [markdown]
+# ### GAE on this episode, computed by hand and by SB3
+# The trace holds the critic's value $V(h_t)$ at every decision, and the env recorded each
+# decision's reward $r_t$. That is all §1's formulas need, so here are the TD errors $\delta_t$ and
+# the advantages $\hat A_t$ of this very episode, twice: written out with numpy
+# (`autophoto.agents.advantages.gae`, one line per formula) and by SB3's own code (the same
+# numbers put into its `RolloutBuffer`, whose `compute_returns_and_advantage` RecurrentPPO runs
+# after every rollout: `sb3_gae`). The episode ends with CAPTURE, so nothing is bootstrapped
+# after its last step.
+
+# %%
+import numpy as np
+from IPython.display import Markdown, display
+
+from autophoto.agents.advantages import gae, sb3_gae, td_errors
+
+gamma, lam = ppo.PRESETS["cpu"].gamma, ppo.PRESETS["cpu"].gae_lambda
+rewards = np.array([s["reward"] for s in rec["steps"][1:]])
+values = trace["value"][:len(rewards)]
+rewards = rewards[:len(values)]
+delta = td_errors(rewards, values, gamma=gamma)
+adv, ret = gae(rewards, values, gamma=gamma, lam=lam)
+adv_sb3, ret_sb3 = sb3_gae(rewards, values, gamma=gamma, lam=lam)
+gap = float(np.max(np.abs(adv - adv_sb3)))
+print(f"gamma {gamma}, lambda {lam}: {len(rewards)} decisions; largest |A by hand - A by SB3| = {gap:.1e}")
+rows = ["| t | action | r_t | V(h_t) | delta_t | A_t (by hand) | A_t (SB3) | R_t |", "|---:|:---|---:|---:|---:|---:|---:|---:|"]
+for t in range(len(rewards)):
+    a = rec["steps"][t + 1]["action"]
+    rows.append(f"| {t} | {ACTION_NAMES[a]} | {rewards[t]:+.3f} | {values[t]:.3f} | {delta[t]:+.3f} | "
+                f"{adv[t]:+.3f} | {adv_sb3[t]:+.3f} | {ret[t]:.3f} |")
+display(Markdown("\n".join(rows)))
+
+# %% [markdown]
+# Why the critic expects so much at the start when CAPTURE pays only $\pm 1$: the moves'
+# score differences telescope. Undiscounted, the rewards of an episode sum to
+# $[\varphi(s_T) - \varphi(s_0)]$ plus the exploration bonuses, less the time penalties, plus
+# the CAPTURE reward, so a value at the start is an estimate of how much the score will still
+# rise, plus what the capture will pay. The next cell splits this episode's return that way and
+# sets it beside $V(h_0)$.
+
+# %%
+gain = rec["steps"][-1]["score"] - rec["steps"][0]["score"]  # CAPTURE does not move: its view is the last move's
+capture_r = rewards[-1]
+other = float(rewards.sum() - capture_r - gain)
+discounted = float(sum(gamma**t * r for t, r in enumerate(rewards)))
+print(f"V(h_0) = {values[0]:.2f}; this episode's discounted return = {discounted:.2f} "
+      f"(undiscounted {rewards.sum():.2f} = score gain {gain:+.2f} + exploration and time terms {other:+.2f} "
+      f"+ CAPTURE {capture_r:+.0f})")
+
+# %% [markdown]
 # ## 5. The episode in meshcat
 # Ceilings hidden; the yellow camera replays the path and carries the view it saw.
 
