@@ -137,6 +137,38 @@ rows = ppo.read_progress(out)
 print(f"{len(rows)} PPO iterations logged; last: {rows[-1]}")
 
 # %% [markdown]
+# What the clip does, drawn: the per-sample objective $\min(\rho \hat A,\ \mathrm{clip}(\rho,
+# 1-\epsilon, 1+\epsilon)\hat A)$ against the ratio $\rho$ (dotted: $\rho \hat A$ without the
+# clip), and SB3's own diagnostics of the run above, logged after every PPO update: the approximate
+# KL divergence between the old and the new policy, the share of samples whose ratio was clipped,
+# and the entropy loss (SB3 logs minus the policy's mean entropy, so it rises as the policy grows
+# surer of its actions). A KL that stays small and a clip fraction well below one half say the
+# updates stayed inside the region the clip allows.
+
+# %%
+import numpy as np
+
+from autophoto.agents.advantages import clipped_surrogate
+
+eps = ppo.PRESETS["cpu"].clip_range
+fig, axes = plt.subplots(1, 4, figsize=(15, 3.2))
+ratio = np.linspace(0.4, 1.8, 281)
+for a_hat, colour in ((1.0, "C0"), (-1.0, "C3")):
+    axes[0].plot(ratio, clipped_surrogate(ratio, a_hat, eps), colour, label=f"A = {a_hat:+.0f}")
+    axes[0].plot(ratio, ratio * a_hat, colour, ls=":", lw=1)
+axes[0].axvspan(1 - eps, 1 + eps, color="0.9")
+axes[0].set(xlabel="ratio rho", ylabel="clipped objective", title=f"the clip (epsilon = {eps})")
+axes[0].legend(fontsize=8)
+for ax, key, title in zip(axes[1:], ("approx_kl", "clip_fraction", "entropy_loss"),
+                          ("approximate KL", "clip fraction", "entropy loss (minus the entropy)")):
+    pts = [(r["steps"], r[key]) for r in rows if key in r]
+    if pts:
+        ax.plot(*zip(*pts), "o-", ms=3)
+    ax.set(xlabel="steps", title=title)
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
 # ## 3. Learning curves of the shipped agent
 # The shipped agent (`autophoto/weights/agent-cpu.pt`: fp16 tensors and a JSON policy spec,
 # nothing pickled, so loading it runs no code) was trained by the `cpu` recipe; its
