@@ -103,10 +103,13 @@ env.close()
 # back over the moves that led to it. Discounting alone hardly hurries the agent
 # ($0.99^{20} \approx 0.82$); the time penalty does (notebook 03).
 #
-# SB3 minimises $-L^\text{CLIP} + c_v\,\hat{\mathbb{E}}_t[(V(h_t) - \hat R_t)^2]
-# - c_e\,\hat{\mathbb{E}}_t[H(\pi_\theta(\cdot \mid h_t))]$ with the return target
-# $\hat R_t = \hat A_t + V_{\theta_\text{old}}(h_t)$, $c_v = 0.5$ and $c_e = 0.01$. The entropy bonus
-# keeps the nine-way policy from collapsing onto one action before its advantages mean
+# SB3 minimises
+#
+# $$-L^\text{CLIP}(\theta) + c_v\,\hat{\mathbb{E}}_t\big[(V(h_t) - \hat R_t)^2\big] -
+#   c_e\,\hat{\mathbb{E}}_t\big[H(\pi_\theta(\cdot \mid h_t))\big]$$
+#
+# with the return target $\hat R_t = \hat A_t + V_{\theta_\text{old}}(h_t)$, $c_v = 0.5$ and
+# $c_e = 0.01$. The entropy bonus keeps the nine-way policy from collapsing onto one action before its advantages mean
 # anything. The values are stable-baselines' defaults of the authors' time, which the paper says
 # it kept ("default hyper parameters", Sec. 6.2); `autophoto/agents/ppo.py` sets them, and the
 # shipped agent's card records them (`config`):
