@@ -282,3 +282,41 @@ def stale_temp_dir(parent, kind: str, target: str, reused: bool = False):
                                            "pid": t["pid"], "start": t["start"]}))
     (d / "half.bin").write_bytes(b"half")
     return d
+
+
+# -- the docs tool and the CLI's errors ---------------------------------------------------------
+@pytest.fixture(scope="module")
+def docs():
+    """``tools/docs.py`` imported as a module (it is a script, not part of the package)."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("docs_tool", Path(__file__).resolve().parents[1] / "tools" / "docs.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    yield mod
+    sys.modules.pop(spec.name, None)
+
+
+def usage_error(argv, capsys) -> str:
+    """argparse's error for ``argv`` (exit 2), as printed."""
+    from autophoto import cli
+
+    with pytest.raises(SystemExit) as e:
+        cli.main(argv)
+    assert e.value.code == 2
+    return capsys.readouterr().err
+
+
+def cli_error(argv, capsys, one_line: bool = False) -> str:
+    """The ``autophoto: error: ...`` of ``argv`` (exit 2, no traceback; ``one_line``: nothing else)."""
+    from autophoto import cli
+
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "autophoto: error: " in err and "Traceback" not in err
+    if one_line:
+        assert len(err.strip().splitlines()) == 1, err
+    return err

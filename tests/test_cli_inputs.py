@@ -8,25 +8,18 @@ from __future__ import annotations
 import json
 
 import pytest
+from conftest import cli_error, usage_error
 
 from autophoto import cli
 from autophoto.world.scenes import MAX_SEEDS, parse_seeds
 
 
 def _usage_error(argv, capsys) -> str:
-    """argparse's error for ``argv`` (exit 2), as printed."""
-    with pytest.raises(SystemExit) as e:
-        cli.main(argv)
-    assert e.value.code == 2
-    return capsys.readouterr().err
+    return usage_error(argv, capsys)
 
 
 def _error(argv, capsys) -> str:
-    """The one-line ``autophoto: error: ...`` of ``argv`` (exit 2, no traceback)."""
-    assert cli.main(argv) == 2
-    err = capsys.readouterr().err
-    assert "autophoto: error: " in err and "Traceback" not in err
-    return err
+    return cli_error(argv, capsys, one_line=False)
 
 
 @pytest.fixture()

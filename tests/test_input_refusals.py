@@ -7,25 +7,17 @@ here takes a second or two."""
 from __future__ import annotations
 
 import pytest
+from conftest import cli_error, usage_error
 
 from autophoto import cli
 
 
 def _usage_error(argv, capsys) -> str:
-    """argparse's error for ``argv`` (exit 2), as printed."""
-    with pytest.raises(SystemExit) as e:
-        cli.main(argv)
-    assert e.value.code == 2
-    return capsys.readouterr().err
+    return usage_error(argv, capsys)
 
 
 def _error(argv, capsys) -> str:
-    """The one-line ``autophoto: error: ...`` of ``argv`` (exit 2, no traceback)."""
-    assert cli.main(argv) == 2
-    err = capsys.readouterr().err
-    assert "autophoto: error: " in err and "Traceback" not in err
-    assert len(err.strip().splitlines()) == 1, err
-    return err
+    return cli_error(argv, capsys, one_line=True)
 
 
 @pytest.fixture()
