@@ -953,11 +953,11 @@ def _add_bench(sub) -> None:
     be.add_argument("--cache-size", type=_int_range(0, 10**7), default=50_000)
     be.add_argument("--seed", type=SEED, default=0)
     be.set_defaults(fn=cmd_bench_env, outputs=(("--bank-cache", "dir"),))
-    bd = b.add_parser("decide", help="ms per decision (frame -> action, batch 1) vs today's step path")
+    bd = b.add_parser("decide", help="ms per decision (frame -> action, batch 1) vs the env's step path")
     bd.add_argument("--family", type=_family, default="apartments")
     bd.add_argument("--seed", type=SEED, default=1)
     bd.add_argument("--frames", type=_int_range(1, 1000), default=16)
-    bd.add_argument("--threads", type=_int_range(1, 256), default=1, help="torch threads (the issue's: 1)")
+    bd.add_argument("--threads", type=_int_range(1, 256), default=1, help="torch threads (default 1)")
     bd.add_argument("--min-time", type=_float_range(0.01, 3600), default=2.0, help="seconds per measurement")
     bd.set_defaults(fn=cmd_bench_decide)
     bt = b.add_parser("train", help="training steps/s of the cpu recipe: one process with every thread vs W "
