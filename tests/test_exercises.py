@@ -15,6 +15,7 @@ each answer's code in that namespace, and checks it raises nothing. Where an ans
 from __future__ import annotations
 
 import math
+import os
 import re
 import sys
 from pathlib import Path
@@ -75,10 +76,12 @@ CHECKS = {
 }
 
 
-def run_notebook_then_answers(src: Path, monkeypatch):
-    monkeypatch.setenv("AUTOPHOTO_QUICK", "1")
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.chdir(ROOT / "notebooks")
+def run_notebook_then_answers(src: Path):
+    """Run ``src``'s cells, then its answers (in this process: :func:`test_answers_run` calls it in
+    a fresh one, since a notebook and its answers may change module state, e.g. register a variant)."""
+    os.environ["AUTOPHOTO_QUICK"] = "1"
+    os.environ["MPLBACKEND"] = "Agg"
+    os.chdir(ROOT / "notebooks")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -113,6 +116,19 @@ def test_every_answer_follows_the_convention():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("src", SOURCES, ids=[s.stem for s in SOURCES])
-def test_answers_run(src, monkeypatch):
-    blocks = run_notebook_then_answers(src, monkeypatch)
-    assert blocks
+def test_answers_run(src):
+    """Each notebook and its answers in a fresh interpreter, so that nothing they change leaks
+    into the rest of the suite."""
+    import subprocess
+
+    r = subprocess.run([sys.executable, __file__, src.stem], capture_output=True, text=True, timeout=1800,
+                       env={**os.environ, "AUTOPHOTO_QUICK": "1", "MPLBACKEND": "Agg"})
+    assert r.returncode == 0, f"{src.name}:\n{r.stdout[-2000:]}\n{r.stderr[-4000:]}"
+    assert f"answers ran: {src.stem}" in r.stdout
+
+
+if __name__ == "__main__":  # one notebook and its answers: python tests/test_exercises.py NN_name
+    stem = sys.argv[1]
+    blocks = run_notebook_then_answers(next(s for s in SOURCES if s.stem == stem))
+    assert blocks, f"{stem}: no answers"
+    print(f"answers ran: {stem} ({len(blocks)} answers)")
