@@ -10,7 +10,6 @@ import re
 from pathlib import Path
 
 import pytest
-from test_docs import docs  # noqa: F401  (the fixture: tools/docs.py as a module)
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = ROOT / "docs" / "notebooks"
