@@ -13,7 +13,7 @@ import os
 import sys
 import warnings
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 if "MUJOCO_GL" not in os.environ:
     if "mujoco" in sys.modules:  # too late to choose: mujoco read MUJOCO_GL at import

@@ -207,7 +207,7 @@ def format_decide(res: dict) -> str:
 
 # ------------------------------------------------------------------------------ training throughput
 def _train_worker(out: str, steps: int, seed: int, threads: int, n_scenes: int, bank_cache: str, bank_size: int,
-                  world: int, weights: str | None, overrides: dict) -> None:
+                  weights: str | None, overrides: dict) -> None:
     """One training process of :func:`bench_train`: the cpu recipe (its envs, rollout, network)
     on the first ``n_scenes`` training apartments for ``steps`` steps, with ``threads`` threads
     for torch and for llvmpipe (set before either starts)."""
@@ -218,9 +218,7 @@ def _train_worker(out: str, steps: int, seed: int, threads: int, n_scenes: int, 
 
     cfg = ppo.preset("cpu", total_steps=int(steps), seed=int(seed), scenes=_bench_scenes(n_scenes),
                      bank_size=int(bank_size), milestones=(), checkpoint_minutes=10_000.0, **overrides)
-    if world != 1:
-        cfg = cfg.with_env_settings({"world": world})
-    ppo.train(cfg, out, scorer=_bench_scorer(world, weights), bank_cache=bank_cache, device="cpu", progress=False)
+    ppo.train(cfg, out, scorer=_bench_scorer(weights), bank_cache=bank_cache, device="cpu", progress=False)
 
 
 def _bench_scenes(n_scenes: int) -> tuple:
@@ -230,11 +228,11 @@ def _bench_scenes(n_scenes: int) -> tuple:
     return tuple((family, int(s)) for s in seeds[:n_scenes])
 
 
-def _bench_scorer(world: int, weights: str | None):
+def _bench_scorer(weights: str | None):
     from .aesthetics.model import Scorer, load_weights
     from .env.photo_env import default_scorer
 
-    return default_scorer(world) if weights is None else Scorer(load_weights(weights))
+    return default_scorer() if weights is None else Scorer(load_weights(weights))
 
 
 def _steps_per_s(run: Path) -> tuple[float, int]:
@@ -251,7 +249,7 @@ def _steps_per_s(run: Path) -> tuple[float, int]:
 
 
 def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n_scenes: int = 4,
-                bank_cache=None, bank_size: int = 2000, world: int = 2, weights: str | None = None,
+                bank_cache=None, bank_size: int = 2000, weights: str | None = None,
                 progress: bool = True, overrides: dict | None = None) -> list[dict]:
     """Aggregate training throughput (env steps/s) of the cpu recipe when the machine's
     ``threads`` (default: its cores) are given to W concurrent training processes, each with
@@ -274,9 +272,9 @@ def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n
     from .env.threshold import build_bank
     from .world.scenes import make_scene
 
-    scorer = _bench_scorer(world, weights)
+    scorer = _bench_scorer(weights)
     for family, seed in _bench_scenes(n_scenes):
-        build_bank(make_scene(family, seed, world), scorer.score, scorer.hash, n=bank_size, cache_dir=bank_cache,
+        build_bank(make_scene(family, seed), scorer.score, scorer.hash, n=bank_size, cache_dir=bank_cache,
                    progress=progress)
     del scorer
     ctx = mp.get_context("spawn")
@@ -285,7 +283,7 @@ def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n
         for w in layouts:
             each = max(1, threads // w)
             procs = [ctx.Process(target=_train_worker, args=(f"{tmp}/w{w}-{k}", steps, k, each, n_scenes, bank_cache,
-                                                             bank_size, world, weights, dict(overrides or {})))
+                                                             bank_size, weights, dict(overrides or {})))
                      for k in range(w)]
             t0 = time.perf_counter()
             for pr in procs:

@@ -34,18 +34,11 @@ from .constants import MAX_EPISODE_ACTIONS, MAX_SEED
 from .paths import BANK_CACHE
 
 
-def _world_of(args) -> int | None:
-    """The world a command runs in: its ``--set world=W``, else its ``--world``, else None (the
-    default world)."""
-    return _settings(args).get("world", getattr(args, "world", None))
-
-
 def _weights_of(args) -> str:
-    """``--weights``, or the shipped aesthetic model of the command's world."""
+    """``--weights``, or the shipped aesthetic model."""
     from .paths import shipped
-    from .world.scenes import check_world
 
-    return args.weights or str(shipped("aesthetic", check_world(_world_of(args))))
+    return args.weights or str(shipped("aesthetic"))
 
 
 def _family(value: str) -> str:
@@ -238,7 +231,7 @@ def cmd_gallery(args) -> int:
     from .viz.figures import save_figure, scene_gallery
     from .world.scenes import make_scene
 
-    scenes = [make_scene(args.family, s, args.world) for s in args.seeds]
+    scenes = [make_scene(args.family, s) for s in args.seeds]
     fig = scene_gallery(scenes, n_views=args.views, size=args.size, seed=args.view_seed, pick=args.pick)
     out = save_figure(fig, args.out)
     print(f"gallery: {out.resolve()}")
@@ -249,7 +242,7 @@ def cmd_show(args) -> int:
     from .viz.scene3d import scene_html
     from .world.scenes import make_scene
 
-    scene = make_scene(args.family, args.seed, args.world)
+    scene = make_scene(args.family, args.seed)
     out, poses, _ = scene_html(scene, args.html, walk_steps=args.steps, seed=args.walk_seed, textures=args.textures)
     print(f"{scene}\nmeshcat HTML ({len(poses) - 1}-step random walk): {Path(out).resolve()}")
     return 0
@@ -259,7 +252,7 @@ def cmd_info(args) -> int:
     from .world.navigation import Navigator
     from .world.scenes import make_scene
 
-    scene = make_scene(args.family, args.seed, args.world)
+    scene = make_scene(args.family, args.seed)
     nav = Navigator(scene)
     meta = scene.metadata()
     if args.json:
@@ -300,7 +293,7 @@ def cmd_bench_train(args) -> int:
 
     print(format_train(bench_train(tuple(args.layouts), steps=args.steps, threads=args.threads,
                                    n_scenes=args.n_scenes, bank_cache=args.bank_cache, bank_size=args.bank_size,
-                                   world=args.world, weights=args.weights, progress=not args.quiet)))
+                                   weights=args.weights, progress=not args.quiet)))
     return 0
 
 
@@ -360,7 +353,7 @@ def cmd_aes_train(args) -> int:
 
     res = train_recipe(args.preset, args.out, data_root=args.data, resume=args.resume,
                        modes=("full", "ven") if args.mode == "both" else (args.mode,), iterations=args.iterations,
-                       threads=args.threads, overwrite=args.overwrite, world=args.world, lr=args.lr,
+                       threads=args.threads, overwrite=args.overwrite, lr=args.lr,
                        warmup=args.warmup, init=args.init)
     for mode, r in res.items():
         state = "done" if r.iterations >= (args.iterations or r.iterations) and r.weights.exists() else "interrupted"
@@ -371,7 +364,7 @@ def cmd_aes_train(args) -> int:
 def cmd_aes_ablate_loss(args) -> int:
     from .aesthetics.loss_ablation import LossAblationConfig, loss_ablation, loss_ablation_markdown
 
-    cfg = LossAblationConfig(preset=args.preset, iterations=args.iterations, seed=args.seed, world=args.world or 1)
+    cfg = LossAblationConfig(preset=args.preset, iterations=args.iterations, seed=args.seed)
     res = loss_ablation(cfg, args.out, data_root=args.data, only=args.only, resume=args.resume,
                         command="autophoto " + " ".join(args.argv))
     for split in cfg.splits:
@@ -391,7 +384,7 @@ def cmd_aes_evaluate(args) -> int:
     for w in weights.values():  # a missing or corrupt file fails now, not after the held-out sets are made
         load_weights(w)
     res = evaluate_weights(weights, args.data, preset=args.preset, pixel_baseline=not args.no_pixel_baseline,
-                           split=args.split, world=args.world)
+                           split=args.split)
     print(format_table(res))
     if args.json:
         print(f"json: {write_json(args.json, res).resolve()}")
@@ -401,7 +394,7 @@ def cmd_aes_evaluate(args) -> int:
 def _data_run(fn, args, **kw) -> int:
     try:
         res = fn(args.out, args.n, args.split, args.seed, max_scenes=args.max_scenes, overwrite=args.overwrite,
-                 progress=not args.quiet, world=args.world, **kw)
+                 progress=not args.quiet, **kw)
     except FileExistsError as e:
         print(f"autophoto: error: {e}", file=sys.stderr)
         return 2
@@ -486,8 +479,8 @@ def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
         run_names = [m for m in names if k == 0 or m in PROBING]
         if not run_names:
             continue
-        methods = {m: make_method(m, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic,
-                                  world=_world_of(args)) for m in run_names}
+        methods = {m: make_method(m, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic)
+                   for m in run_names}
         ck = None
         if args.checkpoint:
             ck = Path(f"{args.checkpoint}.{rule}.json")
@@ -526,10 +519,9 @@ def _invocation(args, drop=RECORD_FLAGS) -> str:
 def _artifact_card(method: str, args) -> Path:
     """The JSON card beside the artifact a learned method was loaded from."""
     from .paths import shipped
-    from .world.scenes import check_world
 
     mine = args.agent if method == "autophoto" else args.imitation
-    path = Path(mine or shipped("agent" if method == "autophoto" else "imitation", check_world(_world_of(args))))
+    path = Path(mine or shipped("agent" if method == "autophoto" else "imitation"))
     card = path.with_suffix(".json")
     if not card.exists():
         raise FileNotFoundError(f"{card}: no card beside {path} to record the metrics in; write one first or drop "
@@ -616,11 +608,8 @@ def cmd_study(args) -> int:
     if res is None:
         args.budget = "moves"
         res = _run_evaluation(args, [method], _eval_scenes(args))
-    from .evaluation.breakdown import results_world
-
     pairs = pairs_from_records(res["episodes"][method], n=args.photos, seed=args.seed)
-    # the views are rendered in the world the evaluation's scenes were built in
-    out = preference_study(pairs, n_participants=args.participants, seed=args.seed, world=results_world(res))
+    out = preference_study(pairs, n_participants=args.participants, seed=args.seed)
     out["method"], out["scenes"] = method, res["config"]["scenes"]
     print(format_study(out))
     if args.json:
@@ -779,14 +768,13 @@ def cmd_capture(args) -> int:
     from .viz.capture import capture
 
     pose = _parse_pose(args.pose) if args.pose else None
-    cfg = env_config(args.family, args.seed, bank_cache=args.bank_cache, env_kwargs=_settings(args))  # a bad --set: now
+    env_config(args.family, args.seed, bank_cache=args.bank_cache, env_kwargs=_settings(args))  # a bad --set: now
     if pose is not None:  # a pose outside the scene: now, before the agent is loaded
-        check_start_pose(args.family, args.seed, pose, cfg.world)
+        check_start_pose(args.family, args.seed, pose)
     if args.method == "autophoto":
-        agent = load_agent(args.agent, deterministic=args.deterministic, world=_world_of(args))
+        agent = load_agent(args.agent, deterministic=args.deterministic)
     else:
-        agent = make_method(args.method, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic,
-                            world=_world_of(args))
+        agent = make_method(args.method, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic)
         if not hasattr(agent, "act"):
             raise ValueError(f"capture runs a learned agent (autophoto or imitation), not {args.method!r}")
     res = capture(args.family, args.seed, args.out, agent=agent, start=args.start, start_seed=args.start_seed,
@@ -860,7 +848,7 @@ def cmd_bank_build(args) -> int:
     scorer = Scorer(load_weights(_weights_of(args)))
     print("| scene | views | scene mean | scene std | beat tau (knn) | beat tau (radius 2 m) |\n|---|---|---|---|---|---|")
     for seed in seeds:
-        bank = build_bank(make_scene(family, seed, args.world), scorer.score, scorer.hash, n=args.n, cache_dir=args.cache,
+        bank = build_bank(make_scene(family, seed), scorer.score, scorer.hash, n=args.n, cache_dir=args.cache,
                           progress=not args.quiet)
         k = min(TAU_K, len(bank))  # a bank smaller than the paper's K uses all its samples
         print(f"| {bank.scene} | {len(bank)} | {bank.scene_mean:.3f} | {bank.scene_std:.3f} | "
@@ -879,26 +867,19 @@ def cmd_bank_levels(args) -> int:
     for split in args.split:
         family, seeds = split_seeds(split)
         seeds = seeds[: args.max_scenes] if args.max_scenes else seeds
-        for r in score_levels([(family, s) for s in seeds], scorer, world=args.world, n=args.n, cache_dir=args.cache,
+        for r in score_levels([(family, s) for s in seeds], scorer, n=args.n, cache_dir=args.cache,
                               progress=not args.quiet):
             rows.append({"split": split, **r})
     for by in args.by or ("split", "split+mood"):
         print(format_levels(summarise_levels(rows, by=tuple(by.split("+")))) + "\n")
     if args.json:
-        print(f"json: {write_json(args.json, {'world': args.world, 'n': args.n, 'weights': _weights_of(args), 'rows': rows}).resolve()}")
+        print(f"json: {write_json(args.json, {'n': args.n, 'weights': _weights_of(args), 'rows': rows}).resolve()}")
     return 0
 
 
 # the held-out splits of aesthetics.recipe.HELDOUT_SPLITS (importing it would import torch for --help;
 # tests/test_cli_inputs.py checks the two agree)
 HELDOUT_CHOICES = ("val", "test", "lofts")
-
-
-def _add_world(p) -> None:
-    from .world.scenes import DEFAULT_WORLD, WORLDS  # numpy and the textures: only once a parser is built
-
-    p.add_argument("--world", type=int, choices=WORLDS, default=DEFAULT_WORLD,
-                   help="1: the original homes; 2: the same homes with more variety of looks (palettes, moods, dimmers)")
 
 
 def _add_scenes(sub) -> None:
@@ -913,7 +894,6 @@ def _add_scenes(sub) -> None:
     g.add_argument("--view-seed", type=SEED, default=0)
     g.add_argument("--pick", choices=["furnished", "random"], default="furnished",
                    help="furnished: the most furnished non-close-up views of 3x as many random poses; random: the first draws")
-    _add_world(g)
     g.set_defaults(fn=cmd_gallery, outputs=(("--out", "image"),))
     s = sc.add_parser("show", help="a standalone meshcat HTML of a scene with a random walk")
     s.add_argument("--family", type=_family, default="lofts")
@@ -922,13 +902,11 @@ def _add_scenes(sub) -> None:
     s.add_argument("--steps", type=_int_range(0, MAX_WALK_STEPS), default=40)
     s.add_argument("--walk-seed", type=SEED, default=0)
     s.add_argument("--textures", action="store_true", help="upload textures (much larger HTML)")
-    _add_world(s)
     s.set_defaults(fn=cmd_show, outputs=(("--html", "file"),))
     i = sc.add_parser("info", help="rooms, furniture and navigable area of a scene")
     i.add_argument("--family", type=_family, default="apartments")
     i.add_argument("--seed", type=SEED, default=0)
     i.add_argument("--json", action="store_true", help="print the full metadata as JSON")
-    _add_world(i)
     i.set_defaults(fn=cmd_info)
 
 
@@ -969,9 +947,8 @@ def _add_bench(sub) -> None:
     bt.add_argument("--n-scenes", type=_int_range(1, 1000), default=4, help="first training apartments to use")
     bt.add_argument("--bank-size", type=_int_range(2, 100_000), default=2000)
     bt.add_argument("--bank-cache", default=BANK_CACHE)
-    bt.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of --world)")
+    bt.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model)")
     bt.add_argument("--quiet", action="store_true")
-    _add_world(bt)
     bt.set_defaults(fn=cmd_bench_train, outputs=(("--bank-cache", "dir"),))
 
 
@@ -994,7 +971,6 @@ def _add_aesthetics(sub) -> None:
                     help="start from this saved model's weights (fine-tuning), e.g. autophoto/weights/aesthetic-cpu.pt")
     at.add_argument("--resume", action="store_true", help="continue from OUT/*/checkpoint.pt")
     at.add_argument("--overwrite", action="store_true", help="delete the run already in OUT and train afresh")
-    _add_world(at)
     at.set_defaults(fn=cmd_aes_train, outputs=(("--out", "dir"), ("--data", "dir")))
     la = ae.add_parser("ablate-loss", help="the loss ablation: Table I of rank only, rank + sim, rank + expo, the "
                        "full loss and two other lambdas, each trained from scratch at one common budget")
@@ -1006,10 +982,9 @@ def _add_aesthetics(sub) -> None:
     la.add_argument("--seed", type=SEED, default=0)
     la.add_argument("--only", nargs="+", default=None, metavar="VARIANT", help="train these variants only")
     la.add_argument("--resume", action="store_true", help="continue the grid in OUT")
-    _add_world(la)
     la.set_defaults(fn=cmd_aes_ablate_loss, outputs=(("--out", "dir"), ("--data", "dir")))
     ev = ae.add_parser("evaluate", help="Table I on held-out sets (apartments/val, apartments/test or lofts/test)")
-    ev.add_argument("--weights", default=None, help="our model (default: the shipped model of --world)")
+    ev.add_argument("--weights", default=None, help="our model (default: the shipped model)")
     ev.add_argument("--ven", default=None, help="VEN-like baseline weights to compare against")
     ev.add_argument("--data", default="runs/data", help="where the held-out sets are (generated when missing)")
     ev.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
@@ -1017,7 +992,6 @@ def _add_aesthetics(sub) -> None:
     ev.add_argument("--no-pixel-baseline", action="store_true")
     ev.add_argument("--split", choices=HELDOUT_CHOICES, default="test",
                     help="val: apartments/val (make recipe choices here); test: apartments/test; lofts: lofts/test")
-    _add_world(ev)
     ev.set_defaults(fn=cmd_aes_evaluate, outputs=(("--data", "dir"), ("--json", "file")))
 
 
@@ -1035,7 +1009,6 @@ def _add_data(sub) -> None:
         p.add_argument("--max-scenes", type=_int_range(1), default=None, help="use only this many scenes of the split")
         p.add_argument("--overwrite", action="store_true", help="replace an existing, different set at --out")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
-        _add_world(p)
         if name == "ava-like":
             p.add_argument("--size", type=_int_range(16, 1024), default=128, help="square image side (px)")
             p.set_defaults(fn=cmd_data_ava, outputs=(("--out", "dir"),))
@@ -1055,23 +1028,21 @@ def _add_bank(sub) -> None:
     bb.add_argument("--split", default="apartments/train")
     bb.add_argument("--n", type=_int_range(2, 100_000), default=2000, help="views per scene (paper: 2000)")
     bb.add_argument("--cache", default=BANK_CACHE)
-    bb.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of --world)")
+    bb.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model)")
     bb.add_argument("--max-scenes", type=_int_range(1), default=None)
     bb.add_argument("--quiet", action="store_true")
-    _add_world(bb)
     bb.set_defaults(fn=cmd_bank_build, outputs=(("--cache", "dir"),))
     bl = bk.add_parser("levels", help="score levels: mean score and mean tau per scene, grouped by family, mood...")
     bl.add_argument("--split", action="append", required=True, help="a split (repeatable)")
     bl.add_argument("--n", type=_int_range(10, 100_000), default=500,
                     help="views per scene (tau's K scales with it: 25 of 500 as 100 of 2000)")
     bl.add_argument("--cache", default=BANK_CACHE)
-    bl.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of --world)")
+    bl.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model)")
     bl.add_argument("--max-scenes", type=_int_range(1), default=None)
     bl.add_argument("--by", action="append", default=None,
                     help="group by a row key or keys joined by + (default: split, split+mood)")
     bl.add_argument("--json", default=None)
     bl.add_argument("--quiet", action="store_true")
-    _add_world(bl)
     bl.set_defaults(fn=cmd_bank_levels, outputs=(("--cache", "dir"), ("--json", "file")))
 
 
@@ -1084,7 +1055,7 @@ def _add_train(sub) -> None:
     tr.add_argument("--seed", type=SEED, default=None)
     tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/latest.pt")
     tr.add_argument("--overwrite", action="store_true", help="delete the run already in OUT and train afresh")
-    tr.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of the --set world)")
+    tr.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model)")
     tr.add_argument("--bank-cache", default=BANK_CACHE)
     tr.add_argument("--device", default="auto")
     tr.add_argument("--features", choices=["multi", "last"], default=None, help="last: the w/o multi-layer ablation")
@@ -1122,7 +1093,7 @@ def _add_imitation(sub) -> None:
     it.add_argument("--out", required=True)
     it.add_argument("--demos", type=_int_range(1, 10**7), default=None, help="override the preset's number of demonstrations")
     it.add_argument("--epochs", type=_int_range(1, 10**5), default=None)
-    it.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of the --set world)")
+    it.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model)")
     it.add_argument("--bank-cache", default=BANK_CACHE)
     _add_settings(it, "--set tau_rule=radius")
     it.set_defaults(fn=cmd_imitation_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
@@ -1141,12 +1112,12 @@ def _eval_common(p, episodes: int) -> None:
     p.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=episodes)
     p.add_argument("--seed", type=SEED, default=0, help="seed of the start states")
     p.add_argument("--budget-limit", type=_int_range(0, MAX_EPISODE_ACTIONS), default=16, help="baselines' budget (paper: 16)")
-    p.add_argument("--agent", default=None, help="PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent of the --set world)")
-    p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one of the --set world)")
+    p.add_argument("--agent", default=None, help="PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent)")
+    p.add_argument("--imitation", default=None, help="imitation policy (default: the shipped one)")
     p.add_argument("--deterministic", action="store_true", help="learned agents act greedily (default: sample)")
     p.add_argument("--bank-cache", default=BANK_CACHE)
     p.add_argument("--weights", default=None,
-                   help="aesthetic model every method scores with (default: the shipped one of the --set world; a learned agent "
+                   help="aesthetic model every method scores with (default: the shipped one; a learned agent "
                         "trained on another is refused)")
     p.add_argument("--n-envs", type=N_ENVS, default=8)
     p.add_argument("--checkpoint", default=None, help="resumable partial results (PATH.<rule>.json)")
@@ -1289,7 +1260,7 @@ def _add_ablate(sub) -> None:
                     help=f"training steps of every variant (default {ABLATION_STEPS:,})")
     ab.add_argument("--seed", type=SEED, default=0, help="training seed (the second seed of full and no-lstm: +1)")
     ab.add_argument("--no-spread", action="store_true", help="no second training seed")
-    ab.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model of the --set world)")
+    ab.add_argument("--weights", default=None, help="aesthetic model (default: the shipped model)")
     ab.add_argument("--split", action="append", type=_split, default=None,
                     help="evaluation splits (default: apartments/test and lofts/test)")
     ab.add_argument("--episodes-per-scene", type=_int_range(1, MAX_START_STATES), default=20)
@@ -1300,7 +1271,7 @@ def _add_ablate(sub) -> None:
     ab.add_argument("--workers", type=_int_range(1, 64), default=1,
                     help="points run at once, a process each, the cores shared out (2 on a 2-core CPU: 1.6x the "
                          "steps a second, `autophoto bench train`)")
-    _add_settings(ab, "--set world=2")
+    _add_settings(ab, "--set tau_k=50")
     ab.set_defaults(fn=cmd_ablate, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 
 

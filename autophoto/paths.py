@@ -9,31 +9,21 @@ from pathlib import Path
 PACKAGE_DIR = Path(__file__).resolve().parent
 #: the artifacts shipped inside it, each with its JSON card
 WEIGHTS_DIR = PACKAGE_DIR / "weights"
-SHIPPED_AESTHETIC = WEIGHTS_DIR / "aesthetic-cpu.pt"
-SHIPPED_VEN = WEIGHTS_DIR / "aesthetic-cpu-ven.pt"
-SHIPPED_AESTHETIC_W2 = WEIGHTS_DIR / "aesthetic-cpu-w2.pt"  # world 2
-SHIPPED_VEN_W2 = WEIGHTS_DIR / "aesthetic-cpu-w2-ven.pt"  # world 2's VEN-like model (Table I, the study)
-SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.pt"
-SHIPPED_AGENT_W2 = WEIGHTS_DIR / "agent-cpu-w2.pt"  # world 2, trained on aesthetic-cpu-w2
-SHIPPED_IMITATION = WEIGHTS_DIR / "imitation-cpu.pt"
-SHIPPED_IMITATION_W2 = WEIGHTS_DIR / "imitation-cpu-w2.pt"  # world 2, on aesthetic-cpu-w2's features
-#: the shipped chain of each world (autophoto.world.WORLDS): the aesthetic model, the VEN-like model, the
-#: agent and the imitation policy trained in it; what every default reads for the world it runs in
-SHIPPED_CHAINS = {
-    1: {"aesthetic": SHIPPED_AESTHETIC, "ven": SHIPPED_VEN, "agent": SHIPPED_AGENT, "imitation": SHIPPED_IMITATION},
-    2: {"aesthetic": SHIPPED_AESTHETIC_W2, "ven": SHIPPED_VEN_W2, "agent": SHIPPED_AGENT_W2,
-        "imitation": SHIPPED_IMITATION_W2},
-}
+SHIPPED_AESTHETIC = WEIGHTS_DIR / "aesthetic-cpu.pt"  # the aesthetic model every default scores with
+SHIPPED_VEN = WEIGHTS_DIR / "aesthetic-cpu-ven.pt"  # the VEN-like model (Table I, the study)
+SHIPPED_AGENT = WEIGHTS_DIR / "agent-cpu.pt"  # the agent, trained on SHIPPED_AESTHETIC's features
+SHIPPED_IMITATION = WEIGHTS_DIR / "imitation-cpu.pt"  # the imitation policy, on the same features
+#: the shipped chain: the aesthetic model, the VEN-like model, the agent and the imitation policy
+#: trained with them; what every default reads
+SHIPPED_CHAIN = {"aesthetic": SHIPPED_AESTHETIC, "ven": SHIPPED_VEN, "agent": SHIPPED_AGENT,
+                 "imitation": SHIPPED_IMITATION}
 
 
-def shipped(kind: str, world: int = 1) -> Path:
-    """The shipped artifact ``kind`` ('aesthetic', 'ven', 'agent', 'imitation') of ``world``."""
-    if world not in SHIPPED_CHAINS:
-        raise ValueError(f"no shipped chain for world {world!r}; worlds: {', '.join(map(str, SHIPPED_CHAINS))}")
-    chain = SHIPPED_CHAINS[world]
-    if kind not in chain:
-        raise ValueError(f"unknown shipped artifact {kind!r}; known: {', '.join(chain)}")
-    return chain[kind]
+def shipped(kind: str) -> Path:
+    """The shipped artifact ``kind`` ('aesthetic', 'ven', 'agent', 'imitation')."""
+    if kind not in SHIPPED_CHAIN:
+        raise ValueError(f"unknown shipped artifact {kind!r}; known: {', '.join(SHIPPED_CHAIN)}")
+    return SHIPPED_CHAIN[kind]
 
 
 def resolve_shipped(path) -> Path:
@@ -48,5 +38,8 @@ def resolve_shipped(path) -> Path:
     return WEIGHTS_DIR / p.name
 
 
+#: the last commit that ships (and reads) what the homes' retired first looks made: its world-1
+#: chain, and results and settings of that time (docs/worlds.md)
+RETIRED_AT = "e700ec45a7be"
 #: the default view-bank cache (relative to the working directory, like every run folder)
 BANK_CACHE = "runs/banks"

@@ -1,10 +1,12 @@
 """The whole chain from nothing, as one resumable driver: ``make reproduce`` /
 ``autophoto reproduce [--plan] [--root DIR] [--only STAGE ...]``.
 
-Every stage is one ``autophoto`` command (:data:`STAGES`, in chain order): the synthetic AVA-like
-and CPC-like sets, the aesthetic model and the VEN-like one, Table I, the view banks, the agent,
-the imitation policy, Table II at the paper's 100 episodes a scene, the preference study,
-Table III, and the aesthetics loss ablation. Everything goes under one
+Every stage is one ``autophoto`` command (:data:`STAGES`, in chain order): the pretraining (the
+synthetic sets of the homes' frozen first looks, made by the data generator's own entry, and the
+aesthetic and VEN-like models trained on them), then the synthetic AVA-like and CPC-like sets,
+the two models fine-tuned on them, Table I, the view banks, the agent, the imitation policy,
+Table II at the paper's 100 episodes a scene, the preference study, Table III, and the
+aesthetics loss ablation. Everything goes under one
 output root (default ``runs/reproduce``), and each stage reads the earlier stages' outputs from
 it (the agent trains on the root's aesthetic model and the root's view banks, never the shipped
 ones), so nothing in ``runs/`` or in the shipped ``autophoto/weights`` is ever written.
@@ -38,7 +40,7 @@ from pathlib import Path
 
 from ._io import mark_folder
 from .aesthetics.loss_ablation import LOSS_ABLATION_ITERS, LOSS_VARIANTS, LossAblationConfig
-from .paths import WEIGHTS_DIR
+from .paths import RETIRED_AT, WEIGHTS_DIR
 from .runs import check_own_folder, config_diff
 
 DEFAULT_ROOT = "runs/reproduce"
@@ -52,14 +54,15 @@ TEST_LOFTS = tuple(range(2000, 2018))  # lofts/test
 ABLATION_POINTS = ("no-score-diff-exploration-s0", "no-score-diff-s0", "no-exploration-s0", "no-lstm-s0",
                    "last-layer-s0", "five-actions-s0", "full-s0", "full-s1", "no-lstm-s1")
 
+#: the pretrained models (the frozen first looks' sets), the start of every fine-tune
+PRE_AESTHETIC = "{root}/pretrain/ours/aesthetic-cpu.pt"
+PRE_VEN = "{root}/pretrain/ven/aesthetic-cpu-ven.pt"
 AESTHETIC = "{root}/aesthetics/ours/aesthetic-cpu.pt"  # the root's aesthetic model, read by every later stage
 VEN = "{root}/aesthetics/ven/aesthetic-cpu-ven.pt"
 BANKS = "{root}/banks"
-# world 2's chain: the world-1 models fine-tuned on world-2 sets, and everything after them
-AESTHETIC_W2 = "{root}/aesthetics-w2/ours/aesthetic-cpu.pt"
-VEN_W2 = "{root}/aesthetics-w2/ven/aesthetic-cpu-ven.pt"
-W2 = ("--set", "world=2")
-BANKS_W2 = "{root}/banks-w2"  # their own folder: a bank's file name says its scene, not its world or model
+#: the pretraining sets' generator: the data generator's own entry (the only place the frozen
+#: first looks are asked for), not a command of the CLI
+DATAGEN = ("-m", "autophoto.aesthetics.datagen")
 
 
 @dataclass(frozen=True)
@@ -125,101 +128,144 @@ def _table2_config(root: str, env_kwargs: Mapping | None = None) -> dict:
 
 
 def _ablate_config(root: str) -> dict:
-    """The ``ablate.json`` that ``autophoto ablate --preset cpu --weights ROOT/... --set world=2``
-    writes: Table III is measured on world 2's chain (the ablations issue)."""
+    """The ``ablate.json`` that ``autophoto ablate --preset cpu --weights ROOT/...`` writes."""
     from .evaluation.ablate import AblationConfig
 
-    return AblationConfig(preset="cpu", weights=AESTHETIC_W2.format(root=root), env_settings=(("world", 2),)).to_json()
+    return AblationConfig(preset="cpu", weights=AESTHETIC.format(root=root)).to_json()
 
 
-def _agent_w2_config(root: str) -> dict:
-    """The first part of world 2's agent: the cpu preset, 400k steps, in world 2."""
+def _agent_config(root: str) -> dict:
+    """The first part of the agent: the cpu preset, 400k steps."""
     from .agents import ppo
 
-    return ppo.preset("cpu").with_env_settings({"world": 2}).to_json()
+    return ppo.preset("cpu").to_json()
+
+
+def _recipe_config(mode: str) -> dict:
+    """The configuration a pretraining run of the cpu recipe records (``config.json``)."""
+    import dataclasses
+
+    from .aesthetics.recipe import recipe
+
+    cfg = dataclasses.replace(recipe("cpu", False)["train"], mode=mode)
+    return json.loads(json.dumps(dataclasses.asdict(cfg)))
 
 
 def _banks(family: str, seeds, folder: str = "banks") -> tuple[str, ...]:
     return tuple(f"{folder}/{family}-{s}-*.npz" for s in seeds)
 
 
-def _finetune_w2(name: str, mode: str, init: str, card: str, start_stage: str, **kw) -> Stage:
-    """A world-1 model of the root (``init``, made by ``start_stage``) fine-tuned on world-2 sets as
-    the shipped ``card``'s model was: 1500 iterations, lr 3e-4, 50 warm-up iterations."""
+def _finetune(name: str, mode: str, init: str, card: str, start_stage: str, **kw) -> Stage:
+    """A pretrained model of the root (``init``, made by ``start_stage``) fine-tuned on the root's
+    training sets as the shipped ``card``'s model was: 1500 iterations, lr 3e-4, 50 warm-up iterations."""
     sub = "ours" if mode == "full" else "ven"
-    weights = f"aesthetics-w2/{sub}/aesthetic-cpu{'' if mode == 'full' else '-ven'}"
-    return Stage(name, ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics-w2", "--world", "2",
-                        "--mode", mode, "--data", "{root}/data-w2", "--iterations", "1500", "--lr", "0.0003",
+    weights = f"aesthetics/{sub}/aesthetic-cpu{'' if mode == 'full' else '-ven'}"
+    return Stage(name, ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics",
+                        "--mode", mode, "--data", "{root}/data", "--iterations", "1500", "--lr", "0.0003",
                         "--warmup", "50", "--init", init),
                  (f"{weights}.pt", f"{weights}.json"),
-                 partial=(f"aesthetics-w2/{sub}/checkpoint.pt", f"aesthetics-w2/{sub}/config.json"),
-                 config_files=(f"aesthetics-w2/{sub}/config.json",), config=_card_config(card, init=init),
-                 depends=(start_stage, "data-ava-w2", "data-cpc-w2"), resume_args=("--resume",), **kw)
+                 partial=(f"aesthetics/{sub}/checkpoint.pt", f"aesthetics/{sub}/config.json"),
+                 config_files=(f"aesthetics/{sub}/config.json",), config=_card_config(card, init=init),
+                 depends=(start_stage, "data-ava", "data-cpc"), resume_args=("--resume",), **kw)
 
 
 _AES_CARD = "aesthetic-cpu.json (notes)"
+_PRE_CARD = f"world 1's aesthetic-cpu.json at commit {RETIRED_AT} (notes)"
+_BANK_TIME = "agents/ppo.py (cpu preset): 'the one-time view banks of its 32 training scenes (~17 s each)'"
 STAGES: tuple[Stage, ...] = (
+    # ---- pretraining: the first models, trained on sets of the homes' frozen first looks
+    Stage("data-ava-pretrain", (*DATAGEN, "ava-like", "--out", "{root}/pretrain/data/ava-train", "--n", "6000",
+                                "--split", "apartments/train", "--seed", "0", "--size", "128", "--world", "1"),
+          ("pretrain/data/ava-train/meta.json",), what="the pretraining AVA-like set (6000 rated views, first looks)",
+          partial=("pretrain/data/.autophoto-building-*.ava-train",),
+          config_files=("pretrain/data/ava-train/meta.json",),
+          config={"split": "apartments/train", "n": 6000, "seed": 0, "size": 128, "world": 1}, resumable=False,
+          duration_s=150, source="docs/results/table1.md: 'Data generation takes about 4 min' for both training "
+                                 "sets, shared by the per-image times measured here (ava-like 19 ms, cpc-like 132 ms)"),
+    Stage("data-cpc-pretrain", (*DATAGEN, "cpc-like", "--out", "{root}/pretrain/data/cpc-train", "--n", "500",
+                                "--split", "apartments/train", "--seed", "0", "--width", "192", "--height", "144",
+                                "--world", "1"),
+          ("pretrain/data/cpc-train/meta.json",),
+          what="the pretraining CPC-like set (500 wide views x 24 scored crops, first looks)",
+          partial=("pretrain/data/.autophoto-building-*.cpc-train",),
+          config_files=("pretrain/data/cpc-train/meta.json",),
+          config={"split": "apartments/train", "n": 500, "seed": 0, "size": [192, 144], "hfov_deg": 115.0,
+                  "n_crops": 24, "n_annotators": 6, "world": 1}, resumable=False,
+          duration_s=90, source="as data-ava-pretrain (cpc-like 132 ms an image)"),
+    Stage("aesthetic-pretrain", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/pretrain", "--data",
+                                 "{root}/pretrain/data", "--mode", "full"),
+          ("pretrain/ours/aesthetic-cpu.pt", "pretrain/ours/aesthetic-cpu.json"),
+          what="the pretrained aesthetic model (4500 iterations, rank + similarity + exposure losses)",
+          partial=("pretrain/ours/checkpoint.pt", "pretrain/ours/config.json"),
+          config_files=("pretrain/ours/config.json",), config=lambda root: _recipe_config("full"),
+          depends=("data-ava-pretrain", "data-cpc-pretrain"), resume_args=("--resume",),
+          duration_s=4500 * 0.72, source=f"{_PRE_CARD}: 0.72 s an iteration alone on our CPU x 4500 iterations"),
+    Stage("ven-pretrain", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/pretrain", "--data",
+                           "{root}/pretrain/data", "--mode", "ven"),
+          ("pretrain/ven/aesthetic-cpu-ven.pt", "pretrain/ven/aesthetic-cpu-ven.json"),
+          what="the pretrained VEN-like model (same backbone, CPC-like crops only, ranking loss only)",
+          partial=("pretrain/ven/checkpoint.pt", "pretrain/ven/config.json"),
+          config_files=("pretrain/ven/config.json",), config=lambda root: _recipe_config("ven"),
+          depends=("data-ava-pretrain", "data-cpc-pretrain"), resume_args=("--resume",),
+          duration_s=4500 * 0.36, source=f"{_PRE_CARD}: 'alone: about 0.36 s an iteration' x 4500 iterations"),
+    # ---- the chain: the pretrained models fine-tuned on the homes' sets, and everything after them
     Stage("data-ava", ("data", "ava-like", "--out", "{root}/data/ava-train", "--n", "6000", "--split",
                        "apartments/train", "--seed", "0", "--size", "128"),
           ("data/ava-train/meta.json",), what="the AVA-like training set (6000 rated views)",
           partial=("data/.autophoto-building-*.ava-train",), config_files=("data/ava-train/meta.json",),
-          config={"split": "apartments/train", "n": 6000, "seed": 0, "size": 128, "world": 1}, resumable=False,
-          duration_s=150, source="docs/results/table1.md: 'Data generation takes about 4 min' for both training sets, shared "
-                                 "by the per-image times measured here (ava-like 19 ms, cpc-like 132 ms)"),
+          config={"split": "apartments/train", "n": 6000, "seed": 0, "size": 128}, resumable=False,
+          duration_s=150, source="as data-ava-pretrain"),
     Stage("data-cpc", ("data", "cpc-like", "--out", "{root}/data/cpc-train", "--n", "500", "--split",
                        "apartments/train", "--seed", "0", "--width", "192", "--height", "144"),
           ("data/cpc-train/meta.json",), what="the CPC-like training set (500 wide views x 24 scored crops)",
           partial=("data/.autophoto-building-*.cpc-train",), config_files=("data/cpc-train/meta.json",),
           config={"split": "apartments/train", "n": 500, "seed": 0, "size": [192, 144], "hfov_deg": 115.0,
-                  "n_crops": 24, "n_annotators": 6, "world": 1}, resumable=False,
-          duration_s=90, source="docs/results/table1.md: 'Data generation takes about 4 min' for both training sets, shared "
-                                "by the per-image times measured here (ava-like 19 ms, cpc-like 132 ms)"),
-    Stage("aesthetic", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics", "--data",
-                        "{root}/data", "--mode", "full"),
-          ("aesthetics/ours/aesthetic-cpu.pt", "aesthetics/ours/aesthetic-cpu.json"),
-          what="our aesthetic model (4500 iterations, rank + similarity + exposure losses)",
-          partial=("aesthetics/ours/checkpoint.pt", "aesthetics/ours/config.json"),
-          config_files=("aesthetics/ours/config.json",), config=_card_config("aesthetic-cpu.json"),
-          depends=("data-ava", "data-cpc"), resume_args=("--resume",),
-          duration_s=4500 * 0.72, source=f"{_AES_CARD}: 0.72 s an iteration alone on our CPU x 4500 iterations"),
-    Stage("ven", ("aesthetics", "train", "--preset", "cpu", "--out", "{root}/aesthetics", "--data", "{root}/data",
-                  "--mode", "ven"),
-          ("aesthetics/ven/aesthetic-cpu-ven.pt", "aesthetics/ven/aesthetic-cpu-ven.json"),
-          what="the VEN-like model (same backbone, CPC-like crops only, ranking loss only)",
-          partial=("aesthetics/ven/checkpoint.pt", "aesthetics/ven/config.json"),
-          config_files=("aesthetics/ven/config.json",), config=_card_config("aesthetic-cpu-ven.json"),
-          depends=("data-ava", "data-cpc"), resume_args=("--resume",),
-          duration_s=4500 * 0.36, source="aesthetic-cpu-ven.json (notes): 'alone: about 0.36 s an iteration' "
-                                         "x 4500 iterations"),
-    Stage("table1", ("aesthetics", "evaluate", "--weights", AESTHETIC, "--ven",
-                     "{root}/aesthetics/ven/aesthetic-cpu-ven.pt", "--data", "{root}/data", "--json",
-                     "{root}/table1/table1.json"),
-          ("table1/table1.json",), what="Table I on held-out apartments/test sets (generated in ROOT/data)",
+                  "n_crops": 24, "n_annotators": 6}, resumable=False,
+          duration_s=90, source="as data-cpc-pretrain"),
+    _finetune("aesthetic", "full", PRE_AESTHETIC, "aesthetic-cpu.json", "aesthetic-pretrain",
+              what="the aesthetic model: the pretrained one fine-tuned for 1500 iterations on the training sets",
+              duration_s=2084.9, source="aesthetic-cpu.json: train_wall_s 2085 (a CPU shared with other jobs)"),
+    _finetune("ven", "ven", PRE_VEN, "aesthetic-cpu-ven.json", "ven-pretrain",
+              what="the VEN-like model: the pretrained one fine-tuned for 1500 iterations (crops only)",
+              duration_s=578.2, source="aesthetic-cpu-ven.json: train_wall_s 578"),
+    Stage("table1", ("aesthetics", "evaluate", "--weights", AESTHETIC, "--ven", VEN, "--data", "{root}/data",
+                     "--split", "test", "--json", "{root}/table1/test.json"),
+          ("table1/test.json",), what="Table I on held-out apartments/test sets (generated in ROOT/data)",
           depends=("aesthetic", "ven"), duration_s=120, estimated=True,
           source="estimate, not measured: the held-out sets (1500 + 120 images) at the data stages' rates, "
                  "and about 8000 images a model at 3.5 ms (docs/guide.md, Aesthetics)"),
+    Stage("table1-lofts", ("aesthetics", "evaluate", "--weights", AESTHETIC, "--ven", VEN, "--data", "{root}/data",
+                           "--split", "lofts", "--json", "{root}/table1/lofts.json"),
+          ("table1/lofts.json",), what="Table I on lofts/test sets (the unseen family)",
+          depends=("aesthetic", "ven"), duration_s=120, estimated=True, source="as table1 (an estimate)"),
     Stage("banks-train", ("bank", "build", "--split", "apartments/train", "--max-scenes", "32", "--n", "2000",
                           "--cache", BANKS, "--weights", AESTHETIC),
           _banks("apartments", TRAIN_SCENES), what="view banks (2000 views) of the 32 training apartments",
-          depends=("aesthetic",), duration_s=32 * 17,
-          source="agents/ppo.py (cpu preset): 'the one-time view banks of its 32 training scenes (~17 s each)'"),
+          depends=("aesthetic",), duration_s=32 * 17, source=_BANK_TIME),
     Stage("banks-test", ("bank", "build", "--split", "apartments/test", "--n", "2000", "--cache", BANKS,
                          "--weights", AESTHETIC),
           _banks("apartments", TEST_APARTMENTS), what="view banks of the 20 apartments/test homes",
-          depends=("aesthetic",), duration_s=20 * 17,
-          source="20 scenes x ~17 s a bank (agents/ppo.py, cpu preset)"),
+          depends=("aesthetic",), duration_s=20 * 17, source="20 scenes x ~17 s a bank (agents/ppo.py, cpu preset)"),
     Stage("banks-lofts", ("bank", "build", "--split", "lofts/test", "--n", "2000", "--cache", BANKS,
                           "--weights", AESTHETIC),
           _banks("lofts", TEST_LOFTS), what="view banks of the 18 lofts/test homes",
-          depends=("aesthetic",), duration_s=18 * 17,
-          source="18 scenes x ~17 s a bank (agents/ppo.py, cpu preset)"),
+          depends=("aesthetic",), duration_s=18 * 17, source="18 scenes x ~17 s a bank (agents/ppo.py, cpu preset)"),
     Stage("agent", ("train", "--preset", "cpu", "--out", "{root}/agent", "--weights", AESTHETIC, "--bank-cache",
                     BANKS),
-          ("agent/final.pt",), what="the AutoPhoto agent (PPO-LSTM, 400k steps on the root's aesthetic model)",
+          ("agent/final.pt",), what="the agent, first part (the cpu recipe's 400k steps)",
           partial=("agent/checkpoints/latest.pt", "agent/config.json"), config_files=("agent/config.json",),
-          config=_card_config("agent-cpu.json"), depends=("aesthetic", "banks-train"), resume_args=("--resume",),
-          duration_s=78.9 * 60 - 32 * 17,
-          source="agent-cpu.json: wall_minutes 78.9, less its 32 view banks (the banks-train stage)"),
+          config=_agent_config, depends=("aesthetic", "banks-train"), resume_args=("--resume",),
+          duration_s=400_384 * 2173 / 200_704, estimated=True,
+          source="the second part's measured rate (200,704 steps in 2173 s, its run state) x 400k steps; the "
+                 "shipped first part took longer, over three sessions on a CPU shared at times"),
+    Stage("agent-ft", ("train", "--preset", "cpu", "--out", "{root}/agent-ft", "--weights", AESTHETIC,
+                       "--init-from", "{root}/agent/final.pt", "--steps", "200000", "--bank-cache", BANKS),
+          ("agent-ft/final.pt",), what="the AutoPhoto agent: 200k more steps from the first part (600k in all, "
+                                       "the budget chosen on apartments/val)",
+          partial=("agent-ft/checkpoints/latest.pt", "agent-ft/config.json"), config_files=("agent-ft/config.json",),
+          config=_card_config("agent-cpu.json", init_from="{root}/agent/final.pt"),
+          depends=("agent",), resume_args=("--resume",), duration_s=2173,
+          source="agent-cpu.json's run: 200,704 steps in 2173 s"),
     Stage("imitation", ("imitation", "train", "--preset", "cpu", "--out", "{root}/imitation", "--weights", AESTHETIC,
                         "--bank-cache", BANKS),
           ("imitation/imitation.pt", "imitation/imitation.json"),
@@ -227,134 +273,51 @@ STAGES: tuple[Stage, ...] = (
           partial=("imitation/config.json", "imitation/demos.npz", "imitation/bc_checkpoint.pt"),
           config_files=("imitation/config.json",), config=_card_config("imitation-cpu.json"),
           depends=("aesthetic", "banks-train"),  # it continues its own run: no flag
-          duration_s=1194 + 48,
-          source="imitation-cpu.json: data.generation_s 1194 + training_s 48 (a CPU shared with other jobs)"),
+          duration_s=541 + 45, source="imitation-cpu.json: data.generation_s 541 + training_s 45"),
     Stage("table2", ("evaluate", "--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene",
-                     "100", "--agent", "{root}/agent/final.pt", "--imitation", "{root}/imitation/imitation.pt",
+                     "100", "--agent", "{root}/agent-ft/final.pt", "--imitation", "{root}/imitation/imitation.pt",
                      "--weights", AESTHETIC, "--bank-cache", BANKS, "--checkpoint", "{root}/eval/ck", "--json",
                      "{root}/eval/table2.json", "--figures", "{root}/eval"),
           ("eval/table2.json",), what="Table II: every method from the same 100 starts in each unseen home",
           partial=("eval/ck.moves.json", "eval/ck.actions.json"),
           config_files=("eval/table2.json", "eval/ck.moves.json", "eval/ck.actions.json"), config_key="config",
-          config=_table2_config, depends=("agent", "imitation", "banks-test", "banks-lofts"),
+          config=_table2_config, depends=("agent-ft", "imitation", "banks-test", "banks-lofts"),
           # continued by its --checkpoint, which the command always passes
-          duration_s=3600, source="docs/results/table2.md: '--episodes-per-scene 100 is the full protocol, about an "
-                                  "hour' (after the view banks)"),
+          duration_s=3600, estimated=True,
+          source="docs/results/table2.md: '--episodes-per-scene 100 is the full protocol, about an hour' (after "
+                 "the view banks)"),
     Stage("study", ("study", "--results", "{root}/eval/table2.json", "--json", "{root}/eval/study.json",
                     "--bank-cache", BANKS),
           ("eval/study.json",), what="the simulated preference study (64 pairs, 46 participants)",
           config_files=("eval/study.json",),
           config={"method": "autophoto", "n_pairs": 64, "n_participants": 46, "seed": 0, "careless_rate": 0.4},
-          depends=("table2",), duration_s=30, estimated=True,
-          source="estimate: 3.9 s measured here for the Table II fixture's 15 pairs in 3 homes (beside a "
-                 "training job); 64 pairs in up to 38 homes at ~0.6 s a home's renderer (tests/conftest.py)"),
-    # ---- world 2: the world-1 models fine-tuned on world-2 sets, then the same chain there
-    Stage("data-ava-w2", ("data", "ava-like", "--out", "{root}/data-w2/ava-train", "--n", "6000", "--split",
-                          "apartments/train", "--seed", "0", "--size", "128", "--world", "2"),
-          ("data-w2/ava-train/meta.json",), what="world 2's AVA-like training set (6000 rated views)",
-          partial=("data-w2/.autophoto-building-*.ava-train",), config_files=("data-w2/ava-train/meta.json",),
-          config={"split": "apartments/train", "n": 6000, "seed": 0, "size": 128, "world": 2}, resumable=False,
-          duration_s=150, source="as data-ava (the same per-image times)"),
-    Stage("data-cpc-w2", ("data", "cpc-like", "--out", "{root}/data-w2/cpc-train", "--n", "500", "--split",
-                          "apartments/train", "--seed", "0", "--width", "192", "--height", "144", "--world", "2"),
-          ("data-w2/cpc-train/meta.json",), what="world 2's CPC-like training set (500 wide views x 24 crops)",
-          partial=("data-w2/.autophoto-building-*.cpc-train",), config_files=("data-w2/cpc-train/meta.json",),
-          config={"split": "apartments/train", "n": 500, "seed": 0, "size": [192, 144], "hfov_deg": 115.0,
-                  "n_crops": 24, "n_annotators": 6, "world": 2}, resumable=False,
-          duration_s=90, source="as data-cpc (the same per-image times)"),
-    _finetune_w2("aesthetic-w2", "full", AESTHETIC, "aesthetic-cpu-w2.json", "aesthetic",
-                 what="world 2's aesthetic model: the root's model fine-tuned 1500 iterations on world-2 sets",
-                 duration_s=2084.9, source="aesthetic-cpu-w2.json: train_wall_s 2085 (a CPU shared with other jobs)"),
-    _finetune_w2("ven-w2", "ven", VEN, "aesthetic-cpu-w2-ven.json", "ven",
-                 what="world 2's VEN-like model: the root's VEN-like model fine-tuned the same way",
-                 duration_s=578.2, source="aesthetic-cpu-w2-ven.json: train_wall_s 578"),
-    Stage("table1-w2", ("aesthetics", "evaluate", "--weights", AESTHETIC_W2, "--ven", VEN_W2, "--data",
-                        "{root}/data-w2", "--world", "2", "--split", "test", "--json", "{root}/table1-w2/test.json"),
-          ("table1-w2/test.json",), what="Table I of world 2's models on world-2 apartments/test sets",
-          depends=("aesthetic-w2", "ven-w2"), duration_s=120, estimated=True, source="as table1 (an estimate)"),
-    Stage("table1-w2-lofts", ("aesthetics", "evaluate", "--weights", AESTHETIC_W2, "--ven", VEN_W2, "--data",
-                              "{root}/data-w2", "--world", "2", "--split", "lofts", "--json",
-                              "{root}/table1-w2/lofts.json"),
-          ("table1-w2/lofts.json",), what="Table I of world 2's models on lofts/test sets (the unseen family)",
-          depends=("aesthetic-w2", "ven-w2"), duration_s=120, estimated=True, source="as table1 (an estimate)"),
-    Stage("banks-train-w2", ("bank", "build", "--split", "apartments/train", "--max-scenes", "32", "--n", "2000",
-                             "--cache", BANKS_W2, "--weights", AESTHETIC_W2, "--world", "2"),
-          _banks("apartments", TRAIN_SCENES, "banks-w2"), what="view banks of the 32 world-2 training apartments",
-          depends=("aesthetic-w2",), duration_s=32 * 17, source="as banks-train"),
-    Stage("banks-test-w2", ("bank", "build", "--split", "apartments/test", "--n", "2000", "--cache", BANKS_W2,
-                            "--weights", AESTHETIC_W2, "--world", "2"),
-          _banks("apartments", TEST_APARTMENTS, "banks-w2"), what="view banks of the 20 world-2 apartments/test homes",
-          depends=("aesthetic-w2",), duration_s=20 * 17, source="as banks-test"),
-    Stage("banks-lofts-w2", ("bank", "build", "--split", "lofts/test", "--n", "2000", "--cache", BANKS_W2,
-                             "--weights", AESTHETIC_W2, "--world", "2"),
-          _banks("lofts", TEST_LOFTS, "banks-w2"), what="view banks of the 18 lofts/test homes, scored by world 2's model",
-          depends=("aesthetic-w2",), duration_s=18 * 17, source="as banks-lofts"),
-    Stage("agent-w2", ("train", "--preset", "cpu", "--out", "{root}/agent-w2", "--weights", AESTHETIC_W2, *W2,
-                       "--bank-cache", BANKS_W2),
-          ("agent-w2/final.pt",), what="world 2's agent, first part (the cpu recipe's 400k steps in world 2)",
-          partial=("agent-w2/checkpoints/latest.pt", "agent-w2/config.json"), config_files=("agent-w2/config.json",),
-          config=_agent_w2_config, depends=("aesthetic-w2", "banks-train-w2"), resume_args=("--resume",),
-          duration_s=400_384 * 2173 / 200_704, estimated=True,
-          source="the second part's measured rate (200,704 steps in 2173 s, its run state) x 400k steps; the "
-                 "shipped first part took longer, over three sessions on a CPU shared at times"),
-    Stage("agent-w2-ft", ("train", "--preset", "cpu", "--out", "{root}/agent-w2-ft", "--weights", AESTHETIC_W2,
-                          *W2, "--init-from", "{root}/agent-w2/final.pt", "--steps", "200000", "--bank-cache", BANKS_W2),
-          ("agent-w2-ft/final.pt",), what="world 2's agent: 200k more steps from the first part (600k in all, "
-                                          "the budget chosen on apartments/val)",
-          partial=("agent-w2-ft/checkpoints/latest.pt", "agent-w2-ft/config.json"),
-          config_files=("agent-w2-ft/config.json",),
-          config=_card_config("agent-cpu-w2.json", init_from="{root}/agent-w2/final.pt"),
-          depends=("agent-w2",), resume_args=("--resume",), duration_s=2173,
-          source="the shipped fine-tune's run state: wall_s 2173"),
-    Stage("imitation-w2", ("imitation", "train", "--preset", "cpu", "--out", "{root}/imitation-w2", "--weights",
-                           AESTHETIC_W2, *W2, "--bank-cache", BANKS_W2),
-          ("imitation-w2/imitation.pt", "imitation-w2/imitation.json"),
-          what="world 2's imitation baseline", partial=("imitation-w2/config.json", "imitation-w2/demos.npz",
-                                                         "imitation-w2/bc_checkpoint.pt"),
-          config_files=("imitation-w2/config.json",), config=_card_config("imitation-cpu-w2.json"),
-          depends=("aesthetic-w2", "banks-train-w2"), duration_s=541 + 45,
-          source="imitation-cpu-w2.json: data.generation_s 541 + training_s 45"),
-    Stage("table2-w2", ("evaluate", "--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene",
-                        "100", "--agent", "{root}/agent-w2-ft/final.pt", "--imitation", "{root}/imitation-w2/imitation.pt",
-                        "--weights", AESTHETIC_W2, *W2, "--bank-cache", BANKS_W2, "--checkpoint", "{root}/eval-w2/ck",
-                        "--json", "{root}/eval-w2/table2.json", "--figures", "{root}/eval-w2"),
-          ("eval-w2/table2.json",), what="Table II in world 2: every method from the same 100 starts a home",
-          partial=("eval-w2/ck.moves.json", "eval-w2/ck.actions.json"),
-          config_files=("eval-w2/table2.json", "eval-w2/ck.moves.json", "eval-w2/ck.actions.json"),
-          config_key="config", config=lambda root: _table2_config(root, {"world": 2}),
-          depends=("agent-w2-ft", "imitation-w2", "banks-test-w2", "banks-lofts-w2"), duration_s=3600,
-          estimated=True, source="as table2 (world 2's AutoPhoto part alone took 9 min)"),
-    Stage("study-w2", ("study", "--results", "{root}/eval-w2/table2.json", *W2, "--json", "{root}/eval-w2/study.json",
-                       "--bank-cache", BANKS_W2),
-          ("eval-w2/study.json",), what="the simulated preference study of world 2's agent",
-          config_files=("eval-w2/study.json",),
-          config={"method": "autophoto", "n_pairs": 64, "n_participants": 46, "seed": 0, "careless_rate": 0.4},
-          depends=("table2-w2",), duration_s=20, source="measured: 20 s for the shipped world-2 agent's study"),
-    Stage("table3", ("ablate", "--preset", "cpu", "--out", "{root}/ablate", "--weights", AESTHETIC_W2, *W2,
-                     "--bank-cache", BANKS_W2, "--workers", "2"),
+          depends=("table2",), duration_s=20, source="measured: 20 s for the shipped agent's study"),
+    Stage("table3", ("ablate", "--preset", "cpu", "--out", "{root}/ablate", "--weights", AESTHETIC,
+                     "--bank-cache", BANKS, "--workers", "2"),
           ("ablate/table3.json",) + tuple(f"ablate/eval/{p}.json" for p in ABLATION_POINTS),
-          what="Table III on world 2's chain: 7 ablation variants (+ a second seed of two), 150k steps each, "
-               "evaluated at 20 episodes a scene",
+          what="Table III: 7 ablation variants (+ a second seed of two), 150k steps each, evaluated at 20 "
+               "episodes a scene",
           partial=("ablate/ablate.json",), config_files=("ablate/ablate.json",), config=_ablate_config,
-          depends=("aesthetic-w2", "banks-train-w2", "banks-test-w2", "banks-lofts-w2"), resume_args=("--resume",),
+          depends=("aesthetic", "banks-train", "banks-test", "banks-lofts"), resume_args=("--resume",),
           duration_s=round((493 + 9 * 4) * 60 / 2), estimated=True,
-          source="measured for the shipped Table III (runs/ablate-w2, 150,528 steps a point): the nine points' "
-                 "training took 28-70 min each, 493 min in all (each point's progress.csv, time/wall_minutes), "
-                 "two at a time (--workers 2), beside other work for part of it; plus about 4 min to evaluate "
-                 "each (760 episodes; the evaluate bar, not recorded in a file), so part of it is an estimate"),
+          source="measured for the shipped Table III (150,528 steps a point): the nine points' training took "
+                 "28-70 min each, 493 min in all (each point's progress.csv, time/wall_minutes), two at a time "
+                 "(--workers 2), beside other work for part of it; plus about 4 min to evaluate each (760 "
+                 "episodes; the evaluate bar, not recorded in a file), so part of it is an estimate"),
     Stage("aes-loss-ablation", ("aesthetics", "ablate-loss", "--preset", "cpu", "--out", "{root}/loss-ablation",
-                                "--data", "{root}/data-w2", "--world", "2"),
+                                "--data", "{root}/data"),
           ("loss-ablation/loss_ablation.json",) + tuple(f"loss-ablation/{v}/aesthetic-cpu.pt" for v in LOSS_VARIANTS),
           what="the aesthetic model's loss ablation: rank only, rank + sim, rank + expo, the full loss and two "
-               "other lambdas, each from scratch at 1500 iterations on world-2 sets, Table I on val, test and lofts",
+               "other lambdas, each from scratch at 1500 iterations on the training sets, Table I on val, test "
+               "and lofts",
           partial=("loss-ablation/loss_ablation.json", "loss-ablation/*/checkpoint.pt"),
           config_files=("loss-ablation/loss_ablation.json",), config_key="config",
-          config=lambda root: LossAblationConfig(world=2).to_json(),
-          depends=("data-ava-w2", "data-cpc-w2"), resume_args=("--resume",),
+          config=lambda root: LossAblationConfig().to_json(),
+          depends=("data-ava", "data-cpc"), resume_args=("--resume",),
           duration_s=len(LOSS_VARIANTS) * (LOSS_ABLATION_ITERS * 0.72 + 120), estimated=True,
-          source="aesthetic-cpu.json (notes): 0.72 s an iteration alone x 1500 iterations x 6 variants; plus an "
-                 "estimate of ~2 min for each variant's Table I on three held-out splits (measured on the ~2x "
-                 "slower AMD machine: 2303 s for rank + sim alone, loss-ablation-w2.gz)"),
+          source=f"{_PRE_CARD}: 0.72 s an iteration alone x 1500 iterations x 6 variants; plus an estimate of "
+                 "~2 min for each variant's Table I on three held-out splits (measured on the ~2x slower AMD "
+                 "machine: 2303 s for rank + sim alone, loss-ablation.gz)"),
 )
 
 
@@ -495,7 +458,7 @@ def format_plan(rows: Sequence[Mapping], root=DEFAULT_ROOT) -> str:
             lines.append(f"      {state}")
         else:
             lines.append(f"{head}{state:<{swidth}}  {r['what']}")
-        lines.append(f"      $ autophoto {shlex.join(r['command'])}")
+        lines.append(f"      $ {shown(r['command'])}")
         lines.append(f"      time: {r['source']}")
     known = [r for r in rows if r["duration_s"] is not None]
     unknown = [r["stage"] for r in rows if r["duration_s"] is None]
@@ -517,11 +480,19 @@ class StageError(RuntimeError):
 _MAIN = "import sys; from autophoto.cli import main; sys.exit(main())"
 
 
+def shown(argv: Sequence[str]) -> str:
+    """A stage's command as a shell line: ``autophoto ARGV``, or ``python -m MODULE ...``."""
+    if list(argv[:1]) == ["-m"]:
+        return f"python {shlex.join(argv)}"
+    return f"autophoto {shlex.join(argv)}"
+
+
 def execute(argv: Sequence[str]) -> int:
-    """Run ``autophoto ARGV`` in a child process and return its exit status. A Ctrl-C reaches the
+    """Run ``autophoto ARGV`` (``-m MODULE ...``: that module) in a child process and return its exit status. A Ctrl-C reaches the
     child too (it saves its checkpoint and exits 130); this waits for it, and only a second
     Ctrl-C ends it (SIGTERM; a third: SIGKILL)."""
-    proc = subprocess.Popen([sys.executable, "-c", _MAIN, *argv])
+    head = list(argv[:1]) == ["-m"]
+    proc = subprocess.Popen([sys.executable, *argv] if head else [sys.executable, "-c", _MAIN, *argv])
     interrupts = 0
     while True:
         try:
@@ -564,7 +535,7 @@ def run(root=DEFAULT_ROOT, only=None, stages: Sequence[Stage] = STAGES,
     for s in selected:  # refusals before any work
         if only and not s.built:
             raise StageError(f"stage {s.name} is not built yet ({s.source}); its command would be: "
-                             f"autophoto {shlex.join(s.command(root_s))}")
+                             f"{shown(s.command(root_s))}")
         state = stage_state(s, root_s, stages)
         if state.startswith("stale"):
             raise StageError(_stale_message(s, state, root_s))
@@ -594,19 +565,19 @@ def run(root=DEFAULT_ROOT, only=None, stages: Sequence[Stage] = STAGES,
                                  f"{_rerun_hint(by_name[dep], root_s)}")
         argv = s.command(root_s) + (list(s.resume_args) if state == "partial (resumes)" else [])
         how = {"missing": "running", "partial (resumes)": "resuming", "partial (restarts)": "restarting"}[state]
-        echo(f"{head}: {how} ({format_duration(s.duration_s)} on our CPU): autophoto {shlex.join(argv)}")
+        echo(f"{head}: {how} ({format_duration(s.duration_s)} on our CPU): {shown(argv)}")
         t0 = time.monotonic()
         rc = execute(argv)
         wall = time.monotonic() - t0
-        _log(root_p, {"stage": s.name, "command": ["autophoto", *argv], "state_before": state, "exit": rc,
+        _log(root_p, {"stage": s.name, "command": shlex.split(shown(argv)), "state_before": state, "exit": rc,
                       "wall_s": round(wall, 1), "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})
         if rc == 130:
             echo(f"{head}: interrupted after {format_duration(wall)}; `autophoto reproduce --root {root_s}` "
                  "(or make reproduce) resumes it")
             raise KeyboardInterrupt
         if rc != 0:
-            raise StageError(f"stage {s.name} failed (exit status {rc}) after {format_duration(wall)}: autophoto "
-                             f"{shlex.join(argv)}; the chain stopped there. Fix what it reported, then rerun it "
+            raise StageError(f"stage {s.name} failed (exit status {rc}) after {format_duration(wall)}: "
+                             f"{shown(argv)}; the chain stopped there. Fix what it reported, then rerun it "
                              f"with {_rerun_hint(s, root_s)} (it resumes where it can), or the rest of the chain "
                              f"with autophoto reproduce --root {shlex.quote(root_s)}")
         after = stage_state(s, root_s, stages)

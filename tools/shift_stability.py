@@ -25,7 +25,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from autophoto.aesthetics.evaluate import shift_sensitivity
-    from autophoto.paths import SHIPPED_AESTHETIC, SHIPPED_AESTHETIC_W2
+    from autophoto.paths import SHIPPED_AESTHETIC
     from autophoto.runs import write_json
     from autophoto.viz.aesthetics import shift_stability
     from autophoto.viz.figures import save_figure
@@ -41,7 +41,7 @@ def main(argv=None) -> int:
         with Renderer(scene, 128 + args.max_shift, 128) as r:
             views += [r.render_rgb(nav.sample_pose(rng)) for _ in range(args.views)]
     curves = {}
-    for name, w in (("aesthetic-cpu", SHIPPED_AESTHETIC), ("aesthetic-cpu-w2", SHIPPED_AESTHETIC_W2)):
+    for name, w in (("aesthetic-cpu", SHIPPED_AESTHETIC),):
         curves[f"{name}, blur pooling (as trained)"] = shift_sensitivity(w, views, args.max_shift).tolist()
         curves[f"{name}, same weights, no blur"] = shift_sensitivity(w, views, args.max_shift, blur=False).tolist()
     fig = shift_stability(curves, title=f"score change under small shifts ({len(views)} views, apartments/val)")

@@ -1,7 +1,7 @@
 """Ship the ablations' results (no weights) as the notebooks and the README read them:
 
-    python tools/ship_ablations.py table3 runs/ablate-w2 --command "autophoto ablate ..."
-    python tools/ship_ablations.py loss runs/loss-ablation-w2 --command "autophoto aesthetics ablate-loss ..."
+    python tools/ship_ablations.py table3 runs/ablate --command "autophoto ablate ..."
+    python tools/ship_ablations.py loss runs/loss-ablation --command "autophoto aesthetics ablate-loss ..."
 
 ``table3`` gathers the grid's finished points (``autophoto.evaluation.ablate.table3``) into
 ``autophoto/weights/table3-w<W>.gz`` and its card ``table3-w<W>.json``, and ships the agents of
@@ -19,13 +19,11 @@ import sys
 from pathlib import Path
 
 
-def _shippable(where, what, missing, command, partial, dest, world) -> Path:
-    """``dest``, where a grid of ``world`` with ``missing`` parts may be shipped; else exit naming why."""
+def _shippable(where, what, missing, command, partial, dest) -> Path:
+    """``dest``, where a grid with ``missing`` parts may be shipped; else exit naming why."""
     if missing and not partial:
         raise SystemExit(f"{where}: {what} not finished: {', '.join(missing)} (finish them with `{command} ... "
                          "--resume`, or ship what is there with --partial)")
-    if f"-w{world}." not in Path(dest).name:
-        raise SystemExit(f"the grid is of world {world}; {Path(dest).name} holds another world's results")
     return Path(dest)
 
 
@@ -50,11 +48,11 @@ def _table3(a) -> int:
     t3 = A.table3(cfg, grid)
     missing = [A.point_name(v, s) for v, s in cfg.points()
                if str(s) not in t3["variants"].get(v, {}).get("seeds", {})]
-    dest = _shippable(grid, "points", missing, "autophoto ablate", a.partial, A.SHIPPED_TABLE3, cfg.world)
+    dest = _shippable(grid, "points", missing, "autophoto ablate", a.partial, A.SHIPPED_TABLE3)
     metrics = {v: {f: {k: s[k] for k in ("n", "success_rate", "success_se", "median_steps", "forced_capture_rate",
                                          "mean_distance_m", "success_scene_rate", "success_scene_se") if k in s}
                    for f, s in row["families"].items()} for v, row in t3["variants"].items()}
-    card = {"what": f"Table III (Sec. 7.5) of world {cfg.world}'s chain: every ablation variant trained by the same "
+    card = {"what": "Table III (Sec. 7.5) of the shipped chain: every ablation variant trained by the same "
                     "recipe and evaluated from the same starts (summaries and learning curves, no weights); "
                     "autophoto.evaluation.ablate.load_shipped_table3 reads it after checking this card",
             "command": a.command, "config": plain(cfg.to_json()),
@@ -95,8 +93,8 @@ def _ship_agent(a, cfg, grid, variant, row) -> None:
     from autophoto.paths import shipped
 
     point = A.point_name(variant, cfg.seed)
-    dest = A.shipped_agent_path(variant, cfg.world)
-    aes = cfg.weights or f"autophoto/weights/{shipped('aesthetic', cfg.world).name}"
+    dest = A.shipped_agent_path(variant)
+    aes = cfg.weights or f"autophoto/weights/{shipped('aesthetic').name}"
     metrics = {"table3": {"point": point, "families": row["seeds"][str(cfg.seed)]["families"],
                           "splits": list(cfg.splits), "episodes_per_scene": cfg.episodes_per_scene,
                           "eval_seed": cfg.eval_seed}}
@@ -123,9 +121,9 @@ def _loss(a) -> int:
     cfg = res["config"]
     missing = [v for v in cfg["variants"] if v not in res["variants"]]
     dest = _shippable(path, "variants", missing, "autophoto aesthetics ablate-loss", a.partial,
-                      L.SHIPPED_LOSS_ABLATION, cfg["world"])
+                      L.SHIPPED_LOSS_ABLATION)
     metrics = {v: r["table1"] for v, r in res["variants"].items()}
-    card = {"what": f"the aesthetic model's loss ablation (Sec. 5 eq. 3, Sec. 6.1) on world {cfg['world']}'s sets: "
+    card = {"what": "the aesthetic model's loss ablation (Sec. 5 eq. 3, Sec. 6.1) on the training sets: "
                     "each variant trained from scratch at a common budget, Table I on val, test and lofts (results "
                     "only, no weights); autophoto.aesthetics.loss_ablation.load_loss_ablation reads it after "
                     "checking this card",

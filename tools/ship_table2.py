@@ -1,14 +1,14 @@
-"""Ship a chain's Table II as one results file the notebooks read without running it:
-``autophoto/weights/table2-w<W>.gz`` (gzipped results JSON, every method, the per-episode
-records without their trajectories) and its card ``table2-w<W>.json``.
+"""Ship the chain's Table II as one results file the notebooks read without running it:
+``autophoto/weights/table2.gz`` (gzipped results JSON, every method, the per-episode
+records without their trajectories) and its card ``table2.json``.
 
-    python tools/ship_table2.py --world 2 RESULTS.json [RESULTS.json ...] --command "autophoto evaluate ..." ...
+    python tools/ship_table2.py RESULTS.json [RESULTS.json ...] --command "autophoto evaluate ..." ...
 
 The results are merged with ``merge_results`` (they must come from the same starts, scorer and
 environment); each ``--command`` is one that made a part, in order. Every record gets the
 scene-wide threshold of its home (``--bank-cache``: the evaluation's banks, built where missing).
 
-    python tools/ship_table2.py --world 2 --reship --bank-cache runs/banks
+    python tools/ship_table2.py --reship --bank-cache runs/banks
 
 ships the shipped table again with the scene-wide threshold added (for one made before the
 records carried it), keeping its card's commands and parts.
@@ -23,7 +23,6 @@ import sys
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("results", nargs="*", help="evaluate --json files of one protocol")
-    ap.add_argument("--world", type=int, required=True)
     ap.add_argument("--command", action="append", default=[], help="the command that made a part (repeatable)")
     ap.add_argument("--notes", default=None)
     ap.add_argument("--reship", action="store_true", help="the shipped table again, with the scene-wide threshold")
@@ -39,10 +38,10 @@ def main(argv=None) -> int:
     if a.reship:
         if a.results or a.command:
             raise SystemExit("--reship takes no results files or commands: it keeps the shipped card's")
-        merged = P.load_shipped_table2(a.world)
+        merged = P.load_shipped_table2()
         if merged is None:
-            raise SystemExit(f"no shipped Table II of world {a.world} to ship again")
-        old = read_card(P.shipped_table2_path(a.world))
+            raise SystemExit("no shipped Table II to ship again")
+        old = read_card(P.shipped_table2_path())
         commands, parts = old["command"].split(" && "), old["data"]["parts"]
         notes = old.get("notes", "") if a.notes is None else a.notes
     else:
@@ -54,19 +53,17 @@ def main(argv=None) -> int:
             merged = part if merged is None else P.merge_results(merged, part)
         commands, parts = a.command, [{"path": str(p), "sha256": sha256_file(p)} for p in a.results]
         notes = a.notes or ""
-    if dict(merged["config"].get("env_kwargs") or {}).get("world", 1) != a.world:
-        raise SystemExit(f"the results are of world {merged['config'].get('env_kwargs')}, not --world {a.world}")
-    merged = P.add_scene_wide(merged, P.scene_taus(merged, default_scorer(a.world), a.bank_cache or BANK_CACHE))
+    merged = P.add_scene_wide(merged, P.scene_taus(merged, default_scorer(), a.bank_cache or BANK_CACHE))
     for recs in merged["episodes"].values():
         for r in recs:
             r.pop("trajectory", None)  # the paths are the bulk of the file; the records keep start and final poses
-    dest = P.shipped_table2_path(a.world)
+    dest = P.shipped_table2_path()
     P.save_results(merged, dest)
     metrics = {m: {f: {k: s[k] for k in ("n", "success_rate", "success_se", "median_steps", "forced_capture_rate",
                                          "mean_distance_m", "success_scene_rate", "success_scene_se")}
                    for f, s in v["families"].items()} for m, v in merged["methods"].items()}
     card = {"artifact": dest.name,
-            "what": f"Table II of world {a.world}'s shipped chain: every method from the same seeded starts, "
+            "what": "Table II of the shipped chain: every method from the same seeded starts, "
                     "gzipped results JSON (autophoto.evaluation.protocol.load_results reads it; "
                     "load_shipped_table2 checks it against this card first); episode records without trajectories",
             "command": " && ".join(commands),

@@ -196,7 +196,8 @@ def make_ava_like(out, n: int, split: str = "apartments/train", seed: int = 0, s
     ``clip(round(median * exp(log_sd * z)), 20, 1000)`` (AVA: about 200 an image, 78-549).
     ``panel`` defaults to ``Panel()`` (the same simulated population for every set).
     ``max_scenes`` limits the set to that many scenes evenly spaced over the split (quick sets).
-    ``world``: the world the scenes are built in (:data:`autophoto.world.WORLDS`; default 1).
+    ``world``: leave it (the homes as autophoto builds them); 1 builds the frozen first looks the
+    chain's pretraining stage uses (:data:`autophoto.world.scenes.WORLDS`, :func:`main`).
     ``meta.json`` records the scenes' content hashes, so an existing set is reused only when it
     was made from exactly these scenes.
     Returns a summary with the output path and the generation speed (views/s).
@@ -376,5 +377,48 @@ def read_sidecar(root) -> list[dict]:
     return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
 
 
+# ------------------------------------------------------------------------------ the pretraining sets
+def main(argv=None) -> int:
+    """``python -m autophoto.aesthetics.datagen {ava-like,cpc-like} --out DIR --n N [--world 1] ...``:
+    what ``autophoto data`` does, with the one extra option of the frozen first looks (``--world
+    1``) that ``autophoto reproduce``'s pretraining stages use; not a command of the CLI."""
+    import argparse
+
+    from ..world.scenes import WORLDS
+
+    ap = argparse.ArgumentParser(prog="python -m autophoto.aesthetics.datagen",
+                                 description="the synthetic sets of autophoto reproduce's pretraining stages")
+    ap.add_argument("kind", choices=("ava-like", "cpc-like"))
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--n", type=int, required=True)
+    ap.add_argument("--split", default="apartments/train")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--world", type=int, choices=WORLDS, default=None,
+                    help="1: the frozen first looks (the pretraining sets); default: the homes as built now")
+    ap.add_argument("--size", type=int, default=128, help="ava-like: the square image side (px)")
+    ap.add_argument("--width", type=int, default=192, help="cpc-like: the wide render's width (px)")
+    ap.add_argument("--height", type=int, default=144, help="cpc-like: the wide render's height (px)")
+    ap.add_argument("--quiet", action="store_true")
+    a = ap.parse_args(argv)
+    kw = dict(split=a.split, seed=a.seed, progress=not a.quiet, world=a.world)
+    try:
+        if a.kind == "ava-like":
+            res = make_ava_like(a.out, a.n, size=a.size, **kw)
+        else:
+            res = make_cpc_like(a.out, a.n, size=(a.width, a.height), **kw)
+    except (ValueError, FileExistsError) as e:
+        print(f"{ap.prog}: error: {e}", flush=True)
+        return 2
+    print(f"{res['out']}: {'already complete' if res['skipped'] else str(res['n']) + ' images'}")
+    return 0
+
+
+
 __all__ = ["make_ava_like", "make_cpc_like", "crop_boxes", "room_of", "read_sidecar", "ROOM_TAGS", "TAG_ID",
            "write_text_atomic", "reclaim_stale", "pid_alive"]
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())

@@ -7,7 +7,7 @@ measures Table I on the same held-out sets (val: apartments/val; test: apartment
 lofts/test). A removed term has its weight set to 0 and the other weights kept, so the
 variants differ in exactly one thing.
 
-    autophoto aesthetics ablate-loss --out runs/loss-ablation [--world 2] [--only rank full] [--resume]
+    autophoto aesthetics ablate-loss --out runs/loss-ablation [--only rank full] [--resume]
 
 Writes ``out/<variant>/`` (a resumable training run each, weights kept there) and
 ``out/loss_ablation.json`` (written atomically after every variant, keeping the variants that
@@ -28,15 +28,15 @@ from pathlib import Path
 from ..constants import AES_LAMBDA, AES_LAMBDA_EXPO, AES_LAMBDA_SIM
 from ..paths import WEIGHTS_DIR
 
-#: the common budget of every variant (the shipped world-2 model was fine-tuned for 1500 iterations;
-#: from scratch 1500 iterations of the cpu recipe take ~18 min on our 2-core Intel CPU, 38 min on the
-#: AMD one, measured with Table I on three splits: loss-ablation-w2.gz)
+#: the common budget of every variant (the shipped model was fine-tuned for 1500 iterations; from
+#: scratch 1500 iterations of the cpu recipe take ~18 min on our 2-core Intel CPU, 38 min on the
+#: AMD one, measured with Table I on three splits: loss-ablation.gz)
 LOSS_ABLATION_ITERS = 1500
 #: Table I's splits, the held-out sets every variant is measured on
 LOSS_ABLATION_SPLITS = ("val", "test", "lofts")
-#: the shipped results of world 2's grid (no weights): gzipped, with its card
-#: ``loss-ablation-w2.json`` (``tools/ship_ablations.py`` writes both)
-SHIPPED_LOSS_ABLATION = WEIGHTS_DIR / "loss-ablation-w2.gz"
+#: the shipped results of the grid (no weights): gzipped, with its card
+#: ``loss-ablation.json`` (``tools/ship_ablations.py`` writes both)
+SHIPPED_LOSS_ABLATION = WEIGHTS_DIR / "loss-ablation.gz"
 #: the ``kind`` of a loss-ablation results file
 LOSS_ABLATION_KIND = "aesthetics-loss-ablation"
 
@@ -67,13 +67,12 @@ LOSS_VARIANTS: dict[str, LossVariant] = {v.name: v for v in (
 
 @dataclass(frozen=True)
 class LossAblationConfig:
-    """The grid: preset, common budget, seed, variants, world and held-out splits."""
+    """The grid: preset, common budget, seed, variants and held-out splits."""
 
     preset: str = "cpu"
     iterations: int = LOSS_ABLATION_ITERS
     seed: int = 0
     variants: tuple = tuple(LOSS_VARIANTS)
-    world: int = 1
     splits: tuple = LOSS_ABLATION_SPLITS
 
     def __post_init__(self):
@@ -136,8 +135,7 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
     before = json.loads(path.read_text()) if run.resuming else {}
     run.check_config(stored=before.get("config"), ignore=("variants",), made_with="another loss-ablation configuration")
     run.prepare()
-    paths = ensure_sets(data_root, cfg.preset, ("ava-train", "cpc-train"), quick=quick, progress=progress,
-                        world=cfg.world)
+    paths = ensure_sets(data_root, cfg.preset, ("ava-train", "cpc-train"), quick=quick, progress=progress)
     cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
     ava = AVADataset(paths["ava-train"], cache_images=10**6)
     results = {"kind": LOSS_ABLATION_KIND, "command": command or "", "config": cfg.to_json(),
@@ -154,7 +152,7 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
             continue
         res = train(tcfg, cpc, ava, sub, resume=(sub / "checkpoint.pt").exists(), progress=progress, device=device)
         table = {sp: evaluate_weights({name: res.weights}, data_root, cfg.preset, quick=quick, pixel_baseline=False,
-                                      progress=progress, split=sp, world=cfg.world)[name] for sp in cfg.splits}
+                                      progress=progress, split=sp)[name] for sp in cfg.splits}
         v = LOSS_VARIANTS[name]
         results["variants"][name] = {
             "label": v.label, "removes": v.what, "loss_weights": {"lam": v.lam, "lam_sim": v.lam_sim,

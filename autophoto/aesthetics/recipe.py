@@ -59,9 +59,9 @@ def heldout_names(split: str) -> tuple[str, str]:
 
 
 def ensure_sets(root, preset: str = "cpu", which=("ava-train", "cpc-train", "ava-test", "cpc-test"),
-                quick: bool = QUICK, progress: bool = True, world: int | None = None) -> dict[str, Path]:
+                quick: bool = QUICK, progress: bool = True) -> dict[str, Path]:
     """Generate the synthetic sets a recipe needs under ``root`` (reused when they were made from
-    the same scenes, refused when from others), from scenes of ``world`` (default 1)."""
+    the same scenes, refused when from others)."""
     from .datagen import make_ava_like, make_cpc_like
 
     r = recipe(preset, quick)["data"]
@@ -70,7 +70,7 @@ def ensure_sets(root, preset: str = "cpu", which=("ava-train", "cpc-train", "ava
     unknown = sorted(set(which) - set(paths))
     if unknown:
         raise ValueError(f"unknown set(s) {unknown}; known: {', '.join(SET_NAMES)}")
-    kw = dict(progress=progress, world=world)
+    kw = dict(progress=progress)
     jobs = {
         "ava-train": lambda p: make_ava_like(p, r["ava_n"], TRAIN_SPLIT, DATA_SEED, r["size"], **kw),
         "cpc-train": lambda p: make_cpc_like(p, r["cpc_n"], TRAIN_SPLIT, DATA_SEED, tuple(r["cpc_size"]), **kw),
@@ -87,13 +87,12 @@ def ensure_sets(root, preset: str = "cpu", which=("ava-train", "cpc-train", "ava
 def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=("full", "ven"),
                  iterations: int | None = None, progress: bool = True, device=None, quick: bool = QUICK,
                  stop_after: int | None = None, threads: int | None = None, overwrite: bool = False,
-                 world: int | None = None, lr: float | None = None, warmup: int | None = None,
+                 lr: float | None = None, warmup: int | None = None,
                  init: str | None = None) -> dict:
-    """Train ``modes`` into ``out/ours`` and ``out/ven`` on sets from ``world``'s apartments/train
+    """Train ``modes`` into ``out/ours`` and ``out/ven`` on sets from the apartments/train
     scenes. A folder that holds a run needs ``resume`` or ``overwrite``; that is checked for
     every mode before any set is generated. ``lr``, ``warmup`` and ``init`` (a saved model to
     start from: fine-tuning) override the recipe's."""
-    from ..world.scenes import check_world
     from .data import AVADataset, CPCDataset
     from .train import check_run_dir, train, weights_file
 
@@ -113,17 +112,16 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
                 setattr(cfg, k, v)
         cfgs[mode] = cfg
         check_run_dir(weights_file(cfg, out / ("ours" if mode == "full" else "ven")), resume, overwrite)
-    world = check_world(world)
     if init is not None and not Path(init).is_file():
         raise FileNotFoundError(f"--init {init}: no such file; give a saved aesthetic model, e.g. "
                                 "autophoto/weights/aesthetic-cpu.pt")
-    paths = ensure_sets(data_root, preset, ("ava-train", "cpc-train"), quick=quick, progress=progress, world=world)
+    paths = ensure_sets(data_root, preset, ("ava-train", "cpc-train"), quick=quick, progress=progress)
     cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
     ava = AVADataset(paths["ava-train"], cache_images=10**6)
     results = {}
     for mode, cfg in cfgs.items():
         sub = out / ("ours" if mode == "full" else "ven")
-        cmd = f"autophoto aesthetics train --preset {preset} --out {out}" + (f" --world {world}" if world != 1 else "")
+        cmd = f"autophoto aesthetics train --preset {preset} --out {out}"
         if modes != ("full", "ven"):
             cmd += f" --mode {modes[0] if len(modes) == 1 else 'both'}"
         if data_root != out / "data":
@@ -131,7 +129,7 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
         for flag, v in (("--iterations", iterations), ("--lr", lr), ("--warmup", warmup), ("--init", init)):
             if v is not None:
                 cmd += f" {flag} {v}"
-        extra = {"command": cmd, "world": world,
+        extra = {"command": cmd,
                  "data_sets": {k: str(v) for k, v in paths.items()}, "recipe_data": r["data"]}
         results[mode] = train(cfg, cpc, ava if mode == "full" else None, sub, resume=resume, progress=progress,
                               device=device, card_extra=extra, stop_after=stop_after, overwrite=overwrite)
@@ -140,15 +138,15 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
 
 def evaluate_weights(weights: dict[str, str | Path], data_root, preset: str = "cpu", quick: bool = QUICK,
                      pixel_baseline: bool = True, progress: bool = True, seed: int = 0, split: str = "test",
-                     world: int | None = None) -> dict:
+                     ) -> dict:
     """Table I for each ``{name: weights path}`` (+ the pixel baseline) on the held-out sets of
     ``split``: 'val' (apartments/val: make recipe choices here), 'test' (apartments/test) or
-    'lofts' (lofts/test, the unseen family), from scenes of ``world``."""
+    'lofts' (lofts/test, the unseen family)."""
     from .evaluate import load_heldout, model_score_fn, pixel_baseline_fn, table1
 
     ava_name, cpc_name = heldout_names(split)
     need = (ava_name, cpc_name) + (("ava-train",) if pixel_baseline else ())
-    paths = ensure_sets(data_root, preset, need, quick=quick, progress=progress, world=world)
+    paths = ensure_sets(data_root, preset, need, quick=quick, progress=progress)
     held = load_heldout(paths[ava_name], paths[cpc_name])
     res = {}
     for name, w in weights.items():
@@ -159,7 +157,7 @@ def evaluate_weights(weights: dict[str, str | Path], data_root, preset: str = "c
 
 
 def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool = True, ven=None,
-         notes: dict | None = None, world: int | None = None, name: str | None = None,
+         notes: dict | None = None, name: str | None = None,
          splits: tuple = ("test",)) -> dict:
     """Evaluate a finished training run (ours and VEN-like) on the held-out sets, write
     Table I into both cards, and copy the weights and cards to ``dest`` (the package's
@@ -169,18 +167,14 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
     ``ven``: the VEN-like weights to ship beside ours when they come from another run
     (default ``run_dir/ven``; False: ours only). ``notes``: ``{"ours": text, "VEN-like": text}``
     added to the cards as ``notes`` (how the run went, e.g. a wall time measured on a shared
-    CPU). ``world``: the world the run's sets came from (the held-out sets are drawn from it
-    too). ``name``: the shipped file's stem for ours (default ``aesthetic-{preset}``; a world-2
-    model ships beside world 1's, e.g. ``aesthetic-cpu-w2``). ``splits``: held-out splits for
+    CPU). ``name``: the shipped file's stem for ours (default ``aesthetic-{preset}``). ``splits``: held-out splits for
     Table I ('val', 'test', 'lofts'); the card's ``table1`` is that of 'test'."""
     import shutil
 
     from .._io import write_card
-    from ..world.scenes import check_world
     from .evaluate import format_table
     from .model import load_weights, save_weights
 
-    world = check_world(world)
     run_dir = Path(run_dir)
     data_root = Path(data_root) if data_root else run_dir / "data"
     dest = Path(dest) if dest else WEIGHTS_DIR
@@ -201,8 +195,8 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
             raise FileNotFoundError(f"{f} missing: finish training first (autophoto aesthetics train --preset {preset} "
                                     f"--out {run_dir} --resume)")
     order = {k: files[k] for k in ("VEN-like", "ours") if k in files}
-    by_split = {sp: evaluate_weights(order, data_root, preset=preset, quick=False, progress=progress, split=sp,
-                                     world=world) for sp in splits}
+    by_split = {sp: evaluate_weights(order, data_root, preset=preset, quick=False, progress=progress, split=sp)
+                for sp in splits}
     res = by_split["test"]
     table = format_table(res)
     dest.mkdir(parents=True, exist_ok=True)
@@ -211,7 +205,6 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
         card = dict(model.card or {})
         if key in notes:
             card["notes"] = str(notes[key])
-        card["world"] = world
         card["table1"] = {k: res[k] for k in res}
         card["table1_markdown"] = table
         if len(splits) > 1:

@@ -70,7 +70,7 @@ class TrainConfig:
     hflip: bool = True
     # Not in the paper: start from the weights of a saved model (a path; read as tensors, and a
     # shipped file is checked against its card's SHA-256) instead of a fresh initialisation:
-    # fine-tuning, e.g. the world-1 model on world-2 sets. None: from scratch.
+    # fine-tuning, e.g. the pretrained model on the sets of the homes' current looks. None: from scratch.
     init: str | None = None
     # The loss weights of eq. 3 (Sec. 5): L = lam rank + (1 - lam) (lam_sim sim + lam_expo expo).
     # The paper's values; the loss ablation (aesthetics.loss_ablation) changes them.
@@ -117,8 +117,7 @@ def _init_from(model, cfg: TrainConfig) -> dict:
     if (src.card or {}).get("config", {}).get("preset", cfg.preset) != cfg.preset:
         raise ValueError(f"init weights {path} are of preset {src.card['config']['preset']!r}, not {cfg.preset!r}")
     model.load_state_dict(src.state_dict())  # copies into model's own tensors (their dtypes)
-    return {"path": _portable(path), "sha256": sha256_file(path), "iterations": (src.card or {}).get("iterations"),
-            "world": (src.card or {}).get("world", 1)}
+    return {"path": _portable(path), "sha256": sha256_file(path), "iterations": (src.card or {}).get("iterations")}
 
 
 def _portable(path: Path) -> str:

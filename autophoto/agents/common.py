@@ -102,17 +102,16 @@ def check_scorer(agent, scorer) -> None:
 
 
 def _shipped_model_hint(scorer_hash: str) -> str:
-    """`` (world W's shipped model, PATH: --set world=W)`` when ``scorer_hash`` is a shipped
-    aesthetic model's, else empty (read only to word an error)."""
+    """`` (the shipped model, PATH)`` when ``scorer_hash`` is the shipped aesthetic model's, else
+    empty (read only to word an error)."""
     from ..aesthetics.model import Scorer, load_weights
-    from ..paths import SHIPPED_CHAINS
+    from ..paths import SHIPPED_AESTHETIC
 
-    for world, chain in SHIPPED_CHAINS.items():
-        try:
-            if Scorer(load_weights(chain["aesthetic"])).hash == scorer_hash:
-                return f" (world {world}'s shipped model, {chain['aesthetic'].name}: --set world={world})"
-        except (OSError, ValueError):
-            continue
+    try:
+        if Scorer(load_weights(SHIPPED_AESTHETIC)).hash == scorer_hash:
+            return f" (the shipped model, {SHIPPED_AESTHETIC.name})"
+    except (OSError, ValueError):
+        pass
     return ""
 
 

@@ -340,7 +340,7 @@ def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=
     if max_moves >= env_cfg.max_actions:
         raise ValueError(f"max_moves {max_moves} must stay below the env's cap of {env_cfg.max_actions} actions")
     keys = [tuple(k) for k in env_cfg.scene_keys()]
-    scorer = scorer if scorer is not None else default_scorer(env_cfg.world)
+    scorer = scorer if scorer is not None else default_scorer()
     obs_dim = int(scorer.model.feature_dim(env_cfg.features))
     config = _demo_config(keys, n_demos, seed, max_moves, scorer.hash, env_cfg)
     out = Path(out) if out is not None else None
@@ -805,8 +805,10 @@ class ImitationConfig:
         d = {k: v for k, v in d.items() if k in cls.__dataclass_fields__}
         if "scenes" in d:
             d["scenes"] = tuple(tuple(x) if isinstance(x, list) else x for x in d["scenes"])
-        if isinstance(d.get("env_settings"), dict):
-            d["env_settings"] = tuple(d["env_settings"].items())
+        if "env_settings" in d:
+            from ..env.settings import stored
+
+            d["env_settings"] = tuple(stored(dict(d["env_settings"]), "the imitation run's configuration").items())
         return cls(**d)
 
 

@@ -179,8 +179,10 @@ class AgentConfig:
         for k in ("scenes", "milestones"):
             if k in d:
                 d[k] = tuple(tuple(x) if isinstance(x, list) else x for x in d[k])
-        if isinstance(d.get("env_settings"), dict):
-            d["env_settings"] = tuple(d["env_settings"].items())
+        if "env_settings" in d:
+            from ..env.settings import stored
+
+            d["env_settings"] = tuple(stored(dict(d["env_settings"]), "the agent's configuration").items())
         return cls(**d)
 
 
@@ -609,19 +611,15 @@ def _run_scorer_hash(path: Path) -> str | None:
         raise CheckpointError(f"{state} is corrupt ({e}); delete it or restore it") from None
 
 
-def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name: str = "autophoto",
-               world: int | None = None) -> PPOAgent:
-    """Load an agent (default: the shipped agent of ``world``, :data:`autophoto.paths.SHIPPED_CHAINS`;
-    world 1's is ``weights/agent-cpu.pt``, world 2's ``weights/agent-cpu-w2.pt``): an agent file, a training
+def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name: str = "autophoto") -> PPOAgent:
+    """Load an agent (default: the shipped agent, ``weights/agent-cpu.pt``): an agent file, a training
     checkpoint (``latest.pt``, ``final.pt``) or an SB3 zip, which is read through its
     ``policy.pth`` tensors only. Nothing is unpickled; a file with a card is first checked
     against the card's SHA-256. Clear errors for a missing, corrupt or foreign file."""
     from .._io import read_card
 
     if path is None:
-        from ..world.scenes import check_world
-
-        path = shipped("agent", check_world(world))
+        path = shipped("agent")
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no agent at {path}; train one with `autophoto train --preset cpu --out DIR` "

@@ -25,7 +25,7 @@ from ..constants import (
     TAU_RADIUS_M,
     VIEW_BANK_SIZE,
 )
-from ..world.scenes import DEFAULT_WORLD, WORLDS, check_world
+from ..paths import RETIRED_AT  # noqa: F401 - re-exported beside RETIRED
 from .ranges import Range
 from .rewards import REWARD_RANGES, RewardConfig
 
@@ -35,7 +35,11 @@ TAU_RULES = ("knn", "radius")
 RENDER_MODES = ("rgb_array",)
 #: field -> the values it takes (for ``--set`` and its messages; checked in ``__post_init__``)
 CHOICES = {"mode": MODES, "features": FEATURES, "n_actions": (N_ACTIONS, N_ACTIONS_REDUCED), "tau_rule": TAU_RULES,
-           "world": WORLDS, "render_mode": RENDER_MODES}
+           "render_mode": RENDER_MODES}
+#: settings of earlier versions that are gone, each with the one value a stored file (a checkpoint,
+#: a card, a results file) may still hold, read as nothing: scenes once had a choice of looks
+#: (docs/worlds.md), and the one kept is the only one there is now
+RETIRED = {"world": 2}
 #: field -> its range, for every numeric field (``reward.<field>``: RewardConfig's); checked in
 #: ``__post_init__``, and by ``--set`` as it parses a value (:mod:`autophoto.env.settings`)
 RANGES = {"bank_size": Range(2, 100_000, integer=True), "tau_k": Range(1, 100_000, integer=True),
@@ -49,9 +53,7 @@ class EnvConfig:
     """The environment's configuration (frozen; ``dataclasses.replace`` or :meth:`replace` for a variant).
 
     ``split``: a split name (``"apartments/train"``) used when ``scenes`` is None; ``scenes``:
-    ``(family, seed)`` pairs (a tuple of tuples once built); ``world``: the world the scenes are
-    built in (:data:`autophoto.world.WORLDS`: 1, the original homes; 2, the same homes with more
-    variety of looks; lofts are the same in both); ``mode``: ``"train"`` (re-sampled
+    ``(family, seed)`` pairs (a tuple of tuples once built); ``mode``: ``"train"`` (re-sampled
     low starts, truncation at ``max_actions``) or ``"eval"`` (forced CAPTURE at ``max_actions``);
     ``features``: ``"multi"`` (paper) or ``"last"`` (ablation); ``bank_cache``: a folder for the
     view banks (None: not cached); ``tau_rule``: ``"knn"`` (``tau_k`` nearest) or the radius rule.
@@ -59,7 +61,6 @@ class EnvConfig:
 
     split: str | None = "apartments/train"
     scenes: tuple | None = None
-    world: int = DEFAULT_WORLD
     mode: str = "train"
     features: str = "multi"
     n_actions: int = N_ACTIONS
@@ -83,7 +84,6 @@ class EnvConfig:
         if self.n_actions not in (N_ACTIONS, N_ACTIONS_REDUCED):
             raise ValueError(f"n_actions must be {N_ACTIONS} or {N_ACTIONS_REDUCED} (w/o 10/90 rotations), "
                              f"got {self.n_actions!r}")
-        object.__setattr__(self, "world", check_world(self.world))
         if self.tau_rule not in TAU_RULES:
             raise ValueError(f"tau_rule must be 'knn' (paper: the K nearest views) or 'radius' (authors' code: "
                              f"views within tau_radius m), got {self.tau_rule!r}")
@@ -134,4 +134,4 @@ def build(base: EnvConfig | None = None, **changes) -> EnvConfig:
     return dataclasses.replace(base, **changes) if changes else base
 
 
-__all__ = ["EnvConfig", "build", "MODES", "FEATURES", "TAU_RULES", "RENDER_MODES", "CHOICES", "RANGES"]
+__all__ = ["EnvConfig", "build", "MODES", "FEATURES", "TAU_RULES", "RENDER_MODES", "CHOICES", "RANGES", "RETIRED", "RETIRED_AT"]

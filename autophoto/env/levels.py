@@ -3,9 +3,9 @@
 The agent can fail where every view scores low (tau below zero in night-lit
 lofts of concrete and black steel). :func:`score_levels` measures, per scene, the mean and
 spread of the bank scores and the mean tau over the bank's own positions, with the scene's
-mood and palette, so splits, families, worlds and moods can be compared:
+mood and palette, so splits, families and moods can be compared:
 
-    rows = score_levels([("apartments", s) for s in range(8)], scorer, world=2, n=500)
+    rows = score_levels([("apartments", s) for s in range(8)], scorer, n=500)
     summarise_levels(rows, by="mood")
 
 A bank of ``n`` views with tau from the ``k = round(K n / N)`` nearest views keeps the
@@ -32,9 +32,9 @@ def region_k(n: int) -> int:
     return max(2, int(round(TAU_K * n / VIEW_BANK_SIZE)))
 
 
-def score_levels(scene_keys: Sequence, scorer, world: int | None = None, n: int = 500, cache_dir=None,
+def score_levels(scene_keys: Sequence, scorer, n: int = 500, cache_dir=None,
                  progress: bool = True, size: int = 128) -> list[dict]:
-    """One row per ``(family, seed)``: world, mood, palette, sparse, bank mean and std, the mean
+    """One row per ``(family, seed)``: mood, palette, sparse, bank mean and std, the mean
     and the 10th percentile of tau over :data:`N_STARTS` bank positions (KNN rule, k from
     :func:`region_k`), and the share of tau below zero."""
     from .._progress import tqdm
@@ -43,11 +43,11 @@ def score_levels(scene_keys: Sequence, scorer, world: int | None = None, n: int 
     k = region_k(n)
     rows = []
     for family, seed in tqdm(list(scene_keys), desc="score levels", disable=not progress):
-        scene = make_scene(family, int(seed), world)
+        scene = make_scene(family, int(seed))
         bank = build_bank(scene, scorer.score, scorer.hash, n=n, cache_dir=cache_dir, progress=False, size=size)
         idx = np.linspace(0, len(bank) - 1, min(N_STARTS, len(bank))).round().astype(int)
         taus = np.array([threshold(bank, bank.poses[i], "knn", k) for i in idx])
-        rows.append({"scene": scene.name, "family": family, "seed": int(seed), "world": scene.world,
+        rows.append({"scene": scene.name, "family": family, "seed": int(seed),
                      "mood": scene.mood, "palette": scene.palette, "sparse": bool(scene.sparse),
                      "mean": float(bank.scores.mean()), "std": float(bank.scores.std()),
                      "tau": float(taus.mean()), "tau_p10": float(np.percentile(taus, 10)),

@@ -43,29 +43,19 @@ from .rewards import RewardConfig  # noqa: F401 - re-exported (importable from h
 from .threshold import build_bank, threshold
 
 
-def default_scorer(world: int | None = None):
-    """The shipped aesthetic model of ``world`` (default :data:`autophoto.world.DEFAULT_WORLD`) as
-    a Scorer: the one its shipped agent was trained on (:data:`autophoto.paths.SHIPPED_CHAINS`)."""
+def default_scorer():
+    """The shipped aesthetic model as a Scorer: the one the shipped agent was trained on
+    (:data:`autophoto.paths.SHIPPED_AESTHETIC`)."""
     from ..aesthetics.model import Scorer, load_weights
-    from ..world.scenes import check_world
 
-    return Scorer(load_weights(shipped("aesthetic", check_world(world))))
+    return Scorer(load_weights(shipped("aesthetic")))
 
 
-def scorer_for(method, world: int | None = None):
-    """The shipped aesthetic model whose features ``method`` (an agent with a ``scorer_hash``)
-    was trained on, as a Scorer: world 1's or world 2's; ``default_scorer(world)`` when it names
-    none or none of them (the caller's scorer check then says what differs)."""
-    from ..aesthetics.model import Scorer, load_weights
-    from ..paths import SHIPPED_CHAINS
-
-    want = getattr(method, "scorer_hash", None)
-    if want:
-        for chain in SHIPPED_CHAINS.values():
-            s = Scorer(load_weights(chain["aesthetic"]))
-            if s.hash == want:
-                return s
-    return default_scorer(world)
+def scorer_for(method):
+    """The aesthetic model ``method`` (an agent with a ``scorer_hash``) is scored with when no
+    model is given: the shipped one (the caller's scorer check then says what differs, if its
+    features are another model's)."""
+    return default_scorer()
 
 
 RESET_OPTIONS = {
@@ -97,7 +87,7 @@ class AutoPhotoEnv(gym.Env):
         the split, as the first positional argument was). ``observer``: an
         :class:`~autophoto.env.observe.Observer` (default: :class:`ViewObserver`, one view at a
         time); ``scorer``: a :class:`~autophoto.env.observe.Scorer` (default: the shipped
-        weights of the config's world, :func:`default_scorer`); ``zeta``: a :class:`Counter` shared by several envs; ``start_states``: see
+        weights, :func:`default_scorer`); ``zeta``: a :class:`Counter` shared by several envs; ``start_states``: see
         :meth:`set_start_states`."""
         from ..world.scenes import make_scene
 
@@ -107,7 +97,7 @@ class AutoPhotoEnv(gym.Env):
         self.scene_keys = cfg.scene_keys()
         self._make_scene = make_scene
         self.mode, self.features, self.size = cfg.mode, cfg.features, int(cfg.size)
-        self.scorer = scorer if scorer is not None else default_scorer(cfg.world)
+        self.scorer = scorer if scorer is not None else default_scorer()
         self.observer = observer if observer is not None else ViewObserver()
         self.reward_cfg = cfg.reward
         self.bank_size, self.bank_cache, self.progress = int(cfg.bank_size), cfg.bank_cache, cfg.progress
@@ -162,7 +152,7 @@ class AutoPhotoEnv(gym.Env):
         if self.renderer is not None:
             self.renderer.close()
         family, seed = self.scene_keys[idx]
-        self.scene = self._make_scene(family, seed, self.config.world)
+        self.scene = self._make_scene(family, seed)
         self.nav = Navigator(self.scene)
         self.renderer = Renderer(self.scene, self.size, self.size)
         self.bank = build_bank(self.scene, self.scorer.score, self.scorer.hash, n=self.bank_size,

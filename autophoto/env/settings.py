@@ -27,7 +27,7 @@ import typing
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from .config import CHOICES, RANGES, TAU_RULES, EnvConfig  # noqa: F401 - TAU_RULES re-exported
+from .config import CHOICES, RANGES, RETIRED, RETIRED_AT, TAU_RULES, EnvConfig  # noqa: F401 - TAU_RULES re-exported
 
 EXAMPLE = "--set reward.time_penalty=0"
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
@@ -100,6 +100,9 @@ def _is_union(tp) -> bool:
 
 
 def _unknown(key: str) -> SettingError:
+    if key in RETIRED:
+        return SettingError(f"{key!r} is no longer a setting: every scene is built in the one world there is "
+                            f"(docs/worlds.md); drop --set {key}=...")
     return SettingError(f"unknown environment setting {key!r}; the keys are EnvConfig's fields: {describe_keys()} "
                         f"(write KEY=VALUE, e.g. {EXAMPLE})")
 
@@ -326,6 +329,20 @@ def route(settings: Mapping | None, own: Mapping[str, str], refused: Mapping[str
     return mine, rest
 
 
+def stored(settings: Mapping | None, where: str = "a stored configuration") -> dict:
+    """``settings`` read from a file (a checkpoint's, a card's or a results file's): a retired key
+    (:data:`~autophoto.env.config.RETIRED`) holding the one value it may still hold is dropped;
+    any other value of it is refused, naming the commit that reads it."""
+    out = dict(settings or {})
+    for key, kept in RETIRED.items():
+        if key in out:
+            value = out.pop(key)
+            if value != kept:
+                raise SettingError(f"{where} was made with {key}={value!r}, which autophoto no longer builds "
+                                   f"(docs/worlds.md); `git checkout {RETIRED_AT}` gives the version that reads it")
+    return out
+
+
 def as_pairs(settings: Mapping | None) -> tuple:
     """Settings as a sorted tuple of ``(key, value)`` pairs (for a frozen, hashable config)."""
     return tuple(sorted((str(k), _tuples(_plain(v))) for k, v in (settings or {}).items()))
@@ -333,4 +350,4 @@ def as_pairs(settings: Mapping | None) -> tuple:
 
 __all__ = ["SettingError", "choices", "ranges", "keys", "field_names", "describe_keys", "parse_value", "parse_assignment",
            "format_assignment",
-           "parse_settings", "apply", "changes", "changes_from", "route", "as_pairs", "TAU_RULES"]
+           "parse_settings", "apply", "changes", "changes_from", "route", "as_pairs", "stored", "TAU_RULES"]

@@ -27,7 +27,6 @@ from stable_baselines3.common.vec_env import VecEnv
 from ..paths import BANK_CACHE
 from ..world.navigation import check_action
 from .config import EnvConfig
-from .config import build as build_config
 from .photo_env import AutoPhotoEnv, Counter, EnvClosedError, default_scorer
 
 DEFAULT_CACHE_SIZE = 50_000
@@ -140,9 +139,8 @@ class BatchedAutoPhotoVecEnv(VecEnv):
             raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
         for k in ("zeta", "scorer"):
             env_kwargs.pop(k, None)
-        if scorer is None:  # the shipped model of the world the sub-environments are built in
-            scorer = default_scorer(build_config(config, **{k: v for k, v in env_kwargs.items()
-                                                            if k in EnvConfig.field_names()}).world)
+        if scorer is None:  # the shipped model
+            scorer = default_scorer()
         self.scorer = scorer
         self.zeta = zeta if zeta is not None else Counter()
         self.cache = ViewCache(cache_size)

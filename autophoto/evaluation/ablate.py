@@ -34,14 +34,14 @@ from .names import PAPER_TABLE_III
 ABLATION_STEPS = 150_000
 #: variants trained with a second seed: the seed-to-seed spread beside the binomial errors
 SPREAD_VARIANTS = ("full", "no-lstm")
-#: Table III as shipped (world 2's chain: the summaries of a finished grid from ``autophoto
-#: ablate``, gzipped, with its card ``table3-w2.json``; ``tools/ship_ablations.py`` writes both)
-SHIPPED_TABLE3 = WEIGHTS_DIR / "table3-w2.gz"
+#: Table III as shipped (the summaries of a finished grid from ``autophoto ablate``, gzipped, with
+#: its card ``table3.json``; ``tools/ship_ablations.py`` writes both)
+SHIPPED_TABLE3 = WEIGHTS_DIR / "table3.gz"
 #: the ``kind`` of a Table III results file
 TABLE3_KIND = "table3"
 #: the grid points whose agents are shipped beside the shipped Table III (notebook 06 and the docs
 #: watch them without training): the full model, the memoryless one and the 5-action one, each as
-#: ``weights/ablate-w<W>-<variant>.pt`` with its card (:func:`shipped_agent_path`)
+#: ``weights/ablate-<variant>.pt`` with its card (:func:`shipped_agent_path`)
 SHIPPED_AGENT_VARIANTS = ("full", "no-lstm", "five-actions")
 
 
@@ -72,14 +72,14 @@ VARIANTS: dict[str, Variant] = {v.name: v for v in (
 @dataclass(frozen=True)
 class AblationConfig:
     """The grid: the agent preset and step budget, the training seeds, the aesthetic model, the
-    environment settings every run and evaluation shares (e.g. ``world=2``), and the Table II
+    environment settings every run and evaluation shares (e.g. ``tau_k=50``), and the Table II
     protocol of the evaluation."""
 
     preset: str = "cpu"
     steps: int = ABLATION_STEPS
     seed: int = 0
     spread_seed: int | None = 1  # second training seed of SPREAD_VARIANTS (None: none)
-    weights: str | None = None  # aesthetic model (None: the shipped one of the env settings' world)
+    weights: str | None = None  # aesthetic model (None: the shipped one)
     env_settings: tuple = ()  # ((key, value), ...): autophoto.env.settings
     splits: tuple = ("apartments/test", "lofts/test")
     episodes_per_scene: int = 20
@@ -122,6 +122,10 @@ class AblationConfig:
             raise ValueError(f"not fields of an ablation grid's config: {', '.join(unknown)}; known: "
                              f"{', '.join(sorted(names))}")
         d = dict(d)
+        if "env_settings" in d:
+            from ..env.settings import stored
+
+            d["env_settings"] = tuple(stored(dict(d["env_settings"]), "the grid's configuration").items())
         for k in ("env_settings", "agent_overrides"):
             if k in d:
                 d[k] = tuple((str(a), _frozen(b)) for a, b in d[k])
@@ -130,20 +134,13 @@ class AblationConfig:
                 d[k] = tuple(d[k])
         return cls(**d)
 
-    @property
-    def world(self) -> int:
-        """The world every run and evaluation of the grid is built in."""
-        from ..world.scenes import check_world
-
-        return check_world(dict(self.env_settings).get("world"))
-
     def scorer(self):
-        """The grid's aesthetic model as a Scorer: ``weights``, else the shipped model of its world."""
+        """The grid's aesthetic model as a Scorer: ``weights``, else the shipped model."""
         from ..aesthetics.model import Scorer, load_weights
         from ..env.photo_env import default_scorer
         from ..paths import resolve_shipped
 
-        return Scorer(load_weights(resolve_shipped(self.weights))) if self.weights else default_scorer(self.world)
+        return Scorer(load_weights(resolve_shipped(self.weights))) if self.weights else default_scorer()
 
 
 def _frozen(v):
@@ -237,11 +234,11 @@ def run_point(cfg: AblationConfig, variant: str, seed: int, out, **kw) -> dict:
     return evaluate_point(cfg, variant, seed, out, scorer=scorer, **ev_kw)
 
 
-def shipped_agent_path(variant: str, world: int = 2) -> Path:
-    """Where the agent of ``variant`` (the grid's main seed) is shipped for ``world``'s Table III."""
+def shipped_agent_path(variant: str) -> Path:
+    """Where the agent of ``variant`` (the grid's main seed) of the shipped Table III is shipped."""
     if variant not in VARIANTS:
         raise ValueError(f"unknown ablation variant {variant!r}; known: {', '.join(VARIANTS)}")
-    return WEIGHTS_DIR / f"ablate-w{int(world)}-{variant}.pt"
+    return WEIGHTS_DIR / f"ablate-{variant}.pt"
 
 
 def _shipped_point(cfg: AblationConfig, variant: str, seed: int) -> Path | None:
@@ -251,7 +248,7 @@ def _shipped_point(cfg: AblationConfig, variant: str, seed: int) -> Path | None:
 
     from .._io import read_card
 
-    path = shipped_agent_path(variant, cfg.world)
+    path = shipped_agent_path(variant)
     card = read_card(path) if path.is_file() else None
     if not card:
         return None

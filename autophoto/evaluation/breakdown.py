@@ -1,10 +1,10 @@
 """Table II broken down by what the homes look like: success and forced captures per mood.
 
-Does the agent depend on a scene's absolute score level? (World 1's agent, in night-lit
-lofts, never chose CAPTURE.) :func:`breakdown` regroups the episodes of a Table II results JSON (what
-:func:`autophoto.evaluation.protocol.evaluate` returns) by the scenes' looks (family, world,
-lighting mood, palette, sparse furnishing), regenerating each scene once from its seed and the
-world the results record, and summarises every group with the protocol's own
+Does the agent depend on a scene's absolute score level (an agent that never chooses CAPTURE
+in night-lit lofts would show here)? :func:`breakdown` regroups the episodes of a Table II
+results JSON (what :func:`autophoto.evaluation.protocol.evaluate` returns) by the scenes' looks
+(family, lighting mood, palette, sparse furnishing), regenerating each scene once from its seed,
+and summarises every group with the protocol's own
 :func:`~autophoto.evaluation.protocol.summarize` (success ± binomial SE, forced-capture rate,
 median steps...):
 
@@ -22,25 +22,17 @@ from collections.abc import Mapping, Sequence
 from .protocol import summarize
 
 #: the look keys a breakdown can group by (besides ``scene`` itself)
-LOOK_KEYS = ("family", "world", "mood", "palette", "sparse")
+LOOK_KEYS = ("family", "mood", "palette", "sparse")
 
 
-def results_world(results: Mapping) -> int:
-    """The world the results' scenes were built in (``env_kwargs['world']``; 1 when not recorded)."""
-    from ..world.scenes import DEFAULT_WORLD
-
-    kw = (results.get("config") or {}).get("env_kwargs") or {}
-    return int(kw.get("world", DEFAULT_WORLD))
-
-
-def scene_looks(scene_keys: Sequence, world: int) -> dict[str, dict]:
-    """``{scene name: {family, world, mood, palette, sparse}}`` of ``[(family, seed)]`` in ``world``."""
+def scene_looks(scene_keys: Sequence) -> dict[str, dict]:
+    """``{scene name: {family, mood, palette, sparse}}`` of ``[(family, seed)]``."""
     from ..world.scenes import make_scene
 
     out = {}
     for family, seed in scene_keys:
-        sc = make_scene(str(family), int(seed), world)
-        out[f"{family}/{int(seed)}"] = {"family": sc.family, "world": int(sc.world), "mood": sc.mood,
+        sc = make_scene(str(family), int(seed))
+        out[f"{family}/{int(seed)}"] = {"family": sc.family, "mood": sc.mood,
                                         "palette": sc.palette, "sparse": bool(sc.sparse)}
     return out
 
@@ -59,7 +51,7 @@ def breakdown(results: Mapping, by=("family", "mood"), methods: Sequence[str] | 
               looks: Mapping[str, Mapping] | None = None) -> list[dict]:
     """One row per (method, group): the group's values under ``by``, the number of scenes, and
     :func:`~autophoto.evaluation.protocol.summarize` of its episodes. ``looks`` (from
-    :func:`scene_looks`) is computed from the results' scenes and world when not given. Rows come
+    :func:`scene_looks`) is computed from the results' scenes when not given. Rows come
     in the results' method order, then by group."""
     keys = _parse_by(by)
     episodes = results.get("episodes")
@@ -73,7 +65,7 @@ def breakdown(results: Mapping, by=("family", "mood"), methods: Sequence[str] | 
         scenes = [tuple(k) for k in (results.get("config") or {}).get("scenes", ())]
         if not scenes:
             scenes = sorted({(r["family"], int(r["scene_seed"])) for m in names for r in episodes[m]})
-        looks = scene_looks(scenes, results_world(results))
+        looks = scene_looks(scenes)
     rows = []
     for m in names:
         groups: dict[tuple, list] = {}

@@ -159,15 +159,15 @@ def env_config(family: str, seed: int, bank_cache=BANK_CACHE, size: int = 128, b
     return settings.apply(base, kw)
 
 
-def check_start_pose(family: str, seed: int, pose, world=None):
+def check_start_pose(family: str, seed: int, pose):
     """``pose`` (x, y, yaw) as a :class:`~autophoto.world.navigation.Pose`, or ValueError when it is
-    not navigable in scene ``family/seed`` of ``world``: said by the scene's navigator (cheap),
+    not navigable in scene ``family/seed``: said by the scene's navigator (cheap),
     before any view bank is built."""
     from ..world.navigation import Navigator, Pose
     from ..world.scenes import make_scene
 
     p = pose if isinstance(pose, Pose) else Pose(*pose)
-    scene = make_scene(family, int(seed), world)
+    scene = make_scene(family, int(seed))
     if not Navigator(scene).is_navigable(p.x, p.y):
         x0, y0, x1, y1 = scene.bounds
         raise ValueError(f"start pose {p.x:g},{p.y:g},{p.yaw_deg} is not navigable in {scene.name} (its floor spans "
@@ -191,7 +191,7 @@ def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=No
     env_cfg = env_config(family, seed, bank_cache=bank_cache, size=size, bank_size=bank_size,
                          env_kwargs=env_kwargs)  # a bad setting fails now, before the staging folder
     if pose is not None:
-        pose = check_start_pose(family, seed, pose, env_cfg.world)  # before the view bank is built
+        pose = check_start_pose(family, seed, pose)  # before the view bank is built
     out = Path(out)
     stage = _staging(out)
     if env_cfg.bank_cache:
@@ -215,8 +215,8 @@ def _capture(out: Path, stage: Path, env_cfg, *, family, seed, agent, start, sta
     from ..world.render import Renderer
     from .protocol import start_states
 
-    agent = agent if agent is not None else load_agent(world=env_cfg.world)
-    scorer = scorer if scorer is not None else default_scorer(env_cfg.world)
+    agent = agent if agent is not None else load_agent()
+    scorer = scorer if scorer is not None else default_scorer()
     check_scorer(agent, scorer)
     key = (family, int(seed))
     if pose is not None:

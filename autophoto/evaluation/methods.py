@@ -18,20 +18,17 @@ def known_methods() -> list[str]:
     return list(LEARNED) + [b for b in BASELINES if b not in LEARNED]
 
 
-def make_method(name: str, agent=None, imitation=None, deterministic: bool = False, world: int | None = None):
-    """``'autophoto'`` (the PPO agent at ``agent``, default: the shipped one of ``world``),
-    ``'imitation'`` (the behaviour-cloned policy at ``imitation``, default: the shipped one of
-    ``world``) or a baseline name."""
+def make_method(name: str, agent=None, imitation=None, deterministic: bool = False):
+    """``'autophoto'`` (the PPO agent at ``agent``, default: the shipped one), ``'imitation'``
+    (the behaviour-cloned policy at ``imitation``, default: the shipped one) or a baseline name."""
     c = canonical_method(name)
     if c == "autophoto":
         from ..agents.ppo import load_agent
 
-        return load_agent(agent, deterministic=deterministic, world=world)
+        return load_agent(agent, deterministic=deterministic)
     if c == "imitation":
         from ..agents.imitation import ImitationAgent, load_policy
-        from ..world.scenes import check_world
-
-        path = Path(imitation) if imitation is not None else shipped("imitation", check_world(world))
+        path = Path(imitation) if imitation is not None else shipped("imitation")
         if not path.exists():
             raise FileNotFoundError(f"no imitation policy at {path}; make one with `autophoto imitation train "
                                     "--out DIR` or pass --imitation PATH")

@@ -337,7 +337,7 @@ def card_table2(results: Mapping, method: str, command: str) -> dict:
     cfg = results.get("config", {})
     out = {"command": command, "episodes_per_scene": cfg.get("episodes_per_scene"), "seed": cfg.get("seed"),
            "scorer_hash": cfg.get("scorer_hash"), method: block}
-    if cfg.get("env_kwargs"):  # not the paper's environment (e.g. world 2): the numbers hold there only
+    if cfg.get("env_kwargs"):  # not the paper's environment (e.g. --set tau_k=50): the numbers hold there only
         out["env_kwargs"] = dict(cfg["env_kwargs"])
     return out
 
@@ -358,17 +358,7 @@ def standard_protocol(card: Mapping, path="card") -> dict:
         raise ValueError(f"{path}: metrics.table2 must record integer episodes_per_scene and seed, "
                          f"got {eps!r}, {seed!r}")
     scenes = [list(k) for k in scene_keys(list(STANDARD_SPLITS))]
-    return {"scenes": scenes, "episodes_per_scene": eps, "seed": seed, "env_kwargs": _trained_world(card)}
-
-
-def _trained_world(card: Mapping) -> dict:
-    """``{'world': W}`` when the card's artifact was trained in world W != 1 (its config's
-    ``env_settings``), else ``{}``: the world is part of a chain, so evaluating an artifact in the
-    world it was made for is its standard protocol."""
-    cfg = card.get("config")
-    env = cfg.get("env_settings") if isinstance(cfg, Mapping) else None
-    world = dict(env).get("world") if isinstance(env, (Mapping, list, tuple)) else None
-    return {"world": world} if world not in (None, 1) else {}
+    return {"scenes": scenes, "episodes_per_scene": eps, "seed": seed, "env_kwargs": {}}
 
 
 def _protocol_diff(got: Mapping, want: Mapping) -> list[str]:
@@ -381,10 +371,9 @@ def _protocol_diff(got: Mapping, want: Mapping) -> list[str]:
     for k in ("episodes_per_scene", "seed"):
         if got.get(k) != want[k]:
             out.append(f"{k} {got.get(k)!r} instead of {want[k]!r}")
-    own = want.get("env_kwargs") or {}
-    if dict(got.get("env_kwargs") or {}) != own:  # --set: not the environment the artifact was made for
+    if dict(got.get("env_kwargs") or {}) != dict(want.get("env_kwargs") or {}):  # --set: not the paper's environment
         out.append(f"environment settings {json.dumps(got.get('env_kwargs') or {}, default=str)} instead of "
-                   + (f"{json.dumps(own)} (the world it was trained in)" if own else "the paper's"))
+                   "the paper's")
     return out
 
 
@@ -457,35 +446,44 @@ def save_results(results: Mapping, path) -> Path:
 
 def load_results(path) -> dict:
     """The results :func:`save_results` wrote (``.gz``: gzipped, refused past
-    :data:`MAX_RESULTS_BYTES` inflated)."""
+    :data:`MAX_RESULTS_BYTES` inflated), as this version reads them (a setting of earlier
+    versions that is gone: :func:`autophoto.evaluation.results.read_as_one_world`)."""
+    from .results import read_as_one_world
+
     path = Path(path)
     if path.suffix == ".gz":
         from .._io import read_json_gz
 
-        return read_json_gz(path, MAX_RESULTS_BYTES)
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
-        if isinstance(e, FileNotFoundError):
-            raise
-        raise ValueError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None
+        obj = read_json_gz(path, MAX_RESULTS_BYTES)
+    else:
+        try:
+            obj = json.loads(path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
+            if isinstance(e, FileNotFoundError):
+                raise
+            raise ValueError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None
+    if isinstance(obj, dict) and isinstance(obj.get("config"), dict):
+        read_as_one_world(obj, str(path))
+    return obj
 
 
-def shipped_table2_path(world: int = 2) -> Path:
-    """Where the shipped Table II of ``world``'s chain lies (every method, 100 episodes a scene)."""
-    return PACKAGE_DIR / "weights" / f"table2-w{int(world)}.gz"
+def shipped_table2_path() -> Path:
+    """Where the shipped Table II lies (every method, 100 episodes a scene)."""
+    return PACKAGE_DIR / "weights" / "table2.gz"
 
 
-def load_shipped_table2(world: int = 2) -> dict | None:
-    """The shipped Table II results of ``world``'s chain (its per-episode records without the
-    trajectories), checked against its card's SHA-256; None where none is shipped."""
+def load_shipped_table2() -> dict | None:
+    """The shipped Table II results (its per-episode records without the trajectories), checked
+    against its card's SHA-256; None where none is shipped."""
     from .._io import verify_artifact
 
-    path = shipped_table2_path(world)
+    path = shipped_table2_path()
     if not path.is_file():
         return None
     verify_artifact(path, required=True)
-    return load_results(path)
+    from .results import read_results
+
+    return read_results(path)
 
 
 # ------------------------------------------------------------------------------ evaluate
@@ -625,7 +623,7 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     for n, v, lo in (("episodes_per_scene", episodes_per_scene, 1), ("seed", seed, 0), ("n_envs", n_envs, 1)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise ValueError(f"{n} must be an integer >= {lo}, got {v!r}")
-    scorer = scorer if scorer is not None else default_scorer((env_kwargs or {}).get("world"))
+    scorer = scorer if scorer is not None else default_scorer()
     for meth in methods.values():
         check_scorer(meth, scorer)
     view_scorer = PerViewScorer(scorer)
@@ -734,7 +732,7 @@ def merge_results(a: Mapping, b: Mapping) -> dict:
 
 def scene_taus(results: Mapping, scorer, bank_cache=BANK_CACHE, progress: bool = True) -> dict[str, float]:
     """Each scene's scene-wide threshold (:attr:`~autophoto.env.threshold.ViewBank.scene_tau`)
-    under the results' protocol: its world, bank size and frame size, with ``scorer`` (which must
+    under the results' protocol: its bank size and frame size, with ``scorer`` (which must
     be the results' scorer: its hash is checked first), from the bank cache (built where missing).
     For :func:`add_scene_wide`."""
     from ..env.threshold import build_bank
@@ -744,10 +742,9 @@ def scene_taus(results: Mapping, scorer, bank_cache=BANK_CACHE, progress: bool =
     if cfg.get("scorer_hash") != scorer.hash:
         raise ValueError(f"the results were scored by {cfg.get('scorer_hash')}, not by this scorer ({scorer.hash}): "
                          "pass the aesthetic model the results were made with")
-    world = dict(cfg.get("env_kwargs") or {}).get("world", 1)
     out = {}
     for fam, seed in cfg["scenes"]:
-        bank = build_bank(make_scene(fam, int(seed), world=world), scorer.score, scorer.hash, n=int(cfg["bank_size"]),
+        bank = build_bank(make_scene(fam, int(seed)), scorer.score, scorer.hash, n=int(cfg["bank_size"]),
                           size=int(cfg["size"]), cache_dir=bank_cache, progress=progress)
         out[f"{fam}/{int(seed)}"] = bank.scene_tau
     return out

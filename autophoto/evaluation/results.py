@@ -105,12 +105,10 @@ class ResultsConfig(_Schema):
 
     @field_validator("env_kwargs")
     @classmethod
-    def _known_world(cls, kw):
-        from ..world.scenes import WORLDS
+    def _no_retired_setting(cls, kw):
+        from ..env.settings import stored
 
-        w = kw.get("world", 1)
-        if isinstance(w, bool) or w not in WORLDS:
-            raise ValueError(f"'world' is {w!r}, not one of the worlds {', '.join(map(str, WORLDS))}")
+        stored(kw, "its config.env_kwargs")
         return kw
 
 
@@ -205,11 +203,43 @@ def check_results(results, name: str = "results", methods: Sequence[str] | None 
         Results.model_validate(results)
     except ValidationError as e:
         raise ValueError(_describe(e, name)) from None
+    read_as_one_world(results, name)
     have = results["episodes"]
     for m in methods or ():
         if m not in have:
             raise ValueError(f"{name} holds no episodes of {m!r} (it has: {', '.join(have)})")
     return results
+
+
+#: the first version whose scenes are all of one world: a results file of an earlier version is
+#: of the retired looks unless its ``env_kwargs`` say otherwise (docs/worlds.md)
+ONE_WORLD_SINCE = (0, 2)
+
+
+def _version(text) -> tuple[int, ...] | None:
+    try:
+        return tuple(int(p) for p in str(text).split("+")[0].split(".")[:2])
+    except ValueError:
+        return None
+
+
+def read_as_one_world(results: dict, name: str) -> None:
+    """Refuse results an earlier version made in the looks that are gone; drop the stored setting
+    that said they were made in the ones kept (:func:`autophoto.env.settings.stored`)."""
+    from ..env.config import RETIRED, RETIRED_AT
+    from ..env.settings import stored
+
+    cfg = results["config"]
+    if not isinstance(cfg, dict):
+        return
+    kw = dict(cfg.get("env_kwargs") or {})
+    made = _version((results.get("versions") or {}).get("autophoto"))
+    if made is not None and made < ONE_WORLD_SINCE and not set(RETIRED) & set(kw):
+        raise ValueError(f"{name} was made by autophoto {'.'.join(map(str, made))} in the homes' first looks, "
+                         f"which autophoto no longer builds (docs/worlds.md); `git checkout {RETIRED_AT}` gives "
+                         "the version that reads it, or evaluate again")
+    if set(RETIRED) & set(kw):
+        cfg["env_kwargs"] = stored(kw, name)
 
 
 def read_results(path, methods: Sequence[str] | None = None) -> dict:
@@ -252,4 +282,5 @@ def check_poses_in_scenes(results: Mapping, methods: Sequence[str], name: str = 
                                      f"{r['scene']} (x {x0:g} to {x1:g} m, y {y0:g} to {y1:g} m); {HINT}")
 
 
-__all__ = ["Results", "ResultsConfig", "EpisodeRecord", "check_results", "read_results", "check_poses_in_scenes"]
+__all__ = ["Results", "ResultsConfig", "EpisodeRecord", "check_results", "read_results", "check_poses_in_scenes",
+           "read_as_one_world", "ONE_WORLD_SINCE"]

@@ -189,13 +189,12 @@ def study_items(rng: np.random.Generator, n_pairs: int, k: int, n_sentinels: int
 def preference_study(pairs: Sequence, renderer_for: Callable | None = None, panel=None, n_participants: int = 46,
                      judgements_per_participant: int | None = None, seed: int = 0,
                      careless_rate: float = DEFAULT_CARELESS_RATE, sentinel_rule: str = "tie_band",
-                     n_sentinels: int = STUDY_SENTINELS, size: int = 128, world: int = 1) -> dict:
+                     n_sentinels: int = STUDY_SENTINELS, size: int = 128) -> dict:
     """Simulated "initial view vs captured photo" preference study (paper Sec. 7).
 
     ``pairs``: ``[(scene_key, initial_pose, captured_pose)]`` (see :func:`pairs_from_records`);
     ``renderer_for(scene_key)``: an object with ``render(pose)`` returning a View with depth
-    and segmentation (default: a cached ``Renderer(scene, size, size)`` of the scene built in
-    ``world``, the world the evaluation ran in, closed at the end);
+    and segmentation (default: a cached ``Renderer(scene, size, size)`` of the scene, closed at the end);
     ``panel``: the simulated raters (default ``Panel()``); ``judgements_per_participant``:
     pairs each participant judges (default all: the paper's 64 photos x 28 surveys = 1792).
 
@@ -235,7 +234,7 @@ def preference_study(pairs: Sequence, renderer_for: Callable | None = None, pane
             from ..world.render import Renderer
             from ..world.scenes import make_scene
 
-            own[key] = Renderer(make_scene(*key, world=int(world)), int(size), int(size))
+            own[key] = Renderer(make_scene(*key), int(size), int(size))
         return own[key]
 
     views: dict = {}

@@ -43,13 +43,16 @@ SPLITS = {
 MAX_SEEDS = 1000  # most seeds one list may name (a typo such as 1-99999999 would queue 10^8 scenes)
 GENERATOR_VERSION = 1  # world 1's generator; bump only when a change alters the scenes world 1 produces
 
-#: The worlds a seed can be built in. World 1: the original homes (the first artifacts were
-#: made in it). World 2: the same floor plans and furniture, re-dressed with more
-#: variety of looks: apartments also draw dark and urban palettes (concrete, painted
-#: brick, black steel, dark woods), overcast, dusk and night moods, a dimmer on every light and
-#: sparse furnishing a quarter of the time. Lofts are the same in both worlds (the unseen family).
+#: The looks a seed can be built in. World 2 is the world: every scene autophoto makes, trains
+#: and evaluates in. World 1, the original homes the first models were pretrained in, survives
+#: here and in the data generator only, frozen (its scene hashes stay pinned by the tests), for
+#: the chain's pretraining stage (``autophoto reproduce``). World 2 keeps world 1's floor plans
+#: and furniture and re-dresses them with more variety of looks: apartments also draw dark and
+#: urban palettes (concrete, painted brick, black steel, dark woods), overcast, dusk and night
+#: moods, a dimmer on every light and sparse furnishing a quarter of the time. Lofts are the same
+#: in both (the unseen family).
 WORLDS = (1, 2)
-DEFAULT_WORLD = 1
+DEFAULT_WORLD = 2
 SPARSE_W2 = 0.25  # world 2: share of apartments furnished sparsely from the first attempt
 
 

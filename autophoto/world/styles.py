@@ -274,7 +274,7 @@ class Style:
     def wall(self, room_kind: str) -> str:
         base = self.pick("walls")
         if self.varied:
-            return self._wall_w2(room_kind, base)
+            return self._wall_varied(room_kind, base)
         if self.family == "lofts":
             kind = "concrete" if self.palette_name == "industrial" else "plaster"
         else:
@@ -284,7 +284,7 @@ class Style:
         # a little emission stands in for light bounced between walls (no global illumination here)
         return self.material(texture=t, repeat=(0.6, 0.6), uniform=True, specular=0.05, emission=0.25)
 
-    def _wall_w2(self, room_kind: str, base) -> str:
+    def _wall_varied(self, room_kind: str, base) -> str:
         """World 2's apartment walls: concrete and brick in urban homes, deep paint in dark ones."""
         u = self.rng.random()
         if self.palette_name == "urban":

@@ -1,7 +1,7 @@
 """The preference study with real people: a local web page (paper Sec. 7.4).
 
 ``autophoto study serve --results T2.json --db study.sqlite`` renders each pair's photographs once
-(the evaluation's start and final poses, in the world its scenes were built in), stores them beside
+(the evaluation's start and final poses), stores them beside
 the database and serves the study on 127.0.0.1; ``autophoto study analyze --db study.sqlite``
 computes the simulated study's statistics from the judgements; ``autophoto study simulate`` sends
 the simulated study's panel participants through the same HTTP endpoints.

@@ -28,7 +28,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ..study import DEFAULT_CARELESS_RATE, SimulatedParticipant, simulated_panelists
-from .store import MAX_PARTICIPANTS, connect, read_meta
+from .store import MAX_PARTICIPANTS, check_renderable, connect, read_meta
 
 #: The simulated study renders the views its raters judge at this size (preference_study's ``size``).
 SIM_VIEW_SIZE = 128
@@ -86,13 +86,13 @@ def http_json(method: str, url: str, body: Mapping | None = None, timeout: float
 
 def panel_views(db, panel, size: int = SIM_VIEW_SIZE) -> dict:
     """``{photograph name: what the panel compares}`` for every photograph of the study: its
-    scene and pose re-rendered at ``size`` with depth and segmentation, in the study's world
-    (analysed once for the real Panel)."""
+    scene and pose re-rendered at ``size`` with depth and segmentation (analysed once for the
+    real Panel)."""
     from ...aesthetics.rater import Panel, analyse
     from ...world.render import Renderer
     from ...world.scenes import make_scene
 
-    meta = read_meta(db)
+    check_renderable(db, read_meta(db))
     con = connect(db, readonly=True)
     try:
         rows = [(r["name"], r["scene"], json.loads(r["pose"])) for r in con.execute("SELECT * FROM images")]
@@ -105,7 +105,7 @@ def panel_views(db, panel, size: int = SIM_VIEW_SIZE) -> dict:
     out = {}
     for scene, items in by_scene.items():
         fam, _, s = scene.partition("/")
-        with Renderer(make_scene(fam, int(s), world=int(meta["world"])), int(size), int(size)) as r:
+        with Renderer(make_scene(fam, int(s)), int(size), int(size)) as r:
             for name, pose in items:
                 v = r.render(tuple(pose))
                 out[name] = analyse(v) if real else v

@@ -3,8 +3,7 @@
 Tables:
 
 * ``meta``: what the study was made from and with (the results file's SHA-256 and path, the
-  methods, ``photos`` per method, the sampling ``seed``, ``photo_size``, the ``world`` the scenes
-  were built in, the number of sentinels, the schema version). A database is never silently
+  methods, ``photos`` per method, the sampling ``seed``, ``photo_size``, the number of sentinels, the schema version). A database is never silently
   re-made: opening one with another results file or other settings is refused, naming each
   difference (:func:`prepare_study`).
 * ``pairs``: the study's (initial, captured) pairs, chosen by
@@ -27,7 +26,7 @@ Tables:
 Every answer is written in its own transaction (``BEGIN IMMEDIATE``; ``synchronous=FULL``)
 before the reply that carries the next pair is sent, so a server killed at any moment loses
 nothing that a participant was told was saved. The photograph files are named by a hash of what
-they show (scene, world, pose, size); participants only see their links. The database and its
+they show (scene, pose, size); participants only see their links. The database and its
 ``-wal`` / ``-shm`` files are readable by their owner only (mode 0600).
 """
 
@@ -74,7 +73,7 @@ CODE_LENGTH = 8
 DB_MODE = 0o600
 DB_SIDECARS = ("-wal", "-shm", "-journal")
 #: The settings a database is made with and checked against when it is opened again.
-SETTINGS = ("results_sha256", "methods", "photos", "seed", "photo_size", "world", "n_sentinels")
+SETTINGS = ("results_sha256", "methods", "photos", "seed", "photo_size", "n_sentinels")
 DEFAULTS = {"methods": ["autophoto"], "photos": 64, "seed": 0, "photo_size": 512}
 PLACEMENTS = ("captured-left", "captured-right", "initial-both", "captured-both")
 
@@ -175,8 +174,19 @@ def read_meta(db) -> dict:
     return meta
 
 
+def check_renderable(db, meta: Mapping) -> None:
+    """A ValueError unless the study's photographs are of the homes autophoto builds now (a study
+    of an earlier version may record the looks it was rendered in: :func:`autophoto.env.settings.stored`)."""
+    from ...env.config import RETIRED
+    from ...env.settings import stored
+
+    stored({k: meta[k] for k in RETIRED if k in meta}, str(db))
+
+
 def check_servable(db, meta: Mapping) -> None:
-    """A ValueError unless the database has the schema this autophoto serves (:data:`SCHEMA_VERSION`)."""
+    """A ValueError unless the database has the schema this autophoto serves (:data:`SCHEMA_VERSION`)
+    and photographs it can render again (:func:`check_renderable`)."""
+    check_renderable(db, meta)
     if meta.get("schema") != SCHEMA_VERSION:
         raise ValueError(f"{db}: study database schema {meta.get('schema')!r}: `autophoto study analyze` reads it, "
                          f"but serving it needs schema {SCHEMA_VERSION} (its pages would let the sentinels be told "
@@ -184,9 +194,9 @@ def check_servable(db, meta: Mapping) -> None:
 
 
 # ------------------------------------------------------------------------------ making a study
-def image_name(scene: str, world: int, pose: Sequence, size: int) -> str:
+def image_name(scene: str, pose: Sequence, size: int) -> str:
     """The file name of a photograph: a hash of what it shows (says nothing of its role)."""
-    text = json.dumps([str(scene), int(world), [float(pose[0]), float(pose[1]), int(pose[2])], int(size)])
+    text = json.dumps([str(scene), [float(pose[0]), float(pose[1]), int(pose[2])], int(size)])
     return hashlib.sha256(text.encode()).hexdigest()[:20] + ".png"
 
 
@@ -211,7 +221,7 @@ def _sha256_file(path) -> str:
     return sha256_file(path)
 
 
-def _render_images(wanted: Mapping[str, tuple[str, list]], folder: Path, world: int, size: int,
+def _render_images(wanted: Mapping[str, tuple[str, list]], folder: Path, size: int,
                    progress: Callable[[str], None] | None) -> int:
     """Render each ``{name: (scene, pose)}`` not yet in ``folder`` as a PNG (atomic writes);
     returns how many were rendered."""
@@ -225,14 +235,14 @@ def _render_images(wanted: Mapping[str, tuple[str, list]], folder: Path, world: 
     if not missing:
         return 0
     if progress:
-        progress(f"rendering {len(missing)} photographs at {size}x{size} (world {world}) into {folder}")
+        progress(f"rendering {len(missing)} photographs at {size}x{size} into {folder}")
     folder.mkdir(parents=True, exist_ok=True)
     by_scene: dict[str, list] = {}
     for n, (scene, pose) in missing.items():
         by_scene.setdefault(scene, []).append((n, pose))
     for scene, items in by_scene.items():
         fam, _, s = scene.partition("/")
-        with Renderer(make_scene(fam, int(s), world=int(world)), int(size), int(size)) as r:
+        with Renderer(make_scene(fam, int(s)), int(size), int(size)) as r:
             for n, pose in items:
                 rgb = r.render_rgb(tuple(pose))
                 ok, png = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]))
@@ -250,12 +260,12 @@ def _differences(stored: Mapping, now: Mapping) -> list[str]:
 
 def prepare_study(db, results: Mapping | None = None, results_path=None, *, methods: Sequence[str] | None = None,
                   photos: int | None = None, seed: int | None = None, photo_size: int | None = None,
-                  world: int | None = None, progress: Callable[[str], None] | None = print) -> dict:
+                  progress: Callable[[str], None] | None = print) -> dict:
     """Open the study database ``db``, making it first when it does not exist; returns its meta.
 
     Making one needs ``results`` (an ``autophoto evaluate --json`` dict, already checked) and
     ``results_path`` (recorded with its SHA-256): the pairs are chosen, their photographs rendered
-    once at ``photo_size`` in ``world`` into :func:`images_dir`, and the database written under a
+    once at ``photo_size`` into :func:`images_dir`, and the database written under a
     temporary name and renamed into place. An existing database is opened when every setting given
     (the results file, methods, photos, seed, photo size) matches the stored one, and refused
     otherwise, naming each difference; a photograph missing from its folder is rendered again.
@@ -274,28 +284,24 @@ def prepare_study(db, results: Mapping | None = None, results_path=None, *, meth
             raise ValueError(f"{db} holds a study made from {meta.get('results')} with other settings ("
                              + "; ".join(diff) + "): it is never overwritten. Serve it with the same --results "
                              "and options (or none: the stored ones are used), or choose another --db")
-        _render_images(_wanted_images(db), images_dir(db), meta["world"], meta["photo_size"], progress)
+        _render_images(_wanted_images(db), images_dir(db), meta["photo_size"], progress)
         return meta
     if results is None or results_path is None:
         raise FileNotFoundError(f"{db}: no study database there; give --results T2.json (an `autophoto evaluate "
                                 "--json` file) to make one")
     cfg = {k: (now[k] if now[k] is not None else DEFAULTS[k]) for k in DEFAULTS}
-    if world is None:
-        from ..breakdown import results_world
-
-        world = results_world(results)
     pairs = study_pairs(results, cfg["methods"], cfg["photos"], cfg["seed"])
     size = int(cfg["photo_size"])
     wanted = {}
     for p in pairs:
         for role in ("start_pose", "final_pose"):
-            n = image_name(p["scene"], world, p[role], size)
+            n = image_name(p["scene"], p[role], size)
             wanted[n] = (p["scene"], p[role])
             p["initial_image" if role == "start_pose" else "captured_image"] = n
-    _render_images(wanted, images_dir(db), int(world), size, progress)
+    _render_images(wanted, images_dir(db), size, progress)
     meta = {"schema": SCHEMA_VERSION, "results": str(Path(results_path).resolve()),
             "results_sha256": now["results_sha256"], "methods": cfg["methods"], "photos": int(cfg["photos"]),
-            "seed": int(cfg["seed"]), "photo_size": size, "world": int(world), "n_sentinels": STUDY_SENTINELS,
+            "seed": int(cfg["seed"]), "photo_size": size, "n_sentinels": STUDY_SENTINELS,
             "n_pairs": len(pairs), "created_at": _now(), "autophoto": _version()}
     _write_new_db(db, meta, pairs, wanted)
     if progress:
