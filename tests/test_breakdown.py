@@ -1,5 +1,5 @@
 """Table II per look (evaluation/breakdown.py and `autophoto breakdown`): episodes regrouped by the
-mood, family and world of their scenes, each group summarised as the protocol does."""
+mood, family and palette of their scenes, each group summarised as the protocol does."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import json
 import pytest
 
 from autophoto.cli import main
-from autophoto.evaluation.breakdown import breakdown, breakdown_markdown, results_world, scene_looks
+from autophoto.evaluation.breakdown import breakdown, breakdown_markdown, scene_looks
 from autophoto.evaluation.protocol import summarize
 from autophoto.world.scenes import make_scene
 
@@ -23,22 +23,19 @@ def _record(key, i, success, forced, steps):
             "collisions": 0, "forced_capture": bool(forced), "trajectory": []}
 
 
-def _results(world=None):
+def _results():
     eps = {"autophoto": [], "random": []}
     for j, key in enumerate(SCENES):
         for i in range(4):
             eps["autophoto"].append(_record(key, i, success=(i + j) % 3 != 0, forced=i == 3 and j == 3, steps=5 + i))
             eps["random"].append(_record(key, i, success=i == 0, forced=False, steps=1))
-    kw = {} if world is None else {"world": world}
-    return {"config": {"scenes": [list(k) for k in SCENES], "env_kwargs": kw}, "episodes": eps}
+    return {"config": {"scenes": [list(k) for k in SCENES], "env_kwargs": {}}, "episodes": eps}
 
 
-@pytest.mark.parametrize("world", [None, 2])
-def test_groups_by_the_scenes_own_mood_in_the_recorded_world(world):
-    res = _results(world)
-    assert results_world(res) == (world or 1)
+def test_groups_by_the_scenes_own_mood():
+    res = _results()
     rows = breakdown(res, by="family,mood")
-    moods = {f"{f}/{s}": make_scene(f, s, world).mood for f, s in SCENES}
+    moods = {f"{f}/{s}": make_scene(f, s).mood for f, s in SCENES}
     for r in rows:
         mine = [e for e in res["episodes"][r["method"]]
                 if e["family"] == r["family"] and moods[e["scene"]] == r["mood"]]
@@ -53,10 +50,11 @@ def test_groups_by_the_scenes_own_mood_in_the_recorded_world(world):
     assert len(table.splitlines()) == 2 + len(rows)
 
 
-def test_world_changes_the_looks_and_the_forced_captures_are_counted():
-    w1, w2 = scene_looks(SCENES, 1), scene_looks(SCENES, 2)
-    assert w1["lofts/2000"] == {**w2["lofts/2000"], "world": 1}  # lofts are the same in both worlds
-    assert any(w1[k]["mood"] != w2[k]["mood"] or w1[k]["palette"] != w2[k]["palette"] for k in w1 if "apart" in k)
+def test_the_looks_are_the_scenes_own_and_the_forced_captures_are_counted():
+    looks = scene_looks(SCENES)
+    for f, s in SCENES:
+        sc = make_scene(f, s)
+        assert looks[f"{f}/{s}"] == {"family": f, "mood": sc.mood, "palette": sc.palette, "sparse": bool(sc.sparse)}
     rows = breakdown(_results(), by="scene", methods=["autophoto"])
     assert [r["scene"] for r in rows] == sorted(f"{f}/{s}" for f, s in SCENES)
     loft = next(r for r in rows if r["scene"] == "lofts/2000")
@@ -65,7 +63,7 @@ def test_world_changes_the_looks_and_the_forced_captures_are_counted():
 
 def test_bad_groupings_and_methods_are_refused():
     res = _results()
-    with pytest.raises(ValueError, match="cannot group by colour.*family, world, mood"):
+    with pytest.raises(ValueError, match="cannot group by colour.*family, mood, palette"):
         breakdown(res, by="family,colour")
     with pytest.raises(ValueError, match="no episodes of greedy.*autophoto, random"):
         breakdown(res, methods=["greedy"])
@@ -75,7 +73,7 @@ def test_bad_groupings_and_methods_are_refused():
 
 def test_cli_prints_the_table_and_writes_json(tmp_path, capsys):
     path = tmp_path / "t2.json"
-    path.write_text(json.dumps(_results(2)))
+    path.write_text(json.dumps(_results()))
     out = tmp_path / "by_mood.json"
     assert main(["breakdown", "--results", str(path), "--by", "mood", "--methods", "autophoto", "--json", str(out)]) == 0
     text = capsys.readouterr().out

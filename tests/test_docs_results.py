@@ -1,7 +1,7 @@
 """The results pages (docs/results/*.md) state the shipped files' numbers, not hand-copied ones:
-Table II's page holds the shipped world-2 table, where its captures are and its per-mood breakdown
-exactly as the code renders them from autophoto/weights/table2-w2.gz, with the three commands of
-its card; world 1's AutoPhoto row and both preference studies are the agents' cards; the blur
+Table II's page holds the shipped table, where its captures are and its per-mood breakdown
+exactly as the code renders them from autophoto/weights/table2.gz, with the commands of its
+card; the preference study is the agent's card; the blur
 pooling table is docs/shift_stability.json's. (Table III and the loss ablation: their own tests.)"""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from autophoto.evaluation import protocol as P
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
-T2 = P.load_shipped_table2(2)
+T2 = P.load_shipped_table2()
 
 
 def page(name: str) -> str:
@@ -27,9 +27,9 @@ def test_table2_page_holds_the_shipped_table_its_places_and_its_commands():
     text = page("table2.md")
     assert P.table2_markdown(T2) in text
     assert P.table2_places_markdown(T2) in text
-    for command in read_card(P.shipped_table2_path(2))["command"].split(" && "):
+    for command in read_card(P.shipped_table2_path())["command"].split(" && "):
         assert command in text, command
-    assert "](../table2_w2.png)" in text and (ROOT / "docs" / "table2_w2.png").read_bytes()[:4] == b"\x89PNG"
+    assert "](../table2.png)" in text and (ROOT / "docs" / "table2.png").read_bytes()[:4] == b"\x89PNG"
 
 
 @pytest.mark.slow
@@ -40,18 +40,8 @@ def test_table2_page_holds_the_per_mood_breakdown_of_the_shipped_table():
     assert B.breakdown_markdown(rows) in page("table2.md")
 
 
-@pytest.mark.parametrize("card, fams", [("agent-cpu.json", ("apartments", "lofts"))])
-def test_world1_table2_autophoto_row_is_its_card(card, fams):
-    t = read_card(ROOT / "autophoto" / "weights" / card)["metrics"]["table2"]
-    cells = " | ".join(f"**{100 * t['autophoto'][f]['success_rate']:.1f} ± {100 * t['autophoto'][f]['success_se']:.1f}**"
-                       for f in fams)
-    text = page("table2.md")
-    assert f"| {cells} |" in text and t["command"] in text
-
-
-@pytest.mark.parametrize("card", ["agent-cpu.json", "agent-cpu-w2.json"])
-def test_study_page_states_each_agents_study_from_its_card(card):
-    s = read_card(ROOT / "autophoto" / "weights" / card)["metrics"]["preference_study"]
+def test_study_page_states_the_agents_study_from_its_card():
+    s = read_card(ROOT / "autophoto" / "weights" / "agent-cpu.json")["metrics"]["preference_study"]
     row = f"**{s['mean']:.3f} ± {s['se']:.3f}** | {s['n_judgements']} | {s['n_kept']} | {s['t']:.1f} |"
     text = page("study.md")
     assert row in text, row

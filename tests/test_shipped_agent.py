@@ -1,5 +1,7 @@
-"""The shipped AutoPhoto agent loads, its card says how it was made, and it still beats Random
-by a wide margin on start states it never saw (a seed the shipped evaluation did not use)."""
+"""The shipped agent and imitation policy: their cards say how they were made and where the
+agent's budget was chosen, both are bound to the shipped aesthetic model, and on fresh starts (a
+seed no evaluation of them used) the agent beats Random and the imitation policy by a wide margin
+and each matches its card's Table II."""
 
 from __future__ import annotations
 
@@ -11,22 +13,34 @@ import autophoto  # noqa: F401
 from autophoto.agents.baselines import make_baseline
 from autophoto.agents.ppo import SHIPPED_AGENT, load_agent
 from autophoto.evaluation import protocol as P
+from autophoto.evaluation.methods import SHIPPED_IMITATION, make_method
 
-# two unseen apartments and one unseen loft; 16 fresh starts each (seed 777 is not the
-# protocol's seed 0); banks are the paper's 2000 views (built once, ~17 s a scene)
-FRESH_SCENES = [("apartments", 1017), ("apartments", 1018), ("lofts", 2016)]
+CARD = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
+# two apartments and one loft of the test splits, 16 fresh starts each (seed 777, not the
+# protocol's 0); banks of the paper's 2000 views, built once
+FRESH_SCENES = [("apartments", 1005), ("apartments", 1012), ("lofts", 2009)]
 FRESH_SEED = 777
 EPISODES = 16
 
 
 def test_card_describes_how_the_agent_was_made():
-    card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
-    assert card["command"].startswith("autophoto train --preset cpu")
-    assert card["config"]["preset"] == "cpu" and card["seed"] == card["config"]["seed"]
-    assert card["steps"] >= 100_000 and card["wall_minutes"] <= 90
-    assert {"torch", "stable-baselines3", "sb3-contrib", "mujoco"} <= set(card["versions"])
-    assert len(card["learning_curve"]) > 10 and "success_rate" in card["learning_curve"][-1]
+    assert CARD["command"].startswith("autophoto train --preset cpu")
+    assert "world" not in CARD["command"] and "env_settings" not in CARD["config"]
+    assert CARD["config"]["preset"] == "cpu" and CARD["seed"] == CARD["config"]["seed"]
+    assert CARD["aesthetic_model"] == "autophoto/weights/aesthetic-cpu.pt"
+    assert {"torch", "stable-baselines3", "sb3-contrib", "mujoco"} <= set(CARD["versions"])
     assert SHIPPED_AGENT.stat().st_size < 8_000_000  # fp16, no optimiser moments
+    # a fine-tune of a 400k-step run: the steps count both parts, one learning curve
+    init = CARD["init_from"]
+    assert CARD["config"]["init_from"] and init["num_timesteps"] >= 400_000
+    assert CARD["steps"] > init["num_timesteps"] and len(init["sha256"]) == 64
+    steps = [r["steps"] for r in CARD["learning_curve"]]
+    assert steps == sorted(steps) and steps[0] < init["num_timesteps"] < steps[-1]
+    assert "success_rate" in CARD["learning_curve"][-1]
+    assert CARD["choices_made_on"] == "apartments/val"
+    t2 = CARD["metrics"]["table2"]
+    assert t2["episodes_per_scene"] == 100 and not t2.get("env_kwargs")
+    assert CARD["made_in_world"] == 2
 
 
 def test_shipped_agent_matches_the_shipped_aesthetic_model():
@@ -34,48 +48,35 @@ def test_shipped_agent_matches_the_shipped_aesthetic_model():
     # retraining the agent (or the other way round) must fail here
     from autophoto.env.photo_env import default_scorer
 
-    card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
-    assert load_agent().scorer_hash == card["aesthetic_hash"] == default_scorer().hash
-    assert card["metrics"]["table2"]["scorer_hash"] == card["aesthetic_hash"]
+    assert load_agent().scorer_hash == CARD["aesthetic_hash"] == default_scorer().hash
+    assert CARD["metrics"]["table2"]["scorer_hash"] == CARD["aesthetic_hash"]
     # and the imitation baseline's demonstrations were recorded on the same model's features
-    from autophoto.evaluation.methods import make_method
-
-    assert make_method("imitation").scorer_hash == card["aesthetic_hash"]
-
-
-@pytest.fixture(scope="module")
-def fresh_results():
-    from autophoto.evaluation.methods import make_method
-
-    agent = load_agent()
-    methods = {"autophoto": agent, "imitation": make_method("imitation"), "random": make_baseline("random")}
-    return P.evaluate(methods, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED, progress=False)
+    assert make_method("imitation").scorer_hash == CARD["aesthetic_hash"]
 
 
 @pytest.mark.slow
-def test_shipped_agent_beats_random_by_a_wide_margin(fresh_results):
-    ours = fresh_results["methods"]["autophoto"]["all"]
-    rnd = fresh_results["methods"]["random"]["all"]
-    n = ours["n"]
-    assert n == len(FRESH_SCENES) * EPISODES
+def test_on_fresh_starts_it_beats_random_and_imitation_and_matches_its_card():
+    methods = {"autophoto": load_agent(), "random": make_baseline("random"), "imitation": make_method("imitation")}
+    res = P.evaluate(methods, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED, progress=False)
+    ours, rnd = res["methods"]["autophoto"]["all"], res["methods"]["random"]["all"]
+    assert ours["n"] == len(FRESH_SCENES) * EPISODES
     # a gap of 30 points is > 3.5 standard errors of the difference at N = 48 for these rates
-    # (shipped card, 20 episodes a scene: 95.8 / 80.3 % against Random's 15.2 / 16.4 %)
     assert ours["success_rate"] - rnd["success_rate"] >= 0.30, (ours, rnd)
     assert ours["better_than_init_rate"] >= 0.6
-    card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text())
-    ref = card["metrics"]["table2"]["autophoto"]["all"]["success_rate"]
-    # and in line with its card's Table II (within 4 SE at N = 48)
+    assert ours["forced_capture_rate"] <= 0.05  # it stops by itself, in every light
+    ref = CARD["metrics"]["table2"]["autophoto"]["all"]["success_rate"]
     assert abs(ours["success_rate"] - ref) <= 4 * max(ours["success_se"], 0.05)
+    # the imitation policy in line with its card, and well below the agent
+    il = res["methods"]["imitation"]["all"]
+    il_card = json.loads(SHIPPED_IMITATION.with_suffix(".json").read_text())
+    assert il_card["command"].startswith("autophoto imitation train --preset cpu")
+    assert il_card["data"]["n_demos"] >= 1000 and il_card["epochs"] == 50
+    il_ref = il_card["metrics"]["table2"]["imitation"]["all"]["success_rate"]
+    assert abs(il["success_rate"] - il_ref) <= 4 * max(il["success_se"], 0.05), (il, il_ref)
+    assert ours["success_rate"] - il["success_rate"] >= 0.2, (ours, il)
 
 
-@pytest.mark.slow
-def test_shipped_imitation_policy_still_beats_random(fresh_results):
-    il = fresh_results["methods"]["imitation"]["all"]
-    rnd = fresh_results["methods"]["random"]["all"]
-    # its card (20 episodes a scene): 59.8 / 45.3 % against Random's 15.2 / 16.4 %
-    assert il["success_rate"] - rnd["success_rate"] >= 0.20, (il, rnd)
-    card = json.loads((SHIPPED_AGENT.parent / "imitation-cpu.json").read_text())
-    assert card["command"].startswith("autophoto imitation train --preset cpu")
-    assert card["data"]["n_demos"] >= 1000 and card["epochs"] == 50
-    ref = card["metrics"]["table2"]["imitation"]["all"]["success_rate"]
-    assert abs(il["success_rate"] - ref) <= 4 * max(il["success_se"], 0.05)
+def test_its_preference_study_is_recorded_from_its_own_table2():
+    study = CARD["metrics"]["preference_study"]
+    assert "world" not in study["command"] and "table2_autophoto600k" in study["command"]
+    assert study["n_kept"] >= 16 and study["mean"] > 0.5 and study["t"] > 3

@@ -1,4 +1,4 @@
-"""The shipped Table II of world 2's chain (weights/table2-w2.gz): every method at the paper's 100
+"""The shipped Table II (weights/table2.gz): every method at the paper's 100
 episodes a scene, consistent with the cards of the artifacts it measured, checked against its own
 card before it is read; and the gzipped results format it uses (bounded when inflated)."""
 
@@ -13,13 +13,13 @@ from autophoto._io import ArtifactError, read_card, verify_artifact
 from autophoto.evaluation import protocol as P
 from autophoto.paths import shipped
 
-T2 = P.load_shipped_table2(2)
+T2 = P.load_shipped_table2()
 
 
 def test_it_holds_every_method_at_100_episodes_from_the_standard_starts():
-    assert T2 is not None and P.load_shipped_table2(1) is None  # world 1's is not shipped
+    assert T2 is not None
     cfg = T2["config"]
-    assert cfg["episodes_per_scene"] == 100 and cfg["seed"] == 0 and cfg["env_kwargs"] == {"world": 2}
+    assert cfg["episodes_per_scene"] == 100 and cfg["seed"] == 0 and cfg["env_kwargs"] == {}
     assert sorted(map(tuple, cfg["scenes"])) == sorted(P.scene_keys(list(P.STANDARD_SPLITS)))
     assert set(T2["methods"]) == {"random", "rule-of-thirds", "greedy", "greedy@actions", "keyframe", "imitation",
                                   "autophoto"}
@@ -28,22 +28,34 @@ def test_it_holds_every_method_at_100_episodes_from_the_standard_starts():
         assert P.summarize(recs)["success_rate"] == pytest.approx(T2["methods"][m]["all"]["success_rate"]), m
 
 
+@pytest.mark.parametrize("scene", [("apartments", 1009), ("apartments", 1016), ("lofts", 2003)])
+def test_its_starts_are_the_protocols(scene):
+    """Every method's episode k of a home starts from the protocol's start state k of that home
+    (the homes' navigators draw them; apartments 1009 and 1016 are sparsely furnished)."""
+    want = [[round(st["pose"].x, 6), round(st["pose"].y, 6), int(st["pose"].yaw_deg)]
+            for st in P.start_states(scene, 100, 0)]
+    name = f"{scene[0]}/{scene[1]}"
+    for m, recs in T2["episodes"].items():
+        got = sorted((r["episode"], r["start_pose"]) for r in recs if r["scene"] == name)
+        assert [[round(p[0], 6), round(p[1], 6), int(p[2])] for _, p in got] == want, m
+
+
 @pytest.mark.slow
 def test_it_agrees_with_the_cards_of_what_it_measured():
     from autophoto.env.photo_env import default_scorer
 
-    assert T2["config"]["scorer_hash"] == default_scorer(2).hash
+    assert T2["config"]["scorer_hash"] == default_scorer().hash
     for kind, method in (("agent", "autophoto"), ("imitation", "imitation")):
-        card = read_card(shipped(kind, 2))["metrics"]["table2"][method]
+        card = read_card(shipped(kind))["metrics"]["table2"][method]
         for fam in ("apartments", "lofts"):
             assert T2["methods"][method]["families"][fam]["success_rate"] == pytest.approx(
                 card[fam]["success_rate"]), (kind, fam)
-    own = read_card(P.shipped_table2_path(2))
+    own = read_card(P.shipped_table2_path())
     assert own["metrics"]["table2"]["autophoto"]["lofts"]["n"] == 1800 and own["command"].count("autophoto evaluate") == 3
 
 
 def test_a_corrupt_copy_is_refused_before_it_is_read(tmp_path):
-    src = P.shipped_table2_path(2)
+    src = P.shipped_table2_path()
     from conftest import corrupted_copy
 
     assert verify_artifact(src, required=True)["artifact"] == src.name
@@ -78,15 +90,15 @@ def test_every_record_says_whether_its_capture_beats_the_whole_homes_threshold()
     for m, v in T2["methods"].items():
         for fam, s in v["families"].items():
             assert 0.0 <= s["success_scene_rate"] <= 1.0 and s["mean_distance_m"] >= 0.0, (m, fam)
-    assert "above scene-wide tau" in read_card(P.shipped_table2_path(2))["metrics"]["places_markdown"]
+    assert "above scene-wide tau" in read_card(P.shipped_table2_path())["metrics"]["places_markdown"]
 
 
 @pytest.mark.slow
 def test_a_homes_scene_wide_threshold_is_re_measured_from_a_fresh_bank(tmp_path):
-    """The bank of one loft, built anew with the shipped world-2 model, gives the recorded tau."""
+    """The bank of one loft, built anew with the shipped model, gives the recorded tau."""
     from autophoto.env.photo_env import default_scorer
 
     one = {**T2, "config": {**T2["config"], "scenes": [["lofts", 2003]]}}
-    tau = P.scene_taus(one, default_scorer(2), bank_cache=tmp_path, progress=False)["lofts/2003"]
+    tau = P.scene_taus(one, default_scorer(), bank_cache=tmp_path, progress=False)["lofts/2003"]
     (recorded,) = {r["scene_tau"] for r in T2["episodes"]["autophoto"] if r["scene"] == "lofts/2003"}
     assert recorded == pytest.approx(tau, abs=1e-4)
