@@ -58,9 +58,9 @@ def test_gzipped_json_is_bounded_when_inflated(tmp_path):
 
 
 def _loss_results(variants, quick=False):
-    cfg = L.LossAblationConfig(world=2).to_json()
+    cfg = L.LossAblationConfig().to_json()
     t1 = {"exposure": 0.9, "min_crop_mse": 0.05, "furnished_spearman": 0.8}
-    return {"kind": L.LOSS_ABLATION_KIND, "command": "autophoto aesthetics ablate-loss --world 2", "config": cfg,
+    return {"kind": L.LOSS_ABLATION_KIND, "command": "autophoto aesthetics ablate-loss", "config": cfg,
             "data": {"ava": {}, "cpc": {}}, "quick": quick, "versions": {},
             "variants": {v: {"label": L.LOSS_VARIANTS[v].label, "table1": {s: t1 for s in cfg["splits"]}}
                          for v in variants}}
@@ -68,7 +68,7 @@ def _loss_results(variants, quick=False):
 
 def test_the_tool_ships_a_finished_loss_ablation_and_refuses_an_unfinished_or_quick_one(tmp_path, monkeypatch):
     tool = _tool()
-    dest = tmp_path / "weights" / "loss-ablation-w2.gz"
+    dest = tmp_path / "weights" / "loss-ablation.gz"
     monkeypatch.setattr(L, "SHIPPED_LOSS_ABLATION", dest)
     grid = tmp_path / "grid"
     grid.mkdir()
@@ -81,7 +81,7 @@ def test_the_tool_ships_a_finished_loss_ablation_and_refuses_an_unfinished_or_qu
         tool.main(["loss", str(grid), "--command", "c", "--figure", ""])
     (grid / "loss_ablation.json").write_text(json.dumps(_loss_results(list(L.LOSS_VARIANTS))))
     fig = tmp_path / "docs" / "loss_ablation.png"
-    assert tool.main(["loss", str(grid), "--command", "autophoto aesthetics ablate-loss --world 2",
+    assert tool.main(["loss", str(grid), "--command", "autophoto aesthetics ablate-loss",
                       "--figure", str(fig)]) == 0
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 20_000  # the results page's figure
     shipped = L.load_loss_ablation()
@@ -93,13 +93,13 @@ def test_the_tool_ships_a_finished_loss_ablation_and_refuses_an_unfinished_or_qu
 
 def test_the_tool_refuses_a_table3_grid_with_points_missing(tmp_path, monkeypatch):
     tool = _tool()
-    monkeypatch.setattr(A, "SHIPPED_TABLE3", tmp_path / "weights" / "table3-w2.gz")
+    monkeypatch.setattr(A, "SHIPPED_TABLE3", tmp_path / "weights" / "table3.gz")
     grid = tmp_path / "grid"
     grid.mkdir()
-    cfg = A.AblationConfig(env_settings=(("world", 2),), variants=("no-lstm", "full"))
+    cfg = A.AblationConfig(env_settings=(("tau_k", 50),), variants=("no-lstm", "full"))
     (grid / "ablate.json").write_text(json.dumps(cfg.to_json()))
     with pytest.raises(SystemExit, match="points not finished: no-lstm-s0, full-s0, full-s1, no-lstm-s1"):
         tool.main(["table3", str(grid), "--command", "c", "--figure", ""])
     assert tool.main(["table3", str(grid), "--command", "c", "--partial", "--figure", ""]) == 0  # an empty table, named so
-    card = json.loads((tmp_path / "weights" / "table3-w2.json").read_text())
+    card = json.loads((tmp_path / "weights" / "table3.json").read_text())
     assert len(card["data"]["missing"]) == 4 and A.load_shipped_table3()["kind"] == A.TABLE3_KIND

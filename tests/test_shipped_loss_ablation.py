@@ -1,7 +1,7 @@
-"""The shipped aesthetics loss ablation (weights/loss-ablation-w2.gz): results only, no weights (the
+"""The shipped aesthetics loss ablation (weights/loss-ablation.gz): results only, no weights (the
 issue's choice), so nothing can be re-measured without six trainings. What can be checked is
 checked: the card is verified before the file is read; the grid is the one the code defines
-(variants, loss weights, budget, seed, world, splits); every row is a complete Table I on
+(variants, loss weights, budget, seed, splits); every row is a complete Table I on
 held-out sets of the stated sizes; the card's numbers, the results page's tables
 (docs/results/loss-ablation.md) and its figure are those of the file, not hand-copied ones."""
 
@@ -22,7 +22,7 @@ TABLE1_KEYS = {"cpc_crop_ranking", "ava_cross_view", "exposure", "exposure_over"
 
 def test_it_is_the_grid_the_code_defines():
     assert RES is not None and RES["kind"] == L.LOSS_ABLATION_KIND and RES["quick"] is False
-    assert RES["config"] == L.LossAblationConfig(world=2).to_json()
+    assert RES["config"] == L.LossAblationConfig().to_json()
     assert RES["config"]["iterations"] == L.LOSS_ABLATION_ITERS
     assert list(RES["variants"]) and set(RES["variants"]) == set(L.LOSS_VARIANTS)
     for name, row in RES["variants"].items():
@@ -41,7 +41,7 @@ def test_it_is_the_grid_the_code_defines():
 
 def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
     card = read_card(L.SHIPPED_LOSS_ABLATION)
-    assert card["command"].startswith("autophoto aesthetics ablate-loss") and "--world 2" in card["command"]
+    assert card["command"].startswith("autophoto aesthetics ablate-loss") and "world" not in card["command"]
     assert card["data"]["missing"] == [] and card["seed"] == 0
     for name, row in RES["variants"].items():
         assert card["metrics"]["table1"][name] == row["table1"], name

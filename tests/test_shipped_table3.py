@@ -1,6 +1,6 @@
-"""The shipped Table III (weights/table3-w2.gz) and the three agents shipped beside it
-(weights/ablate-w2-{full,no-lstm,five-actions}.pt): the card is verified before the table is read;
-the grid is the one the code defines (variants, budget, seeds, world-2 chain, protocol); every row
+"""The shipped Table III (weights/table3.gz) and the three agents shipped beside it
+(weights/ablate-{full,no-lstm,five-actions}.pt): the card is verified before the table is read;
+the grid is the one the code defines (variants, budget, seeds, the shipped chain, protocol); every row
 is complete and its numbers are those of its own episodes; the card's, the results page's
 (docs/results/table3.md) and the figure's numbers are the file's; and each shipped agent, re-measured on fresh starts (a seed no
 evaluation of it used), is in line with its row."""
@@ -17,13 +17,13 @@ import pytest
 from autophoto._io import ArtifactError, read_card, verify_artifact
 from autophoto.evaluation import ablate as A
 from autophoto.evaluation.protocol import scene_keys
-from autophoto.paths import SHIPPED_AESTHETIC_W2
+from autophoto.paths import SHIPPED_AESTHETIC
 
 ROOT = Path(__file__).resolve().parents[1]
 T3 = A.load_shipped_table3()
 CFG = A.AblationConfig.from_json(T3["config"]) if T3 else None
 # fresh starts: seed 777 (the table's evaluation used seed 0), one apartment and one loft of the test
-# splits (those test_shipped_agent_w2 uses too, so their view banks are built once)
+# splits (those test_shipped_agent uses too, so their view banks are built once)
 FRESH_SCENES = [("apartments", 1005), ("lofts", 2009)]
 FRESH_SEED = 777
 EPISODES = 16
@@ -31,8 +31,8 @@ EPISODES = 16
 
 def test_it_is_the_grid_the_code_defines():
     assert T3 is not None and T3["kind"] == A.TABLE3_KIND
-    want = A.AblationConfig(weights="autophoto/weights/aesthetic-cpu-w2.pt", env_settings=(("world", 2),))
-    assert CFG == want and CFG.steps == A.ABLATION_STEPS and CFG.world == 2
+    want = A.AblationConfig(weights="autophoto/weights/aesthetic-cpu.pt")
+    assert CFG == want and CFG.steps == A.ABLATION_STEPS
     assert set(T3["variants"]) == set(A.VARIANTS)
     n_scenes = {fam: sum(1 for f, _ in scene_keys(list(CFG.splits)) if f == fam) for fam in ("apartments", "lofts")}
     for name, row in T3["variants"].items():
@@ -59,7 +59,7 @@ def test_it_is_the_grid_the_code_defines():
 
 def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
     card = read_card(A.SHIPPED_TABLE3)
-    assert card["command"].startswith("autophoto ablate --preset cpu") and "--set world=2" in card["command"]
+    assert card["command"].startswith("autophoto ablate --preset cpu") and "world" not in card["command"]
     assert card["data"]["missing"] == [] and card["seed"] == {"train": 0, "spread": 1, "eval": 0}
     assert card["metrics"]["markdown"] == A.table3_markdown(T3)
     for name, row in T3["variants"].items():
@@ -86,7 +86,7 @@ def test_the_shipped_agents_are_the_tables_points():
     from autophoto.aesthetics.model import Scorer, load_weights
     from autophoto.agents.ppo import load_agent
 
-    h = Scorer(load_weights(SHIPPED_AESTHETIC_W2)).hash
+    h = Scorer(load_weights(SHIPPED_AESTHETIC)).hash
     for v in A.SHIPPED_AGENT_VARIANTS:
         path = A.shipped_agent_path(v, 2)
         card = read_card(path)
