@@ -40,8 +40,8 @@ def test_every_variant_changes_exactly_its_fields():
     assert set(A.VARIANTS) == set(PAPER_TABLE_III["success_pct"])  # every row has the paper's numbers
     # the full model and the w/o-LSTM variant also get a second seed
     assert cfg.points()[-2:] == [("full", 1), ("no-lstm", 1)] and len(cfg.points()) == 9
-    w2 = A.agent_config(A.AblationConfig(env_settings=(("world", 2),)), "no-lstm", 3)
-    assert w2.seed == 3 and ("world", 2) in tuple(map(tuple, w2.env_settings))
+    other = A.agent_config(A.AblationConfig(env_settings=(("tau_k", 50),)), "no-lstm", 3)
+    assert other.seed == 3 and ("tau_k", 50) in tuple(map(tuple, other.env_settings))
 
 
 def test_bad_grids_are_refused_before_any_work(tmp_path):
@@ -223,11 +223,14 @@ def test_the_shipped_table3_loads_as_json_or_is_refused(tmp_path):
         A.load_shipped_table3(bad)
 
 
-def test_a_grid_config_round_trips_through_json_and_names_its_world():
-    cfg = A.AblationConfig(steps=2048, env_settings=(("world", 2), ("tau_k", 50)), variants=("no-lstm", "full"),
+def test_a_grid_config_round_trips_through_json():
+    cfg = A.AblationConfig(steps=2048, env_settings=(("tau_k", 50),), variants=("no-lstm", "full"),
                            agent_overrides=(("scenes", (("apartments", 0), ("apartments", 1))), ("n_envs", 2)))
     back = A.AblationConfig.from_json(json.loads(json.dumps(cfg.to_json())))
-    assert back == cfg and back.world == 2 and A.AblationConfig().world == 1
+    assert back == cfg
+    # a grid of an earlier version that recorded the looks kept: read as the same grid
+    old = {**cfg.to_json(), "env_settings": [["world", 2], ["tau_k", 50]]}
+    assert A.AblationConfig.from_json(old) == cfg
     assert A.agent_config(back, "no-lstm", 0) == A.agent_config(cfg, "no-lstm", 0)
     with pytest.raises(ValueError, match="not fields of an ablation grid's config: stepz"):
         A.AblationConfig.from_json({**cfg.to_json(), "stepz": 1})
@@ -404,22 +407,22 @@ def test_headings_vs_success_plots_every_trained_agent_per_family():
 
 @pytest.mark.slow
 def test_a_grid_naming_a_shipped_model_from_the_repo_root_finds_it_from_any_folder(tmp_path, monkeypatch):
-    # the shipped Table III records its model as autophoto/weights/aesthetic-cpu-w2.pt, relative to the
+    # the shipped Table III records its model as autophoto/weights/aesthetic-cpu.pt, relative to the
     # repository's root; notebook 06 runs in notebooks/
-    from autophoto.paths import SHIPPED_AESTHETIC_W2, resolve_shipped
+    from autophoto.paths import SHIPPED_AESTHETIC, resolve_shipped
 
     monkeypatch.chdir(tmp_path)
-    assert resolve_shipped("autophoto/weights/aesthetic-cpu-w2.pt") == SHIPPED_AESTHETIC_W2
+    assert resolve_shipped("autophoto/weights/aesthetic-cpu.pt") == SHIPPED_AESTHETIC
     (tmp_path / "autophoto" / "weights").mkdir(parents=True)
-    own = tmp_path / "autophoto" / "weights" / "aesthetic-cpu-w2.pt"
+    own = tmp_path / "autophoto" / "weights" / "aesthetic-cpu.pt"
     own.write_bytes(b"x")
-    assert resolve_shipped("autophoto/weights/aesthetic-cpu-w2.pt") == Path("autophoto/weights/aesthetic-cpu-w2.pt")
+    assert resolve_shipped("autophoto/weights/aesthetic-cpu.pt") == Path("autophoto/weights/aesthetic-cpu.pt")
     own.unlink()  # a file of that name here is the user's, and wins; without it the shipped one is used
-    for other in ("runs/model.pt", "weights/aesthetic-cpu-w2.pt", "/abs/autophoto/weights/x.pt"):
+    for other in ("runs/model.pt", "weights/aesthetic-cpu.pt", "/abs/autophoto/weights/x.pt"):
         assert resolve_shipped(other) == Path(other)
-    cfg = A.AblationConfig(weights="autophoto/weights/aesthetic-cpu-w2.pt", env_settings=(("world", 2),))
+    cfg = A.AblationConfig(weights="autophoto/weights/aesthetic-cpu.pt")
     from autophoto.aesthetics.model import Scorer, load_weights
 
-    assert cfg.scorer().hash == Scorer(load_weights(SHIPPED_AESTHETIC_W2)).hash
+    assert cfg.scorer().hash == Scorer(load_weights(SHIPPED_AESTHETIC)).hash
     with pytest.raises(FileNotFoundError, match="no aesthetic checkpoint at runs/nothing.pt"):
         A.AblationConfig(weights="runs/nothing.pt").scorer()

@@ -179,7 +179,7 @@ def test_ship_writes_table1_and_notes_into_the_cards(sets, tmp_path, monkeypatch
     assert all(torch.equal(a[k], b[k]) for k in a)
 
 
-def test_ship_a_world2_model_beside_world1s_with_table1_on_every_split(sets, tmp_path, monkeypatch):
+def test_ship_a_model_under_its_name_with_table1_on_every_split(sets, tmp_path, monkeypatch):
     from autophoto.aesthetics import recipe as R
 
     ava, cpc, _ = sets
@@ -187,8 +187,8 @@ def test_ship_a_world2_model_beside_world1s_with_table1_on_every_split(sets, tmp
     train(_cfg(iterations=2), cpc, ava, run / "ours", progress=False)
     calls = []
 
-    def fake_eval(weights, data_root, split="test", world=None, **kw):
-        calls.append((tuple(weights), split, world))
+    def fake_eval(weights, data_root, split="test", **kw):
+        calls.append((tuple(weights), split))
         return {name: {"ava_cross_view": {"val": 0.7, "test": 0.8, "lofts": 0.6}[split]} for name in
                 list(weights) + ["pixel statistics"]}
 
@@ -198,14 +198,14 @@ def test_ship_a_world2_model_beside_world1s_with_table1_on_every_split(sets, tmp
     with pytest.raises(ValueError, match="must include 'test'"):
         R.ship(run, data_root=tmp_path / "d", dest=tmp_path / "w", ven=False, splits=("val",))
     assert not calls and not (tmp_path / "w").exists()  # refused before any work
-    res = R.ship(run, data_root=tmp_path / "d", dest=tmp_path / "w", ven=False, world=2, name="aesthetic-cpu-w2",
+    res = R.ship(run, data_root=tmp_path / "d", dest=tmp_path / "w", ven=False, name="aesthetic-mine",
                  splits=("val", "test", "lofts"))
-    assert calls == [(("ours",), sp, 2) for sp in ("val", "test", "lofts")]
+    assert calls == [(("ours",), sp) for sp in ("val", "test", "lofts")]
     assert res["ours"]["ava_cross_view"] == 0.8  # the card's table1 is test's
     assert sorted(p.name for p in (tmp_path / "w").iterdir()) == [
-        "aesthetic-cpu-w2-train_log.csv", "aesthetic-cpu-w2.json", "aesthetic-cpu-w2.pt"]
-    card = json.loads((tmp_path / "w" / "aesthetic-cpu-w2.json").read_text())
-    assert card["world"] == 2 and card["choices_made_on"] == "apartments/val"
+        "aesthetic-mine-train_log.csv", "aesthetic-mine.json", "aesthetic-mine.pt"]
+    card = json.loads((tmp_path / "w" / "aesthetic-mine.json").read_text())
+    assert card["choices_made_on"] == "apartments/val" and "world" not in card
     assert {sp: t["ours"]["ava_cross_view"] for sp, t in card["table1_by_split"].items()} == {
         "val": 0.7, "test": 0.8, "lofts": 0.6}
     assert card["heldout"]["splits"] == {"val": "apartments/val", "test": "apartments/test", "lofts": "lofts/test"}

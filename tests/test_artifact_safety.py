@@ -26,12 +26,10 @@ from autophoto.agents.imitation import load_policy
 from autophoto.agents.ppo import CheckpointError
 
 SHIPPED = sorted(p for p in SHIPPED_DIR.iterdir() if p.suffix == ".pt")
-LOADERS = {"aesthetic-cpu.pt": load_weights, "aesthetic-cpu-ven.pt": load_weights, "aesthetic-cpu-w2.pt": load_weights,
-           "aesthetic-cpu-w2-ven.pt": load_weights, "agent-cpu.pt": ppo.load_agent, "agent-cpu-w2.pt": ppo.load_agent,
-           "imitation-cpu.pt": load_policy, "imitation-cpu-w2.pt": load_policy,
-           # Table III's agents (issue 14)
-           "ablate-w2-full.pt": ppo.load_agent, "ablate-w2-no-lstm.pt": ppo.load_agent,
-           "ablate-w2-five-actions.pt": ppo.load_agent}
+LOADERS = {"aesthetic-cpu.pt": load_weights, "aesthetic-cpu-ven.pt": load_weights, "agent-cpu.pt": ppo.load_agent,
+           "imitation-cpu.pt": load_policy,
+           # Table III's agents
+           "ablate-full.pt": ppo.load_agent, "ablate-no-lstm.pt": ppo.load_agent, "ablate-five-actions.pt": ppo.load_agent}
 
 
 class _Payload:

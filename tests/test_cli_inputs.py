@@ -205,7 +205,7 @@ def test_study_record_card_on_a_baseline_fails_before_the_study(tmp_path, capsys
     assert "has none" in err and not (tmp_path / "banks").exists()
 
 
-def test_world_and_heldout_split_options():
+def test_no_command_takes_a_world_and_heldout_split_options(capsys):
     from autophoto.aesthetics.recipe import HELDOUT_SPLITS
     from autophoto.cli import HELDOUT_CHOICES, build_parser
 
@@ -214,31 +214,31 @@ def test_world_and_heldout_split_options():
     for argv in (["scenes", "info"], ["scenes", "gallery"], ["scenes", "show"], ["aesthetics", "evaluate"],
                  ["aesthetics", "train", "--out", "x"], ["data", "ava-like", "--out", "x", "--n", "3"],
                  ["data", "cpc-like", "--out", "x", "--n", "3"], ["bank", "build"], ["bank", "levels", "--split", "a"]):
-        assert p.parse_args(argv).world == 1
-        assert p.parse_args(argv + ["--world", "2"]).world == 2
+        assert not hasattr(p.parse_args(argv), "world")
         with pytest.raises(SystemExit):
-            p.parse_args(argv + ["--world", "3"])
+            p.parse_args(argv + ["--world", "2"])
+        assert "unrecognized arguments: --world 2" in capsys.readouterr().err
     assert p.parse_args(["aesthetics", "evaluate", "--split", "lofts"]).split == "lofts"
     with pytest.raises(SystemExit):
         p.parse_args(["aesthetics", "evaluate", "--split", "bogus"])
 
 
-def test_scenes_info_of_world2(capsys):
+def test_scenes_info_is_the_scene_make_scene_builds(capsys):
     import json
 
     from autophoto.cli import main
     from autophoto.world import make_scene
 
-    assert main(["scenes", "info", "--family", "apartments", "--seed", "4", "--world", "2", "--json"]) == 0
+    assert main(["scenes", "info", "--family", "apartments", "--seed", "4", "--json"]) == 0
     meta = json.loads(capsys.readouterr().out)
-    assert meta["world"] == 2 and meta["hash"] == make_scene("apartments", 4, world=2).hash
+    assert meta["hash"] == make_scene("apartments", 4).hash
 
 
 def test_aesthetics_train_init_is_checked_before_any_work(tmp_path, capsys):
     from autophoto.cli import main
 
     rc = main(["aesthetics", "train", "--out", str(tmp_path / "run"), "--init", str(tmp_path / "nope.pt"),
-               "--world", "2", "--mode", "full"])
+               "--mode", "full"])
     assert rc != 0
     assert "--init" in capsys.readouterr().err
     assert not (tmp_path / "run" / "data").exists()  # no set was generated

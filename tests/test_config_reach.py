@@ -81,7 +81,7 @@ def _radius_tau(bank, pose, r):
 def built(tmp_path_factory):
     """One env with every field but ``split`` and ``reward`` at a non-default value (mode eval)."""
     folder = tmp_path_factory.mktemp("reach-banks")
-    cfg = EnvConfig(split="apartments/test", scenes=[KEY, KEY2], world=2, mode="eval", features="last", n_actions=5,
+    cfg = EnvConfig(split="apartments/test", scenes=[KEY, KEY2], mode="eval", features="last", n_actions=5,
                     bank_size=12, bank_cache=folder, tau_rule="radius", tau_k=3, tau_radius=50.0, size=24,
                     scene_switch=1, max_actions=3, progress=True)
     env = AutoPhotoEnv(cfg, scorer=FakeScorer())
@@ -94,12 +94,6 @@ def _check_split(env, folder, capfd):
     fam, seeds = split_seeds("apartments/test")
     assert other.scene_keys == [(fam, s) for s in seeds] != AutoPhotoEnv(scorer=FakeScorer()).scene_keys
     assert env.scene_keys == [KEY, KEY2]  # scenes win over the split
-
-
-def _check_world(env, folder, capfd):
-    env.reset(seed=0)
-    fam, seed = env.scene.name.split("/")
-    assert env.scene.hash == make_scene(fam, int(seed), world=2).hash != make_scene(fam, int(seed), world=1).hash
 
 
 def _check_mode(env, folder, capfd):
@@ -173,7 +167,6 @@ def _check_progress(env, folder, capfd):
 ENV_CHECKS = {
     "split": _check_split,
     "scenes": _check_split,
-    "world": _check_world,
     "mode": _check_mode,
     "features": _check_features,
     "n_actions": _check_n_actions,

@@ -101,8 +101,10 @@ def test_agent_config_derives_the_env_config():
     from autophoto.agents.ppo import SHIPPED_AGENT
 
     card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text(encoding="utf-8"))
-    shipped = AgentConfig.from_json(card["config"])
-    assert shipped == PRESETS["cpu"]
+    shipped = AgentConfig.from_json(card["config"])  # the cpu preset, fine-tuned 200k more steps
+    from dataclasses import replace
+
+    assert shipped == replace(PRESETS["cpu"], total_steps=200_000, init_from=card["config"]["init_from"])
     assert shipped.env_config() == EnvConfig(scenes=tuple(shipped.scene_keys()), bank_cache="runs/banks")
 
 
@@ -238,8 +240,8 @@ def test_choices_are_checked_when_the_config_is_made():
     from autophoto.env.settings import choices
 
     assert choices() == {k: tuple(v) for k, v in CHOICES.items()}
-    assert {"mode", "features", "n_actions", "tau_rule", "world", "render_mode"} <= set(CHOICES)
-    for field, bad in (("tau_rule", "nearest"), ("render_mode", "human"), ("world", 9), ("mode", "test")):
-        with pytest.raises(ValueError, match=field if field != "world" else "unknown world"):
+    assert {"mode", "features", "n_actions", "tau_rule", "render_mode"} <= set(CHOICES)
+    for field, bad in (("tau_rule", "nearest"), ("render_mode", "human"), ("mode", "test")):
+        with pytest.raises(ValueError, match=field):
             EnvConfig(**{field: bad})
     assert EnvConfig(tau_rule="radius").tau_rule == "radius"

@@ -83,7 +83,7 @@ class ScriptedObserver:
 
 @pytest.fixture(scope="module")
 def scene():
-    return make_scene(*KEY, world=EnvConfig().world)
+    return make_scene(*KEY)
 
 
 @pytest.fixture(scope="module")

@@ -254,7 +254,7 @@ def test_init_from_errors_say_what_to_give(tmp_path, capsys):
     err = _error([*out, str(run)], capsys)
     assert f"--init-from {run} is a folder, give the checkpoint file" in err
     assert f"e.g. {run / 'checkpoints' / 'latest.pt'}" in err
-    agent = shipped("agent", 1)
+    agent = shipped("agent")
     err = _error([*out, str(agent)], capsys)
     assert f"--init-from: {agent} is not an autophoto training checkpoint (an agent file" in err
     assert "delete" not in err and "a fine-tune starts from a training checkpoint of another run" in err
@@ -400,7 +400,7 @@ def test_valid_results_files_validate(tmp_path, capsys):
     from autophoto.evaluation.protocol import shipped_table2_path
     from autophoto.evaluation.results import check_poses_in_scenes, check_results, read_results
 
-    shipped = shipped_table2_path(2)
+    shipped = shipped_table2_path()
     res, _ = load_results_file(shipped)
     assert check_results(res, str(shipped)) is res and read_results(shipped) == read_json_gz(shipped)
     check_poses_in_scenes(res, list(res["episodes"]), str(shipped))

@@ -139,7 +139,7 @@ def test_two_processes_of_one_grid_keep_each_others_variants(tmp_path):
     # --only splits a grid across processes: each started from the file as it was, and each
     # writes after every variant; neither may drop what the other finished meanwhile
     path = tmp_path / "loss_ablation.json"
-    cfg = L.LossAblationConfig(world=2).to_json()
+    cfg = L.LossAblationConfig().to_json()
     a = {"kind": L.LOSS_ABLATION_KIND, "config": cfg, "variants": {"rank": {"label": "rank only"}}}
     b = {"kind": L.LOSS_ABLATION_KIND, "config": cfg, "variants": {"full": {"label": "full loss (paper)"}}}
     L._write_merged(path, a)

@@ -110,7 +110,7 @@ def _results(method: str, scenes, episodes: int, seed: int = 0) -> dict:
     return P._assemble(cfg, {}, blocks, [method], [f"{f}/{s}" for f, s in scenes])
 
 
-STANDARD = ["--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene", "20"]
+STANDARD = ["--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene", "100"]
 
 
 def test_record_cards_refuses_the_installed_package(tmp_path, monkeypatch, capsys):
@@ -134,10 +134,10 @@ def test_record_cards_refuses_the_installed_package(tmp_path, monkeypatch, capsy
     assert card.read_bytes() == before
     # asked explicitly, the standard protocol is recorded into the shipped card
     scenes = P.scene_keys(["apartments/test", "lofts/test"])
-    monkeypatch.setattr(cli, "_run_evaluation", lambda *a, **k: _results("imitation", scenes, 20))
+    monkeypatch.setattr(cli, "_run_evaluation", lambda *a, **k: _results("imitation", scenes, 100))
     assert main(argv + ["--into-package"]) == 0
     t2 = json.loads(card.read_text())["metrics"]["table2"]
-    assert t2["imitation"]["all"]["n"] == 20 * len(scenes) and "--into-package" not in t2["command"]
+    assert t2["imitation"]["all"]["n"] == 100 * len(scenes) and "--into-package" not in t2["command"]
 
 
 def test_record_cards_refuses_another_protocol(tmp_path, monkeypatch, capsys):
@@ -147,12 +147,13 @@ def test_record_cards_refuses_another_protocol(tmp_path, monkeypatch, capsys):
     policy = _card_copy(tmp_path / "mine")
     card = policy.with_suffix(".json")
     before = card.read_bytes()
-    assert P.standard_protocol(json.loads(before))["episodes_per_scene"] == 20  # the card's table2
+    assert P.standard_protocol(json.loads(before))["episodes_per_scene"] == 100  # the card's table2
     called = []
     monkeypatch.setattr(cli, "_run_evaluation", lambda *a, **k: called.append(1) or _results("imitation", [KEY], 1))
     base = ["evaluate", "--methods", "imitation", "--imitation", str(policy), "--record-cards"]
     for extra, why in ((["--family", "apartments", "--seeds", "1000", "--episodes-per-scene", "1"], "1 scenes"),
-                       (["--split", "apartments/test", "--split", "lofts/test"], "episodes_per_scene 100"),
+                       (["--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene", "20"],
+                        "episodes_per_scene 20"),
                        (STANDARD + ["--seed", "3"], "seed 3")):
         assert main(base + extra) == 2
         err = capsys.readouterr().err

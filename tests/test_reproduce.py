@@ -71,11 +71,11 @@ def test_the_plan_of_an_empty_root_lists_every_stage_missing_with_a_duration_and
         assert r["duration_s"] > 0 and len(r["source"]) > 10, r  # a number and where it comes from
     text = R.format_plan(rows, root)
     total = sum(s.duration_s for s in BUILT)
-    assert R.total_s(rows) == pytest.approx(total) and 12 * 3600 < total < 17 * 3600  # both worlds' chains
+    assert R.total_s(rows) == pytest.approx(total) and 10 * 3600 < total < 14 * 3600
     assert f"total: {R.format_duration(total)} on our 2-core CPU" in text
     assert f"0 of {len(rows)} stages done, {R.format_duration(total)} left to run" in text
     for s in R.STAGES:
-        assert f" {s.name} " in text and f"$ autophoto {' '.join(s.command(root))}" in text
+        assert f" {s.name} " in text and f"$ {R.shown(s.command(root))}" in text
     assert not root.exists()  # planning writes nothing
 
 
@@ -254,14 +254,19 @@ def test_a_stage_not_built_yet_says_so_and_is_skipped(tmp_path):
 
 # ------------------------------------------------------------------------------ the real stages
 def test_every_real_stage_command_parses_with_autophotos_parser_and_stays_in_its_root():
+    from autophoto.aesthetics import datagen
     from autophoto.cli import build_parser
 
     parser = build_parser()
     root = "runs/reproduce-test"
     for s in BUILT:
         for argv in (s.command(root), s.command(root) + list(s.resume_args)):
-            args = parser.parse_args(argv)  # a renamed or removed flag fails here
-            assert callable(args.fn), s.name
+            if argv[:2] == list(R.DATAGEN):  # the pretraining sets: the data generator's own entry
+                args = datagen.build_parser().parse_args(argv[2:])
+                assert args.world == 1, s.name  # the frozen first looks, nowhere else
+            else:
+                args = parser.parse_args(argv)  # a renamed or removed flag fails here
+                assert callable(args.fn), s.name
             for dest in ("out", "json", "cache", "bank_cache", "checkpoint", "figures", "data", "weights", "ven",
                          "agent", "imitation", "results"):
                 value = getattr(args, dest, None)
@@ -273,7 +278,9 @@ def test_every_real_stage_command_parses_with_autophotos_parser_and_stays_in_its
 
 def test_a_real_stage_with_another_config_is_stale_naming_the_field(tmp_path):
     _write(tmp_path / "agent/final.pt", "")
-    card = json.loads((ROOT / "autophoto/weights/agent-cpu.json").read_text())["config"]
+    from autophoto.agents import ppo
+
+    card = ppo.preset("cpu").to_json()  # what the first part of the agent records
     _write(tmp_path / "agent/config.json", json.dumps({**card, "total_steps": 1000}))
     state = R.stage_state(next(s for s in R.STAGES if s.name == "agent"), tmp_path)
     assert state == "stale: agent/config.json: total_steps 1000 stored, 400000 expected"
@@ -281,11 +288,11 @@ def test_a_real_stage_with_another_config_is_stale_naming_the_field(tmp_path):
     assert R.stage_state(next(s for s in R.STAGES if s.name == "agent"), tmp_path) == "done"
     table3 = next(s for s in R.STAGES if s.name == "table3")
     grid = table3.expected_config(tmp_path)
-    # the root's world-2 model, not the shipped one: Table III is measured on world 2's chain
-    assert grid["weights"] == f"{tmp_path}/aesthetics-w2/ours/aesthetic-cpu.pt" and grid["env_settings"] == [["world", 2]]
+    # the root's model, not the shipped one
+    assert grid["weights"] == f"{tmp_path}/aesthetics/ours/aesthetic-cpu.pt" and grid["env_settings"] == []
     _write(tmp_path / "ablate/ablate.json", json.dumps({**grid, "weights": None}))
     assert R.stage_state(table3, tmp_path) == (f"stale: ablate/ablate.json: weights null stored, "
-                                               f"\"{tmp_path}/aesthetics-w2/ours/aesthetic-cpu.pt\" expected")
+                                               f"\"{tmp_path}/aesthetics/ours/aesthetic-cpu.pt\" expected")
 
 
 def _materialise(stage, root: Path) -> None:
@@ -323,10 +330,10 @@ def test_the_real_chain_runs_every_stage_once_in_order_then_skips_them(tmp_path)
     agent = next(s for s in R.STAGES if s.name == "agent")
     assert R.stage_state(agent, tmp_path) == "partial (resumes)"
     calls = []
-    with pytest.raises(R.StageError, match="stage table2 is stale: older than the outputs of agent"):
+    with pytest.raises(R.StageError, match="stage agent-ft is stale: older than the outputs of agent"):
         R.run(tmp_path, execute=lambda argv: calls.append(argv) or _materialise(agent, tmp_path) or 0,
               echo=lambda s: None)
-    assert calls == [agent.command(tmp_path) + ["--resume"]]  # then Table II, made from the old agent, is refused
+    assert calls == [agent.command(tmp_path) + ["--resume"]]  # then the fine-tune, made from the old agent, is refused
 
 
 @pytest.mark.slow
@@ -350,54 +357,59 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
 
     st = {s.name: s for s in R.STAGES}
     root = "runs/r"
+    # the agent in two parts (400k, then 200k from its final.pt), the imitation policy
     assert norm(ppo.preset("cpu").to_json()) == st["agent"].expected_config(root)
+    ft = parser.parse_args(st["agent-ft"].command(root))
+    assert (ft.init_from, ft.steps) == (f"{root}/agent/final.pt", 200_000)
+    want_ft = ppo.preset("cpu", total_steps=200_000, init_from=f"{root}/agent/final.pt")
+    assert norm(want_ft.to_json()) == st["agent-ft"].expected_config(root)
     assert norm(IMITATION_PRESETS["cpu"].to_json()) == st["imitation"].expected_config(root)
     cpu = recipe("cpu", quick=False)
-    for name, mode in (("aesthetic", "full"), ("ven", "ven")):
+    # the pretrained models: the cpu recipe on the pretraining sets; then the fine-tunes
+    for name, mode in (("aesthetic-pretrain", "full"), ("ven-pretrain", "ven")):
         train = norm(dataclasses.asdict(dataclasses.replace(cpu["train"], mode=mode)))
         want = st[name].expected_config(root)
         assert {k: train.get(k) for k in want} == want, name
-    parser = build_parser()
-    ava = parser.parse_args(st["data-ava"].command(root))
-    cpc = parser.parse_args(st["data-cpc"].command(root))
+    for name, mode, init in (("aesthetic", "full", R.PRE_AESTHETIC), ("ven", "ven", R.PRE_VEN)):
+        a = parser.parse_args(st[name].command(root))
+        assert (a.iterations, a.lr, a.warmup, a.init) == (1500, 3e-4, 50, init.format(root=root)), name
+        train = norm(dataclasses.asdict(dataclasses.replace(cpu["train"], mode=mode, iterations=1500, lr=3e-4,
+                                                            warmup=50, init=init.format(root=root))))
+        want = st[name].expected_config(root)
+        assert {k: train.get(k) for k in want} == want, name
+    from autophoto.aesthetics import datagen
+
     data = cpu["data"]
-    assert (ava.n, ava.size, ava.seed, ava.split) == (data["ava_n"], data["size"], 0, "apartments/train")
-    assert (cpc.n, [cpc.width, cpc.height]) == (data["cpc_n"], list(data["cpc_size"]))
+    for stage, world in (("data-ava-pretrain", 1), ("data-ava", None)):
+        argv = st[stage].command(root)
+        ava = datagen.build_parser().parse_args(argv[3:]) if world else parser.parse_args(argv)
+        assert (ava.n, ava.size, ava.seed, ava.split) == (data["ava_n"], data["size"], 0, "apartments/train")
+    for stage, world in (("data-cpc-pretrain", 1), ("data-cpc", None)):
+        argv = st[stage].command(root)
+        cpc = datagen.build_parser().parse_args(argv[3:]) if world else parser.parse_args(argv)
+        assert (cpc.n, [cpc.width, cpc.height]) == (data["cpc_n"], list(data["cpc_size"]))
+    cpc = parser.parse_args(st["data-cpc"].command(root))
     defaults = inspect.signature(make_cpc_like).parameters  # what aesthetics train's ensure_sets passes
     assert (cpc.hfov, cpc.crops, cpc.annotators) == tuple(
         defaults[k].default for k in ("hfov_deg", "n_crops", "n_annotators"))
+    assert st["data-ava-pretrain"].expected_config(root) == {"split": "apartments/train", "n": data["ava_n"],
+                                                             "seed": 0, "size": data["size"], "world": 1}
     assert st["data-ava"].expected_config(root) == {"split": "apartments/train", "n": data["ava_n"], "seed": 0,
-                                                    "size": data["size"], "world": 1}
+                                                    "size": data["size"]}
     assert st["data-cpc"].expected_config(root)["size"] == list(data["cpc_size"])
     assert [s for _, s in ppo.preset("cpu").scenes] == list(R.TRAIN_SCENES) == list(split_seeds("apartments/train")[1][:32])
     assert R.TEST_APARTMENTS == split_seeds("apartments/test")[1] and R.TEST_LOFTS == split_seeds("lofts/test")[1]
     t2 = parser.parse_args(st["table2"].command(root))
     assert st["table2"].expected_config(root)["scenes"] == [list(k) for k in scene_keys(t2.split)]
     assert st["table2"].expected_config(root)["episodes_per_scene"] == t2.episodes_per_scene == 100
+    assert st["table2"].expected_config(root)["env_kwargs"] == {}
     study = parser.parse_args(st["study"].command(root))
     want = st["study"].expected_config(root)
     assert (want["n_pairs"], want["n_participants"], want["method"]) == (study.photos, study.participants, study.method)
     assert list(R.ABLATION_POINTS) == [point_name(v, s) for v, s in AblationConfig().points()]
-    # world 2's chain: the agent in two parts (400k, then 200k from its final.pt), imitation, the fine-tunes
-    w2 = {"world": 2}
-    assert norm(ppo.preset("cpu").with_env_settings(w2).to_json()) == st["agent-w2"].expected_config(root)
-    ft = parser.parse_args(st["agent-w2-ft"].command(root))
-    assert (ft.init_from, ft.steps) == (f"{root}/agent-w2/final.pt", 200_000)
-    want_ft = ppo.preset("cpu", total_steps=200_000, init_from=f"{root}/agent-w2/final.pt").with_env_settings(w2)
-    assert norm(want_ft.to_json()) == st["agent-w2-ft"].expected_config(root)
-    assert norm(IMITATION_PRESETS["cpu"].with_env_settings(w2).to_json()) == st["imitation-w2"].expected_config(root)
-    for name, mode, init in (("aesthetic-w2", "full", R.AESTHETIC), ("ven-w2", "ven", R.VEN)):
-        a = parser.parse_args(st[name].command(root))
-        assert (a.world, a.iterations, a.lr, a.warmup, a.init) == (2, 1500, 3e-4, 50, init.format(root=root)), name
-        train = norm(dataclasses.asdict(dataclasses.replace(cpu["train"], mode=mode, iterations=1500, lr=3e-4,
-                                                            warmup=50, init=init.format(root=root))))
-        want = st[name].expected_config(root)
-        assert {k: train.get(k) for k in want} == want, name
-    assert st["table2-w2"].expected_config(root)["env_kwargs"] == w2
     from autophoto.aesthetics.loss_ablation import LossAblationConfig
 
-    la = parser.parse_args(st["aes-loss-ablation"].command(root))
-    assert la.world == 2 and st["aes-loss-ablation"].expected_config(root) == norm(LossAblationConfig(world=2).to_json())
+    assert st["aes-loss-ablation"].expected_config(root) == norm(LossAblationConfig().to_json())
     # the grid configuration `autophoto ablate` builds from the stage's command (what ablate.json stores)
     import autophoto.evaluation.ablate as A
     from autophoto.cli import main

@@ -378,10 +378,8 @@ def read_sidecar(root) -> list[dict]:
 
 
 # ------------------------------------------------------------------------------ the pretraining sets
-def main(argv=None) -> int:
-    """``python -m autophoto.aesthetics.datagen {ava-like,cpc-like} --out DIR --n N [--world 1] ...``:
-    what ``autophoto data`` does, with the one extra option of the frozen first looks (``--world
-    1``) that ``autophoto reproduce``'s pretraining stages use; not a command of the CLI."""
+def build_parser():
+    """The parser of :func:`main` (``python -m autophoto.aesthetics.datagen``)."""
     import argparse
 
     from ..world.scenes import WORLDS
@@ -399,6 +397,14 @@ def main(argv=None) -> int:
     ap.add_argument("--width", type=int, default=192, help="cpc-like: the wide render's width (px)")
     ap.add_argument("--height", type=int, default=144, help="cpc-like: the wide render's height (px)")
     ap.add_argument("--quiet", action="store_true")
+    return ap
+
+
+def main(argv=None) -> int:
+    """``python -m autophoto.aesthetics.datagen {ava-like,cpc-like} --out DIR --n N [--world 1] ...``:
+    what ``autophoto data`` does, with the one extra option of the frozen first looks (``--world
+    1``) that ``autophoto reproduce``'s pretraining stages use; not a command of the CLI."""
+    ap = build_parser()
     a = ap.parse_args(argv)
     kw = dict(split=a.split, seed=a.seed, progress=not a.quiet, world=a.world)
     try:

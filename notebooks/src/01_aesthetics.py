@@ -188,8 +188,7 @@ plt.show()
 # What each term buys is measured, not only argued, in notebook 06, section 5 (the loss
 # ablation, `autophoto aesthetics ablate-loss`): rank only, rank + sim, rank + expo, the full
 # loss and two other values of $\lambda$, each trained from scratch at one budget and measured
-# with this notebook's Table I. Its shipped results (`autophoto.aesthetics.loss_ablation`, world
-# 2's sets), as differences from rank only: the exposure row, its $\times 4$ half on its own, and
+# with this notebook's Table I. Its shipped results (`autophoto.aesthetics.loss_ablation`), as differences from rank only: the exposure row, its $\times 4$ half on its own, and
 # the minimal-crop error as a ratio.
 
 # %%

@@ -74,8 +74,10 @@ plt.show()
 
 # %% [markdown]
 # ## 2. The two families side by side
-# Apartments: closed rooms, doorways, warm/modern/colourful palettes, moods *daylight,
-# evening, mixed*. Lofts: one open space with alcoves, tall ceilings with beams, big
+# Apartments: closed rooms, doorways, warm/modern/colourful palettes and dark or urban ones
+# (charcoal and teal walls, concrete, painted brick, black steel), moods from *daylight* through
+# *evening, mixed, overcast, dusk* to *night*, a dimmer on every light, and sparse furnishing a
+# quarter of the time. Lofts: one open space with alcoves, tall ceilings with beams, big
 # steel-framed windows, concrete or pale Scandinavian wood, moods *overcast, golden hour,
 # night*. Each row shows the most furnished of twelve random views and the map.
 

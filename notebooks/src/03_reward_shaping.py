@@ -84,7 +84,8 @@ print(f"beat tau (K nearest): {100 * beat_rate(bank, k=k):.1f} %, "
 # global threshold, a start in a bare hallway would be nearly hopeless within a short episode
 # and a start in the best room trivial, so success would measure where the agent was dropped
 # more than how well it photographs. Success would also follow a home's score level: in the
-# README's score levels the night-lit lofts have $\tau$ below zero, while apartments sit near 2.
+# homes' score levels (`docs/results/scenes.md`) the night-lit lofts have $\tau$ far below the
+# bright apartments'.
 # The local threshold asks the same question everywhere: can you take a better photo than is
 # typical *around here*, in a few moves? And since $K = 100$ of $N = 2000$ uniformly placed
 # samples is always 5 % of a home's samples, the region grows with the home; the radius rule

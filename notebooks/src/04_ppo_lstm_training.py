@@ -347,9 +347,10 @@ inline
 # most of their moves being turns, so spinning is what this reward asks for; but some settle on
 # left turns and others on right, so the direction is the run's.
 #
-# Its weakness fits the same picture. In the four night-lit lofts it often never captures
-# (README: forced at the 100-action cap in 65-100 % of their episodes): no heading there
-# reaches the score level it learnt to expect in the brighter apartments it trained in.
+# The same picture explains why the training homes span every light, from daylight to night:
+# an agent trained in bright apartments only learnt to expect their score level, and in
+# night-lit lofts, where no heading reaches it, it was forced to capture at the 100-action cap
+# in most episodes (`docs/worlds.md`). Section 6's exercise runs the shipped agent in one.
 #
 # The actions themselves, counted over episodes of the shipped agent in validation homes
 # (`apartments/val`: in no training set and no test split). The agent's actions do not depend
@@ -453,14 +454,13 @@ print(", ".join(f"{kind} {100 * sum(n in names for n in named) / len(named):.1f}
 #           + (" (forced at the cap)" if info.get("forced_capture") else ""))
 # ```
 #
-# Expect longer episodes, and often a capture forced at the 100-action cap instead of one the
-# agent chose: the README reports that in the four night-lit lofts (2006, 2011, 2014 and 2015,
-# with $\tau$ from -1.1 to -0.4) the agent is forced in 65-100 % of episodes. Turning on the
-# spot, it keeps waiting for a view at the score level of the apartments it trained in, and
-# none there is that bright. Its memory has learnt a level, not "better than around here";
-# training homes with a wider range of looks and light levels (world 2, README) are meant to
-# address that. Your three episodes are a small sample, and the agent samples its actions, so they
-# vary from run to run.
+# Expect episodes that end with a capture the agent chose, not one forced at the 100-action cap,
+# even though $\tau$ of a night-lit loft is far below that of a bright apartment. The agent was
+# trained in homes lit from daylight to night, so its memory has learnt "better than around here"
+# rather than one absolute score level; the shipped Table II's breakdown by lighting mood
+# (`docs/results/table2.md`) shows how rarely it is forced in each light. An agent trained in
+# bright homes only did not manage that (`docs/worlds.md`). Your three episodes are a small
+# sample, and the agent samples its actions, so they vary from run to run.
 #
 # </details>
 

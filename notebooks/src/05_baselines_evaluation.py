@@ -26,14 +26,9 @@
 # 56.6 %. To show what Greedy's search is worth when looking is free, we also run **16 moves**
 # (probes free, an oracle that sees every neighbouring view before it moves).
 #
-# This notebook runs **world 2's chain** (`WORLD = 2`): homes re-dressed with the full range of
-# looks and light, from bright daylight to night-lit concrete, and the aesthetic model, agent and
-# imitation policy trained there. World 2 was made because world 1's agent, trained in bright
-# apartments only, was forced to capture at the 100-action cap in most episodes of the night-lit
-# lofts, whose score level no world-1 apartment comes near (notebook 04, section 6;
-# `docs/worlds.md` describes both worlds). One `world=` argument picks the whole chain:
-# `default_scorer(WORLD)`, `make_method(name, world=WORLD)` and `env_kwargs={"world": WORLD}`
-# for the environments. Set `WORLD = 1` to see the original homes with world 1's chain.
+# The homes range from bright daylight to night-lit concrete, and the shipped chain (the
+# aesthetic model, the agent and the imitation policy) was trained in them: `default_scorer()`
+# and `make_method(name)` give it. (Why the homes span that range of light: `docs/worlds.md`.)
 
 # %%
 import json
@@ -52,11 +47,9 @@ from autophoto.viz import figures
 
 QUICK = os.environ.get("AUTOPHOTO_QUICK") == "1"
 BANK = 300 if QUICK else 2000
-WORLD = 2
-ENV = {"world": WORLD}
-scorer = default_scorer(WORLD)
+scorer = default_scorer()
 names = ["random", "rule-of-thirds", "greedy", "keyframe", "imitation", "autophoto"]
-methods = {m: make_method(m, world=WORLD) for m in names}
+methods = {m: make_method(m) for m in names}
 
 # %% [markdown]
 # ## 1. Every method from the same start
@@ -74,14 +67,13 @@ methods = {m: make_method(m, world=WORLD) for m in names}
 
 # %%
 key = ("apartments", 1004)
-one = P.evaluate(methods, [key], episodes_per_scene=1, seed=3, scorer=scorer, bank_size=BANK, env_kwargs=ENV,
-                 progress=False)
+one = P.evaluate(methods, [key], episodes_per_scene=1, seed=3, scorer=scorer, bank_size=BANK, progress=False)
 recs = {m: one["episodes"][m][0] for m in names}
 fig, axes = plt.subplots(2, 3, figsize=(14, 9))
 from autophoto.world import make_scene
 from autophoto.world.navigation import Navigator, Pose
 
-scene = make_scene(*key, world=WORLD)
+scene = make_scene(*key)
 nav = Navigator(scene)
 for ax, m in zip(axes.flat, names):
     r = recs[m]
@@ -172,15 +164,15 @@ print("dominant blob (spectral):", B.dominant_blob(sal))
 # ## 2. Table II
 # 100 episodes per unseen scene in the paper (20 apartments and 18 lofts here: N = 2000 and
 # 1800), success rate with the binomial standard error $\sqrt{p(1-p)/N}$. The full run is
-# `autophoto evaluate --split apartments/test --split lofts/test --set world=2 --json T2.json`
+# `autophoto evaluate --split apartments/test --split lofts/test --json T2.json`
 # (resumable with `--checkpoint`; about 3 h on our 2-core CPU, most of it Greedy's probes). Its
-# result is shipped: `autophoto/weights/table2-w2.gz`, every method's 3800 episodes with the
+# result is shipped: `autophoto/weights/table2.gz`, every method's 3800 episodes with the
 # commands that made them in its card, which full mode reads (`P.load_shipped_table2`, checked
 # against the card's SHA-256 first). In quick mode this cell runs a small version: 2 scenes per
 # family, 3 episodes each.
 
 # %%
-shipped_t2 = None if QUICK else P.load_shipped_table2(WORLD)
+shipped_t2 = None if QUICK else P.load_shipped_table2()
 if shipped_t2 is not None:
     results = shipped_t2
 else:
@@ -190,7 +182,7 @@ else:
     for k, rule in enumerate(("moves", "actions")):
         ms = {m: v for m, v in methods.items() if k == 0 or m not in ("autophoto", "imitation")}
         by_rule[rule] = P.evaluate(ms, scenes, episodes_per_scene=eps, budget_rule=rule, scorer=scorer,
-                                   bank_size=BANK, env_kwargs=ENV, progress=not QUICK,
+                                   bank_size=BANK, progress=not QUICK,
                                    checkpoint=None if QUICK else f"runs/eval/nb05.{rule}.json")
     results = P.combine_budget_rules(by_rule)
 display(Markdown(P.table2_markdown(results)))
@@ -255,7 +247,7 @@ from autophoto.evaluation.study import format_study, pairs_from_records, prefere
 
 lofts = [r for r in results["episodes"]["autophoto"] if r["family"] == "lofts"]
 pairs = pairs_from_records(lofts, n=min(64, len(lofts)), seed=0)
-study = preference_study(pairs, n_participants=8 if QUICK else 46, seed=0, world=WORLD)  # views rendered in WORLD
+study = preference_study(pairs, n_participants=8 if QUICK else 46, seed=0)
 print(format_study(study))
 print(json.dumps({k: study[k] for k in ("n_kept", "n_dropped", "answers") if k in study}, default=str))
 
@@ -267,8 +259,7 @@ print(json.dumps({k: study[k] for k in ("n_kept", "n_dropped", "answers") if k i
 # autophoto study serve --results runs/eval/table2.json --db study.sqlite
 # ```
 #
-# renders each pair's two photographs once (the episode's start and final poses, at 512 px, in
-# the world the evaluation's scenes were built in), stores them beside the database, and serves
+# renders each pair's two photographs once (the episode's start and final poses, at 512 px), stores them beside the database, and serves
 # the study on http://127.0.0.1:8765/ (this machine only; `--host` opens it on a network, with a
 # warning). Each participant reads a consent page, then gets every pair in its own random order
 # with the captured photo on a random side, three sentinels, a progress bar, and answers with the
@@ -288,7 +279,6 @@ print(json.dumps({k: study[k] for k in ("n_kept", "n_dropped", "answers") if k i
 # %%
 import tempfile
 
-from autophoto.evaluation.breakdown import results_world
 from autophoto.evaluation.studyweb import analyze, format_analysis, prepare_study, simulate, spawn_server
 from autophoto.evaluation.studyweb.simulation import http_json
 
@@ -307,7 +297,7 @@ people = simulate(db, n_people)
 web = analyze(db)
 print(format_analysis(web))
 same = preference_study(pairs_from_records(results["episodes"]["autophoto"], n=n_photos, seed=0),
-                        n_participants=n_people, seed=0, world=results_world(results))
+                        n_participants=n_people, seed=0)
 print("autophoto study, same pairs and participants:", format_study(same))
 if QUICK:
     proc.terminate()  # otherwise it serves until this kernel stops (or proc.terminate())
@@ -360,13 +350,13 @@ if QUICK:
 # The code runs the quick mode's small evaluation (2 scenes a family, 3 episodes each) for the
 # three baselines concerned; at the full protocol's 100 episodes of 38 scenes this takes hours on
 # a 2-core CPU (`autophoto evaluate --methods random,greedy,keyframe --budget-limit 51 --split
-# apartments/test --split lofts/test --set world=2 --json T2-51.json`).
+# apartments/test --split lofts/test --json T2-51.json`).
 #
 # ```python
 # small = [("apartments", 1000), ("apartments", 1001), ("lofts", 2000), ("lofts", 2001)]
 # by_rule_51 = {rule: P.evaluate({m: methods[m] for m in ("random", "greedy", "keyframe")}, small,
 #                                episodes_per_scene=3, budget_rule=rule, budget_limit=51, scorer=scorer,
-#                                bank_size=BANK, env_kwargs=ENV, progress=False)
+#                                bank_size=BANK, progress=False)
 #               for rule in ("moves", "actions")}
 # display(Markdown(P.table2_markdown(P.combine_budget_rules(by_rule_51))))
 # ```
@@ -393,7 +383,7 @@ if QUICK:
 #
 # ```python
 # for rate in (0.0, 0.8):
-#     st = preference_study(pairs, n_participants=8 if QUICK else 46, seed=0, world=WORLD, careless_rate=rate)
+#     st = preference_study(pairs, n_participants=8 if QUICK else 46, seed=0, careless_rate=rate)
 #     print(f"careless_rate {rate}: {format_study(st)}")
 # ```
 #

@@ -70,9 +70,9 @@ display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|
 #
 # Full mode reads a finished grid from `runs/ablate` (or from the folder named by
 # `AUTOPHOTO_ABLATE_GRID`); else it shows the shipped Table III
-# (`autophoto/weights/table3-w2.gz` with its card `table3-w2.json`) and watches the three
-# agents shipped beside it (`ablate-w2-full.pt`, `ablate-w2-no-lstm.pt`,
-# `ablate-w2-five-actions.pt`, each with its card), so nothing is trained; with neither, it runs
+# (`autophoto/weights/table3.gz` with its card `table3.json`) and watches the three
+# agents shipped beside it (`ablate-full.pt`, `ablate-no-lstm.pt`,
+# `ablate-five-actions.pt`, each with its card), so nothing is trained; with neither, it runs
 # the grid there, continuing whatever is already trained. Quick mode runs a tiny grid: three variants, two training homes,
 # 2 environments, a few thousand steps, evaluated on one apartment and one loft.
 
@@ -87,13 +87,13 @@ if QUICK:
     shipped = None
 else:
     shipped = A.load_shipped_table3()
-    # the shipped grid's configuration (its world, aesthetic model, budget), so that the agents this
+    # the shipped grid's configuration (its aesthetic model, budget), so that the agents this
     # notebook trains or reads below are those of the shipped table
     cfg = A.AblationConfig.from_json(shipped["config"]) if shipped is not None else A.AblationConfig()
     # AUTOPHOTO_ABLATE_GRID: a finished grid elsewhere (e.g. the one `autophoto ablate` made for the
     # shipped table), so that the agents below are read from it rather than trained again
     grid = Path(os.environ.get("AUTOPHOTO_ABLATE_GRID", "runs/ablate"))
-scorer = cfg.scorer()  # the grid's aesthetic model: its weights, else the shipped model of its world
+scorer = cfg.scorer()  # the grid's aesthetic model: its weights, else the shipped model
 if shipped is not None and not (grid / "table3.json").exists():
     t3 = shipped
     print(f"the shipped Table III ({A.SHIPPED_TABLE3}) and the agents shipped beside it")
@@ -195,7 +195,7 @@ from autophoto.world.navigation import Pose
 
 def trained(variant):
     """The agent of one grid point: the grid's own, else the shipped agent of that very point
-    (`autophoto/weights/ablate-w2-<variant>.pt`), else trained into the grid now."""
+    (`autophoto/weights/ablate-<variant>.pt`), else trained into the grid now."""
     return A.point_agent(cfg, variant, cfg.seed, grid, scorer=scorer, progress=not QUICK)
 
 
@@ -204,7 +204,7 @@ def episodes(agent, variant, key, n):
     acfg = A.agent_config(cfg, variant, cfg.seed)
     starts = start_states(key, n, seed=cfg.eval_seed)
     env = AutoPhotoEnv(scenes=[key], mode="eval", scorer=scorer, start_states=starts, bank_cache="runs/banks",
-                       bank_size=cfg.bank_size, n_actions=acfg.n_actions, features=acfg.features, world=cfg.world)
+                       bank_size=cfg.bank_size, n_actions=acfg.n_actions, features=acfg.features)
     out = []
     for _ in starts:
         env.reset()
@@ -342,11 +342,11 @@ if any("moves" in f for row in t3["variants"].values() for f in row["families"].
 # between ranking and robustness moves the rows.
 #
 # ```
-# autophoto aesthetics ablate-loss --out runs/loss-ablation [--world 2] [--resume]
+# autophoto aesthetics ablate-loss --out runs/loss-ablation [--resume]
 # ```
 #
-# Full mode reads the shipped results (`autophoto/weights/loss-ablation-w2.gz` and its card
-# `loss-ablation-w2.json`: results only, no weights)
+# Full mode reads the shipped results (`autophoto/weights/loss-ablation.gz` and its card
+# `loss-ablation.json`: results only, no weights)
 # or runs the ablation into `runs/loss-ablation`; quick mode trains two variants for a few
 # iterations on tiny sets, so its bars say nothing.
 
@@ -357,7 +357,7 @@ from autophoto.viz.aesthetics import loss_ablation_bars
 la = None if QUICK else LA.load_loss_ablation()
 if la is None:
     la_cfg = (LA.LossAblationConfig(iterations=20, variants=("rank", "full"), splits=("val",)) if QUICK
-              else LA.LossAblationConfig(world=2))
+              else LA.LossAblationConfig())
     la_out = Path("runs/nb06_loss_quick" if QUICK else "runs/loss-ablation")
     la = LA.loss_ablation(la_cfg, la_out, resume=(la_out / "loss_ablation.json").exists(), progress=not QUICK)
 loss_ablation_bars(la)
@@ -376,7 +376,7 @@ if "rank" in la["variants"]:
     display(Markdown(LA.loss_ablation_effects(la)))
 
 # %% [markdown]
-# What the shipped grid shows (full mode; world 2's sets, six models from scratch at 1500
+# What the shipped grid shows (full mode; six models from scratch at 1500
 # iterations; README, "The aesthetics loss ablation"):
 #
 # * The ranking data teach the ranking rows by themselves: cross-view, crop ranking and the
