@@ -18,10 +18,12 @@ $(STAMP): environment.txt pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
-# The main job: the shipped agent photographs a loft it never saw (pictures, map, meshcat replay),
-# from start 1 of the scene's seeded evaluation starts.
+# The main job: the shipped agent photographs a loft it never saw (pictures, map, meshcat replay).
+# The loft and the start are those of the shipped Table II's episode that shows the agent's usual
+# result there, not its best: among the episodes in lofts with the majority outcome, the one whose
+# score gain is the median (autophoto.evaluation.capture.representative_start).
 demo: install
-	$(VENV)/bin/autophoto capture --family lofts --seed 2003 --start 1 --out $(OUT)
+	$(VENV)/bin/autophoto capture --family lofts --seed 2001 --start 63 --out $(OUT)
 
 # The whole chain from nothing into ROOT (autophoto reproduce: data, aesthetic and VEN-like models,
 # Table I, view banks, agent, imitation, Table II at 100 episodes a scene, the study, Table III, the

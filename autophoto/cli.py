@@ -30,7 +30,7 @@ import threading
 from pathlib import Path
 
 from ._io import load_card
-from .constants import MAX_EPISODE_ACTIONS, MAX_SEED
+from .constants import DEMO_FAMILY, DEMO_SEED, DEMO_START, MAX_EPISODE_ACTIONS, MAX_SEED
 from .paths import BANK_CACHE
 
 
@@ -1383,10 +1383,12 @@ def _add_capture(sub) -> None:
 
     cp = sub.add_parser("capture", aliases=["demo"],
                         help="the main job: the agent photographs a scene; pictures and a replay")
-    cp.add_argument("--family", type=_family, default="lofts")
-    cp.add_argument("--seed", type=SEED, default=2003)
+    cp.add_argument("--family", type=_family, default=DEMO_FAMILY)
+    cp.add_argument("--seed", type=SEED, default=DEMO_SEED)
     cp.add_argument("--out", default="out/capture")
-    cp.add_argument("--start", type=_int_range(0, MAX_START_STATES - 1), default=0, help="index into the scene's seeded start states")
+    cp.add_argument("--start", type=_int_range(0, MAX_START_STATES - 1), default=DEMO_START,
+                    help="index into the scene's seeded start states (the default scene and start: the demo's, the "
+                         "shipped agent's usual episode in an unseen loft)")
     cp.add_argument("--start-seed", type=SEED, default=0, help="seed of the start states (as in evaluate)")
     cp.add_argument("--pose", default=None, help="explicit start pose x,y,yaw instead of --start")
     cp.add_argument("--method", default="autophoto", help="autophoto or imitation")

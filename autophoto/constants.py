@@ -37,6 +37,10 @@ MAX_SEED = 2**31 - 1  # every seed (a scene's, a start state's, a training run's
 YAW_LATTICE_DEG = 10  # every action turns by a multiple of 10 degrees
 POSITION_LATTICE_M = 0.05  # positions snap to a 5 cm grid (also the occupancy cell)
 AGENT_RADIUS_M = 0.2  # collision radius of the camera platform
+#: the demo's capture (``make demo``, the defaults of ``autophoto capture`` and ``capture()``): a loft
+#: of the unseen family, from the start of the shipped Table II that shows the agent's usual
+#: episode there (autophoto.evaluation.capture.representative_start; a test checks it)
+DEMO_FAMILY, DEMO_SEED, DEMO_START = "lofts", 2001, 63
 
 # --- Aesthetic model (Sec. 5, 6.1) ------------------------------------------------------
 AES_RANK_MARGIN = 1.0  # Sec. 5 eq. 1: l_rank = max(0, phi(s2) - phi(s1) + 1)

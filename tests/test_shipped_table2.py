@@ -102,3 +102,31 @@ def test_a_homes_scene_wide_threshold_is_re_measured_from_a_fresh_bank(tmp_path)
     tau = P.scene_taus(one, default_scorer(), bank_cache=tmp_path, progress=False)["lofts/2003"]
     (recorded,) = {r["scene_tau"] for r in T2["episodes"]["autophoto"] if r["scene"] == "lofts/2003"}
     assert recorded == pytest.approx(tau, abs=1e-4)
+
+
+def test_the_demo_photographs_the_agents_usual_episode_in_an_unseen_loft():
+    from pathlib import Path
+
+    from autophoto.constants import DEMO_FAMILY, DEMO_SEED, DEMO_START
+    from autophoto.evaluation.capture import representative_start
+
+    assert DEMO_FAMILY == "lofts" and representative_start(T2) == (DEMO_SEED, DEMO_START)
+    makefile = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
+    assert f"capture --family {DEMO_FAMILY} --seed {DEMO_SEED} --start {DEMO_START} " in makefile
+
+
+def test_the_representative_start_is_the_median_gain_of_the_usual_outcome():
+    from autophoto.evaluation.capture import representative_start
+
+    def rec(seed, ep, start, final, success, steps=5, family="lofts"):
+        return {"family": family, "scene_seed": seed, "episode": ep, "start_score": start, "final_score": final,
+                "success": success, "steps": steps}
+
+    recs = [rec(1, 0, 0.0, 3.0, True), rec(1, 1, 0.0, 1.0, True), rec(2, 0, 0.0, 2.0, True, steps=9),
+            rec(2, 1, 0.0, 2.0, True, steps=4), rec(3, 0, 0.0, 9.0, False), rec(4, 0, 0.0, 5.0, True, family="x")]
+    # successes are the majority: gains 3, 1, 2, 2 -> median 2; the tie goes to the fewer steps
+    assert representative_start({"episodes": {"autophoto": recs}}) == (2, 1)
+    fails = [rec(1, k, 0.0, 0.1 * k, False) for k in range(5)] + [rec(9, 0, 0.0, 0.2, True)]
+    assert representative_start({"episodes": {"autophoto": fails}}) == (1, 2)  # failures usual: their median
+    with pytest.raises(ValueError, match="no episodes of 'autophoto' in 'lofts'"):
+        representative_start({"episodes": {"autophoto": [recs[-1]]}})

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..agents.common import check_scorer
-from ..constants import ACTION_NAMES, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
+from ..constants import ACTION_NAMES, DEMO_FAMILY, DEMO_SEED, DEMO_START, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
 from ..paths import BANK_CACHE
 from ..runtime import EnvBody, PolicyPhotographer, run
 
@@ -176,7 +176,7 @@ def check_start_pose(family: str, seed: int, pose):
     return p
 
 
-def capture(family: str = "lofts", seed: int = 2003, out="out/capture", agent=None, start: int = 0,
+def capture(family: str = DEMO_FAMILY, seed: int = DEMO_SEED, out="out/capture", agent=None, start: int = DEMO_START,
             start_seed: int = 0, pose=None, scorer=None, bank_cache=BANK_CACHE, photo_size: int = 512,
             size: int = 128, bank_size: int = VIEW_BANK_SIZE, pictures: Pictures | None = None,
             env_kwargs: Mapping | None = None) -> dict:
@@ -259,6 +259,24 @@ def _capture(out: Path, stage: Path, env_cfg, *, family, seed, agent, start, sta
     return result
 
 
+def representative_start(results: Mapping, method: str = "autophoto", family: str = "lofts") -> tuple[int, int]:
+    """``(scene seed, start)`` of the episode of ``method`` in ``family`` (a Table II results dict)
+    that shows what the method typically does, not its best: among its episodes whose success is
+    the majority outcome of the family, the one whose score gain (final minus start score) is the
+    median gain of those episodes; ties go to the fewest steps, then the lowest scene and start.
+    ``make demo`` photographs from the start this picks in the shipped Table II."""
+    recs = [r for r in results["episodes"][method] if r["family"] == family]
+    if not recs:
+        raise ValueError(f"no episodes of {method!r} in {family!r} in these results")
+    won = sum(bool(r["success"]) for r in recs)
+    usual = [r for r in recs if bool(r["success"]) == (2 * won >= len(recs))]
+    gains = sorted(float(r["final_score"]) - float(r["start_score"]) for r in usual)
+    median = gains[(len(gains) - 1) // 2]
+    best = min(usual, key=lambda r: (abs(float(r["final_score"]) - float(r["start_score"]) - median), int(r["steps"]),
+                                     int(r["scene_seed"]), int(r["episode"])))
+    return int(best["scene_seed"]), int(best["episode"])
+
+
 def _save_png(path: Path, rgb: np.ndarray) -> None:
     import cv2
 
@@ -266,4 +284,4 @@ def _save_png(path: Path, rgb: np.ndarray) -> None:
         raise OSError(f"could not write {path}")
 
 
-__all__ = ["capture", "check_start_pose", "run_recorded"]
+__all__ = ["capture", "check_start_pose", "run_recorded", "representative_start"]
