@@ -283,9 +283,9 @@ STAGES: tuple[Stage, ...] = (
           config_files=("eval/table2.json", "eval/ck.moves.json", "eval/ck.actions.json"), config_key="config",
           config=_table2_config, depends=("agent-ft", "imitation", "banks-test", "banks-lofts"),
           # continued by its --checkpoint, which the command always passes
-          duration_s=3600, estimated=True,
-          source="docs/results/table2.md: '--episodes-per-scene 100 is the full protocol, about an hour' (after "
-                 "the view banks)"),
+          duration_s=3 * 3600, estimated=True,
+          source="notebooks/src/05_baselines_evaluation.py: the full run takes 'about 3 h on our 2-core CPU, "
+                 "most of it Greedy's probes'"),
     Stage("study", ("study", "--results", "{root}/eval/table2.json", "--json", "{root}/eval/study.json",
                     "--bank-cache", BANKS),
           ("eval/study.json",), what="the simulated preference study (64 pairs, 46 participants)",

@@ -1,10 +1,11 @@
-"""Behaviour regression: the Table II JSON of a fixed small protocol, recorded before issue 12's
-refactor, is reproduced by today's code.
+"""Behaviour regression: the Table II JSON of a fixed small protocol, recorded when the homes
+became one world (the shipped chain, the starts drawn in those homes), is reproduced by today's
+code.
 
 The protocol: 3 unseen scenes (apartments 1000 and 1001, loft 2000) x 5 episodes, every method
 (the default ``--methods``), both budget rules (``--budget both``), the shipped models, the
 paper's 2000-view banks built in a fresh folder. The fixture was made from a clean export of
-commit f046304 with
+commit a5b2bc5 with
 
     autophoto evaluate --split apartments/1000-1001 --split lofts/2000 --episodes-per-scene 5 \\
         --bank-cache BANKS --json tests/fixtures/table2_regression.json

@@ -71,7 +71,7 @@ def test_the_plan_of_an_empty_root_lists_every_stage_missing_with_a_duration_and
         assert r["duration_s"] > 0 and len(r["source"]) > 10, r  # a number and where it comes from
     text = R.format_plan(rows, root)
     total = sum(s.duration_s for s in BUILT)
-    assert R.total_s(rows) == pytest.approx(total) and 10 * 3600 < total < 14 * 3600
+    assert R.total_s(rows) == pytest.approx(total) and 12 * 3600 < total < 16 * 3600
     assert f"total: {R.format_duration(total)} on our 2-core CPU" in text
     assert f"0 of {len(rows)} stages done, {R.format_duration(total)} left to run" in text
     for s in R.STAGES:
