@@ -85,7 +85,7 @@ def test_the_results_table_is_the_shipped_table_and_its_page_holds_every_number(
     from autophoto.evaluation import protocol as P
 
     results = section(README, "## Results")
-    shipped = P.load_shipped_table2(2)
+    shipped = P.load_shipped_table2()
     rows = P.table2_markdown(shipped).split("\n\n")[0].strip()
     assert rows in results  # the file's numbers, not hand-copied ones
     table = [line for line in results.splitlines() if line.startswith("|")]
@@ -97,6 +97,6 @@ def test_the_results_table_is_the_shipped_table_and_its_page_holds_every_number(
     assert numbers and [n for n in numbers if n not in page] == []
     # the command beside the table is the one the card records for the AutoPhoto row, and the page
     # gives all three
-    commands = read_card(P.shipped_table2_path(2))["command"].split(" && ")
+    commands = read_card(P.shipped_table2_path())["command"].split(" && ")
     assert len(commands) == 3 and commands[-1] in results and "--methods autophoto" in commands[-1]
     assert all(c in page for c in commands)
