@@ -96,7 +96,8 @@ def test_the_results_table_is_the_shipped_table_and_its_page_holds_every_number(
     numbers = re.findall(r"\d+(?:\.\d+)?", "\n".join(table[2:]))
     assert numbers and [n for n in numbers if n not in page] == []
     # the command beside the table is the one the card records for the AutoPhoto row, and the page
-    # gives all three
+    # gives them all (three evaluations, then the same three for the homes run again)
     commands = read_card(P.shipped_table2_path())["command"].split(" && ")
-    assert len(commands) == 3 and commands[-1] in results and "--methods autophoto" in commands[-1]
+    ours = [c for c in commands if "--methods autophoto" in c]
+    assert len(commands) == 6 and len(ours) == 2 and ours[0] in results
     assert all(c in page for c in commands)

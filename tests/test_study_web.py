@@ -100,7 +100,7 @@ def dump(db) -> dict:
 def test_the_study_uses_the_simulated_studys_pairs_and_renders_each_photograph_once(template):
     db = template / "study.sqlite"
     meta = read_meta(db)
-    assert meta["n_pairs"] == PHOTOS and meta["photos"] == PHOTOS and meta["world"] == 1
+    assert meta["n_pairs"] == PHOTOS and meta["photos"] == PHOTOS and "world" not in meta
     assert meta["methods"] == ["autophoto"] and meta["n_sentinels"] == 3
     want = pairs_from_records(fake_results()["episodes"]["autophoto"], n=PHOTOS, seed=0)
     got = Study(db).pairs
@@ -132,12 +132,24 @@ def test_an_existing_database_from_other_inputs_is_refused_never_overwritten(stu
     assert prepare_study(study_copy, fake_results(), tmp_path / "T2.json", photos=PHOTOS, progress=None)["n_pairs"] == 4
 
 
-def test_study_pairs_of_several_methods_and_the_world_of_the_results(tmp_path):
+def test_study_pairs_of_several_methods_and_a_study_of_the_retired_looks_is_not_served(tmp_path):
+    from autophoto.paths import RETIRED_AT
+
     pairs = study_pairs(fake_results(), ["autophoto", "imitation"], 3, 0)
     assert [p["method"] for p in pairs] == ["autophoto"] * 3 + ["imitation"] * 3
-    meta = prepare_study(tmp_path / "w2.sqlite", fake_results(world=2), write_results(tmp_path / "w2.json", 2),
-                         photos=1, photo_size=SIZE, progress=None)
-    assert meta["world"] == 2  # rendered in the world the evaluation's scenes were built in
+    db = tmp_path / "s.sqlite"
+    prepare_study(db, fake_results(), write_results(tmp_path / "t2.json"), photos=1, photo_size=SIZE, progress=None)
+    # a study of an earlier version records the looks its photographs were rendered in
+    con = sqlite3.connect(str(db))
+    con.execute("INSERT INTO meta VALUES ('world', '2')")
+    con.commit()
+    assert prepare_study(db, progress=None)["world"] == 2  # the looks kept: served
+    con.execute("UPDATE meta SET value = '1' WHERE key = 'world'")
+    con.commit()
+    con.close()
+    with pytest.raises(ValueError, match=f"made with world=1.*git checkout {RETIRED_AT}"):
+        prepare_study(db, progress=None)
+    assert read_meta(db)["world"] == 1  # its judgements are still read (study analyze)
 
 
 # ------------------------------------------------------------------------------ the endpoints

@@ -1,5 +1,6 @@
-"""World 2 (issue 13): the same homes re-dressed with more variety of looks, world 1 unchanged,
-the validation split, and sets keyed by the scenes they were made from."""
+"""The homes' looks: world 2 (the default, every home autophoto builds) re-dresses world 1's
+homes with more variety; world 1 is frozen (the pretraining sets); the validation split; sets
+keyed by the scenes they were made from."""
 
 from __future__ import annotations
 
@@ -24,12 +25,12 @@ def w2_train():
     return {s: make_scene("apartments", s, world=2) for s in TRAIN_SAMPLE}
 
 
-def test_world1_is_unchanged_and_the_default():
-    assert DEFAULT_WORLD == 1 and WORLDS == (1, 2)
+def test_world1_is_frozen_and_world2_the_default():
+    assert DEFAULT_WORLD == 2 and WORLDS == (1, 2)
     for (fam, seed), h in WORLD1_HASHES.items():
-        assert make_scene(fam, seed).hash == h
         assert make_scene(fam, seed, world=1).hash == h
-        assert make_scene(fam, seed).world == 1
+        assert make_scene(fam, seed).hash == make_scene(fam, seed, world=2).hash
+        assert make_scene(fam, seed).world == (1 if fam == "lofts" else 2)  # lofts: the same in both
 
 
 def test_lofts_are_the_same_in_every_world():
@@ -41,7 +42,7 @@ def test_lofts_are_the_same_in_every_world():
 @pytest.mark.slow
 def test_world2_keeps_the_plan_and_redresses_the_home(w2_train):
     for seed in TRAIN_SAMPLE[:6]:
-        a, b = make_scene("apartments", seed), w2_train[seed]
+        a, b = make_scene("apartments", seed, world=1), w2_train[seed]
         assert b.world == 2 and b.hash != a.hash
         assert [(r.name, r.kind, r.rect) for r in a.rooms] == [(r.name, r.kind, r.rect) for r in b.rooms]
         assert b.metadata()["world"] == 2
@@ -58,7 +59,7 @@ def test_world2_draws_every_look_and_mood_and_both_densities(w2_train):
     kinds = Counter(t.kind for s in w2_train.values() for t in s.desc.textures.values())
     assert kinds["brick"] > 0 and kinds["concrete"] > 0
     # world 1 never shows them: its apartments have three palettes and three moods
-    w1 = [make_scene("apartments", s) for s in TRAIN_SAMPLE[:10]]
+    w1 = [make_scene("apartments", s, world=1) for s in TRAIN_SAMPLE[:10]]
     assert {s.palette for s in w1} <= set(PALETTES["apartments"])
     assert not any(t.kind == "brick" for s in w1 for t in s.desc.textures.values())
 
@@ -91,13 +92,11 @@ def test_validation_split_is_disjoint_from_train_and_test():
         assert not set(val) & set(SPLITS[other][1])
 
 
-def test_env_config_world(scorer):
+def test_the_env_builds_the_default_world(scorer):
     from autophoto.env import EnvConfig
     from autophoto.env.photo_env import AutoPhotoEnv
 
-    with pytest.raises(ValueError, match="unknown world"):
-        EnvConfig(world=5)
-    env = AutoPhotoEnv(EnvConfig(scenes=[("apartments", 3)], world=2, bank_size=40, tau_k=10), scorer=scorer)
+    env = AutoPhotoEnv(EnvConfig(scenes=[("apartments", 3)], bank_size=40, tau_k=10), scorer=scorer)
     try:
         env.reset(seed=0)
         assert env.scene.hash == make_scene("apartments", 3, world=2).hash
@@ -107,23 +106,24 @@ def test_env_config_world(scorer):
 
 @pytest.mark.slow
 def test_a_set_is_keyed_by_its_scenes(tmp_path):
-    """A set made from world 1's scenes is not reused for world 2 (nor silently rebuilt)."""
+    """A set made from world 1's scenes (the pretraining sets) is not reused for the homes as built
+    now (nor silently rebuilt)."""
     from autophoto.aesthetics.datagen import make_ava_like
 
     out = tmp_path / "ava"
-    make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False)
+    make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False, world=1)
     meta = json.loads((out / "meta.json").read_text())
     assert meta["world"] == 1
-    assert meta["scene_hashes"] == [make_scene("apartments", s).hash for s in meta["scene_seeds"]]
-    assert make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False)["skipped"]
+    assert meta["scene_hashes"] == [make_scene("apartments", s, world=1).hash for s in meta["scene_seeds"]]
+    assert make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False, world=1)["skipped"]
     with pytest.raises(FileExistsError, match="other scenes"):
-        make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False, world=2)
+        make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False)
     # an old set without scene hashes is not trusted either
     del meta["scene_hashes"]
     (out / "meta.json").write_text(json.dumps(meta))
     with pytest.raises(FileExistsError, match="before sets were keyed by scene"):
-        make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False)
-    r = make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False, world=2, overwrite=True)
+        make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False, world=1)
+    r = make_ava_like(out, 6, "apartments/train", max_scenes=2, progress=False, overwrite=True)
     assert not r["skipped"]
     assert json.loads((out / "meta.json").read_text())["world"] == 2
     side = [json.loads(line) for line in (out / "views.jsonl").read_text().splitlines()]
