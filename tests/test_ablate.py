@@ -326,14 +326,14 @@ def test_shipped_agents_of_a_grid_are_used_for_exactly_their_point(tmp_path, mon
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
     weights = tmp_path / "weights"
-    monkeypatch.setattr(A, "SHIPPED_TABLE3", weights / "table3-w1.gz")
+    monkeypatch.setattr(A, "SHIPPED_TABLE3", weights / "table3.gz")
     monkeypatch.setattr(A, "WEIGHTS_DIR", weights)
     cfg = _cfg(variants=("five-actions",))
     grid, banks = tmp_path / "grid", tmp_path / "banks"
     A.ablate(cfg, grid, bank_cache=banks, progress=False)
     assert tool.main(["table3", str(grid), "--command", "autophoto ablate --out grid", "--figure", ""]) == 0
-    assert not A.shipped_agent_path("full", 1).exists()  # not in this grid: not shipped
-    path = A.shipped_agent_path("five-actions", 1)
+    assert not A.shipped_agent_path("full").exists()  # not in this grid: not shipped
+    path = A.shipped_agent_path("five-actions")
     card = read_card(path)
     assert card["metrics"]["table3"]["point"] == "five-actions-s0" and card["policy"]["n_actions"] == 5
     assert card["command"] == "autophoto ablate --out grid --only five-actions" and "5 actions" in card["what"]

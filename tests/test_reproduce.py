@@ -357,6 +357,7 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
 
     st = {s.name: s for s in R.STAGES}
     root = "runs/r"
+    parser = build_parser()
     # the agent in two parts (400k, then 200k from its final.pt), the imitation policy
     assert norm(ppo.preset("cpu").to_json()) == st["agent"].expected_config(root)
     ft = parser.parse_args(st["agent-ft"].command(root))
@@ -382,11 +383,11 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
     data = cpu["data"]
     for stage, world in (("data-ava-pretrain", 1), ("data-ava", None)):
         argv = st[stage].command(root)
-        ava = datagen.build_parser().parse_args(argv[3:]) if world else parser.parse_args(argv)
+        ava = datagen.build_parser().parse_args(argv[2:]) if world else parser.parse_args(argv)
         assert (ava.n, ava.size, ava.seed, ava.split) == (data["ava_n"], data["size"], 0, "apartments/train")
     for stage, world in (("data-cpc-pretrain", 1), ("data-cpc", None)):
         argv = st[stage].command(root)
-        cpc = datagen.build_parser().parse_args(argv[3:]) if world else parser.parse_args(argv)
+        cpc = datagen.build_parser().parse_args(argv[2:]) if world else parser.parse_args(argv)
         assert (cpc.n, [cpc.width, cpc.height]) == (data["cpc_n"], list(data["cpc_size"]))
     cpc = parser.parse_args(st["data-cpc"].command(root))
     defaults = inspect.signature(make_cpc_like).parameters  # what aesthetics train's ensure_sets passes

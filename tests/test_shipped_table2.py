@@ -51,7 +51,7 @@ def test_it_agrees_with_the_cards_of_what_it_measured():
             assert T2["methods"][method]["families"][fam]["success_rate"] == pytest.approx(
                 card[fam]["success_rate"]), (kind, fam)
     own = read_card(P.shipped_table2_path())
-    assert own["metrics"]["table2"]["autophoto"]["lofts"]["n"] == 1800 and own["command"].count("autophoto evaluate") == 3
+    assert own["metrics"]["table2"]["autophoto"]["lofts"]["n"] == 1800 and own["command"].count("autophoto evaluate") == 6
 
 
 def test_a_corrupt_copy_is_refused_before_it_is_read(tmp_path):

@@ -88,7 +88,7 @@ def test_the_shipped_agents_are_the_tables_points():
 
     h = Scorer(load_weights(SHIPPED_AESTHETIC)).hash
     for v in A.SHIPPED_AGENT_VARIANTS:
-        path = A.shipped_agent_path(v, 2)
+        path = A.shipped_agent_path(v)
         card = read_card(path)
         assert card["config"] == json.loads(json.dumps(A.agent_config(CFG, v, 0).to_json())), v
         assert card["steps"] >= CFG.steps and card["aesthetic_hash"] == h == load_agent(path).scorer_hash, v
