@@ -40,6 +40,11 @@ class EnvClosedError(gym.error.ClosedEnvironmentError, RuntimeError):
     """The environment was closed: make a new one."""
 
 
+class EnvWorkerError(RuntimeError):
+    """An environment worker (a process or a Ray actor) cannot go on: it died more often than
+    its restarts allow, could not be started or placed, or Ray is missing for ``--ray``."""
+
+
 # -- agents and files ---------------------------------------------------------------------------
 class CheckpointError(RuntimeError):
     """An agent file or training checkpoint that cannot be used (corrupt, foreign, mismatched)."""
@@ -80,4 +85,4 @@ def load_error(e: BaseException) -> str:
 
 
 __all__ = ["load_error", "GLBackendError", "RenderError", "DatasetError", "RunExistsError", "ThresholdError", "ResetNeeded",
-           "EnvClosedError", "CheckpointError", "RunConfigError", "ArtifactError"]
+           "EnvClosedError", "EnvWorkerError", "CheckpointError", "RunConfigError", "ArtifactError"]

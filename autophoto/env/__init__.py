@@ -15,6 +15,7 @@ if "AutoPhoto-v0" not in _gym.registry:
 __getattr__, __dir__, __all__ = exports(__name__, globals(), {
     "AutoPhotoEnv": ".photo_env", "default_scorer": ".photo_env",
     "BatchedAutoPhotoVecEnv": ".vector",
+    "WorkerVecEnv": ".workers", "Placement": ".workers",
     "RewardConfig": ".rewards",
     "Observer": ".observe", "ViewObserver": ".observe",
     "ViewBank": ".threshold", "build_bank": ".threshold",
