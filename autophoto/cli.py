@@ -300,7 +300,8 @@ def cmd_bench_train(args) -> int:
 
     print(format_train(bench_train(tuple(args.layouts), steps=args.steps, threads=args.threads,
                                    n_scenes=args.n_scenes, bank_cache=args.bank_cache, bank_size=args.bank_size,
-                                   world=args.world, weights=args.weights, progress=not args.quiet)))
+                                   world=args.world, weights=args.weights, progress=not args.quiet,
+                                   env_workers=tuple(args.env_workers) if args.env_workers else None)))
     return 0
 
 
@@ -442,6 +443,8 @@ def cmd_train(args) -> int:
             over[key] = False
     if args.init_from is not None:
         over["init_from"] = args.init_from
+    if args.env_workers is not None:
+        over["env_workers"] = args.env_workers
     cfg = ppo.preset(args.preset, **over)
     if _settings(args):  # --set: the agent's own fields, the rest in cfg.env_settings (checked now)
         cfg = cfg.with_env_settings(_settings(args))
@@ -451,9 +454,18 @@ def cmd_train(args) -> int:
 
         scorer = Scorer(load_weights(args.weights))
     model, state = ppo.train(cfg, args.out, resume=args.resume, scorer=scorer, bank_cache=args.bank_cache,
-                             device=args.device, overwrite=args.overwrite)
+                             device=args.device, overwrite=args.overwrite, placement=_placement(args))
     print(f"trained {model.num_timesteps} steps in {state['wall_s'] / 60:.1f} min -> {Path(args.out) / 'final.pt'}")
     return 0
+
+
+def _placement(args):
+    """Where ``train``'s env workers run (--ray, --worker-cpus, --worker-gpus); None: as always."""
+    if args.ray is None and args.worker_cpus is None and not args.worker_gpus:
+        return None
+    from .env.workers import Placement
+
+    return Placement(ray=args.ray, cpus=args.worker_cpus, gpus=args.worker_gpus)
 
 
 def _check_eval_settings(args) -> None:
@@ -962,8 +974,12 @@ def _add_bench(sub) -> None:
     bd.set_defaults(fn=cmd_bench_decide)
     bt = b.add_parser("train", help="training steps/s of the cpu recipe: one process with every thread vs W "
                                     "concurrent processes sharing them (how to run a grid's points)")
-    bt.add_argument("--layouts", type=_int_range(1, 256), nargs="+", default=[1, 2],
-                    help="worker counts to compare; the first is the baseline")
+    lay = bt.add_mutually_exclusive_group()
+    lay.add_argument("--layouts", type=_int_range(1, 256), nargs="+", default=[1, 2],
+                     help="worker counts to compare; the first is the baseline")
+    lay.add_argument("--env-workers", type=_int_range(1, 256), nargs="+", default=None, metavar="E",
+                     help="instead: ONE run per count E, its environments over E env worker processes "
+                          "(`autophoto train --env-workers`), every thread shared; the first is the baseline")
     bt.add_argument("--steps", type=_int_range(2048, 10**7), default=6144, help="training steps per worker")
     bt.add_argument("--threads", type=_int_range(1, 256), default=None, help="threads in all (default: the cores)")
     bt.add_argument("--n-scenes", type=_int_range(1, 1000), default=4, help="first training apartments to use")
@@ -1095,6 +1111,18 @@ def _add_train(sub) -> None:
     tr.add_argument("--init-from", metavar="CHECKPOINT",
                     help="fine-tune: start from another run's training checkpoint (its checkpoints/latest.pt, "
                          "step_N.pt or final.pt): its weights, optimiser and zeta; this run's steps count from 0")
+    tr.add_argument("--env-workers", type=_int_range(1, 1024), default=None, metavar="W",
+                    help="split the preset's environments over W worker processes, each rendering and scoring its "
+                         "share (the learner stays in this process); a divisor of the environments; default 1: all "
+                         "in this process")
+    tr.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="the env workers as Ray actors (pip install 'autophoto[ray]'): without ADDRESS on a Ray "
+                         "instance started here with this machine's cores (ports on 127.0.0.1, stopped at the end); "
+                         "with one (auto, HOST:PORT, ray://HOST:PORT) on that running cluster")
+    tr.add_argument("--worker-cpus", type=_int_range(1, 1024), default=None, metavar="N",
+                    help="threads of each env worker, the CPUs each Ray actor declares (default: the cores / W)")
+    tr.add_argument("--worker-gpus", type=_float_range(0, 64), default=0.0, metavar="G",
+                    help="GPUs each Ray actor declares; its aesthetic model runs there (with --ray; default 0)")
     _add_settings(tr, "--set reward.time_penalty=0")
     tr.set_defaults(fn=cmd_train, outputs=(("--out", "dir"), ("--bank-cache", "dir")))
 

@@ -101,6 +101,9 @@ class AgentConfig:
     # a fine-tune: the training checkpoint (latest.pt, step_N.pt, final.pt of another run) whose
     # policy weights, optimiser state and exploration counter zeta start this run; None: from scratch
     init_from: str | None = None
+    # the n_envs environments split over this many env workers (processes, or Ray actors), the
+    # learner staying in the training process; 1: all in the training process (autophoto.env.workers)
+    env_workers: int = 1
 
     # the EnvConfig settings this config holds in fields of its own: setting key -> field
     ENV_FIELDS = {"split": "split", "scenes": "scenes", "features": "features", "n_actions": "n_actions",
@@ -118,6 +121,9 @@ class AgentConfig:
         object.__setattr__(self, "env_settings", settings.as_pairs(dict(self.env_settings)))
         if self.n_envs < 1 or self.n_steps < 1 or self.total_steps < 1:
             raise ValueError("n_envs, n_steps and total_steps must be >= 1")
+        from ..env.workers import check_workers
+
+        check_workers(self.n_envs, self.env_workers)
         if (self.n_envs * self.n_steps) % self.n_minibatches:
             raise ValueError(f"n_envs * n_steps = {self.n_envs * self.n_steps} must divide into "
                              f"{self.n_minibatches} minibatches")
@@ -170,6 +176,8 @@ class AgentConfig:
             del d["env_settings"]  # the paper's environment: the JSON of earlier versions
         if d["init_from"] is None:
             del d["init_from"]  # trained from scratch: the JSON of earlier versions
+        if d["env_workers"] == 1:
+            del d["env_workers"]  # all in one process: the JSON of earlier versions
         d["batch_size"] = self.batch_size
         return d
 
@@ -209,14 +217,21 @@ def preset(name: str, **overrides) -> AgentConfig:
 
 # -- environments and models -------------------------------------------------------------------
 def make_env(cfg: AgentConfig, scorer=None, bank_cache=BANK_CACHE, mode: str = "train", progress: bool = False,
-             **kw):
-    """The batched vector env of a config (wrapped in SB3's VecMonitor for episode stats)."""
+             placement=None, **kw):
+    """The batched vector env of a config (wrapped in SB3's VecMonitor for episode stats): in this
+    process, or split over ``cfg.env_workers`` env workers placed by ``placement`` (an
+    :class:`autophoto.env.workers.Placement`; a Ray placement uses workers even for one)."""
     from stable_baselines3.common.vec_env import VecMonitor
 
     from ..env.vector import BatchedAutoPhotoVecEnv
 
     env_cfg = cfg.env_config(mode=mode, bank_cache=bank_cache, progress=progress)
-    vec = BatchedAutoPhotoVecEnv(cfg.n_envs, scorer=scorer, config=env_cfg, **kw)
+    if cfg.env_workers > 1 or getattr(placement, "ray", None) is not None:
+        from ..env.workers import WorkerVecEnv
+
+        vec = WorkerVecEnv(cfg.n_envs, cfg.env_workers, config=env_cfg, scorer=scorer, placement=placement, **kw)
+    else:
+        vec = BatchedAutoPhotoVecEnv(cfg.n_envs, scorer=scorer, config=env_cfg, **kw)
     vec.seed(cfg.seed)
     return VecMonitor(vec, info_keywords=("success", "steps", "collisions"))
 
@@ -404,20 +419,24 @@ def _restore(model, ck: Path, payload: dict | None, state: dict) -> None:
 
 
 def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=BANK_CACHE, device: str = "auto",
-          progress: bool = True, overwrite: bool = False):
+          progress: bool = True, overwrite: bool = False, placement=None):
     """Train (or resume) a run into ``out``: ``checkpoints/latest.pt`` (+ milestone copies
     ``step_N.pt`` and ``state.json``), ``progress.csv`` (SB3 logger), ``final.pt``,
     ``config.json`` and ``versions.json``. Checkpoints are tensors plus JSON
     (:mod:`autophoto.agents.network`); a resumed run restores weights, optimiser, counters and
     RNG states, and restarts the environments' episodes (statistically, not bitwise, the
     uninterrupted run). A folder that holds a run needs ``resume`` (the same config, but for
-    ``total_steps``) or ``overwrite`` (deletes it first); see :func:`open_run`."""
+    ``total_steps`` and ``env_workers``) or ``overwrite`` (deletes it first); see :func:`open_run`.
+    ``placement``: where ``cfg.env_workers`` env workers run (:class:`autophoto.env.workers.Placement`:
+    processes here, or Ray actors); not part of the run's config, so a run may resume elsewhere."""
     import torch
     from stable_baselines3.common.logger import configure
 
     out = Path(out)
     ck = out / "checkpoints"
     init = read_init(cfg) if cfg.init_from is not None else None  # checked before any long work
+    if placement is not None:
+        placement.check()  # e.g. --ray without Ray installed
     run = open_run(cfg, out, resume, overwrite)
     state = {"num_timesteps": 0, "zeta": 0, "wall_s": 0.0, "milestones_saved": [], "config": cfg.to_json()}
     payload = None
@@ -427,13 +446,13 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=B
             stored = AgentConfig.from_json(saved["config"]).to_json()
         except (KeyError, TypeError, ValueError, AttributeError) as e:
             raise CheckpointError(f"the run state in {ck} is corrupt ({e}); delete {ck} to start over") from None
-        run.check_config(stored, ignore=("total_steps",), where=f"the checkpoint in {ck}", made_with="another config",
+        run.check_config(stored, ignore=("total_steps", "env_workers"), where=f"the checkpoint in {ck}", made_with="another config",
                          hint="use another --out, --overwrite to replace it, or delete it to start over")
         state.update(saved, config=cfg.to_json())
     run.prepare(reclaim=("checkpoints",))  # temporary files of a killed run; the old run, for overwrite
     run.write_config()
 
-    env = make_env(cfg, scorer=scorer, bank_cache=bank_cache, progress=progress)
+    env = make_env(cfg, scorer=scorer, bank_cache=bank_cache, progress=progress, placement=placement)
     scorer_hash = str(env.venv.scorer.hash)
     if state.get("scorer_hash") not in (None, scorer_hash):
         env.close()
@@ -475,6 +494,10 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=B
             model.learn(remaining, callback=cb, reset_num_timesteps=False, log_interval=1)
         except KeyboardInterrupt:
             cb.save()
+            env.close()
+            raise
+        except BaseException:
+            env.close()  # env workers (processes, Ray actors) end with the run
             raise
         cb.save(milestones=[m for m in cfg.milestones if m <= model.num_timesteps
                             and m not in state["milestones_saved"]])
