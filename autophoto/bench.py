@@ -207,10 +207,11 @@ def format_decide(res: dict) -> str:
 
 # ------------------------------------------------------------------------------ training throughput
 def _train_worker(out: str, steps: int, seed: int, threads: int, n_scenes: int, bank_cache: str, bank_size: int,
-                  world: int, weights: str | None, overrides: dict) -> None:
+                  world: int, weights: str | None, overrides: dict, worker_threads: int | None = None) -> None:
     """One training process of :func:`bench_train`: the cpu recipe (its envs, rollout, network)
     on the first ``n_scenes`` training apartments for ``steps`` steps, with ``threads`` threads
-    for torch and for llvmpipe (set before either starts)."""
+    for torch and for llvmpipe (set before either starts); its env workers, if any, with
+    ``worker_threads`` each."""
     from ._proc import limit_threads
 
     limit_threads(threads)
@@ -220,7 +221,13 @@ def _train_worker(out: str, steps: int, seed: int, threads: int, n_scenes: int, 
                      bank_size=int(bank_size), milestones=(), checkpoint_minutes=10_000.0, **overrides)
     if world != 1:
         cfg = cfg.with_env_settings({"world": world})
-    ppo.train(cfg, out, scorer=_bench_scorer(world, weights), bank_cache=bank_cache, device="cpu", progress=False)
+    placement = None
+    if worker_threads is not None and cfg.env_workers > 1:
+        from .env.workers import Placement
+
+        placement = Placement(cpus=int(worker_threads))
+    ppo.train(cfg, out, scorer=_bench_scorer(world, weights), bank_cache=bank_cache, device="cpu", progress=False,
+              placement=placement)
 
 
 def _bench_scenes(n_scenes: int) -> tuple:
@@ -252,13 +259,18 @@ def _steps_per_s(run: Path) -> tuple[float, int]:
 
 def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n_scenes: int = 4,
                 bank_cache=None, bank_size: int = 2000, world: int = 2, weights: str | None = None,
-                progress: bool = True, overrides: dict | None = None) -> list[dict]:
+                progress: bool = True, overrides: dict | None = None, env_workers=None) -> list[dict]:
     """Aggregate training throughput (env steps/s) of the cpu recipe when the machine's
     ``threads`` (default: its cores) are given to W concurrent training processes, each with
     ``threads // W`` threads, for each W in ``layouts``: how an ablation grid's points are best
     run on one machine. The first layout is the baseline of the ratios. Banks come from
     ``bank_cache`` (built there first when missing, before any timing). ``overrides``: AgentConfig
-    fields for every worker (small configurations in the tests)."""
+    fields for every worker (small configurations in the tests).
+
+    ``env_workers`` (a tuple of counts; replaces ``layouts``): ONE training run per count E, with
+    every thread, its environments split over E env workers (:mod:`autophoto.env.workers`, E
+    processes of ``threads // E`` threads beside the learner): how much one run gains from them.
+    The first count is the baseline."""
     import multiprocessing as mp
     import os
     import tempfile
@@ -267,8 +279,17 @@ def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n
 
     threads = int(threads or os.cpu_count() or 1)
     bank_cache = str(bank_cache or BANK_CACHE)
+    if env_workers is not None:
+        from .env.workers import check_workers
+
+        n_envs = ppo_n_envs(overrides)
+        for e in env_workers:
+            check_workers(n_envs, e)
+        if not env_workers:
+            raise ValueError("env_workers must name at least one count of env workers")
+        layouts = tuple(env_workers)
     bad = [w for w in layouts if not isinstance(w, int) or w < 1 or w > threads]
-    if not layouts or bad:
+    if env_workers is None and (not layouts or bad):
         raise ValueError(f"layouts must be worker counts between 1 and {threads} (the threads), got {list(layouts)}")
     # the banks first, so that no timed worker builds one
     from .env.threshold import build_bank
@@ -284,9 +305,15 @@ def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n
     with tempfile.TemporaryDirectory(prefix="autophoto-bench-train-") as tmp:
         for w in layouts:
             each = max(1, threads // w)
-            procs = [ctx.Process(target=_train_worker, args=(f"{tmp}/w{w}-{k}", steps, k, each, n_scenes, bank_cache,
-                                                             bank_size, world, weights, dict(overrides or {})))
-                     for k in range(w)]
+            if env_workers is not None:  # one run with every thread, its envs over w env workers
+                procs = [ctx.Process(target=_train_worker, args=(f"{tmp}/w{w}-0", steps, 0, threads, n_scenes,
+                                                                 bank_cache, bank_size, world, weights,
+                                                                 {**dict(overrides or {}), "env_workers": w}, each))]
+            else:
+                procs = [ctx.Process(target=_train_worker, args=(f"{tmp}/w{w}-{k}", steps, k, each, n_scenes,
+                                                                 bank_cache, bank_size, world, weights,
+                                                                 dict(overrides or {})))
+                         for k in range(w)]
             t0 = time.perf_counter()
             for pr in procs:
                 pr.start()
@@ -296,7 +323,15 @@ def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n
             if failed:
                 raise RuntimeError(f"bench train: worker(s) {failed} of the {w}-worker layout failed (exit codes "
                                    f"{[procs[k].exitcode for k in failed]})")
-            rates = [_steps_per_s(Path(f"{tmp}/w{w}-{k}")) for k in range(w)]
+            rates = [_steps_per_s(Path(f"{tmp}/w{w}-{k}")) for k in range(len(procs))]
+            if env_workers is not None:
+                rows.append({"env_workers": w, "workers": 1, "threads_each": threads, "worker_threads": each,
+                             "steps_each": int(steps), "steps_per_s_each": [round(rates[0][0], 2)],
+                             "steps_per_s": rates[0][0], "rollouts_timed": [rates[0][1]],
+                             "wall_s": time.perf_counter() - t0})
+                if progress:
+                    print(f"1 run, {w} env worker(s): {rows[-1]['steps_per_s']:.1f} steps/s", flush=True)
+                continue
             rows.append({"workers": w, "threads_each": each, "steps_each": int(steps),
                          "steps_per_s_each": [round(r, 2) for r, _ in rates], "steps_per_s": sum(r for r, _ in rates),
                          "rollouts_timed": [n for _, n in rates], "wall_s": time.perf_counter() - t0})
@@ -308,8 +343,21 @@ def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n
     return rows
 
 
+def ppo_n_envs(overrides: dict | None) -> int:
+    """The number of environments of :func:`bench_train`'s runs (the cpu recipe's, or the override)."""
+    from .agents import ppo
+
+    return int((overrides or {}).get("n_envs", ppo.PRESETS["cpu"].n_envs))
+
+
 def format_train(rows: list[dict]) -> str:
     """The table :func:`bench_train` prints."""
+    if rows and "env_workers" in rows[0]:
+        lines = ["| env workers (one run) | threads each | steps/s | ratio |", "|---|---|---|---|"]
+        for r in rows:
+            each = "all in the learner" if r["env_workers"] == 1 else f"{r['worker_threads']} per worker"
+            lines.append(f"| {r['env_workers']} | {each} | {r['steps_per_s']:.1f} | {r['ratio']:.2f}x |")
+        return "\n".join(lines)
     lines = ["| workers x threads | steps/s (all workers) | per worker | ratio |", "|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['workers']} x {r['threads_each']} | {r['steps_per_s']:.1f} | "
