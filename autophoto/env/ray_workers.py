@@ -4,10 +4,10 @@ cluster with the CPUs (and GPUs) they declare, and restarted by Ray when they di
 (``max_restarts``). Ray is imported here only, when such a pool is made (``pip install
 'autophoto[ray]'``).
 
-A pool without an address starts a Ray instance on this machine with its cores, no dashboard and
-every port on 127.0.0.1 (unless ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER`` says otherwise), usage
-statistics off (unless ``RAY_USAGE_STATS_ENABLED`` says otherwise), and stops it, its processes
-included, when it closes. A pool given an address connects to that running cluster and only
+A pool without an address starts a Ray instance on this machine with its cores (or the CPUs the
+workers declare, when more), no dashboard and every port on 127.0.0.1 (unless
+``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER`` says otherwise), usage statistics off (unless
+``RAY_USAGE_STATS_ENABLED`` says otherwise), and stops it, its processes included, when it closes. A pool given an address connects to that running cluster and only
 disconnects at the end. Where Ray is already initialised in this process, the pool uses that
 instance and leaves it as it found it.
 """
@@ -43,7 +43,9 @@ class RayPool:
             kw = dict(include_dashboard=False, dashboard_host="127.0.0.1", logging_level="WARNING",
                       log_to_driver=True)
             if local:
-                ray.init(address="local", num_cpus=machine_cores(), object_store_memory=512 * 2**20, **kw)
+                # the machine's cores, or as many CPUs as the workers declare (processes would share the cores too)
+                cpus = max(machine_cores(), placement.cpus_for(workers) * int(workers))
+                ray.init(address="local", num_cpus=cpus, object_store_memory=512 * 2**20, **kw)
             else:
                 ray.init(address=placement.ray, **kw)
             self.started = True
