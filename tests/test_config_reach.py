@@ -333,6 +333,7 @@ AGENT_CHECKS = {
     "milestones": lambda m, s, c, r: (r / "checkpoints" / "step_4.pt").is_file() and s["milestones_saved"] == [4],
     "env_settings": lambda m, s, c, r: _venv(m).envs[0].tau_k == 3,
     "init_from": None,  # test_agent_init_from_is_read_before_any_work
+    "env_workers": None,  # tests/test_env_workers.py: the workers' processes and actors, their pids and steps
 }
 
 
@@ -341,7 +342,7 @@ def test_the_agent_table_covers_every_agentconfig_field():
 
     names = {f.name for f in dataclasses.fields(AgentConfig)}
     assert set(AGENT_CHECKS) == names
-    assert set(AGENT_VALUES) | {"split", "lstm", "init_from"} == names
+    assert set(AGENT_VALUES) | {"split", "lstm", "init_from", "env_workers"} == names
     for f in dataclasses.fields(AgentConfig):
         if f.name in AGENT_VALUES:
             assert AGENT_VALUES[f.name] != f.default, f.name
