@@ -30,7 +30,6 @@ import autophoto  # noqa: F401
 from autophoto.agents.baselines import Greedy, RandomAgent
 from autophoto.agents.common import Budget
 from autophoto.constants import CAPTURE_ACTION, RESAMPLE_TRIES
-from autophoto.env.config import EnvConfig
 from autophoto.env.photo_env import AutoPhotoEnv, ResetNeeded
 from autophoto.env.threshold import ViewBank, bank_file, local_region, threshold
 from autophoto.world.navigation import Navigator, Pose
