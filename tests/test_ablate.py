@@ -202,15 +202,105 @@ def test_table3_figures_draw_every_variant_the_paper_and_the_spread():
     assert ys == sorted([62.7, 81.7, 55.4, 77.8])
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "seed-to-seed spread (sd)" in labels and "paper (Gibson / Replica)" in labels
-    fig = V.table3_learning_curves(_fake_t3())
-    lines = fig.axes[0].get_lines()
-    assert len(lines) == 3 and [len(ln.get_xdata()) for ln in lines] == [5, 3, 5]
-    assert lines[1].get_linestyle() == "--"  # the second seed dashed
+    fig = V.table3_learning_curves(_fake_t3(), window=3)
+    no_lstm, full = fig.axes[:2]  # one panel a variant, in VARIANTS order
+    assert [ax.get_title() for ax in fig.axes[:2]] == [A.VARIANTS["no-lstm"].label, A.VARIANTS["full"].label]
+    # w/o LSTM: the full model's curve for reference, then its own smoothed mean over its two seeds,
+    # on the steps both seeds cover (0-2000), with a band between them; the full model: one seed, no band
+    ref, mean = no_lstm.get_lines()
+    assert ref.get_label() == A.VARIANTS["full"].label and max(mean.get_xdata()) == 2000
+    # at 2000 steps, seed 0 (five points) averages 0.1, 0.2, 0.3; seed 1 ends there, so averages 0.1, 0.2
+    assert mean.get_ydata()[-1] == pytest.approx((0.2 + 0.15) / 2)
+    assert len(no_lstm.collections) == 1 and len(full.collections) == 0 and len(full.get_lines()) == 1
     with pytest.raises(ValueError, match="no finished variant"):
         V.table3_bars({"variants": {}})
     with pytest.raises(ValueError, match="no learning curve"):
         V.table3_learning_curves(_fake_t3(), key="ep_reward")
 
+
+
+def test_a_curve_is_smoothed_by_a_centred_moving_average_and_seeds_become_a_band():
+    from autophoto.viz.evaluation import seed_band, smooth_curve
+
+    assert smooth_curve([0, 1, 2, 3], [0, 3, 6, 9], window=3).tolist() == [1.5, 3.0, 6.0, 7.5]
+    assert smooth_curve([3, 0, 2, 1], [9, 0, 6, 3], window=1).tolist() == [0, 3, 6, 9]  # ordered by steps
+    with pytest.raises(ValueError):
+        smooth_curve([0, 1], [0], window=3)
+    a, b = [(0, 0.0), (10, 0.0), (20, 0.0)], [(0, 1.0), (10, 1.0)]
+    mm = seed_band([a, b], window=1, points=3)
+    assert mm["steps"].tolist() == [0, 5, 10] and mm["n_seeds"] == 2  # the steps both seeds cover
+    assert mm["mean"].tolist() == [0.5] * 3 and mm["lo"].tolist() == [0] * 3 and mm["hi"].tolist() == [1] * 3
+    sd = seed_band([a, b], window=1, points=3, band="std")
+    assert sd["hi"] - sd["mean"] == pytest.approx([0.5**0.5] * 3)  # sample sd of {0, 1}
+    one = seed_band([a], window=1)
+    assert one["n_seeds"] == 1 and (one["lo"] == one["mean"]).all() and (one["hi"] == one["mean"]).all()
+    with pytest.raises(ValueError, match="no common steps"):
+        seed_band([[(0, 1.0), (5, 1.0)], [(10, 1.0), (20, 1.0)]])
+    with pytest.raises(ValueError, match="band"):
+        seed_band([a], band="iqr")
+
+
+def test_the_quick_grid_is_tiny_and_notebook_table3_reads_the_shipped_table_or_a_grid(tmp_path, monkeypatch):
+    q = A.quick_grid()
+    assert q.variants == ("no-lstm", "full") and q.spread_seed is None and q.steps == 512
+    assert [v for v, _ in q.points()] == ["no-lstm", "full"] and q.bank_size == 300
+    acfg = A.agent_config(q, "no-lstm", 0)
+    assert (acfg.n_envs, acfg.n_steps, acfg.total_steps, acfg.lstm) == (2, 64, 512, False)
+    assert A.quick_grid(variants=("full",), steps=256).steps == 256
+
+    calls = []
+
+    def fake_ablate(cfg, grid, resume=False, scorer=None, progress=True):
+        calls.append((cfg, Path(grid), resume, progress))
+        return {"variants": {}, "config": cfg.to_json()}
+
+    monkeypatch.setattr(A, "ablate", fake_ablate)
+    monkeypatch.chdir(tmp_path)
+    nb = A.notebook_table3(quick=True)
+    assert calls[-1] == (A.quick_grid(variants=("no-lstm", "full")), Path(A.QUICK_GRID_DIR), False, False)
+    assert nb.source == f"the grid in {A.QUICK_GRID_DIR}" and nb.grid == Path(A.QUICK_GRID_DIR)
+    # full mode, no finished grid where the variable points: the shipped table, nothing run, its path relative
+    monkeypatch.setenv(A.GRID_ENV, str(tmp_path / "elsewhere"))
+    n = len(calls)
+    nb = A.notebook_table3(quick=False)
+    shipped = A.load_shipped_table3()
+    assert len(calls) == n and nb.t3 == shipped and nb.cfg == A.AblationConfig.from_json(shipped["config"])
+    assert f"(autophoto/weights/{A.SHIPPED_TABLE3.name})" in nb.source and str(tmp_path) not in nb.source
+    assert nb.grid == tmp_path / "elsewhere"
+    # a finished grid there is read (ablate continues it: here, nothing left to run)
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "elsewhere" / "table3.json").write_text("{}")
+    (tmp_path / "elsewhere" / "ablate.json").write_text("{}")
+    nb = A.notebook_table3(quick=False)
+    assert calls[-1][1:3] == (tmp_path / "elsewhere", True) and nb.source == "the grid in elsewhere"
+
+
+def _episode(poses, steps, success=True, forced=False):
+    """A run_recorded-shaped episode: the start, then a move to each pose, then CAPTURE."""
+    from autophoto.constants import CAPTURE_ACTION
+
+    recs = [{"pose": poses[0], "action": None}] + [{"pose": p, "action": 0} for p in poses[1:]]
+    recs.append({"pose": poses[-1], "action": CAPTURE_ACTION})
+    return {"steps": recs, "info": {"steps": steps, "success": success, "forced_capture": forced}}
+
+
+def test_recorded_behaviour_counts_revisits_and_the_reading_follows_the_numbers():
+    loop = _episode([(0, 0, 0), (0, 0, 30), (0, 0, 0), (0, 0, 30), (0, 0, 0)], 100, success=False, forced=True)
+    short = _episode([(0, 0, 0), (0, 0, 30)], 2)
+    walk = _episode([(0, 0, 0), (0, 0, 30), (0, 0, 60), (0, 0, 90)], 6)
+    b = A.recorded_behaviour([loop, short])
+    assert b == {"episodes": 2, "success": 0.5, "forced": 0.5, "median_steps": 51.0, "revisits": 1.5}
+    with pytest.raises(ValueError):
+        A.recorded_behaviour([])
+    full = A.recorded_behaviour([walk, walk])
+    assert full["revisits"] == 0 and full["median_steps"] == 6
+    looping = A.memory_reading(A.recorded_behaviour([loop, loop]), full)
+    assert "agent loops" in looping and "3.0 revisited poses an episode against 0.0" in looping
+    assert "a median of 100 actions against 6" in looping and "(2 episodes each: a small sample)" in looping
+    early = A.memory_reading(A.recorded_behaviour([short] * 20), A.recorded_behaviour([walk] * 20))
+    assert "stops too early rather than loops" in early and "small sample" not in early
+    assert "goes about as the full agent does" in A.memory_reading(full, full)
+    assert "searches further" in A.memory_reading(A.recorded_behaviour([_episode([(0, 0, 0), (1, 0, 0)], 40)]), full)
 
 def test_the_shipped_table3_loads_as_json_or_is_refused(tmp_path):
     assert A.load_shipped_table3(tmp_path / "none.json") is None

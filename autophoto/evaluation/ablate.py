@@ -285,6 +285,126 @@ def point_agent(cfg: AblationConfig, variant: str, seed: int, out, train: bool =
     return agent
 
 
+
+# ------------------------------------------------------------------------------ a tiny grid, and what notebook 06 reads
+#: the agent overrides of a tiny grid (notebook 06's quick mode, its exercises, smoke tests): two
+#: environments, short rollouts, two training homes, 300-view banks, no milestone checkpoints
+QUICK_AGENT_OVERRIDES = (("n_envs", 2), ("n_steps", 64), ("n_minibatches", 2), ("n_epochs", 2), ("bank_size", 300),
+                         ("milestones", ()), ("checkpoint_minutes", 1.0),
+                         ("scenes", (("apartments", 0), ("apartments", 1))))
+#: where notebook 06 trains its quick grid (relative to the notebook's folder)
+QUICK_GRID_DIR = "runs/nb06_quick"
+#: the folder of a finished grid that notebook 06 reads in full mode, where this variable names none
+GRID_ENV = "AUTOPHOTO_ABLATE_GRID"
+DEFAULT_GRID_DIR = "runs/ablate"
+
+
+def quick_grid(variants: Sequence[str] = ("no-lstm", "full"), steps: int = 512, episodes_per_scene: int = 2,
+               **kw) -> AblationConfig:
+    """A tiny grid that trains and evaluates in seconds a point: :data:`QUICK_AGENT_OVERRIDES`,
+    ``steps`` environment steps a point, one seed, evaluated on one apartment and one loft
+    (``apartments/1003``, ``lofts/2003``) from ``episodes_per_scene`` starts each, with 300-view
+    banks. Its numbers show the mechanics and say nothing about the variants. ``kw``: other
+    :class:`AblationConfig` fields."""
+    return AblationConfig(**{"steps": int(steps), "variants": tuple(variants), "spread_seed": None,
+                             "splits": ("apartments/1003", "lofts/2003"),
+                             "episodes_per_scene": int(episodes_per_scene), "bank_size": 300,
+                             "agent_overrides": QUICK_AGENT_OVERRIDES, **kw})
+
+
+@dataclass
+class NotebookGrid:
+    """What notebook 06 shows: the grid's configuration and folder, its Table III, the grid's
+    aesthetic model and where the table came from, in words (paths relative)."""
+
+    cfg: AblationConfig
+    grid: Path
+    t3: dict
+    scorer: object
+    source: str
+
+
+def _shown(path: Path) -> str:
+    """``path`` as a reader should see it: relative to the package's parent (the repository) or
+    the working directory where it lies under one, else its name."""
+    from ..paths import PACKAGE_DIR
+
+    path = Path(path)
+    for base in (PACKAGE_DIR.parent, Path.cwd()):
+        try:
+            return path.resolve().relative_to(base.resolve()).as_posix()
+        except ValueError:
+            continue
+    return path.name if path.is_absolute() else path.as_posix()
+
+
+def notebook_table3(quick: bool, grid=None, progress: bool = True) -> NotebookGrid:
+    """Notebook 06's Table III in one call. Quick: :func:`quick_grid` trained and evaluated into
+    :data:`QUICK_GRID_DIR` (continued where it is already there). Full: the finished grid in
+    ``grid`` (default: the folder named by ``$AUTOPHOTO_ABLATE_GRID``, else ``runs/ablate``) when
+    it holds a ``table3.json``; else the shipped Table III (:func:`load_shipped_table3`, whose
+    configuration becomes the grid's, so that the agents read or trained later are the shipped
+    table's points); with neither, the grid of the default :class:`AblationConfig` is run there
+    (hours: ``docs/ablation-grid.md``)."""
+    import os
+
+    shipped = None
+    if quick:
+        cfg, grid = quick_grid(variants=("no-lstm", "full")), Path(grid or QUICK_GRID_DIR)
+    else:
+        shipped = load_shipped_table3()
+        cfg = AblationConfig.from_json(shipped["config"]) if shipped is not None else AblationConfig()
+        grid = Path(grid or os.environ.get(GRID_ENV) or DEFAULT_GRID_DIR)
+    scorer = cfg.scorer()
+    if shipped is not None and not (grid / "table3.json").exists():
+        return NotebookGrid(cfg, grid, shipped, scorer, f"the shipped Table III ({_shown(SHIPPED_TABLE3)}) and "
+                                                        "the agents shipped beside it")
+    t3 = ablate(cfg, grid, resume=(grid / "ablate.json").exists(), scorer=scorer, progress=progress and not quick)
+    return NotebookGrid(cfg, grid, t3, scorer, f"the grid in {_shown(grid)}")
+
+
+# ------------------------------------------------------------------------------ episodes, read
+def recorded_behaviour(records: Sequence[Mapping]) -> dict:
+    """How recorded episodes (:func:`~autophoto.evaluation.capture.run_recorded`) went: their
+    number, success and forced-capture rates, median length in actions, and the mean number of
+    revisited poses an episode (a pose the camera stood at before in the same episode; the
+    CAPTURE step, which does not move, is not counted)."""
+    from ..constants import CAPTURE_ACTION
+
+    if not records:
+        raise ValueError("no recorded episodes")
+    poses = [[tuple(s["pose"]) for s in r["steps"] if s.get("action") != CAPTURE_ACTION] for r in records]
+    return {"episodes": len(records),
+            "success": float(np.mean([bool(r["info"]["success"]) for r in records])),
+            "forced": float(np.mean([bool(r["info"].get("forced_capture", False)) for r in records])),
+            "median_steps": float(np.median([r["info"]["steps"] for r in records])),
+            "revisits": float(np.mean([len(p) - len(set(p)) for p in poses]))}
+
+
+def memory_reading(memoryless: Mapping, full: Mapping) -> str:
+    """One sentence on what the memoryless agent's episodes show beside the full agent's from the
+    same starts (:func:`recorded_behaviour` of each): whether it loops (revisits more poses and runs
+    longer or to the cap more often), stops early (shorter episodes without more revisits), or
+    neither, with the numbers it rests on."""
+    rev, rev_f = memoryless["revisits"], full["revisits"]
+    med, med_f = memoryless["median_steps"], full["median_steps"]
+    forced, forced_f = memoryless["forced"], full["forced"]
+    nums = (f"{rev:.1f} revisited poses an episode against {rev_f:.1f}, a median of {med:g} actions against "
+            f"{med_f:g}, {100 * forced:.0f} % forced captures against {100 * forced_f:.0f} %")
+    if rev > rev_f and (med > med_f or forced > forced_f):
+        verdict = "loops, as Sec. 4 predicts of an agent without memory"
+    elif med < med_f and rev <= rev_f:
+        verdict = "stops too early rather than loops"
+    elif rev > rev_f:
+        verdict = "revisits more poses but does not run longer: it retraces its steps, then stops"
+    elif med > med_f or forced > forced_f:
+        verdict = "runs longer without revisiting more poses: it searches further rather than loops"
+    else:
+        verdict = "goes about as the full agent does on these counts"
+    n = min(int(memoryless.get("episodes", 0)), int(full.get("episodes", 0)))
+    few = f" ({n} episodes each: a small sample)" if 0 < n < 20 else ""
+    return f"From the same starts, the memoryless agent {verdict}: {nums}{few}."
+
 # ------------------------------------------------------------------------------ the grid
 def open_grid(cfg: AblationConfig, out, resume: bool = False, overwrite: bool = False):
     """The grid's folder (:class:`autophoto.runs.RunDir`, ``ablate.json``): a folder that holds
@@ -560,4 +680,6 @@ def write_table3(cfg: AblationConfig, out) -> dict:
 __all__ = ["ABLATION_STEPS", "SPREAD_VARIANTS", "VARIANTS", "Variant", "AblationConfig", "agent_config",
            "train_point", "evaluate_point", "run_point", "ablate", "table3", "table3_markdown", "write_table3",
            "point_name", "open_grid", "SHIPPED_TABLE3", "TABLE3_KIND", "load_shipped_table3", "SHIPPED_AGENT_VARIANTS",
-           "shipped_agent_path", "point_agent", "table3_drops", "table3_drops_markdown", "table3_seeds_markdown"]
+           "shipped_agent_path", "point_agent", "table3_drops", "table3_drops_markdown", "table3_seeds_markdown",
+           "QUICK_AGENT_OVERRIDES", "quick_grid", "NotebookGrid", "notebook_table3", "recorded_behaviour",
+           "memory_reading"]

@@ -199,7 +199,8 @@ def agent_learning_curves(rows: Sequence[Mapping], title: str | None = None, pap
 
 
 __all__ = ["table2_bars", "episode_length_hist", "initial_vs_captured", "agent_learning_curves", "action_histogram",
-           "policy_trace_figure", "table3_bars", "table3_learning_curves", "move_mix_bars", "headings_vs_success"]
+           "policy_trace_figure", "table3_bars", "table3_learning_curves", "move_mix_bars", "headings_vs_success",
+           "smooth_curve", "seed_band"]
 
 
 def action_histogram(actions: Sequence[int], ax=None, title: str | None = None, n_actions: int = 9):
@@ -400,30 +401,96 @@ def headings_vs_success(t3: Mapping, ax=None, title: str | None = None):
     return ax.figure
 
 
-def table3_learning_curves(t3: Mapping, key: str = "success_rate", title: str | None = None):
-    """The training curves of every variant (every seed) of a Table III in one figure: the
-    training success rate (or ``key``: ``ep_length``) against environment steps."""
+def smooth_curve(xs, ys, window: int = 5) -> np.ndarray:
+    """``ys`` (ordered by ``xs``) smoothed by a centred moving average over ``window`` points (an
+    odd window; shortened at the ends, so the first and last points average fewer neighbours).
+    Returns the smoothed values in the order of sorted ``xs``."""
+    xs, ys = np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64)
+    if xs.shape != ys.shape or xs.ndim != 1 or not len(xs):
+        raise ValueError("a curve needs as many steps as values, at least one")
+    if int(window) < 1:
+        raise ValueError(f"window must be >= 1, got {window!r}")
+    ys = ys[np.argsort(xs, kind="stable")]
+    half = int(window) // 2
+    c = np.concatenate([[0.0], np.cumsum(ys)])
+    lo = np.maximum(np.arange(len(ys)) - half, 0)
+    hi = np.minimum(np.arange(len(ys)) + half + 1, len(ys))
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def seed_band(curves: Sequence[Sequence[tuple[float, float]]], window: int = 5, points: int = 100,
+              band: str = "minmax") -> dict:
+    """One variant's training curves at several seeds, each ``[(steps, value), ...]``, as one
+    smoothed curve with a band across seeds: each curve smoothed (:func:`smooth_curve`), put on a
+    common grid of ``points`` steps over the range every seed covers (linear interpolation),
+    then their mean and a band, the seeds' minimum and maximum (``band="minmax"``) or the mean
+    ± their standard deviation (``"std"``; a single seed's band is its curve). Returns ``{"steps",
+    "mean", "lo", "hi", "n_seeds"}`` as arrays (``n_seeds`` an int)."""
+    if band not in ("minmax", "std"):
+        raise ValueError(f"band must be 'minmax' or 'std', got {band!r}")
+    curves = [sorted((float(x), float(y)) for x, y in c) for c in curves if len(c)]
+    if not curves:
+        raise ValueError("no curve with a point")
+    start, stop = max(c[0][0] for c in curves), min(c[-1][0] for c in curves)
+    if stop < start:
+        raise ValueError(f"the seeds' curves cover no common steps (from {start:g} to {stop:g})")
+    grid = np.linspace(start, stop, int(points)) if stop > start else np.array([start])
+    ys = np.stack([np.interp(grid, [x for x, _ in c], smooth_curve([x for x, _ in c], [y for _, y in c], window))
+                   for c in curves])
+    mean = ys.mean(axis=0)
+    if band == "minmax":
+        lo, hi = ys.min(axis=0), ys.max(axis=0)
+    else:
+        sd = ys.std(axis=0, ddof=1) if len(ys) > 1 else np.zeros_like(mean)
+        lo, hi = mean - sd, mean + sd
+    return {"steps": grid, "mean": mean, "lo": lo, "hi": hi, "n_seeds": len(curves)}
+
+
+def table3_learning_curves(t3: Mapping, key: str = "success_rate", title: str | None = None, window: int = 5,
+                           band: str = "minmax"):
+    """The training curves of a Table III, one panel a variant: the variant's curve smoothed over
+    ``window`` logged points (the mean over its seeds) with a band across its training seeds
+    (:func:`seed_band`: their minimum to maximum, or ± their standard deviation), and the full
+    model's smoothed curve in grey in every other panel, for reference. ``key``: the training
+    success rate (default) or ``ep_length``."""
     plt = pyplot()
     rows = _table3_rows(t3)
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    cmap = plt.get_cmap("tab10")
-    drawn = 0
-    for k, (_, r) in enumerate(rows):
-        for j, (seed, s) in enumerate(sorted(r["seeds"].items())):
-            pts = [(c["steps"], c[key]) for c in s.get("learning_curve", ()) if key in c and c[key] is not None]
-            if not pts:
-                continue
-            xs, ys = np.array(pts, dtype=np.float64).T
-            ax.plot(xs, ys, color=cmap(k % 10), linestyle="-" if j == 0 else "--", linewidth=1.3,
-                    label=f"{r['label']} (seed {seed})" if len(r["seeds"]) > 1 else r["label"])
-            drawn += 1
-    if not drawn:
+    bands = {}
+    for name, r in rows:
+        curves = [[(c["steps"], c[key]) for c in s.get("learning_curve", ()) if c.get(key) is not None]
+                  for _, s in sorted(r["seeds"].items())]
+        curves = [c for c in curves if c]
+        if curves:
+            bands[name] = (r["label"], seed_band(curves, window=window, band=band))
+    if not bands:
         raise ValueError(f"no learning curve with {key!r} in this Table III")
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel({"success_rate": "training success (last 200 episodes)", "ep_length": "episode length"}.get(key, key),
-                  fontsize=8)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
-    ax.set_title(title or "Table III: the variants' training curves", fontsize=9)
+    n = len(bands)
+    ncols = min(n, 4)
+    nrows = -(-n // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.2 * ncols, 2.5 * nrows), sharex=True, sharey=True,
+                             squeeze=False)
+    cmap = plt.get_cmap("tab10")
+    ref = bands.get("full")
+    what = {"success_rate": "training success", "ep_length": "episode length"}.get(key, key)
+    for k, (ax, (name, (label, b))) in enumerate(zip(axes.flat, bands.items())):
+        if ref is not None and name != "full":
+            ax.plot(ref[1]["steps"], ref[1]["mean"], color="0.6", linewidth=1.0, label=ref[0])
+        colour = cmap(k % 10)
+        seeds = f"{b['n_seeds']} seeds" if b["n_seeds"] > 1 else "1 seed"
+        ax.plot(b["steps"], b["mean"], color=colour, linewidth=1.6, label=f"{label} ({seeds})")
+        if b["n_seeds"] > 1:
+            ax.fill_between(b["steps"], b["lo"], b["hi"], color=colour, alpha=0.25, linewidth=0,
+                            label="seed " + ("range" if band == "minmax" else "mean ± sd"))
+        ax.set_title(label, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, loc="lower right" if key == "success_rate" else "upper right")
+    for ax in axes.flat[n:]:
+        ax.axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel("environment steps", fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel(what, fontsize=8)
+    fig.suptitle(title or f"Table III: the variants' training curves ({what}, smoothed over {window} points)",
+                 fontsize=9)
     fig.tight_layout()
     return fig
