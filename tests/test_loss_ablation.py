@@ -38,6 +38,19 @@ def test_every_variant_changes_only_its_loss_weights():
         TrainConfig(lam_expo=1.5)
 
 
+
+def test_the_data_sets_are_the_training_sets_and_the_held_out_sets_of_the_splits(tmp_path, monkeypatch):
+    from autophoto.aesthetics import recipe
+
+    calls = []
+    monkeypatch.setattr(recipe, "ensure_sets", lambda root, preset, which, quick, progress, world:
+                        calls.append((root, preset, which, quick, world)) or {k: root / k for k in which})
+    cfg = L.LossAblationConfig(iterations=5, variants=("rank",), splits=("val", "lofts"))
+    paths = L.data_sets(cfg, tmp_path, progress=False, quick=True)
+    assert calls == [(tmp_path, "cpu", ("ava-train", "cpc-train", "ava-val", "cpc-val", "ava-lofts", "cpc-lofts"),
+                      True, cfg.world)]
+    assert paths["cpc-lofts"] == tmp_path / "cpc-lofts"
+
 @pytest.mark.slow
 def test_the_weights_reach_the_optimised_loss(tmp_path):
     """With lambda = 1 the logged loss is the ranking loss alone; with lam_sim = 0 it is

@@ -107,6 +107,18 @@ def train_config(cfg: LossAblationConfig, variant: str, quick: bool | None = Non
     return t
 
 
+
+def data_sets(cfg: LossAblationConfig, data_root, progress: bool = True, quick: bool | None = None) -> dict:
+    """Generate (or reuse) every set the grid ``cfg`` needs under ``data_root``: the training sets
+    and the held-out sets of its splits, from scenes of its world (``ensure_sets``). Returns
+    ``{set name: path}``. :func:`loss_ablation` does it too; called first, it splits the data's
+    cost from the training's."""
+    from .recipe import QUICK, ensure_sets, heldout_names
+
+    which = ("ava-train", "cpc-train") + tuple(n for sp in cfg.splits for n in heldout_names(sp))
+    return ensure_sets(data_root, cfg.preset, which, quick=QUICK if quick is None else quick, progress=progress,
+                       world=cfg.world)
+
 def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[str] | None = None,
                   resume: bool = False, progress: bool = True, quick: bool | None = None, device=None,
                   command: str | None = None) -> dict:
@@ -273,4 +285,4 @@ def loss_ablation_effects(res, baseline: str = "rank", splits: Sequence[str] | N
 __all__ = ["LOSS_ABLATION_ITERS", "LOSS_ABLATION_SPLITS", "LOSS_VARIANTS", "LossVariant", "LossAblationConfig",
            "train_config", "loss_ablation", "load_loss_ablation", "loss_ablation_table", "loss_ablation_markdown",
            "loss_ablation_effects", "SHIPPED_LOSS_ABLATION",
-           "LOSS_ABLATION_KIND"]
+           "LOSS_ABLATION_KIND", "data_sets"]
