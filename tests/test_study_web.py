@@ -635,6 +635,32 @@ def test_analyze_per_method(tmp_path):
     assert sum(m["n_judgements"] for m in res["per_method"].values()) == res["n_judgements"] == 2 * 4
 
 
+
+def test_the_web_study_in_one_call_makes_fills_and_analyses_a_study_quietly(tmp_path, capsys):
+    """simulated_web_study (notebook 05's one call): results saved, a study made, simulated
+    participants through a server of this process, the analysis; nothing printed; a second call
+    adds participants to the same study, and other results are refused for that folder."""
+    from autophoto.evaluation.studyweb.simulation import simulated_web_study
+
+    folder = tmp_path / "web"
+    res = simulated_web_study(fake_results(), 3, folder=folder, photos=PHOTOS, photo_size=SIZE)
+    assert capsys.readouterr().out == ""
+    assert Path(res["folder"]) == folder and (folder / "study.sqlite").is_file() and (folder / "T2.json").is_file()
+    assert res["n_participants"] == res["n_simulated"] == 3 and res["n_pairs"] == PHOTOS
+    assert res["n_judgements"] == PHOTOS * res["n_kept"] and res["n_kept"] + res["n_dropped"] == 3
+    again = simulated_web_study(fake_results(), 2, folder=folder, photos=PHOTOS, photo_size=SIZE)
+    assert again["n_participants"] == 5
+    other = fake_results()
+    other["episodes"]["autophoto"] = other["episodes"]["imitation"]
+    with pytest.raises(ValueError, match="other results"):
+        simulated_web_study(other, 1, folder=folder, photos=PHOTOS, photo_size=SIZE)
+    assert analyze(folder / "study.sqlite")["n_participants"] == 5
+    fresh = simulated_web_study(fake_results(), 1, photos=2, photo_size=SIZE)
+    try:
+        assert Path(fresh["folder"]).name.startswith("autophoto-study-") and fresh["n_pairs"] == 2
+    finally:
+        shutil.rmtree(fresh["folder"])
+
 @pytest.mark.slow
 def test_through_http_a_noiseless_panel_reproduces_the_simulated_study_exactly(study_copy, views):
     """The same pairs, participants (raters), views, scoring and statistics: with a noiseless panel

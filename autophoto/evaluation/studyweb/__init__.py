@@ -23,5 +23,6 @@ from ..._lazy import exports
 __getattr__, __dir__, __all__ = exports(__name__, globals(), {
     "prepare_study": ".store", "Study": ".store", "StudyError": ".store", "images_dir": ".store",
     "make_app": ".app", "InProcessServer": ".server", "spawn_server": ".server",
-    "simulate": ".simulation", "analyze": ".analysis", "format_analysis": ".analysis", "judgements_csv": ".analysis",
+    "simulate": ".simulation", "simulated_web_study": ".simulation", "analyze": ".analysis",
+    "format_analysis": ".analysis", "judgements_csv": ".analysis",
 })

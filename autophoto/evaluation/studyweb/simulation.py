@@ -221,4 +221,34 @@ def simulate(db, n_participants: int, *, seed: int | None = None, careless_rate:
         shown.close()
 
 
-__all__ = ["simulate", "take_study", "ShownPhotos", "panel_views", "http_json", "SIM_VIEW_SIZE", "MAX_PARTICIPANTS"]
+
+def simulated_web_study(results: Mapping, n_participants: int, *, folder=None, photos: int | None = None,
+                        photo_size: int | None = None, seed: int | None = None,
+                        careless_rate: float = DEFAULT_CARELESS_RATE) -> dict:
+    """The web study end to end, with simulated participants and nothing printed: ``results`` (an
+    ``autophoto evaluate --json`` dict) saved as ``folder/T2.json``, a study database made from it
+    (:func:`~autophoto.evaluation.studyweb.store.prepare_study`: ``photos`` pairs, their
+    photographs rendered at ``photo_size``), ``n_participants`` simulated participants sent through
+    a server started in this process (:func:`simulate`), and the database analysed
+    (:func:`~autophoto.evaluation.studyweb.analysis.analyze`, whose result this returns, with
+    ``folder``). ``folder``: a new temporary folder by default; one that already holds the study
+    adds participants to it (the same results only)."""
+    import tempfile
+
+    from ..protocol import dumps_results, save_results
+    from .analysis import analyze
+    from .store import prepare_study
+
+    folder = Path(folder) if folder is not None else Path(tempfile.mkdtemp(prefix="autophoto-study-"))
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "T2.json"
+    if not path.is_file():
+        save_results(results, path)
+    elif path.read_text() != dumps_results(results):
+        raise ValueError(f"{path} holds other results than these: give another folder for this study")
+    db = folder / "study.sqlite"
+    prepare_study(db, results, path, photos=photos, photo_size=photo_size, seed=seed, progress=None)
+    simulate(db, int(n_participants), seed=seed, careless_rate=careless_rate, progress=None)
+    return {**analyze(db), "folder": str(folder)}
+
+__all__ = ["simulate", "simulated_web_study", "take_study", "ShownPhotos", "panel_views", "http_json", "SIM_VIEW_SIZE", "MAX_PARTICIPANTS"]
