@@ -216,6 +216,53 @@ def format_table(results: dict[str, dict]) -> str:
     return "\n".join(out)
 
 
+
+def _spread(row: dict) -> float | None:
+    """The standard deviation of a scorer's scores over the held-out views, from its two
+    minimal-crop errors (``min_crop_mse_z`` is ``min_crop_mse`` over their variance)."""
+    mse, z = row.get("min_crop_mse"), row.get("min_crop_mse_z")
+    if mse is None or not z or not np.isfinite(mse) or not np.isfinite(z):
+        return None
+    return float(np.sqrt(mse / z))
+
+
+def _compare(a: float, b: float, tie: float, better_high: bool = True) -> str:
+    """'ties', 'beats' or 'trails': how ``a`` does against ``b`` (within ``tie`` a tie)."""
+    if abs(a - b) < tie:
+        return "ties"
+    return "beats" if (a > b) == better_high else "trails"
+
+
+def table1_reading(results: dict[str, dict], ours: str = "ours", ven: str = "VEN-like",
+                   control: str = "pixel statistics", tie_points: float = 1.0) -> str:
+    """What Table I's pixel-statistics control shows beside the two learned models, as markdown
+    bullets built from the numbers of ``results`` (:func:`format_table`'s input): how it does
+    against the VEN-like model on cross-view pairs (a tie when within ``tie_points`` points) and
+    against ours on the minimal-crop error, raw and z-scored, with the spread of each scorer's
+    scores, and how it does on the furnished views, where composition decides."""
+    o, v, c = results[ours], results[ven], results[control]
+    tie = tie_points / 100
+    cv = _compare(c["ava_cross_view"], v["ava_cross_view"], tie)
+    lines = [f"* **Cross-view.** The control {cv} the {ven} model ({100 * c['ava_cross_view']:.1f} % against "
+             f"{100 * v['ava_cross_view']:.1f} %), and ours {_compare(o['ava_cross_view'], c['ava_cross_view'], tie)} "
+             f"the control ({100 * o['ava_cross_view']:.1f} %)."]
+    raw = "lower" if c["min_crop_mse"] < o["min_crop_mse"] else "not lower"
+    z = "lower" if c["min_crop_mse_z"] < o["min_crop_mse_z"] else "higher"
+    sd_c, sd_o = _spread(c), _spread(o)
+    spread = ""
+    if sd_c is not None and sd_o is not None:
+        spread = (f" The control's scores spread {'less' if sd_c < sd_o else 'more'} than ours over these views "
+                  f"(standard deviation {sd_c:.2f} against {sd_o:.2f}).")
+    lines.append(f"* **Minimal crops.** The control's raw error is {raw} than ours ({c['min_crop_mse']:.3f} "
+                 f"against {o['min_crop_mse']:.3f}); z-scored, it is {z} ({c['min_crop_mse_z']:.3f} against "
+                 f"{o['min_crop_mse_z']:.3f}).{spread}")
+    d_sp = o["furnished_spearman"] - c["furnished_spearman"]
+    d_acc = 100 * (o["furnished_small_margin_acc"] - c["furnished_small_margin_acc"])
+    lines.append(f"* **Furnished views.** Ours {'leads' if d_sp > 0 else 'trails'} the control by {abs(d_sp):.2f} in "
+                 f"Spearman with the rater and {'leads' if d_acc > 0 else 'trails'} it by {abs(d_acc):.1f} points on "
+                 f"the close within-scene pairs.")
+    return "\n".join(lines)
+
 def write_json(path, obj) -> Path:
     from .datagen import write_text_atomic
 
