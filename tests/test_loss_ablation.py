@@ -43,12 +43,12 @@ def test_the_data_sets_are_the_training_sets_and_the_held_out_sets_of_the_splits
     from autophoto.aesthetics import recipe
 
     calls = []
-    monkeypatch.setattr(recipe, "ensure_sets", lambda root, preset, which, quick, progress, world:
-                        calls.append((root, preset, which, quick, world)) or {k: root / k for k in which})
+    monkeypatch.setattr(recipe, "ensure_sets", lambda root, preset, which, quick, progress:
+                        calls.append((root, preset, which, quick)) or {k: root / k for k in which})
     cfg = L.LossAblationConfig(iterations=5, variants=("rank",), splits=("val", "lofts"))
     paths = L.data_sets(cfg, tmp_path, progress=False, quick=True)
     assert calls == [(tmp_path, "cpu", ("ava-train", "cpc-train", "ava-val", "cpc-val", "ava-lofts", "cpc-lofts"),
-                      True, cfg.world)]
+                      True)]
     assert paths["cpc-lofts"] == tmp_path / "cpc-lofts"
 
 @pytest.mark.slow

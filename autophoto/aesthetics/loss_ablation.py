@@ -106,17 +106,16 @@ def train_config(cfg: LossAblationConfig, variant: str, quick: bool | None = Non
     return t
 
 
-
 def data_sets(cfg: LossAblationConfig, data_root, progress: bool = True, quick: bool | None = None) -> dict:
     """Generate (or reuse) every set the grid ``cfg`` needs under ``data_root``: the training sets
-    and the held-out sets of its splits, from scenes of its world (``ensure_sets``). Returns
+    and the held-out sets of its splits (``ensure_sets``). Returns
     ``{set name: path}``. :func:`loss_ablation` does it too; called first, it splits the data's
     cost from the training's."""
     from .recipe import QUICK, ensure_sets, heldout_names
 
     which = ("ava-train", "cpc-train") + tuple(n for sp in cfg.splits for n in heldout_names(sp))
-    return ensure_sets(data_root, cfg.preset, which, quick=QUICK if quick is None else quick, progress=progress,
-                       world=cfg.world)
+    return ensure_sets(data_root, cfg.preset, which, quick=QUICK if quick is None else quick, progress=progress)
+
 
 def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[str] | None = None,
                   resume: bool = False, progress: bool = True, quick: bool | None = None, device=None,
