@@ -32,6 +32,16 @@ from .photo_env import AutoPhotoEnv, Counter, EnvClosedError, default_scorer
 DEFAULT_CACHE_SIZE = 50_000
 
 
+
+def stack_views(images, mode: str | None = None):
+    """N RGB views as one (N, H, W, 3) uint8 array (``mode='tiled'``: one tiled image), as SB3's
+    ``VecEnv.render`` returns them."""
+    if mode == "tiled":
+        from stable_baselines3.common.vec_env.base_vec_env import tile_images
+
+        return tile_images(images)
+    return np.stack(images)
+
 class ViewCache:
     """An LRU cache of ``(score, features)`` per ``(scene hash, pose key, feature mode)``."""
 
@@ -241,12 +251,7 @@ class BatchedAutoPhotoVecEnv(VecEnv):
 
     def render(self, mode: str | None = None):
         """The N current RGB views, (N, H, W, 3) uint8 (``mode='tiled'``: one tiled image)."""
-        imgs = self.get_images()
-        if mode == "tiled":
-            from stable_baselines3.common.vec_env.base_vec_env import tile_images
-
-            return tile_images(imgs)
-        return np.stack(imgs)
+        return stack_views(self.get_images(), mode)
 
     def get_attr(self, attr_name: str, indices=None) -> list:
         return [getattr(self.envs[i], attr_name) for i in self._get_indices(indices)]

@@ -47,6 +47,7 @@ from ..constants import CAPTURE_ACTION
 from ..errors import EnvClosedError, EnvWorkerError
 from ..world.navigation import check_action
 from .photo_env import Counter
+from .vector import stack_views
 
 RAY_EXTRA = "pip install 'autophoto[ray]'"
 
@@ -632,12 +633,7 @@ class WorkerVecEnv(VecEnv):
 
     def render(self, mode: str | None = None):
         """The N current RGB views, (N, H, W, 3) uint8 (``mode='tiled'``: one tiled image)."""
-        imgs = self.get_images()
-        if mode == "tiled":
-            from stable_baselines3.common.vec_env.base_vec_env import tile_images
-
-            return tile_images(imgs)
-        return np.stack(imgs)
+        return stack_views(self.get_images(), mode)
 
     def get_attr(self, attr_name: str, indices=None) -> list:
         return self._by_env("get_attr", indices, attr_name)
