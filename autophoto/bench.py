@@ -343,6 +343,56 @@ def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n
     return rows
 
 
+def bench_learner(steps: int = 2048, threads: int | None = None, overrides: dict | None = None) -> dict:
+    """Steps/s of the cpu recipe's learner alone: its network and PPO (rollouts of the policy's
+    forward passes, then the update) on environments that cost nothing (random observations of
+    the cpu model's feature size), in this process on ``threads`` torch threads (default: as
+    set). What a run's steps/s tends to as env workers take the environments' cost off it: the
+    learner's bottleneck. One iteration is run first, untimed."""
+    import gymnasium as gym
+    import torch
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+
+    from .aesthetics.model import make_model
+    from .agents import ppo
+
+    cfg = ppo.preset("cpu", **dict(overrides or {}))
+    dim = int(make_model("cpu").feature_dim(cfg.features))  # the features of the cpu aesthetic model
+
+    class NullEnv(gym.Env):
+        def __init__(self, seed: int):
+            self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
+            self.action_space = gym.spaces.Discrete(cfg.n_actions)
+            self.rng, self.t = np.random.default_rng(seed), 0
+
+        def reset(self, *, seed=None, options=None):
+            self.t = 0
+            return self.rng.standard_normal(dim).astype(np.float32), {}
+
+        def step(self, action):
+            self.t += 1
+            return (self.rng.standard_normal(dim).astype(np.float32), float(self.rng.standard_normal()), False,
+                    self.t >= cfg.max_actions, {})
+
+    old = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(int(threads))
+    try:
+        env = VecMonitor(DummyVecEnv([lambda k=k: NullEnv(k) for k in range(cfg.n_envs)]))
+        model = ppo.make_model(cfg, env, device="cpu")
+        per_iter = cfg.n_envs * cfg.n_steps
+        model.learn(per_iter)
+        n = max(1, int(steps) // per_iter) * per_iter
+        t0 = time.perf_counter()
+        model.learn(n, reset_num_timesteps=False)
+        dt = time.perf_counter() - t0
+        env.close()
+        return {"steps_per_s": n / dt, "iteration_s": dt * per_iter / n, "iteration_steps": per_iter, "steps": n,
+                "threads": torch.get_num_threads()}
+    finally:
+        torch.set_num_threads(old)
+
+
 def ppo_n_envs(overrides: dict | None) -> int:
     """The number of environments of :func:`bench_train`'s runs (the cpu recipe's, or the override)."""
     from .agents import ppo

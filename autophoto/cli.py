@@ -296,7 +296,13 @@ def cmd_bench_env(args) -> int:
 
 
 def cmd_bench_train(args) -> int:
-    from .bench import bench_train, format_train
+    from .bench import bench_learner, bench_train, format_train
+
+    if args.learner_only:
+        r = bench_learner(steps=args.steps, threads=args.threads)
+        print(f"learner alone (the cpu recipe on environments that cost nothing, {r['threads']} torch thread(s)): "
+              f"{r['steps_per_s']:.1f} steps/s, {r['iteration_s']:.2f} s per iteration of {r['iteration_steps']} steps")
+        return 0
 
     print(format_train(bench_train(tuple(args.layouts), steps=args.steps, threads=args.threads,
                                    n_scenes=args.n_scenes, bank_cache=args.bank_cache, bank_size=args.bank_size,
@@ -980,6 +986,9 @@ def _add_bench(sub) -> None:
     lay.add_argument("--env-workers", type=_int_range(1, 256), nargs="+", default=None, metavar="E",
                      help="instead: ONE run per count E, its environments over E env worker processes "
                           "(`autophoto train --env-workers`), every thread shared; the first is the baseline")
+    lay.add_argument("--learner-only", action="store_true",
+                     help="instead: steps/s of the learner alone (environments that cost nothing), what env "
+                          "workers can at most bring a run to")
     bt.add_argument("--steps", type=_int_range(2048, 10**7), default=6144, help="training steps per worker")
     bt.add_argument("--threads", type=_int_range(1, 256), default=None, help="threads in all (default: the cores)")
     bt.add_argument("--n-scenes", type=_int_range(1, 1000), default=4, help="first training apartments to use")

@@ -420,7 +420,8 @@ def prune_static(dest: Path = PUBLISHED) -> list[Path]:
 PAGE_ORDER = ("docs/results/table2.md", "docs/results/table1.md", "docs/results/table3.md",
               "docs/results/loss-ablation.md", "docs/results/study.md", "docs/results/training.md",
               "docs/results/benchmarks.md", "docs/results/scenes.md", "docs/results/reproduce.md",
-              "docs/worlds.md", "docs/guide.md", "docs/cli.md", "docs/reliability.md", "docs/building.md")
+              "docs/worlds.md", "docs/guide.md", "docs/cli.md", "docs/cluster.md", "docs/reliability.md",
+              "docs/building.md")
 #: where docs/cli.md takes the generated reference of every command (`autophoto ... --help`)
 CLI_HELP_MARK = "<!-- autophoto-docs: cli-help -->"
 CLI_HELP_COLUMNS = 100
