@@ -291,3 +291,27 @@ def test_worker_vec_env_refuses_an_uneven_split_before_starting_anything():
     with pytest.raises(ValueError, match="split evenly"):
         WorkerVecEnv(3, 2)
     assert _children() - before == set()
+
+
+# -- autophoto bench train --env-workers / --learner-only ----------------------------------------------
+def test_bench_train_env_workers_checks_the_split_and_prints_ratios(tmp_path):
+    from autophoto.bench import bench_train, format_train
+
+    with pytest.raises(ValueError, match="8 environments do not split evenly over 3 env workers"):
+        bench_train(env_workers=(1, 3), threads=2, bank_cache=tmp_path)
+    assert not list(tmp_path.iterdir())  # refused before any bank was built
+    rows = [{"env_workers": 1, "worker_threads": 2, "steps_per_s": 60.0, "ratio": 1.0},
+            {"env_workers": 2, "worker_threads": 1, "steps_per_s": 96.0, "ratio": 1.6}]
+    table = format_train(rows)
+    assert "| 1 | all in the learner | 60.0 | 1.00x |" in table and "| 2 | 1 per worker | 96.0 | 1.60x |" in table
+
+
+@pytest.mark.slow
+def test_bench_learner_times_the_learner_on_free_environments():
+    from autophoto.bench import bench_learner
+
+    before = torch.get_num_threads()
+    r = bench_learner(steps=64, threads=1, overrides={"n_envs": 2, "n_steps": 16, "n_minibatches": 2, "n_epochs": 1})
+    assert r["iteration_steps"] == 32 and r["steps"] == 64 and r["threads"] == 1
+    assert r["steps_per_s"] > 0 and r["iteration_s"] == pytest.approx(32 / r["steps_per_s"])
+    assert torch.get_num_threads() == before  # the caller's setting is restored
