@@ -4,7 +4,9 @@
 # The paper trains its photographer in Gibson scans and tests it on Gibson and Replica.
 # We cannot download scans, so every home here is **generated from a seed** with MuJoCo:
 # the `apartments` family stands in for Gibson, the differently styled `lofts` family for
-# Replica (cross-dataset tests only). This notebook shows
+# Replica (cross-dataset tests only).
+#
+# **What you will learn:**
 #
 # 1. how a scene is generated from a seed, and that it is reproducible;
 # 2. the two families side by side;
@@ -15,6 +17,14 @@
 # 7. how fast rendering is.
 #
 # Set `AUTOPHOTO_QUICK=1` for a fast run (what `make test` does).
+#
+# | symbol | meaning |
+# |:---|:---|
+# | $(x, y, \theta)$ | a pose: position on the floor in metres and heading in degrees (a `Pose`) |
+# | $h$ | the camera's height above the floor |
+# | $W \times H$ | an image's width and height in pixels |
+# | $\mathrm{fov}_x$, $\mathrm{fov}_y$ | the horizontal and vertical fields of view |
+# | RGB, depth, segmentation | the colour image, the metric distance along the optical axis, and the object and category of each pixel |
 
 # %%
 import os
@@ -125,8 +135,9 @@ plt.show()
 # the authors' code:
 
 # %%
-for i, name in enumerate(ACTION_NAMES):
-    print(i, name)
+from IPython.display import Markdown, display
+
+display(Markdown("| index | action |\n|---:|:---|\n" + "\n".join(f"| {i} | `{name}` |" for i, name in enumerate(ACTION_NAMES))))
 print(Pose(1.234, 2.0, 14), Pose(0, 0, -10))
 
 # %%
@@ -203,7 +214,7 @@ from autophoto.bench import bench_render, format_render_table
 
 rows = bench_render("apartments", 1, sizes=(128,) if QUICK else (128, 224), min_time=0.3 if QUICK else 2.0,
                     n_poses=20 if QUICK else 100)
-print(format_render_table(rows))
+display(Markdown(format_render_table(rows)))
 renderer.close()
 
 # %% [markdown]
@@ -272,7 +283,7 @@ renderer.close()
 # ```python
 # speed = bench_render("apartments", 1, sizes=(64, 128, 224), min_time=0.3 if QUICK else 2.0,
 #                      n_poses=20 if QUICK else 100, baseline=False)
-# print(format_render_table(speed))
+# display(Markdown(format_render_table(speed)))
 # fps = {row["size"]: row["rgb_fps"] for row in speed}
 # slowdown = fps[128] / fps[224]
 # print(f"224 px has {(224 / 128) ** 2:.1f} times the pixels of 128 px and renders RGB {slowdown:.2f} times "
