@@ -10,9 +10,26 @@
 #   r_T = \begin{cases} +1 & \phi(s_T) > \tau \\ -1 & \text{otherwise}\end{cases}$$
 #
 # with $\zeta$ the movement steps since training began and $t$ the moves already made in the
-# episode. This notebook shows a scene's view bank, $\tau$ for a start pose under the two
-# region rules, the reward terms along a scripted episode, the exploration schedule, why
-# training re-draws low starts, and the episode replayed in meshcat.
+# episode.
+#
+# **What you will learn:** what a scene's view bank is and how $\tau$ is computed from it for a
+# start pose, under the two region rules; why the threshold is mean + std and local; each reward
+# term along a scripted episode, and why the score differences telescope; how the exploration
+# bonus fades and how the time penalty adds up; why training re-draws low starts; and the
+# episode replayed in meshcat.
+#
+# | symbol | meaning |
+# |:---|:---|
+# | $s_t$ | the view after $t$ moves; $s_T$ the view captured at the end |
+# | $\phi(s)$ | the aesthetic model's score of the view $s$ |
+# | $r_t$, $r_T$ | the reward of a move, and of CAPTURE |
+# | $\tau$ | the success threshold of a start: $\mu + \sigma$ of the bank views in its local region |
+# | $\mu$, $\sigma$ | the mean and the (population) standard deviation of those views' scores |
+# | $K$, $r$ | the region's size: the $K$ nearest bank views (the paper), or those within $r$ metres (the authors' code) |
+# | $N$ | the number of views in a scene's bank |
+# | $\zeta$ | the movement steps since training began |
+# | $t$ | the moves already made in the episode |
+# | $\Phi$ | the standard normal distribution function |
 
 # %%
 import os
@@ -53,11 +70,11 @@ for ax, rule in zip(axes, ("knn", "radius")):
     figures.bank_map(scene, bank, nav, start=start, region=reg, ax=ax,
                      title=f"{rule}: {len(reg)} samples, tau = {tau:.3f}")
 plt.show()
-for kk in (25, 50, 100, 200):
-    if kk <= len(bank):
-        print(f"K = {kk:3d}: tau = {threshold(bank, start, k=kk):.3f}")
-for r in (1.0, 2.0, 3.0):
-    print(f"r = {r} m: tau = {threshold(bank, start, rule='radius', r=r, k=k, fallback='knn'):.3f}")
+from IPython.display import Markdown, display
+
+taus = [(f"K = {kk} nearest", threshold(bank, start, k=kk)) for kk in (25, 50, 100, 200) if kk <= len(bank)]
+taus += [(f"within r = {r} m", threshold(bank, start, rule="radius", r=r, k=k, fallback="knn")) for r in (1.0, 2.0, 3.0)]
+display(Markdown("| region | tau |\n|:---|---:|\n" + "\n".join(f"| {name} | {t:.3f} |" for name, t in taus)))
 
 # %% [markdown]
 # A view that captures at once succeeds when it beats $\tau$ at its own position; over the
