@@ -325,12 +325,12 @@ class NotebookGrid:
 
 
 def _shown(path: Path) -> str:
-    """``path`` as a reader should see it: relative to the package's parent (the repository) or
-    the working directory where it lies under one, else its name."""
+    """``path`` as a reader should see it: relative to the working directory or, outside it, to
+    the package's parent (the repository: ``autophoto/weights/...``), else its name."""
     from ..paths import PACKAGE_DIR
 
     path = Path(path)
-    for base in (PACKAGE_DIR.parent, Path.cwd()):
+    for base in (Path.cwd(), PACKAGE_DIR.parent):
         try:
             return path.resolve().relative_to(base.resolve()).as_posix()
         except ValueError:
