@@ -1,6 +1,23 @@
 # %% [markdown]
 # # 06 · Ablations: what each design choice buys (Table III)
 #
+# **What you will learn:** how an ablation isolates what one design choice buys; how to read a
+# row of Table III as a difference from the full model, with the standard error of a difference
+# and the spread between training seeds; what the memoryless agent does differently from the
+# full one, from the same starts; what the 5-action agent does with its moves; and what each
+# robustness term of the aesthetic loss buys.
+#
+# | symbol | meaning |
+# |:---|:---|
+# | $\phi(s)$ | the aesthetic model's score of the view $s$ |
+# | $\tau$ | the success threshold of a start: mean + std of the scores of the bank views near it |
+# | $\zeta$ | the movement steps since training began (the exploration bonus fades with it) |
+# | $p$, $N$ | a success rate and the number of episodes it counts |
+# | $SE$ | the binomial standard error of a rate, $\sqrt{p(1-p)/N}$ |
+# | drop | a variant's success rate minus the full model's, in points (percentage points) |
+# | $\ell_\text{rank}, \ell_\text{sim}, \ell_\text{expo}$ | the ranking, minimal-crop similarity and exposure terms of the aesthetic loss |
+# | $\lambda, \lambda_\text{sim}, \lambda_\text{expo}$ | the weights of those terms (section 5) |
+#
 # The paper argues its design choices with ablations (Sec. 7.5, Table III): take one piece away,
 # train again with the same recipe, and measure on the same unseen homes from the same starts.
 # If the row drops, the piece mattered. Five pieces are tested, in six variants (the two shaping
@@ -31,10 +48,10 @@
 # the binomial error bar does not show.
 #
 # The command that makes Table III (hours on a 2-core CPU, resumable: kill it, rerun it, it
-# continues):
+# continues; `docs/ablation-grid.md` describes its options and the grid this notebook reads):
 #
 # ```
-# autophoto ablate --preset cpu --out runs/ablate [--only full no-lstm] [--workers 2] [--resume]
+# autophoto ablate --preset cpu --out runs/ablate [--resume]
 # ```
 #
 # In quick mode (`AUTOPHOTO_QUICK=1`) this notebook trains tiny variants for a few thousand
@@ -60,46 +77,19 @@ display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|
 # %% [markdown]
 # ## 1. The grid
 #
-# The ablation budget is one number for every variant: 150k environment steps (the shipped
-# agent passes 0.88 training success near 100k steps and levels off by about 150k; 150k costs
-# about 30 minutes a run on our CPU). The points are independent, so `--workers 2` runs two at
-# a time, a process and a core each: on a 2-core CPU that trains 1.6 times as many steps a
-# second as one process with both threads (`autophoto bench train`), because one process spends
-# much of its time in single-threaded Python. The full protocol then evaluates every variant
-# with Table II's seeded starts on `apartments/test` and `lofts/test`.
-#
-# Full mode reads a finished grid from `runs/ablate` (or from the folder named by
-# `AUTOPHOTO_ABLATE_GRID`); else it shows the shipped Table III
-# (`autophoto/weights/table3-w2.gz` with its card `table3-w2.json`) and watches the three
-# agents shipped beside it (`ablate-w2-full.pt`, `ablate-w2-no-lstm.pt`,
-# `ablate-w2-five-actions.pt`, each with its card), so nothing is trained; with neither, it runs
-# the grid there, continuing whatever is already trained. Quick mode runs a tiny grid: three variants, two training homes,
-# 2 environments, a few thousand steps, evaluated on one apartment and one loft.
+# One budget for every variant, 150k environment steps, near where the shipped agent's training
+# success levels off; then every variant is evaluated with Table II's seeded starts on
+# `apartments/test` and `lofts/test`. Training the grid takes hours, so full mode shows the
+# shipped Table III and watches the agents shipped beside it: nothing is trained. Quick mode
+# trains a tiny grid in its place (the full model and the w/o-LSTM variant, a few hundred steps
+# each on two training homes, evaluated from two starts of one apartment and one loft). The
+# cell is one call; which grid it reads, and how to run the whole grid, two points at a time
+# or split over machines, is on the docs page `docs/ablation-grid.md`.
 
 # %%
-if QUICK:
-    tiny = (("n_envs", 2), ("n_steps", 64), ("n_minibatches", 2), ("n_epochs", 2), ("bank_size", 300),
-            ("milestones", ()), ("checkpoint_minutes", 1.0), ("scenes", (("apartments", 0), ("apartments", 1))))
-    cfg = A.AblationConfig(steps=1536, variants=("no-lstm", "five-actions", "full"), spread_seed=None,
-                           splits=("apartments/1003", "lofts/2003"), episodes_per_scene=3, bank_size=300,
-                           agent_overrides=tiny)
-    grid = Path("runs/nb06_quick")
-    shipped = None
-else:
-    shipped = A.load_shipped_table3()
-    # the shipped grid's configuration (its world, aesthetic model, budget), so that the agents this
-    # notebook trains or reads below are those of the shipped table
-    cfg = A.AblationConfig.from_json(shipped["config"]) if shipped is not None else A.AblationConfig()
-    # AUTOPHOTO_ABLATE_GRID: a finished grid elsewhere (e.g. the one `autophoto ablate` made for the
-    # shipped table), so that the agents below are read from it rather than trained again
-    grid = Path(os.environ.get("AUTOPHOTO_ABLATE_GRID", "runs/ablate"))
-scorer = cfg.scorer()  # the grid's aesthetic model: its weights, else the shipped model of its world
-if shipped is not None and not (grid / "table3.json").exists():
-    t3 = shipped
-    print(f"the shipped Table III ({A.SHIPPED_TABLE3}) and the agents shipped beside it")
-else:
-    t3 = A.ablate(cfg, grid, resume=(grid / "ablate.json").exists(), scorer=scorer, progress=not QUICK)
-print(f"{len(t3['variants'])} variants, {cfg.steps:,} steps each")
+nb = A.notebook_table3(quick=QUICK)
+cfg, grid, t3, scorer = nb.cfg, nb.grid, nb.t3, nb.scorer  # scorer: the grid's aesthetic model
+print(f"{nb.source}: {len(t3['variants'])} variants, {cfg.steps:,} steps each")
 display(Markdown(A.table3_markdown(t3)))
 
 # %% [markdown]
@@ -121,6 +111,14 @@ display(Markdown(A.table3_seeds_markdown(t3)))
 # %%
 V.table3_bars(t3)
 plt.show()
+
+# %% [markdown]
+# The training curves, one panel a variant: the training success rate over the last 200
+# episodes against environment steps, smoothed over 5 logged points. Where a variant was trained
+# at two seeds the line is their mean and the shaded band runs from one seed's curve to the
+# other's; the full model's curve is drawn in grey in every other panel, for reference.
+
+# %%
 V.table3_learning_curves(t3)
 plt.show()
 
@@ -217,13 +215,14 @@ def episodes(agent, variant, key, n):
 key = ("lofts", 2003)
 n_eps = 2 if QUICK else 10
 runs = {v: episodes(trained(v), v, key, n_eps) for v in ("full", "no-lstm")}
-for v, (eps, _, _) in runs.items():
-    steps = [r["info"]["steps"] for r in eps]
-    poses = [[tuple(s["pose"]) for s in r["steps"] if s.get("action") != CAPTURE_ACTION] for r in eps]
-    revisits = [len(p) - len(set(p)) for p in poses]  # poses seen before in the same episode
-    print(f"{A.VARIANTS[v].label:>20}: success {np.mean([r['info']['success'] for r in eps]):.0%}, "
-          f"forced {np.mean([r['info'].get('forced_capture', False) for r in eps]):.0%}, "
-          f"median length {np.median(steps):g}, revisited poses per episode {np.mean(revisits):.1f}")
+# per agent: success, forced captures, median length, and poses revisited within an episode
+behaviour = {v: A.recorded_behaviour(eps) for v, (eps, _, _) in runs.items()}
+display(Markdown("| agent | episodes | success | forced | median length | revisited poses an episode |\n"
+                 "|:---|---:|---:|---:|---:|---:|\n" + "\n".join(
+                     f"| {A.VARIANTS[v].label} | {b['episodes']} | {b['success']:.0%} | {b['forced']:.0%} | "
+                     f"{b['median_steps']:g} | {b['revisits']:.1f} |" for v, b in behaviour.items())))
+display(Markdown(A.memory_reading(behaviour["no-lstm"], behaviour["full"])
+                 + (" Quick mode: tiny agents, so this says nothing about the variants." if QUICK else "")))
 
 # %%
 from autophoto.constants import ACTION_NAMES
@@ -359,7 +358,17 @@ if la is None:
     la_cfg = (LA.LossAblationConfig(iterations=20, variants=("rank", "full"), splits=("val",)) if QUICK
               else LA.LossAblationConfig(world=2))
     la_out = Path("runs/nb06_loss_quick" if QUICK else "runs/loss-ablation")
-    la = LA.loss_ablation(la_cfg, la_out, resume=(la_out / "loss_ablation.json").exists(), progress=not QUICK)
+    la_data = Path("runs/nb06_loss_quick_data" if QUICK else "runs/loss-ablation-data")
+    LA.data_sets(la_cfg, la_data, held_out=False, progress=not QUICK)  # the training sets, made first
+
+# %%
+if la is None:  # then the held-out sets of Table I
+    LA.data_sets(la_cfg, la_data, progress=not QUICK)
+
+# %%
+if la is None:  # each variant trained from scratch, then its Table I
+    la = LA.loss_ablation(la_cfg, la_out, data_root=la_data, resume=(la_out / "loss_ablation.json").exists(),
+                          progress=not QUICK)
 loss_ablation_bars(la)
 plt.show()
 for split in la["config"]["splits"]:
@@ -410,9 +419,7 @@ if "rank" in la["variants"]:
 #     for fam, f in row["families"].items():
 #         print(f"{row['label']:>16} {fam:>10}: median {f['median_steps']:g} actions, "
 #               f"forced {100 * f['forced_capture_rate']:.1f} %, better than initial {100 * f['better_than_init_rate']:.1f} %")
-#     eps = runs[v][0]
-#     poses = [[tuple(s["pose"]) for s in r["steps"] if s.get("action") != CAPTURE_ACTION] for r in eps]
-#     print(f"{'':>16} section 3: {np.mean([len(p) - len(set(p)) for p in poses]):.1f} revisited poses per episode")
+#     print(f"{'':>16} section 3: {behaviour[v]['revisits']:.1f} revisited poses per episode")
 # ```
 #
 # A looping agent revisits poses and runs to the cap: its revisits per episode and its
@@ -430,20 +437,17 @@ if "rank" in la["variants"]:
 #
 # <details><summary>Answer</summary>
 #
-# The code trains the quick mode's tiny grid (a few thousand steps, two training homes, one
-# apartment and one loft to evaluate on: a few minutes). At the ablation's budget of 150k steps a
-# variant takes about 30 minutes on a 2-core CPU, and its evaluation with Table II's starts more;
-# for that, run `autophoto ablate` with the variant (after adding it to `VARIANTS`), or leave out
-# `steps` and `agent_overrides` below.
+# The code trains the quick mode's tiny grid (`A.quick_grid`: a few hundred steps on two
+# training homes, evaluated on one apartment and one loft: under a minute on our 2-core CPU). At
+# the ablation's budget of 150k steps a variant takes about 30 minutes on a 2-core CPU, and its
+# evaluation with Table II's starts more; for that, run `autophoto ablate` with the variant
+# (after adding it to `VARIANTS`), or replace `A.quick_grid(...)` below by
+# `A.AblationConfig(variants=("no-time-penalty",))`.
 #
 # ```python
 # A.VARIANTS["no-time-penalty"] = A.Variant("no-time-penalty", "w/o time penalty", (("time_penalty", False),),
 #                                           "the per-step time penalty")
-# tiny_grid = (("n_envs", 2), ("n_steps", 64), ("n_minibatches", 2), ("n_epochs", 2), ("bank_size", 300),
-#              ("milestones", ()), ("checkpoint_minutes", 1.0), ("scenes", (("apartments", 0), ("apartments", 1))))
-# mine = A.AblationConfig(steps=768, variants=("no-time-penalty",), spread_seed=None,
-#                         splits=("apartments/1003", "lofts/2003"), episodes_per_scene=3, bank_size=300,
-#                         agent_overrides=tiny_grid)
+# mine = A.quick_grid(variants=("no-time-penalty",), steps=768)
 # mine_out = Path("runs/nb06_no_time_penalty")
 # t3_mine = A.ablate(mine, mine_out, resume=(mine_out / "ablate.json").exists(), scorer=mine.scorer(), progress=False)
 # display(Markdown(A.table3_markdown(t3_mine)))
@@ -474,7 +478,24 @@ if "rank" in la["variants"]:
 #
 # When the task is easy for every variant (a local threshold that a few turns on the spot
 # beat, notebook 04), every row sits near the ceiling and differences shrink: a ceiling effect.
-# Re-run the grid with the scene-wide threshold (`--set tau_k=2000`), which only a walk to a
-# better place can beat; the distance column shows whether the variants then differ.
+# Re-run the grid with the scene-wide threshold (`--set tau_k=2000`, the bank's size), which
+# only a walk to a better place can beat; the distance column shows whether the variants then
+# differ. That grid takes as long as Table III's, hours (about 4.4 h on our 2-core CPU,
+# `docs/ablation-grid.md`):
+#
+# ```
+# autophoto ablate --preset cpu --out runs/ablate-scene-tau --set tau_k=2000 --workers 2
+# ```
+#
+# Its quick variant trains quick mode's tiny grid with the threshold of its whole 300-view bank,
+# in under a minute; like every tiny grid, it shows the mechanics, not the answer:
+#
+# ```python
+# scene_wide = A.quick_grid(env_settings=(("tau_k", 300),))
+# sw_out = Path("runs/nb06_scene_tau")
+# t3_sw = A.ablate(scene_wide, sw_out, resume=(sw_out / "ablate.json").exists(), scorer=scene_wide.scorer(),
+#                  progress=False)
+# display(Markdown(A.table3_markdown(t3_sw)))
+# ```
 #
 # </details>
