@@ -29,7 +29,7 @@ from autophoto.env.workers import Placement, WorkerVecEnv, lost_episode
 from autophoto.errors import EnvWorkerError
 
 SCENES = (("apartments", 1000), ("apartments", 1001))
-KILL_AT = 8  # the step (of 16 in the rollout) after which a worker is killed
+KILL_AT = 24  # the step after which a worker is killed: the 8th of the second rollout's 16
 
 
 def _cfg(**kw):
@@ -40,9 +40,10 @@ def _cfg(**kw):
 
 
 def _train(cfg, out, scorer, bank_dir, monkeypatch, hook=None, placement=None):
-    """Train ``cfg`` into ``out``; ``(model, state, steps)`` with each step's (rewards, dones,
-    worker_restarted of each env) as the callback saw it; ``hook(callback, step)`` after each."""
-    steps = []
+    """Train ``cfg`` into ``out``; ``(model, state, steps, updates)``: each step's (rewards, dones,
+    worker_restarted of each env) as the callback saw it, and the weights and zeta at the start of
+    each rollout after the first (after each update); ``hook(callback, step)`` after each step."""
+    steps, updates = [], []
 
     class Recording(ppo.TrainCallback):
         def _on_step(self):
@@ -52,10 +53,15 @@ def _train(cfg, out, scorer, bank_dir, monkeypatch, hook=None, placement=None):
                 hook(self, len(steps))
             return super()._on_step()
 
+        def _on_rollout_start(self):
+            if steps:
+                updates.append((_weights(self.model), int(self.zeta.value)))
+            return super()._on_rollout_start()
+
     monkeypatch.setattr(ppo, "TrainCallback", Recording)
     model, state = ppo.train(cfg, out, scorer=scorer, bank_cache=bank_dir, device="cpu", progress=False,
                              placement=placement)
-    return model, state, steps
+    return model, state, steps, updates
 
 
 def _weights(model) -> dict:
@@ -115,7 +121,7 @@ def one_process(scorer, bank_dir, tmp_path_factory):
     mp = pytest.MonkeyPatch()
     out = tmp_path_factory.mktemp("one") / "run"
     try:
-        model, state, steps = _train(_cfg(), out, scorer, bank_dir, mp)
+        model, state, steps, _ = _train(_cfg(), out, scorer, bank_dir, mp)
     finally:
         mp.undo()
     return {"weights": _weights(model), "state": state, "steps": steps, "curve": _curve(out),
@@ -192,54 +198,57 @@ def test_one_env_worker_is_todays_run_bit_for_bit(one_process, scorer, bank_dir,
     env = ppo.make_env(_cfg(env_workers=1), scorer=scorer, bank_cache=bank_dir)
     assert type(env.venv).__name__ == "BatchedAutoPhotoVecEnv"  # the same env in this process
     env.close()
-    model, state, steps = _train(_cfg(env_workers=1), out, scorer, bank_dir, monkeypatch)
+    model, state, steps, _ = _train(_cfg(env_workers=1), out, scorer, bank_dir, monkeypatch)
     ref = one_process["weights"]
     assert all(torch.equal(v, ref[k]) for k, v in _weights(model).items())
     assert _curve(out) == one_process["curve"] and state["zeta"] == one_process["state"]["zeta"]
     assert (out / "config.json").read_text() == one_process["config"]
 
 
+def _check_learns_as_one_process(steps, updates, one_process) -> None:
+    """The first rollout's steps and the update after it are the reference run's."""
+    assert len(one_process["steps"]) == 16 and len(steps) >= 16
+    for (r, d, _), (r1, d1, _) in zip(steps[:16], one_process["steps"]):
+        assert np.array_equal(d, d1) and np.allclose(r, r1, atol=1e-5)  # the same episodes
+    weights, zeta = updates[0]
+    ref = one_process["weights"]
+    assert all(torch.allclose(v, ref[k], atol=1e-5) for k, v in weights.items())  # the same update
+    assert zeta == one_process["state"]["zeta"]  # one exploration count, in environment order
+
+
+def _check_the_kill(steps, why_has: str) -> None:
+    """The step after the kill ends worker 1's episode (and only its), no step before it was lost,
+    and the run went on to its end."""
+    r, d, why = steps[KILL_AT]
+    assert d[1] and r[1] == 0.0 and why_has in why[1] and why[0] is None
+    assert not any(w for _, _, ws in steps[:KILL_AT] for w in ws)
+    assert len(steps) == 32  # the run went on to its end
+
+
 @pytest.mark.slow
-def test_two_worker_processes_learn_as_one_process_does(one_process, scorer, bank_dir, tmp_path, monkeypatch):
+def test_two_worker_processes_learn_as_one_process_does_and_survive_a_kill(one_process, scorer, bank_dir,
+                                                                           tmp_path, monkeypatch):
     ray_before = "ray" in sys.modules
     before = _children()
-    model, state, steps = _train(_cfg(env_workers=2), tmp_path / "run", scorer, bank_dir, monkeypatch)
-    assert len(steps) == len(one_process["steps"]) == 16
-    for (r, d, _), (r1, d1, _) in zip(steps, one_process["steps"]):
-        assert np.array_equal(d, d1) and np.allclose(r, r1, atol=1e-5)  # the same episodes
-    ref = one_process["weights"]
-    assert all(torch.allclose(v, ref[k], atol=1e-5) for k, v in _weights(model).items())  # the same update
-    assert state["zeta"] == one_process["state"]["zeta"]  # one exploration count, in environment order
-    cfg = json.loads((tmp_path / "run" / "config.json").read_text())
-    assert cfg["env_workers"] == 2
-    assert _settled(before) == set()  # the worker processes ended with the run
-    assert ray_before or "ray" not in sys.modules  # without --ray, Ray is not imported
-
-
-@pytest.mark.slow
-def test_a_killed_worker_process_is_replaced_and_training_goes_on(one_process, scorer, bank_dir, tmp_path,
-                                                                   monkeypatch):
-    before = _children()
-    pids = []
-    seen = []
+    pids, restarts = [], []
 
     def hook(cb, step):
         venv = cb.model.get_env().venv
         pids.append(list(venv.pids))
-        seen.append(list(venv.restarts))
+        restarts.append(list(venv.restarts))
         _kill_worker(1)(cb, step)
 
     with pytest.warns(RuntimeWarning, match="env worker 1 .* died: killed by SIGKILL: replacing it"):
-        model, state, steps = _train(_cfg(env_workers=2), tmp_path / "run", scorer, bank_dir, monkeypatch, hook)
-    assert model.num_timesteps == 32 and (tmp_path / "run" / "final.pt").exists()
-    # before the kill: the reference's steps; the step after it ends worker 1's episode
-    for (r, d, _), (r1, d1, _) in zip(steps[:KILL_AT], one_process["steps"][:KILL_AT]):
-        assert np.array_equal(d, d1) and np.allclose(r, r1, atol=1e-5)
-    r, d, why = steps[KILL_AT]
-    assert d[1] and r[1] == 0.0 and "killed by SIGKILL" in why[1] and why[0] is None
+        model, state, steps, updates = _train(_cfg(env_workers=2, total_steps=64), tmp_path / "run", scorer,
+                                              bank_dir, monkeypatch, hook)
+    _check_learns_as_one_process(steps, updates, one_process)
+    assert model.num_timesteps == 64 and (tmp_path / "run" / "final.pt").exists()
+    _check_the_kill(steps, "killed by SIGKILL")
     assert pids[KILL_AT][0] == pids[0][0] and pids[KILL_AT][1] != pids[0][1]  # a new process for worker 1 only
-    assert seen[-1] == [0, 1]
-    assert _settled(before) == set()
+    assert restarts[-1] == [0, 1]
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["env_workers"] == 2
+    assert _settled(before) == set()  # the worker processes ended with the run
+    assert ray_before or "ray" not in sys.modules  # without --ray, Ray is not imported
 
 
 @pytest.mark.slow
@@ -269,12 +278,11 @@ def test_ray_actors_on_a_local_instance_learn_alike_survive_a_kill_and_leave_not
         _kill_worker(1)(cb, step)
 
     with pytest.warns(RuntimeWarning, match=r"env worker 1 \(Ray actor, pid \d+\) died"):
-        model, state, steps = _train(_cfg(env_workers=2), tmp_path / "run", scorer, bank_dir, monkeypatch, hook,
-                                     placement=Placement(ray="local"))
-    assert model.num_timesteps == 32
-    for (r, d, _), (r1, d1, _) in zip(steps[:KILL_AT], one_process["steps"][:KILL_AT]):
-        assert np.array_equal(d, d1) and np.allclose(r, r1, atol=1e-5)
-    assert steps[KILL_AT][1][1] and "Ray actor" in steps[KILL_AT][2][1]
+        model, state, steps, updates = _train(_cfg(env_workers=2, total_steps=64), tmp_path / "run", scorer,
+                                              bank_dir, monkeypatch, hook, placement=Placement(ray="local"))
+    _check_learns_as_one_process(steps, updates, one_process)
+    assert model.num_timesteps == 64
+    _check_the_kill(steps, "Ray actor")
     assert listening and all(_loopback(ip) for ip in listening), listening  # every port on the loopback
     import ray
 
@@ -315,3 +323,21 @@ def test_bench_learner_times_the_learner_on_free_environments():
     assert r["iteration_steps"] == 32 and r["steps"] == 64 and r["threads"] == 1
     assert r["steps_per_s"] > 0 and r["iteration_s"] == pytest.approx(32 / r["steps_per_s"])
     assert torch.get_num_threads() == before  # the caller's setting is restored
+
+
+def test_a_failed_ray_start_leaves_none_of_its_processes():
+    import subprocess
+
+    from autophoto.env.ray_workers import _end_new_ray_processes
+
+    before = _children()
+    sleeper = [sys.executable, "-c", "import time; time.sleep(60)"]
+    ray_like = subprocess.Popen([*sleeper, "ray/gcs_server"])
+    other = subprocess.Popen([*sleeper, "unrelated"])
+    try:
+        _end_new_ray_processes(before)
+        ray_like.wait(timeout=10)  # ended (killed and reaped)
+        assert other.poll() is None  # not Ray's: left alone
+    finally:
+        other.kill()
+        other.wait()

@@ -24,6 +24,31 @@ from .workers import EnvWorker, Placement, WorkerDied, machine_cores
 RESTART_WAIT_S = 300.0
 
 
+def _children() -> set[int]:
+    import psutil
+
+    return {p.pid for p in psutil.Process().children(recursive=True)}
+
+
+def _end_new_ray_processes(before: set[int]) -> None:
+    """Kill the Ray processes this process started since ``before`` (its children then)."""
+    import psutil
+
+    procs = []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            if p.pid not in before and "ray" in " ".join(p.cmdline()):
+                procs.append(p)
+        except psutil.Error:
+            continue
+    for p in procs:
+        try:
+            p.kill()
+        except psutil.Error:
+            pass
+    psutil.wait_procs(procs, timeout=10)
+
+
 class RayPool:
     """The Ray session and actor class of one :class:`~autophoto.env.workers.WorkerVecEnv`."""
 
@@ -45,9 +70,20 @@ class RayPool:
             if local:
                 # the machine's cores, or as many CPUs as the workers declare (processes would share the cores too)
                 cpus = max(machine_cores(), placement.cpus_for(workers) * int(workers))
-                ray.init(address="local", num_cpus=cpus, object_store_memory=512 * 2**20, **kw)
+                kw.update(address="local", num_cpus=cpus, object_store_memory=512 * 2**20)
             else:
-                ray.init(address=placement.ray, **kw)
+                kw.update(address=placement.ray)
+            for attempt in (1, 2):  # a loaded machine can miss Ray's start-up deadline once
+                before = _children()
+                try:
+                    ray.init(**kw)
+                    break
+                except Exception as e:  # noqa: BLE001 - Ray raises plain exceptions here
+                    ray.shutdown()
+                    _end_new_ray_processes(before)  # a start that failed leaves its processes running
+                    if attempt == 2 or not local:
+                        where = "start here" if local else f"connect to {placement.ray!r}"
+                        raise EnvWorkerError(f"Ray could not {where}: {type(e).__name__}: {e}") from None
             self.started = True
         try:
             self._check_resources(workers)
