@@ -168,7 +168,7 @@ def test_bench_train_times_one_worker_against_two_sharing_the_threads(tmp_path):
     from autophoto.bench import bench_train, format_train
 
     tiny = {"n_envs": 2, "n_steps": 32, "n_minibatches": 2, "n_epochs": 1}
-    rows = bench_train((1, 2), steps=192, threads=2, n_scenes=1, bank_cache=tmp_path, bank_size=40, world=1,
+    rows = bench_train((1, 2), steps=192, threads=2, n_scenes=1, bank_cache=tmp_path, bank_size=40,
                        progress=False, overrides=tiny)
     assert [(r["workers"], r["threads_each"]) for r in rows] == [(1, 2), (2, 1)]
     assert rows[0]["ratio"] == 1.0 and len(rows[1]["steps_per_s_each"]) == 2

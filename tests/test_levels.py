@@ -1,4 +1,4 @@
-"""autophoto.env.levels: score levels and tau per scene, grouped by family, mood or world."""
+"""autophoto.env.levels: score levels and tau per scene, grouped by family, mood or palette."""
 
 from __future__ import annotations
 
@@ -20,11 +20,10 @@ def test_region_k_keeps_the_papers_share_of_the_home():
 @pytest.mark.slow
 def test_score_levels_rows_match_the_bank(scorer, tmp_path):
     keys = [("apartments", 3), ("lofts", 2001)]
-    rows = score_levels(keys, scorer, world=2, n=40, cache_dir=tmp_path, progress=False)
-    assert [r["scene"] for r in rows] == ["apartments/3", "lofts/2001"]
-    assert [r["world"] for r in rows] == [2, 1]  # lofts are world 1's in every world
+    rows = score_levels(keys, scorer, n=40, cache_dir=tmp_path, progress=False)
+    assert [r["scene"] for r in rows] == ["apartments/3", "lofts/2001"] and "world" not in rows[0]
     r = rows[0]
-    scene = make_scene("apartments", 3, world=2)
+    scene = make_scene("apartments", 3)
     assert (r["mood"], r["palette"], r["sparse"]) == (scene.mood, scene.palette, scene.sparse)
     bank = build_bank(scene, scorer.score, scorer.hash, n=40, cache_dir=tmp_path, progress=False)
     assert r["mean"] == pytest.approx(bank.scores.mean())
@@ -56,11 +55,11 @@ def test_bank_levels_cli(tmp_path, capsys):
     from autophoto.cli import main
 
     out = tmp_path / "levels.json"
-    assert main(["bank", "levels", "--split", "apartments/val", "--max-scenes", "2", "--n", "20", "--world", "2",
+    assert main(["bank", "levels", "--split", "apartments/val", "--max-scenes", "2", "--n", "20",
                  "--cache", str(tmp_path / "banks"), "--json", str(out), "--quiet", "--by", "split",
                  "--by", "split+mood"]) == 0
     text = capsys.readouterr().out
     assert "| split | scenes | mean score | mean tau |" in text and "| split | mood | scenes |" in text
     data = json.loads(out.read_text())
-    assert data["world"] == 2 and [r["scene"] for r in data["rows"]] == ["apartments/500", "apartments/501"]
+    assert "world" not in data and [r["scene"] for r in data["rows"]] == ["apartments/500", "apartments/501"]
     assert all(r["split"] == "apartments/val" and r["k"] == 2 for r in data["rows"])

@@ -33,10 +33,9 @@ FIXTURE = FIXTURES / "table2_regression.json"
 MACHINE = FIXTURES / "table2_regression.env.json"
 ARGS = ["evaluate", "--split", "apartments/1000-1001", "--split", "lofts/2000", "--episodes-per-scene", "5"]
 TOL = 1e-6
-#: fields added to the records and summaries after the fixture was made (issue 14: where the captures
-#: are); they are checked for consistency and left out of the comparison with the fixture
-ADDED_SINCE = ("scene_tau", "success_scene", "mean_distance_m", "mean_headings", "success_scene_rate",
-               "success_scene_se")
+#: fields added to the records and summaries after a fixture was made, checked for consistency and
+#: left out of the comparison with it (none: this fixture holds every field of today's records)
+ADDED_SINCE = ()
 # what a byte-for-byte float result depends on besides the code
 LIBRARIES = ("torch", "numpy", "mujoco", "scipy", "opencv-python-headless", "gymnasium", "stable-baselines3",
              "sb3-contrib")

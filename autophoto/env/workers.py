@@ -208,11 +208,12 @@ class EnvWorker:
 
 
 def _portable(e: BaseException) -> BaseException:
-    """``e`` when it survives pickling, else a RuntimeError with its type and message."""
+    """``e`` when it can be pickled (to reach the learner through the pipe), else a RuntimeError
+    with its type and message."""
     import pickle
 
     try:
-        pickle.loads(pickle.dumps(e))
+        pickle.dumps(e)
         return e
     except Exception:  # noqa: BLE001 - any exception that does not pickle is described instead
         return RuntimeError(f"{type(e).__name__}: {e}")
