@@ -6,8 +6,6 @@ here takes a second or two."""
 
 from __future__ import annotations
 
-import os
-
 import pytest
 from conftest import cli_error, usage_error
 
@@ -215,8 +213,8 @@ def test_an_sb3_zip_whose_header_lies_is_never_inflated_past_it(tmp_path):
 
 # ------------------------------------------------------------------------------ load errors
 class _Payload:
-    def __reduce__(self):  # os.system: a builtin no library replaces (Ray, once imported, replaces print)
-        return (os.system, ("never run",))
+    def __reduce__(self):
+        return (print, ("never run",))
 
 
 def _foreign_files(tmp_path):
@@ -242,7 +240,7 @@ def test_no_load_error_passes_on_torchs_advice_to_unpickle(tmp_path):
             msg = str(e.value)
             assert str(f) in msg, (loader, msg)  # names the file
             assert "weights_only" not in msg and "trust" not in msg and "\n" not in msg, (loader, msg)
-    with pytest.raises(network.CheckpointError, match="holds the Python object (os|posix).system, not only tensors"):
+    with pytest.raises(network.CheckpointError, match=r"holds the Python object \S*print, not only tensors"):
         network.read_checkpoint(tmp_path / "pickled.pt")
 
 
