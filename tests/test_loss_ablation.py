@@ -50,6 +50,9 @@ def test_the_data_sets_are_the_training_sets_and_the_held_out_sets_of_the_splits
     assert calls == [(tmp_path, "cpu", ("ava-train", "cpc-train", "ava-val", "cpc-val", "ava-lofts", "cpc-lofts"),
                       True)]
     assert paths["cpc-lofts"] == tmp_path / "cpc-lofts"
+    calls.clear()
+    assert set(L.data_sets(cfg, tmp_path, held_out=False, progress=False, quick=True)) == {"ava-train", "cpc-train"}
+    assert calls == [(tmp_path, "cpu", ("ava-train", "cpc-train"), True)]
 
 @pytest.mark.slow
 def test_the_weights_reach_the_optimised_loss(tmp_path):

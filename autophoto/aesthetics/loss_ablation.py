@@ -106,14 +106,15 @@ def train_config(cfg: LossAblationConfig, variant: str, quick: bool | None = Non
     return t
 
 
-def data_sets(cfg: LossAblationConfig, data_root, progress: bool = True, quick: bool | None = None) -> dict:
-    """Generate (or reuse) every set the grid ``cfg`` needs under ``data_root``: the training sets
-    and the held-out sets of its splits (``ensure_sets``). Returns
-    ``{set name: path}``. :func:`loss_ablation` does it too; called first, it splits the data's
-    cost from the training's."""
+def data_sets(cfg: LossAblationConfig, data_root, held_out: bool = True, progress: bool = True,
+              quick: bool | None = None) -> dict:
+    """Generate (or reuse) the sets the grid ``cfg`` needs under ``data_root``: the training sets
+    and (``held_out``) the held-out sets of its splits (``ensure_sets``). Returns ``{set name:
+    path}``. :func:`loss_ablation` makes them too; called first, it splits the data's cost from the
+    training's."""
     from .recipe import QUICK, ensure_sets, heldout_names
 
-    which = ("ava-train", "cpc-train") + tuple(n for sp in cfg.splits for n in heldout_names(sp))
+    which = ("ava-train", "cpc-train") + (tuple(n for sp in cfg.splits for n in heldout_names(sp)) if held_out else ())
     return ensure_sets(data_root, cfg.preset, which, quick=QUICK if quick is None else quick, progress=progress)
 
 
