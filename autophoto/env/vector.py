@@ -33,6 +33,31 @@ DEFAULT_CACHE_SIZE = 50_000
 
 
 
+def check_actions(actions, spaces) -> list[int]:
+    """One discrete action per environment (``spaces``: their action spaces), each checked, as a
+    list of ints; ValueError naming the environment otherwise (before any environment steps)."""
+    n = len(spaces)
+    acts = np.asarray(actions)
+    if acts.ndim == 0 or acts.shape[0] != n:
+        raise ValueError(f"expected {n} actions (one per environment), got "
+                         f"{'a scalar' if acts.ndim == 0 else acts.shape[0]}")
+    acts = acts.reshape(n, -1)
+    if acts.shape[1] != 1:
+        raise ValueError(f"expected one discrete action per environment, got shape {np.shape(actions)}")
+    checked = []
+    for i, a in enumerate(acts[:, 0]):
+        if isinstance(a, np.floating) and float(a).is_integer():
+            a = int(a)
+        try:
+            a = check_action(a)
+        except ValueError as e:
+            raise ValueError(f"environment {i}: {e}") from None
+        if not spaces[i].contains(a):
+            raise ValueError(f"action {a} of environment {i} is outside its {spaces[i].n} actions")
+        checked.append(a)
+    return checked
+
+
 def stack_views(images, mode: str | None = None):
     """N RGB views as one (N, H, W, 3) uint8 array (``mode='tiled'``: one tiled image), as SB3's
     ``VecEnv.render`` returns them."""
@@ -178,24 +203,7 @@ class BatchedAutoPhotoVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions) -> None:
-        acts = np.asarray(actions)
-        if acts.ndim == 0 or acts.shape[0] != self.num_envs:
-            raise ValueError(f"expected {self.num_envs} actions (one per environment), got "
-                             f"{'a scalar' if acts.ndim == 0 else acts.shape[0]}")
-        acts = acts.reshape(self.num_envs, -1)
-        if acts.shape[1] != 1:
-            raise ValueError(f"expected one discrete action per environment, got shape {np.shape(actions)}")
-        checked = []
-        for i, a in enumerate(acts[:, 0]):
-            if isinstance(a, np.floating) and float(a).is_integer():
-                a = int(a)
-            try:
-                a = check_action(a)
-            except ValueError as e:
-                raise ValueError(f"environment {i}: {e}") from None
-            if not self.envs[i].action_space.contains(a):
-                raise ValueError(f"action {a} of environment {i} is outside its {self.envs[i].action_space.n} actions")
-            checked.append(a)
+        checked = check_actions(actions, [env.action_space for env in self.envs])
         if any(env.closed for env in self.envs):
             raise EnvClosedError("this BatchedAutoPhotoVecEnv was closed (close() released its renderers); make a "
                                  "new one to go on")

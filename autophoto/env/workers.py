@@ -45,9 +45,8 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from ..constants import CAPTURE_ACTION
 from ..errors import EnvClosedError, EnvWorkerError
-from ..world.navigation import check_action
 from .photo_env import Counter
-from .vector import stack_views
+from .vector import check_actions, stack_views
 
 RAY_EXTRA = "pip install 'autophoto[ray]'"
 
@@ -556,24 +555,8 @@ class WorkerVecEnv(VecEnv):
 
     def step_async(self, actions) -> None:
         self._check_open()
-        acts = np.asarray(actions)
-        if acts.ndim == 0 or acts.shape[0] != self.num_envs:
-            raise ValueError(f"expected {self.num_envs} actions (one per environment), got "
-                             f"{'a scalar' if acts.ndim == 0 else acts.shape[0]}")
-        acts = acts.reshape(self.num_envs, -1)
-        if acts.shape[1] != 1:
-            raise ValueError(f"expected one discrete action per environment, got shape {np.shape(actions)}")
-        checked = []
-        for i, a in enumerate(acts[:, 0]):  # checked here, so that no worker steps when one action is bad
-            if isinstance(a, np.floating) and float(a).is_integer():
-                a = int(a)
-            try:
-                a = check_action(a)
-            except ValueError as e:
-                raise ValueError(f"environment {i}: {e}") from None
-            if not self.action_space.contains(a):
-                raise ValueError(f"action {a} of environment {i} is outside its {self.action_space.n} actions")
-            checked.append(a)
+        # checked here, so that no worker steps when one action is bad
+        checked = check_actions(actions, [self.action_space] * self.num_envs)
         checked = np.asarray(checked, dtype=np.int64)
         base = int(self.zeta.value)
         for k, w in enumerate(self._workers):
