@@ -1074,7 +1074,9 @@ def _add_bank(sub) -> None:
 def _add_train(sub) -> None:
     """``autophoto train``: the AutoPhoto agent."""
     tr = sub.add_parser("train", help="train the AutoPhoto agent (RecurrentPPO on the batched env)")
-    tr.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    tr.add_argument("--preset", choices=["cpu", "paper-cpu", "paper"], default="cpu",
+                    help="cpu: 32 training homes, 400k steps; paper-cpu: every training home and the paper's 1.5 M "
+                         "steps with the cpu update, a checkpoint kept every 100k; paper: the paper's run (for a GPU)")
     tr.add_argument("--out", required=True)
     tr.add_argument("--steps", type=_int_range(1, 10**10), default=None, help="override the preset's total steps")
     tr.add_argument("--seed", type=SEED, default=None)

@@ -42,6 +42,9 @@ def test_paper_preset_holds_reference_hyperparameters():
     assert (p.total_steps, p.n_envs, p.n_steps, p.learning_rate, p.ent_coef, p.gae_lambda) == (
         1_500_000, 8, 128, 2.5e-4, 0.01, 0.95)
     assert (p.n_epochs, p.clip_range, p.vf_coef, p.max_grad_norm, p.batch_size) == (4, 0.2, 0.5, 0.5, 128)
+    scale = ppo.preset("paper-cpu")  # the paper's scale, the cpu update
+    assert (scale.total_steps, scale.scenes, scale.split, scale.batch_size) == (1_500_000, (), "apartments/train", 512)
+    assert len(scale.scene_keys()) == 61 and set(range(100_000, 1_500_001, 100_000)) <= set(scale.milestones)
     with pytest.raises(ValueError, match="known presets"):
         ppo.preset("gpu-huge")
     with pytest.raises(ValueError, match="minibatches"):
@@ -81,6 +84,12 @@ def test_train_checkpoints_and_resumes(scorer, tmp_path, monkeypatch):
     model2, state2 = ppo.train(_cfg(total_steps=96), out, resume=True, scorer=scorer, bank_cache=tmp_path,
                                device="cpu", progress=False)
     assert 0 + 64 in seeds  # cfg.seed + the 64 steps done
+    # the 64-step final.pt the continuation replaced is kept, and the milestone is the first copy
+    kept = json.loads(ppo.network.read_checkpoint(out / "checkpoints" / "step_64.pt")["counters"]["state_json"])
+    assert kept["num_timesteps"] == 64
+    assert ppo.keep(out / "final.pt", out / "checkpoints" / "step_32.pt") is False
+    first = json.loads(ppo.network.read_checkpoint(out / "checkpoints" / "step_32.pt")["counters"]["state_json"])
+    assert first["num_timesteps"] == 32
     assert model2.num_timesteps == 96 and state2["zeta"] > saved["zeta"]
     assert state2["wall_s"] > saved["wall_s"]
     # the learning curve keeps both parts (SB3's CSV logger would truncate the first)

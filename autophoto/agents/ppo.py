@@ -208,6 +208,15 @@ PRESETS = {
         scenes=tuple(("apartments", s) for s in range(32)),
         checkpoint_minutes=5.0,
     ),
+    # the paper's scale (Sec. 6.2: every training home, 1.5 M steps) with the cpu recipe's update;
+    # a milestone every 100k steps besides the authors', each kept for choosing on val
+    "paper-cpu": AgentConfig(
+        preset="paper-cpu",
+        total_steps=PPO_TOTAL_STEPS_PAPER,
+        n_minibatches=2,
+        milestones=tuple(sorted({*PPO_MILESTONES, *range(100_000, PPO_TOTAL_STEPS_PAPER + 1, 100_000)})),
+        checkpoint_minutes=5.0,
+    ),
 }
 
 
@@ -323,7 +332,7 @@ class TrainCallback(BaseCallback):
         ck = self.out / "checkpoints"
         network.save_checkpoint(self.model, ck / "latest.pt", self.state)
         for m in milestones:
-            _copy_atomic(ck / "latest.pt", ck / f"step_{m}.pt")
+            keep(ck / "latest.pt", ck / f"step_{m}.pt")
         write_json(ck / "state.json", self.state)
         self.last_save = time.monotonic()
 
@@ -333,10 +342,15 @@ class TrainCallback(BaseCallback):
 
 
 
-def _copy_atomic(src: Path, dest: Path) -> None:
+def keep(src: Path, dest: Path) -> bool:
+    """Copy a checkpoint to ``dest`` atomically, unless ``dest`` exists: a milestone, once written,
+    is never overwritten (a resumed or continued run keeps the first copy). True if written."""
     from .._io import atomic_write
 
+    if dest.exists():
+        return False
     atomic_write(dest, lambda f: f.write(src.read_bytes()))
+    return True
 
 
 def _saved_state(ck: Path) -> tuple[dict, dict | None]:
@@ -503,9 +517,22 @@ def train(cfg: AgentConfig, out, resume: bool = False, scorer=None, bank_cache=B
             raise
         cb.save(milestones=[m for m in cfg.milestones if m <= model.num_timesteps
                             and m not in state["milestones_saved"]])
+    _keep_final(out, model.num_timesteps)
     network.save_checkpoint(model, out / "final.pt", state)
     env.close()
     return model, state
+
+
+def _keep_final(out: Path, steps: int) -> None:
+    """A run continued past its end (resumed with more steps) writes a new ``final.pt``: the old
+    one is kept first as ``checkpoints/step_N.pt`` (N its steps), so no checkpoint is lost."""
+    final = out / "final.pt"
+    if not final.is_file():
+        return
+    n = int(json.loads(network.read_checkpoint(final)["counters"]["state_json"])["num_timesteps"])
+    if n != steps:
+        keep(final, out / "checkpoints" / f"step_{n}.pt")
+
 
 
 # -- logs ---------------------------------------------------------------------------------------
