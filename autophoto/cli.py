@@ -1344,14 +1344,18 @@ def _add_reproduce(sub) -> None:
 
 
 def cmd_breakdown(args) -> int:
-    from .evaluation.breakdown import breakdown, breakdown_markdown
+    from .evaluation import breakdown as B
     from .evaluation.protocol import canonical_method
     from .evaluation.results import read_results
 
     methods = [canonical_method(m.strip()) for m in args.methods.split(",") if m.strip()] if args.methods else None
     res = read_results(args.results, methods)
-    rows = breakdown(res, by=args.by, methods=methods)
-    print(breakdown_markdown(rows, by=args.by))
+    if args.behaviour:
+        rows = B.behaviour(res, by=args.by, methods=methods)
+        print(B.behaviour_markdown(rows, by=args.by))
+    else:
+        rows = B.breakdown(res, by=args.by, methods=methods)
+        print(B.breakdown_markdown(rows, by=args.by))
     if args.json:
         from .runs import write_text
 
@@ -1369,6 +1373,9 @@ def _add_breakdown(sub) -> None:
     bd.add_argument("--by", default="family,mood",
                     help=f"comma-separated keys to group by: {', '.join(LOOK_KEYS + ('scene',))} (default family,mood)")
     bd.add_argument("--methods", default=None, help="comma-separated methods (default: every method in the file)")
+    bd.add_argument("--behaviour", action="store_true",
+                    help="how the episodes went instead: distance from the start, captures from the start spot, "
+                         "room changes, unchanged headings, share of turns")
     bd.add_argument("--json", default=None, help="write the rows as JSON here")
     bd.set_defaults(fn=cmd_breakdown, outputs=(("--json", "file"),))
 

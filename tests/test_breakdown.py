@@ -86,3 +86,34 @@ def test_cli_prints_the_table_and_writes_json(tmp_path, capsys):
                                "episodes": {"autophoto": [{"scene": "apartments/1"}]}}))
     assert main(["breakdown", "--results", str(bad)]) == 2
     assert f"{bad}: episode 0 of 'autophoto' lacks family (and " in capsys.readouterr().err
+
+
+def test_behaviour_says_where_the_episodes_ended():
+    from autophoto.evaluation.breakdown import behaviour, behaviour_markdown, episode_behaviour, scene_rooms
+
+    key = ("apartments", 1000)  # bedroom x < 2.91, kitchen/dining 2.91-7.6 (y > 2.85)
+    rooms = scene_rooms([key])
+    stay = {**_record(key, 0, True, False, 3), "start_pose": [1.5, 3.0, 90], "final_pose": [1.5, 3.0, 60],
+            "trajectory": [[1.5, 3.0, 90], [1.5, 3.0, 60]]}
+    walk = {**_record(key, 1, False, False, 4), "start_pose": [2.5, 3.0, 0], "final_pose": [3.25, 3.0, 0],
+            "trajectory": [[2.5, 3.0, 0], [2.75, 3.0, 0], [3.0, 3.0, 0], [3.25, 3.0, 0]]}
+    b = episode_behaviour(walk, rooms["apartments/1000"])
+    assert b["changed_room"] and not b["start_spot"] and abs(b["distance_m"] - 0.75) < 1e-9
+    assert episode_behaviour(stay, rooms["apartments/1000"]) == {
+        "distance_m": 0.0, "start_spot": True, "heading_change_deg": 30, "changed_room": False}
+    res = {"config": {"scenes": [list(key)]}, "episodes": {"autophoto": [stay, walk]}}
+    (row,) = behaviour(res, by="family", rooms=rooms)
+    assert (row["start_spot_rate"], row["changed_room_rate"], row["same_heading_rate"]) == (0.5, 0.5, 0.5)
+    assert row["turn_share"] == 0.25 and row["median_distance_m"] == 0.375 and row["success_rate"] == 0.5
+    assert "| autophoto | apartments | 2 | 50.0 |" in behaviour_markdown([row], by="family")
+    # without trajectories the share of turns is unknown, not zero
+    (row,) = behaviour({**res, "episodes": {"autophoto": [{**stay, "trajectory": []}, walk]}}, by="family", rooms=rooms)
+    assert row["turn_share"] is None
+
+
+def test_cli_behaviour_table(tmp_path, capsys):
+    path = tmp_path / "t2.json"
+    path.write_text(json.dumps(_results()))
+    assert main(["breakdown", "--results", str(path), "--by", "family", "--behaviour"]) == 0
+    text = capsys.readouterr().out
+    assert "from the start spot (%)" in text and "| autophoto | lofts | 4 |" in text

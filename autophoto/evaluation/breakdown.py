@@ -13,13 +13,23 @@ median steps...):
     print(breakdown_markdown(rows))
 
 or ``autophoto breakdown --results runs/eval/table2.json --by family,mood``.
+
+:func:`behaviour` says *how* each group's episodes went, beyond success: how far the camera
+ended from its start, how often it captured from the start spot itself, how often it ended in
+another room than it started in (the paper's "emergent navigation" through doors), how its
+heading changed and what share of its moves were turns
+(``autophoto breakdown ... --behaviour``).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
-from .protocol import summarize
+import numpy as np
+
+from ..constants import ACTION_NAMES, ACTION_YAW_DEG
+from .protocol import move_counts, summarize
 
 #: the look keys a breakdown can group by (besides ``scene`` itself)
 LOOK_KEYS = ("family", "mood", "palette", "sparse")
@@ -92,5 +102,87 @@ def breakdown_markdown(rows: Sequence[Mapping], by=None) -> str:
         cells = [str(r["method"]), *(str(r[k]) for k in keys), str(r["scenes"]), str(r["n"]),
                  f"{100 * r['success_rate']:.1f} ± {100 * r['success_se']:.1f}",
                  f"{100 * r['forced_capture_rate']:.1f}", f"{r['median_steps']:g}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+#: a final position within this of the start (m) is the start spot (moves are 0.25 m)
+START_SPOT_M = 0.01
+#: the moves that turn the camera in place
+TURNS = tuple(n for n, yaw in zip(ACTION_NAMES, ACTION_YAW_DEG) if yaw)
+
+
+def scene_rooms(scene_keys: Sequence):
+    """``{scene name: room_at(x, y)}``: the room a position of each scene lies in."""
+    from ..world.navigation import Navigator
+    from ..world.scenes import make_scene
+
+    return {f"{f}/{int(s)}": Navigator(make_scene(str(f), int(s))).room_at for f, s in scene_keys}
+
+
+def episode_behaviour(record: Mapping, room_at=None) -> dict:
+    """One episode's ``distance_m`` (start to final position), ``start_spot`` (it ended where it
+    began, within :data:`START_SPOT_M`), ``heading_change_deg`` (0-180) and, given the scene's
+    ``room_at``, ``changed_room`` (it ended in another room than its start's)."""
+    (x0, y0, a0), (x1, y1, a1) = record["start_pose"][:3], record["final_pose"][:3]
+    d = math.dist((x0, y0), (x1, y1))
+    out = {"distance_m": d, "start_spot": d <= START_SPOT_M, "heading_change_deg": abs((a1 - a0 + 180) % 360 - 180)}
+    if room_at is not None:
+        out["changed_room"] = room_at(x0, y0) != room_at(x1, y1)
+    return out
+
+
+def behaviour(results: Mapping, by=("family",), methods: Sequence[str] | None = None,
+              rooms: Mapping | None = None) -> list[dict]:
+    """:func:`breakdown`'s rows with how the episodes went: ``median_distance_m`` and
+    ``mean_distance_m``, ``start_spot_rate`` (captured from the start spot itself),
+    ``changed_room_rate`` (ended in another room than it started in), ``same_heading_rate``
+    (captured facing the start's heading), ``median_heading_change_deg``, and ``turn_share`` (the
+    share of moves that were turns; None without trajectories). ``rooms`` (from
+    :func:`scene_rooms`) is computed from the results' scenes when not given."""
+    rows = breakdown(results, by=by, methods=methods)
+    keys = _parse_by(by)
+    episodes = results["episodes"]
+    scenes = sorted({(r["family"], int(r["scene_seed"])) for m in {row["method"] for row in rows}
+                     for r in episodes[m]})
+    if rooms is None:
+        rooms = scene_rooms(scenes)
+    looks = scene_looks(scenes) if any(k != "scene" for k in keys) else {}
+    for row in rows:
+        group = [r for r in episodes[row["method"]]
+                 if all(({"scene": r["scene"], **looks.get(r["scene"], {})})[k] == row[k] for k in keys)]
+        b = [episode_behaviour(r, rooms[r["scene"]]) for r in group]
+        dist = np.array([e["distance_m"] for e in b])
+        heading = np.array([e["heading_change_deg"] for e in b])
+        row.update(median_distance_m=float(np.median(dist)), start_spot_rate=float(np.mean([e["start_spot"] for e in b])),
+                   changed_room_rate=float(np.mean([e["changed_room"] for e in b])),
+                   same_heading_rate=float(np.mean(heading == 0)), median_heading_change_deg=float(np.median(heading)))
+        if all(r.get("trajectory") for r in group):
+            moves = move_counts(group)
+            n = sum(moves.values())
+            row["turn_share"] = sum(moves[t] for t in TURNS) / n if n else 0.0
+        else:
+            row["turn_share"] = None
+    return rows
+
+
+def behaviour_markdown(rows: Sequence[Mapping], by=None) -> str:
+    """A markdown table of :func:`behaviour`'s rows: success against tau and against the
+    scene-wide threshold, distance from the start, captures from the start spot, room changes,
+    unchanged headings and the share of turns."""
+    if not rows:
+        return "(no episodes)"
+    keys = _parse_by(by) if by is not None else tuple(k for k in LOOK_KEYS + ("scene",) if k in rows[0])
+
+    def pct(v):
+        return "-" if v is None else f"{100 * v:.1f}"
+
+    head = ["method", *keys, "N", "success (%)", "success, scene-wide tau (%)", "median distance (m)",
+            "from the start spot (%)", "another room (%)", "same heading (%)", "turns (% of moves)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join([":---"] * (len(keys) + 1) + [":---:"] * 8) + "|"]
+    for r in rows:
+        cells = [str(r["method"]), *(str(r[k]) for k in keys), str(r["n"]), pct(r["success_rate"]),
+                 pct(r.get("success_scene_rate")), f"{r['median_distance_m']:.2f}", pct(r["start_spot_rate"]),
+                 pct(r["changed_room_rate"]), pct(r["same_heading_rate"]), pct(r["turn_share"])]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
