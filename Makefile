@@ -63,10 +63,15 @@ browser:
 lab: install
 	$(VENV)/bin/jupyter lab --ip=127.0.0.1 --ServerApp.root_dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
-# Notebooks are built from notebooks/src/*.py (the source of truth), without outputs.
+# Notebooks are built from notebooks/src/*.py (the source of truth, jupytext's percent format) by
+# jupytext, without outputs: --update keeps the ids of the cells that did not change (rebuilding an
+# unchanged source changes nothing), then nbconvert clears any outputs a saved run left in the .ipynb.
+NB_METADATA := {"jupytext": null, "kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}, "language_info": {"name": "python"}}
 notebooks: install
 	@for src in notebooks/src/*.py; do \
-	  nb=notebooks/$$(basename $$src .py).ipynb; $(PY) tools/nbbuild.py $$src $$nb && echo "built $$nb"; done
+	  nb=notebooks/$$(basename $$src .py).ipynb; \
+	  $(VENV)/bin/jupytext --quiet --to ipynb --update --update-metadata '$(NB_METADATA)' $$src -o $$nb && \
+	  $(VENV)/bin/jupyter nbconvert --clear-output --inplace --log-level=WARN $$nb && echo "built $$nb" || exit 1; done
 
 # The documentation site, built offline into docs/_build/site (tools/docs.py; open its index.html):
 # the API reference (pdoc), every notebook executed as a page with its real budgets against the
@@ -79,7 +84,8 @@ DOCS_ARGS ?=
 docs: install
 	$(PY) tools/docs.py $(if $(filter 1,$(DOCS_QUICK)),--quick) $(DOCS_ARGS)
 
-# ruff, then the layers contract of pyproject.toml ([tool.importlinter]); make test runs it first.
+# ruff (pyproject.toml [tool.ruff]: SLF001 private access, TID251 banned APIs), then the layers contract
+# of pyproject.toml ([tool.importlinter]); make test runs it first.
 lint: install
 	$(VENV)/bin/ruff check autophoto tests tools
 	$(VENV)/bin/lint-imports --no-cache

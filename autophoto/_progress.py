@@ -21,7 +21,7 @@ def _bar_class():
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TqdmWarning)
-        from tqdm.auto import tqdm as cls
+        from tqdm.auto import tqdm as cls  # noqa: TID251 - the one import of tqdm.auto, quietly
     return cls
 
 

@@ -216,8 +216,9 @@ def test_cli_exports_and_imports_sb3_zips_without_unpickling(tmp_path, capsys):
 
 
 def test_no_loading_path_of_the_package_can_unpickle():
-    # every torch.load passes weights_only=True, np.load never allows pickles, and nothing
-    # calls pickle / cloudpickle / SB3's BaseAlgorithm.load on a file
+    # pickle, cloudpickle and SB3's loaders are banned APIs (ruff TID251, pyproject.toml;
+    # tests/test_lint.py). What ruff cannot see is an argument: every torch.load passes
+    # weights_only=True, np.load never allows pickles, and no SB3 class picked at run time is loaded
     import re
 
     pkg = Path(autophoto.__file__).parent
@@ -226,6 +227,6 @@ def test_no_loading_path_of_the_package_can_unpickle():
         for n, line in enumerate(f.read_text().splitlines(), 1):
             code = line.split("#")[0]
             if ("torch.load(" in code and "weights_only=True" not in code) or "allow_pickle=True" in code \
-                    or re.search(r"\b(cloud)?pickle\.loads?\(", code) or re.search(r"(PPO|algo_class\([^)]*\))\.load\(", code):
+                    or re.search(r"algo_class\([^)]*\)\.load\(", code):
                 bad.append(f"{f.relative_to(pkg)}:{n}: {line.strip()}")
     assert not bad, bad

@@ -30,11 +30,10 @@ FENCE = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
 
 
 def cells(src: Path):
-    """``[(kind, text)]`` of a notebook source, as tools/nbbuild.py builds them."""
-    sys.path.insert(0, str(ROOT / "tools"))
-    import nbbuild
+    """``[(kind, text)]`` of a notebook source, as jupytext reads it (`make notebooks`)."""
+    import jupytext
 
-    return [(c["cell_type"], c["source"]) for c in nbbuild.build(src.read_text()).cells]
+    return [(c.cell_type, c.source) for c in jupytext.read(src).cells]
 
 
 def answers(src: Path) -> list[list[str]]:

@@ -144,10 +144,3 @@ def test_readme_layout_names_every_top_level_module():
                or ((p / "__init__.py").exists() and f"{p.name}/" not in layout)]
     assert missing == [], f"README's Layout section lacks {missing}"
     assert "world -> aesthetics -> env -> agents -> runtime -> evaluation" in layout
-
-
-def test_progress_bars_come_from_one_place():
-    # tqdm.auto warns in a kernel without ipywidgets; autophoto._progress imports it quietly
-    bad = [str(p.relative_to(ROOT)) for p in PKG.rglob("*.py") if p.name != "_progress.py"
-           and "from tqdm.auto import" in p.read_text(encoding="utf-8")]
-    assert bad == [], f"import tqdm from autophoto._progress instead: {bad}"

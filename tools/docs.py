@@ -43,7 +43,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import datetime
-import importlib.util
 import os
 import re
 import shutil
@@ -52,7 +51,7 @@ import time
 import warnings
 from pathlib import Path
 
-from autophoto._io import atomic_write, make_temp_dir, temp_name
+from autophoto._io import atomic_write, make_temp_dir, swap_in
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "autophoto"
@@ -134,7 +133,7 @@ def build_api(out: Path, modules: list[str] | None = None, force: bool = True) -
         ours = [w for w in caught if "pdoc" in Path(w.filename).parts]
         if ours:
             raise RuntimeError("pdoc: " + "\n".join(str(w.message) for w in ours))
-        _replace_dir(tmp, out / "api")
+        swap_in(tmp, out / "api")  # the old reference (marked when it was built) or the new one, never half
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out / "api", "built"
@@ -205,13 +204,6 @@ def is_fresh(src: Path, page: Path, mode: str, deps=(PACKAGE,)) -> bool:
     return page.stat().st_mtime > newest_mtime([src, *deps])
 
 
-def _nbbuild():
-    spec = importlib.util.spec_from_file_location("nbbuild", Path(__file__).resolve().parent / "nbbuild.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 @contextlib.contextmanager
 def _quick_env(full: bool):
     """The environment of the kernels started inside: AUTOPHOTO_QUICK=1 (unset with ``full``),
@@ -278,6 +270,7 @@ def build_notebook(src: Path, out: Path, *, full: bool = False, timeout: int = 1
     """Execute the notebook of ``src`` (run in ``src``'s notebooks folder, as nbmake and
     `make lab` do) and write its HTML page; ``(page, "built" | "fresh")``. Raises
     :class:`NotebookError` for a failing cell, writing nothing."""
+    import jupytext
     import nbformat
     from nbconvert import HTMLExporter
     from nbconvert.preprocessors import CellExecutionError, ExecutePreprocessor
@@ -286,7 +279,7 @@ def build_notebook(src: Path, out: Path, *, full: bool = False, timeout: int = 1
     page = page_of(src, out)
     if not force and is_fresh(src, page, mode, deps):
         return page, "fresh"
-    nb = _nbbuild().build(src.read_text(encoding="utf-8"))
+    nb = jupytext.read(src)  # the cells `make notebooks` builds (percent format)
     workdir = src.parent.parent
     t0 = time.monotonic()
     running = [None]  # the index of the cell being executed
@@ -687,14 +680,6 @@ def _copy_images(markdown: str, src_dir: Path, page_dir: Path, out: Path) -> Non
 def _write_atomic(path: Path, text: str) -> None:
     data = text.encode("utf-8")
     atomic_write(path, lambda f: f.write(data))
-
-
-def _replace_dir(new: Path, dest: Path) -> None:
-    old = dest.with_name(temp_name("old", dest.name))
-    if dest.exists():
-        os.replace(dest, old)
-    os.replace(new, dest)
-    shutil.rmtree(old, ignore_errors=True)
 
 
 def main(argv=None) -> int:

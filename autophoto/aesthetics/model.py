@@ -521,7 +521,7 @@ class Scorer:
     def hash(self) -> str:
         """:func:`weights_hash` of the model (recomputed when a weight changed in place)."""
         try:
-            key = tuple((id(t), t._version) for t in self.model.state_dict(keep_vars=True).values())
+            key = tuple((id(t), t._version) for t in self.model.state_dict(keep_vars=True).values())  # noqa: SLF001 - torch: a tensor's in-place version counter (no public API)
         except RuntimeError:  # inference tensors have no version counter
             key = None
         if key is None or key != self._hash_key:

@@ -206,7 +206,7 @@ def save_checkpoint(model, path, state: dict) -> Path:
     the run's ``state`` (a JSON-able dict: steps, zeta, wall time, ``scorer_hash`` ...)."""
     import json
 
-    counters = {"num_timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
+    counters = {"num_timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),  # noqa: SLF001 - SB3's update counter (no public API)
                 "state_json": json.dumps(state, default=str)}
     h = state.get("scorer_hash")
     return _save_torch(path, {"format": CHECKPOINT_FORMAT, "spec": spec_of(model.policy).to_json(),
@@ -237,7 +237,7 @@ def restore_checkpoint(model, ck: dict, where) -> None:
         model.policy.load_state_dict(ck["state_dict"], strict=True)
         model.policy.optimizer.load_state_dict(ck["optimizer"])
         model.num_timesteps = int(ck["counters"]["num_timesteps"])
-        model._n_updates = int(ck["counters"]["n_updates"])
+        model._n_updates = int(ck["counters"]["n_updates"])  # noqa: SLF001 - SB3's update counter, restored
         torch.set_rng_state(ck["rng"]["torch"])
         _set_np_rng_state(ck["rng"]["numpy"])
     except (KeyError, RuntimeError, TypeError, ValueError) as e:

@@ -555,7 +555,7 @@ def _dining_group(p: RoomPlacer, loft=False):
     ring = F.Piece("dining_table", table.w + 0.3, table.d + 1.0, 0.75)
     for cx, cy in cands:
         # the chair ring must leave the doorways connected too
-        if p.fits(p.rect_of(ring, cx, cy, yaw), margin=0.05) and p._circulation_ok(
+        if p.fits(p.rect_of(ring, cx, cy, yaw), margin=0.05) and p._circulation_ok(  # noqa: SLF001 - the planner is this module's
                 p.taken + [p.rect_of(ring, cx, cy, yaw)]):
             t = p.commit(table, cx, cy, yaw)
             break

@@ -123,8 +123,8 @@ class Panel:
         Vectorised over raters; equal to ``[r.score_from_terms(terms) for r in self.raters]``."""
         terms = view_or_terms if isinstance(view_or_terms, dict) else compute_terms(view_or_terms)
         if self._wmat is None:
-            self._wmat = np.stack([r._w for r in self.raters])
-            self._wnames = self.raters[0]._names
+            self._wmat = np.stack([r._w for r in self.raters])  # noqa: SLF001 - Rater is this module's
+            self._wnames = self.raters[0]._names  # noqa: SLF001 - Rater is this module's
         t = np.array([terms[k] for k in self._wnames])
         b = self.base
         q = b.offset + b.gain * (self._wmat @ t)
