@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .errors import ArtifactError  # noqa: F401 - re-exported
+from .errors import ArtifactError, InputError, MissingFileError  # noqa: F401 - re-exported
 from .paths import WEIGHTS_DIR
 
 
@@ -60,23 +60,23 @@ def read_json(path, what: str = "JSON file"):
 
     path = Path(path)
     if path.is_dir():
-        raise ValueError(f"{path} is a folder, not a {what}")
+        raise InputError(f"{path} is a folder, not a {what}")
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such {what}")
+        raise MissingFileError(f"{path}: no such {what}")
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not valid JSON ({e.msg} at line {e.lineno}, column {e.colno}); "
+        raise InputError(f"{path}: not valid JSON ({e.msg} at line {e.lineno}, column {e.colno}); "
                          f"is it a {what}?") from None
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text file; is it a {what}?") from None
+        raise InputError(f"{path}: not a text file; is it a {what}?") from None
 
 
 def load_card(card) -> dict:
     """A JSON card (the file itself): a JSON object, or a ValueError naming the file."""
     obj = read_json(card, "JSON card")
     if not isinstance(obj, dict):
-        raise ValueError(f"{card}: a card must be a JSON object, got {type(obj).__name__}")
+        raise InputError(f"{card}: a card must be a JSON object, got {type(obj).__name__}")
     return obj
 
 
@@ -148,6 +148,7 @@ def read_json_gz(path, max_bytes: int | None = None):
     raises ``FileNotFoundError``."""
     import gzip
     import json
+    import zlib
 
     path = Path(path)
     limit = MAX_JSON_GZ_BYTES if max_bytes is None else int(max_bytes)
@@ -155,12 +156,12 @@ def read_json_gz(path, max_bytes: int | None = None):
         with gzip.open(path, "rb") as f:
             raw = f.read(limit + 1)
         if len(raw) > limit:
-            raise ValueError(f"{path} inflates past {limit >> 20} MiB: not a results file we read")
+            raise InputError(f"{path} inflates past {limit >> 20} MiB: not a results file we read")
         return json.loads(raw.decode("utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError, OSError, EOFError) as e:
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError, EOFError, zlib.error) as e:
         if isinstance(e, FileNotFoundError):
-            raise
-        raise ValueError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None
+            raise MissingFileError(f"{path}: no such results file") from None
+        raise InputError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None
 
 
 def ship_results(text: str, dest, card: dict) -> Path:
@@ -169,7 +170,7 @@ def ship_results(text: str, dest, card: dict) -> Path:
     added), both atomically. :func:`load_shipped_results` reads it back, verified."""
     dest = Path(dest)
     if dest.suffix != ".gz":
-        raise ValueError(f"{dest}: a shipped results file ends in .gz (its card is {dest.stem}.json)")
+        raise InputError(f"{dest}: a shipped results file ends in .gz (its card is {dest.stem}.json)")
     write_json_gz(dest, text)
     write_card(dest, {"artifact": dest.name, **card})
     return dest
@@ -198,7 +199,7 @@ def load_shipped_results(path, kind: str | None = None):
     res = read_json_gz(path)
     if kind is not None and (not isinstance(res, dict) or res.get("kind") != kind):
         got = res.get("kind") if isinstance(res, dict) else type(res).__name__
-        raise ValueError(f"{path} holds {got!r} results, not {kind!r}")
+        raise InputError(f"{path} holds {got!r} results, not {kind!r}")
     return res
 
 
@@ -365,7 +366,7 @@ def swap_in(stage, dest) -> None:
         os.replace(stage, dest)  # a rename onto an empty folder replaces it
         return
     if not dest.is_dir() or not is_marked(dest):
-        raise ValueError(f"{dest} is not a folder autophoto made, so it is not replaced; choose another path")
+        raise InputError(f"{dest} is not a folder autophoto made, so it is not replaced; choose another path")
     old = dest.parent / temp_name("old", dest.name)
     os.replace(dest, old)
     os.replace(stage, dest)

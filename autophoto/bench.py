@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InputError
+
 
 def _time_per_call(fn, items, warmup: int = 5, min_time: float = 1.0):
     for it in items[:warmup]:
@@ -250,7 +252,7 @@ def _steps_per_s(run: Path) -> tuple[float, int]:
     rows = [r for r in csv.DictReader((run / "progress.csv").open())
             if r.get("time/wall_minutes") and r.get("time/total_timesteps")]
     if len(rows) < 2:
-        raise RuntimeError(f"{run}: fewer than two logged rollouts; give more --steps")
+        raise InputError(f"{run}: fewer than two logged rollouts; give more --steps")
     (s0, t0), (s1, t1) = [(float(r["time/total_timesteps"]), float(r["time/wall_minutes"])) for r in (rows[0], rows[-1])]
     return (s1 - s0) / (60 * (t1 - t0)), len(rows) - 1
 
@@ -284,11 +286,11 @@ def bench_train(layouts=(1, 2), steps: int = 6144, threads: int | None = None, n
         for e in env_workers:
             check_workers(n_envs, e)
         if not env_workers:
-            raise ValueError("env_workers must name at least one count of env workers")
+            raise InputError("env_workers must name at least one count of env workers")
         layouts = tuple(env_workers)
     bad = [w for w in layouts if not isinstance(w, int) or w < 1 or w > threads]
     if env_workers is None and (not layouts or bad):
-        raise ValueError(f"layouts must be worker counts between 1 and {threads} (the threads), got {list(layouts)}")
+        raise InputError(f"layouts must be worker counts between 1 and {threads} (the threads), got {list(layouts)}")
     # the banks first, so that no timed worker builds one
     from .env.threshold import build_bank
     from .world.scenes import make_scene

@@ -31,6 +31,7 @@ from pathlib import Path
 
 from ._io import load_card
 from .constants import DEMO_FAMILY, DEMO_SEED, DEMO_START, MAX_EPISODE_ACTIONS, MAX_SEED
+from .errors import AutoPhotoError, InputError, MissingFileError
 from .paths import BANK_CACHE
 
 
@@ -152,7 +153,7 @@ def _parse_pose(text: str) -> tuple[float, float, float]:
     except ValueError:
         pose = ()
     if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
-        raise ValueError(f"--pose must be x,y,yaw (metres, metres, degrees; finite numbers), got {text!r}")
+        raise InputError(f"--pose must be x,y,yaw (metres, metres, degrees; finite numbers), got {text!r}")
     return pose
 
 
@@ -188,7 +189,7 @@ def _check_out(value, flag: str, kind: str) -> None:
 
         if not path.is_dir() and path.suffix.lstrip(".").lower() not in FigureCanvasBase.get_supported_filetypes():
             what = f"unknown image type {path.suffix!r}" if path.suffix else "no image extension"
-            raise ValueError(f"{flag} {value}: {what}; end the name in .png, .pdf, .svg or .jpg")
+            raise InputError(f"{flag} {value}: {what}; end the name in .png, .pdf, .svg or .jpg")
         kind = "file"
     elif kind == "prefix":  # --checkpoint PATH writes PATH.<rule>.json
         path, kind = Path(f"{path}.moves.json"), "file"
@@ -197,7 +198,7 @@ def _check_out(value, flag: str, kind: str) -> None:
     except OSError as e:  # a name too long, a loop of links...
         why = e.strerror or str(e)
     if why:
-        raise ValueError(f"{flag} {value}: {why}")
+        raise InputError(f"{flag} {value}: {why}")
 
 
 def _check_outputs(args) -> None:
@@ -213,7 +214,7 @@ def _check_card(card: Path) -> None:
     """A card that can take recorded metrics: a JSON object whose ``metrics`` (if any) is an object."""
     c = load_card(card)
     if not isinstance(c.get("metrics", {}), dict):
-        raise ValueError(f"{card}: its 'metrics' must be an object (name -> value), got a "
+        raise InputError(f"{card}: its 'metrics' must be an object (name -> value), got a "
                          f"{type(c['metrics']).__name__}; fix or delete that entry, or drop the recording flag")
 
 
@@ -480,7 +481,7 @@ def _eval_scenes(args) -> list:
 
     if args.family is not None or args.seeds is not None:
         if args.family is None or args.seeds is None:
-            raise ValueError("give --family and --seeds together (or --split)")
+            raise InputError("give --family and --seeds together (or --split)")
         return [(args.family, s) for s in args.seeds]
     return scene_keys(args.split or ["apartments/test"])
 
@@ -542,8 +543,8 @@ def _artifact_card(method: str, args) -> Path:
     path = Path(mine or shipped("agent" if method == "autophoto" else "imitation"))
     card = path.with_suffix(".json")
     if not card.exists():
-        raise FileNotFoundError(f"{card}: no card beside {path} to record the metrics in; write one first or drop "
-                                "--record-cards")
+        raise MissingFileError(f"{card}: no card beside {path} to record the metrics in; write one first or drop "
+                               "--record-cards")
     return card
 
 
@@ -575,7 +576,7 @@ def cmd_evaluate(args) -> int:
     known = known_methods()
     bad = [m for m in names if P.canonical_method(m) not in known]
     if bad:
-        raise ValueError(f"unknown method(s) {', '.join(bad)}; known methods: {', '.join(known)}")
+        raise InputError(f"unknown method(s) {', '.join(bad)}; known methods: {', '.join(known)}")
     names = [P.canonical_method(m) for m in names]
     _check_eval_settings(args)
     scenes = _eval_scenes(args)
@@ -620,7 +621,7 @@ def cmd_study(args) -> int:
         from .evaluation.methods import is_learned
 
         if not is_learned(method):
-            raise ValueError(f"--record-card records into a learned method's card; {method!r} has none")
+            raise InputError(f"--record-card records into a learned method's card; {method!r} has none")
         config = res["config"] if res is not None else _protocol_of(args, _eval_scenes(args))
         card = _record_targets(args, [method], config)[method]
     if res is None:
@@ -653,7 +654,7 @@ def _study_word_first(args) -> None:
     one of the simulated study's, silently dropped)."""
     argv = list(getattr(args, "argv", []))
     if argv[:2] != ["study", args.study_command]:
-        raise ValueError(f"put `{args.study_command}` right after `study`: autophoto study {args.study_command} "
+        raise InputError(f"put `{args.study_command}` right after `study`: autophoto study {args.study_command} "
                          f"[options] (the options before it are the simulated study's)")
 
 
@@ -664,7 +665,7 @@ def _web_methods(args) -> list[str] | None:
         return None
     names = [canonical_method(m.strip()) for m in args.methods.split(",") if m.strip()]
     if not names or len(set(names)) != len(names):
-        raise ValueError(f"--methods {args.methods!r}: give one or more distinct method names, e.g. autophoto,imitation")
+        raise InputError(f"--methods {args.methods!r}: give one or more distinct method names, e.g. autophoto,imitation")
     return names
 
 
@@ -681,8 +682,8 @@ def _check_web_study(args):
     if Path(args.db).exists():
         check_servable(args.db, read_meta(args.db))
     elif res is None:
-        raise FileNotFoundError(f"--db {args.db}: no study database there; give --results T2.json (an `autophoto "
-                                f"evaluate --json` file) to make one")
+        raise MissingFileError(f"--db {args.db}: no study database there; give --results T2.json (an `autophoto "
+                               f"evaluate --json` file) to make one")
     return res, methods
 
 
@@ -758,7 +759,7 @@ def cmd_study_analyze(args) -> int:
     if args.code is not None:
         found = find_code(res, args.code)
         if found is None:
-            raise ValueError(f"--code {args.code}: no participant of {args.db} finished with this completion code "
+            raise InputError(f"--code {args.code}: no participant of {args.db} finished with this completion code "
                              "(`autophoto study analyze --codes` lists them)")
         print(format_codes([found]))
     elif args.codes:
@@ -794,7 +795,7 @@ def cmd_capture(args) -> int:
     else:
         agent = make_method(args.method, agent=args.agent, imitation=args.imitation, deterministic=args.deterministic)
         if not hasattr(agent, "act"):
-            raise ValueError(f"capture runs a learned agent (autophoto or imitation), not {args.method!r}")
+            raise InputError(f"capture runs a learned agent (autophoto or imitation), not {args.method!r}")
     res = capture(args.family, args.seed, args.out, agent=agent, start=args.start, start_seed=args.start_seed,
                   pose=pose, bank_cache=args.bank_cache, photo_size=args.photo_size, html=not args.no_html,
                   video=not args.no_video, env_kwargs=_settings(args))
@@ -808,7 +809,7 @@ def cmd_capture(args) -> int:
 
 def _refuse_existing(path, flag: str = "--out") -> None:
     if Path(path).exists():
-        raise ValueError(f"{flag} {path} exists; choose another path or delete it first (nothing is overwritten)")
+        raise InputError(f"{flag} {path} exists; choose another path or delete it first (nothing is overwritten)")
 
 
 def cmd_agent_export(args) -> int:
@@ -1322,7 +1323,7 @@ def cmd_reproduce(args) -> int:
         return 0
     R.check_root(Path(args.root))  # a folder of the user's is refused first
     if os.environ.get("AUTOPHOTO_QUICK") == "1":
-        raise ValueError("AUTOPHOTO_QUICK=1 shrinks every recipe, and the chain makes the full-size results (its "
+        raise InputError("AUTOPHOTO_QUICK=1 shrinks every recipe, and the chain makes the full-size results (its "
                          "stages check the recipes' configurations): unset it, or use --plan")
     _check_out(args.root, "--root", "dir")
     return R.run(args.root, only=args.only)
@@ -1382,12 +1383,12 @@ def cmd_compare(args) -> int:
     for f in args.results:  # the same file twice compares a run with itself
         key = Path(f).resolve()
         if key in seen:
-            raise ValueError(f"{f} is given twice (also as {seen[key]}): compare pairs different runs of one protocol, "
+            raise InputError(f"{f} is given twice (also as {seen[key]}): compare pairs different runs of one protocol, "
                              "the first the base; give each results file once")
         seen[key] = f
     names = [n.strip() for n in args.names.split(",")] if args.names else [Path(f).stem for f in args.results]
     if len(names) != len(args.results) or len(set(names)) != len(names):
-        raise ValueError(f"--names gives {len(names)} distinct name(s) for {len(args.results)} results file(s); give "
+        raise InputError(f"--names gives {len(names)} distinct name(s) for {len(args.results)} results file(s); give "
                          "one name a file, comma-separated and all different")
     method = canonical_method(args.method)
     runs = {n: read_results(f, [method]) for n, f in zip(names, args.results)}
@@ -1480,7 +1481,19 @@ def _interrupted() -> int:
     return 130
 
 
+def internal_error_line() -> str:
+    """The line printed under the traceback of an error that is not an :class:`AutoPhotoError`."""
+    from . import __version__
+
+    return (f"autophoto: internal error (a bug in autophoto {__version__}): please report it with the command "
+            "and the traceback above")
+
+
 def main(argv=None) -> int:
+    """The ``autophoto`` command: 0 when it succeeds; 2 and one ``autophoto: error: ...`` line for
+    a usage error or any :class:`~autophoto.errors.AutoPhotoError` (an error the user can fix) or an
+    error of the OS; 130 on Ctrl-C; 1, the traceback and :func:`internal_error_line` for anything
+    else (a bug)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(_join_pose(argv))
     args.argv = argv  # what cards record as the command
@@ -1490,12 +1503,12 @@ def main(argv=None) -> int:
     try:
         _check_outputs(args)  # an unwritable path fails now, not after the work
         return int(args.fn(args) or 0)
-    except (ValueError, FileNotFoundError, RuntimeError) as e:
+    except AutoPhotoError as e:  # what the user can fix: one line, no traceback
         if _SIGINT_SEEN:  # the error is the interrupt, seen through an extension module
             return _interrupted()
         print(f"autophoto: error: {e}", file=sys.stderr)
         return 2
-    except OSError as e:  # a disk full, a path that changed under the run...: one line, no traceback
+    except OSError as e:  # from the OS (a disk full, a permission denied, a path that changed): one line
         if _SIGINT_SEEN:
             return _interrupted()
         where = f"{e.filename}: " if e.filename else ""
@@ -1503,6 +1516,14 @@ def main(argv=None) -> int:
         return 2
     except KeyboardInterrupt:  # Ctrl-C: the command saved what it saves on interrupt; no traceback
         return _interrupted()
+    except Exception:  # anything else is a bug of autophoto: its traceback, and how to report it
+        if _SIGINT_SEEN:
+            return _interrupted()
+        import traceback
+
+        traceback.print_exc()
+        print(internal_error_line(), file=sys.stderr)
+        return 1
     finally:
         if signal.getsignal(signal.SIGINT) is _note_sigint:
             signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -40,6 +40,7 @@ from pathlib import Path
 
 from ._io import mark_folder
 from .aesthetics.loss_ablation import LOSS_ABLATION_ITERS, LOSS_VARIANTS, LossAblationConfig
+from .errors import InputError, StageError  # noqa: F401 - StageError re-exported
 from .paths import RETIRED_AT, WEIGHTS_DIR
 from .runs import check_own_folder, config_diff
 
@@ -405,7 +406,7 @@ def _select(stages: Sequence[Stage], only) -> list[Stage]:
     names = [s.name for s in stages]
     bad = [n for n in only if n not in names]
     if bad:
-        raise ValueError(f"unknown stage(s) {', '.join(bad)}; the stages are {', '.join(names)}")
+        raise InputError(f"unknown stage(s) {', '.join(bad)}; the stages are {', '.join(names)}")
     return [s for s in stages if s.name in set(only)]
 
 
@@ -472,10 +473,6 @@ def format_plan(rows: Sequence[Mapping], root=DEFAULT_ROOT) -> str:
 
 
 # ------------------------------------------------------------------------------ running
-class StageError(RuntimeError):
-    """A stage failed, or cannot run; the message names the stage and the command to rerun."""
-
-
 #: how a stage's command runs: the autophoto entry point of this interpreter, in a process of its own
 _MAIN = "import sys; from autophoto.cli import main; sys.exit(main())"
 

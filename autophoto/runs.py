@@ -29,7 +29,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 from ._io import MARK_FILE, atomic_write, foreign_entries, is_marked, mark_folder, reclaim_stale
-from .errors import RunConfigError, RunExistsError
+from .errors import InputError, RunConfigError, RunExistsError
 from .versions import versions
 
 CONFIG_FILE = "config.json"
@@ -137,7 +137,7 @@ class RunDir:
                  marks: Sequence[str] = (CONFIG_FILE,), resumable: Sequence[str] | None = None,
                  owned: Sequence[str] | None = None, what: str = "training run", must_resume: bool = False):
         if resume and overwrite:
-            raise ValueError("give --resume (continue the run) or --overwrite (replace it), not both")
+            raise InputError("give --resume (continue the run) or --overwrite (replace it), not both")
         self.path = Path(path)
         self.config = dict(config or {})
         self.what = what
@@ -238,7 +238,7 @@ class RunDir:
         try:
             return json.loads(path.read_text(encoding="utf-8"))
         except json.JSONDecodeError as e:
-            raise ValueError(f"{path} is not valid JSON ({e})") from None
+            raise InputError(f"{path} is not valid JSON ({e})") from None
 
     def __repr__(self) -> str:
         return f"RunDir({str(self.path)!r}, resuming={self.resuming}, overwrite={self.overwrite})"

@@ -260,13 +260,14 @@ def test_a_ctrl_c_an_extension_turns_into_an_error_is_still_an_interrupt(monkeyp
     """A SIGINT landing inside ``import mujoco`` (the first render) came back as ImportError
     "initialization failed", and the CLI reported a broken OpenGL install (seen in CI)."""
     from autophoto import cli
+    from autophoto.errors import GLBackendError  # what autophoto.world._mujoco.import_mujoco raises
 
     def extension_import(args):
         try:
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(1)  # the handler runs here
         except KeyboardInterrupt:
-            raise RuntimeError("MuJoCo could not set up OpenGL ... (ImportError: initialization failed)") from None
+            raise GLBackendError("MuJoCo could not set up OpenGL ... (ImportError: initialization failed)") from None
         pytest.fail("SIGINT did not reach the command")
 
     monkeypatch.setattr(cli, "cmd_info", extension_import)
@@ -281,7 +282,7 @@ def test_a_ctrl_c_an_extension_turns_into_an_error_is_still_an_interrupt(monkeyp
     assert rc == 130 and [line for line in err.splitlines() if line.strip()] == ["autophoto: interrupted"]
 
     def plain_error(args):  # without a SIGINT the same error is reported as itself
-        raise RuntimeError("MuJoCo could not set up OpenGL")
+        raise GLBackendError("MuJoCo could not set up OpenGL")
 
     monkeypatch.setattr(cli, "cmd_info", plain_error)
     assert main(["scenes", "info"]) == 2 and "could not set up OpenGL" in capsys.readouterr().err

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DatasetError  # noqa: F401 - re-exported
+from ..errors import DatasetError, InputError  # noqa: F401 - re-exported
 
 
 # ------------------------------------------------------------------------------ images
@@ -87,7 +87,7 @@ def image_size(path) -> tuple[int, int]:
 class _ImageCache:
     def __init__(self, size: int):
         if not isinstance(size, (int, np.integer)) or size < 0:
-            raise ValueError(f"cache_images must be an integer >= 0, got {size!r}")
+            raise InputError(f"cache_images must be an integer >= 0, got {size!r}")
         self.size = int(size)
         self._d: OrderedDict = OrderedDict()
 
@@ -106,7 +106,7 @@ class _ImageCache:
 
 def _check_margin(margin) -> float:
     if not isinstance(margin, (int, float, np.floating, np.integer)) or not np.isfinite(margin) or margin < 0:
-        raise ValueError(f"margin must be a finite number >= 0, got {margin!r}")
+        raise InputError(f"margin must be a finite number >= 0, got {margin!r}")
     return float(margin)
 
 
@@ -242,7 +242,7 @@ class AVADataset:
         self.root = Path(root)
         self.margin = _check_margin(margin)
         if missing not in ("error", "skip"):
-            raise ValueError(f"missing must be 'error' or 'skip', got {missing!r}")
+            raise InputError(f"missing must be 'error' or 'skip', got {missing!r}")
         if not self.root.is_dir():
             raise DatasetError(f"{self.root}: AVA root directory not found")
         self.images_dir = self.root / images_dir
@@ -303,7 +303,7 @@ class AVADataset:
         An image is drawn uniformly among those in pairable genres, then a partner uniformly
         among its genre's images far enough in mean score."""
         if not isinstance(n, (int, np.integer)) or n < 0:
-            raise ValueError(f"n must be an integer >= 0, got {n!r}")
+            raise InputError(f"n must be an integer >= 0, got {n!r}")
         if not self._pool:
             raise DatasetError(f"{self.root}: no genre holds two images to pair (untagged images pair only with "
                                f"pair_untagged=True); add images")
@@ -407,7 +407,7 @@ class CPCDataset:
         self.root = Path(root)
         self.margin = _check_margin(margin)
         if missing not in ("error", "skip"):
-            raise ValueError(f"missing must be 'error' or 'skip', got {missing!r}")
+            raise InputError(f"missing must be 'error' or 'skip', got {missing!r}")
         self.images_dir = self.root / "images"
         self.ann_dir = self.root / "CollectedAnnotationsRaw"
         for d in (self.images_dir, self.ann_dir):
@@ -464,7 +464,7 @@ class CPCDataset:
     def sample_pair_indices(self, n: int, rng: np.random.Generator, max_tries: int = 100) -> np.ndarray:
         """(n, 3) rows (image, preferred crop, other crop), means >= margin apart."""
         if not isinstance(n, (int, np.integer)) or n < 0:
-            raise ValueError(f"n must be an integer >= 0, got {n!r}")
+            raise InputError(f"n must be an integer >= 0, got {n!r}")
         out = np.zeros((int(n), 3), dtype=np.int64)
         for t in range(int(n)):
             for _ in range(max_tries):

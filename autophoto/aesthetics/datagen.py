@@ -45,6 +45,7 @@ from .._io import (  # noqa: F401
     reclaim_stale,
     swap_in,
 )
+from ..errors import InputError, MissingFileError, OutputExistsError
 from ..runs import write_text as write_text_atomic  # noqa: F401 - the one atomic text write, re-exported
 from ..world.scenes import family_world
 from .rater import Panel, compute_terms, crop_view
@@ -90,7 +91,7 @@ def room_of(scene, navigator, pose) -> tuple[str, str]:
 
 def _check_n(n) -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+        raise InputError(f"n must be a positive integer, got {n!r}")
     return int(n)
 
 
@@ -103,18 +104,18 @@ def _prepare(out, meta: dict, overwrite: bool):
         if mp.is_file():
             try:
                 old = json.loads(mp.read_text())
-            except json.JSONDecodeError:
+            except (OSError, ValueError):  # not JSON, not text: not this set
                 old = None
             if old == meta:
                 return None
             if not overwrite and isinstance(old, dict) and old.get("scene_hashes") != meta.get("scene_hashes"):
-                raise FileExistsError(
+                raise OutputExistsError(
                     f"{out} holds a set made from other scenes than these (their content hashes differ: "
                     f"{'a set made before sets were keyed by scene' if 'scene_hashes' not in old else 'the world or the generator changed'}); "
                     "pass overwrite=True (--overwrite) to rebuild it from today's scenes, or choose another --out")
         if not overwrite:
-            raise FileExistsError(f"{out} exists and does not hold this set (different arguments or incomplete); "
-                                  "choose another --out or pass overwrite=True (--overwrite)")
+            raise OutputExistsError(f"{out} exists and does not hold this set (different arguments or incomplete); "
+                                    "choose another --out or pass overwrite=True (--overwrite)")
     out.parent.mkdir(parents=True, exist_ok=True)
     reclaim_stale(out.parent, target=out.name)  # this set's half-built copies of killed runs, nothing else
     return make_temp_dir(out.parent, "building", out.name, "data set")
@@ -124,7 +125,7 @@ def _check_ours(out: Path) -> None:
     """Refuse an ``out`` that is not a set autophoto made (marked, or the ``meta.json`` of a set of
     an earlier autophoto, which is marked now): nothing of the user's is replaced."""
     if not out.is_dir():
-        raise FileExistsError(f"--out {out} is a file, not a folder; choose a folder for the set")
+        raise OutputExistsError(f"--out {out} is a file, not a folder; choose a folder for the set")
     if is_marked(out) or not foreign_entries(out):
         return
     try:
@@ -133,8 +134,8 @@ def _check_ours(out: Path) -> None:
         legacy = False
     if not legacy:
         other = foreign_entries(out)
-        raise FileExistsError(f"--out {out} holds files autophoto did not make ({', '.join(other[:5])}), so it is "
-                              "not replaced; choose a new or empty folder for the set")
+        raise OutputExistsError(f"--out {out} holds files autophoto did not make ({', '.join(other[:5])}), so it is "
+                                "not replaced; choose a new or empty folder for the set")
     mark_folder(out, "data set")
 
 
@@ -149,7 +150,7 @@ def split_scene_seeds(split: str, max_scenes: int | None = None) -> tuple[str, t
     family, seeds = split_seeds(split)
     if max_scenes is not None:
         if isinstance(max_scenes, bool) or not isinstance(max_scenes, (int, np.integer)) or max_scenes < 1:
-            raise ValueError(f"max_scenes must be a positive integer or None, got {max_scenes!r}")
+            raise InputError(f"max_scenes must be a positive integer or None, got {max_scenes!r}")
         if max_scenes < len(seeds):
             pick = np.unique(np.round(np.linspace(0, len(seeds) - 1, int(max_scenes))).astype(int))
             seeds = tuple(seeds[i] for i in pick)
@@ -208,10 +209,10 @@ def make_ava_like(out, n: int, split: str = "apartments/train", seed: int = 0, s
     n = _check_n(n)
     family, seeds = split_scene_seeds(split, max_scenes)
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not 16 <= size <= 1024:
-        raise ValueError(f"size must be an integer in [16, 1024], got {size!r}")
+        raise InputError(f"size must be an integer in [16, 1024], got {size!r}")
     med, lsd = float(votes[0]), float(votes[1])
     if not (med >= 1 and lsd >= 0):
-        raise ValueError(f"votes must be (median >= 1, log_sd >= 0), got {votes!r}")
+        raise InputError(f"votes must be (median >= 1, log_sd >= 0), got {votes!r}")
     panel = panel if panel is not None else Panel()
     world = family_world(family, world)
     meta = {"format": AVA_FORMAT, "split": split, "family": family, "scene_seeds": list(seeds), "world": world,
@@ -306,15 +307,15 @@ def make_cpc_like(out, n: int, split: str = "apartments/train", seed: int = 0, s
     try:
         w, h = (int(v) for v in size)
     except (TypeError, ValueError):
-        raise ValueError(f"size must be (width, height), got {size!r}") from None
+        raise InputError(f"size must be (width, height), got {size!r}") from None
     if not (32 <= w <= 2048 and 32 <= h <= 2048):
-        raise ValueError(f"size must be within 32..2048 pixels a side, got {size!r}")
+        raise InputError(f"size must be within 32..2048 pixels a side, got {size!r}")
     if not 30.0 <= float(hfov_deg) <= 150.0:
-        raise ValueError(f"hfov_deg must be in [30, 150], got {hfov_deg!r}")
+        raise InputError(f"hfov_deg must be in [30, 150], got {hfov_deg!r}")
     if isinstance(n_crops, bool) or not isinstance(n_crops, (int, np.integer)) or n_crops < 2:
-        raise ValueError(f"n_crops must be an integer >= 2, got {n_crops!r}")
+        raise InputError(f"n_crops must be an integer >= 2, got {n_crops!r}")
     if isinstance(n_annotators, bool) or not isinstance(n_annotators, (int, np.integer)) or n_annotators < 1:
-        raise ValueError(f"n_annotators must be a positive integer, got {n_annotators!r}")
+        raise InputError(f"n_annotators must be a positive integer, got {n_annotators!r}")
     panel = panel if panel is not None else Panel()
     world = family_world(family, world)
     meta = {"format": CPC_FORMAT, "split": split, "family": family, "scene_seeds": list(seeds), "world": world,
@@ -373,8 +374,15 @@ def read_sidecar(root) -> list[dict]:
     """The ``views.jsonl`` records of a synthetic set (in image order)."""
     p = Path(root) / "views.jsonl"
     if not p.is_file():
-        raise FileNotFoundError(f"{p}: no sidecar (is {root} a synthetic set made by make_ava_like/make_cpc_like?)")
-    return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+        raise MissingFileError(f"{p}: no sidecar (is {root} a synthetic set made by make_ava_like/make_cpc_like?)")
+    out = []
+    for i, line in enumerate(p.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+        if line.strip():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError as e:
+                raise InputError(f"{p}, line {i}: not a JSON record ({e.msg}); regenerate the set") from None
+    return out
 
 
 # ------------------------------------------------------------------------------ the pretraining sets

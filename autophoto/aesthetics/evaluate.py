@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import EXPOSURE_OVER, EXPOSURE_UNDER
+from ..errors import InputError
 from .data import AVADataset, CPCDataset
 from .datagen import read_sidecar
 from .losses import exposure, minimal_crop
@@ -77,7 +78,7 @@ def load_heldout(ava_dir, cpc_dir) -> HeldOut:
     try:
         aligned = [side[r.image_id] for r in ava.records]
     except KeyError as e:
-        raise ValueError(f"{ava_dir}/views.jsonl has no record for image {e}; regenerate the set") from None
+        raise InputError(f"{ava_dir}/views.jsonl has no record for image {e}; regenerate the set") from None
     cpc = CPCDataset(cpc_dir, margin=CPC_MARGIN)
     images = [ava.image(i) for i in range(len(ava))]
     return HeldOut(ava, aligned, cpc, images)
@@ -101,18 +102,18 @@ def shift_sensitivity(weights_or_model, images, max_shift: int = 8, blur: bool =
 
     model = weights_or_model if isinstance(weights_or_model, AestheticNet) else load_weights(weights_or_model)
     if model.preset is None:
-        raise ValueError("the model has no preset, so its input size is unknown: load it with load_weights")
+        raise InputError("the model has no preset, so its input size is unknown: load it with load_weights")
     if not blur:
         model = without_blur(model)
     size = int(model.preset.input_size)
     imgs = [np.asarray(im) for im in images]
     if not imgs:
-        raise ValueError("no images to measure shift sensitivity on")
+        raise InputError("no images to measure shift sensitivity on")
     if int(max_shift) < 1:
-        raise ValueError(f"max_shift must be >= 1, got {max_shift!r}")
+        raise InputError(f"max_shift must be >= 1, got {max_shift!r}")
     for im in imgs:
         if im.shape[0] < size or im.shape[1] < size + max_shift:
-            raise ValueError(f"an image of {im.shape[1]}x{im.shape[0]} px cannot hold a {size} px window shifted "
+            raise InputError(f"an image of {im.shape[1]}x{im.shape[0]} px cannot hold a {size} px window shifted "
                              f"by {max_shift} px: render at least {size + max_shift}x{size}")
     score = model_score_fn(model)
     windows = [im[:size, s:s + size] for s in range(max_shift + 1) for im in imgs]

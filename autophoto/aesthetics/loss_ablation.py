@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..constants import AES_LAMBDA, AES_LAMBDA_EXPO, AES_LAMBDA_SIM
+from ..errors import InputError
 from ..paths import WEIGHTS_DIR
 
 #: the common budget of every variant (the shipped model was fine-tuned for 1500 iterations; from
@@ -80,9 +81,9 @@ class LossAblationConfig:
 
         bad = [v for v in self.variants if v not in LOSS_VARIANTS]
         if bad:
-            raise ValueError(f"unknown loss variant(s) {', '.join(bad)}; known: {', '.join(LOSS_VARIANTS)}")
+            raise InputError(f"unknown loss variant(s) {', '.join(bad)}; known: {', '.join(LOSS_VARIANTS)}")
         if isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1:
-            raise ValueError(f"iterations must be an integer >= 1, got {self.iterations!r}")
+            raise InputError(f"iterations must be an integer >= 1, got {self.iterations!r}")
         for sp in self.splits:
             heldout_names(sp)
 
@@ -125,7 +126,7 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
     and measure its Table I on ``cfg.splits``; returns and writes ``out/loss_ablation.json`` with
     every variant finished so far. A folder that holds a grid needs ``resume`` and the same
     configuration (differences named)."""
-    from .._io import sha256_file
+    from .._io import read_json, sha256_file
     from ..runs import RunDir
     from ..versions import versions
     from .data import AVADataset, CPCDataset
@@ -136,7 +137,7 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
     only = list(only or [])
     bad = [v for v in only if v not in cfg.variants]
     if bad:
-        raise ValueError(f"--only {', '.join(bad)}: not in this grid's variants ({', '.join(cfg.variants)})")
+        raise InputError(f"--only {', '.join(bad)}: not in this grid's variants ({', '.join(cfg.variants)})")
     tcfgs = {v: train_config(cfg, v, quick) for v in cfg.variants}  # a bad preset fails here
     out = Path(out)
     data_root = Path(data_root) if data_root else out / "data"
@@ -144,7 +145,9 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
     run = RunDir(out, cfg.to_json(), resume=resume, marks=(path.name,),
                  owned=(path.name, f".{path.name}.lock", "data", *cfg.variants), what="loss ablation",
                  must_resume=True)
-    before = json.loads(path.read_text()) if run.resuming else {}
+    before = read_json(path, "loss-ablation record") if run.resuming else {}
+    if not isinstance(before, dict):
+        raise InputError(f"{path} does not hold a loss-ablation record; pass --overwrite to start over")
     run.check_config(stored=before.get("config"), ignore=("variants",), made_with="another loss-ablation configuration")
     run.prepare()
     paths = ensure_sets(data_root, cfg.preset, ("ava-train", "cpc-train"), quick=quick, progress=progress)
@@ -206,7 +209,7 @@ def load_loss_ablation(path=None) -> dict | None:
     if d is None:
         return None
     if not isinstance(d, dict) or d.get("kind") != LOSS_ABLATION_KIND:
-        raise ValueError(f"{path} is not a loss-ablation result (kind {LOSS_ABLATION_KIND!r}); write one with "
+        raise InputError(f"{path} is not a loss-ablation result (kind {LOSS_ABLATION_KIND!r}); write one with "
                          "`autophoto aesthetics ablate-loss`")
     return d
 
@@ -217,7 +220,7 @@ def loss_ablation_table(res, split: str = "test") -> dict:
     rows = {r["label"]: r["table1"][split] for r in
             (res["variants"][n] for n in LOSS_VARIANTS if n in res.get("variants", {})) if split in r["table1"]}
     if not rows:
-        raise ValueError(f"no finished variant with a Table I on {split!r} in these results")
+        raise InputError(f"no finished variant with a Table I on {split!r} in these results")
     return rows
 
 
@@ -249,11 +252,11 @@ def loss_ablation_effects(res, baseline: str = "rank", splits: Sequence[str] | N
     conservative."""
     variants = res.get("variants", {})
     if baseline not in variants:
-        raise ValueError(f"the baseline variant {baseline!r} is not finished in these results "
+        raise InputError(f"the baseline variant {baseline!r} is not finished in these results "
                          f"(finished: {', '.join(variants) or 'none'})")
     splits = [sp for sp in (splits or res.get("config", {}).get("splits", ())) if sp in variants[baseline]["table1"]]
     if not splits:
-        raise ValueError("no held-out split that the baseline was measured on")
+        raise InputError("no held-out split that the baseline was measured on")
     base = variants[baseline]["table1"]
     head = " / ".join(splits)
     lines = [f"| against {variants[baseline]['label']} (cells: {head}) | exposure (points) | x4 over-exposed copies "

@@ -44,6 +44,7 @@ from ..constants import (
     EXPOSURE_UNDER,
     MIN_CROP_PX,
 )
+from ..errors import InputError
 from .model import ModelPreset, get_preset, preprocess
 
 __all__ = [
@@ -113,9 +114,9 @@ class AestheticLoss(nn.Module):
 def _check_uint8_image(img, what="image"):
     if not isinstance(img, np.ndarray) or img.ndim != 3 or img.shape[2] != 3:
         shape = getattr(img, "shape", type(img).__name__)
-        raise ValueError(f"{what}: expected (H, W, 3) RGB uint8 numpy array, got {shape}")
+        raise InputError(f"{what}: expected (H, W, 3) RGB uint8 numpy array, got {shape}")
     if img.dtype != np.uint8:
-        raise ValueError(f"{what}: expected uint8 0-255; convert with (img*255).astype(np.uint8) "
+        raise InputError(f"{what}: expected uint8 0-255; convert with (img*255).astype(np.uint8) "
                          f"(for floats in 0-1); got dtype {img.dtype}")
 
 
@@ -139,7 +140,7 @@ def minimal_crop(img, rng=None, return_box: bool = False, px: tuple[int, int] = 
     lo, hi = px
     h, w = img.shape[:2]
     if h <= 2 * hi or w <= 2 * hi:
-        raise ValueError(f"image of shape {img.shape} is too small for a {lo}-{hi} px crop on each side")
+        raise InputError(f"image of shape {img.shape} is too small for a {lo}-{hi} px crop on each side")
     rng = np.random.default_rng(rng)
     x0, y0, x1, y1 = box = _draw_box(h, w, rng.integers(lo, hi + 1, size=4))
     out = cv2.resize(np.ascontiguousarray(img[y0:y1, x0:x1]), (w, h), interpolation=cv2.INTER_LINEAR)
@@ -153,13 +154,13 @@ def minimal_crop_tensor(x: torch.Tensor, generator: torch.Generator | None = Non
     align_corners=False)``. Differentiable in ``x``. With ``return_boxes`` also returns the
     (B, 4) int tensor of kept boxes ``(x0, y0, x1, y1)``."""
     if not isinstance(x, torch.Tensor) or x.ndim != 4:
-        raise ValueError(f"expected a (B, C, H, W) tensor, got {getattr(x, 'shape', type(x).__name__)}")
+        raise InputError(f"expected a (B, C, H, W) tensor, got {getattr(x, 'shape', type(x).__name__)}")
     if not x.is_floating_point():
-        raise ValueError(f"expected a float tensor, got {x.dtype}; use minimal_crop on uint8 numpy images")
+        raise InputError(f"expected a float tensor, got {x.dtype}; use minimal_crop on uint8 numpy images")
     lo, hi = px
     b, _, h, w = x.shape
     if h <= 2 * hi or w <= 2 * hi:
-        raise ValueError(f"tensor of shape {tuple(x.shape)} is too small for a {lo}-{hi} px crop on each side")
+        raise InputError(f"tensor of shape {tuple(x.shape)} is too small for a {lo}-{hi} px crop on each side")
     cuts = torch.randint(lo, hi + 1, (b, 4), generator=generator)
     boxes = torch.stack([cuts[:, 0], cuts[:, 1], w - cuts[:, 2], h - cuts[:, 3]], dim=1)
     out = torch.cat([F.interpolate(x[i:i + 1, :, y0:y1, x0:x1], size=(h, w), mode="bilinear", align_corners=False)
@@ -172,7 +173,7 @@ def exposure(img: np.ndarray, gain: float) -> np.ndarray:
     (the same formula as the renderer's ``apply_exposure``). x4 over-exposes, x0.5 under-exposes."""
     _check_uint8_image(img)
     if not gain > 0:
-        raise ValueError(f"exposure gain must be > 0, got {gain}")
+        raise InputError(f"exposure gain must be > 0, got {gain}")
     return np.clip(np.floor(img.astype(np.float32) * np.float32(gain) + 0.5), 0, 255).astype(np.uint8)
 
 
@@ -215,9 +216,9 @@ def make_robustness_batch(images1, images2, rng=None) -> RobustnessBatch:
     """Steps 1-2 of a training step on uint8 images: choose s per pair, then its minimally
     cropped and poorly exposed copies (pixel space, before any normalisation)."""
     if len(images1) != len(images2):
-        raise ValueError(f"images1 and images2 must pair up, got {len(images1)} and {len(images2)} images")
+        raise InputError(f"images1 and images2 must pair up, got {len(images1)} and {len(images2)} images")
     if len(images1) == 0:
-        raise ValueError("empty batch: pass at least one pair")
+        raise InputError("empty batch: pass at least one pair")
     rng = np.random.default_rng(rng)
     which = choose_s(len(images1), rng)
     s, crops, poors, boxes, gains = [], [], [], [], []

@@ -33,7 +33,7 @@ from torch import nn
 
 from .._io import verify_artifact
 from ..constants import IMAGENET_MEAN, IMAGENET_STD, PAPER_IMAGE_SIZE
-from ..errors import load_error
+from ..errors import InputError, InputTypeError, MissingFileError, load_error
 
 # --- Architecture constants (Sec. 6.1; REFERENCE.md "Aesthetic model") -------------------
 RESNET18_LAYERS = (2, 2, 2, 2)  # Sec. 6.1: ResNet18 = BasicBlock x [2, 2, 2, 2]
@@ -47,7 +47,7 @@ FEATURE_LAYERS = ("multi", "last")
 
 def _check_width(width):
     if not isinstance(width, (int, np.integer)) or isinstance(width, bool) or width <= 0 or width % 8:
-        raise ValueError(f"width must be a positive multiple of 8, got {width!r}")
+        raise InputError(f"width must be a positive multiple of 8, got {width!r}")
 
 
 # --- Presets ---------------------------------------------------------------------------------
@@ -67,14 +67,14 @@ class ModelPreset:
     def __post_init__(self):
         _check_width(self.width)
         if not isinstance(self.input_size, (int, np.integer)) or self.input_size < 32:
-            raise ValueError(f"input_size must be an integer >= 32, got {self.input_size!r}")
+            raise InputError(f"input_size must be an integer >= 32, got {self.input_size!r}")
         for n in ("mean", "std"):
             v = getattr(self, n)
             if len(v) != 3:
-                raise ValueError(f"{n} must have 3 values (R, G, B), got {v!r}")
+                raise InputError(f"{n} must have 3 values (R, G, B), got {v!r}")
             object.__setattr__(self, n, tuple(float(a) for a in v))
         if min(self.std) <= 0:
-            raise ValueError(f"std must be > 0, got {self.std}")
+            raise InputError(f"std must be > 0, got {self.std}")
 
 
 PRESETS: dict[str, ModelPreset] = {
@@ -99,7 +99,7 @@ def get_preset(preset: str | ModelPreset) -> ModelPreset:
         return preset
     if isinstance(preset, str) and preset in PRESETS:
         return PRESETS[preset]
-    raise ValueError(f"unknown model preset {preset!r}; valid presets: {', '.join(PRESETS)} "
+    raise InputError(f"unknown model preset {preset!r}; valid presets: {', '.join(PRESETS)} "
                      "(or pass a ModelPreset)")
 
 
@@ -119,7 +119,7 @@ class BlurPool2d(nn.Module):
     def __init__(self, channels: int, stride: int = 2, filt_size: int = BLUR_FILTER_SIZE):
         super().__init__()
         if not 1 <= filt_size <= 7:
-            raise ValueError(f"filt_size must be in 1..7, got {filt_size}")
+            raise InputError(f"filt_size must be in 1..7, got {filt_size}")
         self.channels, self.stride, self.filt_size = int(channels), int(stride), int(filt_size)
         a = _binomial(filt_size)
         filt = torch.tensor(np.outer(a, a) / np.outer(a, a).sum(), dtype=torch.float32)
@@ -234,7 +234,7 @@ class AestheticNet(nn.Module):
 
     def _pooled(self, x: torch.Tensor) -> list[torch.Tensor]:
         if x.ndim != 4 or x.shape[1] != 3:
-            raise ValueError(f"expected a (B, 3, S, S) preprocessed tensor, got shape {tuple(x.shape)}; "
+            raise InputError(f"expected a (B, 3, S, S) preprocessed tensor, got shape {tuple(x.shape)}; "
                              "use autophoto.aesthetics.preprocess on uint8 RGB images")
         x = self.stem(x)
         pooled = []
@@ -264,7 +264,7 @@ class AestheticNet(nn.Module):
 
 def _check_layers(layers):
     if layers not in FEATURE_LAYERS:
-        raise ValueError(f"unknown layers {layers!r}; valid values: {', '.join(map(repr, FEATURE_LAYERS))}")
+        raise InputError(f"unknown layers {layers!r}; valid values: {', '.join(map(repr, FEATURE_LAYERS))}")
 
 
 def make_model(preset: str | ModelPreset = "cpu") -> AestheticNet:
@@ -281,19 +281,19 @@ def _check_image(img, where: str) -> np.ndarray:
     if hasattr(img, "rgb") and not isinstance(img, np.ndarray):
         img = img.rgb
     if isinstance(img, torch.Tensor):
-        raise TypeError(f"{where}: got a torch.Tensor; pass uint8 numpy images (H, W, 3) RGB, "
-                        "e.g. tensor.cpu().numpy()")
+        raise InputTypeError(f"{where}: got a torch.Tensor; pass uint8 numpy images (H, W, 3) RGB, "
+                             "e.g. tensor.cpu().numpy()")
     if not isinstance(img, np.ndarray):
-        raise TypeError(f"{where}: expected a numpy (H, W, 3) uint8 RGB image or an object with .rgb, "
-                        f"got {type(img).__name__}")
+        raise InputTypeError(f"{where}: expected a numpy (H, W, 3) uint8 RGB image or an object with .rgb, "
+                             f"got {type(img).__name__}")
     if img.ndim != 3 or img.shape[2] != 3:
         hint = {2: " (grayscale? stack it: np.repeat(img[..., None], 3, axis=2))"}.get(img.ndim, "")
         if img.ndim == 3 and img.shape[2] == 4:
             hint = " (RGBA? drop alpha: img[..., :3])"
-        raise ValueError(f"{where}: expected (H, W, 3) RGB, got shape {img.shape}{hint}")
+        raise InputError(f"{where}: expected (H, W, 3) RGB, got shape {img.shape}{hint}")
     _check_dtype(img, where)
     if img.shape[0] == 0 or img.shape[1] == 0:
-        raise ValueError(f"{where}: zero-size image of shape {img.shape}")
+        raise InputError(f"{where}: zero-size image of shape {img.shape}")
     return img
 
 
@@ -303,7 +303,7 @@ def _check_dtype(arr: np.ndarray, where: str):
             hint = "convert with (img*255).astype(np.uint8) (for floats in 0-1)"
         else:
             hint = "convert with np.clip(img, 0, 255).astype(np.uint8)"
-        raise ValueError(f"{where}: expected uint8 0-255; {hint}; got dtype {arr.dtype}")
+        raise InputError(f"{where}: expected uint8 0-255; {hint}; got dtype {arr.dtype}")
 
 
 def _resize(img: np.ndarray, size: int) -> np.ndarray:
@@ -327,17 +327,17 @@ def _resize(img: np.ndarray, size: int) -> np.ndarray:
 def _to_uint8_batch(images, size: int) -> np.ndarray:
     """(B, size, size, 3) uint8 from any accepted image input."""
     if isinstance(images, torch.Tensor):
-        raise TypeError("got a torch.Tensor; pass uint8 numpy images (H, W, 3) or (B, H, W, 3) RGB, "
-                        "e.g. tensor.cpu().numpy(); preprocessed (B, 3, S, S) tensors go to the model directly")
+        raise InputTypeError("got a torch.Tensor; pass uint8 numpy images (H, W, 3) or (B, H, W, 3) RGB, "
+                             "e.g. tensor.cpu().numpy(); preprocessed (B, 3, S, S) tensors go to the model directly")
     if isinstance(images, np.ndarray):
         if images.ndim == 4:
             if images.shape[-1] != 3:
-                raise ValueError(f"expected (B, H, W, 3) RGB, got shape {images.shape}")
+                raise InputError(f"expected (B, H, W, 3) RGB, got shape {images.shape}")
             _check_dtype(images, "images")
             if images.shape[0] == 0:
-                raise ValueError("empty batch: got 0 images")
+                raise InputError("empty batch: got 0 images")
             if images.shape[1] == 0 or images.shape[2] == 0:
-                raise ValueError(f"zero-size images of shape {images.shape}")
+                raise InputError(f"zero-size images of shape {images.shape}")
             if images.shape[1:3] == (size, size):
                 return images
             return np.stack([_resize(im, size) for im in images])
@@ -345,10 +345,10 @@ def _to_uint8_batch(images, size: int) -> np.ndarray:
     if hasattr(images, "rgb"):
         return _resize(_check_image(images, "image"), size)[None]
     if isinstance(images, (str, bytes)) or not isinstance(images, Sequence):
-        raise TypeError(f"expected a uint8 (H, W, 3) RGB array, a (B, H, W, 3) array, an object with .rgb "
-                        f"or a list of those, got {type(images).__name__}")
+        raise InputTypeError(f"expected a uint8 (H, W, 3) RGB array, a (B, H, W, 3) array, an object with .rgb "
+                             f"or a list of those, got {type(images).__name__}")
     if len(images) == 0:
-        raise ValueError("empty list of images: pass at least one (H, W, 3) uint8 RGB image")
+        raise InputError("empty list of images: pass at least one (H, W, 3) uint8 RGB image")
     return np.stack([_resize(_check_image(im, f"image {i}"), size) for i, im in enumerate(images)])
 
 
@@ -386,11 +386,11 @@ def _check_card(obj, path="card"):
     if isinstance(obj, dict):
         for k, v in obj.items():
             if not isinstance(k, str):
-                raise TypeError(f"{path}: keys must be str, got {k!r}")
+                raise InputTypeError(f"{path}: keys must be str, got {k!r}")
             _check_card(v, f"{path}[{k!r}]")
         return
-    raise TypeError(f"{path}: only None/bool/int/float/str/list/dict values can be stored "
-                    f"(loadable with weights_only=True), got {type(obj).__name__}")
+    raise InputTypeError(f"{path}: only None/bool/int/float/str/list/dict values can be stored "
+                         f"(loadable with weights_only=True), got {type(obj).__name__}")
 
 
 def _model_preset(model: AestheticNet) -> ModelPreset | None:
@@ -410,9 +410,9 @@ def save_weights(model: AestheticNet, path, card: dict | None = None, fp16: bool
     only None/bool/int/float/str/list/dict values.
     """
     if not isinstance(model, AestheticNet):
-        raise TypeError(f"expected an AestheticNet, got {type(model).__name__}")
+        raise InputTypeError(f"expected an AestheticNet, got {type(model).__name__}")
     if card is not None and not isinstance(card, dict):
-        raise TypeError(f"card must be a dict or None, got {type(card).__name__}")
+        raise InputTypeError(f"card must be a dict or None, got {type(card).__name__}")
     _check_card(card)
     sd = {}
     for k, v in model.state_dict().items():
@@ -435,14 +435,14 @@ def save_weights(model: AestheticNet, path, card: dict | None = None, fp16: bool
 
 
 def _bad_checkpoint(path, why: str) -> ValueError:
-    return ValueError(f"{path} is not an autophoto aesthetic checkpoint or is corrupt ({why}); {REGENERATE_HINT}")
+    return InputError(f"{path} is not an autophoto aesthetic checkpoint or is corrupt ({why}); {REGENERATE_HINT}")
 
 
 def load_checkpoint(path, map_location="cpu") -> dict:
     """The raw checkpoint dict of ``path`` (validated; tensors as stored)."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"no aesthetic checkpoint at {path}; {REGENERATE_HINT}")
+        raise MissingFileError(f"no aesthetic checkpoint at {path}; {REGENERATE_HINT}")
     verify_artifact(path)  # against the SHA-256 of its card, when it has one (shipped files always)
     try:
         ck = torch.load(path, map_location=map_location, weights_only=True)
@@ -502,13 +502,13 @@ class Scorer:
         if preset is None:
             preset = _model_preset(model)
             if preset is None:
-                raise ValueError("the model has no preset; pass preset= (a name or a ModelPreset)")
+                raise InputError("the model has no preset; pass preset= (a name or a ModelPreset)")
         self.preset = get_preset(preset)
         if self.preset.width != model.width:
-            raise ValueError(f"preset {self.preset.name!r} has width {self.preset.width} but the model has "
+            raise InputError(f"preset {self.preset.name!r} has width {self.preset.width} but the model has "
                              f"width {model.width}")
         if not isinstance(batch_size, int) or batch_size < 1:
-            raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
+            raise InputError(f"batch_size must be a positive integer, got {batch_size!r}")
         self.device = torch.device(device if device is not None else ("cuda" if torch.cuda.is_available() else "cpu"))
         self.batch_size = batch_size
         self.channels_last = self.preset.channels_last and self.device.type == "cpu"
@@ -536,9 +536,9 @@ class Scorer:
         elif isinstance(images, Sequence) and not isinstance(images, (str, bytes)):
             items = images
             if len(items) == 0:
-                raise ValueError("empty list of images: pass at least one (H, W, 3) uint8 RGB image")
+                raise InputError("empty list of images: pass at least one (H, W, 3) uint8 RGB image")
         else:
-            raise TypeError(f"expected uint8 RGB images (array, list or objects with .rgb), got {type(images).__name__}")
+            raise InputTypeError(f"expected uint8 RGB images (array, list or objects with .rgb), got {type(images).__name__}")
         for i in range(0, len(items), self.batch_size):
             x = preprocess(items[i:i + self.batch_size], self.preset, device=self.device)
             if self.channels_last:

@@ -15,6 +15,7 @@ import copy
 import os
 from pathlib import Path
 
+from ..errors import InputError, MissingFileError
 from ..paths import WEIGHTS_DIR
 from .train import RECIPES, TrainConfig
 
@@ -32,7 +33,7 @@ HELDOUT_SPLITS = {"val": (VAL_SPLIT, VAL_SEED), "test": (TEST_SPLIT, HELDOUT_SEE
 
 def recipe(preset: str, quick: bool = QUICK) -> dict:
     if preset not in RECIPES:
-        raise ValueError(f"unknown preset {preset!r}; known: {', '.join(RECIPES)}")
+        raise InputError(f"unknown preset {preset!r}; known: {', '.join(RECIPES)}")
     r = copy.deepcopy(RECIPES[preset])
     if quick:  # a smoke-sized run: same code path, tiny budgets
         r["train"].iterations = 30
@@ -53,7 +54,7 @@ def data_paths(root) -> dict[str, Path]:
 def heldout_names(split: str) -> tuple[str, str]:
     """The (AVA-like, CPC-like) set names of held-out ``split`` ('val', 'test' or 'lofts')."""
     if split not in HELDOUT_SPLITS:
-        raise ValueError(f"unknown held-out split {split!r}; use one of {', '.join(HELDOUT_SPLITS)} "
+        raise InputError(f"unknown held-out split {split!r}; use one of {', '.join(HELDOUT_SPLITS)} "
                          "(choose recipes on 'val'; report 'test' and 'lofts' once)")
     return f"ava-{split}", f"cpc-{split}"
 
@@ -69,7 +70,7 @@ def ensure_sets(root, preset: str = "cpu", which=("ava-train", "cpc-train", "ava
     paths = data_paths(root)
     unknown = sorted(set(which) - set(paths))
     if unknown:
-        raise ValueError(f"unknown set(s) {unknown}; known: {', '.join(SET_NAMES)}")
+        raise InputError(f"unknown set(s) {unknown}; known: {', '.join(SET_NAMES)}")
     kw = dict(progress=progress)
     jobs = {
         "ava-train": lambda p: make_ava_like(p, r["ava_n"], TRAIN_SPLIT, DATA_SEED, r["size"], **kw),
@@ -113,8 +114,8 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
         cfgs[mode] = cfg
         check_run_dir(weights_file(cfg, out / ("ours" if mode == "full" else "ven")), resume, overwrite)
     if init is not None and not Path(init).is_file():
-        raise FileNotFoundError(f"--init {init}: no such file; give a saved aesthetic model, e.g. "
-                                "autophoto/weights/aesthetic-cpu.pt")
+        raise MissingFileError(f"--init {init}: no such file; give a saved aesthetic model, e.g. "
+                               "autophoto/weights/aesthetic-cpu.pt")
     paths = ensure_sets(data_root, preset, ("ava-train", "cpc-train"), quick=quick, progress=progress)
     cpc = CPCDataset(paths["cpc-train"], cache_images=10**6)
     ava = AVADataset(paths["ava-train"], cache_images=10**6)
@@ -184,16 +185,16 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
     names = {"ours": name or f"aesthetic-{preset}", "VEN-like": (name or f"aesthetic-{preset}") + "-ven"}
     notes = dict(notes or {})
     if set(notes) - set(files):
-        raise ValueError(f"notes are for {sorted(files)}, got {sorted(notes)}")
+        raise InputError(f"notes are for {sorted(files)}, got {sorted(notes)}")
     splits = tuple(splits)
     for sp in splits:
         heldout_names(sp)  # an unknown split fails here, before any work
     if "test" not in splits:
-        raise ValueError("splits must include 'test' (the card's table1)")
+        raise InputError("splits must include 'test' (the card's table1)")
     for f in files.values():
         if not f.exists():
-            raise FileNotFoundError(f"{f} missing: finish training first (autophoto aesthetics train --preset {preset} "
-                                    f"--out {run_dir} --resume)")
+            raise MissingFileError(f"{f} missing: finish training first (autophoto aesthetics train --preset {preset} "
+                                   f"--out {run_dir} --resume)")
     order = {k: files[k] for k in ("VEN-like", "ours") if k in files}
     by_split = {sp: evaluate_weights(order, data_root, preset=preset, quick=False, progress=progress, split=sp)
                 for sp in splits}

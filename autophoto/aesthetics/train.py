@@ -38,7 +38,7 @@ import torch
 
 from .._io import atomic_write
 from ..constants import AES_BATCH_SIZE, AES_LAMBDA, AES_LAMBDA_EXPO, AES_LAMBDA_SIM, AES_TRAIN_ITERS
-from ..errors import RunExistsError, load_error  # noqa: F401 - re-exported
+from ..errors import InputError, MissingFileError, RunExistsError, load_error  # noqa: F401 - re-exported
 from ..runs import CONFIG_FILE, VERSIONS_FILE, RunDir, write_text
 from ..versions import versions
 from .losses import AestheticLoss, aesthetic_loss_step, rank_loss
@@ -80,14 +80,14 @@ class TrainConfig:
 
     def __post_init__(self):
         if self.mode not in ("full", "ven"):
-            raise ValueError(f"mode must be 'full' or 'ven', got {self.mode!r}")
+            raise InputError(f"mode must be 'full' or 'ven', got {self.mode!r}")
         for name in ("lam", "lam_sim", "lam_expo"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= float(v) <= 1.0:
-                raise ValueError(f"{name} must be a number in [0, 1] (a weight of eq. 3), got {v!r}")
+                raise InputError(f"{name} must be a number in [0, 1] (a weight of eq. 3), got {v!r}")
         get_preset(self.preset)
         if self.iterations < 1 or self.batch_pairs < 1:
-            raise ValueError("iterations and batch_pairs must be >= 1")
+            raise InputError("iterations and batch_pairs must be >= 1")
 
 
 # Recipes. `cpu`: sized to train in <= 60 minutes on our 2-core machine (measured: 0.72 s an
@@ -111,11 +111,11 @@ def _init_from(model, cfg: TrainConfig) -> dict:
 
     path = Path(cfg.init)
     if not path.is_file():
-        raise FileNotFoundError(f"init weights {path} not found; give the path of a saved aesthetic model "
-                                "(e.g. autophoto/weights/aesthetic-cpu.pt) or init=None to train from scratch")
+        raise MissingFileError(f"init weights {path} not found; give the path of a saved aesthetic model "
+                               "(e.g. autophoto/weights/aesthetic-cpu.pt) or init=None to train from scratch")
     src = load_weights(path)
     if (src.card or {}).get("config", {}).get("preset", cfg.preset) != cfg.preset:
-        raise ValueError(f"init weights {path} are of preset {src.card['config']['preset']!r}, not {cfg.preset!r}")
+        raise InputError(f"init weights {path} are of preset {src.card['config']['preset']!r}, not {cfg.preset!r}")
     model.load_state_dict(src.state_dict())  # copies into model's own tensors (their dtypes)
     return {"path": _portable(path), "sha256": sha256_file(path), "iterations": (src.card or {}).get("iterations")}
 
@@ -160,10 +160,10 @@ def load_train_checkpoint(path: Path) -> dict:
     except FileNotFoundError:
         raise
     except Exception as e:
-        raise ValueError(f"{path} is not a readable training checkpoint ({load_error(e)}); start "
+        raise InputError(f"{path} is not a readable training checkpoint ({load_error(e)}); start "
                          "again with --overwrite (without --resume)") from None
     if not isinstance(ck, dict) or ck.get("format") != CKPT_FORMAT:
-        raise ValueError(f"{path} is not an autophoto aesthetic training checkpoint; start again with "
+        raise InputError(f"{path} is not an autophoto aesthetic training checkpoint; start again with "
                          "--overwrite (without --resume)")
     return ck
 
@@ -219,7 +219,7 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
 
     out = Path(out)
     if cfg.mode == "full" and ava is None:
-        raise ValueError("mode 'full' needs an AVA-like set (ava=...); mode 'ven' trains on CPC crops only")
+        raise InputError("mode 'full' needs an AVA-like set (ava=...); mode 'ven' trains on CPC crops only")
     weights = weights_file(cfg, out, weights_name)
     rundir = open_run(weights, dataclasses.asdict(cfg), resume, overwrite)
     rundir.prepare()  # the folder; a killed run's temporary files; the old run, for overwrite
@@ -242,7 +242,7 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
         try:
             saved = dataclasses.asdict(TrainConfig(**ck["config"]))
         except (TypeError, ValueError) as e:
-            raise ValueError(f"{ck_path} holds an unreadable configuration ({e}); start again with --overwrite "
+            raise InputError(f"{ck_path} holds an unreadable configuration ({e}); start again with --overwrite "
                              "(without --resume)") from None
         rundir.check_config(saved, where=str(ck_path), made_with="a different configuration",
                          hint="use the same options, or another --out directory")

@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
+
 
 def _as_1d(x, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=np.float64).reshape(-1)
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite numbers")
+        raise InputError(f"{name} must be finite numbers")
     return a
 
 
@@ -32,7 +34,7 @@ def _episode_ends(n: int, episode_starts, last_done: bool) -> np.ndarray:
     rollout's last step was terminal)."""
     starts = np.asarray(episode_starts, dtype=bool).reshape(-1) if episode_starts is not None else np.zeros(n, bool)
     if starts.shape != (n,):
-        raise ValueError(f"episode_starts must have one entry per step ({n}), got {starts.shape[0]}")
+        raise InputError(f"episode_starts must have one entry per step ({n}), got {starts.shape[0]}")
     return np.append(starts[1:], bool(last_done)).astype(np.float64)
 
 
@@ -44,7 +46,7 @@ def td_errors(rewards, values, last_value: float = 0.0, episode_starts=None, las
     starts an episode."""
     r, v = _as_1d(rewards, "rewards"), _as_1d(values, "values")
     if r.shape != v.shape:
-        raise ValueError(f"rewards and values need one entry per step each, got {r.size} and {v.size}")
+        raise InputError(f"rewards and values need one entry per step each, got {r.size} and {v.size}")
     ends = _episode_ends(r.size, episode_starts, last_done)
     nxt = np.append(v[1:], float(last_value))
     return r + gamma * nxt * (1.0 - ends) - v

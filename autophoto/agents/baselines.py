@@ -61,6 +61,7 @@ import math
 import numpy as np
 
 from ..constants import ACTION_TRANSLATION_M, ACTION_YAW_DEG, CAPTURE_ACTION, N_ACTIONS
+from ..errors import InputError, InputTypeError
 from . import common
 from .common import Budget
 
@@ -107,10 +108,10 @@ def _n_actions(env) -> int:
 
 def _check_budget(env, budget: Budget) -> None:
     if not isinstance(budget, Budget):
-        raise TypeError(f"budget must be a common.Budget, got {type(budget).__name__}")
+        raise InputTypeError(f"budget must be a common.Budget, got {type(budget).__name__}")
     cap = getattr(env, "max_actions", None)
     if cap is not None and budget.limit >= cap:
-        raise ValueError(f"budget limit {budget.limit} must stay below the env's cap of {cap} actions "
+        raise InputError(f"budget limit {budget.limit} must stay below the env's cap of {cap} actions "
                          "(the env would force CAPTURE first)")
 
 
@@ -151,7 +152,7 @@ def spectral_residual_saliency(rgb: np.ndarray, size: int = SR_SIZE) -> np.ndarr
     if img.ndim == 3:
         img = img[..., :3].mean(axis=2)
     if img.ndim != 2 or img.size == 0:
-        raise ValueError(f"expected an (H, W) or (H, W, 3) image, got shape {np.asarray(rgb).shape}")
+        raise InputError(f"expected an (H, W) or (H, W, 3) image, got shape {np.asarray(rgb).shape}")
     grey = img.astype(np.float32) / (255.0 if np.asarray(rgb).dtype == np.uint8 else 1.0)
     h, w = grey.shape
     if float(grey.std()) < FLAT_STD:
@@ -262,9 +263,9 @@ class RuleOfThirds:
 
     def __init__(self, saliency: str = "spectral", tolerance: float = THIRDS_TOLERANCE):
         if saliency not in SALIENCY_MODES:
-            raise ValueError(f"unknown saliency {saliency!r}; use one of {', '.join(SALIENCY_MODES)}")
+            raise InputError(f"unknown saliency {saliency!r}; use one of {', '.join(SALIENCY_MODES)}")
         if not 0.0 < float(tolerance) < 0.5:
-            raise ValueError(f"tolerance must be in (0, 0.5) of the frame, got {tolerance!r}")
+            raise InputError(f"tolerance must be in (0, 0.5) of the frame, got {tolerance!r}")
         self.saliency, self.tolerance = saliency, float(tolerance)
 
     def saliency_map(self, env) -> np.ndarray:
@@ -401,7 +402,7 @@ BASELINES = {
 def make_baseline(name: str, **kw):
     """A baseline by its registry name (``BASELINES``), with keyword arguments for its class."""
     if name not in BASELINES:
-        raise ValueError(f"unknown baseline {name!r}; known baselines: {', '.join(BASELINES)}")
+        raise InputError(f"unknown baseline {name!r}; known baselines: {', '.join(BASELINES)}")
     return BASELINES[name](**kw)
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..constants import BASELINE_BUDGET_STEPS, CAPTURE_ACTION
+from ..errors import InputError
 
 BUDGET_RULES = ("moves", "actions")
 
@@ -40,9 +41,9 @@ class Budget:
 
     def __post_init__(self):
         if self.rule not in BUDGET_RULES:
-            raise ValueError(f"unknown budget rule {self.rule!r}; use one of {', '.join(BUDGET_RULES)}")
+            raise InputError(f"unknown budget rule {self.rule!r}; use one of {', '.join(BUDGET_RULES)}")
         if isinstance(self.limit, bool) or not isinstance(self.limit, int) or self.limit < 0:
-            raise ValueError(f"budget limit must be an integer >= 0, got {self.limit!r}")
+            raise InputError(f"budget limit must be an integer >= 0, got {self.limit!r}")
 
     @property
     def spent(self) -> int:
@@ -96,7 +97,7 @@ def check_scorer(agent, scorer) -> None:
     want = getattr(agent, "scorer_hash", None)
     if want is not None and str(want) != str(scorer.hash):
         hint = _shipped_model_hint(str(want))
-        raise ValueError(f"the agent {getattr(agent, 'name', '?')!r} was trained on the features of aesthetic model "
+        raise InputError(f"the agent {getattr(agent, 'name', '?')!r} was trained on the features of aesthetic model "
                          f"{want}, but this run scores with {scorer.hash}; use the aesthetic weights it was trained "
                          f"with{hint}, or retrain it on these (`autophoto train --preset cpu --out DIR`)")
 

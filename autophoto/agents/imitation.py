@@ -69,7 +69,7 @@ from ..constants import (
     POLICY_TRUNK,
     VIEW_BANK_SIZE,
 )
-from ..errors import load_error
+from ..errors import InputError, InputTypeError, MissingFileError, OperationError, load_error
 from ..paths import BANK_CACHE
 from ..runs import RunDir, check_config
 from ..versions import versions
@@ -90,7 +90,7 @@ def _json_clean(obj, what: str = "card"):
     try:
         return json.loads(json.dumps(obj, allow_nan=False))
     except (TypeError, ValueError) as e:
-        raise TypeError(f"the {what} must hold only JSON values (None/bool/int/float/str/list/dict): {e}") from e
+        raise InputTypeError(f"the {what} must hold only JSON values (None/bool/int/float/str/list/dict): {e}") from e
 
 
 def _scene_keys(scenes) -> list[tuple[str, int]]:
@@ -101,9 +101,9 @@ def _scene_keys(scenes) -> list[tuple[str, int]]:
         return [(family, int(s)) for s in seeds]
     keys = [(str(f), int(s)) for f, s in scenes]
     if not keys:
-        raise ValueError("no scenes: give a split name such as 'apartments/train' or (family, seed) pairs")
+        raise InputError("no scenes: give a split name such as 'apartments/train' or (family, seed) pairs")
     if len(set(keys)) != len(keys):
-        raise ValueError(f"scenes repeat: {keys}")
+        raise InputError(f"scenes repeat: {keys}")
     return keys
 
 
@@ -218,20 +218,21 @@ class Demos:
     def load(cls, path) -> Demos:
         path = Path(path)
         if not path.is_file():
-            raise FileNotFoundError(f"no demonstrations at {path}; make them with "
-                                    "autophoto.agents.imitation.generate_demos(..., out=PATH)")
+            raise MissingFileError(f"no demonstrations at {path}; make them with "
+                                   "autophoto.agents.imitation.generate_demos(..., out=PATH)")
         try:
             with np.load(path, allow_pickle=False) as z:
                 data = {k: z[k] for k in z.files}
             meta = json.loads(str(data.pop("meta")))
         except Exception as e:  # truncated zip, random bytes, bad JSON ...
-            raise ValueError(f"{path} is not an autophoto demonstrations file or is corrupt "
+            raise InputError(f"{path} is not an autophoto demonstrations file or is corrupt "
                              f"({type(e).__name__}: {e}); delete it and generate it again") from e
-        if meta.get("format") != DEMOS_FORMAT:
-            raise ValueError(f"{path} has format {meta.get('format')!r}, expected {DEMOS_FORMAT!r}")
+        fmt = meta.get("format") if isinstance(meta, dict) else None
+        if fmt != DEMOS_FORMAT:
+            raise InputError(f"{path} has format {fmt!r}, expected {DEMOS_FORMAT!r}")
         missing = [k for k in _DEMO_ARRAYS if k not in data]
         if missing:
-            raise ValueError(f"{path} is corrupt: missing arrays {missing}")
+            raise InputError(f"{path} is corrupt: missing arrays {missing}")
         meta.pop("format")
         d = cls(**{k: data[k] for k in _DEMO_ARRAYS}, info=meta)
         n, s = len(d), len(d.actions)
@@ -240,7 +241,7 @@ class Demos:
               and all(len(getattr(d, k)) == n for k in ("scene_family", "scene_seed", "scene_index", "start_pose",
                                                         "final_pose", "start_score", "final_score", "tau")))
         if not ok:
-            raise ValueError(f"{path} is corrupt: inconsistent array shapes")
+            raise InputError(f"{path} is corrupt: inconsistent array shapes")
         return d
 
 
@@ -329,16 +330,16 @@ def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=
     from .common import Budget
 
     if isinstance(n_demos, bool) or not isinstance(n_demos, (int, np.integer)) or n_demos < 1:
-        raise ValueError(f"n_demos must be an integer >= 1, got {n_demos!r}")
+        raise InputError(f"n_demos must be an integer >= 1, got {n_demos!r}")
     if isinstance(max_moves, bool) or not isinstance(max_moves, (int, np.integer)) or max_moves < 1:
-        raise ValueError(f"max_moves must be an integer >= 1, got {max_moves!r}")
+        raise InputError(f"max_moves must be an integer >= 1, got {max_moves!r}")
     if env is None:
         env_cfg = demo_env_config(scenes, bank_cache=bank_cache, bank_size=bank_size, size=size, features=features,
                                   progress=progress)
     else:
         env_cfg = env.replace(mode="eval", **({"scenes": tuple(_scene_keys(scenes))} if scenes is not None else {}))
     if max_moves >= env_cfg.max_actions:
-        raise ValueError(f"max_moves {max_moves} must stay below the env's cap of {env_cfg.max_actions} actions")
+        raise InputError(f"max_moves {max_moves} must stay below the env's cap of {env_cfg.max_actions} actions")
     keys = [tuple(k) for k in env_cfg.scene_keys()]
     scorer = scorer if scorer is not None else default_scorer()
     obs_dim = int(scorer.model.feature_dim(env_cfg.features))
@@ -390,7 +391,7 @@ def generate_demos(scenes, n_demos: int, scorer=None, seed: int = 0, bank_cache=
                 if attempts[j] >= cap:
                     if partial is not None:
                         snapshot(False).save(partial)
-                    raise RuntimeError(
+                    raise OperationError(
                         f"scene {key[0]}/{key[1]}: only {int(kept[j])} of its {quotas[j]} demonstrations beat tau "
                         f"at a local maximum after {int(attempts[j])} attempts (cap {MAX_ATTEMPTS_FACTOR} x quota); "
                         f"{len(episodes)} of {n_demos} demonstrations found in all")
@@ -437,7 +438,7 @@ class BCPolicy(nn.Module):
     def __init__(self, obs_dim: int, n_actions: int = N_ACTIONS):
         super().__init__()
         if int(obs_dim) < 1 or int(n_actions) < 2:
-            raise ValueError(f"obs_dim must be >= 1 and n_actions >= 2, got {obs_dim}, {n_actions}")
+            raise InputError(f"obs_dim must be >= 1 and n_actions >= 2, got {obs_dim}, {n_actions}")
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
         self.pre = nn.Sequential(nn.Linear(self.obs_dim, POLICY_PRE_LSTM), nn.Tanh())
         self.lstm = nn.LSTM(POLICY_PRE_LSTM, POLICY_LSTM, batch_first=True)
@@ -454,13 +455,13 @@ class BCPolicy(nn.Module):
         prefix ``mask`` (B, T)) marks the valid steps: the returned state is each sequence's
         state after its last valid step; logits of padded steps are meaningless (mask them)."""
         if obs_seq.dim() != 3 or obs_seq.shape[-1] != self.obs_dim:
-            raise ValueError(f"expected observations of shape (B, T, {self.obs_dim}), got {tuple(obs_seq.shape)}")
+            raise InputError(f"expected observations of shape (B, T, {self.obs_dim}), got {tuple(obs_seq.shape)}")
         b, t, _ = obs_seq.shape
         if mask is not None:
             mask = torch.as_tensor(mask, dtype=torch.bool)
             ln = mask.sum(1)
             if mask.shape != (b, t) or not torch.equal(mask, torch.arange(t)[None] < ln[:, None]):
-                raise ValueError("mask must be (B, T) with the valid steps first (a prefix per sequence)")
+                raise InputError("mask must be (B, T) with the valid steps first (a prefix per sequence)")
             lengths = ln if lengths is None else lengths
         x = self.pre(obs_seq)
         if lengths is None:
@@ -468,7 +469,7 @@ class BCPolicy(nn.Module):
         else:
             lengths = torch.as_tensor(lengths, dtype=torch.int64).cpu()
             if lengths.shape != (b,) or int(lengths.min()) < 1 or int(lengths.max()) > t:
-                raise ValueError(f"lengths must be (B,) = ({b},) values in 1..{t}, got {lengths.tolist()}")
+                raise InputError(f"lengths must be (B,) = ({b},) values in 1..{t}, got {lengths.tolist()}")
             packed = nn.utils.rnn.pack_padded_sequence(x, lengths, batch_first=True, enforce_sorted=False)
             out, state = self.lstm(packed, state)
             out, _ = nn.utils.rnn.pad_packed_sequence(out, batch_first=True, total_length=t)
@@ -483,7 +484,7 @@ class BCPolicy(nn.Module):
         whose ``episode_start`` is True is reset to zeros first (None: all zeros)."""
         obs = torch.as_tensor(obs, dtype=torch.float32)
         if obs.dim() != 2:
-            raise ValueError(f"expected observations of shape (N, {self.obs_dim}), got {tuple(obs.shape)}")
+            raise InputError(f"expected observations of shape (N, {self.obs_dim}), got {tuple(obs.shape)}")
         n = obs.shape[0]
         if state is None:
             state = self.initial_state(n, obs.device)
@@ -542,7 +543,7 @@ def split_demos(n: int, val_fraction: float, seed: int) -> tuple[np.ndarray, np.
     """``(train, val)`` demo indices: a seeded permutation, ``round(val_fraction * n)`` held out
     (at least one when ``val_fraction > 0`` and n >= 2, never all)."""
     if not 0.0 <= float(val_fraction) < 1.0:
-        raise ValueError(f"val_fraction must be in [0, 1), got {val_fraction!r}")
+        raise InputError(f"val_fraction must be in [0, 1), got {val_fraction!r}")
     perm = np.random.default_rng([int(seed), 7]).permutation(n)
     n_val = 0 if val_fraction == 0 or n < 2 else min(n - 1, max(1, int(round(val_fraction * n))))
     return np.sort(perm[n_val:]), np.sort(perm[:n_val])
@@ -566,14 +567,14 @@ def train_bc(demos: Demos, epochs: int = IMITATION_EPOCHS, lr: float = IMITATION
     from .._progress import tqdm
 
     if len(demos) < 1:
-        raise ValueError("no demonstrations to train on")
+        raise InputError("no demonstrations to train on")
     if isinstance(epochs, bool) or not isinstance(epochs, (int, np.integer)) or epochs < 0:
-        raise ValueError(f"epochs must be an integer >= 0, got {epochs!r}")
+        raise InputError(f"epochs must be an integer >= 0, got {epochs!r}")
     if batch_size < 1 or lr <= 0 or not 0 < decay <= 1:
-        raise ValueError(f"need batch_size >= 1, lr > 0 and 0 < decay <= 1, got {batch_size}, {lr}, {decay}")
+        raise InputError(f"need batch_size >= 1, lr > 0 and 0 < decay <= 1, got {batch_size}, {lr}, {decay}")
     n_actions = int(n_actions or demos.info.get("config", {}).get("n_actions", N_ACTIONS))
     if demos.actions.min() < 0 or demos.actions.max() >= n_actions:
-        raise ValueError(f"demonstration actions must lie in 0..{n_actions - 1}")
+        raise InputError(f"demonstration actions must lie in 0..{n_actions - 1}")
     train_idx, val_idx = split_demos(len(demos), val_fraction, seed)
     config = {"lr": float(lr), "decay": float(decay), "batch_size": int(batch_size), "seed": int(seed),
               "val_fraction": float(val_fraction), "obs_dim": demos.obs_dim, "n_actions": n_actions,
@@ -596,7 +597,7 @@ def train_bc(demos: Demos, epochs: int = IMITATION_EPOCHS, lr: float = IMITATION
         try:
             saved = torch.load(ck, map_location=device, weights_only=True)
             if saved.get("format") != TRAIN_FORMAT:
-                raise ValueError(f"format {saved.get('format')!r}")
+                raise InputError(f"format {saved.get('format')!r}")
         except Exception as e:  # noqa: BLE001 - truncated or foreign files raise many types
             raise CheckpointError(f"cannot load {ck} ({load_error(e)}); it may be corrupt: delete it to "
                                   "start over") from e
@@ -648,9 +649,9 @@ def save_policy(policy: BCPolicy, path, card: dict | None = None) -> Path:
     ``torch.load(weights_only=True)`` reads it) and its card as JSON beside it (``.json``). The
     card (command, config, seed, data, metrics ...) gets the package versions if it lacks them."""
     if not isinstance(policy, BCPolicy):
-        raise TypeError(f"expected a BCPolicy, got {type(policy).__name__}")
+        raise InputTypeError(f"expected a BCPolicy, got {type(policy).__name__}")
     if card is not None and not isinstance(card, dict):
-        raise TypeError(f"card must be a dict or None, got {type(card).__name__}")
+        raise InputTypeError(f"card must be a dict or None, got {type(card).__name__}")
     card = dict(card or {})
     if "versions" not in card:
         card["versions"] = versions()
@@ -669,22 +670,22 @@ def load_policy(path, map_location="cpu") -> BCPolicy:
     """The :class:`BCPolicy` saved by :func:`save_policy` (float32, eval mode, ``.card`` set)."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"no imitation policy at {path}; make one with "
-                                "autophoto.agents.imitation.imitation_recipe(OUT)")
+        raise MissingFileError(f"no imitation policy at {path}; make one with "
+                               "autophoto.agents.imitation.imitation_recipe(OUT)")
     verify_artifact(path)  # against its card's SHA-256 (shipped policies always have one)
     try:
         ck = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as e:  # noqa: BLE001
-        raise ValueError(f"{path} is not an autophoto imitation policy or is corrupt ({load_error(e)})") from None
+        raise InputError(f"{path} is not an autophoto imitation policy or is corrupt ({load_error(e)})") from None
     if not isinstance(ck, dict) or ck.get("format") != POLICY_FORMAT:
         got = ck.get("format") if isinstance(ck, dict) else type(ck).__name__
-        raise ValueError(f"{path} is not an autophoto imitation policy (format {got!r}, expected {POLICY_FORMAT!r})")
+        raise InputError(f"{path} is not an autophoto imitation policy (format {got!r}, expected {POLICY_FORMAT!r})")
     try:
         policy = BCPolicy(int(ck["obs_dim"]), int(ck["n_actions"]))
         sd = {k: (v.float() if v.is_floating_point() else v) for k, v in ck["state_dict"].items()}
         policy.load_state_dict(sd, strict=True)
     except (KeyError, RuntimeError, TypeError, ValueError, AttributeError) as e:
-        raise ValueError(f"{path} has weights that do not fit a BCPolicy of obs_dim {ck.get('obs_dim')} and "
+        raise InputError(f"{path} has weights that do not fit a BCPolicy of obs_dim {ck.get('obs_dim')} and "
                          f"n_actions {ck.get('n_actions')} (wrong shapes or missing tensors): "
                          f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from e
     policy.card = ck.get("card")
@@ -702,7 +703,7 @@ class ImitationAgent(PPOAgent):
     def __init__(self, policy: BCPolicy, name: str = "imitation", deterministic: bool = False, seed: int = 0,
                  scorer_hash: str | None = None):
         if not isinstance(policy, BCPolicy):
-            raise TypeError(f"expected a BCPolicy, got {type(policy).__name__}")
+            raise InputTypeError(f"expected a BCPolicy, got {type(policy).__name__}")
         if scorer_hash is None:
             data = (getattr(policy, "card", None) or {}).get("data")
             scorer_hash = data.get("scorer") if isinstance(data, dict) else None
@@ -721,7 +722,7 @@ class ImitationAgent(PPOAgent):
         """``(actions (N,) int64, state)``; ``state`` is the (h, c) LSTM state (None: zeros)."""
         obs = torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device)
         if obs.dim() != 2 or obs.shape[1] != self.policy.obs_dim:
-            raise ValueError(f"the imitation policy takes observations of {self.policy.obs_dim} features, got "
+            raise InputError(f"the imitation policy takes observations of {self.policy.obs_dim} features, got "
                              f"shape {tuple(obs.shape)} (another feature mode or aesthetic model?)")
         with torch.inference_mode():
             logits, state = self.policy.step(obs, state, episode_start)
@@ -829,7 +830,7 @@ def imitation_recipe(out, preset: str = "cpu", scorer=None, bank_cache=BANK_CACH
     """Generate demonstrations (``out/demos.npz``, resumable), train (``out/bc_checkpoint.pt``,
     resumed when there) and write ``out/imitation.pt`` with its card ``out/imitation.json``."""
     if preset not in IMITATION_PRESETS:
-        raise ValueError(f"unknown imitation preset {preset!r}; known presets: {', '.join(IMITATION_PRESETS)}")
+        raise InputError(f"unknown imitation preset {preset!r}; known presets: {', '.join(IMITATION_PRESETS)}")
     env_changes = overrides.pop("env_settings", None)
     cfg = replace(IMITATION_PRESETS[preset], **overrides)
     if env_changes:
@@ -876,14 +877,14 @@ def ship(src, dest, notes: str | None = None, choices_made_on: str | None = None
     ``notes`` and ``choices_made_on`` (the split the recipe was chosen on) are added to the card."""
     src, dest = Path(src), Path(dest)
     if src.resolve() == dest.resolve():
-        raise ValueError(f"{src} is already at {dest}: ship a run's imitation.pt into another path")
+        raise InputError(f"{src} is already at {dest}: ship a run's imitation.pt into another path")
     from .._io import read_card
 
     policy = load_policy(src)
     card = {**(policy.card or {}), **(read_card(src) or {})}  # the JSON card holds what evaluate recorded
     t2 = (card.get("metrics") or {}).get("table2")
     if not t2 or "imitation" not in t2:
-        raise ValueError(f"{src}'s card has no Table II: record it first with autophoto evaluate --methods imitation "
+        raise InputError(f"{src}'s card has no Table II: record it first with autophoto evaluate --methods imitation "
                          f"--imitation {src} --record-cards (and the same --set options it was trained with)")
     card.pop("sha256", None)
     if notes is not None:

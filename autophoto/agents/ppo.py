@@ -57,6 +57,7 @@ from ..constants import (
     PPO_VF_COEF,
     VIEW_BANK_SIZE,
 )
+from ..errors import InputError, MissingFileError
 from ..paths import BANK_CACHE, SHIPPED_AGENT, WEIGHTS_DIR, shipped  # noqa: F401 - re-exported
 from ..runs import RunDir, write_json
 from ..versions import versions
@@ -120,12 +121,12 @@ class AgentConfig:
 
         object.__setattr__(self, "env_settings", settings.as_pairs(dict(self.env_settings)))
         if self.n_envs < 1 or self.n_steps < 1 or self.total_steps < 1:
-            raise ValueError("n_envs, n_steps and total_steps must be >= 1")
+            raise InputError("n_envs, n_steps and total_steps must be >= 1")
         from ..env.workers import check_workers
 
         check_workers(self.n_envs, self.env_workers)
         if (self.n_envs * self.n_steps) % self.n_minibatches:
-            raise ValueError(f"n_envs * n_steps = {self.n_envs * self.n_steps} must divide into "
+            raise InputError(f"n_envs * n_steps = {self.n_envs * self.n_steps} must divide into "
                              f"{self.n_minibatches} minibatches")
 
     @property
@@ -222,7 +223,7 @@ PRESETS = {
 
 def preset(name: str, **overrides) -> AgentConfig:
     if name not in PRESETS:
-        raise ValueError(f"unknown agent preset {name!r}; known presets: {', '.join(PRESETS)}")
+        raise InputError(f"unknown agent preset {name!r}; known presets: {', '.join(PRESETS)}")
     return replace(PRESETS[name], **overrides)
 
 
@@ -558,7 +559,7 @@ def read_progress(path) -> list[dict]:
     else:
         files = [path] if path.exists() else []
     if not files:
-        raise FileNotFoundError(f"no training log at {path}")
+        raise MissingFileError(f"no training log at {path}")
     rows = []
     for f in files:
         with open(f, newline="") as fh:
@@ -672,8 +673,8 @@ def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name
         path = shipped("agent")
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"no agent at {path}; train one with `autophoto train --preset cpu --out DIR` "
-                                "or pass --agent PATH")
+        raise MissingFileError(f"no agent at {path}; train one with `autophoto train --preset cpu --out DIR` "
+                               "or pass --agent PATH")
     policy, scorer_hash = network.read_agent_file(path)
     if scorer_hash is None:
         card = read_card(path)
@@ -731,14 +732,17 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
     Re-shipping the same run (same command, steps and aesthetic model) keeps the metrics and
     notes already recorded in ``dest``'s card; a new run starts with ``metrics`` (default none:
     record its Table II with ``autophoto evaluate --record-cards``) and ``notes``."""
-    from .._io import read_card, write_card
+    from .._io import read_card, read_json, write_card
 
     run_dir, dest = Path(run_dir), Path(dest)
-    cfg = AgentConfig.from_json(json.loads((run_dir / "config.json").read_text()))
+    cfg = AgentConfig.from_json(read_json(run_dir / "config.json", "training run's configuration"))
     final = run_dir / "final.pt"
     if not final.exists():
-        raise FileNotFoundError(f"{final} missing: finish the run first (autophoto train ... --out {run_dir} --resume)")
-    state = json.loads(network.read_checkpoint(final)["counters"]["state_json"])
+        raise MissingFileError(f"{final} missing: finish the run first (autophoto train ... --out {run_dir} --resume)")
+    try:
+        state = json.loads(network.read_checkpoint(final)["counters"]["state_json"])
+    except (KeyError, TypeError, json.JSONDecodeError) as e:
+        raise CheckpointError(f"{final} holds no run state ({e}); finish the run again (--resume)") from None
     policy, _ = network.read_agent_file(final)
     curve = read_progress(run_dir)
     init = state.get("init_from")
@@ -749,7 +753,7 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
         if source_run is not None:
             curve = [r for r in read_progress(source_run) if r["steps"] <= init["num_timesteps"]] + curve
     elif source_run is not None:
-        raise ValueError(f"source_run is for a fine-tune, but {run_dir} was trained from scratch")
+        raise InputError(f"source_run is for a fine-tune, but {run_dir} was trained from scratch")
     step = max(1, len(curve) // 150)
     old = read_card(dest) or {}
     command = command or f"autophoto train --preset {cfg.preset} --out {run_dir}"
@@ -789,8 +793,10 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
 
 def record_metrics(card_path, metrics: dict) -> None:
     """Merge ``metrics`` (e.g. ``{'table2': ...}`` from ``autophoto evaluate``) into a card, atomically."""
+    from .._io import load_card
+
     card_path = Path(card_path)
-    card = json.loads(card_path.read_text())
+    card = load_card(card_path)
     card.setdefault("metrics", {}).update(metrics)
     write_json(card_path, card)
 

@@ -25,6 +25,7 @@ from ..constants import (
     TAU_RADIUS_M,
     VIEW_BANK_SIZE,
 )
+from ..errors import InputError, InputTypeError
 from ..paths import RETIRED_AT  # noqa: F401 - re-exported beside RETIRED
 from .ranges import Range
 from .rewards import REWARD_RANGES, RewardConfig
@@ -78,17 +79,17 @@ class EnvConfig:
 
     def __post_init__(self):
         if self.mode not in MODES:
-            raise ValueError(f"mode must be 'train' or 'eval', got {self.mode!r}")
+            raise InputError(f"mode must be 'train' or 'eval', got {self.mode!r}")
         if self.features not in FEATURES:
-            raise ValueError(f"features must be 'multi' (paper) or 'last' (ablation), got {self.features!r}")
+            raise InputError(f"features must be 'multi' (paper) or 'last' (ablation), got {self.features!r}")
         if self.n_actions not in (N_ACTIONS, N_ACTIONS_REDUCED):
-            raise ValueError(f"n_actions must be {N_ACTIONS} or {N_ACTIONS_REDUCED} (w/o 10/90 rotations), "
+            raise InputError(f"n_actions must be {N_ACTIONS} or {N_ACTIONS_REDUCED} (w/o 10/90 rotations), "
                              f"got {self.n_actions!r}")
         if self.tau_rule not in TAU_RULES:
-            raise ValueError(f"tau_rule must be 'knn' (paper: the K nearest views) or 'radius' (authors' code: "
+            raise InputError(f"tau_rule must be 'knn' (paper: the K nearest views) or 'radius' (authors' code: "
                              f"views within tau_radius m), got {self.tau_rule!r}")
         if self.render_mode not in RENDER_MODES:
-            raise ValueError(f"render_mode must be one of {RENDER_MODES}, got {self.render_mode!r}")
+            raise InputError(f"render_mode must be one of {RENDER_MODES}, got {self.render_mode!r}")
         for name, r in RANGES.items():
             if "." not in name:
                 r.check(name, getattr(self, name))
@@ -97,7 +98,7 @@ class EnvConfig:
         if self.reward is None:
             object.__setattr__(self, "reward", RewardConfig())
         if not isinstance(self.reward, RewardConfig):
-            raise ValueError(f"reward must be a RewardConfig, got {type(self.reward).__name__}")
+            raise InputError(f"reward must be a RewardConfig, got {type(self.reward).__name__}")
 
     def scene_keys(self) -> list[tuple]:
         """The ``(family, seed)`` scenes: ``scenes`` if given, else every scene of ``split``."""
@@ -106,11 +107,11 @@ class EnvConfig:
         scenes = self.scenes
         if scenes is None:
             if self.split is None:
-                raise ValueError("give a split (e.g. 'apartments/train') or a list of (family, seed) scenes")
+                raise InputError("give a split (e.g. 'apartments/train') or a list of (family, seed) scenes")
             family, seeds = split_seeds(self.split)
             scenes = [(family, s) for s in seeds]
         if not scenes:
-            raise ValueError("no scenes")
+            raise InputError("no scenes")
         return [tuple(s) for s in scenes]
 
     def replace(self, **changes) -> EnvConfig:
@@ -128,8 +129,8 @@ def build(base: EnvConfig | None = None, **changes) -> EnvConfig:
     names = EnvConfig.field_names()
     unknown = sorted(set(changes) - set(names))
     if unknown:
-        raise TypeError(f"unknown environment option(s) {', '.join(map(repr, unknown))}; EnvConfig's fields are "
-                        f"{', '.join(names)}")
+        raise InputTypeError(f"unknown environment option(s) {', '.join(map(repr, unknown))}; EnvConfig's fields are "
+                             f"{', '.join(names)}")
     base = base if base is not None else EnvConfig()
     return dataclasses.replace(base, **changes) if changes else base
 

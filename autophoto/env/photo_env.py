@@ -33,7 +33,7 @@ from ..constants import (
     CAPTURE_ACTION,
     RESAMPLE_TRIES,
 )
-from ..errors import EnvClosedError, ResetNeeded  # noqa: F401 - re-exported
+from ..errors import EnvClosedError, InputError, ResetNeeded  # noqa: F401 - re-exported
 from ..paths import shipped
 from ..world.navigation import Pose, check_action
 from .config import EnvConfig
@@ -237,11 +237,11 @@ class AutoPhotoEnv(gym.Env):
         if options is None:
             return {}
         if not isinstance(options, Mapping):
-            raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
+            raise InputError(f"reset options must be a dict or None, got {type(options).__name__}")
         accepted = "; ".join(f"{k!r}: {v}" for k, v in RESET_OPTIONS.items())
         unknown = sorted(map(repr, set(options) - set(RESET_OPTIONS)))
         if unknown:
-            raise ValueError(f"unknown reset option(s) {', '.join(unknown)}; accepted keys are {accepted}")
+            raise InputError(f"unknown reset option(s) {', '.join(unknown)}; accepted keys are {accepted}")
         out = {}
         if "scene" in options:
             out["scene"] = self._scene_index(options["scene"])
@@ -254,13 +254,13 @@ class AutoPhotoEnv(gym.Env):
             family, seed = key
             want = (str(family), int(seed))
         except (TypeError, ValueError):
-            raise ValueError(f"reset option 'scene' must be (family, seed), got {key!r}") from None
+            raise InputError(f"reset option 'scene' must be (family, seed), got {key!r}") from None
         for i, (f, s) in enumerate(self.scene_keys):
             if (str(f), int(s)) == want:
                 return i
         names = ", ".join(f"{f}/{s}" for f, s in self.scene_keys[:10])
         more = f" (and {len(self.scene_keys) - 10} more)" if len(self.scene_keys) > 10 else ""
-        raise ValueError(f"reset option 'scene' {want[0]}/{want[1]} is not one of this env's scenes: {names}{more}")
+        raise InputError(f"reset option 'scene' {want[0]}/{want[1]} is not one of this env's scenes: {names}{more}")
 
     def _start_from_options(self, start: dict):
         """``(pose, phi, obs, rgb)`` of a reset with options (already parsed)."""
@@ -273,7 +273,7 @@ class AutoPhotoEnv(gym.Env):
             return self._sample_start()
         pose = start["pose"]
         if not self.nav.is_navigable(pose.x, pose.y):
-            raise ValueError(f"start pose ({pose.x}, {pose.y}, {pose.yaw_deg}) is not navigable in {self.scene.name} "
+            raise InputError(f"start pose ({pose.x}, {pose.y}, {pose.yaw_deg}) is not navigable in {self.scene.name} "
                              "(inside or too close to an obstacle, or outside the walls); pick a pose where "
                              "env.nav.is_navigable(x, y) holds, e.g. env.nav.sample_pose(rng)")
         return (pose, *self._observe(pose))
@@ -287,7 +287,7 @@ class AutoPhotoEnv(gym.Env):
         self._check_open()
         a = check_action(action)
         if not self.action_space.contains(a):
-            raise ValueError(f"action {a} is outside this environment's {self.action_space.n} actions")
+            raise InputError(f"action {a} is outside this environment's {self.action_space.n} actions")
         if self._needs_reset:
             raise ResetNeeded(self._needs_reset)
         if self.capture_due(a):
@@ -351,7 +351,7 @@ class AutoPhotoEnv(gym.Env):
         self._check_open()
         a = check_action(action)
         if not self.action_space.contains(a):
-            raise ValueError(f"action {a} is outside this environment's {self.action_space.n} actions")
+            raise InputError(f"action {a} is outside this environment's {self.action_space.n} actions")
         if self.scene is None:
             raise ResetNeeded("call reset() before peek()")
         new, hit = self.nav.move(self.pose, a)
@@ -397,10 +397,10 @@ def _as_pose(p) -> Pose:
         if isinstance(p, Mapping):
             return Pose.from_dict(p)
         if len(p) != 3:
-            raise ValueError(f"{len(p)} numbers")
+            raise InputError(f"{len(p)} numbers")
         return Pose(*p)
     except (TypeError, KeyError, ValueError) as e:
-        raise ValueError(f"reset option 'pose' must be a Pose, (x, y, yaw_deg) or {{'x', 'y', 'yaw_deg'}} of finite "
+        raise InputError(f"reset option 'pose' must be a Pose, (x, y, yaw_deg) or {{'x', 'y', 'yaw_deg'}} of finite "
                          f"numbers, got {p!r} ({e})") from None
 
 

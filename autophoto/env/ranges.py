@@ -16,6 +16,8 @@ import math
 import numbers
 from dataclasses import dataclass
 
+from ..errors import InputError
+
 
 @dataclass(frozen=True)
 class Range:
@@ -41,7 +43,7 @@ class Range:
     def check(self, name: str, value) -> None:
         """ValueError ``'NAME must be an integer in [LO, HI], got VALUE'`` unless ``value`` is in range."""
         if not self.contains(value):
-            raise ValueError(f"{name} must be {self.describe()}, got {value!r}")
+            raise InputError(f"{name} must be {self.describe()}, got {value!r}")
 
 
 def _num(v) -> str:

@@ -20,6 +20,7 @@ from ..constants import (
     TIME_PENALTY,
     TRUNCATION_REWARD,
 )
+from ..errors import InputError
 from .ranges import Range
 
 #: field -> its range (checked in ``__post_init__``; ``--set reward.<field>`` reads it through
@@ -52,7 +53,7 @@ class RewardConfig:
         """The three terms of a move; ``zeta`` = movement steps since training began,
         ``t`` = moves already made in this episode (0 for the first)."""
         if zeta < 0 or t < 0:
-            raise ValueError(f"zeta and t must be >= 0, got zeta={zeta}, t={t}")
+            raise InputError(f"zeta and t must be >= 0, got zeta={zeta}, t={t}")
         return {
             "score_diff": float(phi_next - phi_prev) if self.score_diff else 0.0,
             "exploration": self.exploration_scale * self.exploration_decay**zeta if self.exploration else 0.0,

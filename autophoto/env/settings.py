@@ -27,15 +27,11 @@ import typing
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
+from ..errors import InputError, SettingError  # noqa: F401 - SettingError re-exported
 from .config import CHOICES, RANGES, RETIRED, RETIRED_AT, TAU_RULES, EnvConfig  # noqa: F401 - TAU_RULES re-exported
 
 EXAMPLE = "--set reward.time_penalty=0"
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
-
-
-class SettingError(ValueError):
-    """A setting that is not an EnvConfig field, or a value its field does not take (the message
-    names the key, the keys allowed and how to write it)."""
 
 
 def choices() -> dict[str, tuple]:
@@ -156,24 +152,24 @@ def _parse(text: str, tp):
                 return _parse(text, a)
             except (ValueError, TypeError) as e:
                 errors.append(str(e))
-        raise ValueError(" or ".join(dict.fromkeys(errors)) or f"not a value of {tp}")
+        raise InputError(" or ".join(dict.fromkeys(errors)) or f"not a value of {tp}")
     if tp is bool:
         t = text.strip().lower()
         if t in _TRUE or t in _FALSE:
             return t in _TRUE
-        raise ValueError(f"must be a boolean (1/0, true/false, yes/no, on/off), got {text!r}")
+        raise InputError(f"must be a boolean (1/0, true/false, yes/no, on/off), got {text!r}")
     if tp is int:
         try:
             return int(text.strip())
         except ValueError:
-            raise ValueError(f"must be an integer, got {text!r}") from None
+            raise InputError(f"must be an integer, got {text!r}") from None
     if tp is float:
         try:
             v = float(text.strip())
         except ValueError:
             v = math.nan
         if not math.isfinite(v):
-            raise ValueError(f"must be a finite number, got {text!r}")
+            raise InputError(f"must be a finite number, got {text!r}")
         return v
     if tp is str:
         return text
@@ -184,9 +180,9 @@ def _parse(text: str, tp):
         try:
             v = json.loads(text)
         except json.JSONDecodeError:
-            raise ValueError(f"must be a JSON list, got {text!r}") from None
+            raise InputError(f"must be a JSON list, got {text!r}") from None
         if not isinstance(v, list):
-            raise ValueError(f"must be a JSON list, got {text!r}")
+            raise InputError(f"must be a JSON list, got {text!r}")
         return _tuples(v)
     if _is_dataclass_type(tp):
         try:
@@ -194,11 +190,11 @@ def _parse(text: str, tp):
         except json.JSONDecodeError:
             v = None
         if not isinstance(v, dict):
-            raise ValueError(f"must be a JSON object of {tp.__name__}'s fields, got {text!r}")
+            raise InputError(f"must be a JSON object of {tp.__name__}'s fields, got {text!r}")
         names = {g.name for g in dataclasses.fields(tp)}
         bad = sorted(set(v) - names)
         if bad:
-            raise ValueError(f"{tp.__name__} has no field(s) {', '.join(bad)}; its fields are {', '.join(sorted(names))}")
+            raise InputError(f"{tp.__name__} has no field(s) {', '.join(bad)}; its fields are {', '.join(sorted(names))}")
         return dataclasses.replace(tp(), **v)
     raise TypeError(f"settings of type {tp} are not supported")
 

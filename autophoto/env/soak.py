@@ -36,6 +36,7 @@ from ..constants import (
     MAX_EPISODE_ACTIONS,
     POSITION_LATTICE_M,
 )
+from ..errors import InputError
 
 FIRST_SEED = {"apartments": 0, "lofts": 2000}  # seeds=N: N seeds from here (the splits first)
 MAX_PROBLEMS = 20  # descriptions kept (all violations are counted)
@@ -48,14 +49,14 @@ def soak_seeds(family: str, seeds) -> list[int]:
     from ..world.scenes import FAMILIES
 
     if family not in FAMILIES:
-        raise ValueError(f"unknown scene family {family!r}; known families: {', '.join(FAMILIES)}")
+        raise InputError(f"unknown scene family {family!r}; known families: {', '.join(FAMILIES)}")
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
         if seeds < 1:
-            raise ValueError(f"seeds must be >= 1 (a count) or a list of seeds, got {seeds}")
+            raise InputError(f"seeds must be >= 1 (a count) or a list of seeds, got {seeds}")
         return list(range(FIRST_SEED[family], FIRST_SEED[family] + int(seeds)))
     out = [int(s) for s in seeds]
     if not out:
-        raise ValueError("no seeds to soak")
+        raise InputError("no seeds to soak")
     return out
 
 
@@ -195,7 +196,7 @@ def soak(family: str = "apartments", seeds=50, n_actions: int = 10_000, seed: in
 
     for n, v in (("n_actions", n_actions), ("full_actions", full_actions), ("bank_size", bank_size)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (1 if n != "full_actions" else 0):
-            raise ValueError(f"{n} must be an integer >= {1 if n != 'full_actions' else 0}, got {v!r}")
+            raise InputError(f"{n} must be an integer >= {1 if n != 'full_actions' else 0}, got {v!r}")
     seed_list = soak_seeds(family, seeds)
     scorer = scorer if scorer is not None else default_scorer()
     env_kw = dict(scorer=scorer, size=size, bank_size=bank_size, mode=mode, max_actions=max_actions)

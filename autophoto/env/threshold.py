@@ -23,7 +23,7 @@ import numpy as np
 
 from .._io import atomic_write, mark_folder
 from ..constants import TAU_K, TAU_RADIUS_M, VIEW_BANK_SIZE
-from ..errors import ThresholdError  # noqa: F401 - re-exported
+from ..errors import InputError, MissingFileError, ThresholdError  # noqa: F401 - re-exported
 
 BANK_FORMAT = "autophoto-viewbank-v1"
 MIN_RADIUS_SAMPLES = 10  # fewer samples than this within r: the radius rule is undefined
@@ -45,11 +45,11 @@ class ViewBank:
         self.poses = np.asarray(self.poses, dtype=np.float64).reshape(-1, 3)
         self.scores = np.asarray(self.scores, dtype=np.float64).ravel()
         if len(self.poses) != len(self.scores):
-            raise ValueError(f"bank has {len(self.poses)} poses but {len(self.scores)} scores")
+            raise InputError(f"bank has {len(self.poses)} poses but {len(self.scores)} scores")
         if len(self.scores) == 0:
-            raise ValueError("a view bank needs at least one sample")
+            raise InputError("a view bank needs at least one sample")
         if not np.all(np.isfinite(self.scores)):
-            raise ValueError("view bank scores must be finite")
+            raise InputError("view bank scores must be finite")
 
     def __len__(self) -> int:
         return len(self.scores)
@@ -81,17 +81,22 @@ class ViewBank:
     def load(cls, path) -> ViewBank:
         path = Path(path)
         if not path.is_file():
-            raise FileNotFoundError(f"{path}: no view bank here; build it with `autophoto bank build`")
+            raise MissingFileError(f"{path}: no view bank here; build it with `autophoto bank build`")
         try:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
                 poses, scores = z["poses"], z["scores"]
         except Exception as e:
-            raise ValueError(f"{path} is not a readable view bank ({type(e).__name__}: {e}); delete it and "
+            raise InputError(f"{path} is not a readable view bank ({type(e).__name__}: {e}); delete it and "
                              "rebuild with `autophoto bank build`") from None
-        if meta.get("format") != BANK_FORMAT:
-            raise ValueError(f"{path} is not an autophoto view bank (format {meta.get('format')!r}); rebuild it")
-        return cls(meta["scene"], meta["scene_hash"], meta["scorer_hash"], poses, scores, meta.get("seed", 0))
+        fmt = meta.get("format") if isinstance(meta, dict) else None
+        if fmt != BANK_FORMAT:
+            raise InputError(f"{path} is not an autophoto view bank (format {fmt!r}); rebuild it")
+        try:
+            return cls(meta["scene"], meta["scene_hash"], meta["scorer_hash"], poses, scores, meta.get("seed", 0))
+        except KeyError as e:
+            raise InputError(f"{path} is corrupt: its record lacks {e}; delete it and rebuild with "
+                             "`autophoto bank build`") from None
 
 
 def local_region(bank: ViewBank, x: float, y: float, rule: str = "knn", k: int = TAU_K,
@@ -100,16 +105,16 @@ def local_region(bank: ViewBank, x: float, y: float, rule: str = "knn", k: int =
     d2 = (bank.poses[:, 0] - x) ** 2 + (bank.poses[:, 1] - y) ** 2
     if rule == "knn":
         if not isinstance(k, (int, np.integer)) or k < 2:
-            raise ValueError(f"k must be an integer >= 2, got {k!r}")
+            raise InputError(f"k must be an integer >= 2, got {k!r}")
         if k > len(bank):
             raise ThresholdError(f"k = {k} nearest samples requested but the bank of {bank.scene} holds only "
                                  f"{len(bank)}; build a bigger bank or lower k")
         return np.argsort(d2, kind="stable")[:k]
     if rule == "radius":
         if not r > 0:
-            raise ValueError(f"radius must be > 0, got {r}")
+            raise InputError(f"radius must be > 0, got {r}")
         return np.flatnonzero(d2 <= r * r)
-    raise ValueError(f"unknown threshold rule {rule!r}; use 'knn' (paper) or 'radius' (authors' code)")
+    raise InputError(f"unknown threshold rule {rule!r}; use 'knn' (paper) or 'radius' (authors' code)")
 
 
 def threshold(bank: ViewBank, start_pose, rule: str = "knn", k: int = TAU_K, r: float = TAU_RADIUS_M,
@@ -125,7 +130,7 @@ def threshold(bank: ViewBank, start_pose, rule: str = "knn", k: int = TAU_K, r: 
         if fallback == "knn":
             idx = local_region(bank, float(x), float(y), "knn", min(k, len(bank)), r)
         elif fallback is not None:
-            raise ValueError(f"unknown fallback {fallback!r}; use None or 'knn'")
+            raise InputError(f"unknown fallback {fallback!r}; use None or 'knn'")
         else:
             raise ThresholdError(f"only {len(idx)} bank samples lie within {r} m of ({x:.2f}, {y:.2f}) in "
                                  f"{bank.scene} (need {min_samples}); use a bigger bank, a larger radius, or "
@@ -149,7 +154,7 @@ def build_bank(scene, score_fn: Callable[[list], np.ndarray], scorer_hash: str, 
     from ..world.render import Renderer
 
     if not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+        raise InputError(f"n must be a positive integer, got {n!r}")
     path = bank_file(cache_dir, scene, scorer_hash, n, seed) if cache_dir is not None else None
     if path is not None and path.exists():
         bank = ViewBank.load(path)

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
+from ..errors import InputError
 from ..paths import BANK_CACHE
 from ..world.navigation import check_action
 from .config import EnvConfig
@@ -39,11 +40,11 @@ def check_actions(actions, spaces) -> list[int]:
     n = len(spaces)
     acts = np.asarray(actions)
     if acts.ndim == 0 or acts.shape[0] != n:
-        raise ValueError(f"expected {n} actions (one per environment), got "
+        raise InputError(f"expected {n} actions (one per environment), got "
                          f"{'a scalar' if acts.ndim == 0 else acts.shape[0]}")
     acts = acts.reshape(n, -1)
     if acts.shape[1] != 1:
-        raise ValueError(f"expected one discrete action per environment, got shape {np.shape(actions)}")
+        raise InputError(f"expected one discrete action per environment, got shape {np.shape(actions)}")
     checked = []
     for i, a in enumerate(acts[:, 0]):
         if isinstance(a, np.floating) and float(a).is_integer():
@@ -51,9 +52,9 @@ def check_actions(actions, spaces) -> list[int]:
         try:
             a = check_action(a)
         except ValueError as e:
-            raise ValueError(f"environment {i}: {e}") from None
+            raise InputError(f"environment {i}: {e}") from None
         if not spaces[i].contains(a):
-            raise ValueError(f"action {a} of environment {i} is outside its {spaces[i].n} actions")
+            raise InputError(f"action {a} of environment {i} is outside its {spaces[i].n} actions")
         checked.append(a)
     return checked
 
@@ -72,7 +73,7 @@ class ViewCache:
 
     def __init__(self, maxsize: int = DEFAULT_CACHE_SIZE):
         if isinstance(maxsize, bool) or not isinstance(maxsize, (int, np.integer)) or maxsize < 0:
-            raise ValueError(f"cache_size must be an integer >= 0 (0 disables the cache), got {maxsize!r}")
+            raise InputError(f"cache_size must be an integer >= 0 (0 disables the cache), got {maxsize!r}")
         self.maxsize = int(maxsize)
         self._d: OrderedDict = OrderedDict()
         self.hits = self.misses = 0
@@ -171,7 +172,7 @@ class BatchedAutoPhotoVecEnv(VecEnv):
     def __init__(self, n_envs: int, scorer=None, cache_size: int = DEFAULT_CACHE_SIZE, zeta: Counter | None = None,
                  config: EnvConfig | None = None, **env_kwargs):
         if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
-            raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+            raise InputError(f"n_envs must be an integer >= 1, got {n_envs!r}")
         for k in ("zeta", "scorer"):
             env_kwargs.pop(k, None)
         if scorer is None:  # the shipped model
@@ -319,7 +320,7 @@ def bench_env(n_envs: int = 8, steps: int = 200, split: str = "apartments/train"
     from ..world.scenes import split_seeds
 
     if n_envs < 1 or steps < 1 or n_scenes < 1:
-        raise ValueError(f"n_envs, steps and n_scenes must be >= 1, got {n_envs}, {steps}, {n_scenes}")
+        raise InputError(f"n_envs, steps and n_scenes must be >= 1, got {n_envs}, {steps}, {n_scenes}")
     scorer = scorer if scorer is not None else default_scorer()
     family, seeds = split_seeds(split)
     scenes = [(family, s) for s in list(seeds)[:n_scenes]]

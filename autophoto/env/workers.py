@@ -44,7 +44,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
 from ..constants import CAPTURE_ACTION
-from ..errors import EnvClosedError, EnvWorkerError
+from ..errors import EnvClosedError, EnvWorkerError, InputError
 from .photo_env import Counter
 from .vector import check_actions, stack_views
 
@@ -68,11 +68,11 @@ def check_workers(n_envs, workers) -> tuple[int, int]:
     ValueError that names the problem and the fix."""
     for name, v in (("n_envs", n_envs), ("env_workers", workers)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+            raise InputError(f"{name} must be an integer >= 1, got {v!r}")
     n_envs, workers = int(n_envs), int(workers)
     if workers > n_envs or n_envs % workers:
         ok = ", ".join(str(w) for w in range(1, n_envs + 1) if n_envs % w == 0)
-        raise ValueError(f"{n_envs} environments do not split evenly over {workers} env workers: give "
+        raise InputError(f"{n_envs} environments do not split evenly over {workers} env workers: give "
                          f"--env-workers one of {ok} (a divisor of n_envs)")
     return n_envs, workers
 
@@ -96,16 +96,16 @@ class Placement:
 
     def __post_init__(self):
         if self.ray is not None and (not isinstance(self.ray, str) or not self.ray.strip()):
-            raise ValueError(f"ray must be None, 'local' or a Ray address, got {self.ray!r}")
+            raise InputError(f"ray must be None, 'local' or a Ray address, got {self.ray!r}")
         if self.cpus is not None and (isinstance(self.cpus, bool) or not isinstance(self.cpus, int) or self.cpus < 1):
-            raise ValueError(f"worker cpus must be an integer >= 1 (or None: the cores / the workers), got {self.cpus!r}")
+            raise InputError(f"worker cpus must be an integer >= 1 (or None: the cores / the workers), got {self.cpus!r}")
         if not isinstance(self.gpus, (int, float)) or not 0 <= self.gpus:
-            raise ValueError(f"worker gpus must be a number >= 0, got {self.gpus!r}")
+            raise InputError(f"worker gpus must be a number >= 0, got {self.gpus!r}")
         if self.gpus and self.ray is None:
-            raise ValueError("worker GPUs are declared to Ray: give --ray (worker processes use the GPU when the "
+            raise InputError("worker GPUs are declared to Ray: give --ray (worker processes use the GPU when the "
                              "machine has one)")
         if isinstance(self.max_restarts, bool) or not isinstance(self.max_restarts, int) or self.max_restarts < 0:
-            raise ValueError(f"max_restarts must be an integer >= 0, got {self.max_restarts!r}")
+            raise InputError(f"max_restarts must be an integer >= 0, got {self.max_restarts!r}")
 
     def check(self) -> None:
         """Raise :class:`~autophoto.errors.EnvWorkerError` now when this placement cannot run

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import VIEW_BANK_SIZE
+from ..errors import AutoPhotoError, InputError, MissingFileError, OperationError
 from ..paths import BANK_CACHE, WEIGHTS_DIR
 from .names import PAPER_TABLE_III
 
@@ -92,11 +93,11 @@ class AblationConfig:
     def __post_init__(self):
         bad = [v for v in self.variants if v not in VARIANTS]
         if bad:
-            raise ValueError(f"unknown ablation variant(s) {', '.join(bad)}; known: {', '.join(VARIANTS)}")
+            raise InputError(f"unknown ablation variant(s) {', '.join(bad)}; known: {', '.join(VARIANTS)}")
         for name, v, lo in (("steps", self.steps, 1), ("episodes_per_scene", self.episodes_per_scene, 1),
                             ("seed", self.seed, 0), ("eval_seed", self.eval_seed, 0)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-                raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+                raise InputError(f"{name} must be an integer >= {lo}, got {v!r}")
 
     def points(self) -> list[tuple[str, int]]:
         """Every ``(variant, seed)`` of the grid, in :data:`VARIANTS` order."""
@@ -119,7 +120,7 @@ class AblationConfig:
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
-            raise ValueError(f"not fields of an ablation grid's config: {', '.join(unknown)}; known: "
+            raise InputError(f"not fields of an ablation grid's config: {', '.join(unknown)}; known: "
                              f"{', '.join(sorted(names))}")
         d = dict(d)
         if "env_settings" in d:
@@ -237,7 +238,7 @@ def run_point(cfg: AblationConfig, variant: str, seed: int, out, **kw) -> dict:
 def shipped_agent_path(variant: str) -> Path:
     """Where the agent of ``variant`` (the grid's main seed) of the shipped Table III is shipped."""
     if variant not in VARIANTS:
-        raise ValueError(f"unknown ablation variant {variant!r}; known: {', '.join(VARIANTS)}")
+        raise InputError(f"unknown ablation variant {variant!r}; known: {', '.join(VARIANTS)}")
     return WEIGHTS_DIR / f"ablate-{variant}.pt"
 
 
@@ -274,8 +275,8 @@ def point_agent(cfg: AblationConfig, variant: str, seed: int, out, train: bool =
         path = run / "final.pt"
     elif (path := _shipped_point(cfg, variant, seed)) is None:
         if not train:
-            raise FileNotFoundError(f"{run / 'final.pt'}: not trained, and no shipped agent is this point; "
-                                    f"train it with `autophoto ablate ... --out {out} --only {variant} --resume`")
+            raise MissingFileError(f"{run / 'final.pt'}: not trained, and no shipped agent is this point; "
+                                   f"train it with `autophoto ablate ... --out {out} --only {variant} --resume`")
         path = train_point(cfg, variant, seed, out, **train_kw) / "final.pt"
     agent = load_agent(path)
     agent.env_kwargs = _agent_env_kwargs(acfg)
@@ -369,7 +370,7 @@ def recorded_behaviour(records: Sequence[Mapping]) -> dict:
     from ..constants import CAPTURE_ACTION
 
     if not records:
-        raise ValueError("no recorded episodes")
+        raise InputError("no recorded episodes")
     poses = [[tuple(s["pose"]) for s in r["steps"] if s.get("action") != CAPTURE_ACTION] for r in records]
     return {"episodes": len(records),
             "success": float(np.mean([bool(r["info"]["success"]) for r in records])),
@@ -413,9 +414,9 @@ def open_grid(cfg: AblationConfig, out, resume: bool = False, overwrite: bool = 
                  must_resume=True)
     stored = None
     if run.resuming:
-        import json
+        from .._io import read_json
 
-        stored = json.loads((Path(out) / "ablate.json").read_text())
+        stored = read_json(Path(out) / "ablate.json", "ablation grid record (ablate.json)")
     run.check_config(stored=stored, ignore=("variants",), made_with="another ablation configuration")
     return run
 
@@ -434,7 +435,7 @@ def ablate(cfg: AblationConfig, out, only: Sequence[str] | None = None, resume: 
     only = list(only or [])
     bad = [v for v in only if v not in cfg.variants]
     if bad:
-        raise ValueError(f"--only {', '.join(bad)}: not in this grid's variants ({', '.join(cfg.variants)})")
+        raise InputError(f"--only {', '.join(bad)}: not in this grid's variants ({', '.join(cfg.variants)})")
     for variant, seed in cfg.points():  # a bad setting or preset fails now, before any folder is made
         agent_config(cfg, variant, seed)
     scorer = scorer or _scorer(cfg)  # a missing or foreign aesthetic model too
@@ -477,7 +478,7 @@ def _run_parallel(cfg: AblationConfig, todo, out, workers: int, threads: int | N
     threads = int(threads or max(1, (os.cpu_count() or 1) // workers))
     names = [point_name(v, sd) for v, sd in todo]
     budget = sum(agent_config(cfg, v, sd).total_steps for v, sd in todo)
-    failed = {}
+    failed, bug = {}, None
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init,
                              initargs=(threads,)) as pool, \
             tqdm(total=budget, desc=f"ablate x{workers}", unit="step", disable=not progress) as bar:
@@ -493,13 +494,18 @@ def _run_parallel(cfg: AblationConfig, todo, out, workers: int, threads: int | N
                     done_names.append(name)
                 except Exception as e:  # noqa: BLE001 - reported with its point's name below
                     failed[name] = f"{type(e).__name__}: {e}"
+                    if bug is None and not isinstance(e, (AutoPhotoError, OSError)):
+                        bug = e  # not an error the user can fix: raised below with its traceback
             steps = sum(min(_steps_done(Path(out) / n), agent_config(cfg, v, sd).total_steps)
                         for (v, sd), n in zip(todo, names))
             bar.update(steps - bar.n)
             bar.set_postfix_str(f"{len(done_names)} of {len(names)} points done", refresh=False)
     if failed:
-        raise RuntimeError("ablation points failed: " + "; ".join(f"{n}: {m}" for n, m in failed.items())
-                           + " (fix the cause and rerun with --resume: finished points are kept)")
+        what = ("ablation points failed: " + "; ".join(f"{n}: {m}" for n, m in failed.items())
+                + " (fix the cause and rerun with --resume: finished points are kept)")
+        if bug is not None:
+            raise RuntimeError(what) from bug
+        raise OperationError(what)
 
 
 def _learning_curve(run: Path) -> list[dict]:
@@ -660,7 +666,7 @@ def load_shipped_table3(path=None) -> dict | None:
     if t3 is None:
         return None
     if not isinstance(t3, dict) or not isinstance(t3.get("variants"), dict) or "config" not in t3:
-        raise ValueError(f"{path} is not a Table III (no 'variants' and 'config'); write one with `autophoto ablate`")
+        raise InputError(f"{path} is not a Table III (no 'variants' and 'config'); write one with `autophoto ablate`")
     return t3
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from ..errors import InputError
 from .protocol import summarize
 
 #: the look keys a breakdown can group by (besides ``scene`` itself)
@@ -42,7 +43,7 @@ def _parse_by(by) -> tuple[str, ...]:
     keys = tuple(k.strip() for part in keys for k in part.split(",") if k.strip())
     bad = [k for k in keys if k not in LOOK_KEYS + ("scene",)]
     if not keys or bad:
-        raise ValueError(f"cannot group by {', '.join(bad) or 'nothing'}; group by one or more of "
+        raise InputError(f"cannot group by {', '.join(bad) or 'nothing'}; group by one or more of "
                          f"{', '.join(LOOK_KEYS + ('scene',))} (e.g. by='family,mood')")
     return keys
 
@@ -56,11 +57,11 @@ def breakdown(results: Mapping, by=("family", "mood"), methods: Sequence[str] | 
     keys = _parse_by(by)
     episodes = results.get("episodes")
     if not isinstance(episodes, Mapping) or not episodes:
-        raise ValueError("these results hold no episodes: give the JSON that `autophoto evaluate --json` wrote")
+        raise InputError("these results hold no episodes: give the JSON that `autophoto evaluate --json` wrote")
     names = list(methods) if methods is not None else list(episodes)
     unknown = [m for m in names if m not in episodes]
     if unknown:
-        raise ValueError(f"no episodes of {', '.join(unknown)} in these results; they hold {', '.join(episodes)}")
+        raise InputError(f"no episodes of {', '.join(unknown)} in these results; they hold {', '.join(episodes)}")
     if looks is None:
         scenes = [tuple(k) for k in (results.get("config") or {}).get("scenes", ())]
         if not scenes:

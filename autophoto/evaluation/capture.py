@@ -33,6 +33,7 @@ import numpy as np
 
 from ..agents.common import check_scorer
 from ..constants import ACTION_NAMES, DEMO_FAMILY, DEMO_SEED, DEMO_START, MAX_EPISODE_ACTIONS, VIEW_BANK_SIZE
+from ..errors import InputError
 from ..paths import BANK_CACHE
 from ..runtime import EnvBody, PolicyPhotographer, run
 
@@ -80,16 +81,16 @@ def _staging(out: Path) -> Path:
     real = out.resolve()
     if out.exists():
         if not out.is_dir():
-            raise ValueError(f"--out {out} is a file, not a folder; choose a folder for the capture set")
+            raise InputError(f"--out {out} is a file, not a folder; choose a folder for the capture set")
         other = foreign_entries(out)
         if other and not is_marked(out) and _legacy_set(out, other):
             mark_folder(out, "capture set")  # a set of an earlier autophoto, which did not mark its sets
         elif other and not is_marked(out):
-            raise ValueError(f"--out {out} holds files autophoto did not make ({', '.join(other[:5])}): a capture "
+            raise InputError(f"--out {out} holds files autophoto did not make ({', '.join(other[:5])}): a capture "
                              "replaces the whole folder, so choose a new or empty folder (or one of an earlier capture)")
         extra = [n for n in other if n not in OUTPUTS]
         if extra:
-            raise ValueError(f"--out {out} holds other files ({', '.join(extra[:5])}): a capture replaces "
+            raise InputError(f"--out {out} holds other files ({', '.join(extra[:5])}): a capture replaces "
                              "the whole folder, so choose a new or empty folder (or one of an earlier capture)")
     real.parent.mkdir(parents=True, exist_ok=True)
     reclaim_stale(real.parent, target=real.name)  # this set's own staging folders of killed runs, nothing else
@@ -170,7 +171,7 @@ def check_start_pose(family: str, seed: int, pose):
     scene = make_scene(family, int(seed))
     if not Navigator(scene).is_navigable(p.x, p.y):
         x0, y0, x1, y1 = scene.bounds
-        raise ValueError(f"start pose {p.x:g},{p.y:g},{p.yaw_deg} is not navigable in {scene.name} (its floor spans "
+        raise InputError(f"start pose {p.x:g},{p.y:g},{p.yaw_deg} is not navigable in {scene.name} (its floor spans "
                          f"x {x0:g} to {x1:g} m, y {y0:g} to {y1:g} m, less walls and furniture); pick another "
                          "--pose, or --start N for one of the protocol's start states")
     return p
@@ -223,12 +224,12 @@ def _capture(out: Path, stage: Path, env_cfg, *, family, seed, agent, start, sta
         st = {"scene": key, "pose": pose if isinstance(pose, Pose) else Pose(*pose)}
     else:
         if start < 0:
-            raise ValueError(f"start must be >= 0, got {start}")
+            raise InputError(f"start must be >= 0, got {start}")
         st = start_states(key, start + 1, seed=start_seed)[start]
     env = AutoPhotoEnv(env_cfg, scorer=scorer, start_states=[st])
     env.reset()
     if not env.nav.is_navigable(env.pose.x, env.pose.y):
-        raise ValueError(f"start pose {env.pose} is not navigable in {env.scene.name}; pick another --pose")
+        raise InputError(f"start pose {env.pose} is not navigable in {env.scene.name}; pick another --pose")
     # a sampling policy: the same scene and start give the same episode
     rec = run_recorded(agent, env, seed=zlib.crc32(repr((key, tuple(env.pose))).encode()))
     info, steps, views = rec["info"], rec["steps"], rec["views"]
@@ -267,7 +268,7 @@ def representative_start(results: Mapping, method: str = "autophoto", family: st
     ``make demo`` photographs from the start this picks in the shipped Table II."""
     recs = [r for r in results["episodes"][method] if r["family"] == family]
     if not recs:
-        raise ValueError(f"no episodes of {method!r} in {family!r} in these results")
+        raise InputError(f"no episodes of {method!r} in {family!r} in these results")
     won = sum(bool(r["success"]) for r in recs)
     usual = [r for r in recs if bool(r["success"]) == (2 * won >= len(recs))]
     gains = sorted(float(r["final_score"]) - float(r["start_score"]) for r in usual)

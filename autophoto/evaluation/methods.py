@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..agents.baselines import BASELINES, make_baseline
+from ..errors import InputError, MissingFileError
 from ..paths import SHIPPED_IMITATION, shipped  # noqa: F401 - re-exported
 from .names import canonical_method
 
@@ -30,12 +31,12 @@ def make_method(name: str, agent=None, imitation=None, deterministic: bool = Fal
         from ..agents.imitation import ImitationAgent, load_policy
         path = Path(imitation) if imitation is not None else shipped("imitation")
         if not path.exists():
-            raise FileNotFoundError(f"no imitation policy at {path}; make one with `autophoto imitation train "
-                                    "--out DIR` or pass --imitation PATH")
+            raise MissingFileError(f"no imitation policy at {path}; make one with `autophoto imitation train "
+                                   "--out DIR` or pass --imitation PATH")
         return ImitationAgent(load_policy(path), deterministic=deterministic)
     if c in BASELINES:
         return make_baseline(c)
-    raise ValueError(f"unknown method {name!r}; known methods: {', '.join(known_methods())}")
+    raise InputError(f"unknown method {name!r}; known methods: {', '.join(known_methods())}")
 
 
 def is_learned(name: str) -> bool:

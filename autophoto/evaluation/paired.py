@@ -23,6 +23,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ..errors import InputError
+
 #: what an episode record needs for a paired comparison
 NEED = ("scene", "episode", "start_pose", "success", "steps", "final_score", "tau", "forced_capture")
 
@@ -31,11 +33,11 @@ def _episodes(results: Mapping, method: str, name: str) -> list[Mapping]:
     eps = (results.get("episodes") or {}).get(method) if isinstance(results, Mapping) else None
     if not isinstance(eps, list) or not eps:
         have = ", ".join(sorted((results.get("episodes") or {}) if isinstance(results, Mapping) else ())) or "none"
-        raise ValueError(f"{name}: no episodes of method {method!r} (methods there: {have}); give --method")
+        raise InputError(f"{name}: no episodes of method {method!r} (methods there: {have}); give --method")
     for i, r in enumerate(eps):
         bad = [k for k in NEED if not isinstance(r, Mapping) or k not in r]
         if bad:
-            raise ValueError(f"{name}: episode {i} of {method!r} lacks {', '.join(bad)}; give files written by "
+            raise InputError(f"{name}: episode {i} of {method!r} lacks {', '.join(bad)}; give files written by "
                              "`autophoto evaluate --json`")
     return eps
 
@@ -51,7 +53,7 @@ def compare(runs: Mapping[str, Mapping], method: str = "autophoto") -> list[dict
     the failed episodes, None without failures). Raises ``ValueError`` when a run's episodes are
     not the base's (another scene, episode or start pose)."""
     if len(runs) < 1:
-        raise ValueError("compare needs at least one run")
+        raise InputError("compare needs at least one run")
     names = list(runs)
     eps = {n: _episodes(runs[n], method, n) for n in names}
     base = {_key(r): r for r in eps[names[0]]}
@@ -60,13 +62,13 @@ def compare(runs: Mapping[str, Mapping], method: str = "autophoto") -> list[dict
         mine = {_key(r): r for r in eps[n]}
         if set(mine) != set(base):
             only = sorted(set(mine) ^ set(base))[:3]
-            raise ValueError(f"{n} and {names[0]} were not evaluated on the same episodes (e.g. "
+            raise InputError(f"{n} and {names[0]} were not evaluated on the same episodes (e.g. "
                              f"{', '.join(f'{s} #{e}' for s, e in only)}); evaluate both with the same "
                              "--split, --episodes-per-scene and --seed")
         moved = [k for k in base if [round(float(v), 6) for v in mine[k]["start_pose"]]
                  != [round(float(v), 6) for v in base[k]["start_pose"]]]
         if moved:
-            raise ValueError(f"{n} and {names[0]} started {moved[0][0]} #{moved[0][1]} from different poses "
+            raise InputError(f"{n} and {names[0]} started {moved[0][0]} #{moved[0][1]} from different poses "
                              f"({len(moved)} episodes differ): the runs are not paired")
         keys = sorted(base)
         s = np.array([float(bool(mine[k]["success"])) for k in keys])

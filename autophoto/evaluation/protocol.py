@@ -49,6 +49,7 @@ from ..constants import (
     MAX_SEED,
     VIEW_BANK_SIZE,
 )
+from ..errors import InputError
 from ..paths import BANK_CACHE, PACKAGE_DIR
 from ..runs import check_config, config_diff, write_text
 from ..versions import versions
@@ -110,7 +111,7 @@ def protocol_env(bank_cache=BANK_CACHE, bank_size: int = VIEW_BANK_SIZE, size: i
     env_kwargs = dict(env_kwargs or {})
     fixed = sorted(set(env_kwargs) & set(PROTOCOL_ENV_FIXED))
     if fixed:
-        raise ValueError(f"the environment setting(s) {', '.join(fixed)} are the protocol's own (--set, env_kwargs): "
+        raise InputError(f"the environment setting(s) {', '.join(fixed)} are the protocol's own (--set, env_kwargs): "
                          "it runs every method in mode 'eval' on its scenes; give those with --split or --family "
                          "and --seeds (scenes=...)")
     base = EnvConfig(mode="eval", bank_cache=bank_cache, bank_size=int(bank_size), size=int(size))
@@ -125,16 +126,16 @@ def combine_budget_rules(by_rule: Mapping[str, Mapping]) -> dict:
     run only). ``config['budget_rules']`` lists the rules in order."""
     rules = list(by_rule)
     if not rules:
-        raise ValueError("no results to combine")
+        raise InputError("no results to combine")
     first = by_rule[rules[0]]
     out = {"config": {**first["config"], "budget_rules": rules}, "versions": first.get("versions", {}),
            "methods": {}, "episodes": {}}
     for k, rule in enumerate(rules):
         res = by_rule[rule]
         if res["config"].get("budget_rule") != rule:
-            raise ValueError(f"results given as {rule!r} were run with budget rule {res['config'].get('budget_rule')!r}")
+            raise InputError(f"results given as {rule!r} were run with budget rule {res['config'].get('budget_rule')!r}")
         if res["config"]["scenes"] != first["config"]["scenes"]:
-            raise ValueError("results of different scenes cannot be combined by budget rule; use merge_results")
+            raise InputError("results of different scenes cannot be combined by budget rule; use merge_results")
         for m in res["methods"]:
             name = m if k == 0 else f"{m}{RULE_SEP}{rule}"
             out["methods"][name] = res["methods"][m]
@@ -162,9 +163,9 @@ def scene_keys(scenes) -> list[tuple[str, int]]:
         for s in scenes:
             out.extend(_parse_scene(s) if isinstance(s, str) else [(str(s[0]), int(s[1]))])
     if not out:
-        raise ValueError("no scenes to evaluate")
+        raise InputError("no scenes to evaluate")
     if len(set(out)) != len(out):
-        raise ValueError(f"duplicate scenes in {out}")
+        raise InputError(f"duplicate scenes in {out}")
     return out
 
 
@@ -177,11 +178,11 @@ def start_states(scene_key, n: int, seed: int = 0) -> list[dict]:
 
     family, s = str(scene_key[0]), int(scene_key[1])
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+        raise InputError(f"n must be a positive integer, got {n!r}")
     if n > MAX_START_STATES:
-        raise ValueError(f"at most {MAX_START_STATES} start states per scene, asked for {n}")
+        raise InputError(f"at most {MAX_START_STATES} start states per scene, asked for {n}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
-        raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {seed!r}")
+        raise InputError(f"seed must be an integer in [0, {MAX_SEED}], got {seed!r}")
     nav = Navigator(make_scene(family, s))
     rng = np.random.default_rng([int(seed), FAMILIES.index(family), s])
     return [{"scene": (family, s), "pose": nav.sample_pose(rng)} for _ in range(int(n))]
@@ -280,7 +281,7 @@ def move_counts(records: Sequence[Mapping]) -> dict:
             turn = (int(a1) - int(a0) + 180) % 360 - 180
             if turn:
                 if turn not in turns:
-                    raise ValueError(f"{r.get('scene', '?')} episode {r.get('episode', '?')}: a heading change of "
+                    raise InputError(f"{r.get('scene', '?')} episode {r.get('episode', '?')}: a heading change of "
                                      f"{turn} degrees is no action's")
                 out[turns[turn]] += 1
             elif (x1, y1) == (x0, y0):
@@ -306,7 +307,7 @@ def add_scene_wide(results: Mapping, scene_tau: Mapping[str, float]) -> dict:
     missing from ``scene_tau`` is refused, naming it."""
     missing = sorted({r["scene"] for recs in results["episodes"].values() for r in recs} - set(scene_tau))
     if missing:
-        raise ValueError(f"no scene-wide threshold for {', '.join(missing)}")
+        raise InputError(f"no scene-wide threshold for {', '.join(missing)}")
     blocks: dict = {}
     for m, recs in results["episodes"].items():
         for r in recs:
@@ -328,7 +329,7 @@ def card_table2(results: Mapping, method: str, command: str) -> dict:
     command, episodes per scene, seed and scorer hash that made them."""
     method = canonical_method(method)
     if method not in results.get("methods", {}):
-        raise ValueError(f"the results hold no method {method!r} (they have: {', '.join(results.get('methods', {}))})")
+        raise InputError(f"the results hold no method {method!r} (they have: {', '.join(results.get('methods', {}))})")
     fams = results["methods"][method]["families"]
     block = {fam: {k: s.get(k) for k in CARD_KEYS} for fam, s in sorted(fams.items(), key=lambda kv: family_sort_key(kv[0]))}
     pooled = summarize(results["episodes"][method]) if results.get("episodes", {}).get(method) else None
@@ -355,7 +356,7 @@ def standard_protocol(card: Mapping, path="card") -> dict:
     t2 = t2 if isinstance(t2, Mapping) else {}
     eps, seed = t2.get("episodes_per_scene", EVAL_EPISODES_PER_SCENE), t2.get("seed", 0)
     if not all(isinstance(v, int) and not isinstance(v, bool) for v in (eps, seed)):
-        raise ValueError(f"{path}: metrics.table2 must record integer episodes_per_scene and seed, "
+        raise InputError(f"{path}: metrics.table2 must record integer episodes_per_scene and seed, "
                          f"got {eps!r}, {seed!r}")
     scenes = [list(k) for k in scene_keys(list(STANDARD_SPLITS))]
     return {"scenes": scenes, "episodes_per_scene": eps, "seed": seed, "env_kwargs": {}}
@@ -385,14 +386,14 @@ def check_card_record(card_path, config: Mapping, into_package: bool = False,
     (unless ``nonstandard``). Raises ``ValueError`` saying which flag would allow it."""
     card_path = Path(card_path)
     if card_path.resolve().is_relative_to(PACKAGE_DIR) and not into_package:
-        raise ValueError(f"{card_path} is the card of an artifact shipped inside the autophoto package, "
+        raise InputError(f"{card_path} is the card of an artifact shipped inside the autophoto package, "
                          "and recording would replace its published numbers; record into the card of your own "
                          "run (--agent / --imitation PATH, its card beside it), or pass --into-package to "
                          "update the shipped card")
     want = standard_protocol(load_card(card_path), card_path)
     diff = _protocol_diff(config, want)
     if diff and not nonstandard:
-        raise ValueError(f"{card_path} keeps the numbers of the standard protocol "
+        raise InputError(f"{card_path} keeps the numbers of the standard protocol "
                          f"({' + '.join(STANDARD_SPLITS)}, {want['episodes_per_scene']} episodes per scene, "
                          f"seed {want['seed']}), but this "
                          f"evaluation has {'; '.join(diff)}; run the standard protocol, or pass "
@@ -461,7 +462,7 @@ def load_results(path) -> dict:
         except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
             if isinstance(e, FileNotFoundError):
                 raise
-            raise ValueError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None
+            raise InputError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None
     if isinstance(obj, dict) and isinstance(obj.get("config"), dict):
         read_as_one_world(obj, str(path))
     return obj
@@ -563,25 +564,32 @@ def _load_checkpoint(path: Path, config: dict, method_info: dict) -> tuple[dict,
     try:
         ck = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"--checkpoint {path} is not a readable evaluation checkpoint ({type(e).__name__}: {e}), "
+        raise InputError(f"--checkpoint {path} is not a readable evaluation checkpoint ({type(e).__name__}: {e}), "
                          "so it is not touched; give another --checkpoint path") from None
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"--checkpoint {path} is not an evaluation checkpoint (format "
+        raise InputError(f"--checkpoint {path} is not an evaluation checkpoint (format "
                          f"{ck.get('format') if isinstance(ck, dict) else None!r}), so it is not touched; give "
                          "another --checkpoint path (a new file, or one an earlier evaluate wrote)")
     stored = ck.get("config")
     check_config(stored if isinstance(stored, dict) else {}, config, RESUME_KEYS, where=f"checkpoint {path}",
                  made_with="the settings of a different evaluation", hint=hint)
-    old_methods = ck["config"].get("methods", {})
-    for m, info in method_info.items():
-        if m in old_methods and _normalise(old_methods[m]) != _normalise(info):
-            raise ValueError(f"checkpoint {path}: method {m!r} was {old_methods[m]} there but is {info} now; {hint}")
-    done = {(s, m) for s, m in ck.get("completed", [])}
-    blocks: dict = {}
-    for m, recs in ck.get("episodes", {}).items():
-        for r in recs:
-            if (r["scene"], m) in done:
-                blocks.setdefault((r["scene"], m), []).append(r)
+    try:
+        old_methods = ck["config"].get("methods", {})
+        for m, info in method_info.items():
+            if m in old_methods and _normalise(old_methods[m]) != _normalise(info):
+                raise InputError(f"checkpoint {path}: method {m!r} was {old_methods[m]} there but is {info} now; "
+                                 f"{hint}")
+        done = {(s, m) for s, m in ck.get("completed", [])}
+        blocks: dict = {}
+        for m, recs in ck.get("episodes", {}).items():
+            for r in recs:
+                if (r["scene"], m) in done:
+                    blocks.setdefault((r["scene"], m), []).append(r)
+    except (KeyError, TypeError, AttributeError, ValueError) as e:
+        if isinstance(e, InputError):
+            raise
+        raise InputError(f"--checkpoint {path} is corrupt ({type(e).__name__}: {e}), so it is not touched; "
+                         "give another --checkpoint path") from None
     for s, m in done:
         blocks.setdefault((s, m), [])
     return blocks, old_methods
@@ -616,13 +624,13 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     from ..env.vector import BatchedAutoPhotoVecEnv
 
     if not methods:
-        raise ValueError("no methods to evaluate")
+        raise InputError("no methods to evaluate")
     methods = dict(methods)
     keys = scene_keys(scenes)
     Budget(budget_rule, budget_limit)  # validates the rule and limit
     for n, v, lo in (("episodes_per_scene", episodes_per_scene, 1), ("seed", seed, 0), ("n_envs", n_envs, 1)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise ValueError(f"{n} must be an integer >= {lo}, got {v!r}")
+            raise InputError(f"{n} must be an integer >= {lo}, got {v!r}")
     scorer = scorer if scorer is not None else default_scorer()
     for meth in methods.values():
         check_scorer(meth, scorer)
@@ -648,7 +656,7 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
         # the checkpoint file is the run: always continued when its config agrees (RESUME_KEYS); its
         # folder may be the user's, so only this file's own temporaries are reclaimed there
         if ck_path.is_dir():
-            raise ValueError(f"--checkpoint {ck_path} is a folder; give the checkpoint's file name")
+            raise InputError(f"--checkpoint {ck_path} is a folder; give the checkpoint's file name")
         ck_path.parent.mkdir(parents=True, exist_ok=True)
         reclaim_stale(ck_path.parent, target=ck_path.name)
         if ck_path.exists():
@@ -703,14 +711,14 @@ def merge_results(a: Mapping, b: Mapping) -> dict:
     ca, cb = a["config"], b["config"]
     diff = config_diff(ca, cb, [k for k in MATCH_KEYS if k != "scenes"])
     if diff:
-        raise ValueError("cannot merge results of different protocols: " +
+        raise InputError("cannot merge results of different protocols: " +
                          "; ".join(f"{k}: {x!r} vs {y!r}" for k, x, y in diff))
     scenes = [list(s) for s in ca["scenes"]]
     scenes += [list(s) for s in cb["scenes"] if list(s) not in scenes]
     minfo = dict(ca.get("methods", {}))
     for m, info in cb.get("methods", {}).items():
         if m in minfo and _normalise(minfo[m]) != _normalise(info):
-            raise ValueError(f"method {m!r} differs between the results: {minfo[m]} vs {info}")
+            raise InputError(f"method {m!r} differs between the results: {minfo[m]} vs {info}")
         minfo.setdefault(m, info)
     method_names = list(a["episodes"]) + [m for m in b["episodes"] if m not in a["episodes"]]
     blocks: dict = {}
@@ -721,7 +729,7 @@ def merge_results(a: Mapping, b: Mapping) -> dict:
                 own.setdefault((r["scene"], m), []).append(r)
         for blk, recs in own.items():
             if blk in blocks and _normalise(blocks[blk]) != _normalise(recs):
-                raise ValueError(f"scene {blk[0]}, method {blk[1]!r} is in both results with different episodes")
+                raise InputError(f"scene {blk[0]}, method {blk[1]!r} is in both results with different episodes")
             blocks[blk] = recs
     va, vb = a.get("versions", {}), b.get("versions", {})
     vers = {k: va.get(k) if va.get(k) == vb.get(k) else sorted({str(va.get(k)), str(vb.get(k))})
@@ -740,7 +748,7 @@ def scene_taus(results: Mapping, scorer, bank_cache=BANK_CACHE, progress: bool =
 
     cfg = results["config"]
     if cfg.get("scorer_hash") != scorer.hash:
-        raise ValueError(f"the results were scored by {cfg.get('scorer_hash')}, not by this scorer ({scorer.hash}): "
+        raise InputError(f"the results were scored by {cfg.get('scorer_hash')}, not by this scorer ({scorer.hash}): "
                          "pass the aesthetic model the results were made with")
     out = {}
     for fam, seed in cfg["scenes"]:

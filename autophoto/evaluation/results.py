@@ -38,6 +38,7 @@ from pydantic import (
 )
 
 from ..constants import MAX_SEED
+from ..errors import InputError, MissingFileError
 
 HINT = "give a file written by `autophoto evaluate --json`"
 WHAT = "results file (autophoto evaluate --json)"
@@ -79,7 +80,7 @@ class EpisodeRecord(_Schema):
     @model_validator(mode="after")
     def _scene_is_its_family_and_seed(self):
         if self.scene != f"{self.family}/{self.scene_seed}":
-            raise ValueError(f"its scene {self.scene!r} is not its family/scene_seed "
+            raise InputError(f"its scene {self.scene!r} is not its family/scene_seed "
                              f"({self.family}/{self.scene_seed})")
         return self
 
@@ -100,7 +101,7 @@ class ResultsConfig(_Schema):
 
         for k, (family, _) in enumerate(scenes):
             if family not in FAMILIES:
-                raise ValueError(f"scene {k} has the unknown family {family!r} (families: {', '.join(FAMILIES)})")
+                raise InputError(f"scene {k} has the unknown family {family!r} (families: {', '.join(FAMILIES)})")
         return scenes
 
     @field_validator("env_kwargs")
@@ -129,7 +130,7 @@ class Results(_Schema):
             for i, r in enumerate(recs):
                 if r.scene not in scenes:
                     listed = ", ".join(sorted(scenes)[:4]) + (", ..." if len(scenes) > 4 else "")
-                    raise ValueError(f"episode {i} of {m!r} is of scene {r.scene}, which its config.scenes does "
+                    raise InputError(f"episode {i} of {m!r} is of scene {r.scene}, which its config.scenes does "
                                      f"not list ({listed})")
         return self
 
@@ -202,12 +203,12 @@ def check_results(results, name: str = "results", methods: Sequence[str] | None 
     try:
         Results.model_validate(results)
     except ValidationError as e:
-        raise ValueError(_describe(e, name)) from None
+        raise InputError(_describe(e, name)) from None
     read_as_one_world(results, name)
     have = results["episodes"]
     for m in methods or ():
         if m not in have:
-            raise ValueError(f"{name} holds no episodes of {m!r} (it has: {', '.join(have)})")
+            raise InputError(f"{name} holds no episodes of {m!r} (it has: {', '.join(have)})")
     return results
 
 
@@ -235,7 +236,7 @@ def read_as_one_world(results: dict, name: str) -> None:
     kw = dict(cfg.get("env_kwargs") or {})
     made = _version((results.get("versions") or {}).get("autophoto"))
     if made is not None and made < ONE_WORLD_SINCE and not set(RETIRED) & set(kw):
-        raise ValueError(f"{name} was made by autophoto {'.'.join(map(str, made))} in the homes' first looks, "
+        raise InputError(f"{name} was made by autophoto {'.'.join(map(str, made))} in the homes' first looks, "
                          f"which autophoto no longer builds (docs/worlds.md); `git checkout {RETIRED_AT}` gives "
                          "the version that reads it, or evaluate again")
     if set(RETIRED) & set(kw):
@@ -250,14 +251,14 @@ def read_results(path, methods: Sequence[str] | None = None) -> dict:
     path = Path(path)
     if path.suffix == ".gz":
         if path.is_dir():
-            raise ValueError(f"{path} is a folder, not a {WHAT}")
+            raise InputError(f"{path} is a folder, not a {WHAT}")
         if not path.is_file():
-            raise FileNotFoundError(f"{path}: no such {WHAT}")
+            raise MissingFileError(f"{path}: no such {WHAT}")
         obj = read_json_gz(path)
     else:
         obj = read_json(path, WHAT)
     if not isinstance(obj, Mapping):
-        raise ValueError(f"{path}: a results file is a JSON object with 'config' and 'episodes', got a "
+        raise InputError(f"{path}: a results file is a JSON object with 'config' and 'episodes', got a "
                          f"{type(obj).__name__}; {HINT}")
     return check_results(obj, str(path), methods)
 
@@ -278,7 +279,7 @@ def check_poses_in_scenes(results: Mapping, methods: Sequence[str], name: str = 
             for field in ("start_pose", "final_pose"):
                 x, y = (float(v) for v in r[field][:2])
                 if not (x0 <= x <= x1 and y0 <= y <= y1):
-                    raise ValueError(f"{name}: episode {i} of {m!r}: its {field} {_short(r[field])} lies outside "
+                    raise InputError(f"{name}: episode {i} of {m!r}: its {field} {_short(r[field])} lies outside "
                                      f"{r['scene']} (x {x0:g} to {x1:g} m, y {y0:g} to {y1:g} m); {HINT}")
 
 

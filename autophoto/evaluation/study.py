@@ -42,6 +42,7 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 
 from ..constants import STUDY_SENTINELS
+from ..errors import InputError
 
 PAPER_STUDY = {
     "citation": "AlZayer, Lin, Bala. AutoPhoto, IROS 2021, Sec. 7 (user study on Amazon Mechanical Turk)",
@@ -71,7 +72,7 @@ def pairs_from_records(records: Sequence[Mapping], n: int | None = None, seed: i
     recs = list(records)
     if n is not None:
         if n < 1:
-            raise ValueError(f"n must be >= 1, got {n}")
+            raise InputError(f"n must be >= 1, got {n}")
         if n < len(recs):
             idx = np.sort(np.random.default_rng([int(seed), 64]).choice(len(recs), int(n), replace=False))
             recs = [recs[i] for i in idx]
@@ -93,7 +94,7 @@ def judgement_score(answer: str, captured_left: bool) -> float:
     if answer == "tie":
         return 0.5
     if answer not in ANSWERS:
-        raise ValueError(f"unknown answer {answer!r}; expected one of {', '.join(ANSWERS)}")
+        raise InputError(f"unknown answer {answer!r}; expected one of {', '.join(ANSWERS)}")
     return 1.0 if (answer == "left") == bool(captured_left) else 0.0
 
 
@@ -151,7 +152,7 @@ class SimulatedParticipant:
     def __init__(self, panel, rater: int, careless: bool, rng: np.random.Generator,
                  sentinel_rule: str = "tie_band"):
         if sentinel_rule not in SENTINEL_RULES:
-            raise ValueError(f"unknown sentinel_rule {sentinel_rule!r}; use one of {', '.join(SENTINEL_RULES)}")
+            raise InputError(f"unknown sentinel_rule {sentinel_rule!r}; use one of {', '.join(SENTINEL_RULES)}")
         self.panel, self.rater, self.careless, self.rng = panel, int(rater), bool(careless), rng
         self.noiseless = sentinel_rule == "tie_band" and hasattr(panel, "raters") and hasattr(panel, "tie_margin")
 
@@ -208,18 +209,18 @@ def preference_study(pairs: Sequence, renderer_for: Callable | None = None, pane
     """
     pairs = [(_scene_key(k), a, b) for k, a, b in pairs]
     if not pairs:
-        raise ValueError("the study needs at least one (scene, initial pose, captured pose) pair")
+        raise InputError("the study needs at least one (scene, initial pose, captured pose) pair")
     if sentinel_rule not in SENTINEL_RULES:
-        raise ValueError(f"unknown sentinel_rule {sentinel_rule!r}; use one of {', '.join(SENTINEL_RULES)}")
+        raise InputError(f"unknown sentinel_rule {sentinel_rule!r}; use one of {', '.join(SENTINEL_RULES)}")
     if isinstance(n_participants, bool) or not isinstance(n_participants, (int, np.integer)) or n_participants < 1:
-        raise ValueError(f"n_participants must be a positive integer, got {n_participants!r}")
+        raise InputError(f"n_participants must be a positive integer, got {n_participants!r}")
     if not 0.0 <= float(careless_rate) <= 1.0:
-        raise ValueError(f"careless_rate must be in [0, 1], got {careless_rate!r}")
+        raise InputError(f"careless_rate must be in [0, 1], got {careless_rate!r}")
     if not isinstance(n_sentinels, (int, np.integer)) or n_sentinels < 0:
-        raise ValueError(f"n_sentinels must be an integer >= 0, got {n_sentinels!r}")
+        raise InputError(f"n_sentinels must be an integer >= 0, got {n_sentinels!r}")
     k = len(pairs) if judgements_per_participant is None else int(judgements_per_participant)
     if k < 1:
-        raise ValueError(f"judgements_per_participant must be >= 1, got {judgements_per_participant!r}")
+        raise InputError(f"judgements_per_participant must be >= 1, got {judgements_per_participant!r}")
     from ..aesthetics.rater import Panel, analyse
 
     panel = panel if panel is not None else Panel()

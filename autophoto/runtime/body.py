@@ -44,6 +44,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..constants import CAPTURE_ACTION, MAX_EPISODE_ACTIONS
+from ..errors import InputError
 from ..world.navigation import Pose, check_action
 
 ON_COLLISION = ("again", "blocked")
@@ -61,7 +62,7 @@ class Body(Protocol):
 def _movement(action) -> int:
     a = check_action(action)
     if a == CAPTURE_ACTION:
-        raise ValueError("CAPTURE is not a move: the episode ends with the current frame as the photo "
+        raise InputError("CAPTURE is not a move: the episode ends with the current frame as the photo "
                          "(run() stops there); move() takes movement actions only")
     return a
 
@@ -83,7 +84,7 @@ class MujocoBody:
             pose = self.nav.sample_pose(rng if rng is not None else np.random.default_rng(0))
         pose = pose if isinstance(pose, Pose) else Pose(*pose)
         if not self.nav.is_navigable(pose.x, pose.y):
-            raise ValueError(f"pose ({pose.x}, {pose.y}, {pose.yaw_deg}) is not navigable in {scene.name}; "
+            raise InputError(f"pose ({pose.x}, {pose.y}, {pose.yaw_deg}) is not navigable in {scene.name}; "
                              "pick one where navigator.is_navigable(x, y) holds")
         self.pose, self.trajectory = pose, [pose]
 
@@ -114,7 +115,7 @@ class EnvBody:
 
     def __init__(self, env):
         if getattr(env, "mode", "eval") != "eval":
-            raise ValueError("EnvBody needs an env in mode='eval' (training truncates instead of capturing)")
+            raise InputError("EnvBody needs an env in mode='eval' (training truncates instead of capturing)")
         self.env = env
         self.steps = [{"pose": list(env.pose), "score": float(env.phi), "action": None, "reward": 0.0,
                        "collided": False}]
@@ -181,9 +182,9 @@ def run(photographer, body, max_actions: int = MAX_EPISODE_ACTIONS, keep_frames:
       action (``requeries``).
     """
     if on_collision not in ON_COLLISION:
-        raise ValueError(f"on_collision must be one of {', '.join(map(repr, ON_COLLISION))}, got {on_collision!r}")
+        raise InputError(f"on_collision must be one of {', '.join(map(repr, ON_COLLISION))}, got {on_collision!r}")
     if isinstance(max_actions, bool) or not isinstance(max_actions, int) or max_actions < 1:
-        raise ValueError(f"max_actions must be an integer >= 1, got {max_actions!r}")
+        raise InputError(f"max_actions must be an integer >= 1, got {max_actions!r}")
     photographer.reset(seed=seed)
     ep = Episode()
     a = None

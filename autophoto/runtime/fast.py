@@ -50,6 +50,8 @@ import torch
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
+from ..errors import InputError
+
 SCORE_ATOL = 1e-4  # fast vs reference scores and features (float32; measured ~1e-6 on the shipped model)
 
 
@@ -102,7 +104,7 @@ def resolve_backend(backend: str) -> str:
     """The backend that will run for ``backend``: itself, or ``torchscript`` with a warning when
     ``onnx`` was asked for and :func:`onnx_missing` says why it cannot run."""
     if backend not in BACKENDS:
-        raise ValueError(f"unknown fast-path backend {backend!r}; valid values: {', '.join(map(repr, BACKENDS))}")
+        raise InputError(f"unknown fast-path backend {backend!r}; valid values: {', '.join(map(repr, BACKENDS))}")
     if backend == "onnx" and (why := onnx_missing()) is not None:
         warnings.warn(f"backend='onnx' asked for, but {why}: the fast path falls back to the frozen "
                       "TorchScript CNN (same actions, a little slower); pip install 'autophoto[onnx]' for it",

@@ -39,6 +39,7 @@ from ..agents.baselines import (
     thirds_satisfied,
 )
 from ..constants import ACTION_TRANSLATION_M, BASELINE_BUDGET_STEPS, CAPTURE_ACTION, N_ACTIONS
+from ..errors import InputError
 
 
 @runtime_checkable
@@ -55,7 +56,7 @@ class Photographer(Protocol):
 def _check_blocked(action, n_actions: int, refused: set) -> int:
     a = int(action)
     if a == CAPTURE_ACTION or not 0 <= a < n_actions:
-        raise ValueError(f"blocked() takes the movement action the body refused (0..{n_actions - 1} but "
+        raise InputError(f"blocked() takes the movement action the body refused (0..{n_actions - 1} but "
                          f"CAPTURE {CAPTURE_ACTION}), got {action!r}")
     refused.add(a)
     return a
@@ -88,9 +89,9 @@ class PolicyPhotographer:
         self.features, self.n_actions = features, int(n_actions)
         self.name = getattr(agent, "name", type(agent).__name__)
         if backend not in BACKENDS:
-            raise ValueError(f"unknown backend {backend!r}; valid values: {', '.join(map(repr, BACKENDS))}")
+            raise InputError(f"unknown backend {backend!r}; valid values: {', '.join(map(repr, BACKENDS))}")
         if backend != "torchscript" and not fast:
-            raise ValueError(f"backend={backend!r} is a backend of the fast path: pass fast=True with it")
+            raise InputError(f"backend={backend!r} is a backend of the fast path: pass fast=True with it")
         self.backend = None
         self._fast = self._build_fast(backend) if fast else None
         self._sb3 = self._sb3_policy()
@@ -223,11 +224,11 @@ def policy_trace(agent, scorer, frames, features: str = "multi") -> dict:
     ph = PolicyPhotographer(agent, scorer, features=features)
     policy = ph.sb3_policy
     if policy is None:
-        raise ValueError("policy_trace needs a recurrent PPO agent (sb3-contrib RecurrentPPO with its LSTM); "
+        raise InputError("policy_trace needs a recurrent PPO agent (sb3-contrib RecurrentPPO with its LSTM); "
                          f"{getattr(agent, 'name', type(agent).__name__)!r} exposes no such policy")
     frames = list(frames)
     if not frames:
-        raise ValueError("no frames to trace")
+        raise InputError("no frames to trace")
     scores, probs, values, state = [], [], [], None
     with torch.inference_mode():
         for k, rgb in enumerate(frames):
@@ -339,7 +340,7 @@ def make_photographer(method, scorer=None, **kw):
     the simulator's look-ahead, not frames: they are refused."""
     if isinstance(method, str):
         if method not in BASELINES:
-            raise ValueError(f"no frame-only photographer {method!r}; use one of {', '.join(BASELINES)} or pass an "
+            raise InputError(f"no frame-only photographer {method!r}; use one of {', '.join(BASELINES)} or pass an "
                              "agent (greedy and key-frame probe or backtrack in the simulator: they need the env)")
         return BASELINES[method](**kw)
     return PolicyPhotographer(method, scorer=scorer, **kw)

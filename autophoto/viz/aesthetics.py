@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..errors import InputError
 from .figures import pyplot
 
 #: Table I's accuracy rows drawn as bars (key, short label); the MSE rows go in their own panel
@@ -27,13 +28,13 @@ def table1_bars(table: Mapping[str, Mapping], title: str | None = "Table I on he
     plt = pyplot()
     names = list(table)
     if not names:
-        raise ValueError("an empty Table I: give {model name: metrics}")
+        raise InputError("an empty Table I: give {model name: metrics}")
     if axes is None:
         fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), gridspec_kw={"width_ratios": [4, 2, 1.2]})
         own = True
     else:
         if len(axes) != 3:
-            raise ValueError(f"table1_bars draws three panels; got {len(axes)} axes")
+            raise InputError(f"table1_bars draws three panels; got {len(axes)} axes")
         fig, own = axes[0].figure, False
     for ax, rows, scale, ylabel in ((axes[0], ACCURACY_ROWS, 100.0, "accuracy (%)"),
                                     (axes[1], CORRELATION_ROWS, 1.0, "Spearman rho"),
@@ -70,7 +71,7 @@ def loss_ablation_bars(res: Mapping, splits: Sequence[str] | None = None):
     plt = pyplot()
     splits = list(splits or res.get("config", {}).get("splits", ()))
     if not splits:
-        raise ValueError("no held-out split to draw: give splits=[...] (e.g. 'val', 'test', 'lofts')")
+        raise InputError("no held-out split to draw: give splits=[...] (e.g. 'val', 'test', 'lofts')")
     fig, axes = plt.subplots(len(splits), 3, figsize=(11, 3.0 * len(splits)),
                              gridspec_kw={"width_ratios": [4, 2, 1.2]}, squeeze=False)
     for row, sp in zip(axes, splits):
@@ -107,7 +108,7 @@ def score_scatter(rater_scores, model_scores, ax=None, title: str | None = None)
     plt = pyplot()
     x, y = np.asarray(rater_scores, dtype=float), np.asarray(model_scores, dtype=float)
     if x.shape != y.shape or x.ndim != 1 or len(x) < 3:
-        raise ValueError(f"give two equal-length lists of at least 3 scores, got {x.shape} and {y.shape}")
+        raise InputError(f"give two equal-length lists of at least 3 scores, got {x.shape} and {y.shape}")
     if ax is None:
         _, ax = plt.subplots(figsize=(4, 4))
     ax.scatter(x, y, s=14, alpha=0.7, color=_COLORS[1])

@@ -6,6 +6,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..errors import InputError
 from ..evaluation import names as ep
 from .figures import filmstrip, pyplot
 
@@ -88,7 +89,7 @@ def episode_length_hist(results: Mapping, methods: Sequence[str] | None = None, 
     names = list(methods) if methods is not None else sorted(results["episodes"], key=ep.method_sort_key)
     missing = [m for m in names if m not in results["episodes"]]
     if missing:
-        raise ValueError(f"no episodes of {missing} in these results (have: {', '.join(results['episodes'])})")
+        raise InputError(f"no episodes of {missing} in these results (have: {', '.join(results['episodes'])})")
     if ax is None:
         _, ax = plt.subplots(figsize=(5.5, 3.4))
     fig = ax.figure
@@ -135,16 +136,16 @@ def initial_vs_captured(records: Sequence[Mapping], renderer_for: Callable | Non
     Returns the figure."""
     recs = list(records)
     if not recs:
-        raise ValueError("no episode records to show")
+        raise InputError("no episode records to show")
     if k < 1:
-        raise ValueError(f"k must be >= 1, got {k}")
+        raise InputError(f"k must be >= 1, got {k}")
     k = min(int(k), len(recs))
     if pick == "spread":
         idx = np.unique(np.linspace(0, len(recs) - 1, k).round().astype(int))
     elif pick == "first":
         idx = np.arange(k)
     else:
-        raise ValueError(f"pick must be 'spread' or 'first', got {pick!r}")
+        raise InputError(f"pick must be 'spread' or 'first', got {pick!r}")
     chosen = [recs[i] for i in idx]
     own: dict = {}
 
@@ -211,9 +212,9 @@ def action_histogram(actions: Sequence[int], ax=None, title: str | None = None, 
     plt = pyplot()
     a = np.asarray(list(actions), dtype=int)
     if a.size == 0:
-        raise ValueError("no actions to count")
+        raise InputError("no actions to count")
     if a.min() < 0 or a.max() >= n_actions:
-        raise ValueError(f"actions must be in 0..{n_actions - 1}, got {a.min()}..{a.max()}")
+        raise InputError(f"actions must be in 0..{n_actions - 1}, got {a.min()}..{a.max()}")
     share = np.bincount(a, minlength=n_actions) / a.size
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 2.8))
@@ -262,7 +263,7 @@ def _table3_rows(t3: Mapping) -> list[tuple[str, Mapping]]:
 
     rows = [(v, t3["variants"][v]) for v in VARIANTS if v in t3.get("variants", {})]
     if not rows:
-        raise ValueError("no finished variant in this Table III (run `autophoto ablate` first)")
+        raise InputError("no finished variant in this Table III (run `autophoto ablate` first)")
     return rows
 
 
@@ -327,7 +328,7 @@ def move_mix_bars(t3: Mapping, family: str | None = None, ax=None, title: str | 
     plt = pyplot()
     rows = [(n, r) for n, r in _table3_rows(t3) if any("moves" in f for f in r["families"].values())]
     if not rows:
-        raise ValueError("no move counts in this Table III (rows made before `moves` was recorded): rebuild it "
+        raise InputError("no move counts in this Table III (rows made before `moves` was recorded): rebuild it "
                          "with autophoto.evaluation.ablate.table3 from the grid's eval records")
     if ax is None:
         _, ax = plt.subplots(figsize=(7.5, 0.45 * len(rows) + 1.4))
@@ -380,7 +381,7 @@ def headings_vs_success(t3: Mapping, ax=None, title: str | None = None):
                     pts.setdefault(fam, []).append((f["mean_headings"], 100 * f["success_rate"],
                                                     100 * f["success_se"], tag))
     if not pts:
-        raise ValueError("no headings seen in this Table III (rows made before `mean_headings` was recorded): "
+        raise InputError("no headings seen in this Table III (rows made before `mean_headings` was recorded): "
                          "rebuild it with autophoto.evaluation.ablate.table3 from the grid's eval records")
     if ax is None:
         _, ax = plt.subplots(figsize=(7.5, 4.5))
@@ -407,9 +408,9 @@ def smooth_curve(xs, ys, window: int = 5) -> np.ndarray:
     Returns the smoothed values in the order of sorted ``xs``."""
     xs, ys = np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64)
     if xs.shape != ys.shape or xs.ndim != 1 or not len(xs):
-        raise ValueError("a curve needs as many steps as values, at least one")
+        raise InputError("a curve needs as many steps as values, at least one")
     if int(window) < 1:
-        raise ValueError(f"window must be >= 1, got {window!r}")
+        raise InputError(f"window must be >= 1, got {window!r}")
     ys = ys[np.argsort(xs, kind="stable")]
     half = int(window) // 2
     c = np.concatenate([[0.0], np.cumsum(ys)])
@@ -427,13 +428,13 @@ def seed_band(curves: Sequence[Sequence[tuple[float, float]]], window: int = 5, 
     ± their standard deviation (``"std"``; a single seed's band is its curve). Returns ``{"steps",
     "mean", "lo", "hi", "n_seeds"}`` as arrays (``n_seeds`` an int)."""
     if band not in ("minmax", "std"):
-        raise ValueError(f"band must be 'minmax' or 'std', got {band!r}")
+        raise InputError(f"band must be 'minmax' or 'std', got {band!r}")
     curves = [sorted((float(x), float(y)) for x, y in c) for c in curves if len(c)]
     if not curves:
-        raise ValueError("no curve with a point")
+        raise InputError("no curve with a point")
     start, stop = max(c[0][0] for c in curves), min(c[-1][0] for c in curves)
     if stop < start:
-        raise ValueError(f"the seeds' curves cover no common steps (from {start:g} to {stop:g})")
+        raise InputError(f"the seeds' curves cover no common steps (from {start:g} to {stop:g})")
     grid = np.linspace(start, stop, int(points)) if stop > start else np.array([start])
     ys = np.stack([np.interp(grid, [x for x, _ in c], smooth_curve([x for x, _ in c], [y for _, y in c], window))
                    for c in curves])
@@ -463,7 +464,7 @@ def table3_learning_curves(t3: Mapping, key: str = "success_rate", title: str | 
         if curves:
             bands[name] = (r["label"], seed_band(curves, window=window, band=band))
     if not bands:
-        raise ValueError(f"no learning curve with {key!r} in this Table III")
+        raise InputError(f"no learning curve with {key!r} in this Table III")
     n = len(bands)
     ncols = min(n, 4)
     nrows = -(-n // ncols)

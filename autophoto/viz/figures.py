@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import atomic_write
+from ..errors import InputError
 from ..world.geometry import CATEGORIES
 
 # Colours for the top-down map, per category (others fall back to grey).
@@ -127,10 +128,10 @@ def filmstrip(views: Sequence, captions: Sequence[str] | None = None, ncols: int
     plt = pyplot()
     imgs = [v.rgb if hasattr(v, "rgb") else np.asarray(v) for v in views]
     if not imgs:
-        raise ValueError("filmstrip needs at least one view")
+        raise InputError("filmstrip needs at least one view")
     for i, im in enumerate(imgs):
         if im.ndim != 3 or im.shape[2] != 3:
-            raise ValueError(f"view {i} has shape {im.shape}; expected (H, W, 3) RGB")
+            raise InputError(f"view {i} has shape {im.shape}; expected (H, W, 3) RGB")
     n = len(imgs)
     ncols = ncols or min(n, 8)
     nrows = int(math.ceil(n / ncols))
@@ -171,7 +172,7 @@ def scene_gallery(scenes: Sequence, n_views: int = 4, size: int = 160, seed: int
     view that are not close-ups (what a visitor would look at rather than a bare wall).
     """
     if pick not in ("random", "furnished"):
-        raise ValueError(f"pick must be 'random' or 'furnished', got {pick!r}")
+        raise InputError(f"pick must be 'random' or 'furnished', got {pick!r}")
     plt = pyplot()
     from .._progress import tqdm
     from ..world.navigation import Navigator
@@ -222,7 +223,7 @@ def view_panels(view, scene=None, title: str | None = None):
     from matplotlib.patches import Patch
 
     if view.depth is None or view.category_id is None:
-        raise ValueError("view_panels needs a View rendered with depth=True and segmentation=True")
+        raise InputError("view_panels needs a View rendered with depth=True and segmentation=True")
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.8))
     axes[0].imshow(view.rgb)
     axes[0].set_title("RGB")

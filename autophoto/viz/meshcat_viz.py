@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 
 from .._io import atomic_write
+from ..errors import InputError, OperationError
 
 __all__ = [
     "MeshcatSession",
@@ -128,9 +129,9 @@ def _png_bytes(img: np.ndarray) -> bytes:
         elif img.shape[2] == 4:
             img = img[:, :, [2, 1, 0, 3]]  # RGBA -> BGRA
         else:
-            raise ValueError(f"unsupported image shape {img.shape}")
+            raise InputError(f"unsupported image shape {img.shape}")
     elif img.ndim != 2:
-        raise ValueError(f"unsupported image shape {img.shape}")
+        raise InputError(f"unsupported image shape {img.shape}")
     ok, buf = cv2.imencode(".png", np.ascontiguousarray(img))
     if not ok:  # pragma: no cover - cv2 failure
         raise RuntimeError("PNG encoding failed")
@@ -235,9 +236,9 @@ def _read_urls(proc: subprocess.Popen, lines: queue.Queue, tail, timeout: float)
                     f"exited with code {proc.wait(timeout=_TERMINATE_TIMEOUT_S)}")
             time.sleep(0.1)  # let the stderr reader catch up
             output = "\n".join(tail) or "(no output)"
-            raise RuntimeError(f"the meshcat server {what}; its output:\n{output}\n"
-                               "Check that meshcat is installed (pip install meshcat) and that ports "
-                               "6000+ and 7000+ on 127.0.0.1 can be bound.")
+            raise OperationError(f"the meshcat server {what}; its output:\n{output}\n"
+                                 "Check that meshcat is installed (pip install meshcat) and that ports "
+                                 "6000+ and 7000+ on 127.0.0.1 can be bound.")
         key, sep, value = line.partition("=")
         if sep and key in ("zmq_url", "web_url"):
             urls[key] = value
@@ -650,11 +651,11 @@ def _check_views(views, n_poses: int) -> list | None:
     if len(views) == 0:
         return None
     if len(views) not in (1, n_poses):
-        raise ValueError(f"views must have 1 or len(poses)={n_poses} entries, got {len(views)}")
+        raise InputError(f"views must have 1 or len(poses)={n_poses} entries, got {len(views)}")
     for v in views:
         a = np.asarray(v)
         if a.ndim != 3 or a.shape[2] not in (3, 4):
-            raise ValueError(f"views must be HxWx3 RGB arrays, got shape {a.shape}")
+            raise InputError(f"views must be HxWx3 RGB arrays, got shape {a.shape}")
     return views
 
 
@@ -729,9 +730,9 @@ def animate_trajectory(
     vis = _as_vis(vis)
     ps = [_pose_tuple(p) for p in poses]
     if not ps:
-        raise ValueError("animate_trajectory needs at least one pose")
+        raise InputError("animate_trajectory needs at least one pose")
     if not fps > 0:
-        raise ValueError(f"fps must be > 0, got {fps}")
+        raise InputError(f"fps must be > 0, got {fps}")
     views = _check_views(views, len(ps))
 
     node = vis[prefix]
@@ -778,7 +779,7 @@ def overview_camera(vis, poses, roots: Sequence[str] = ("scene", "trajectory"), 
     vis = _as_vis(vis)
     ps = np.array([_pose_tuple(p) for p in poses], dtype=np.float64)
     if not len(ps):
-        raise ValueError("overview_camera needs at least one pose")
+        raise InputError("overview_camera needs at least one pose")
     centre = (ps[:, :2].min(0) + ps[:, :2].max(0)) / 2
     span = max(float(np.ptp(ps[:, 0])), float(np.ptp(ps[:, 1])), min_span)
     yaw = math.radians(ps[0, 2])

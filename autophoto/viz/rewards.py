@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..errors import InputError
 from .figures import pyplot
 
 TERM_COLORS = {"score_diff": "#4f81bd", "exploration": "#9bbb59", "time_penalty": "#c0504d", "capture": "#8064a2"}
@@ -21,7 +22,7 @@ def reward_bars(terms: Sequence[Mapping[str, float]], ax=None, title: str | None
     :meth:`autophoto.env.rewards.RewardConfig.episode_terms` returns. Returns the figure."""
     plt = pyplot()
     if not len(terms):
-        raise ValueError("no steps to draw")
+        raise InputError("no steps to draw")
     if ax is None:
         _, ax = plt.subplots(figsize=(max(5.0, 0.55 * len(terms) + 2), 3.2))
     keys = [k for k in TERM_COLORS if any(k in t for t in terms)]

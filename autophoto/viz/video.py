@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import temp_name
+from ..errors import InputError, OperationError
 
 #: frames a second of an episode video: slow enough to read each caption
 VIDEO_FPS = 2.0
@@ -33,16 +34,16 @@ def caption_frames(views: Sequence[np.ndarray], captions: Sequence[str], height:
     import cv2
 
     if len(views) != len(captions):
-        raise ValueError(f"{len(views)} views but {len(captions)} captions: give one caption a view")
+        raise InputError(f"{len(views)} views but {len(captions)} captions: give one caption a view")
     if not len(views):
-        raise ValueError("no views to make a video of")
+        raise InputError("no views to make a video of")
     h0, w0 = np.asarray(views[0]).shape[:2]
     width = int(round(w0 * height / h0)) // 2 * 2  # even sizes: what video encoders ask for
     out = []
     for view, text in zip(views, captions):
         v = np.asarray(view)
         if v.ndim != 3 or v.shape[2] != 3 or v.dtype != np.uint8:
-            raise ValueError(f"a view must be an H x W x 3 uint8 image, got {v.shape} {v.dtype}")
+            raise InputError(f"a view must be an H x W x 3 uint8 image, got {v.shape} {v.dtype}")
         img = cv2.resize(v, (width, height), interpolation=cv2.INTER_NEAREST)
         bar = np.full((CAPTION_H, width, 3), 24, np.uint8)
         scale = 0.5
@@ -61,7 +62,7 @@ def path_views(scene, poses: Sequence, size: int = 128) -> list:
     from autophoto.world.render import Renderer
 
     if not len(poses):
-        raise ValueError("no poses to render")
+        raise InputError("no poses to render")
     with Renderer(scene, size, size) as r:
         return [r.render(p if isinstance(p, Pose) else Pose(*p)).rgb for p in poses]
 
@@ -73,12 +74,12 @@ def tile_clips(clips: Sequence[Sequence[np.ndarray]], ncols: int = 3, max_frames
     most ``max_frames`` frames (None: the longest clip's length)."""
     clips = [list(c) for c in clips]
     if not clips or any(not c for c in clips):
-        raise ValueError("tile_clips needs at least one clip, and no empty clip")
+        raise InputError("tile_clips needs at least one clip, and no empty clip")
     if ncols < 1:
-        raise ValueError(f"ncols must be >= 1, got {ncols}")
+        raise InputError(f"ncols must be >= 1, got {ncols}")
     shape = np.asarray(clips[0][0]).shape
     if any(np.asarray(f).shape != shape for c in clips for f in c):
-        raise ValueError("every frame of every clip must have the same size (use caption_frames)")
+        raise InputError("every frame of every clip must have the same size (use caption_frames)")
     n = max(len(c) for c in clips) if max_frames is None else min(max(len(c) for c in clips), max_frames)
     ncols = min(ncols, len(clips))
     nrows = -(-len(clips) // ncols)
@@ -126,14 +127,14 @@ def write_video(frames: Sequence[np.ndarray], stem, fps: float = VIDEO_FPS, fmt:
     Written to a temporary name in the same folder and renamed, so a reader never sees half a
     file. Returns the path written."""
     if fmt not in ("auto", "mp4", "gif"):
-        raise ValueError(f"fmt must be 'auto', 'mp4' or 'gif', got {fmt!r}")
+        raise InputError(f"fmt must be 'auto', 'mp4' or 'gif', got {fmt!r}")
     if not len(frames):
-        raise ValueError("no frames to write")
+        raise InputError("no frames to write")
     if not fps > 0:
-        raise ValueError(f"fps must be > 0, got {fps!r}")
+        raise InputError(f"fps must be > 0, got {fps!r}")
     shape = np.asarray(frames[0]).shape
     if any(np.asarray(f).shape != shape for f in frames):
-        raise ValueError("every frame of a video must have the same size (use caption_frames)")
+        raise InputError("every frame of a video must have the same size (use caption_frames)")
     if fmt == "auto":
         fmt = "mp4" if h264_available() else "gif"
     stem = Path(stem)
@@ -147,7 +148,7 @@ def write_video(frames: Sequence[np.ndarray], stem, fps: float = VIDEO_FPS, fmt:
             h, w = shape[:2]
             wr = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"avc1"), float(fps), (w, h))
             if not wr.isOpened():
-                raise RuntimeError("this OpenCV cannot encode H.264 MP4; use fmt='gif' (or 'auto')")
+                raise OperationError("this OpenCV cannot encode H.264 MP4; use fmt='gif' (or 'auto')")
             for f in frames:
                 wr.write(np.ascontiguousarray(np.asarray(f)[:, :, ::-1]))  # OpenCV wants BGR
             wr.release()

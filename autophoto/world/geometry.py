@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..errors import InputError
+
 # Semantic categories. The index is the category id stored in segmentation maps.
 STRUCTURE_CATEGORIES = ("wall", "floor", "ceiling", "door_frame", "window")
 FURNITURE_CATEGORIES = (
@@ -222,7 +224,7 @@ class SceneDescription:
 
     def new_object(self, category: str, room: str, footprint=None, name: str = "") -> int:
         if category not in CATEGORY_ID:
-            raise ValueError(f"unknown category {category!r}; known: {', '.join(CATEGORIES)}")
+            raise InputError(f"unknown category {category!r}; known: {', '.join(CATEGORIES)}")
         oid = len(self.objects)
         self.objects.append(ObjectInfo(oid, category, room, (), footprint, name or f"{category}_{oid}"))
         return oid

@@ -26,6 +26,7 @@ from ..constants import (
     POSITION_LATTICE_M,
     YAW_LATTICE_DEG,
 )
+from ..errors import InputError
 
 ACTIONS = dict(enumerate(ACTION_NAMES))
 _Q = POSITION_LATTICE_M
@@ -46,7 +47,7 @@ class Pose:
     def __init__(self, x: float, y: float, yaw_deg: float = 0):
         for n, v in (("x", x), ("y", y), ("yaw_deg", yaw_deg)):
             if not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(float(v)):
-                raise ValueError(f"Pose {n} must be a finite number, got {v!r}")
+                raise InputError(f"Pose {n} must be a finite number, got {v!r}")
         ix, iy = int(round(float(x) / _Q)), int(round(float(y) / _Q))
         iyaw = int(round(float(yaw_deg) / YAW_LATTICE_DEG)) % (360 // YAW_LATTICE_DEG)
         object.__setattr__(self, "x", round(ix * _Q, 2) + 0.0)
@@ -75,10 +76,10 @@ def check_action(action) -> int:
         if isinstance(action, np.ndarray) and action.size == 1 and np.issubdtype(action.dtype, np.integer):
             action = int(action.reshape(()))
         else:
-            raise ValueError(f"action must be an integer in 0..{N_ACTIONS - 1}, got {action!r}")
+            raise InputError(f"action must be an integer in 0..{N_ACTIONS - 1}, got {action!r}")
     a = int(action)
     if not 0 <= a < N_ACTIONS:
-        raise ValueError(
+        raise InputError(
             f"invalid action {a}: actions are " + ", ".join(f"{i} {n}" for i, n in ACTIONS.items())
         )
     return a
@@ -89,7 +90,7 @@ class Navigator:
 
     def __init__(self, scene, radius: float = AGENT_RADIUS_M, cell: float = POSITION_LATTICE_M):
         if not 0.0 < radius < 1.0:
-            raise ValueError(f"agent radius must be in (0, 1) metres, got {radius}")
+            raise InputError(f"agent radius must be in (0, 1) metres, got {radius}")
         if abs(cell - POSITION_LATTICE_M) > 1e-9:
             raise ValueError("the occupancy cell must equal the pose lattice (5 cm)")
         import cv2
@@ -123,7 +124,7 @@ class Navigator:
         nav = dist >= radius + cell * math.sqrt(0.5)
         n, labels = cv2.connectedComponents(nav.astype(np.uint8), connectivity=8)
         if n <= 1:
-            raise RuntimeError(f"scene {scene.name} has no navigable space for radius {radius}")
+            raise InputError(f"scene {scene.name} has no navigable space for radius {radius}")
         counts = np.bincount(labels.ravel())
         counts[0] = 0
         main = int(np.argmax(counts))

@@ -23,7 +23,7 @@ import numpy as np
 import autophoto  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 
 from ..constants import CAMERA_HEIGHT_M, CAMERA_HFOV_DEG
-from ..errors import RenderError  # noqa: F401 - re-exported
+from ..errors import InputError, InputTypeError, RenderError  # noqa: F401 - re-exported
 from ._mujoco import GLBackendError, gl_diagnosis, import_mujoco
 
 _STATE = {"gl_created": False, "forked_after_gl": False}
@@ -68,7 +68,7 @@ def apply_exposure(rgb: np.ndarray, gain: float) -> np.ndarray:
     if gain == 1.0:
         return rgb
     if not gain > 0:
-        raise ValueError(f"exposure gain must be > 0, got {gain}")
+        raise InputError(f"exposure gain must be > 0, got {gain}")
     return np.clip(rgb.astype(np.float32) * gain + 0.5, 0, 255).astype(np.uint8)
 
 
@@ -79,9 +79,9 @@ class Renderer:
                  hfov_deg: float = CAMERA_HFOV_DEG, camera_height: float = CAMERA_HEIGHT_M):
         for n, v in (("width", width), ("height", height)):
             if not isinstance(v, (int, np.integer)) or not 8 <= v <= 4096:
-                raise ValueError(f"{n} must be an integer in [8, 4096], got {v!r}")
+                raise InputError(f"{n} must be an integer in [8, 4096], got {v!r}")
         if not exposure > 0:
-            raise ValueError(f"exposure gain must be > 0, got {exposure}")
+            raise InputError(f"exposure gain must be > 0, got {exposure}")
         if _STATE["forked_after_gl"]:
             raise RenderError(
                 "this process was forked from a process that had created an OpenGL context; MuJoCo would hang "
@@ -221,5 +221,5 @@ def _pose_xyz(pose) -> tuple[float, float, float]:
     try:
         x, y, yaw = pose
     except (TypeError, ValueError):
-        raise TypeError(f"pose must be a Pose or an (x, y, yaw_deg) triple, got {pose!r}") from None
+        raise InputTypeError(f"pose must be a Pose or an (x, y, yaw_deg) triple, got {pose!r}") from None
     return float(x), float(y), float(yaw)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..constants import MAX_SEED
+from ..errors import InputError
 from .geometry import CATEGORIES, CATEGORY_ID, SceneDescription
 from .layout import FloorPlan, apartment_plan, loft_plan
 from .styles import DIMMER_W2, MOODS, Style, add_lights, dimmed
@@ -61,7 +62,7 @@ def check_world(world) -> int:
     if world is None:
         return DEFAULT_WORLD
     if isinstance(world, (bool, np.bool_)) or not isinstance(world, (int, np.integer)) or int(world) not in WORLDS:
-        raise ValueError(f"unknown world {world!r}; worlds are {', '.join(map(str, WORLDS))} "
+        raise InputError(f"unknown world {world!r}; worlds are {', '.join(map(str, WORLDS))} "
                          f"(1: the original homes, 2: the same homes with more variety of looks)")
     return int(world)
 
@@ -78,7 +79,7 @@ def split_seeds(split: str) -> tuple[str, tuple[int, ...]]:
     try:
         return SPLITS[split]
     except KeyError:
-        raise ValueError(f"unknown split {split!r}; known splits: {', '.join(SPLITS)}") from None
+        raise InputError(f"unknown split {split!r}; known splits: {', '.join(SPLITS)}") from None
 
 
 def split_scenes(text: str) -> list[tuple[str, int]]:
@@ -91,7 +92,7 @@ def split_scenes(text: str) -> list[tuple[str, int]]:
         return [(family, int(s)) for s in seeds]
     family, sep, seeds = text.partition("/")
     if not sep or family not in FAMILIES or not seeds.strip() or not set(seeds) <= set("0123456789-, "):
-        raise ValueError(f"unknown split {text!r}; known: {', '.join(SPLITS)}, or FAMILY/SEEDS with FAMILY one of "
+        raise InputError(f"unknown split {text!r}; known: {', '.join(SPLITS)}, or FAMILY/SEEDS with FAMILY one of "
                          f"{', '.join(FAMILIES)} (e.g. lofts/2000-2003)")
     return [(family, s) for s in parse_seeds(seeds)]
 
@@ -104,7 +105,7 @@ def _seed_ranges(text: str) -> list[tuple[int, int]]:
         if "-" in part[1:] and not part.startswith("-"):
             a, b = (int(v) for v in part.split("-", 1))
             if b < a:
-                raise ValueError(part)
+                raise InputError(part)
             out.append((a, b))
         elif part:
             out.append((int(part), int(part)))
@@ -117,16 +118,16 @@ def parse_seeds(text: str, max_seeds: int = MAX_SEEDS) -> list[int]:
     try:
         ranges = _seed_ranges(text)
     except ValueError:
-        raise ValueError(f"bad seed list {text!r}: use 'A-B', 'A,B,C' or a single integer") from None
+        raise InputError(f"bad seed list {text!r}: use 'A-B', 'A,B,C' or a single integer") from None
     if ranges and max(b for _, b in ranges) > MAX_SEED:
-        raise ValueError(f"bad seed list {text!r}: seeds are integers in [0, {MAX_SEED}]")
+        raise InputError(f"bad seed list {text!r}: seeds are integers in [0, {MAX_SEED}]")
     n = sum(b - a + 1 for a, b in ranges)
     if not n:
-        raise ValueError(f"bad seed list {text!r}: no seeds")
+        raise InputError(f"bad seed list {text!r}: no seeds")
     if n > max_seeds:
-        raise ValueError(f"seed list {text!r} names {n} seeds; at most {max_seeds} at a time (split the run)")
+        raise InputError(f"seed list {text!r} names {n} seeds; at most {max_seeds} at a time (split the run)")
     if min(a for a, _ in ranges) < 0:
-        raise ValueError(f"bad seed list {text!r}: seeds are integers in [0, {MAX_SEED}]")
+        raise InputError(f"bad seed list {text!r}: seeds are integers in [0, {MAX_SEED}]")
     return [s for a, b in ranges for s in range(a, b + 1)]
 
 
@@ -265,9 +266,9 @@ def make_scene(family: str, seed: int, world: int | None = None) -> Scene:
     """Generate the scene of ``family`` and ``seed`` in ``world`` (default :data:`DEFAULT_WORLD`;
     see :data:`WORLDS`). Deterministic and cached."""
     if family not in FAMILIES:
-        raise ValueError(f"unknown scene family {family!r}; known families: {', '.join(FAMILIES)}")
+        raise InputError(f"unknown scene family {family!r}; known families: {', '.join(FAMILIES)}")
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
-        raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {seed!r}")
+        raise InputError(f"seed must be an integer in [0, {MAX_SEED}], got {seed!r}")
     return _make_scene(family, int(seed), family_world(family, world))
 
 

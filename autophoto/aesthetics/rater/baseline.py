@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from ...errors import InputError
 from .terms import LUMA
 
 # ------------------------------------------------------------------------------ pixel baseline
@@ -20,7 +21,7 @@ def pixel_statistics(rgb: np.ndarray) -> np.ndarray:
     saturation, gradient energy (mean |grad Y|, x 10), and the mean luminance of a 3x3 grid."""
     rgb = np.asarray(rgb)
     if rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise ValueError(f"rgb must be (H, W, 3), got {rgb.shape}")
+        raise InputError(f"rgb must be (H, W, 3), got {rgb.shape}")
     f = rgb.astype(np.float64) / 255.0
     y = f @ LUMA
     p5, p95 = np.percentile(y, (5, 95))
@@ -65,7 +66,7 @@ class PixelBaseline:
     def fit(self, x, y) -> PixelBaseline:
         x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
         if x.ndim != 2 or len(x) != len(y) or len(y) < 8:
-            raise ValueError(f"need X (n, d) and y (n,) with n >= 8; got {x.shape} and {y.shape}")
+            raise InputError(f"need X (n, d) and y (n,) with n >= 8; got {x.shape} and {y.shape}")
         self.mu, self.sd = x.mean(0), x.std(0) + 1e-9
         p0 = self._poly((x - self.mu) / self.sd)
         self.pmu, self.psd = p0.mean(0), p0.std(0) + 1e-9

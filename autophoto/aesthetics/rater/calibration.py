@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...errors import InputError
 from .baseline import PixelBaseline, pixel_statistics
 from .panel import Rater
 from .terms import TERM_NAMES
@@ -73,7 +74,7 @@ def _resolve_scenes(scenes):
             fam, seed = s
             out.append(make_scene(fam, int(seed)))
     if not out:
-        raise ValueError("calibration needs at least one scene")
+        raise InputError("calibration needs at least one scene")
     return out
 
 

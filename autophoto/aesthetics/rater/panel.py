@@ -10,6 +10,7 @@ from dataclasses import asdict, replace
 
 import numpy as np
 
+from ...errors import InputError, InputTypeError
 from .terms import (
     CATEGORY_INTEREST,
     RATER_VERSION,
@@ -28,7 +29,7 @@ class Rater:
     def __init__(self, weights: RaterWeights | None = None):
         self.weights = weights if weights is not None else RaterWeights()
         if not isinstance(self.weights, RaterWeights):
-            raise TypeError(f"weights must be a RaterWeights, got {type(self.weights).__name__}")
+            raise InputTypeError(f"weights must be a RaterWeights, got {type(self.weights).__name__}")
         tw = self.weights.term_weights()
         self._names = tuple(tw)
         self._w = np.array([tw[k] for k in self._names])
@@ -84,12 +85,12 @@ class Panel:
                  compare_noise: float = 0.5, tie_margin: float = 0.25, crop_gain: float = 1.5,
                  crop_centre: float = 6.0, crop_noise: float = 0.6):
         if not isinstance(n_raters, (int, np.integer)) or n_raters < 1:
-            raise ValueError(f"n_raters must be a positive integer, got {n_raters!r}")
+            raise InputError(f"n_raters must be a positive integer, got {n_raters!r}")
         for name, v in (("weight_jitter", weight_jitter), ("bias_sd", bias_sd), ("noise", noise),
                         ("compare_noise", compare_noise), ("tie_margin", tie_margin), ("crop_gain", crop_gain),
                         ("crop_noise", crop_noise)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"Panel {name} must be a finite number >= 0, got {v!r}")
+                raise InputError(f"Panel {name} must be a finite number >= 0, got {v!r}")
         self.base = base if base is not None else RaterWeights()
         self.seed = int(seed)
         self.params = dict(n_raters=int(n_raters), seed=self.seed, weight_jitter=float(weight_jitter),
@@ -137,7 +138,7 @@ class Panel:
 
         Each vote comes from a panel rater drawn uniformly (with replacement)."""
         if not isinstance(n_votes, (int, np.integer)) or n_votes < 1:
-            raise ValueError(f"n_votes must be a positive integer, got {n_votes!r}")
+            raise InputError(f"n_votes must be a positive integer, got {n_votes!r}")
         s = self.rater_scores(view)
         who = rng.integers(0, len(self.raters), int(n_votes))
         v = np.clip(np.rint(s[who] + self.bias[who] + self.noise * rng.normal(size=int(n_votes))), 1, 10)
@@ -147,7 +148,7 @@ class Panel:
         """'a', 'b' or 'tie': one rater's (random unless given) noisy judgement of a pair."""
         r = int(rng.integers(0, len(self.raters))) if rater is None else int(rater)
         if not 0 <= r < len(self.raters):
-            raise ValueError(f"rater must be in 0..{len(self.raters) - 1}, got {rater}")
+            raise InputError(f"rater must be in 0..{len(self.raters) - 1}, got {rater}")
         sa = self.raters[r].score(view_a) + self.compare_noise * rng.normal()
         sb = self.raters[r].score(view_b) + self.compare_noise * rng.normal()
         d = sa - sb
@@ -163,7 +164,7 @@ class Panel:
     def crop_scores_from_terms(self, crop_terms, n_annotators: int, rng: np.random.Generator) -> np.ndarray:
         """:meth:`crop_scores` from the crops' terms dicts (computed once by the caller)."""
         if isinstance(n_annotators, bool) or not isinstance(n_annotators, (int, np.integer)) or n_annotators < 1:
-            raise ValueError(f"n_annotators must be a positive integer, got {n_annotators!r}")
+            raise InputError(f"n_annotators must be a positive integer, got {n_annotators!r}")
         who = rng.choice(len(self.raters), int(n_annotators), replace=n_annotators > len(self.raters))
         if not len(crop_terms):
             return np.zeros((int(n_annotators), 0), dtype=np.int64)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ...errors import InputError
 from ...world.geometry import CATEGORIES, CATEGORY_ID, SUBJECT_CATEGORIES
 from ...world.render import View
 
@@ -77,11 +78,11 @@ class RaterWeights:
         for f in fields(self):
             v = getattr(self, f.name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"RaterWeights.{f.name} must be a finite number >= 0, got {v!r}")
+                raise InputError(f"RaterWeights.{f.name} must be a finite number >= 0, got {v!r}")
         if sum(getattr(self, t) for t in TERM_NAMES) <= 0:
-            raise ValueError("RaterWeights: at least one term weight must be > 0")
+            raise InputError("RaterWeights: at least one term weight must be > 0")
         if self.near_penalty > 1 or self.exposure_penalty > 1:
-            raise ValueError("RaterWeights: near_penalty and exposure_penalty must be <= 1")
+            raise InputError("RaterWeights: near_penalty and exposure_penalty must be <= 1")
 
     def term_weights(self) -> dict[str, float]:
         return {t: float(getattr(self, t)) for t in TERM_NAMES}
@@ -98,9 +99,9 @@ def crop_view(view: View, box) -> View:
     try:
         x1, y1, x2, y2 = (int(round(float(b))) for b in box)
     except (TypeError, ValueError):
-        raise ValueError(f"crop box must be (x1, y1, x2, y2), got {box!r}") from None
+        raise InputError(f"crop box must be (x1, y1, x2, y2), got {box!r}") from None
     if not (0 <= x1 < x2 <= w and 0 <= y1 < y2 <= h):
-        raise ValueError(f"crop box {(x1, y1, x2, y2)} is not inside the {w}x{h} view (0 <= x1 < x2 <= {w}, "
+        raise InputError(f"crop box {(x1, y1, x2, y2)} is not inside the {w}x{h} view (0 <= x1 < x2 <= {w}, "
                          f"0 <= y1 < y2 <= {h})")
 
     def cut(a):
@@ -145,13 +146,13 @@ def _check_view(view) -> None:
         return
     for name in ("rgb", "depth", "object_id", "category_id"):
         if getattr(view, name, None) is None:
-            raise ValueError(f"the rater needs a View with rgb, depth and segmentation; {name} is missing "
+            raise InputError(f"the rater needs a View with rgb, depth and segmentation; {name} is missing "
                              "(render with Renderer.render(pose, depth=True, segmentation=True))")
     if view.rgb.ndim != 3 or view.rgb.shape[2] != 3:
-        raise ValueError(f"view.rgb must be (H, W, 3), got {view.rgb.shape}")
+        raise InputError(f"view.rgb must be (H, W, 3), got {view.rgb.shape}")
     for name in ("depth", "object_id", "category_id"):
         if getattr(view, name).shape != view.rgb.shape[:2]:
-            raise ValueError(f"view.{name} has shape {getattr(view, name).shape}, rgb {view.rgb.shape[:2]}")
+            raise InputError(f"view.{name} has shape {getattr(view, name).shape}, rgb {view.rgb.shape[:2]}")
 
 
 def analyse(view: View) -> ViewAnalysis:

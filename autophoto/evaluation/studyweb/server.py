@@ -31,6 +31,7 @@ import time
 from pathlib import Path
 
 from ..._proc import set_death_signal
+from ...errors import InputError, OperationError
 
 LOOPBACK = "127.0.0.1"
 MAX_CONNECTIONS = 256
@@ -45,7 +46,7 @@ def bind(host: str = LOOPBACK, port: int = 0) -> socket.socket:
     try:
         infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
     except socket.gaierror as e:
-        raise ValueError(f"--host {host}: not an address of this machine ({e.strerror}); use 127.0.0.1 (the "
+        raise InputError(f"--host {host}: not an address of this machine ({e.strerror}); use 127.0.0.1 (the "
                          "default), or this machine's LAN address / 0.0.0.0 to open the study on the network") from None
     family, kind, proto, _, addr = infos[0]
     sock = socket.socket(family, kind, proto)
@@ -55,7 +56,7 @@ def bind(host: str = LOOPBACK, port: int = 0) -> socket.socket:
     except OSError as e:
         sock.close()
         why = "is in use" if e.errno in (98, 48) else f"cannot be bound ({e.strerror})"
-        raise ValueError(f"port {port} on {host} {why}; give another --port (0 picks a free one)") from None
+        raise InputError(f"port {port} on {host} {why}; give another --port (0 picks a free one)") from None
     sock.listen(128)
     sock.setblocking(False)
     return sock
@@ -138,9 +139,9 @@ class InProcessServer:
         t0 = time.monotonic()
         while not self.server.started:
             if not self.thread.is_alive():
-                raise RuntimeError("the study server stopped while starting")
+                raise OperationError("the study server stopped while starting")
             if time.monotonic() - t0 > self.start_timeout:
-                raise RuntimeError(f"the study server did not start within {self.start_timeout:.0f} s")
+                raise OperationError(f"the study server did not start within {self.start_timeout:.0f} s")
             time.sleep(0.01)
         return self
 
@@ -211,7 +212,7 @@ def spawn_server(args: list[str], timeout: float = 120.0, env: dict | None = Non
     with contextlib.suppress(ProcessLookupError):
         proc.kill()
     proc.wait(timeout=10)
-    raise RuntimeError(f"the study server did not start (exit code {proc.returncode}); its output:\n{''.join(tail)}")
+    raise OperationError(f"the study server did not start (exit code {proc.returncode}); its output:\n{''.join(tail)}")
 
 
 __all__ = ["bind", "url_of", "is_loopback", "served_hosts", "redact", "RedactTokens", "make_server", "InProcessServer", "tie_to_parent", "spawn_server", "LOOPBACK"]

@@ -27,6 +27,7 @@ from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from ...errors import InputError, OperationError
 from ..study import DEFAULT_CARELESS_RATE, SimulatedParticipant, simulated_panelists
 from .store import MAX_PARTICIPANTS, check_renderable, connect, read_meta
 
@@ -42,7 +43,7 @@ class Client:
     def __init__(self, base_url: str, timeout: float = 30.0):
         parts = urllib.parse.urlsplit(base_url)
         if parts.scheme != "http" or not parts.hostname:
-            raise ValueError(f"not an http:// URL of a study server: {base_url!r}")
+            raise InputError(f"not an http:// URL of a study server: {base_url!r}")
         self.host, self.port, self.timeout = parts.hostname, parts.port or 80, float(timeout)
         self.conn: http.client.HTTPConnection | None = None
 
@@ -125,7 +126,7 @@ class ShownPhotos:
         with self.lock:
             row = self.con.execute("SELECT image FROM links WHERE name = ?", (name,)).fetchone()
         if row is None:
-            raise RuntimeError(f"the study server showed a photograph URL the database does not know: {url!r}")
+            raise OperationError(f"the study server showed a photograph URL the database does not know: {url!r}")
         return row[0]
 
     def close(self) -> None:
@@ -139,12 +140,12 @@ def take_study(base_url: str, who: SimulatedParticipant, views: Mapping, note: M
     ``{"token", "answers": [(position, item, answer), ...], "code"}`` (every answer the server
     accepted, the completion code)."""
     if shown is None:
-        raise ValueError("take_study needs shown(url) -> photograph name (ShownPhotos(db))")
+        raise InputError("take_study needs shown(url) -> photograph name (ShownPhotos(db))")
     client = Client(base_url, timeout)
     try:
         status, reply = client.call("POST", "/api/start", {"consent": True, "simulated": dict(note or {})})
         if status != 201:
-            raise RuntimeError(f"the study server refused a new participant ({status}): {reply.get('error', reply)}")
+            raise OperationError(f"the study server refused a new participant ({status}): {reply.get('error', reply)}")
         token = reply["token"]
         status, state = client.call("GET", f"/api/s/{token}/next")
         answers = []
@@ -159,7 +160,7 @@ def take_study(base_url: str, who: SimulatedParticipant, views: Mapping, note: M
     finally:
         client.close()
     if status != 200:
-        raise RuntimeError(f"the study server answered {status}: {state.get('error', state)}")
+        raise OperationError(f"the study server answered {status}: {state.get('error', state)}")
     return {"token": token, "answers": answers, "code": state.get("code")}
 
 
@@ -175,11 +176,11 @@ def simulate(db, n_participants: int, *, seed: int | None = None, careless_rate:
 
     if isinstance(n_participants, bool) or not isinstance(n_participants, int) or not \
             1 <= n_participants <= MAX_PARTICIPANTS:
-        raise ValueError(f"n_participants must be an integer in [1, {MAX_PARTICIPANTS}], got {n_participants!r}")
+        raise InputError(f"n_participants must be an integer in [1, {MAX_PARTICIPANTS}], got {n_participants!r}")
     if not 0.0 <= float(careless_rate) <= 1.0:
-        raise ValueError(f"careless_rate must be in [0, 1], got {careless_rate!r}")
+        raise InputError(f"careless_rate must be in [0, 1], got {careless_rate!r}")
     if not 1 <= int(concurrency) <= 64:
-        raise ValueError(f"concurrency must be in [1, 64], got {concurrency!r}")
+        raise InputError(f"concurrency must be in [1, 64], got {concurrency!r}")
     db = Path(db)
     meta = read_meta(db)
     seed = int(meta["seed"] if seed is None else seed)
@@ -245,7 +246,7 @@ def simulated_web_study(results: Mapping, n_participants: int, *, folder=None, p
     if not path.is_file():
         save_results(results, path)
     elif path.read_text() != dumps_results(results):
-        raise ValueError(f"{path} holds other results than these: give another folder for this study")
+        raise InputError(f"{path} holds other results than these: give another folder for this study")
     db = folder / "study.sqlite"
     prepare_study(db, results, path, photos=photos, photo_size=photo_size, seed=seed, progress=None)
     simulate(db, int(n_participants), seed=seed, careless_rate=careless_rate, progress=None)

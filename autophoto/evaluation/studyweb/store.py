@@ -47,6 +47,7 @@ import numpy as np
 
 from ..._io import temp_name
 from ...constants import STUDY_SENTINELS
+from ...errors import InputError, MissingFileError, StudyError  # noqa: F401 - StudyError re-exported
 from ..study import ANSWERS, judgement_score, pairs_from_records, study_items
 
 SCHEMA_VERSION = 2
@@ -101,14 +102,6 @@ CREATE TABLE judgements (
 """
 
 
-class StudyError(Exception):
-    """A request the study refuses: ``status`` is the HTTP status (4xx), ``str()`` says why."""
-
-    def __init__(self, status: int, message: str):
-        super().__init__(message)
-        self.status = int(status)
-
-
 def images_dir(db) -> Path:
     """The folder of a database's photographs: ``study.sqlite`` -> ``study.images/``."""
     db = Path(db)
@@ -157,7 +150,7 @@ def read_meta(db) -> dict:
     (schemas :data:`READABLE_SCHEMAS`)."""
     db = Path(db)
     if not db.is_file():
-        raise FileNotFoundError(f"{db}: no study database there; make one with `autophoto study serve --results "
+        raise MissingFileError(f"{db}: no study database there; make one with `autophoto study serve --results "
                                 f"T2.json --db {db}` (or `autophoto study simulate --results ...`)")
     try:
         con = connect(db, readonly=True)
@@ -166,10 +159,10 @@ def read_meta(db) -> dict:
         finally:
             con.close()
     except sqlite3.DatabaseError as e:
-        raise ValueError(f"{db}: not a study database ({e}); give a file made by `autophoto study serve`") from None
+        raise InputError(f"{db}: not a study database ({e}); give a file made by `autophoto study serve`") from None
     meta = {r["key"]: json.loads(r["value"]) for r in rows}
     if meta.get("schema") not in READABLE_SCHEMAS:
-        raise ValueError(f"{db}: study database schema {meta.get('schema')!r}, this autophoto reads "
+        raise InputError(f"{db}: study database schema {meta.get('schema')!r}, this autophoto reads "
                          f"{', '.join(map(str, READABLE_SCHEMAS))}; give a file made by `autophoto study serve`")
     return meta
 
@@ -188,7 +181,7 @@ def check_servable(db, meta: Mapping) -> None:
     and photographs it can render again (:func:`check_renderable`)."""
     check_renderable(db, meta)
     if meta.get("schema") != SCHEMA_VERSION:
-        raise ValueError(f"{db}: study database schema {meta.get('schema')!r}: `autophoto study analyze` reads it, "
+        raise InputError(f"{db}: study database schema {meta.get('schema')!r}: `autophoto study analyze` reads it, "
                          f"but serving it needs schema {SCHEMA_VERSION} (its pages would let the sentinels be told "
                          "from the pairs); give another --db for new participants")
 
@@ -281,13 +274,13 @@ def prepare_study(db, results: Mapping | None = None, results_path=None, *, meth
         make_private(db)
         diff = _differences(meta, now)
         if diff:
-            raise ValueError(f"{db} holds a study made from {meta.get('results')} with other settings ("
+            raise InputError(f"{db} holds a study made from {meta.get('results')} with other settings ("
                              + "; ".join(diff) + "): it is never overwritten. Serve it with the same --results "
                              "and options (or none: the stored ones are used), or choose another --db")
         _render_images(_wanted_images(db), images_dir(db), meta["photo_size"], progress)
         return meta
     if results is None or results_path is None:
-        raise FileNotFoundError(f"{db}: no study database there; give --results T2.json (an `autophoto evaluate "
+        raise MissingFileError(f"{db}: no study database there; give --results T2.json (an `autophoto evaluate "
                                 "--json` file) to make one")
     cfg = {k: (now[k] if now[k] is not None else DEFAULTS[k]) for k in DEFAULTS}
     pairs = study_pairs(results, cfg["methods"], cfg["photos"], cfg["seed"])
@@ -349,11 +342,11 @@ def _write_new_db(db: Path, meta: Mapping, pairs: Sequence[Mapping], images: Map
         finally:
             con.close()  # the last connection: the WAL is checkpointed into the file and removed
         if db.exists():
-            raise ValueError(f"{db} appeared while the study was being made; nothing was overwritten")
+            raise InputError(f"{db} appeared while the study was being made; nothing was overwritten")
         try:
             os.link(tmp, db)  # fails if db exists: never replaces a file
         except FileExistsError:
-            raise ValueError(f"{db} appeared while the study was being made; nothing was overwritten") from None
+            raise InputError(f"{db} appeared while the study was being made; nothing was overwritten") from None
         except OSError:  # a file system without hard links
             os.replace(tmp, db)
     finally:

@@ -119,6 +119,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import InputError
 from . import art, materials
 from ._core import (
     MAX_SIZE,
@@ -203,9 +204,9 @@ def sample_texture_params(kind: str, rng: np.random.Generator, palette: dict | N
         for :func:`make_texture`.  A JSON round trip returns an equal dict.
     """
     if kind not in KINDS:
-        raise ValueError(f"unknown texture kind {kind!r}; {kinds_hint()}")
+        raise InputError(f"unknown texture kind {kind!r}; {kinds_hint()}")
     if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator (got {type(rng).__name__})")
+        raise InputError(f"rng must be a numpy.random.Generator (got {type(rng).__name__})")
     base, acc, cols = read_palette(palette, kind)
     seed = int(rng.integers(0, 2**31))
     params = KINDS[kind].sample(rng, base, acc, cols)
@@ -231,28 +232,28 @@ def make_texture(kind: str, params: dict, size: int = 128) -> np.ndarray:
         ValueError: unknown kind, bad size, missing or invalid params.
     """
     if kind not in KINDS:
-        raise ValueError(f"unknown texture kind {kind!r}; {kinds_hint()}")
+        raise InputError(f"unknown texture kind {kind!r}; {kinds_hint()}")
     if isinstance(size, bool) or not isinstance(size, numbers.Integral):
-        raise ValueError(
+        raise InputError(
             f"texture size must be an int in [{MIN_SIZE}, {MAX_SIZE}] (got {size!r}); {kinds_hint()}"
         )
     size = int(size)
     if not MIN_SIZE <= size <= MAX_SIZE:
-        raise ValueError(f"texture size must be in [{MIN_SIZE}, {MAX_SIZE}] (got {size}); {kinds_hint()}")
+        raise InputError(f"texture size must be in [{MIN_SIZE}, {MAX_SIZE}] (got {size}); {kinds_hint()}")
     if not isinstance(params, dict):
-        raise ValueError(f"params for {kind!r} must be a dict (got {type(params).__name__}); {kinds_hint()}")
+        raise InputError(f"params for {kind!r} must be a dict (got {type(params).__name__}); {kinds_hint()}")
     required = ("seed",) + KINDS[kind].required
     if kind == "painting" and params.get("style") in PAINTING_EXTRA:
         required = required + PAINTING_EXTRA[params["style"]]
     missing = [k for k in required if k not in params]
     if missing:
-        raise ValueError(
+        raise InputError(
             f"params for texture {kind!r} missing required key(s) {missing}; "
             f"{kind!r} needs {list(required)}; {kinds_hint()}"
         )
     seed = params["seed"]
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= int(seed) < 2**63:
-        raise ValueError(
+        raise InputError(
             f"params 'seed' for {kind!r} must be a non-negative int (got {seed!r}); {kinds_hint()}"
         )
     rng = np.random.default_rng(int(seed))

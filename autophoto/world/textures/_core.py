@@ -10,6 +10,8 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
+from ...errors import InputError
+
 TEXTURE_KINDS: tuple[str, ...] = (
     "wood",
     "fabric",
@@ -365,7 +367,7 @@ class Params:
         self.p = params
 
     def _err(self, key: str, what: str) -> ValueError:
-        return ValueError(
+        return InputError(
             f"texture {self.kind!r}: param {key!r} {what} (got {self.p.get(key)!r}); {kinds_hint()}"
         )
 
@@ -422,7 +424,7 @@ def as_color(v, where: str) -> np.ndarray:
     except (TypeError, ValueError):
         c = None
     if c is None or c.shape != (3,) or not np.all(np.isfinite(c)) or c.min() < 0 or c.max() > 1:
-        raise ValueError(f"{where}: colour must be 3 floats in [0, 1] (got {v!r}); {kinds_hint()}")
+        raise InputError(f"{where}: colour must be 3 floats in [0, 1] (got {v!r}); {kinds_hint()}")
     return c
 
 
@@ -430,7 +432,7 @@ def read_palette(palette: dict | None, kind: str) -> tuple[list | None, list | N
     if palette is None:
         return None, None, None
     if not isinstance(palette, dict):
-        raise ValueError(f"palette for {kind!r} must be a dict or None (got {type(palette).__name__})")
+        raise InputError(f"palette for {kind!r} must be a dict or None (got {type(palette).__name__})")
     where = f"palette for {kind!r}"
     base = as_color(palette["base"], where + " 'base'").tolist() if palette.get("base") is not None else None
     acc = (
@@ -442,7 +444,7 @@ def read_palette(palette: dict | None, kind: str) -> tuple[list | None, list | N
     if palette.get("colors") is not None:
         raw = palette["colors"]
         if not isinstance(raw, list | tuple) or len(raw) == 0:
-            raise ValueError(f"{where} 'colors' must be a non-empty list of RGB colours")
+            raise InputError(f"{where} 'colors' must be a non-empty list of RGB colours")
         cols = [as_color(c, where + " 'colors'").tolist() for c in raw]
     return base, acc, cols
 
