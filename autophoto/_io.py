@@ -161,7 +161,8 @@ def read_json_gz(path, max_bytes: int | None = None):
     except (json.JSONDecodeError, UnicodeDecodeError, OSError, EOFError, zlib.error) as e:
         if isinstance(e, FileNotFoundError):
             raise MissingFileError(f"{path}: no such results file") from None
-        raise InputError(f"{path} is not a readable results file ({type(e).__name__}: {e})") from None
+        why = f"corrupt compressed data: {e}" if isinstance(e, zlib.error) else f"{type(e).__name__}: {e}"
+        raise InputError(f"{path} is not a readable results file ({why})") from None
 
 
 def ship_results(text: str, dest, card: dict) -> Path:

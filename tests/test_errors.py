@@ -179,3 +179,31 @@ def test_an_os_error_is_one_line(monkeypatch, capsys):
     err = capsys.readouterr().err  # after the progress bar
     assert "Traceback" not in err and err.count("autophoto: error:") == 1
     assert err.splitlines()[-1] == f"autophoto: error: /tmp/out.json: {os.strerror(errno.ENOSPC)}"
+
+
+# -- readers of a user's file: what they hit is the typed error, naming the file ---------------------
+def test_corrupt_run_files_are_typed_errors(tmp_path):
+    import gzip
+    import json
+
+    import numpy as np
+
+    from autophoto._io import read_json_gz
+    from autophoto.agents import ppo
+    from autophoto.env.threshold import BANK_FORMAT, ViewBank
+
+    ck = tmp_path / "checkpoints"
+    ck.mkdir()
+    (ck / "state.json").write_bytes(b"\xff\xfe not text")
+    with pytest.raises(errors.CheckpointError, match="state.json"):
+        ppo._saved_state(ck)
+    gz = tmp_path / "t2.json.gz"
+    gz.write_bytes(gzip.compress(b"{}" * 100)[:12] + bytes(range(40)))
+    with pytest.raises(errors.InputError, match="t2.json.gz"):
+        read_json_gz(gz)
+    with pytest.raises(errors.MissingFileError):
+        read_json_gz(tmp_path / "none.json.gz")
+    bank = tmp_path / "bank.npz"  # a bank whose record lacks the scene
+    np.savez(bank, meta=np.array(json.dumps({"format": BANK_FORMAT})), poses=np.zeros((1, 3)), scores=np.zeros(1))
+    with pytest.raises(errors.InputError, match="bank.npz"):
+        ViewBank.load(bank)

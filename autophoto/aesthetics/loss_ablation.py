@@ -145,7 +145,7 @@ def loss_ablation(cfg: LossAblationConfig, out, data_root=None, only: Sequence[s
     run = RunDir(out, cfg.to_json(), resume=resume, marks=(path.name,),
                  owned=(path.name, f".{path.name}.lock", "data", *cfg.variants), what="loss ablation",
                  must_resume=True)
-    before = read_json(path, "loss-ablation record") if run.resuming else {}
+    before = read_json(path, "record of a loss ablation") if run.resuming else {}
     if not isinstance(before, dict):
         raise InputError(f"{path} does not hold a loss-ablation record; pass --overwrite to start over")
     run.check_config(stored=before.get("config"), ignore=("variants",), made_with="another loss-ablation configuration")

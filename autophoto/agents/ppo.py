@@ -367,7 +367,7 @@ def _saved_state(ck: Path) -> tuple[dict, dict | None]:
                                   "milestone copy or from scratch") from None
     try:
         return json.loads((ck / "state.json").read_text()), None
-    except (OSError, json.JSONDecodeError) as e:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise CheckpointError(f"{ck / 'state.json'} is missing or corrupt ({e}); delete {ck} to start over") from e
 
 
@@ -658,7 +658,7 @@ def _run_scorer_hash(path: Path) -> str | None:
         return None
     try:
         return json.loads(state.read_text()).get("scorer_hash")
-    except (OSError, json.JSONDecodeError, AttributeError) as e:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError) as e:
         raise CheckpointError(f"{state} is corrupt ({e}); delete it or restore it") from None
 
 
@@ -735,7 +735,7 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
     from .._io import read_card, read_json, write_card
 
     run_dir, dest = Path(run_dir), Path(dest)
-    cfg = AgentConfig.from_json(read_json(run_dir / "config.json", "training run's configuration"))
+    cfg = AgentConfig.from_json(read_json(run_dir / "config.json", "configuration of a training run"))
     final = run_dir / "final.pt"
     if not final.exists():
         raise MissingFileError(f"{final} missing: finish the run first (autophoto train ... --out {run_dir} --resume)")

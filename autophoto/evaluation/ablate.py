@@ -201,7 +201,7 @@ def _steps_done(run: Path) -> int:
 
     try:
         return int(json.loads((run / "checkpoints" / "state.json").read_text()).get("num_timesteps", 0))
-    except (OSError, ValueError):
+    except (OSError, ValueError, AttributeError, TypeError):  # no state yet, or a damaged one: the run resumes
         return 0
 
 
@@ -416,7 +416,7 @@ def open_grid(cfg: AblationConfig, out, resume: bool = False, overwrite: bool = 
     if run.resuming:
         from .._io import read_json
 
-        stored = read_json(Path(out) / "ablate.json", "ablation grid record (ablate.json)")
+        stored = read_json(Path(out) / "ablate.json", "record of an ablation grid (ablate.json)")
     run.check_config(stored=stored, ignore=("variants",), made_with="another ablation configuration")
     return run
 
