@@ -217,8 +217,8 @@ def _train_worker(out: str, steps: int, seed: int, threads: int, n_scenes: int, 
     limit_threads(threads)
     from .agents import ppo
 
-    cfg = ppo.preset("cpu", total_steps=int(steps), seed=int(seed), scenes=_bench_scenes(n_scenes),
-                     bank_size=int(bank_size), milestones=(), checkpoint_minutes=10_000.0, **overrides)
+    cfg = ppo.preset("cpu", total_steps=int(steps), seed=int(seed), milestones=(), checkpoint_minutes=10_000.0,
+                     **overrides).with_env({"scenes": _bench_scenes(n_scenes), "bank_size": int(bank_size)})
     placement = None
     if worker_threads is not None and cfg.env_workers > 1:
         from .env.workers import Placement
@@ -355,12 +355,12 @@ def bench_learner(steps: int = 2048, threads: int | None = None, overrides: dict
     from .agents import ppo
 
     cfg = ppo.preset("cpu", **dict(overrides or {}))
-    dim = int(make_model("cpu").feature_dim(cfg.features))  # the features of the cpu aesthetic model
+    dim = int(make_model("cpu").feature_dim(cfg.env.features))  # the features of the cpu aesthetic model
 
     class NullEnv(gym.Env):
         def __init__(self, seed: int):
             self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
-            self.action_space = gym.spaces.Discrete(cfg.n_actions)
+            self.action_space = gym.spaces.Discrete(cfg.env.n_actions)
             self.rng, self.t = np.random.default_rng(seed), 0
 
         def reset(self, *, seed=None, options=None):
@@ -370,7 +370,7 @@ def bench_learner(steps: int = 2048, threads: int | None = None, overrides: dict
         def step(self, action):
             self.t += 1
             return (self.rng.standard_normal(dim).astype(np.float32), float(self.rng.standard_normal()), False,
-                    self.t >= cfg.max_actions, {})
+                    self.t >= cfg.env.max_actions, {})
 
     old = torch.get_num_threads()
     if threads is not None:

@@ -434,19 +434,18 @@ def cmd_train(args) -> int:
         over["total_steps"] = args.steps
     if args.seed is not None:
         over["seed"] = args.seed
-    for k in ("features", "n_actions"):
-        if getattr(args, k) is not None:
-            over[k] = getattr(args, k)
-    for flag, key in (("no_lstm", "lstm"), ("no_score_diff", "score_diff"), ("no_exploration", "exploration")):
+    if args.no_lstm:
+        over["lstm"] = False
+    env = {k: getattr(args, k) for k in ("features", "n_actions") if getattr(args, k) is not None}
+    for flag, key in (("no_score_diff", "reward.score_diff"), ("no_exploration", "reward.exploration")):
         if getattr(args, flag):
-            over[key] = False
+            env[key] = False
     if args.init_from is not None:
         over["init_from"] = args.init_from
     if args.env_workers is not None:
         over["env_workers"] = args.env_workers
-    cfg = ppo.preset(args.preset, **over)
-    if _settings(args):  # --set: the agent's own fields, the rest in cfg.env_settings (checked now)
-        cfg = cfg.with_env_settings(_settings(args))
+    # --set KEY=VALUE (EnvConfig's keys) and the env's flags go to cfg.env (checked now)
+    cfg = ppo.preset(args.preset, env={**env, **_settings(args)}, **over)
     scorer = None
     if args.weights:
         from .aesthetics.model import Scorer, load_weights
@@ -837,8 +836,8 @@ def cmd_imitation_train(args) -> int:
         over["n_demos"] = args.demos
     if args.epochs is not None:
         over["epochs"] = args.epochs
-    if _settings(args):  # checked by the recipe before any demonstration is recorded
-        over["env_settings"] = _settings(args)
+    if _settings(args):  # the recipe's env (checked before any demonstration is recorded)
+        over["env"] = _settings(args)
     scorer = None
     if args.weights:
         from .aesthetics.model import Scorer, load_weights

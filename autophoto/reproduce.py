@@ -88,6 +88,9 @@ class Stage:
     config_files: tuple[str, ...] = ()
     config_key: str | None = None
     config: Mapping | Callable[[str], Mapping] | None = None
+    # a stored configuration as this version reads it (e.g. an earlier version's flat agent
+    # config migrated to the nested one) before it is compared; None: as stored
+    read_config: Callable[[Mapping], Mapping] | None = None
     depends: tuple[str, ...] = ()
     resume_args: tuple[str, ...] = ()
     resumable: bool = True
@@ -109,12 +112,35 @@ def _norm(root) -> str:
     return os.path.normpath(str(root))
 
 
-def _card_config(name: str, **paths: str) -> Callable[[str], dict]:
+def _agent_json(d: Mapping) -> dict:
+    """An agent's stored config (either form) as this version writes it."""
+    from .agents.ppo import AgentConfig
+
+    try:
+        return json.loads(json.dumps(AgentConfig.from_json(dict(d)).to_json()))
+    except (TypeError, ValueError, AttributeError):
+        return dict(d)  # unreadable: compared as stored (and then differs)
+
+
+def _imitation_json(d: Mapping) -> dict:
+    """An imitation run's stored config (either form) as this version writes it."""
+    from .agents.imitation import ImitationConfig
+
+    try:
+        return json.loads(json.dumps(ImitationConfig.from_json(dict(d)).to_json()))
+    except (TypeError, ValueError, AttributeError):
+        return dict(d)
+
+
+def _card_config(name: str, read_config: Callable[[Mapping], Mapping] | None = None,
+                 **paths: str) -> Callable[[str], dict]:
     """The ``config`` of the shipped artifact card ``weights/NAME`` (the run that made the shipped
-    artifact), read when needed; ``paths``: config fields that name a file, set to the root's
-    file instead (a fine-tune starts from the root's model, not from the shipped one)."""
+    artifact), read when needed (through ``read_config``: a card of an earlier version's flat form
+    migrated); ``paths``: config fields that name a file, set to the root's file instead (a
+    fine-tune starts from the root's model, not from the shipped one)."""
     def read(root: str) -> dict:
         cfg = dict(json.loads((WEIGHTS_DIR / name).read_text(encoding="utf-8"))["config"])
+        cfg = dict(read_config(cfg)) if read_config is not None else cfg
         cfg.update({k: v.format(root=root) for k, v in paths.items()})
         return cfg
 
@@ -254,7 +280,8 @@ STAGES: tuple[Stage, ...] = (
                     BANKS),
           ("agent/final.pt",), what="the agent, first part (the cpu recipe's 400k steps)",
           partial=("agent/checkpoints/latest.pt", "agent/config.json"), config_files=("agent/config.json",),
-          config=_agent_config, depends=("aesthetic", "banks-train"), resume_args=("--resume",),
+          config=_agent_config, read_config=_agent_json, depends=("aesthetic", "banks-train"),
+          resume_args=("--resume",),
           duration_s=400_384 * 2173 / 200_704, estimated=True,
           source="the second part's measured rate (200,704 steps in 2173 s, its run state) x 400k steps; the "
                  "shipped first part took longer, over three sessions on a CPU shared at times"),
@@ -263,7 +290,8 @@ STAGES: tuple[Stage, ...] = (
           ("agent-ft/final.pt",), what="the AutoPhoto agent: 200k more steps from the first part (600k in all, "
                                        "the budget chosen on apartments/val)",
           partial=("agent-ft/checkpoints/latest.pt", "agent-ft/config.json"), config_files=("agent-ft/config.json",),
-          config=_card_config("agent-cpu.json", init_from="{root}/agent/final.pt"),
+          config=_card_config("agent-cpu.json", _agent_json, init_from="{root}/agent/final.pt"),
+          read_config=_agent_json,
           depends=("agent",), resume_args=("--resume",), duration_s=2173,
           source="agent-cpu.json's run: 200,704 steps in 2173 s"),
     Stage("imitation", ("imitation", "train", "--preset", "cpu", "--out", "{root}/imitation", "--weights", AESTHETIC,
@@ -271,7 +299,8 @@ STAGES: tuple[Stage, ...] = (
           ("imitation/imitation.pt", "imitation/imitation.json"),
           what="the imitation baseline (2000 Greedy demonstrations, behaviour cloning)",
           partial=("imitation/config.json", "imitation/demos.npz", "imitation/bc_checkpoint.pt"),
-          config_files=("imitation/config.json",), config=_card_config("imitation-cpu.json"),
+          config_files=("imitation/config.json",), config=_card_config("imitation-cpu.json", _imitation_json),
+          read_config=_imitation_json,
           depends=("aesthetic", "banks-train"),  # it continues its own run: no flag
           duration_s=541 + 45, source="imitation-cpu.json: data.generation_s 541 + training_s 45"),
     Stage("table2", ("evaluate", "--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene",
@@ -357,6 +386,8 @@ def _stage_config_diff(stage: Stage, root: Path) -> str | None:
             got = got.get(stage.config_key) if isinstance(got, dict) else None
         if not isinstance(got, dict):
             return f"{name} holds no configuration{f' ({stage.config_key!r})' if stage.config_key else ''}"
+        if stage.read_config is not None:
+            got = dict(stage.read_config(got))
         diff = config_diff(got, want, keys=list(want))
         diff += [(k, None, v) for k, v in want.items() if v is None and k not in got]  # absent vs a stored null
         if diff:

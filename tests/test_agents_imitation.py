@@ -259,7 +259,7 @@ def test_recipe_writes_a_policy_the_evaluation_loads(scorer, banks, tmp_path):
 
     assert IM.IMITATION_PRESETS["paper"].n_demos == 17_000 and IM.IMITATION_PRESETS["paper"].epochs == 50
     path = IM.imitation_recipe(tmp_path, preset="cpu", scorer=scorer, bank_cache=banks, progress=False,
-                               scenes=tuple(SCENES), n_demos=4, bank_size=60, size=32, epochs=2)
+                               n_demos=4, epochs=2, env={"scenes": tuple(SCENES), "bank_size": 60, "size": 32})
     assert path == tmp_path / "imitation.pt" and (tmp_path / "demos.npz").exists()
     card = json.loads((tmp_path / "imitation.json").read_text())
     assert card["data"]["n_demos"] == 4 and card["epochs"] == 2 and card["config"]["lr"] == 1e-4

@@ -11,15 +11,19 @@ import autophoto  # noqa: F401
 from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
 from autophoto.agents import ppo
 from autophoto.agents.ppo import AgentConfig, CheckpointError, PPOAgent
+from autophoto.env.config import EnvConfig
+from autophoto.env.rewards import RewardConfig
 
 SCENES = (("apartments", 1000), ("apartments", 1001))
 
 
 def _cfg(**kw):
-    base = dict(preset="test", total_steps=64, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1, scenes=SCENES,
-                bank_size=60, size=32, max_actions=12, milestones=(32,), checkpoint_minutes=60.0)
+    env = dict(scenes=SCENES, bank_size=60, size=32, max_actions=12)
+    env.update({k: kw.pop(k) for k in list(kw) if k in EnvConfig.field_names()})
+    base = dict(preset="test", total_steps=64, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1,
+                milestones=(32,), checkpoint_minutes=60.0)
     base.update(kw)
-    return AgentConfig(**base)
+    return AgentConfig(env=EnvConfig(**env), **base)
 
 
 def test_network_is_the_authors_shape(scorer, tmp_path):
@@ -43,7 +47,9 @@ def test_paper_preset_holds_reference_hyperparameters():
         1_500_000, 8, 128, 2.5e-4, 0.01, 0.95)
     assert (p.n_epochs, p.clip_range, p.vf_coef, p.max_grad_norm, p.batch_size) == (4, 0.2, 0.5, 0.5, 128)
     scale = ppo.preset("paper-cpu")  # the paper's scale, the cpu update
-    assert (scale.total_steps, scale.scenes, scale.split, scale.batch_size) == (1_500_000, (), "apartments/train", 512)
+    assert (scale.total_steps, scale.env.scenes, scale.env.split, scale.batch_size) == (
+        1_500_000, None, "apartments/train", 512)
+    assert ppo.PRESETS == {"paper": ppo.PAPER, "cpu": ppo.CPU, "paper-cpu": ppo.PAPER_CPU}
     assert len(scale.scene_keys()) == 61 and set(range(100_000, 1_500_001, 100_000)) <= set(scale.milestones)
     with pytest.raises(ValueError, match="known presets"):
         ppo.preset("gpu-huge")
@@ -293,7 +299,7 @@ def test_a_fine_tune_starts_from_another_runs_checkpoint(scorer, tmp_path):
               progress=False)
     src_state = json.loads((src / "checkpoints" / "state.json").read_text())
     # another reward, from the source's weights: steps count from 0, zeta carries over
-    cfg = _cfg(total_steps=32, milestones=(), init_from=str(src / "final.pt")).with_env_settings(
+    cfg = _cfg(total_steps=32, milestones=(), init_from=str(src / "final.pt")).with_env(
         {"reward.time_penalty_coef": 0.001})
     model, state = ppo.train(cfg, tmp_path / "ft", scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
     assert model.num_timesteps == 32  # one rollout of this run, not the source's 32 + 32
@@ -342,3 +348,36 @@ def test_a_fine_tune_refuses_a_start_it_cannot_use(scorer, tmp_path):
         ppo.train(_cfg(init_from=str(tmp_path / "junk.pt")), tmp_path / "b", scorer=scorer, bank_cache=tmp_path,
                   progress=False)
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()  # refused before any work
+
+
+# the paper-cpu preset's config exactly as the flat form (schema 1) of earlier versions wrote it
+# (AgentConfig.to_json() before the env was nested; the runs/paper-cpu run's checkpoints hold it)
+FLAT_PAPER_CPU = json.loads("""
+    {"preset": "paper-cpu", "total_steps": 1500000, "n_envs": 8, "n_steps": 128, "n_minibatches": 2,
+    "n_epochs": 4, "learning_rate": 0.00025, "gamma": 0.99, "gae_lambda": 0.95, "ent_coef": 0.01,
+    "clip_range": 0.2, "vf_coef": 0.5, "max_grad_norm": 0.5, "split": "apartments/train", "scenes": [],
+    "features": "multi", "n_actions": 9, "lstm": true, "score_diff": true, "exploration": true,
+    "time_penalty": true, "bank_size": 2000, "size": 128, "max_actions": 100, "seed": 0,
+    "checkpoint_minutes": 5.0, "milestones": [50000, 100000, 200000, 300000, 400000, 500000, 600000, 700000,
+    800000, 900000, 1000000, 1100000, 1200000, 1300000, 1400000, 1500000], "batch_size": 512}
+""")
+
+
+def test_a_flat_config_migrates_to_the_equal_nested_one():
+    from autophoto.env.config import SCHEMA, env_to_json
+
+    nested = AgentConfig.migrate(FLAT_PAPER_CPU)
+    assert nested["schema"] == SCHEMA and "split" not in nested and "batch_size" not in nested
+    assert nested["env"] == json.loads(json.dumps(env_to_json(EnvConfig())))  # the whole split, the paper's env
+    assert AgentConfig.from_json(FLAT_PAPER_CPU) == ppo.PAPER_CPU
+    # what a resumed run compares: the stored config read as this version reads it
+    assert AgentConfig.from_json(FLAT_PAPER_CPU).to_json() == ppo.PAPER_CPU.to_json()
+    assert AgentConfig.migrate(nested) == nested  # the nested form is today's
+    # the switches and the other settings of the flat form land in the env
+    flat = {**FLAT_PAPER_CPU, "scenes": [["apartments", 3]], "features": "last", "n_actions": 5, "score_diff": False,
+            "bank_size": 77, "env_settings": {"tau_k": 50, "reward.time_penalty_coef": 0.02}}
+    env = AgentConfig.from_json(flat).env
+    assert env == EnvConfig(scenes=(("apartments", 3),), features="last", n_actions=5, bank_size=77, tau_k=50,
+                            reward=RewardConfig(score_diff=False, time_penalty_coef=0.02))
+    with pytest.raises(ValueError, match="schema"):
+        AgentConfig.from_json({**nested, "schema": 99})

@@ -161,9 +161,11 @@ def test_a_shipped_artifact_whose_card_lost_its_checksum_is_refused(tmp_path, mo
 
 
 def _cfg(**kw):
-    base = dict(preset="test", total_steps=32, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1,
-                scenes=(("apartments", 1000),), bank_size=60, size=32, max_actions=12, milestones=(),
-                checkpoint_minutes=60.0)
+    from autophoto.env.config import EnvConfig
+
+    base = dict(preset="test", total_steps=32, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1, milestones=(),
+                checkpoint_minutes=60.0,
+                env=EnvConfig(scenes=(("apartments", 1000),), bank_size=60, size=32, max_actions=12))
     return ppo.AgentConfig(**{**base, **kw})
 
 

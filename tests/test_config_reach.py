@@ -262,9 +262,10 @@ def test_reward_config_reaches_the_env_rewards(start_and_bank):
 # ------------------------------------------------------------------------------ AgentConfig
 AGENT_VALUES = dict(preset="paper", total_steps=8, n_envs=1, n_steps=4, n_minibatches=2, n_epochs=1,
                     learning_rate=1e-3, gamma=0.9, gae_lambda=0.8, ent_coef=0.05, clip_range=0.3, vf_coef=0.25,
-                    max_grad_norm=0.9, scenes=(KEY,), features="last", n_actions=5, score_diff=False,
-                    exploration=False, time_penalty=False, bank_size=6, size=16, max_actions=7, seed=3,
-                    checkpoint_minutes=0.0, milestones=(4,), env_settings=(("tau_k", 3),))
+                    max_grad_norm=0.9, seed=3, checkpoint_minutes=0.0, milestones=(4,),
+                    env=EnvConfig(scenes=(KEY,), features="last", n_actions=5, bank_size=6, size=16, max_actions=7,
+                                  tau_k=3, reward=RewardConfig(score_diff=False, exploration=False,
+                                                               time_penalty=False)))
 
 
 @pytest.fixture(scope="module")
@@ -310,23 +311,29 @@ AGENT_CHECKS = {
     "clip_range": lambda m, s, c, r: m.clip_range(1.0) == 0.3 and m.clip_range(0.0) == 0.3,
     "vf_coef": lambda m, s, c, r: m.vf_coef == 0.25,
     "max_grad_norm": lambda m, s, c, r: m.max_grad_norm == 0.9,
+    # the training envs are built of cfg.env (its fields, in AGENT_ENV_CHECKS), mode 'train'
+    "env": lambda m, s, c, r: _venv(m).envs[0].config == c.env_config(bank_cache=r.parent / "banks"),
+    "lstm": None,  # test_agent_split_and_lstm_reach_the_built_objects
+    "seed": lambda m, s, c, r: m.seed == 3,
+    "checkpoint_minutes": None,  # the checkpoint count, in test_agent_config_field_reaches_the_built_model
+    "milestones": lambda m, s, c, r: (r / "checkpoints" / "step_4.pt").is_file() and s["milestones_saved"] == [4],
+    "init_from": None,  # test_agent_init_from_is_read_before_any_work
+    "env_workers": None,  # tests/test_env_workers.py: the workers' processes and actors, their pids and steps
+}
+#: the agent's env: what its fields set on the training envs and the model (every other EnvConfig
+#: field's reach is checked on AutoPhotoEnv above)
+AGENT_ENV_CHECKS = {
     "split": None,  # test_agent_split_and_lstm_reach_the_built_objects
     "scenes": lambda m, s, c, r: [e.scene_keys for e in _venv(m).envs] == [[KEY]],
     "features": lambda m, s, c, r: m.observation_space.shape == (DIM - 1,) and _venv(m).envs[0].features == "last",
     "n_actions": lambda m, s, c, r: m.action_space.n == 5 and m.policy.action_net.out_features == 5,
-    "lstm": None,  # test_agent_split_and_lstm_reach_the_built_objects
-    "score_diff": lambda m, s, c, r: _venv(m).envs[0].reward_cfg.score_diff is False,
-    "exploration": lambda m, s, c, r: _venv(m).envs[0].reward_cfg.exploration is False,
-    "time_penalty": lambda m, s, c, r: _venv(m).envs[0].reward_cfg.time_penalty is False,
+    "reward.score_diff": lambda m, s, c, r: _venv(m).envs[0].reward_cfg.score_diff is False,
+    "reward.exploration": lambda m, s, c, r: _venv(m).envs[0].reward_cfg.exploration is False,
+    "reward.time_penalty": lambda m, s, c, r: _venv(m).envs[0].reward_cfg.time_penalty is False,
     "bank_size": lambda m, s, c, r: len(_venv(m).envs[0].bank) == 6,
     "size": lambda m, s, c, r: _venv(m).envs[0].size == 16,
     "max_actions": lambda m, s, c, r: _venv(m).envs[0].max_actions == 7,
-    "seed": lambda m, s, c, r: m.seed == 3,
-    "checkpoint_minutes": None,  # the checkpoint count, in test_agent_config_field_reaches_the_built_model
-    "milestones": lambda m, s, c, r: (r / "checkpoints" / "step_4.pt").is_file() and s["milestones_saved"] == [4],
-    "env_settings": lambda m, s, c, r: _venv(m).envs[0].tau_k == 3,
-    "init_from": None,  # test_agent_init_from_is_read_before_any_work
-    "env_workers": None,  # tests/test_env_workers.py: the workers' processes and actors, their pids and steps
+    "tau_k": lambda m, s, c, r: _venv(m).envs[0].tau_k == 3,  # one of the others
 }
 
 
@@ -335,10 +342,18 @@ def test_the_agent_table_covers_every_agentconfig_field():
 
     names = {f.name for f in dataclasses.fields(AgentConfig)}
     assert set(AGENT_CHECKS) == names
-    assert set(AGENT_VALUES) | {"split", "lstm", "init_from", "env_workers"} == names
+    assert set(AGENT_VALUES) | {"lstm", "init_from", "env_workers"} == names
     for f in dataclasses.fields(AgentConfig):
         if f.name in AGENT_VALUES:
-            assert AGENT_VALUES[f.name] != f.default, f.name
+            default = f.default if f.default_factory is dataclasses.MISSING else f.default_factory()
+            assert AGENT_VALUES[f.name] != default, f.name
+    # the env's fields that a training run sets apart (the runtime ones are the run's own)
+    env, base = AGENT_VALUES["env"], EnvConfig()
+    for key in AGENT_ENV_CHECKS:
+        head, _, sub = key.partition(".")
+        if AGENT_ENV_CHECKS[key] is not None:
+            a, b = getattr(env, head), getattr(base, head)
+            assert (getattr(a, sub) != getattr(b, sub)) if sub else a != b, key
 
 
 @pytest.mark.parametrize("name", [k for k, v in AGENT_CHECKS.items() if v is not None] + ["checkpoint_minutes"])
@@ -352,6 +367,12 @@ def test_agent_config_field_reaches_the_built_model(trained, name):
     assert AGENT_CHECKS[name](model, state, cfg, run), name
 
 
+@pytest.mark.parametrize("name", [k for k, v in AGENT_ENV_CHECKS.items() if v is not None])
+def test_agent_env_field_reaches_the_built_model(trained, name):
+    cfg, model, state, saved, run = trained
+    assert AGENT_ENV_CHECKS[name](model, state, cfg, run), name
+
+
 def test_agent_split_and_lstm_reach_the_built_objects(tmp_path):
     from sb3_contrib import RecurrentPPO
     from stable_baselines3 import PPO
@@ -359,8 +380,8 @@ def test_agent_split_and_lstm_reach_the_built_objects(tmp_path):
     from autophoto.agents import ppo
 
     fam, seeds = split_seeds("apartments/val")
-    cfg = ppo.AgentConfig(split="apartments/val", n_envs=1, n_steps=4, n_minibatches=1, lstm=False, bank_size=4,
-                          size=16)
+    cfg = ppo.AgentConfig(env=EnvConfig(split="apartments/val", bank_size=4, size=16), n_envs=1, n_steps=4,
+                          n_minibatches=1, lstm=False)
     assert cfg.env_config(bank_cache=None).scene_keys() == [(fam, s) for s in seeds]
     env = ppo.make_env(cfg, scorer=FakeScorer(), bank_cache=tmp_path)
     assert env.venv.envs[0].scene_keys == [(fam, s) for s in seeds]

@@ -87,15 +87,19 @@ def test_config_and_keywords_give_the_same_episodes(scorer, bank_dir):
 def test_agent_config_derives_the_env_config():
     from autophoto.agents.ppo import PRESETS, AgentConfig
 
-    cfg = dataclasses.replace(PRESETS["cpu"], time_penalty=False, bank_size=77, max_actions=40)
+    cfg = PRESETS["cpu"].with_env({"reward.time_penalty": False, "bank_size": 77, "max_actions": 40})
     env_cfg = cfg.env_config(mode="eval", bank_cache="banks")
+    assert env_cfg == dataclasses.replace(cfg.env, mode="eval", bank_cache="banks")
     assert env_cfg.scenes == tuple(cfg.scene_keys()) and env_cfg.mode == "eval" and env_cfg.bank_cache == "banks"
     assert env_cfg.reward == RewardConfig(time_penalty=False)
     assert (env_cfg.bank_size, env_cfg.max_actions, env_cfg.size, env_cfg.features, env_cfg.n_actions) == (
-        77, 40, cfg.size, cfg.features, cfg.n_actions)
-    assert env_cfg.tau_k == 100 and env_cfg.scene_switch == 250  # not in AgentConfig: the paper's
+        77, 40, 128, "multi", 9)
+    assert env_cfg.tau_k == 100 and env_cfg.scene_switch == 250  # the paper's
     assert AgentConfig.from_json(PRESETS["cpu"].to_json()) == PRESETS["cpu"]
-    # the shipped agent's card still loads, equals the cpu preset and derives the paper's env
+    with pytest.raises(ValueError, match="mode.*not part of a stored configuration"):
+        AgentConfig(env=EnvConfig(mode="eval"))  # set when the env is built
+    # the shipped agent's card (the flat form of earlier versions) loads by migration, equals the
+    # cpu preset and derives the paper's env
     import json
 
     from autophoto.agents.ppo import SHIPPED_AGENT

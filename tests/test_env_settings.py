@@ -10,7 +10,7 @@ import pytest
 
 import autophoto  # noqa: F401
 from autophoto.env import settings as S
-from autophoto.env.config import EnvConfig
+from autophoto.env.config import EnvConfig, env_to_json
 from autophoto.env.rewards import RewardConfig
 
 KEY = ("apartments", 1000)
@@ -67,44 +67,47 @@ def test_apply_changes_and_format_round_trip():
 
 
 # --- nested in the agent, imitation and evaluation configs -------------------------------------------
-def test_agent_config_carries_env_settings():
+def test_agent_config_nests_the_env():
     from autophoto.agents.ppo import PRESETS, SHIPPED_AGENT, AgentConfig
 
     cpu = PRESETS["cpu"]
-    assert "env_settings" not in cpu.to_json()  # the paper's environment: the JSON of earlier versions
+    assert cpu.to_json()["env"] == json.loads(json.dumps(env_to_json(cpu.env)))
     card = json.loads(SHIPPED_AGENT.with_suffix(".json").read_text(encoding="utf-8"))
-    assert json.loads(json.dumps(AgentConfig.from_json(card["config"]).to_json())) == card["config"]
-    cfg = cpu.with_env_settings({"tau_k": 50, "reward.time_penalty": False, "bank_size": 77,
-                                 "reward.time_penalty_coef": 0.01})
-    assert (cfg.time_penalty, cfg.bank_size) == (False, 77)  # the agent's own fields
-    assert cfg.env_settings == (("reward.time_penalty_coef", 0.01), ("tau_k", 50))
+    # a card of the flat form, compared after migrating it
+    # (the flat form left env_workers out at 1)
+    assert {**AgentConfig.migrate(card["config"]), "env_workers": 1} == json.loads(json.dumps(AgentConfig.from_json(
+        card["config"]).to_json()))
+    cfg = cpu.with_env({"tau_k": 50, "reward.time_penalty": False, "bank_size": 77,
+                        "reward.time_penalty_coef": 0.01})
+    assert (cfg.env.reward.time_penalty, cfg.env.bank_size, cfg.env.tau_k) == (False, 77, 50)
     env = cfg.env_config(bank_cache="banks")
     assert env.tau_k == 50 and env.bank_size == 77 and env.reward == RewardConfig(time_penalty=False,
                                                                                    time_penalty_coef=0.01)
     assert AgentConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
-    assert cpu.with_env_settings({"split": "apartments/train"}).env_config().scenes == tuple(
-        ("apartments", s) for s in range(61))
+    whole = cpu.with_env({"split": "apartments/train"})
+    assert whole.env.scenes is None and whole.env_config().scene_keys() == [("apartments", s) for s in range(61)]
     with pytest.raises(S.SettingError, match="--set mode: training runs in mode 'train'"):
-        cpu.with_env_settings({"mode": "eval"})
+        cpu.with_env({"mode": "eval"})
     with pytest.raises(ValueError, match="tau_rule"):
-        cpu.with_env_settings({"tau_rule": "nearest"})
+        cpu.with_env({"tau_rule": "nearest"})
 
 
-def test_imitation_config_carries_env_settings():
+def test_imitation_config_nests_the_env():
     from autophoto.agents import imitation as IM
     from autophoto.evaluation.methods import SHIPPED_IMITATION
 
     cpu = IM.IMITATION_PRESETS["cpu"]
     card = json.loads(SHIPPED_IMITATION.with_suffix(".json").read_text(encoding="utf-8"))
-    assert IM.ImitationConfig.from_json(card["config"]) == cpu and cpu.to_json() == card["config"]
+    assert IM.ImitationConfig.from_json(card["config"]) == cpu  # the flat form, migrated
+    assert IM.ImitationConfig.migrate(card["config"]) == cpu.to_json()
     env = cpu.env_config(bank_cache="banks", progress=False)
     assert env == EnvConfig(scenes=tuple(cpu.scene_keys()), mode="eval", bank_cache="banks", progress=False)
-    cfg = cpu.with_env_settings({"tau_rule": "radius", "size": 64, "split": "apartments/test"})
-    assert cfg.size == 64 and cfg.scenes == tuple(("apartments", s) for s in range(1000, 1020))
-    assert cfg.env_config().tau_rule == "radius" and cfg.to_json()["env_settings"] == {"tau_rule": "radius"}
+    cfg = cpu.with_env({"tau_rule": "radius", "size": 64, "split": "apartments/test"})
+    assert cfg.env.size == 64 and cfg.scene_keys() == [("apartments", s) for s in range(1000, 1020)]
+    assert cfg.env_config().tau_rule == "radius" and cfg.to_json()["env"]["tau_rule"] == "radius"
     assert IM.ImitationConfig.from_json(cfg.to_json()) == cfg
     with pytest.raises(S.SettingError, match="mode 'eval'"):
-        cpu.with_env_settings({"mode": "train"})
+        cpu.with_env({"mode": "train"})
 
 
 def test_the_protocol_derives_its_envs_from_the_recorded_config(tmp_path):
@@ -191,7 +194,7 @@ def test_train_set_reaches_the_agent_config(monkeypatch, tmp_path):
     out = str(tmp_path / "run")
     assert cli.main(["train", "--out", out, "--set", "reward.time_penalty=0", "--set", "tau_k=50"]) == 130
     cfg = seen["cfg"]
-    assert cfg.time_penalty is False and cfg.env_config().tau_k == 50 and not seen["overwrite"]
+    assert cfg.env.reward.time_penalty is False and cfg.env.tau_k == 50 and not seen["overwrite"]
     assert cli.main(["train", "--out", out, "--overwrite"]) == 130 and seen["overwrite"]
 
 
@@ -241,7 +244,7 @@ def test_evaluate_capture_and_imitation_pass_the_settings_on(monkeypatch, tmp_pa
     assert cli.main(["capture", "--out", str(tmp_path / "c"), "--set", "tau_k=9"]) == 130
     assert seen["capture"]["env_kwargs"] == {"tau_k": 9}
     assert cli.main(["imitation", "train", "--out", str(tmp_path / "i"), "--set", "reward.time_penalty=0"]) == 130
-    assert seen["imitation"]["env_settings"] == {"reward.time_penalty": False}
+    assert seen["imitation"]["env"] == {"reward.time_penalty": False}
     assert "--set reward.time_penalty=0" in seen["imitation"]["command"]
 
 

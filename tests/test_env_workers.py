@@ -33,8 +33,10 @@ KILL_AT = 24  # the step after which a worker is killed: the 8th of the second r
 
 
 def _cfg(**kw):
-    base = dict(preset="test", total_steps=32, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1, scenes=SCENES,
-                bank_size=60, size=32, max_actions=12, milestones=(), checkpoint_minutes=60.0)
+    from autophoto.env.config import EnvConfig
+
+    base = dict(preset="test", total_steps=32, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1, milestones=(),
+                checkpoint_minutes=60.0, env=EnvConfig(scenes=SCENES, bank_size=60, size=32, max_actions=12))
     base.update(kw)
     return AgentConfig(**base)
 
@@ -141,8 +143,8 @@ def test_env_workers_must_split_the_environments_evenly():
         Placement(gpus=1.0)  # GPUs are declared to Ray only
     with pytest.raises(ValueError, match="worker cpus"):
         Placement(cpus=0)
-    # the count of env workers is where the run runs, not what it is: kept out of a 1-worker run's JSON
-    assert "env_workers" not in AgentConfig().to_json()
+    # the count of env workers is where the run runs, not what it is (a resumed run may change it)
+    assert AgentConfig().to_json()["env_workers"] == 1
     two = AgentConfig(env_workers=2)
     assert two.to_json()["env_workers"] == 2 and AgentConfig.from_json(two.to_json()) == two
 

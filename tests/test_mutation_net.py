@@ -86,8 +86,9 @@ def test_default_bank_of_2000_and_tau_of_the_100_nearest_reach_the_env(scorer, b
 def test_agent_config_defaults_reach_the_vector_env(scorer, bank_dir):
     """AgentConfig's default bank size and action cap reach ppo.make_env's environments."""
     from autophoto.agents.ppo import AgentConfig, make_env
+    from autophoto.env.config import EnvConfig
 
-    cfg = AgentConfig(n_envs=1, n_steps=8, n_minibatches=1, scenes=tuple(SCENES[:1]), size=SIZE)
+    cfg = AgentConfig(n_envs=1, n_steps=8, n_minibatches=1, env=EnvConfig(scenes=tuple(SCENES[:1]), size=SIZE))
     vec = make_env(cfg, scorer=scorer, bank_cache=bank_dir)
     vec.reset()
     bank = _bank(scorer, bank_dir, "/".join(map(str, SCENES[0])), 2000)
@@ -296,9 +297,10 @@ def test_ppo_hyperparameters_and_activations_reach_the_built_model(scorer, bank_
     from torch import nn
 
     from autophoto.agents import ppo
+    from autophoto.env.config import EnvConfig
 
     base = dict(preset="test", total_steps=64, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1,
-                scenes=tuple(SCENES), bank_size=60, size=SIZE, max_actions=12)
+                env=EnvConfig(scenes=tuple(SCENES), bank_size=60, size=SIZE, max_actions=12))
     env = ppo.make_env(ppo.AgentConfig(**base), scorer=scorer, bank_cache=bank_dir)
     model = ppo.make_model(ppo.AgentConfig(**base), env, device="cpu")
     from sb3_contrib import RecurrentPPO

@@ -28,12 +28,13 @@ CHILD = textwrap.dedent("""
     import torch
     from autophoto.aesthetics.model import ModelPreset, Scorer, make_model
     from autophoto.agents import ppo
+    from autophoto.env.config import EnvConfig
 
     out, cache = sys.argv[1], sys.argv[2]
     torch.manual_seed(0)
     scorer = Scorer(make_model(ModelPreset("tiny", 8, 32)))
     cfg = ppo.AgentConfig(preset="test", total_steps={total}, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1,
-                          scenes=(("apartments", 1000),), bank_size=60, size=32, max_actions=12,
+                          env=EnvConfig(scenes=(("apartments", 1000),), bank_size=60, size=32, max_actions=12),
                           milestones=({m1}, {m2}), checkpoint_minutes=0.0)
     ppo.train(cfg, out, resume=True, scorer=scorer, bank_cache=cache, device="cpu", progress=False)
 """).format(total=TOTAL, m1=5 * ROLLOUT, m2=15 * ROLLOUT)

@@ -175,10 +175,11 @@ def test_runs_is_a_leaf():
 @pytest.mark.slow
 def test_ppo_writes_its_config_and_versions_and_overwrite_starts_over(scorer, tmp_path):
     from autophoto.agents import ppo
+    from autophoto.env.config import EnvConfig
 
     cfg = ppo.AgentConfig(preset="test", total_steps=32, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1,
-                          scenes=(("apartments", 1000),), bank_size=60, size=32, max_actions=12, milestones=(),
-                          checkpoint_minutes=60.0)
+                          env=EnvConfig(scenes=(("apartments", 1000),), bank_size=60, size=32, max_actions=12),
+                          milestones=(), checkpoint_minutes=60.0)
     out = tmp_path / "run"
     ppo.train(cfg, out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
     assert ppo.AgentConfig.from_json(json.loads((out / "config.json").read_text())) == cfg

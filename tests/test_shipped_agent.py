@@ -11,7 +11,7 @@ import pytest
 
 import autophoto  # noqa: F401
 from autophoto.agents.baselines import make_baseline
-from autophoto.agents.ppo import SHIPPED_AGENT, load_agent
+from autophoto.agents.ppo import CPU, SHIPPED_AGENT, AgentConfig, load_agent
 from autophoto.evaluation import protocol as P
 from autophoto.evaluation.methods import SHIPPED_IMITATION, make_method
 
@@ -25,7 +25,8 @@ EPISODES = 16
 
 def test_card_describes_how_the_agent_was_made():
     assert CARD["command"].startswith("autophoto train --preset cpu")
-    assert "world" not in CARD["command"] and "env_settings" not in CARD["config"]
+    assert "world" not in CARD["command"]
+    assert AgentConfig.from_json(CARD["config"]).env == CPU.env  # the paper's env on the cpu preset's scenes
     assert CARD["config"]["preset"] == "cpu" and CARD["seed"] == CARD["config"]["seed"]
     assert CARD["aesthetic_model"] == "autophoto/weights/aesthetic-cpu.pt"
     assert {"torch", "stable_baselines3", "sb3_contrib", "mujoco"} <= set(CARD["versions"])

@@ -44,8 +44,11 @@ def test_the_chain_is_bound_together():
     agent, imitation = make_method("autophoto"), make_method("imitation")
     assert agent.scorer_hash == imitation.scorer_hash == scorer.hash == load_agent().scorer_hash
     assert scorer_for(agent).hash == scorer.hash  # the runtime's default for a given agent
-    for kind in ("agent", "imitation"):
-        assert not (read_card(shipped(kind))["config"].get("env_settings") or {}), kind
+    from autophoto.agents.imitation import ImitationConfig
+
+    for kind, cls in (("agent", AgentConfig), ("imitation", ImitationConfig)):  # the paper's env
+        env = cls.from_json(read_card(shipped(kind))["config"]).env
+        assert env == EnvConfig(scenes=tuple(("apartments", s) for s in range(32))), kind
 
 
 def test_a_card_records_the_papers_environment_as_its_standard_protocol(tmp_path):
@@ -87,10 +90,16 @@ def test_stored_settings_of_the_kept_looks_read_as_nothing_others_are_refused():
     with pytest.raises(settings.SettingError, match=f"made with {key}=1.*git checkout {RETIRED_AT}"):
         settings.stored({key: 1}, "run/config.json")
     # an agent's configuration as an earlier version wrote it
-    old = {**AgentConfig().to_json(), "env_settings": {key: kept, "tau_k": 50}}
-    assert dict(AgentConfig.from_json(old).env_settings) == {"tau_k": 50}
+    flat = {"preset": "cpu", "split": "apartments/train", "scenes": [], "bank_size": 2000}
+    old = {**flat, "env_settings": {key: kept, "tau_k": 50}}
+    assert AgentConfig.from_json(old).env == EnvConfig(tau_k=50)
     with pytest.raises(ValueError, match=RETIRED_AT):
         AgentConfig.from_json({**old, "env_settings": {key: 1}})
+    # and the nested form, whose env held it
+    nested = AgentConfig().to_json()
+    assert AgentConfig.from_json({**nested, "env": {**nested["env"], key: kept}}) == AgentConfig()
+    with pytest.raises(ValueError, match=RETIRED_AT):
+        AgentConfig.from_json({**nested, "env": {**nested["env"], key: 1}})
 
 
 def test_results_of_the_retired_looks_are_refused_the_kept_ones_read(tmp_path):

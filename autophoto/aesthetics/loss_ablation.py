@@ -18,7 +18,6 @@ data, every variant's Table I per split and training curve, versions. The result
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 from collections.abc import Sequence
@@ -98,12 +97,10 @@ def train_config(cfg: LossAblationConfig, variant: str, quick: bool | None = Non
     from .recipe import QUICK, recipe
 
     v = LOSS_VARIANTS[variant]
-    t = copy.deepcopy(recipe(cfg.preset, QUICK if quick is None else quick)["train"])
-    t.iterations, t.seed = int(cfg.iterations), int(cfg.seed)
-    t.warmup = min(t.warmup, max(1, t.iterations // 10))
-    t.lam, t.lam_sim, t.lam_expo = v.lam, v.lam_sim, v.lam_expo
-    t.__post_init__()
-    return t
+    t = recipe(cfg.preset, QUICK if quick is None else quick)["train"]
+    return dataclasses.replace(t, iterations=int(cfg.iterations), seed=int(cfg.seed),
+                               warmup=min(t.warmup, max(1, int(cfg.iterations) // 10)),
+                               lam=v.lam, lam_sim=v.lam_sim, lam_expo=v.lam_expo)
 
 
 def data_sets(cfg: LossAblationConfig, data_root, held_out: bool = True, progress: bool = True,

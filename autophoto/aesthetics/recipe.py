@@ -12,11 +12,12 @@ prints Table I for every model given, plus the pixel-statistics baseline.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import os
 from pathlib import Path
 
 from ..paths import WEIGHTS_DIR
-from .train import RECIPES, TrainConfig
+from .train import RECIPES
 
 QUICK = os.environ.get("AUTOPHOTO_QUICK") == "1"
 
@@ -35,9 +36,7 @@ def recipe(preset: str, quick: bool = QUICK) -> dict:
         raise ValueError(f"unknown preset {preset!r}; known: {', '.join(RECIPES)}")
     r = copy.deepcopy(RECIPES[preset])
     if quick:  # a smoke-sized run: same code path, tiny budgets
-        r["train"].iterations = 30
-        r["train"].warmup = 5
-        r["train"].batch_pairs = 4
+        r["train"] = dataclasses.replace(r["train"], iterations=30, warmup=5, batch_pairs=4)
         r["data"].update(ava_n=120, cpc_n=12)
     return r
 
@@ -101,15 +100,10 @@ def train_recipe(preset: str, out, data_root=None, resume: bool = False, modes=(
     r = recipe(preset, quick)
     cfgs = {}
     for mode in modes:
-        cfg: TrainConfig = copy.deepcopy(r["train"])
-        cfg.mode = mode
-        if iterations is not None:
-            cfg.iterations = int(iterations)
-        if threads is not None:
-            cfg.threads = threads
-        for k, v in (("lr", lr), ("warmup", warmup), ("init", init)):
-            if v is not None:
-                setattr(cfg, k, v)
+        over = {k: v for k, v in (("iterations", None if iterations is None else int(iterations)),
+                                   ("threads", threads), ("lr", lr), ("warmup", warmup), ("init", init))
+                if v is not None}
+        cfg = dataclasses.replace(r["train"], mode=mode, **over)
         cfgs[mode] = cfg
         check_run_dir(weights_file(cfg, out / ("ours" if mode == "full" else "ven")), resume, overwrite)
     if init is not None and not Path(init).is_file():

@@ -47,10 +47,11 @@ from .model import get_preset, make_model, preprocess, save_weights
 CKPT_FORMAT = "autophoto-aesthetic-train-v1"
 
 
-@dataclass
+@dataclass(frozen=True)
 class TrainConfig:
     """The aesthetic model's training recipe (Sec. 6.1): preset, iterations, pairs per batch, learning-rate
-    schedule, loss mode and weights, seed and checkpointing; recorded in every run's config and card."""
+    schedule, loss mode and weights, seed and checkpointing; recorded in every run's config and card.
+    Frozen: ``dataclasses.replace`` makes a variant (and checks it)."""
     preset: str = "cpu"
     iterations: int = 2000
     batch_pairs: int = AES_BATCH_SIZE  # Sec. 6.1: batch size 32

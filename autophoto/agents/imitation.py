@@ -45,7 +45,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +69,7 @@ from ..constants import (
     POLICY_TRUNK,
     VIEW_BANK_SIZE,
 )
+from ..env.config import EnvConfig
 from ..errors import load_error
 from ..paths import BANK_CACHE
 from ..runs import RunDir, check_config
@@ -294,12 +295,11 @@ def demo_env_config(scenes, bank_cache=BANK_CACHE, bank_size: int = VIEW_BANK_SI
     """The :class:`~autophoto.env.config.EnvConfig` demonstrations are recorded in: ``scenes``,
     ``mode='eval'`` (no re-sampled starts; the env's cap of 100 actions), the given knobs and any
     other EnvConfig ``settings`` (see :mod:`autophoto.env.settings`)."""
-    from ..env import settings as env_settings
-    from ..env.config import EnvConfig
+    from ..env import settings as env_keys
 
     base = EnvConfig(scenes=tuple(_scene_keys(scenes)), mode="eval", features=features, bank_size=int(bank_size),
                      bank_cache=bank_cache, size=int(size), max_actions=MAX_EPISODE_ACTIONS, progress=progress)
-    return env_settings.apply(base, settings)
+    return env_keys.apply(base, settings)
 
 
 def _quotas(n: int, k: int) -> list[int]:
@@ -733,88 +733,97 @@ class ImitationAgent(PPOAgent):
 
 
 # --- the recipe -----------------------------------------------------------------------------
+def _demo_env():
+    return EnvConfig(scenes=tuple(("apartments", s) for s in range(32)))  # the cpu agent's 32 training scenes
+
+
 @dataclass(frozen=True)
 class ImitationConfig:
-    """Everything that defines an imitation run (stored in the card)."""
+    """Everything that defines an imitation run (stored in the card): the demonstrations, the
+    behaviour cloning, and ``env``, the :class:`~autophoto.env.config.EnvConfig` the
+    demonstrations are recorded in (its runtime fields, mode 'eval' among them, are set when it
+    is built: :meth:`env_config`)."""
 
     preset: str = "cpu"
     n_demos: int = 2000
-    scenes: tuple = tuple(("apartments", s) for s in range(32))  # the cpu agent's 32 training scenes
+    env: EnvConfig = field(default_factory=_demo_env)
     seed: int = 0
-    bank_size: int = VIEW_BANK_SIZE
-    size: int = 128
     max_moves: int = DEFAULT_MAX_MOVES
-    features: str = "multi"
     epochs: int = IMITATION_EPOCHS
     lr: float = IMITATION_LR
     decay: float = IMITATION_LR_DECAY
     batch_size: int = 64
     val_fraction: float = 0.1
-    # every other EnvConfig setting of the demonstrations' env, as sorted (key, value) pairs
-    # (autophoto.env.settings: 'tau_k', 'reward.time_penalty', ...); empty: the paper's
-    env_settings: tuple = ()
 
-    # the EnvConfig settings this config holds in fields of its own: setting key -> field
-    ENV_FIELDS = {"scenes": "scenes", "features": "features", "bank_size": "bank_size", "size": "size"}
-    # settings that the recipe decides (the demonstrations are recorded in eval mode)
-    ENV_FIXED = {"mode": "demonstrations are recorded in mode 'eval'",
-                 "bank_cache": "give the view-bank folder with --bank-cache",
-                 "progress": "the recipe shows progress itself"}
+    #: the keys of the flat form (schema 1) that held environment settings (see :meth:`from_json`)
+    FLAT_ENV_KEYS = ("scenes", "features", "bank_size", "size")
+    #: why the recipe refuses a setting of the env's runtime fields (:data:`~autophoto.env.config.RUNTIME`)
+    RUNTIME_WHY = {"mode": "demonstrations are recorded in mode 'eval'",
+                   "bank_cache": "give the view-bank folder with --bank-cache",
+                   "progress": "the recipe shows progress itself"}
 
     def __post_init__(self):
-        from ..env import settings
+        from ..env.config import check_stored
 
-        object.__setattr__(self, "env_settings", settings.as_pairs(dict(self.env_settings)))
+        check_stored(self.env, "ImitationConfig")
 
     def scene_keys(self) -> list[tuple[str, int]]:
-        return _scene_keys(self.scenes if self.scenes else "apartments/train")
+        return self.env.scene_keys()
 
     def env_config(self, bank_cache=BANK_CACHE, progress: bool = True):
-        """The :class:`~autophoto.env.config.EnvConfig` the demonstrations are recorded in: this
-        config's scenes, features, bank size and view size, its ``env_settings``, mode 'eval'."""
-        return demo_env_config(self.scene_keys(), bank_cache=bank_cache, bank_size=self.bank_size, size=self.size,
-                               features=self.features, progress=progress, **dict(self.env_settings))
+        """``env`` as the demonstrations' env is built: mode 'eval', the bank cache, progress."""
+        return replace(self.env, mode="eval", bank_cache=bank_cache, progress=progress)
 
-    def with_env_settings(self, changes) -> ImitationConfig:
-        """A copy with EnvConfig settings (``{key: value}``, see :mod:`autophoto.env.settings`):
-        those this config holds go to its fields (``split`` chooses the scenes), the others to
-        ``env_settings``."""
-        from ..env import settings
+    def with_env(self, changes) -> ImitationConfig:
+        """A copy whose ``env`` has ``changes`` (an EnvConfig or ``{key: value}`` settings; see
+        :meth:`autophoto.agents.ppo.AgentConfig.with_env`)."""
+        from .ppo import apply_env
 
-        changes = dict(changes or {})
-        split = changes.pop("split", None)
-        if split is not None and "scenes" not in changes:
-            changes["scenes"] = tuple(_scene_keys(split))
-        own, rest = settings.route(changes, self.ENV_FIELDS, self.ENV_FIXED)
-        cfg = replace(self, **own, env_settings={**dict(self.env_settings), **rest})
-        cfg.env_config(bank_cache=None, progress=False)  # EnvConfig's checks, now
-        return cfg
+        return replace(self, env=apply_env(self.env, changes, self.RUNTIME_WHY))
 
     def to_json(self) -> dict:
-        d = asdict(self)
-        if d["env_settings"]:
-            d["env_settings"] = dict(self.env_settings)
-        else:
-            del d["env_settings"]  # the paper's environment: the JSON of earlier versions
+        from ..env.config import SCHEMA, env_to_json
+
+        d = {"schema": SCHEMA}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            d[f.name] = env_to_json(v) if f.name == "env" else v
         return _json_clean(d, "config")
 
     @classmethod
-    def from_json(cls, d: dict) -> ImitationConfig:
-        """The config of :meth:`to_json` (earlier versions' JSON too: unknown keys are left out,
-        missing ones take their defaults)."""
-        d = {k: v for k, v in d.items() if k in cls.__dataclass_fields__}
-        if "scenes" in d:
-            d["scenes"] = tuple(tuple(x) if isinstance(x, list) else x for x in d["scenes"])
-        if "env_settings" in d:
-            from ..env.settings import stored
+    def migrate(cls, d: dict) -> dict:
+        """A stored config (``to_json``'s, or the flat form of earlier versions) in today's nested
+        form (:func:`autophoto.env.config.migrate_flat`; the flat form's default scenes were the
+        32 of the cpu preset, an empty list the whole apartments/train split)."""
+        from ..env.config import migrate_flat
 
-            d["env_settings"] = tuple(stored(dict(d["env_settings"]), "the imitation run's configuration").items())
+        return migrate_flat(d, cls.FLAT_ENV_KEYS, base_env=_demo_env(), where="the imitation run's configuration")
+
+    @classmethod
+    def from_json(cls, d: dict) -> ImitationConfig:
+        """The config of :meth:`to_json` (a flat one of earlier versions migrated: :meth:`migrate`;
+        unknown keys are left out, missing ones take their defaults)."""
+        from ..env.config import env_from_json
+
+        d = cls.migrate(d)
+        d = {k: v for k, v in d.items() if k in cls.__dataclass_fields__}
+        if "env" in d:
+            d["env"] = env_from_json(d["env"], "the imitation run's configuration")
         return cls(**d)
+
+
+def _stored_config(d: dict) -> dict:
+    """A run's stored config read as this version reads it (:meth:`ImitationConfig.from_json`),
+    as JSON; one it cannot read is returned as it is (and then differs)."""
+    try:
+        return ImitationConfig.from_json(d).to_json()
+    except (TypeError, ValueError, AttributeError):
+        return d
 
 
 IMITATION_PRESETS = {
     # the paper: 17K demonstrations of the training scenes (our whole apartments/train split)
-    "paper": ImitationConfig(preset="paper", n_demos=IMITATION_DEMOS_PAPER, scenes=()),
+    "paper": ImitationConfig(preset="paper", n_demos=IMITATION_DEMOS_PAPER, env=_demo_env().replace(scenes=None)),
     # our 2-core CPU: measured 0.31 s per kept demonstration with the shipped scorer at 128 px on
     # one thread (scene load included; Greedy's paths are short, ~4 moves), so 2000 fit in ~10
     # minutes, plus the view banks of scenes not yet cached (~17 s each; the same 32 scenes as
@@ -830,16 +839,21 @@ def imitation_recipe(out, preset: str = "cpu", scorer=None, bank_cache=BANK_CACH
     resumed when there) and write ``out/imitation.pt`` with its card ``out/imitation.json``."""
     if preset not in IMITATION_PRESETS:
         raise ValueError(f"unknown imitation preset {preset!r}; known presets: {', '.join(IMITATION_PRESETS)}")
-    env_changes = overrides.pop("env_settings", None)
+    env_changes = overrides.pop("env", None)
+    from .ppo import _check_overrides
+
+    _check_overrides(ImitationConfig, overrides)
     cfg = replace(IMITATION_PRESETS[preset], **overrides)
     if env_changes:
-        cfg = cfg.with_env_settings(env_changes)
+        cfg = cfg.with_env(env_changes)
     out = Path(out)
     # one run: config.json (less the epochs, which may grow) must agree to go on; the demonstrations
     # and the behaviour cloning check their own files too
     run = RunDir(out, cfg.to_json(), resume=True, marks=("config.json", "demos.npz", BC_CHECKPOINT),
                  what="imitation run")
-    run.check_config(ignore=("epochs",), made_with="another imitation config",
+    stored = run.stored_config()  # an earlier version's flat config read as this version reads it
+    run.check_config(_stored_config(stored) if stored is not None else None, ignore=("epochs",),
+                     made_with="another imitation config",
                      hint="use the same options, or choose another --out")
     run.prepare()
     run.write_config()

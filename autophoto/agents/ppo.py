@@ -33,15 +33,13 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from ..constants import (
-    MAX_EPISODE_ACTIONS,
-    N_ACTIONS,
     PPO_CLIP_RANGE,
     PPO_ENT_COEF,
     PPO_GAE_LAMBDA,
@@ -55,8 +53,8 @@ from ..constants import (
     PPO_N_STEPS,
     PPO_TOTAL_STEPS_PAPER,
     PPO_VF_COEF,
-    VIEW_BANK_SIZE,
 )
+from ..env.config import EnvConfig
 from ..paths import BANK_CACHE, SHIPPED_AGENT, WEIGHTS_DIR, shipped  # noqa: F401 - re-exported
 from ..runs import RunDir, write_json
 from ..versions import versions
@@ -66,7 +64,11 @@ from .network import CheckpointError, PreLSTM, policy_kwargs  # noqa: F401 - re-
 
 @dataclass(frozen=True)
 class AgentConfig:
-    """Everything that defines a training run (stored in checkpoints and cards)."""
+    """Everything that defines a training run (stored in checkpoints and cards): the PPO recipe,
+    the policy, and ``env``, the :class:`~autophoto.env.config.EnvConfig` of the training
+    environments (its scenes: ``env.split``'s, or ``env.scenes``; features, actions, reward,
+    bank...). The env's runtime fields (mode, bank cache, progress) stay at their defaults: they
+    are set when the environments are built (:meth:`env_config`)."""
 
     preset: str = "cpu"
     total_steps: int = 300_000
@@ -81,23 +83,11 @@ class AgentConfig:
     clip_range: float = PPO_CLIP_RANGE
     vf_coef: float = PPO_VF_COEF
     max_grad_norm: float = PPO_MAX_GRAD_NORM
-    split: str = "apartments/train"
-    scenes: tuple = ()  # (family, seed) pairs; empty: the whole split
-    features: str = "multi"
-    n_actions: int = N_ACTIONS
+    env: EnvConfig = field(default_factory=EnvConfig)
     lstm: bool = True  # False: the "w/o LSTM" ablation (an MLP policy of the same widths)
-    score_diff: bool = True
-    exploration: bool = True
-    time_penalty: bool = True
-    bank_size: int = VIEW_BANK_SIZE
-    size: int = 128
-    max_actions: int = MAX_EPISODE_ACTIONS
     seed: int = 0
     checkpoint_minutes: float = 5.0
     milestones: tuple = PPO_MILESTONES
-    # every other EnvConfig setting of the training envs, as sorted (key, value) pairs
-    # (autophoto.env.settings: 'tau_k', 'reward.time_penalty_coef', ...); empty: the paper's
-    env_settings: tuple = ()
     # a fine-tune: the training checkpoint (latest.pt, step_N.pt, final.pt of another run) whose
     # policy weights, optimiser state and exploration counter zeta start this run; None: from scratch
     init_from: str | None = None
@@ -105,20 +95,19 @@ class AgentConfig:
     # learner staying in the training process; 1: all in the training process (autophoto.env.workers)
     env_workers: int = 1
 
-    # the EnvConfig settings this config holds in fields of its own: setting key -> field
-    ENV_FIELDS = {"split": "split", "scenes": "scenes", "features": "features", "n_actions": "n_actions",
-                  "reward.score_diff": "score_diff", "reward.exploration": "exploration",
-                  "reward.time_penalty": "time_penalty", "bank_size": "bank_size", "size": "size",
-                  "max_actions": "max_actions"}
-    # settings a training run decides itself
-    ENV_FIXED = {"mode": "training runs in mode 'train' (autophoto evaluate runs in 'eval')",
-                 "bank_cache": "give the view-bank folder with --bank-cache",
-                 "progress": "training shows its progress itself"}
+    #: the keys of the flat form (schema 1) that held environment settings (see :meth:`from_json`)
+    FLAT_ENV_KEYS = ("split", "scenes", "features", "n_actions", "score_diff", "exploration", "time_penalty",
+                     "bank_size", "size", "max_actions")
+    #: why a training run refuses a setting of the env's runtime fields (:data:`~autophoto.env.config.RUNTIME`)
+    RUNTIME_WHY = {"mode": "training runs in mode 'train' (autophoto evaluate runs in 'eval')",
+                   "bank_cache": "give the view-bank folder with --bank-cache",
+                   "progress": "training shows its progress itself"}
 
     def __post_init__(self):
-        from ..env import settings
+        from ..env.config import check_stored
 
-        object.__setattr__(self, "env_settings", settings.as_pairs(dict(self.env_settings)))
+        check_stored(self.env, "AgentConfig")
+        object.__setattr__(self, "milestones", tuple(self.milestones))
         if self.n_envs < 1 or self.n_steps < 1 or self.total_steps < 1:
             raise ValueError("n_envs, n_steps and total_steps must be >= 1")
         from ..env.workers import check_workers
@@ -133,97 +122,115 @@ class AgentConfig:
         return self.n_envs * self.n_steps // self.n_minibatches
 
     def scene_keys(self) -> list[tuple[str, int]]:
-        from ..world.scenes import split_seeds
-
-        if self.scenes:
-            return [tuple(s) for s in self.scenes]
-        family, seeds = split_seeds(self.split)
-        return [(family, s) for s in seeds]
+        return self.env.scene_keys()
 
     def env_config(self, mode: str = "train", bank_cache=BANK_CACHE, progress: bool = False):
-        """The :class:`~autophoto.env.config.EnvConfig` of this run's environments: its scenes,
-        the settings it holds in fields (:attr:`ENV_FIELDS`: features, actions, reward switches,
-        bank size, view size, action cap) and its ``env_settings``; every other environment knob
-        at the paper's default."""
-        from ..env import settings
-        from ..env.config import EnvConfig
+        """``env`` as this run's environments are built: with the runtime fields set."""
+        return replace(self.env, mode=mode, bank_cache=bank_cache, progress=progress)
 
-        own = {key: getattr(self, f) for key, f in self.ENV_FIELDS.items() if key not in ("split", "scenes")}
-        base = EnvConfig(scenes=tuple(self.scene_keys()), mode=mode, bank_cache=bank_cache, progress=progress)
-        return settings.apply(base, {**own, **dict(self.env_settings)})
-
-    def with_env_settings(self, changes) -> AgentConfig:
-        """A copy with EnvConfig settings (``{key: value}``, see :mod:`autophoto.env.settings`):
-        those this config holds go to its fields (``split`` replaces the scenes), the others to
-        ``env_settings``; :attr:`ENV_FIXED` ones are refused (SettingError, a ValueError)."""
-        from ..env import settings
-
-        changes = dict(changes or {})
-        if "split" in changes and "scenes" not in changes:
-            changes["scenes"] = ()  # the whole split
-        if changes.get("scenes") is None and "scenes" in changes:
-            changes["scenes"] = ()
-        own, rest = settings.route(changes, self.ENV_FIELDS, self.ENV_FIXED)
-        cfg = replace(self, **own, env_settings={**dict(self.env_settings), **rest})
-        cfg.env_config(bank_cache=None)  # EnvConfig's checks, now
-        return cfg
+    def with_env(self, changes) -> AgentConfig:
+        """A copy whose ``env`` has ``changes``: an :class:`~autophoto.env.config.EnvConfig`
+        (the new env), or ``{key: value}`` settings (:mod:`autophoto.env.settings`: ``"tau_k"``,
+        ``"reward.score_diff"``...; a ``split`` without ``scenes`` takes the whole split). A
+        runtime field (mode, bank_cache, progress) is refused (SettingError, a ValueError)."""
+        return replace(self, env=apply_env(self.env, changes, self.RUNTIME_WHY))
 
     def to_json(self) -> dict:
-        d = asdict(self)
-        if d["env_settings"]:
-            d["env_settings"] = dict(self.env_settings)
-        else:
-            del d["env_settings"]  # the paper's environment: the JSON of earlier versions
-        if d["init_from"] is None:
-            del d["init_from"]  # trained from scratch: the JSON of earlier versions
-        if d["env_workers"] == 1:
-            del d["env_workers"]  # all in one process: the JSON of earlier versions
-        d["batch_size"] = self.batch_size
+        """The nested form (schema :data:`~autophoto.env.config.SCHEMA`): every field, ``env``
+        its stored form (:func:`~autophoto.env.config.env_to_json`)."""
+        from ..env.config import SCHEMA, env_to_json
+
+        d = {"schema": SCHEMA}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            d[f.name] = env_to_json(v) if f.name == "env" else (list(v) if isinstance(v, tuple) else v)
         return d
 
     @classmethod
-    def from_json(cls, d: dict) -> AgentConfig:
-        d = {k: v for k, v in d.items() if k in cls.__dataclass_fields__}
-        for k in ("scenes", "milestones"):
-            if k in d:
-                d[k] = tuple(tuple(x) if isinstance(x, list) else x for x in d[k])
-        if "env_settings" in d:
-            from ..env.settings import stored
+    def migrate(cls, d: dict) -> dict:
+        """A stored config (``to_json``'s, or the flat form of earlier versions: checkpoints, cards,
+        grids) in today's nested form (:func:`autophoto.env.config.migrate_flat`)."""
+        from ..env.config import migrate_flat
 
-            d["env_settings"] = tuple(stored(dict(d["env_settings"]), "the agent's configuration").items())
+        return migrate_flat(d, cls.FLAT_ENV_KEYS, where="the agent's configuration", derived=("batch_size",))
+
+    @classmethod
+    def from_json(cls, d: dict) -> AgentConfig:
+        """The config of :meth:`to_json`, or of a flat (earlier) one migrated (:meth:`migrate`);
+        unknown keys are left out, missing ones take their defaults."""
+        from ..env.config import env_from_json
+
+        d = cls.migrate(d)
+        d = {k: v for k, v in d.items() if k in cls.__dataclass_fields__}
+        if "milestones" in d:
+            d["milestones"] = tuple(d["milestones"])
+        if "env" in d:
+            d["env"] = env_from_json(d["env"], "the agent's configuration")
         return cls(**d)
 
 
-PRESETS = {
-    # the paper's run: 1.5 M steps, 8 envs, library-default PPO; for a GPU machine
-    "paper": AgentConfig(preset="paper", total_steps=PPO_TOTAL_STEPS_PAPER),
-    # our 2-core CPU, measured (8 envs, real scorer, 1024-step rollouts): collecting takes ~8.3 s,
-    # the update 16 s with the paper's 8 minibatches of 128 but 1.3-2.0 s with 2 of 512, so the
-    # cpu recipe uses minibatches of 512 (same 4 epochs); 400k steps at ~95 steps/s plus the
-    # one-time view banks of its 32 training scenes (~17 s each) fit in 90 minutes
-    "cpu": AgentConfig(
-        preset="cpu",
-        total_steps=400_000,
-        n_minibatches=2,
-        scenes=tuple(("apartments", s) for s in range(32)),
-        checkpoint_minutes=5.0,
-    ),
-    # the paper's scale (Sec. 6.2: every training home, 1.5 M steps) with the cpu recipe's update;
-    # a milestone every 100k steps besides the authors', each kept for choosing on val
-    "paper-cpu": AgentConfig(
-        preset="paper-cpu",
-        total_steps=PPO_TOTAL_STEPS_PAPER,
-        n_minibatches=2,
-        milestones=tuple(sorted({*PPO_MILESTONES, *range(100_000, PPO_TOTAL_STEPS_PAPER + 1, 100_000)})),
-        checkpoint_minutes=5.0,
-    ),
-}
+def apply_env(env, changes, why=None):
+    """``env`` (an EnvConfig) with ``changes`` (an EnvConfig: it, or ``{key: value}`` settings; see
+    :meth:`AgentConfig.with_env`), runtime fields refused (``why``: the reason given for each)."""
+    from ..env import settings
+    from ..env.config import RUNTIME
+
+    if isinstance(changes, EnvConfig):
+        return changes
+    changes = dict(changes or {})
+    for k in changes:
+        if k in RUNTIME:
+            raise settings.SettingError(f"--set {k}: {(why or RUNTIME)[k]}")
+    if "split" in changes and "scenes" not in changes:
+        changes["scenes"] = None  # the whole split
+    if "scenes" in changes and not changes["scenes"]:
+        changes["scenes"] = None
+    return settings.apply(env, changes)
 
 
-def preset(name: str, **overrides) -> AgentConfig:
+# the paper's run: 1.5 M steps, 8 envs, library-default PPO; for a GPU machine
+PAPER = AgentConfig(preset="paper", total_steps=PPO_TOTAL_STEPS_PAPER)
+# our 2-core CPU, measured (8 envs, real scorer, 1024-step rollouts): collecting takes ~8.3 s,
+# the update 16 s with the paper's 8 minibatches of 128 but 1.3-2.0 s with 2 of 512, so the
+# cpu recipe uses minibatches of 512 (same 4 epochs); 400k steps at ~95 steps/s plus the
+# one-time view banks of its 32 training scenes (~17 s each) fit in 90 minutes
+CPU = AgentConfig(
+    preset="cpu",
+    total_steps=400_000,
+    n_minibatches=2,
+    env=EnvConfig(scenes=tuple(("apartments", s) for s in range(32))),
+    checkpoint_minutes=5.0,
+)
+# the paper's scale (Sec. 6.2: every training home, 1.5 M steps) with the cpu recipe's update;
+# a milestone every 100k steps besides the authors', each kept for choosing on val
+PAPER_CPU = AgentConfig(
+    preset="paper-cpu",
+    total_steps=PPO_TOTAL_STEPS_PAPER,
+    n_minibatches=2,
+    milestones=tuple(sorted({*PPO_MILESTONES, *range(100_000, PPO_TOTAL_STEPS_PAPER + 1, 100_000)})),
+    checkpoint_minutes=5.0,
+)
+#: the presets by name (``autophoto train --preset NAME``)
+PRESETS = {c.preset: c for c in (PAPER, CPU, PAPER_CPU)}
+
+
+def preset(name: str, env=None, **overrides) -> AgentConfig:
+    """The preset ``name`` with ``overrides`` (AgentConfig fields) and ``env`` (an EnvConfig, or
+    ``{key: value}`` environment settings applied to the preset's env: see :meth:`AgentConfig.with_env`)."""
     if name not in PRESETS:
         raise ValueError(f"unknown agent preset {name!r}; known presets: {', '.join(PRESETS)}")
-    return replace(PRESETS[name], **overrides)
+    _check_overrides(AgentConfig, overrides)
+    cfg = replace(PRESETS[name], **overrides)
+    return cfg.with_env(env) if env is not None else cfg
+
+
+def _check_overrides(cls, overrides) -> None:
+    names = {f.name for f in fields(cls)}
+    bad = sorted(set(overrides) - names)
+    if bad:
+        env = [k for k in bad if k in EnvConfig.field_names()]
+        hint = f"; {', '.join(env)} belong(s) to the env: pass env={{{env[0]!r}: ...}}" if env else ""
+        raise TypeError(f"{cls.__name__} has no field(s) {', '.join(bad)}{hint}")
 
 
 # -- environments and models -------------------------------------------------------------------
@@ -387,9 +394,9 @@ def read_init(cfg: AgentConfig) -> dict:
         hint = "" if "a fine-tune starts from" in str(e) else f"; a fine-tune starts from {what}"
         raise CheckpointError(f"--init-from: {e}{hint}") from None
     spec = network.PolicySpec.from_json(payload.get("spec"))
-    if spec.lstm != cfg.lstm or spec.n_actions != cfg.n_actions:
+    if spec.lstm != cfg.lstm or spec.n_actions != cfg.env.n_actions:
         raise CheckpointError(f"--init-from {path} holds a policy of {spec}, but this run trains one with "
-                              f"lstm={cfg.lstm}, n_actions={cfg.n_actions}; fine-tune with the flags it was "
+                              f"lstm={cfg.lstm}, n_actions={cfg.env.n_actions}; fine-tune with the flags it was "
                               "trained with (--no-lstm, --n-actions)")
     return payload
 
@@ -768,7 +775,7 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
         "seed": cfg.seed,
         "steps": steps,
         "wall_minutes": round(wall_s / 60, 1),
-        "data": {"scenes": [list(k) for k in cfg.scene_keys()], "bank_size": cfg.bank_size},
+        "data": {"scenes": [list(k) for k in cfg.scene_keys()], "bank_size": cfg.env.bank_size},
         "aesthetic_model": str(aesthetic_model),
         "aesthetic_hash": state.get("scorer_hash"),
         "learning_curve": curve[::step] + ([curve[-1]] if curve and (len(curve) - 1) % step else []),

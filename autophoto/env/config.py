@@ -122,6 +122,94 @@ class EnvConfig:
         return tuple(f.name for f in dataclasses.fields(cls))
 
 
+#: the fields that belong to the moment an environment is built, not to a stored run (a training run's,
+#: an imitation run's, an evaluation's): field -> who sets it. A stored config leaves them at their
+#: defaults; the code that builds the env sets them (``dataclasses.replace``).
+RUNTIME = {"mode": "set when the env is built (training runs in 'train', evaluation and demonstrations in 'eval')",
+           "bank_cache": "give the view-bank folder with --bank-cache",
+           "progress": "the command shows its progress itself"}
+#: the version of the nested form of the stored configs (AgentConfig, ImitationConfig, AblationConfig,
+#: EvalConfig): 1 was the flat form of earlier versions (the environment's knobs copied into the
+#: config's own fields, the others in a mapping of settings), read by :func:`migrate_flat`
+SCHEMA = 2
+#: where a flat (schema 1) config held an environment setting: its key -> the setting key
+FLAT_REWARD = {"score_diff": "reward.score_diff", "exploration": "reward.exploration",
+               "time_penalty": "reward.time_penalty"}
+
+
+def check_stored(cfg: EnvConfig, owner: str) -> None:
+    """Refuse an ``owner``'s env with a :data:`RUNTIME` field set (ValueError naming who sets it)."""
+    if not isinstance(cfg, EnvConfig):
+        raise ValueError(f"{owner}.env must be an EnvConfig, got {type(cfg).__name__}")
+    default = EnvConfig()
+    for name, who in RUNTIME.items():
+        if getattr(cfg, name) != getattr(default, name):
+            raise ValueError(f"{owner}.env.{name}={getattr(cfg, name)!r}: {name} is not part of a stored "
+                             f"configuration ({who})")
+
+
+def env_to_json(cfg: EnvConfig) -> dict:
+    """The stored form of an env config: every field but the :data:`RUNTIME` ones, ``reward`` an object."""
+    d = dataclasses.asdict(cfg)
+    for name in RUNTIME:
+        d.pop(name)
+    if d["scenes"] is not None:
+        d["scenes"] = [list(s) for s in d["scenes"]]
+    return d
+
+
+def env_from_json(d, where: str = "a stored configuration") -> EnvConfig:
+    """The env config of :func:`env_to_json` (missing fields take their defaults; a retired
+    setting holding its one kept value is dropped, see :func:`autophoto.env.settings.stored`)."""
+    from . import settings
+
+    if not isinstance(d, dict):
+        raise ValueError(f"{where}: env must be an object of EnvConfig's fields, got {type(d).__name__}")
+    d = settings.stored(d, where)
+    unknown = sorted(set(d) - set(EnvConfig.field_names()) - set(RUNTIME))
+    if unknown:
+        raise ValueError(f"{where}: env has no field(s) {', '.join(unknown)}; EnvConfig's fields are "
+                         f"{', '.join(EnvConfig.field_names())}")
+    d = {k: v for k, v in d.items() if k not in RUNTIME}
+    reward = d.pop("reward", None)
+    if isinstance(reward, dict):
+        reward = RewardConfig(**reward)
+    if d.get("scenes") is not None:
+        d["scenes"] = tuple(tuple(s) for s in d["scenes"])
+    return EnvConfig(**d, **({"reward": reward} if reward is not None else {}))
+
+
+def migrate_flat(d: dict, env_keys, base_env: EnvConfig | None = None, where: str = "a stored configuration",
+                 derived=()) -> dict:
+    """A stored config of the flat form (schema 1, no ``schema`` key) as the nested one (schema
+    :data:`SCHEMA`): the environment's settings it held in fields of its own (``env_keys``: its
+    keys among ``split``, ``scenes``, ``features``, ... and ``score_diff``, ``exploration``,
+    ``time_penalty`` for the reward's switches) and in its mapping of other settings move to
+    ``env`` (the env's stored form, :func:`env_to_json`), applied to ``base_env`` (default
+    EnvConfig's defaults: the flat form's defaults). An empty ``scenes`` (the flat form's whole
+    split) is None; the ``derived`` keys (values the flat form wrote for people, e.g. an agent's
+    ``batch_size``) are dropped. A nested config is returned as it is."""
+    from . import settings
+
+    d = dict(d)
+    if "schema" in d:
+        if d["schema"] != SCHEMA:
+            raise ValueError(f"{where} has schema {d['schema']!r}; this version reads {SCHEMA} (and the flat form)")
+        return d
+    changes = {}
+    for key in env_keys:
+        if key in d:
+            changes[FLAT_REWARD.get(key, key)] = d.pop(key)
+    changes.update(settings.stored(d.pop("env_settings", None) or {}, where))
+    if "scenes" in changes:
+        scenes = changes["scenes"]
+        changes["scenes"] = tuple(tuple(s) for s in scenes) if scenes else None
+    for key in derived:
+        d.pop(key, None)
+    env = settings.apply(base_env if base_env is not None else EnvConfig(), changes)
+    return {"schema": SCHEMA, **d, "env": env_to_json(env)}
+
+
 def build(base: EnvConfig | None = None, **changes) -> EnvConfig:
     """``base`` (default: :class:`EnvConfig`'s defaults) with ``changes``: the legacy keyword
     arguments of ``AutoPhotoEnv`` turned into a config."""
@@ -134,4 +222,4 @@ def build(base: EnvConfig | None = None, **changes) -> EnvConfig:
     return dataclasses.replace(base, **changes) if changes else base
 
 
-__all__ = ["EnvConfig", "build", "MODES", "FEATURES", "TAU_RULES", "RENDER_MODES", "CHOICES", "RANGES", "RETIRED", "RETIRED_AT"]
+__all__ = ["EnvConfig", "build", "RUNTIME", "SCHEMA", "check_stored", "env_to_json", "env_from_json", "migrate_flat", "MODES", "FEATURES", "TAU_RULES", "RENDER_MODES", "CHOICES", "RANGES", "RETIRED", "RETIRED_AT"]

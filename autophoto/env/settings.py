@@ -1,7 +1,7 @@
 """Environment settings as flat ``key=value`` pairs, derived from :class:`~autophoto.env.config.EnvConfig`.
 
-What ``autophoto ... --set KEY=VALUE`` parses, what an agent's or an imitation run's
-``env_settings`` and an evaluation's ``env_kwargs`` hold. A key is an EnvConfig field name, or
+What ``autophoto ... --set KEY=VALUE`` parses (into an agent's or an imitation run's ``env``),
+and what an evaluation's ``env_kwargs`` hold. A key is an EnvConfig field name, or
 ``reward.<field>`` for a field of its :class:`~autophoto.env.rewards.RewardConfig`; a value is
 parsed by the field's annotated type (bool, int, float, str, a path, ``none`` for an optional
 field, a JSON list for a tuple, a JSON object for a dataclass such as ``reward``), and checked

@@ -156,10 +156,17 @@ def agent_config(cfg: AblationConfig, variant: str, seed: int):
     """The :class:`~autophoto.agents.ppo.AgentConfig` of one grid point: the preset at the
     grid's step budget and ``seed``, the variant's overrides, the grid's env settings."""
     from ..agents import ppo
+    from ..env.config import FLAT_REWARD
 
-    a = ppo.preset(cfg.preset, **{**dict(cfg.agent_overrides), "total_steps": int(cfg.steps), "seed": int(seed),
-                                  **dict(VARIANTS[variant].overrides)})
-    return a.with_env_settings(dict(cfg.env_settings)) if cfg.env_settings else a
+    names = {f.name for f in fields(ppo.AgentConfig)}
+    over = {**dict(cfg.agent_overrides), "total_steps": int(cfg.steps), "seed": int(seed)}
+    env = dict(cfg.env_settings)
+    for k, v in VARIANTS[variant].overrides:
+        if k in names:
+            over[k] = v
+        else:
+            env[FLAT_REWARD.get(k, k)] = v
+    return ppo.preset(cfg.preset, env=env, **over)
 
 
 def _scorer(cfg: AblationConfig):
@@ -169,10 +176,10 @@ def _scorer(cfg: AblationConfig):
 def _agent_env_kwargs(acfg) -> dict:
     """The env settings an agent needs to act (its observation and action space), for the
     protocol's environments."""
-    from ..agents.ppo import AgentConfig
+    from ..env.config import EnvConfig
 
-    base = AgentConfig()
-    return {k: getattr(acfg, k) for k in ("features", "n_actions") if getattr(acfg, k) != getattr(base, k)}
+    base = EnvConfig()
+    return {k: getattr(acfg.env, k) for k in ("features", "n_actions") if getattr(acfg.env, k) != getattr(base, k)}
 
 
 def train_point(cfg: AblationConfig, variant: str, seed: int, out, scorer=None, bank_cache=BANK_CACHE,
@@ -252,8 +259,14 @@ def _shipped_point(cfg: AblationConfig, variant: str, seed: int) -> Path | None:
     card = read_card(path) if path.is_file() else None
     if not card:
         return None
+    from ..agents.ppo import AgentConfig
+
     want = json.loads(json.dumps(agent_config(cfg, variant, seed).to_json()))
-    ok = card.get("config") == want and int(card.get("steps", 0)) >= int(cfg.steps)
+    try:  # a card of an earlier version holds the flat form: read by migrating it
+        got = AgentConfig.from_json(card.get("config") or {}).to_json()
+    except (TypeError, ValueError):
+        got = None
+    ok = got == want and int(card.get("steps", 0)) >= int(cfg.steps)
     if ok and cfg.weights:
         ok = Path(str(card.get("aesthetic_model", ""))).name == Path(cfg.weights).name
     return path if ok else None

@@ -68,7 +68,7 @@ class CaptureEpisode:
 #: ``pictures(stage folder, episode) -> {label: file name in the folder}``
 Pictures = Callable[[Path, CaptureEpisode], Mapping[str, str]]
 # EnvConfig settings a capture decides itself: its scene and mode 'eval'
-CAPTURE_ENV_FIXED = {"split": "give the scene with --family and --seed", "scenes": "give the scene with --family "
+CAPTURE_ENV_OWN = {"split": "give the scene with --family and --seed", "scenes": "give the scene with --family "
                      "and --seed", "mode": "a capture runs in mode 'eval' (the protocol's)"}
 
 
@@ -152,8 +152,8 @@ def env_config(family: str, seed: int, bank_cache=BANK_CACHE, size: int = 128, b
 
     kw = dict(env_kwargs or {})
     for k in kw:
-        if k in CAPTURE_ENV_FIXED:
-            raise settings.SettingError(f"--set {k}: {CAPTURE_ENV_FIXED[k]}")
+        if k in CAPTURE_ENV_OWN:
+            raise settings.SettingError(f"--set {k}: {CAPTURE_ENV_OWN[k]}")
     base = EnvConfig(scenes=((family, int(seed)),), mode="eval", bank_cache=bank_cache, size=int(size),
                      bank_size=int(bank_size), progress=True)
     return settings.apply(base, kw)

@@ -80,7 +80,7 @@ RESUME_KEYS = MATCH_KEYS + ("scoring",)
 # EnvConfig fields the protocol sets itself (the scene, mode 'eval', the bank folder) or records
 # under their own keys (bank_size, size); every other setting is recorded in 'env_kwargs'
 PROTOCOL_ENV_OWN = ("split", "scenes", "mode", "bank_cache", "progress", "bank_size", "size")
-PROTOCOL_ENV_FIXED = ("split", "scenes", "mode")
+PROTOCOL_ENV_REFUSED = ("split", "scenes", "mode")
 
 
 def env_config(config: Mapping, scene=None, bank_cache=BANK_CACHE, method_kwargs: Mapping | None = None):
@@ -108,7 +108,7 @@ def protocol_env(bank_cache=BANK_CACHE, bank_size: int = VIEW_BANK_SIZE, size: i
     from ..env.config import EnvConfig
 
     env_kwargs = dict(env_kwargs or {})
-    fixed = sorted(set(env_kwargs) & set(PROTOCOL_ENV_FIXED))
+    fixed = sorted(set(env_kwargs) & set(PROTOCOL_ENV_REFUSED))
     if fixed:
         raise ValueError(f"the environment setting(s) {', '.join(fixed)} are the protocol's own (--set, env_kwargs): "
                          "it runs every method in mode 'eval' on its scenes; give those with --split or --family "

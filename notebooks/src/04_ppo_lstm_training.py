@@ -46,9 +46,9 @@ print("presets:", {k: (v.total_steps, v.n_envs, v.n_steps, v.batch_size) for k, 
 # stops the value loss's gradient there (see `autophoto/agents/ppo.py`).
 
 # %%
-small = ppo.preset("cpu", n_envs=2, n_steps=32, n_minibatches=2, n_epochs=2, bank_size=300 if QUICK else 2000,
-                   scenes=(("apartments", 0), ("apartments", 1)), total_steps=512 if QUICK else 8192,
-                   checkpoint_minutes=1.0, milestones=())
+small = ppo.preset("cpu", n_envs=2, n_steps=32, n_minibatches=2, n_epochs=2, total_steps=512 if QUICK else 8192,
+                   checkpoint_minutes=1.0, milestones=(),
+                   env={"bank_size": 300 if QUICK else 2000, "scenes": (("apartments", 0), ("apartments", 1))})
 env = ppo.make_env(small, scorer=scorer, bank_cache="runs/banks")
 model = ppo.make_model(small, env, device="cpu")
 print(model.policy)
@@ -396,15 +396,15 @@ print(", ".join(f"{kind} {100 * sum(n in names for n in named) / len(named):.1f}
 # top), makes the change and prints what the answer discusses.
 
 # %% [markdown]
-# **Question 1.** Build the policy network of section 1 again with `features="last"` added to
-# the `ppo.preset(...)` call that makes `small`. How wide is the first layer's input now, and by
+# **Question 1.** Build the policy network of section 1 again with `"features": "last"` added to
+# the `env` of the `ppo.preset(...)` call that makes `small`. How wide is the first layer's input now, and by
 # how many parameters does the network shrink?
 #
 # <details><summary>Answer</summary>
 #
 # ```python
 # n_multi = sum(p.numel() for p in model.policy.parameters())
-# last = replace(small, features="last")  # the same as ppo.preset("cpu", features="last", ...)
+# last = small.with_env({"features": "last"})  # the same as ppo.preset("cpu", env={..., "features": "last"})
 # env = ppo.make_env(last, scorer=scorer, bank_cache="runs/banks")
 # model_last = ppo.make_model(last, env, device="cpu")
 # env.close()

@@ -202,7 +202,7 @@ def episodes(agent, variant, key, n):
     acfg = A.agent_config(cfg, variant, cfg.seed)
     starts = start_states(key, n, seed=cfg.eval_seed)
     env = AutoPhotoEnv(scenes=[key], mode="eval", scorer=scorer, start_states=starts, bank_cache="runs/banks",
-                       bank_size=cfg.bank_size, n_actions=acfg.n_actions, features=acfg.features)
+                       bank_size=cfg.bank_size, n_actions=acfg.env.n_actions, features=acfg.env.features)
     out = []
     for _ in starts:
         env.reset()
