@@ -503,9 +503,9 @@ def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
             ck = Path(f"{args.checkpoint}.{rule}.json")
         print(f"budget rule {rule!r}: {', '.join(run_names)} on {len(scenes)} scenes x {args.episodes_per_scene} "
               "episodes", flush=True)
-        by_rule[rule] = P.evaluate(methods, scenes, episodes_per_scene=args.episodes_per_scene, seed=args.seed,
-                                   budget_rule=rule, budget_limit=args.budget_limit, bank_cache=args.bank_cache,
-                                   n_envs=args.n_envs, checkpoint=ck, env_kwargs=_settings(args),
+        config = P.eval_config(scenes, _settings(args), episodes_per_scene=args.episodes_per_scene, seed=args.seed,
+                               budget_rule=rule, budget_limit=args.budget_limit, n_envs=args.n_envs)
+        by_rule[rule] = P.evaluate(methods, config=config, bank_cache=args.bank_cache, checkpoint=ck,
                                    scorer=_eval_scorer(args))
     return P.combine_budget_rules(by_rule) if len(by_rule) > 1 else next(iter(by_rule.values()))
 
@@ -1269,11 +1269,12 @@ def _add_study_web(st) -> None:
 
 
 def cmd_ablate(args) -> int:
+    from .agents import ppo
     from .evaluation.ablate import ABLATION_STEPS, AblationConfig, ablate, table3_markdown
 
-    cfg = AblationConfig(preset=args.preset, steps=args.steps or ABLATION_STEPS, seed=args.seed,
-                         spread_seed=None if args.no_spread else args.seed + 1, weights=args.weights,
-                         env_settings=tuple(sorted(_settings(args).items())),
+    # the grid's agent: the preset at the grid's budget and seed, --set KEY=VALUE in its env
+    agent = ppo.preset(args.preset, env=_settings(args), total_steps=args.steps or ABLATION_STEPS, seed=args.seed)
+    cfg = AblationConfig(agent=agent, spread_seed=None if args.no_spread else args.seed + 1, weights=args.weights,
                          splits=tuple(args.split or ("apartments/test", "lofts/test")),
                          episodes_per_scene=args.episodes_per_scene)
     t3 = ablate(cfg, args.out, only=args.only, resume=args.resume, overwrite=args.overwrite,

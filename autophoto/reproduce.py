@@ -157,7 +157,17 @@ def _ablate_config(root: str) -> dict:
     """The ``ablate.json`` that ``autophoto ablate --preset cpu --weights ROOT/...`` writes."""
     from .evaluation.ablate import AblationConfig
 
-    return AblationConfig(preset="cpu", weights=AESTHETIC.format(root=root)).to_json()
+    return AblationConfig(weights=AESTHETIC.format(root=root)).to_json()  # the cpu preset's grid
+
+
+def _ablation_json(d: Mapping) -> dict:
+    """A grid's stored config (either form) as this version writes it."""
+    from .evaluation.ablate import AblationConfig
+
+    try:
+        return json.loads(json.dumps(AblationConfig.from_json(dict(d)).to_json()))
+    except (TypeError, ValueError, AttributeError):
+        return dict(d)
 
 
 def _agent_config(root: str) -> dict:
@@ -327,6 +337,7 @@ STAGES: tuple[Stage, ...] = (
           what="Table III: 7 ablation variants (+ a second seed of two), 150k steps each, evaluated at 20 "
                "episodes a scene",
           partial=("ablate/ablate.json",), config_files=("ablate/ablate.json",), config=_ablate_config,
+          read_config=_ablation_json,
           depends=("aesthetic", "banks-train", "banks-test", "banks-lofts"), resume_args=("--resume",),
           duration_s=round((493 + 9 * 4) * 60 / 2), estimated=True,
           source="measured for the shipped Table III (150,528 steps a point): the nine points' training took "

@@ -59,11 +59,22 @@ def write_json(path, obj, indent: int | None = 1) -> Path:
 def config_diff(stored: Mapping, now: Mapping, keys: Iterable[str] | None = None,
                 ignore: Iterable[str] = ()) -> list[tuple[str, object, object]]:
     """``[(key, stored value, value now)]`` for the ``keys`` (default: every key of either) whose
-    JSON values differ; ``ignore`` names keys that may change (a larger step budget...)."""
+    JSON values differ; ``ignore`` names keys that may change (a larger step budget...). Where
+    both hold an object (a nested config), its differing keys are listed in dotted form
+    (``agent.total_steps``), and ``ignore`` may name them so too."""
     a, b = plain(dict(stored)), plain(dict(now))
     skip = set(ignore)
     names = list(keys) if keys is not None else sorted(set(a) | set(b))
-    return [(k, a.get(k), b.get(k)) for k in names if k not in skip and a.get(k) != b.get(k)]
+    out = []
+    for k in names:
+        if k in skip or a.get(k) == b.get(k):
+            continue
+        if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
+            sub = {s.partition(".")[2] for s in skip if s.startswith(f"{k}.")}
+            out += [(f"{k}.{n}", x, y) for n, x, y in config_diff(a[k], b[k], ignore=sub)]
+        else:
+            out.append((k, a.get(k), b.get(k)))
+    return out
 
 
 def describe_diff(diff: Sequence[tuple[str, object, object]]) -> str:

@@ -9,18 +9,21 @@ from pathlib import Path
 
 import pytest
 
+from autophoto.agents import ppo
+from autophoto.env.config import EnvConfig
 from autophoto.errors import RunConfigError, RunExistsError
 from autophoto.evaluation import ablate as A
 from autophoto.evaluation.names import PAPER_TABLE_III
 
-TINY = (("n_envs", 2), ("n_steps", 16), ("n_minibatches", 2), ("n_epochs", 1), ("bank_size", 60), ("size", 32),
-        ("max_actions", 12), ("milestones", ()), ("checkpoint_minutes", 60.0),
-        ("scenes", (("apartments", 1000),)))
+TINY = dict(n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1, milestones=(), checkpoint_minutes=60.0,
+            env=EnvConfig(bank_size=60, size=32, max_actions=12, scenes=(("apartments", 1000),)))
 
 
-def _cfg(**kw):
-    base = dict(steps=64, splits=("apartments/1001",), episodes_per_scene=2, agent_overrides=TINY, bank_size=60,
-                size=32, spread_seed=None)
+def _cfg(steps=64, env=None, **kw):
+    """A tiny grid: ``steps`` a point, ``env`` settings of its agent's env."""
+    agent = ppo.preset("cpu", total_steps=steps, **TINY)
+    base = dict(agent=agent.with_env(env) if env else agent, splits=("apartments/1001",), episodes_per_scene=2,
+                spread_seed=None)
     base.update(kw)
     return A.AblationConfig(**base)
 
@@ -28,31 +31,38 @@ def _cfg(**kw):
 def test_every_variant_changes_exactly_its_fields():
     cfg = A.AblationConfig()
     full = A.agent_config(cfg, "full", 0)
-    assert full.total_steps == A.ABLATION_STEPS and (full.lstm, full.features, full.n_actions) == (True, "multi", 9)
+    assert full.total_steps == A.ABLATION_STEPS and (full.lstm, full.env.features, full.env.n_actions) == (
+        True, "multi", 9)
+    assert full == cfg.agent  # the grid's agent, at its seed
+
+    def knobs(a):
+        return {"score_diff": a.env.reward.score_diff, "exploration": a.env.reward.exploration, "lstm": a.lstm,
+                "features": a.env.features, "n_actions": a.env.n_actions}
+
     want = {"no-score-diff-exploration": {"score_diff": False, "exploration": False},
             "no-score-diff": {"score_diff": False}, "no-exploration": {"exploration": False},
             "no-lstm": {"lstm": False}, "last-layer": {"features": "last"}, "five-actions": {"n_actions": 5}}
     for name, fields in want.items():
-        a = A.agent_config(cfg, name, 0)
-        changed = {k for k in ("score_diff", "exploration", "lstm", "features", "n_actions")
-                   if getattr(a, k) != getattr(full, k)}
-        assert changed == set(fields) and all(getattr(a, k) == v for k, v in fields.items()), name
+        a, b = knobs(A.agent_config(cfg, name, 0)), knobs(full)
+        changed = {k for k in a if a[k] != b[k]}
+        assert changed == set(fields) and all(a[k] == v for k, v in fields.items()), name
     assert set(A.VARIANTS) == set(PAPER_TABLE_III["success_pct"])  # every row has the paper's numbers
     # the full model and the w/o-LSTM variant also get a second seed
     assert cfg.points()[-2:] == [("full", 1), ("no-lstm", 1)] and len(cfg.points()) == 9
-    other = A.agent_config(A.AblationConfig(env_settings=(("tau_k", 50),)), "no-lstm", 3)
-    assert other.seed == 3 and ("tau_k", 50) in tuple(map(tuple, other.env_settings))
+    grid = A.AblationConfig(agent=A.AblationConfig().agent.with_env({"tau_k": 50}))
+    other = A.agent_config(grid, "no-lstm", 3)
+    assert other.seed == 3 and other.env.tau_k == 50 and A.eval_config(grid).env == EnvConfig(tau_k=50, scenes=A.eval_config(A.AblationConfig()).env.scenes)
 
 
 def test_bad_grids_are_refused_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="unknown ablation variant.*no-memory"):
         A.AblationConfig(variants=("full", "no-memory"))
-    with pytest.raises(ValueError, match="steps must be an integer >= 1"):
-        A.AblationConfig(steps=0)
+    with pytest.raises(ValueError, match="total_steps must be >= 1"):
+        A.AblationConfig(agent=ppo.preset("cpu", total_steps=0))
     with pytest.raises(ValueError, match="--only five: not in this grid"):
         A.ablate(_cfg(), tmp_path / "g", only=["five"])
     with pytest.raises(ValueError, match="bank_sise"):  # a misspelt env setting, before any folder is made
-        A.ablate(_cfg(env_settings=(("bank_sise", 60),)), tmp_path / "g")
+        A.ablate(_cfg(env={"bank_sise": 60}), tmp_path / "g")
     with pytest.raises(FileNotFoundError):
         A.ablate(_cfg(weights=str(tmp_path / "none.pt")), tmp_path / "g")
     assert not (tmp_path / "g").exists()
@@ -66,7 +76,7 @@ def test_a_grid_refuses_another_configuration(tmp_path):
     with pytest.raises(RunExistsError, match="--resume"):
         A.open_grid(_cfg(), out)
     A.open_grid(_cfg(), out, resume=True)  # the same grid continues
-    with pytest.raises(RunConfigError, match=r"steps: 64 stored, 128 now"):
+    with pytest.raises(RunConfigError, match=r"agent.total_steps: 64 stored, 128 now"):
         A.open_grid(_cfg(steps=128), out, resume=True)
     A.open_grid(_cfg(variants=("full",)), out, resume=True)  # running fewer variants is not a change
 
@@ -242,11 +252,11 @@ def test_a_curve_is_smoothed_by_a_centred_moving_average_and_seeds_become_a_band
 
 def test_the_quick_grid_is_tiny_and_notebook_table3_reads_the_shipped_table_or_a_grid(tmp_path, monkeypatch):
     q = A.quick_grid()
-    assert q.variants == ("no-lstm", "full") and q.spread_seed is None and q.steps == 512
-    assert [v for v, _ in q.points()] == ["no-lstm", "full"] and q.bank_size == 300
+    assert q.variants == ("no-lstm", "full") and q.spread_seed is None and q.agent.total_steps == 512
+    assert [v for v, _ in q.points()] == ["no-lstm", "full"] and q.agent.env.bank_size == 300
     acfg = A.agent_config(q, "no-lstm", 0)
     assert (acfg.n_envs, acfg.n_steps, acfg.total_steps, acfg.lstm) == (2, 64, 512, False)
-    assert A.quick_grid(variants=("full",), steps=256).steps == 256
+    assert A.quick_grid(variants=("full",), steps=256).agent.total_steps == 256
 
     calls = []
 
@@ -314,16 +324,28 @@ def test_the_shipped_table3_loads_as_json_or_is_refused(tmp_path):
 
 
 def test_a_grid_config_round_trips_through_json():
-    cfg = A.AblationConfig(steps=2048, env_settings=(("tau_k", 50),), variants=("no-lstm", "full"),
-                           agent_overrides=(("scenes", (("apartments", 0), ("apartments", 1))), ("n_envs", 2)))
+    agent = ppo.preset("cpu", total_steps=2048, n_envs=2,
+                       env={"tau_k": 50, "scenes": (("apartments", 0), ("apartments", 1))})
+    cfg = A.AblationConfig(agent=agent, variants=("no-lstm", "full"))
     back = A.AblationConfig.from_json(json.loads(json.dumps(cfg.to_json())))
     assert back == cfg
-    # a grid of an earlier version that recorded the looks kept: read as the same grid
-    old = {**cfg.to_json(), "env_settings": [["world", 2], ["tau_k", 50]]}
-    assert A.AblationConfig.from_json(old) == cfg
     assert A.agent_config(back, "no-lstm", 0) == A.agent_config(cfg, "no-lstm", 0)
     with pytest.raises(ValueError, match="not fields of an ablation grid's config: stepz"):
         A.AblationConfig.from_json({**cfg.to_json(), "stepz": 1})
+    # the flat form of earlier versions (a grid's ablate.json, a Table III's config), migrated; one
+    # that recorded the looks kept reads as the same grid
+    flat = {"preset": "cpu", "steps": 2048, "seed": 0, "spread_seed": 1, "weights": None,
+            "env_settings": [["world", 2], ["tau_k", 50]], "splits": ["apartments/test", "lofts/test"],
+            "episodes_per_scene": 20, "eval_seed": 0, "variants": ["no-lstm", "full"],
+            "agent_overrides": [["scenes", [["apartments", 0], ["apartments", 1]]], ["n_envs", 2]],
+            "bank_size": 2000, "size": 128}
+    assert A.AblationConfig.from_json(flat) == cfg
+    assert A.AblationConfig.migrate(flat) == json.loads(json.dumps(cfg.to_json()))
+    with pytest.raises(ValueError, match="one bank_size for both"):
+        A.AblationConfig.from_json({**flat, "bank_size": 60})
+    # the shipped Table III's grid is today's default one
+    shipped = json.loads((A.WEIGHTS_DIR / "table3.json").read_text())["config"]
+    assert A.AblationConfig.from_json(shipped) == A.AblationConfig(weights="autophoto/weights/aesthetic-cpu.pt")
 
 
 @pytest.mark.slow

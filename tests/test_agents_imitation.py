@@ -303,3 +303,20 @@ def test_ship_needs_a_recorded_table2_and_keeps_it(tmp_path):
         assert torch.equal(a, b)
     with pytest.raises(ValueError, match="already"):
         IM.ship(out, out)
+
+
+# the paper imitation preset's config as the flat form (schema 1) of earlier versions wrote it
+FLAT_PAPER_IMITATION = json.loads('{"preset": "paper", "n_demos": 17000, "scenes": [], "seed": 0, "bank_size": 2000, "size": 128, "max_moves": 40, "features": "multi", "epochs": 50, "lr": 0.0001, "decay": 0.95, "batch_size": 64, "val_fraction": 0.1}')
+
+
+def test_a_flat_imitation_config_migrates_to_the_equal_nested_one():
+    from autophoto.env.config import SCHEMA, EnvConfig
+
+    nested = IM.ImitationConfig.migrate(FLAT_PAPER_IMITATION)
+    assert nested["schema"] == SCHEMA and "scenes" not in nested and nested["batch_size"] == 64
+    assert IM.ImitationConfig.from_json(FLAT_PAPER_IMITATION) == IM.IMITATION_PRESETS["paper"]
+    assert IM.IMITATION_PRESETS["paper"].env == EnvConfig()  # the whole apartments/train split
+    # a flat config without scenes had the cpu preset's 32; its other settings land in the env
+    flat = {k: v for k, v in FLAT_PAPER_IMITATION.items() if k != "scenes"}
+    got = IM.ImitationConfig.from_json({**flat, "size": 64, "env_settings": {"tau_rule": "radius"}})
+    assert got.env == IM.IMITATION_PRESETS["cpu"].env.replace(size=64, tau_rule="radius")

@@ -262,8 +262,8 @@ def test_an_agent_refuses_another_aesthetic_model(scorer, tmp_path):
     with pytest.raises(ValueError, match="retrain"):
         check_scorer(agent, other)
     with pytest.raises(ValueError, match=other.hash):
-        P.evaluate({"autophoto": agent}, [SCENES[0]], episodes_per_scene=1, scorer=other, bank_cache=tmp_path,
-                   bank_size=60, size=32, n_envs=1, progress=False)
+        P.evaluate({"autophoto": agent}, P.eval_config([SCENES[0]], bank_size=60, size=32, episodes_per_scene=1,
+                                                       n_envs=1), scorer=other, bank_cache=tmp_path, progress=False)
 
 
 @pytest.mark.slow

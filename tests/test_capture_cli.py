@@ -71,10 +71,13 @@ def test_table2_rows_for_both_budget_rules(scorer, tmp_path):
     from autophoto.agents.baselines import make_baseline
     from autophoto.evaluation import protocol as P
 
-    kw = dict(scenes=[KEY], episodes_per_scene=2, scorer=scorer, bank_cache=tmp_path, bank_size=60, size=32,
-              n_envs=1, progress=False)
-    moves = P.evaluate({"greedy": make_baseline("greedy")}, budget_rule="moves", **kw)
-    acts = P.evaluate({"greedy": make_baseline("greedy")}, budget_rule="actions", **kw)
+    kw = dict(scorer=scorer, bank_cache=tmp_path, progress=False)
+
+    def config(rule):
+        return P.eval_config([KEY], bank_size=60, size=32, episodes_per_scene=2, n_envs=1, budget_rule=rule)
+
+    moves = P.evaluate({"greedy": make_baseline("greedy")}, config("moves"), **kw)
+    acts = P.evaluate({"greedy": make_baseline("greedy")}, config("actions"), **kw)
     both = P.combine_budget_rules({"moves": moves, "actions": acts})
     assert set(both["methods"]) == {"greedy", "greedy@actions"}
     # under 16 actions Greedy cannot afford one round of 8 probes + undos: it captures at once

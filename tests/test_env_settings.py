@@ -130,11 +130,15 @@ def test_evaluate_records_and_uses_the_settings(scorer, bank_dir):
     from autophoto.agents.baselines import make_baseline
     from autophoto.evaluation import protocol as P
 
-    kw = dict(scenes=[KEY], episodes_per_scene=1, scorer=scorer, bank_cache=bank_dir, bank_size=60, size=32,
-              n_envs=1, progress=False)
-    res = P.evaluate({"random": make_baseline("random")}, env_kwargs={"max_actions": 40}, **kw)
+    kw = dict(scorer=scorer, bank_cache=bank_dir, progress=False)
+
+    def config(env_kwargs=None):
+        return P.eval_config([KEY], env_kwargs, bank_size=60, size=32, episodes_per_scene=1, n_envs=1)
+
+    res = P.evaluate({"random": make_baseline("random")}, config({"max_actions": 40}), **kw)
+    assert config({"max_actions": 40}).env == EnvConfig(scenes=(KEY,), bank_size=60, size=32, max_actions=40)
     assert res["config"]["env_kwargs"] == {"max_actions": 40}
-    plain = P.evaluate({"random": make_baseline("random")}, **kw)
+    plain = P.evaluate({"random": make_baseline("random")}, config(), **kw)
     assert plain["config"]["env_kwargs"] == {}
 
 
@@ -240,7 +244,7 @@ def test_evaluate_capture_and_imitation_pass_the_settings_on(monkeypatch, tmp_pa
     monkeypatch.setattr(ppo, "load_agent", lambda *a, **k: object())
     monkeypatch.setattr("autophoto.evaluation.methods.make_method", lambda *a, **k: object())
     assert cli.main(["evaluate", "--methods", "random", "--set", "max_actions=40"]) == 130
-    assert seen["evaluate"]["env_kwargs"] == {"max_actions": 40}
+    assert seen["evaluate"]["config"].env.max_actions == 40
     assert cli.main(["capture", "--out", str(tmp_path / "c"), "--set", "tau_k=9"]) == 130
     assert seen["capture"]["env_kwargs"] == {"tau_k": 9}
     assert cli.main(["imitation", "train", "--out", str(tmp_path / "i"), "--set", "reward.time_penalty=0"]) == 130

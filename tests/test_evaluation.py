@@ -67,11 +67,12 @@ class VecMethod:
         return out
 
 
-def _run(scorer, banks, methods, **kw):
-    base = dict(scenes=[SCENE], episodes_per_scene=3, seed=0, scorer=scorer, bank_cache=banks, bank_size=60, size=32,
-                n_envs=2, progress=False)
+def _run(scorer, banks, methods, checkpoint=None, **kw):
+    """``evaluate`` of a small config (``kw``: other EvalConfig fields, or eval_config's settings)."""
+    base = dict(episodes_per_scene=3, seed=0, bank_size=60, size=32, n_envs=2)
     base.update(kw)
-    return P.evaluate(methods, **base)
+    config = P.eval_config(base.pop("scenes", [SCENE]), **base)
+    return P.evaluate(methods, config, scorer=scorer, bank_cache=banks, checkpoint=checkpoint, progress=False)
 
 
 # ------------------------------------------------------------------------------ summaries

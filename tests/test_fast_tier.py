@@ -382,8 +382,8 @@ def test_evaluation_resume_skips_the_finished_blocks(tmp_path):
     from autophoto.evaluation import protocol as P
 
     scorer = FakeScorer()
-    kw = dict(scenes=[KEY, KEY2], episodes_per_scene=2, scorer=scorer, bank_cache=tmp_path / "banks", bank_size=6,
-              size=SIZE, n_envs=1, progress=False)
+    kw = dict(config=P.eval_config([KEY, KEY2], bank_size=6, size=SIZE, episodes_per_scene=2, n_envs=1),
+              scorer=scorer, bank_cache=tmp_path / "banks", progress=False)
     ck = tmp_path / "ck.json"
     a, b = _CountingCapture(), _CountingCapture()
     full = P.evaluate({"a": a, "b": b}, checkpoint=ck, **kw)

@@ -67,7 +67,7 @@ def test_paper_setup_constants():
     from autophoto.agents.ppo import AgentConfig
 
     cfg = AgentConfig()
-    assert (cfg.bank_size, cfg.max_actions, cfg.gamma, cfg.ent_coef) == (2000, 100, 0.99, 0.01)
+    assert (cfg.env.bank_size, cfg.env.max_actions, cfg.gamma, cfg.ent_coef) == (2000, 100, 0.99, 0.01)
 
 
 @pytest.mark.slow

@@ -405,8 +405,8 @@ def test_resumed_evaluation_is_byte_identical(scorer, tmp_path):
     from autophoto.agents.baselines import make_baseline
     from autophoto.evaluation import protocol as P
 
-    kw = dict(scenes=[KEY], episodes_per_scene=2, scorer=scorer, bank_cache=tmp_path, bank_size=60, size=64,
-              n_envs=3, progress=False)
+    kw = dict(config=P.eval_config([KEY], bank_size=60, size=64, episodes_per_scene=2, n_envs=3), scorer=scorer,
+              bank_cache=tmp_path, progress=False)
     full = P.dumps_results(P.evaluate({"greedy": make_baseline("greedy"), "autophoto": NeighbourStep()}, **kw))
     ck = tmp_path / "ck.json"
     with pytest.raises(InterruptedError):  # after Greedy's episodes were checkpointed

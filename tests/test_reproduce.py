@@ -289,10 +289,18 @@ def test_a_real_stage_with_another_config_is_stale_naming_the_field(tmp_path):
     table3 = next(s for s in R.STAGES if s.name == "table3")
     grid = table3.expected_config(tmp_path)
     # the root's model, not the shipped one
-    assert grid["weights"] == f"{tmp_path}/aesthetics/ours/aesthetic-cpu.pt" and grid["env_settings"] == []
+    assert grid["weights"] == f"{tmp_path}/aesthetics/ours/aesthetic-cpu.pt" and grid["agent"] == card_of_grid(grid)
     _write(tmp_path / "ablate/ablate.json", json.dumps({**grid, "weights": None}))
     assert R.stage_state(table3, tmp_path) == (f"stale: ablate/ablate.json: weights null stored, "
                                                f"\"{tmp_path}/aesthetics/ours/aesthetic-cpu.pt\" expected")
+
+
+def card_of_grid(grid):
+    """The agent of Table III's grid: the cpu preset at the grid's budget, the paper's env."""
+    from autophoto.agents import ppo
+    from autophoto.evaluation.ablate import ABLATION_STEPS
+
+    return json.loads(json.dumps(ppo.preset("cpu", total_steps=ABLATION_STEPS).to_json()))
 
 
 def _materialise(stage, root: Path) -> None:
@@ -398,7 +406,7 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
     assert st["data-ava"].expected_config(root) == {"split": "apartments/train", "n": data["ava_n"], "seed": 0,
                                                     "size": data["size"]}
     assert st["data-cpc"].expected_config(root)["size"] == list(data["cpc_size"])
-    assert [s for _, s in ppo.preset("cpu").scenes] == list(R.TRAIN_SCENES) == list(split_seeds("apartments/train")[1][:32])
+    assert [s for _, s in ppo.preset("cpu").env.scenes] == list(R.TRAIN_SCENES) == list(split_seeds("apartments/train")[1][:32])
     assert R.TEST_APARTMENTS == split_seeds("apartments/test")[1] and R.TEST_LOFTS == split_seeds("lofts/test")[1]
     t2 = parser.parse_args(st["table2"].command(root))
     assert st["table2"].expected_config(root)["scenes"] == [list(k) for k in scene_keys(t2.split)]

@@ -225,8 +225,9 @@ def test_evaluation_checkpoint_mismatch_names_the_keys(scorer, tmp_path):
     P.save_results({"format": P.CHECKPOINT_FORMAT, "config": {"protocol": P.PROTOCOL, "budget_limit": 16},
                     "completed": [], "episodes": {}}, ck)
     with pytest.raises(RunConfigError) as e:  # refused before any environment is built
-        P.evaluate({"random": make_baseline("random")}, [("apartments", 1000)], episodes_per_scene=1,
-                   budget_limit=8, scorer=scorer, bank_cache=tmp_path / "banks", checkpoint=ck, progress=False)
+        P.evaluate({"random": make_baseline("random")},
+                   P.eval_config([("apartments", 1000)], episodes_per_scene=1, budget_limit=8), scorer=scorer,
+                   bank_cache=tmp_path / "banks", checkpoint=ck, progress=False)
     assert "budget_limit: 16 stored, 8 now" in str(e.value) and f"delete {ck}" in str(e.value)
     assert not (tmp_path / "banks").exists()
 

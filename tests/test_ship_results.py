@@ -96,7 +96,7 @@ def test_the_tool_refuses_a_table3_grid_with_points_missing(tmp_path, monkeypatc
     monkeypatch.setattr(A, "SHIPPED_TABLE3", tmp_path / "weights" / "table3.gz")
     grid = tmp_path / "grid"
     grid.mkdir()
-    cfg = A.AblationConfig(env_settings=(("tau_k", 50),), variants=("no-lstm", "full"))
+    cfg = A.AblationConfig(agent=A.AblationConfig().agent.with_env({"tau_k": 50}), variants=("no-lstm", "full"))
     (grid / "ablate.json").write_text(json.dumps(cfg.to_json()))
     with pytest.raises(SystemExit, match="points not finished: no-lstm-s0, full-s0, full-s1, no-lstm-s1"):
         tool.main(["table3", str(grid), "--command", "c", "--figure", ""])

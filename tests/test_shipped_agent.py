@@ -58,7 +58,7 @@ def test_shipped_agent_matches_the_shipped_aesthetic_model():
 @pytest.mark.slow
 def test_on_fresh_starts_it_beats_random_and_imitation_and_matches_its_card():
     methods = {"autophoto": load_agent(), "random": make_baseline("random"), "imitation": make_method("imitation")}
-    res = P.evaluate(methods, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED, progress=False)
+    res = P.evaluate(methods, P.eval_config(FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED), progress=False)
     ours, rnd = res["methods"]["autophoto"]["all"], res["methods"]["random"]["all"]
     assert ours["n"] == len(FRESH_SCENES) * EPISODES
     # a gap of 30 points is > 3.5 standard errors of the difference at N = 48 for these rates

@@ -7,7 +7,6 @@ evaluation of it used), is in line with its row."""
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -32,7 +31,7 @@ EPISODES = 16
 def test_it_is_the_grid_the_code_defines():
     assert T3 is not None and T3["kind"] == A.TABLE3_KIND
     want = A.AblationConfig(weights="autophoto/weights/aesthetic-cpu.pt")
-    assert CFG == want and CFG.steps == A.ABLATION_STEPS
+    assert CFG == want and CFG.agent.total_steps == A.ABLATION_STEPS
     assert set(T3["variants"]) == set(A.VARIANTS)
     n_scenes = {fam: sum(1 for f, _ in scene_keys(list(CFG.splits)) if f == fam) for fam in ("apartments", "lofts")}
     for name, row in T3["variants"].items():
@@ -41,7 +40,7 @@ def test_it_is_the_grid_the_code_defines():
         want_seeds = {"0", "1"} if name in A.SPREAD_VARIANTS else {"0"}
         assert set(row["seeds"]) == want_seeds, name
         for seed, s in row["seeds"].items():
-            assert s["learning_curve"][-1]["steps"] >= CFG.steps - 8192, (name, seed)  # trained to the budget
+            assert s["learning_curve"][-1]["steps"] >= CFG.agent.total_steps - 8192, (name, seed)  # trained to the budget
             for fam, f in s["families"].items():
                 n = n_scenes[fam] * CFG.episodes_per_scene
                 assert f["n"] == n == len(f["episode_steps"]), (name, seed, fam)
@@ -84,14 +83,15 @@ def test_the_results_page_gives_the_table_the_command_and_the_figure():
 @pytest.mark.slow
 def test_the_shipped_agents_are_the_tables_points():
     from autophoto.aesthetics.model import Scorer, load_weights
-    from autophoto.agents.ppo import load_agent
+    from autophoto.agents.ppo import AgentConfig, load_agent
 
     h = Scorer(load_weights(SHIPPED_AESTHETIC)).hash
     for v in A.SHIPPED_AGENT_VARIANTS:
         path = A.shipped_agent_path(v)
         card = read_card(path)
-        assert card["config"] == json.loads(json.dumps(A.agent_config(CFG, v, 0).to_json())), v
-        assert card["steps"] >= CFG.steps and card["aesthetic_hash"] == h == load_agent(path).scorer_hash, v
+        # the card's config (the flat form it was shipped with) migrated: the grid's point
+        assert AgentConfig.from_json(card["config"]) == A.agent_config(CFG, v, 0), v
+        assert card["steps"] >= CFG.agent.total_steps and card["aesthetic_hash"] == h == load_agent(path).scorer_hash, v
         assert card["metrics"]["table3"]["families"] == T3["variants"][v]["seeds"]["0"]["families"], v
         assert card["command"] == f"{read_card(A.SHIPPED_TABLE3)['command']} --only {v}", v
         assert A.point_agent(CFG, v, 0, ROOT / "runs" / "no-such-grid", train=False).scorer_hash == h
@@ -103,8 +103,9 @@ def test_each_shipped_agent_on_fresh_starts_is_in_line_with_its_row(variant, tmp
     from autophoto.evaluation import protocol as P
 
     agent = A.point_agent(CFG, variant, 0, tmp_path / "grid", train=False)
-    res = P.evaluate({"autophoto": agent}, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED,
-                     scorer=CFG.scorer(), env_kwargs=dict(CFG.env_settings), progress=False)
+    config = P.EvalConfig(env=A.eval_config(CFG).env.replace(scenes=tuple(FRESH_SCENES)), episodes_per_scene=EPISODES,
+                          seed=FRESH_SEED)
+    res = P.evaluate({"autophoto": agent}, config, scorer=CFG.scorer(), progress=False)
     assert not (tmp_path / "grid").exists()  # nothing was trained
     for fam in ("apartments", "lofts"):
         ours = P.summarize([r for r in res["episodes"]["autophoto"] if r["family"] == fam])

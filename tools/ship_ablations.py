@@ -56,7 +56,7 @@ def _table3(a) -> int:
                     "recipe and evaluated from the same starts (summaries and learning curves, no weights); "
                     "autophoto.evaluation.ablate.load_shipped_table3 reads it after checking this card",
             "command": a.command, "config": plain(cfg.to_json()),
-            "seed": {"train": cfg.seed, "spread": cfg.spread_seed, "eval": cfg.eval_seed},
+            "seed": {"train": cfg.agent.seed, "spread": cfg.spread_seed, "eval": cfg.eval_seed},
             "data": {"grid": str(grid), "points": [A.point_name(v, s) for v, s in cfg.points()],
                      "missing": missing},
             "metrics": {"table3": metrics, "markdown": A.table3_markdown(t3)},
@@ -92,14 +92,14 @@ def _ship_agent(a, cfg, grid, variant, row) -> None:
     from autophoto.evaluation import ablate as A
     from autophoto.paths import shipped
 
-    point = A.point_name(variant, cfg.seed)
+    point = A.point_name(variant, cfg.agent.seed)
     dest = A.shipped_agent_path(variant)
     aes = cfg.weights or f"autophoto/weights/{shipped('aesthetic').name}"
-    metrics = {"table3": {"point": point, "families": row["seeds"][str(cfg.seed)]["families"],
+    metrics = {"table3": {"point": point, "families": row["seeds"][str(cfg.agent.seed)]["families"],
                           "splits": list(cfg.splits), "episodes_per_scene": cfg.episodes_per_scene,
                           "eval_seed": cfg.eval_seed}}
     notes = (f"Table III point {point} ({A.VARIANTS[variant].label}: without {A.VARIANTS[variant].removes}); "
-             f"trained by the grid's command with the ablation budget of {cfg.steps:,} steps, chosen from the "
+             f"trained by the grid's command with the ablation budget of {cfg.agent.total_steps:,} steps, chosen from the "
              "shipped agent's learning curve on training homes. " + (a.notes or "")).strip()
     ppo.ship(grid / point, dest=dest, metrics=metrics, command=f"{a.command} --only {variant}", notes=notes,
              aesthetic_model=aes, choices_made_on="training homes (the budget: the shipped agent's learning curve)")

@@ -133,6 +133,9 @@ RUNTIME = {"mode": "set when the env is built (training runs in 'train', evaluat
 #: config's own fields, the others in a mapping of settings), read by :func:`migrate_flat`
 SCHEMA = 2
 #: where a flat (schema 1) config held an environment setting: its key -> the setting key
+#: the key under which a flat (schema 1) config held its other environment settings (``{key: value}``);
+#: read only by the migrations
+FLAT_SETTINGS = "env_settings"
 FLAT_REWARD = {"score_diff": "reward.score_diff", "exploration": "reward.exploration",
                "time_penalty": "reward.time_penalty"}
 
@@ -200,7 +203,7 @@ def migrate_flat(d: dict, env_keys, base_env: EnvConfig | None = None, where: st
     for key in env_keys:
         if key in d:
             changes[FLAT_REWARD.get(key, key)] = d.pop(key)
-    changes.update(settings.stored(d.pop("env_settings", None) or {}, where))
+    changes.update(settings.stored(d.pop(FLAT_SETTINGS, None) or {}, where))
     if "scenes" in changes:
         scenes = changes["scenes"]
         changes["scenes"] = tuple(tuple(s) for s in scenes) if scenes else None

@@ -20,12 +20,13 @@ with another configuration is refused, naming what differs.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
-from ..constants import VIEW_BANK_SIZE
+from ..agents.ppo import CPU, AgentConfig
+from ..env.config import FLAT_SETTINGS
 from ..paths import BANK_CACHE, WEIGHTS_DIR
 from .names import PAPER_TABLE_III
 
@@ -47,20 +48,22 @@ SHIPPED_AGENT_VARIANTS = ("full", "no-lstm", "five-actions")
 
 @dataclass(frozen=True)
 class Variant:
-    """One row of Table III: its name, the paper's label, and the AgentConfig fields it changes."""
+    """One row of Table III: its name, the paper's label, and what it changes: AgentConfig fields
+    (``lstm``) or settings of the agent's env (``reward.score_diff``, ``features``, ``n_actions``)."""
 
     name: str
     label: str
-    overrides: tuple = ()  # ((AgentConfig field, value), ...)
+    overrides: tuple = ()  # ((AgentConfig field or env setting key, value), ...)
     removes: str = ""  # what the variant takes away, in a few words
 
 
 #: the rows, in the paper's order (Table III), the full method last
 VARIANTS: dict[str, Variant] = {v.name: v for v in (
-    Variant("no-score-diff-exploration", "w/o score diff., explor.", (("score_diff", False), ("exploration", False)),
+    Variant("no-score-diff-exploration", "w/o score diff., explor.",
+            (("reward.score_diff", False), ("reward.exploration", False)),
             "both shaping terms of the move reward"),
-    Variant("no-score-diff", "w/o score diff.", (("score_diff", False),), "the score-difference term"),
-    Variant("no-exploration", "w/o explor.", (("exploration", False),), "the exploration bonus"),
+    Variant("no-score-diff", "w/o score diff.", (("reward.score_diff", False),), "the score-difference term"),
+    Variant("no-exploration", "w/o explor.", (("reward.exploration", False),), "the exploration bonus"),
     Variant("no-lstm", "w/o LSTM", (("lstm", False),), "the policy's memory (an MLP of the same widths)"),
     Variant("last-layer", "w/o multilayer feats.", (("features", "last"),),
             "the features of the first three stages (last stage only)"),
@@ -69,69 +72,109 @@ VARIANTS: dict[str, Variant] = {v.name: v for v in (
 )}
 
 
+def _grid_agent():
+    return replace(CPU, total_steps=ABLATION_STEPS)
+
+
 @dataclass(frozen=True)
 class AblationConfig:
-    """The grid: the agent preset and step budget, the training seeds, the aesthetic model, the
-    environment settings every run and evaluation shares (e.g. ``tau_k=50``), and the Table II
-    protocol of the evaluation."""
+    """The grid: ``agent``, the :class:`~autophoto.agents.ppo.AgentConfig` every point starts
+    from (its preset, the step budget ``total_steps``, the main training seed ``seed``, and its
+    ``env``: the environment every run trains in and the evaluation runs in, e.g. ``tau_k=50``,
+    the view banks' size and the frame size), each variant changing a few of its fields; the
+    second training seed, the aesthetic model, and the Table II protocol of the evaluation."""
 
-    preset: str = "cpu"
-    steps: int = ABLATION_STEPS
-    seed: int = 0
+    agent: AgentConfig = field(default_factory=_grid_agent)
     spread_seed: int | None = 1  # second training seed of SPREAD_VARIANTS (None: none)
     weights: str | None = None  # aesthetic model (None: the shipped one)
-    env_settings: tuple = ()  # ((key, value), ...): autophoto.env.settings
     splits: tuple = ("apartments/test", "lofts/test")
     episodes_per_scene: int = 20
     eval_seed: int = 0
     variants: tuple = field(default_factory=lambda: tuple(VARIANTS))
-    agent_overrides: tuple = ()  # ((AgentConfig field, value), ...) for every point (small test grids)
-    bank_size: int = VIEW_BANK_SIZE  # the evaluation's view banks (the paper's N = 2000)
-    size: int = 128  # the evaluation's frame size
+
+    #: the fields of the flat form (schema 1) that went into ``agent`` (see :meth:`migrate`)
+    FLAT_AGENT_KEYS = ("preset", "steps", "seed", FLAT_SETTINGS, "agent_overrides", "bank_size", "size")
 
     def __post_init__(self):
+        if not isinstance(self.agent, AgentConfig):
+            raise ValueError(f"agent must be an AgentConfig, got {type(self.agent).__name__}")
+        object.__setattr__(self, "splits", tuple(self.splits))
+        object.__setattr__(self, "variants", tuple(self.variants))
         bad = [v for v in self.variants if v not in VARIANTS]
         if bad:
             raise ValueError(f"unknown ablation variant(s) {', '.join(bad)}; known: {', '.join(VARIANTS)}")
-        for name, v, lo in (("steps", self.steps, 1), ("episodes_per_scene", self.episodes_per_scene, 1),
-                            ("seed", self.seed, 0), ("eval_seed", self.eval_seed, 0)):
+        for name, v, lo in (("episodes_per_scene", self.episodes_per_scene, 1), ("eval_seed", self.eval_seed, 0)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
                 raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
 
     def points(self) -> list[tuple[str, int]]:
         """Every ``(variant, seed)`` of the grid, in :data:`VARIANTS` order."""
-        out = [(v, self.seed) for v in VARIANTS if v in self.variants]
-        if self.spread_seed is not None and self.spread_seed != self.seed:
+        seed = int(self.agent.seed)
+        out = [(v, seed) for v in VARIANTS if v in self.variants]
+        if self.spread_seed is not None and self.spread_seed != seed:
             out += [(v, int(self.spread_seed)) for v in SPREAD_VARIANTS if v in self.variants]
         return out
 
     def to_json(self) -> dict:
-        d = asdict(self)
-        d["env_settings"] = [list(p) for p in self.env_settings]
-        d["splits"], d["variants"] = list(self.splits), list(self.variants)
-        d["agent_overrides"] = [list(p) for p in self.agent_overrides]
+        """The nested form (schema :data:`~autophoto.env.config.SCHEMA`), ``agent`` its own."""
+        from ..env.config import SCHEMA
+
+        d = {"schema": SCHEMA}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            d[f.name] = v.to_json() if f.name == "agent" else (list(v) if isinstance(v, tuple) else v)
         return d
 
     @classmethod
+    def migrate(cls, d: Mapping) -> dict:
+        """A stored grid config in today's nested form: the flat form of earlier versions (a
+        Table III's ``config``, a grid's ``ablate.json``) has its agent preset, step budget,
+        training seed, ``agent_overrides`` and env settings, and the evaluation's bank and frame
+        sizes, in fields of its own; they make ``agent``. An evaluation bank or frame size other
+        than the agent's cannot be written any more, and is refused."""
+        from ..agents import ppo
+        from ..env.config import SCHEMA, migrate_flat
+
+        d = dict(d)
+        if "schema" in d:
+            return migrate_flat(d, (), where="the grid's configuration")  # checks the version
+        where = "the grid's configuration"
+        preset = d.pop("preset", "cpu")
+        base = ppo.preset(preset) if preset in ppo.PRESETS else ppo.AgentConfig(preset=preset)
+        names = {f.name for f in fields(ppo.AgentConfig)}
+        over, env = {}, {}
+        for k, v in d.pop("agent_overrides", None) or ():
+            (over if k in names else env)[k] = _frozen(v)
+        if "steps" in d:
+            over["total_steps"] = d.pop("steps")
+        if "seed" in d:
+            over["seed"] = d.pop("seed")
+        from ..env.settings import stored
+
+        env.update(stored(dict(map(tuple, d.pop(FLAT_SETTINGS, None) or ())), where))
+        for k in ("bank_size", "size"):  # the evaluation's, the agent's too now
+            if k in d:
+                v = d.pop(k)
+                if env.get(k, getattr(base.env, k)) != v:
+                    raise ValueError(f"{where} evaluates with {k}={v} but trains with "
+                                     f"{env.get(k, getattr(base.env, k))}; this version uses one {k} for both "
+                                     "(the agent's env)")
+        agent = replace(base, **over).with_env(env)
+        return {"schema": SCHEMA, "agent": agent.to_json(), **d}
+
+    @classmethod
     def from_json(cls, d: Mapping) -> AblationConfig:
-        """The config :meth:`to_json` wrote (a grid's ``ablate.json``, a Table III's ``config``);
-        an unknown field is refused, naming it."""
+        """The config :meth:`to_json` wrote, or a flat one of earlier versions migrated
+        (:meth:`migrate`); an unknown field is refused, naming it."""
         names = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - names)
+        unknown = sorted(set(d) - names - {"schema"} - (set() if "schema" in d else set(cls.FLAT_AGENT_KEYS)))
         if unknown:
             raise ValueError(f"not fields of an ablation grid's config: {', '.join(unknown)}; known: "
                              f"{', '.join(sorted(names))}")
-        d = dict(d)
-        if "env_settings" in d:
-            from ..env.settings import stored
-
-            d["env_settings"] = tuple(stored(dict(d["env_settings"]), "the grid's configuration").items())
-        for k in ("env_settings", "agent_overrides"):
-            if k in d:
-                d[k] = tuple((str(a), _frozen(b)) for a, b in d[k])
-        for k in ("splits", "variants"):
-            if k in d:
-                d[k] = tuple(d[k])
+        d = cls.migrate(d)
+        d.pop("schema")
+        if "agent" in d:
+            d["agent"] = AgentConfig.from_json(d["agent"])
         return cls(**d)
 
     def scorer(self):
@@ -153,20 +196,27 @@ def point_name(variant: str, seed: int) -> str:
 
 
 def agent_config(cfg: AblationConfig, variant: str, seed: int):
-    """The :class:`~autophoto.agents.ppo.AgentConfig` of one grid point: the preset at the
-    grid's step budget and ``seed``, the variant's overrides, the grid's env settings."""
-    from ..agents import ppo
-    from ..env.config import FLAT_REWARD
+    """The :class:`~autophoto.agents.ppo.AgentConfig` of one grid point: the grid's ``agent``
+    with ``seed`` and the variant's overrides (AgentConfig fields, or settings of its env)."""
+    names = {f.name for f in fields(AgentConfig)}
+    over = {k: v for k, v in VARIANTS[variant].overrides if k in names}
+    env = {k: v for k, v in VARIANTS[variant].overrides if k not in names}
+    a = replace(cfg.agent, seed=int(seed), **over)
+    return a.with_env(env) if env else a
 
-    names = {f.name for f in fields(ppo.AgentConfig)}
-    over = {**dict(cfg.agent_overrides), "total_steps": int(cfg.steps), "seed": int(seed)}
-    env = dict(cfg.env_settings)
-    for k, v in VARIANTS[variant].overrides:
-        if k in names:
-            over[k] = v
-        else:
-            env[FLAT_REWARD.get(k, k)] = v
-    return ppo.preset(cfg.preset, env=env, **over)
+
+def eval_config(cfg: AblationConfig):
+    """The :class:`~autophoto.evaluation.protocol.EvalConfig` of every point: the grid's splits,
+    episodes and evaluation seed, in the grid's env (its agent's: bank and frame size, every other
+    setting) less the scenes (the protocol's) and what a variant changes (each point's agent
+    brings its features and actions: :func:`_agent_env_kwargs`)."""
+    from ..env.config import EnvConfig
+    from .protocol import EvalConfig, scene_keys
+
+    base = EnvConfig()
+    env = replace(cfg.agent.env, split=base.split, scenes=tuple(tuple(k) for k in scene_keys(list(cfg.splits))),
+                  features=base.features, n_actions=base.n_actions)
+    return EvalConfig(env=env, episodes_per_scene=int(cfg.episodes_per_scene), seed=int(cfg.eval_seed))
 
 
 def _scorer(cfg: AblationConfig):
@@ -216,7 +266,7 @@ def evaluate_point(cfg: AblationConfig, variant: str, seed: int, out, scorer=Non
     """Table II of one trained grid point on the grid's splits (the protocol's seeded starts,
     the same for every point), checkpointed per scene; written to ``out/eval/<point>.json``."""
     from ..agents.ppo import load_agent
-    from .protocol import evaluate, load_results, save_results, scene_keys
+    from .protocol import evaluate, load_results, save_results
 
     name = point_name(variant, seed)
     path = Path(out) / "eval" / f"{name}.json"
@@ -224,11 +274,8 @@ def evaluate_point(cfg: AblationConfig, variant: str, seed: int, out, scorer=Non
         return load_results(path)
     agent = load_agent(Path(out) / name / "final.pt")
     agent.env_kwargs = _agent_env_kwargs(agent_config(cfg, variant, seed))
-    res = evaluate({"autophoto": agent}, scene_keys(list(cfg.splits)), episodes_per_scene=int(cfg.episodes_per_scene),
-                   seed=int(cfg.eval_seed), scorer=scorer or _scorer(cfg), bank_cache=bank_cache,
-                   bank_size=int(cfg.bank_size), size=int(cfg.size),
-                   env_kwargs=dict(cfg.env_settings), checkpoint=Path(out) / "eval" / f"{name}.ck.json",
-                   progress=progress)
+    res = evaluate({"autophoto": agent}, eval_config(cfg), scorer=scorer or _scorer(cfg), bank_cache=bank_cache,
+                   checkpoint=Path(out) / "eval" / f"{name}.ck.json", progress=progress)
     save_results(res, path)
     return res
 
@@ -259,14 +306,12 @@ def _shipped_point(cfg: AblationConfig, variant: str, seed: int) -> Path | None:
     card = read_card(path) if path.is_file() else None
     if not card:
         return None
-    from ..agents.ppo import AgentConfig
-
     want = json.loads(json.dumps(agent_config(cfg, variant, seed).to_json()))
     try:  # a card of an earlier version holds the flat form: read by migrating it
         got = AgentConfig.from_json(card.get("config") or {}).to_json()
     except (TypeError, ValueError):
         got = None
-    ok = got == want and int(card.get("steps", 0)) >= int(cfg.steps)
+    ok = got == want and int(card.get("steps", 0)) >= int(cfg.agent.total_steps)
     if ok and cfg.weights:
         ok = Path(str(card.get("aesthetic_model", ""))).name == Path(cfg.weights).name
     return path if ok else None
@@ -297,11 +342,11 @@ def point_agent(cfg: AblationConfig, variant: str, seed: int, out, train: bool =
 
 
 # ------------------------------------------------------------------------------ a tiny grid, and what notebook 06 reads
-#: the agent overrides of a tiny grid (notebook 06's quick mode, its exercises, smoke tests): two
-#: environments, short rollouts, two training homes, 300-view banks, no milestone checkpoints
-QUICK_AGENT_OVERRIDES = (("n_envs", 2), ("n_steps", 64), ("n_minibatches", 2), ("n_epochs", 2), ("bank_size", 300),
-                         ("milestones", ()), ("checkpoint_minutes", 1.0),
-                         ("scenes", (("apartments", 0), ("apartments", 1))))
+#: the agent of a tiny grid (notebook 06's quick mode, its exercises, smoke tests): the cpu
+#: recipe on two environments, short rollouts, two training homes, 300-view banks, no milestone
+#: checkpoints (its step budget is :func:`quick_grid`'s)
+QUICK_AGENT = replace(CPU, n_envs=2, n_steps=64, n_minibatches=2, n_epochs=2, milestones=(), checkpoint_minutes=1.0,
+                      env=CPU.env.replace(bank_size=300, scenes=(("apartments", 0), ("apartments", 1))))
 #: where notebook 06 trains its quick grid (relative to the notebook's folder)
 QUICK_GRID_DIR = "runs/nb06_quick"
 #: the folder of a finished grid that notebook 06 reads in full mode, where this variable names none
@@ -310,16 +355,16 @@ DEFAULT_GRID_DIR = "runs/ablate"
 
 
 def quick_grid(variants: Sequence[str] = ("no-lstm", "full"), steps: int = 512, episodes_per_scene: int = 2,
-               **kw) -> AblationConfig:
-    """A tiny grid that trains and evaluates in seconds a point: :data:`QUICK_AGENT_OVERRIDES`,
-    ``steps`` environment steps a point, one seed, evaluated on one apartment and one loft
-    (``apartments/1003``, ``lofts/2003``) from ``episodes_per_scene`` starts each, with 300-view
-    banks. Its numbers show the mechanics and say nothing about the variants. ``kw``: other
-    :class:`AblationConfig` fields."""
-    return AblationConfig(**{"steps": int(steps), "variants": tuple(variants), "spread_seed": None,
-                             "splits": ("apartments/1003", "lofts/2003"),
-                             "episodes_per_scene": int(episodes_per_scene), "bank_size": 300,
-                             "agent_overrides": QUICK_AGENT_OVERRIDES, **kw})
+               env=None, **kw) -> AblationConfig:
+    """A tiny grid that trains and evaluates in seconds a point: :data:`QUICK_AGENT` with
+    ``steps`` environment steps a point (and ``env``: settings of its env, e.g. ``{"tau_k": 300}``),
+    one seed, evaluated on one apartment and one loft (``apartments/1003``, ``lofts/2003``) from
+    ``episodes_per_scene`` starts each, with 300-view banks. Its numbers show the mechanics and
+    say nothing about the variants. ``kw``: other :class:`AblationConfig` fields."""
+    agent = replace(QUICK_AGENT, total_steps=int(steps))
+    return AblationConfig(**{"agent": agent.with_env(env) if env else agent, "variants": tuple(variants),
+                             "spread_seed": None, "splits": ("apartments/1003", "lofts/2003"),
+                             "episodes_per_scene": int(episodes_per_scene), **kw})
 
 
 @dataclass
@@ -429,6 +474,11 @@ def open_grid(cfg: AblationConfig, out, resume: bool = False, overwrite: bool = 
         import json
 
         stored = json.loads((Path(out) / "ablate.json").read_text())
+    if stored is not None:  # read as this version reads it (an earlier version's flat form migrated)
+        try:
+            stored = AblationConfig.from_json(stored).to_json()
+        except (TypeError, ValueError, AttributeError, KeyError):
+            pass  # compared as it is (and then differs)
     run.check_config(stored=stored, ignore=("variants",), made_with="another ablation configuration")
     return run
 
@@ -691,5 +741,5 @@ __all__ = ["ABLATION_STEPS", "SPREAD_VARIANTS", "VARIANTS", "Variant", "Ablation
            "train_point", "evaluate_point", "run_point", "ablate", "table3", "table3_markdown", "write_table3",
            "point_name", "open_grid", "SHIPPED_TABLE3", "TABLE3_KIND", "load_shipped_table3", "SHIPPED_AGENT_VARIANTS",
            "shipped_agent_path", "point_agent", "table3_drops", "table3_drops_markdown", "table3_seeds_markdown",
-           "QUICK_AGENT_OVERRIDES", "quick_grid", "NotebookGrid", "notebook_table3", "recorded_behaviour",
+           "QUICK_AGENT", "quick_grid", "NotebookGrid", "notebook_table3", "recorded_behaviour",
            "memory_reading"]

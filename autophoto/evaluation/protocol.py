@@ -29,10 +29,12 @@ methods ran before at that scene (the shared view cache), so a resumed run would
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import zlib
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +51,7 @@ from ..constants import (
     MAX_SEED,
     VIEW_BANK_SIZE,
 )
+from ..env.config import EnvConfig
 from ..paths import BANK_CACHE, PACKAGE_DIR
 from ..runs import check_config, config_diff, write_text
 from ..versions import versions
@@ -587,20 +590,62 @@ def _load_checkpoint(path: Path, config: dict, method_info: dict) -> tuple[dict,
     return blocks, old_methods
 
 
-def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EVAL_EPISODES_PER_SCENE,
-             seed: int = 0, budget_rule: str = "moves", budget_limit: int = BASELINE_BUDGET_STEPS, scorer=None,
-             bank_cache=BANK_CACHE, bank_size: int = VIEW_BANK_SIZE, size: int = 128, n_envs: int = 8,
-             checkpoint=None, progress: bool = True, env_kwargs: Mapping | None = None) -> dict:
-    """Run every method on the same seeded start states of every scene (Table II protocol).
+@dataclass(frozen=True)
+class EvalConfig:
+    """One evaluation under the Table II protocol (frozen): ``env``, the
+    :class:`~autophoto.env.config.EnvConfig` every method runs in, whose scenes are the scenes
+    evaluated, each on its own (``env.scenes``; None: every scene of ``env.split``), with its bank
+    and frame size and any other setting (mode 'eval' and the runtime fields are set when the envs
+    are built); the seeded starts (``episodes_per_scene``, ``seed``), the baselines' budget
+    (``budget_rule``, ``budget_limit``) and ``n_envs`` sub-environments a scene. The methods
+    themselves are objects, not configuration: :func:`evaluate`'s first argument, recorded in the
+    results' ``config['methods']``. :func:`eval_config` makes one from scenes and settings."""
 
-    ``methods``: ``{name: method}`` (see the module docstring); ``scenes``: ``[(family, seed)]``,
-    'family/seeds' strings or a split name. Per scene (outer loop) ONE vector env of
-    ``n_envs`` sub-envs (``mode='eval'``) serves every method. Baselines get a fresh
-    ``Budget(budget_rule, budget_limit)`` per episode. ``bank_cache``: the view-bank folder
-    (None rebuilds every bank in every sub-env: slow). ``env_kwargs``: EnvConfig settings of
-    every env (field names or ``reward.<field>``, see :mod:`autophoto.env.settings`; recorded as
-    the changes from EnvConfig's defaults); each env's EnvConfig is derived from the recorded
-    config (:func:`env_config`). Views are scored one per forward pass (:class:`PerViewScorer`).
+    env: EnvConfig
+    episodes_per_scene: int = EVAL_EPISODES_PER_SCENE
+    seed: int = 0
+    budget_rule: str = "moves"
+    budget_limit: int = BASELINE_BUDGET_STEPS
+    n_envs: int = 8
+    protocol: str = PROTOCOL
+
+    def __post_init__(self):
+        from ..agents.common import Budget
+        from ..env.config import check_stored
+
+        Budget(self.budget_rule, self.budget_limit)  # validates the rule and limit
+        for n, v, lo in (("episodes_per_scene", self.episodes_per_scene, 1), ("seed", self.seed, 0),
+                         ("n_envs", self.n_envs, 1)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+                raise ValueError(f"{n} must be an integer >= {lo}, got {v!r}")
+        check_stored(self.env, "EvalConfig")
+        object.__setattr__(self, "env", self.env.replace(scenes=tuple(self.env.scene_keys())))  # a split's, listed
+        if self.protocol != PROTOCOL:
+            raise ValueError(f"protocol {self.protocol!r}: this version runs {PROTOCOL!r}")
+
+
+def eval_config(scenes, env_kwargs: Mapping | None = None, bank_size: int = VIEW_BANK_SIZE, size: int = 128,
+                **fields_) -> EvalConfig:
+    """An :class:`EvalConfig` of ``scenes`` whose env has ``bank_size``, ``size`` and the
+    ``env_kwargs`` settings (``{key: value}``, see :mod:`autophoto.env.settings`; the protocol's
+    own, ``split``, ``scenes`` and ``mode``, are refused); ``fields_``: its other fields."""
+    env, _ = protocol_env(None, bank_size, size, env_kwargs)
+    env = dataclasses.replace(env, mode=EnvConfig().mode, scenes=tuple(tuple(k) for k in scene_keys(scenes)))
+    return EvalConfig(env=env, **fields_)
+
+
+def evaluate(methods: Mapping[str, object], config: EvalConfig, scorer=None, bank_cache=BANK_CACHE,
+             checkpoint=None, progress: bool = True) -> dict:
+    """Run every method on the same seeded start states of every scene (Table II protocol) of
+    ``config`` (an :class:`EvalConfig`; :func:`eval_config` makes one from settings).
+
+    ``methods``: ``{name: method}`` (see the module docstring). Per scene (outer loop) ONE
+    vector env of ``config.n_envs`` sub-envs (``mode='eval'``) serves every method. Baselines
+    get a fresh ``Budget(budget_rule, budget_limit)`` per episode. ``bank_cache``: the view-bank
+    folder (None rebuilds every bank in every sub-env: slow). The env's settings are recorded as
+    the changes from EnvConfig's defaults (``config['env_kwargs']``, beside ``bank_size`` and
+    ``size``); each env's EnvConfig is derived from the recorded config (:func:`env_config`).
+    Views are scored one per forward pass (:class:`PerViewScorer`).
 
     With ``checkpoint`` (a JSON path) the partial results are written atomically after each
     (scene, method) block, and a run finds a matching checkpoint and skips its completed
@@ -610,25 +655,26 @@ def evaluate(methods: Mapping[str, object], scenes, episodes_per_scene: int = EV
     Returns ``{"config", "versions", "methods": {name: {"families": {family: summary},
     "scenes": {scene: summary}, "all": summary}}, "episodes": {name: [record]}}``.
     """
+    if not isinstance(config, EvalConfig):
+        raise TypeError(f"evaluate takes an EvalConfig (protocol.eval_config makes one), got {type(config).__name__}")
+    keys, episodes_per_scene, seed = [tuple(k) for k in config.env.scenes], config.episodes_per_scene, config.seed
+    budget_rule, budget_limit, n_envs = config.budget_rule, config.budget_limit, config.n_envs
+    cfg = config
     from .._progress import tqdm
-    from ..agents.common import Budget
     from ..env.photo_env import default_scorer
     from ..env.vector import BatchedAutoPhotoVecEnv
 
     if not methods:
         raise ValueError("no methods to evaluate")
     methods = dict(methods)
-    keys = scene_keys(scenes)
-    Budget(budget_rule, budget_limit)  # validates the rule and limit
-    for n, v, lo in (("episodes_per_scene", episodes_per_scene, 1), ("seed", seed, 0), ("n_envs", n_envs, 1)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise ValueError(f"{n} must be an integer >= {lo}, got {v!r}")
     scorer = scorer if scorer is not None else default_scorer()
     for meth in methods.values():
         check_scorer(meth, scorer)
     view_scorer = PerViewScorer(scorer)
-    env, env_kwargs = protocol_env(bank_cache, bank_size, size, env_kwargs)
-    bank_cache = env.bank_cache
+    from ..env import settings
+
+    env = dataclasses.replace(cfg.env, split=EnvConfig().split, scenes=None, mode="eval", bank_cache=bank_cache)
+    env_kwargs = settings.changes(env, exclude=PROTOCOL_ENV_OWN)
     method_info = {m: _method_info(meth) for m, meth in methods.items()}
     config = _normalise({
         "protocol": PROTOCOL, "scenes": [list(k) for k in keys], "episodes_per_scene": int(episodes_per_scene),

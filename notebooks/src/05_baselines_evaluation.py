@@ -67,7 +67,8 @@ methods = {m: make_method(m) for m in names}
 
 # %%
 key = ("apartments", 1004)
-one = P.evaluate(methods, [key], episodes_per_scene=1, seed=3, scorer=scorer, bank_size=BANK, progress=False)
+one = P.evaluate(methods, P.eval_config([key], bank_size=BANK, episodes_per_scene=1, seed=3), scorer=scorer,
+                 progress=False)
 recs = {m: one["episodes"][m][0] for m in names}
 fig, axes = plt.subplots(2, 3, figsize=(14, 9))
 from autophoto.world import make_scene
@@ -181,8 +182,8 @@ else:
     by_rule = {}
     for k, rule in enumerate(("moves", "actions")):
         ms = {m: v for m, v in methods.items() if k == 0 or m not in ("autophoto", "imitation")}
-        by_rule[rule] = P.evaluate(ms, scenes, episodes_per_scene=eps, budget_rule=rule, scorer=scorer,
-                                   bank_size=BANK, progress=not QUICK,
+        config = P.eval_config(scenes, bank_size=BANK, episodes_per_scene=eps, budget_rule=rule)
+        by_rule[rule] = P.evaluate(ms, config, scorer=scorer, progress=not QUICK,
                                    checkpoint=None if QUICK else f"runs/eval/nb05.{rule}.json")
     results = P.combine_budget_rules(by_rule)
 display(Markdown(P.table2_markdown(results)))
@@ -342,7 +343,8 @@ if QUICK:
 
 # %% [markdown]
 # **Question 2.** Run the Table II evaluation of the baselines again with `budget_limit=51`
-# passed to `P.evaluate(...)`. How should Greedy's row under 16 actions (now 51) change, and the
+# in the `P.eval_config(...)` passed to `P.evaluate(...)`. How should Greedy's row under 16
+# actions (now 51) change, and the
 # rows of Random and Key Frame?
 #
 # <details><summary>Answer</summary>
@@ -354,9 +356,9 @@ if QUICK:
 #
 # ```python
 # small = [("apartments", 1000), ("apartments", 1001), ("lofts", 2000), ("lofts", 2001)]
-# by_rule_51 = {rule: P.evaluate({m: methods[m] for m in ("random", "greedy", "keyframe")}, small,
-#                                episodes_per_scene=3, budget_rule=rule, budget_limit=51, scorer=scorer,
-#                                bank_size=BANK, progress=False)
+# by_rule_51 = {rule: P.evaluate({m: methods[m] for m in ("random", "greedy", "keyframe")},
+#                                P.eval_config(small, bank_size=BANK, episodes_per_scene=3, budget_rule=rule,
+#                                              budget_limit=51), scorer=scorer, progress=False)
 #               for rule in ("moves", "actions")}
 # display(Markdown(P.table2_markdown(P.combine_budget_rules(by_rule_51))))
 # ```

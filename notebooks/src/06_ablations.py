@@ -89,7 +89,7 @@ display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|
 # %%
 nb = A.notebook_table3(quick=QUICK)
 cfg, grid, t3, scorer = nb.cfg, nb.grid, nb.t3, nb.scorer  # scorer: the grid's aesthetic model
-print(f"{nb.source}: {len(t3['variants'])} variants, {cfg.steps:,} steps each")
+print(f"{nb.source}: {len(t3['variants'])} variants, {cfg.agent.total_steps:,} steps each")
 display(Markdown(A.table3_markdown(t3)))
 
 # %% [markdown]
@@ -194,15 +194,15 @@ from autophoto.world.navigation import Pose
 def trained(variant):
     """The agent of one grid point: the grid's own, else the shipped agent of that very point
     (`autophoto/weights/ablate-<variant>.pt`), else trained into the grid now."""
-    return A.point_agent(cfg, variant, cfg.seed, grid, scorer=scorer, progress=not QUICK)
+    return A.point_agent(cfg, variant, cfg.agent.seed, grid, scorer=scorer, progress=not QUICK)
 
 
 def episodes(agent, variant, key, n):
     """``n`` recorded episodes of ``agent`` from the protocol's first ``n`` starts of ``key``."""
-    acfg = A.agent_config(cfg, variant, cfg.seed)
+    acfg = A.agent_config(cfg, variant, cfg.agent.seed)
     starts = start_states(key, n, seed=cfg.eval_seed)
     env = AutoPhotoEnv(scenes=[key], mode="eval", scorer=scorer, start_states=starts, bank_cache="runs/banks",
-                       bank_size=cfg.bank_size, n_actions=acfg.env.n_actions, features=acfg.env.features)
+                       bank_size=cfg.agent.env.bank_size, n_actions=acfg.env.n_actions, features=acfg.env.features)
     out = []
     for _ in starts:
         env.reset()
@@ -292,7 +292,7 @@ for v in ("full", "five-actions"):
     lengths[v] = [r["info"]["steps"] for r in eps]
 fig, axes = plt.subplots(1, 2, figsize=(12, 2.8))
 for ax, v in zip(axes, acts):
-    V.action_histogram(acts[v], ax=ax, n_actions=A.agent_config(cfg, v, cfg.seed).n_actions,
+    V.action_histogram(acts[v], ax=ax, n_actions=A.agent_config(cfg, v, cfg.agent.seed).env.n_actions,
                        title=f"{A.VARIANTS[v].label}: {len(acts[v])} actions")
 plt.show()
 
@@ -491,7 +491,7 @@ if "rank" in la["variants"]:
 # in under a minute; like every tiny grid, it shows the mechanics, not the answer:
 #
 # ```python
-# scene_wide = A.quick_grid(env_settings=(("tau_k", 300),))
+# scene_wide = A.quick_grid(env={"tau_k": 300})
 # sw_out = Path("runs/nb06_scene_tau")
 # t3_sw = A.ablate(scene_wide, sw_out, resume=(sw_out / "ablate.json").exists(), scorer=scene_wide.scorer(),
 #                  progress=False)
