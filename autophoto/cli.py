@@ -435,19 +435,18 @@ def cmd_train(args) -> int:
         over["total_steps"] = args.steps
     if args.seed is not None:
         over["seed"] = args.seed
-    for k in ("features", "n_actions"):
-        if getattr(args, k) is not None:
-            over[k] = getattr(args, k)
-    for flag, key in (("no_lstm", "lstm"), ("no_score_diff", "score_diff"), ("no_exploration", "exploration")):
+    if args.no_lstm:
+        over["lstm"] = False
+    env = {k: getattr(args, k) for k in ("features", "n_actions") if getattr(args, k) is not None}
+    for flag, key in (("no_score_diff", "reward.score_diff"), ("no_exploration", "reward.exploration")):
         if getattr(args, flag):
-            over[key] = False
+            env[key] = False
     if args.init_from is not None:
         over["init_from"] = args.init_from
     if args.env_workers is not None:
         over["env_workers"] = args.env_workers
-    cfg = ppo.preset(args.preset, **over)
-    if _settings(args):  # --set: the agent's own fields, the rest in cfg.env_settings (checked now)
-        cfg = cfg.with_env_settings(_settings(args))
+    # --set KEY=VALUE (EnvConfig's keys) and the env's flags go to cfg.env (checked now)
+    cfg = ppo.preset(args.preset, env={**env, **_settings(args)}, **over)
     scorer = None
     if args.weights:
         from .aesthetics.model import Scorer, load_weights
@@ -505,9 +504,9 @@ def _run_evaluation(args, names: list[str], scenes: list, figures=None) -> dict:
             ck = Path(f"{args.checkpoint}.{rule}.json")
         print(f"budget rule {rule!r}: {', '.join(run_names)} on {len(scenes)} scenes x {args.episodes_per_scene} "
               "episodes", flush=True)
-        by_rule[rule] = P.evaluate(methods, scenes, episodes_per_scene=args.episodes_per_scene, seed=args.seed,
-                                   budget_rule=rule, budget_limit=args.budget_limit, bank_cache=args.bank_cache,
-                                   n_envs=args.n_envs, checkpoint=ck, env_kwargs=_settings(args),
+        config = P.eval_config(scenes, _settings(args), episodes_per_scene=args.episodes_per_scene, seed=args.seed,
+                               budget_rule=rule, budget_limit=args.budget_limit, n_envs=args.n_envs)
+        by_rule[rule] = P.evaluate(methods, config=config, bank_cache=args.bank_cache, checkpoint=ck,
                                    scorer=_eval_scorer(args))
     return P.combine_budget_rules(by_rule) if len(by_rule) > 1 else next(iter(by_rule.values()))
 
@@ -838,8 +837,8 @@ def cmd_imitation_train(args) -> int:
         over["n_demos"] = args.demos
     if args.epochs is not None:
         over["epochs"] = args.epochs
-    if _settings(args):  # checked by the recipe before any demonstration is recorded
-        over["env_settings"] = _settings(args)
+    if _settings(args):  # the recipe's env (checked before any demonstration is recorded)
+        over["env"] = _settings(args)
     scorer = None
     if args.weights:
         from .aesthetics.model import Scorer, load_weights
@@ -1271,11 +1270,12 @@ def _add_study_web(st) -> None:
 
 
 def cmd_ablate(args) -> int:
+    from .agents import ppo
     from .evaluation.ablate import ABLATION_STEPS, AblationConfig, ablate, table3_markdown
 
-    cfg = AblationConfig(preset=args.preset, steps=args.steps or ABLATION_STEPS, seed=args.seed,
-                         spread_seed=None if args.no_spread else args.seed + 1, weights=args.weights,
-                         env_settings=tuple(sorted(_settings(args).items())),
+    # the grid's agent: the preset at the grid's budget and seed, --set KEY=VALUE in its env
+    agent = ppo.preset(args.preset, env=_settings(args), total_steps=args.steps or ABLATION_STEPS, seed=args.seed)
+    cfg = AblationConfig(agent=agent, spread_seed=None if args.no_spread else args.seed + 1, weights=args.weights,
                          splits=tuple(args.split or ("apartments/test", "lofts/test")),
                          episodes_per_scene=args.episodes_per_scene)
     t3 = ablate(cfg, args.out, only=args.only, resume=args.resume, overwrite=args.overwrite,

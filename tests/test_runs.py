@@ -175,10 +175,11 @@ def test_runs_is_a_leaf():
 @pytest.mark.slow
 def test_ppo_writes_its_config_and_versions_and_overwrite_starts_over(scorer, tmp_path):
     from autophoto.agents import ppo
+    from autophoto.env.config import EnvConfig
 
     cfg = ppo.AgentConfig(preset="test", total_steps=32, n_envs=2, n_steps=16, n_minibatches=2, n_epochs=1,
-                          scenes=(("apartments", 1000),), bank_size=60, size=32, max_actions=12, milestones=(),
-                          checkpoint_minutes=60.0)
+                          env=EnvConfig(scenes=(("apartments", 1000),), bank_size=60, size=32, max_actions=12),
+                          milestones=(), checkpoint_minutes=60.0)
     out = tmp_path / "run"
     ppo.train(cfg, out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
     assert ppo.AgentConfig.from_json(json.loads((out / "config.json").read_text())) == cfg
@@ -224,8 +225,9 @@ def test_evaluation_checkpoint_mismatch_names_the_keys(scorer, tmp_path):
     P.save_results({"format": P.CHECKPOINT_FORMAT, "config": {"protocol": P.PROTOCOL, "budget_limit": 16},
                     "completed": [], "episodes": {}}, ck)
     with pytest.raises(RunConfigError) as e:  # refused before any environment is built
-        P.evaluate({"random": make_baseline("random")}, [("apartments", 1000)], episodes_per_scene=1,
-                   budget_limit=8, scorer=scorer, bank_cache=tmp_path / "banks", checkpoint=ck, progress=False)
+        P.evaluate({"random": make_baseline("random")},
+                   P.eval_config([("apartments", 1000)], episodes_per_scene=1, budget_limit=8), scorer=scorer,
+                   bank_cache=tmp_path / "banks", checkpoint=ck, progress=False)
     assert "budget_limit: 16 stored, 8 now" in str(e.value) and f"delete {ck}" in str(e.value)
     assert not (tmp_path / "banks").exists()
 

@@ -11,7 +11,7 @@ import pytest
 
 import autophoto  # noqa: F401
 from autophoto.agents.baselines import make_baseline
-from autophoto.agents.ppo import SHIPPED_AGENT, load_agent
+from autophoto.agents.ppo import CPU, SHIPPED_AGENT, AgentConfig, load_agent
 from autophoto.evaluation import protocol as P
 from autophoto.evaluation.methods import SHIPPED_IMITATION, make_method
 
@@ -25,7 +25,8 @@ EPISODES = 16
 
 def test_card_describes_how_the_agent_was_made():
     assert CARD["command"].startswith("autophoto train --preset cpu")
-    assert "world" not in CARD["command"] and "env_settings" not in CARD["config"]
+    assert "world" not in CARD["command"]
+    assert AgentConfig.from_json(CARD["config"]).env == CPU.env  # the paper's env on the cpu preset's scenes
     assert CARD["config"]["preset"] == "cpu" and CARD["seed"] == CARD["config"]["seed"]
     assert CARD["aesthetic_model"] == "autophoto/weights/aesthetic-cpu.pt"
     assert {"torch", "stable_baselines3", "sb3_contrib", "mujoco"} <= set(CARD["versions"])
@@ -57,7 +58,7 @@ def test_shipped_agent_matches_the_shipped_aesthetic_model():
 @pytest.mark.slow
 def test_on_fresh_starts_it_beats_random_and_imitation_and_matches_its_card():
     methods = {"autophoto": load_agent(), "random": make_baseline("random"), "imitation": make_method("imitation")}
-    res = P.evaluate(methods, FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED, progress=False)
+    res = P.evaluate(methods, P.eval_config(FRESH_SCENES, episodes_per_scene=EPISODES, seed=FRESH_SEED), progress=False)
     ours, rnd = res["methods"]["autophoto"]["all"], res["methods"]["random"]["all"]
     assert ours["n"] == len(FRESH_SCENES) * EPISODES
     # a gap of 30 points is > 3.5 standard errors of the difference at N = 48 for these rates
