@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 
 from ..agents.ppo import CPU, AgentConfig
-from ..constants import VIEW_BANK_SIZE
 from ..env.config import FLAT_SETTINGS
 from ..errors import AutoPhotoError, InputError, MissingFileError, OperationError
 from ..paths import BANK_CACHE, WEIGHTS_DIR
