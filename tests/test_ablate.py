@@ -242,11 +242,11 @@ def test_a_curve_is_smoothed_by_a_centred_moving_average_and_seeds_become_a_band
 
 def test_the_quick_grid_is_tiny_and_notebook_table3_reads_the_shipped_table_or_a_grid(tmp_path, monkeypatch):
     q = A.quick_grid()
-    assert q.variants == ("no-lstm", "full") and q.spread_seed is None and q.steps == 512
+    assert q.variants == ("no-lstm", "full") and q.spread_seed is None and q.steps == 256
     assert [v for v, _ in q.points()] == ["no-lstm", "full"] and q.bank_size == 300
     acfg = A.agent_config(q, "no-lstm", 0)
-    assert (acfg.n_envs, acfg.n_steps, acfg.total_steps, acfg.lstm) == (2, 64, 512, False)
-    assert A.quick_grid(variants=("full",), steps=256).steps == 256
+    assert (acfg.n_envs, acfg.n_steps, acfg.total_steps, acfg.lstm) == (2, 64, 256, False)
+    assert A.quick_grid(variants=("full",), steps=512).steps == 512
 
     calls = []
 
@@ -516,3 +516,22 @@ def test_a_grid_naming_a_shipped_model_from_the_repo_root_finds_it_from_any_fold
     assert cfg.scorer().hash == Scorer(load_weights(SHIPPED_AESTHETIC)).hash
     with pytest.raises(FileNotFoundError, match="no aesthetic checkpoint at runs/nothing.pt"):
         A.AblationConfig(weights="runs/nothing.pt").scorer()
+
+
+def test_build_banks_builds_each_scene_the_grid_trains_or_evaluates_on_once(monkeypatch, tmp_path):
+    import autophoto.env.threshold as T
+
+    calls = []
+    monkeypatch.setattr(T, "build_bank", lambda scene, fn, h, n, size, cache_dir, progress: calls.append(
+        (scene.family, scene.seed, h, n, size, Path(cache_dir), progress)))
+
+    class FakeScorer:
+        hash = "abc"
+
+        def score(self, imgs):
+            raise AssertionError("not called: build_bank is replaced")
+
+    keys = A.build_banks(A.quick_grid(), scorer=FakeScorer(), bank_cache=tmp_path)
+    assert keys == [("apartments", 0), ("apartments", 1), ("apartments", 1003), ("lofts", 2003)]
+    assert [c[:2] for c in calls] == keys
+    assert all(c[2:] == ("abc", 300, 128, tmp_path, False) for c in calls)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from autophoto.agents.advantages import clipped_surrogate, gae, sb3_gae, td_errors
+from autophoto.agents.advantages import clipped_surrogate, gae, sb3_gae, td_errors, update_diagnostics
 
 
 def test_gae_by_hand_on_three_steps():
@@ -58,3 +58,13 @@ def test_bad_rollouts_are_refused():
         td_errors([np.nan], [0.0])
     with pytest.raises(ValueError, match="episode_starts"):
         gae([1.0, 2.0], [0.0, 0.0], episode_starts=[True])
+
+
+def test_update_diagnostics_averages_what_sb3_logged():
+    rows = [{"steps": 64, "ep_reward": 1.0},  # the first iteration logs no update
+            {"steps": 128, "approx_kl": 0.01, "clip_fraction": 0.1, "entropy_loss": -2.0},
+            {"steps": 192, "approx_kl": 0.03, "clip_fraction": 0.3, "entropy_loss": -1.0}]
+    d = update_diagnostics(rows)
+    assert d["iterations"] == 2 and d["approx_kl"] == pytest.approx(0.02)
+    assert d["clip_fraction"] == pytest.approx(0.2) and d["entropy"] == pytest.approx(1.5)
+    assert "policy_loss" not in d and update_diagnostics([]) == {"iterations": 0}

@@ -371,3 +371,23 @@ def test_figures_name_both_budget_rules():
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+def test_table2_reading_is_built_from_the_results_and_skips_what_they_lack():
+    from autophoto.evaluation import protocol as P
+
+    def fam(p, n, **kw):
+        return {"n": n, "success_rate": p, "success_se": (p * (1 - p) / n) ** 0.5, "median_steps": 7.0,
+                "mean_probes": 0.0, **kw}
+
+    res = {"config": {"budget_limit": 16}, "methods": {
+        "autophoto": {"families": {"apartments": fam(0.87, 2000), "lofts": fam(0.8, 1800)}},
+        "greedy": {"families": {"apartments": fam(0.955, 2000, mean_probes=29.4), "lofts": fam(0.938, 1800, mean_probes=31.5)}},
+        "greedy@actions": {"families": {"apartments": fam(0.16, 2000), "lofts": fam(0.13, 1800)}},
+        "random": {"families": {"apartments": fam(0.15, 2000), "lofts": fam(0.15, 1800)}}}}
+    text = P.table2_reading(res)
+    assert "87.0 % over N = 2000" in text and "= 0.0075" in text and "± 0.8" in text
+    assert "median of 7 / 7 actions" in text and "29 / 32 neighbouring views" in text and "95.5 / 93.8 %" in text
+    assert "16.0 / 13.0 %" in text and "Random's 15.0 / 15.0 %" in text
+    only = P.table2_reading({"methods": {"random": res["methods"]["random"]}})
+    assert only == ""

@@ -12,7 +12,8 @@ where ``done_{t+1}`` says that step t ended its episode (so nothing is bootstrap
 :func:`td_errors` and :func:`gae` compute them with plain numpy, one line of the formula each;
 :func:`sb3_gae` hands the same numbers to SB3's ``RolloutBuffer.compute_returns_and_advantage``,
 so that a reader (notebook 04) can see the two agree. :func:`clipped_surrogate` is PPO's clipped
-objective per sample, as a function of the probability ratio.
+objective per sample, as a function of the probability ratio, and :func:`update_diagnostics`
+sums up what SB3 logged of a run's updates (KL, clip fraction, entropy).
 """
 
 from __future__ import annotations
@@ -95,4 +96,25 @@ def clipped_surrogate(ratio, advantage: float, clip_range: float = 0.2) -> np.nd
     return np.minimum(rho * advantage, np.clip(rho, 1.0 - clip_range, 1.0 + clip_range) * advantage)
 
 
-__all__ = ["td_errors", "gae", "sb3_gae", "clipped_surrogate"]
+DIAGNOSTICS = (("approx_kl", "approx_kl"), ("clip_fraction", "clip_fraction"), ("entropy", "entropy_loss"),
+               ("policy_loss", "policy_loss"), ("value_loss", "value_loss"))
+
+
+def update_diagnostics(rows) -> dict:
+    """The mean over a run's logged PPO iterations (:func:`autophoto.agents.ppo.read_progress`'s
+    rows) of what SB3 measured after each update: ``approx_kl`` (how far the update moved the
+    policy), ``clip_fraction`` (the share of samples whose ratio left ``[1 - eps, 1 + eps]``),
+    ``entropy`` (the policy's mean entropy in nats: minus SB3's ``entropy_loss``),
+    ``policy_loss`` and ``value_loss``; with ``iterations``, the number of iterations that
+    logged them. A key no iteration logged is left out."""
+    rows = list(rows)
+    out = {"iterations": 0}
+    for name, key in DIAGNOSTICS:
+        vals = [float(r[key]) for r in rows if key in r and np.isfinite(float(r[key]))]
+        if vals:
+            out[name] = float(np.mean(vals)) * (-1.0 if key == "entropy_loss" else 1.0)
+            out["iterations"] = max(out["iterations"], len(vals))
+    return out
+
+
+__all__ = ["td_errors", "gae", "sb3_gae", "clipped_surrogate", "update_diagnostics"]

@@ -296,7 +296,7 @@ GRID_ENV = "AUTOPHOTO_ABLATE_GRID"
 DEFAULT_GRID_DIR = "runs/ablate"
 
 
-def quick_grid(variants: Sequence[str] = ("no-lstm", "full"), steps: int = 512, episodes_per_scene: int = 2,
+def quick_grid(variants: Sequence[str] = ("no-lstm", "full"), steps: int = 256, episodes_per_scene: int = 2,
                **kw) -> AblationConfig:
     """A tiny grid that trains and evaluates in seconds a point: :data:`QUICK_AGENT_OVERRIDES`,
     ``steps`` environment steps a point, one seed, evaluated on one apartment and one loft
@@ -307,6 +307,30 @@ def quick_grid(variants: Sequence[str] = ("no-lstm", "full"), steps: int = 512, 
                              "splits": ("apartments/1003", "lofts/2003"),
                              "episodes_per_scene": int(episodes_per_scene), "bank_size": 300,
                              "agent_overrides": QUICK_AGENT_OVERRIDES, **kw})
+
+
+def build_banks(cfg: AblationConfig, scorer=None, bank_cache=BANK_CACHE) -> list[tuple[str, int]]:
+    """Build (or find in ``bank_cache``) the view banks every point of ``cfg`` needs: those of the
+    training homes of each point and of the evaluation scenes of the grid's splits, each at the
+    size its environments use. A bank is cached by scene, scorer, size and seed, so the points
+    then find theirs; returns the scene keys, in the order built. Notebook 06 calls it before its
+    quick grid so that the cell that trains the grid does only the training."""
+    from ..env.threshold import build_bank
+    from ..world import make_scene
+    from .protocol import scene_keys
+
+    scorer = scorer or _scorer(cfg)
+    wanted: dict[tuple[str, int], tuple[int, int]] = {}
+    for variant, seed in cfg.points():
+        acfg = agent_config(cfg, variant, seed)
+        for key in acfg.scene_keys():
+            wanted.setdefault(tuple(key), (int(acfg.bank_size), int(acfg.size)))
+    for key in scene_keys(list(cfg.splits)):
+        wanted.setdefault(tuple(key), (int(cfg.bank_size), int(cfg.size)))
+    for (family, seed), (n, size) in wanted.items():
+        build_bank(make_scene(family, seed), scorer.score, scorer.hash, n=n, size=size, cache_dir=bank_cache,
+                   progress=False)
+    return list(wanted)
 
 
 @dataclass
@@ -678,5 +702,5 @@ __all__ = ["ABLATION_STEPS", "SPREAD_VARIANTS", "VARIANTS", "Variant", "Ablation
            "train_point", "evaluate_point", "run_point", "ablate", "table3", "table3_markdown", "write_table3",
            "point_name", "open_grid", "SHIPPED_TABLE3", "TABLE3_KIND", "load_shipped_table3", "SHIPPED_AGENT_VARIANTS",
            "shipped_agent_path", "point_agent", "table3_drops", "table3_drops_markdown", "table3_seeds_markdown",
-           "QUICK_AGENT_OVERRIDES", "quick_grid", "NotebookGrid", "notebook_table3", "recorded_behaviour",
+           "QUICK_AGENT_OVERRIDES", "quick_grid", "build_banks", "NotebookGrid", "notebook_table3", "recorded_behaviour",
            "memory_reading"]

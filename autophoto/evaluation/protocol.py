@@ -809,8 +809,49 @@ def table2_markdown(results: Mapping, paper: bool = True) -> str:
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
+def table2_reading(results: Mapping) -> str:
+    """What notebook 05 reads off a Table II, as markdown bullets built from ``results`` (an
+    ``evaluate`` / :func:`combine_budget_rules` dict): the binomial standard error of the learned
+    agent's first family worked out, its median episode length per family, Greedy's probes an
+    episode and success with free probes, and Greedy under the 16-actions rule beside Random.
+    A method or family the results lack is left out."""
+    methods = results["methods"]
+    fams = sorted({f for m in methods.values() for f in m["families"]}, key=family_sort_key)
+
+    def fam(m, f):
+        s = (methods.get(m) or {}).get("families", {}).get(f)
+        return s if s and s.get("n") else None
+
+    def per_family(m, fmt):
+        vals = [fmt(fam(m, f)) for f in fams if fam(m, f)]
+        return " / ".join(vals), " / ".join(FAMILY_LABELS.get(f, f) for f in fams if fam(m, f))
+
+    lines = []
+    agent = next((fam("autophoto", f) for f in fams if fam("autophoto", f)), None)
+    if agent is not None:
+        f0 = next(f for f in fams if fam("autophoto", f))
+        p, n = agent["success_rate"], agent["n"]
+        lines.append(f"* **The standard error, worked out.** AutoPhoto in {FAMILY_LABELS.get(f0, f0)}: "
+                     f"{100 * p:.1f} % over N = {n} gives sqrt({p:.3f} x {1 - p:.3f} / {n}) = "
+                     f"{math.sqrt(p * (1 - p) / n):.4f}, the ± {100 * agent['success_se']:.1f} of the table.")
+        med, where = per_family("autophoto", lambda s: f"{s['median_steps']:g}")
+        lines.append(f"* **Episode length.** The learned agent captures after a median of {med} actions ({where}); "
+                     f"the baselines get {results.get('config', {}).get('budget_limit', 16)}.")
+    if any(fam("greedy", f) for f in fams):
+        probes, where = per_family("greedy", lambda s: f"{s['mean_probes']:.0f}")
+        rate, _ = per_family("greedy", lambda s: f"{100 * s['success_rate']:.1f}")
+        lines.append(f"* **Greedy with free probes** (16 moves) looks at {probes} neighbouring views an episode "
+                     f"({where}) and succeeds in {rate} % of episodes.")
+    if any(fam("greedy@actions", f) for f in fams) and any(fam("random", f) for f in fams):
+        g, where = per_family("greedy@actions", lambda s: f"{100 * s['success_rate']:.1f}")
+        r, _ = per_family("random", lambda s: f"{100 * s['success_rate']:.1f}")
+        lines.append(f"* **Greedy under 16 actions** (probes and undos counted): {g} % ({where}), "
+                     f"beside Random's {r} %.")
+    return "\n".join(lines)
+
+
 __all__ = ["MOVE_KINDS", "move_counts", "env_config", "protocol_env", "PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
-           "card_table2", "CARD_KEYS", "add_scene_wide", "scene_taus", "table2_places_markdown", "load_shipped_table2", "shipped_table2_path", "MAX_RESULTS_BYTES", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
+           "card_table2", "table2_reading", "CARD_KEYS", "add_scene_wide", "scene_taus", "table2_places_markdown", "load_shipped_table2", "shipped_table2_path", "MAX_RESULTS_BYTES", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
            "FAMILY_ORDER", "FAMILY_LABELS", "MATCH_KEYS", "PROTOCOL", "CHECKPOINT_FORMAT"]

@@ -8,10 +8,35 @@
 # depth and segmentation and scores composition the way a photographer would. The learned
 # model never sees those inputs: like the paper's model, it learns from pixels and votes.
 #
-# This notebook: what the rater values, the AVA-like and CPC-like sets, the three losses
-# with the crop and exposure augmentations, a training run (short in quick mode; the
-# shipped weights otherwise), Table I against a VEN-like model and a pixel-statistics
-# control, and the scores along a walk through a scene.
+# Set `AUTOPHOTO_QUICK=1` for a fast run (what `make test` does): small sets, a few training
+# iterations, and numbers that show the mechanics only.
+#
+# **What you will learn:**
+#
+# 1. what the simulated rater values, and how its terms make one score;
+# 2. the AVA-like and CPC-like sets, and why the paper trains on pairs within a genre;
+# 3. the three losses (ranking, similarity under minimal crops, exposure) and what each buys;
+# 4. how the aesthetic model and the VEN-like baseline are trained, and why with blur pooling;
+# 5. how to read Table I, including a pixel-statistics control that looks better than it is;
+# 6. how the score moves along a walk through a home, the reward the agent will feel.
+#
+# | symbol | meaning |
+# |:---|:---|
+# | $s$, $s_1$, $s_2$ | a view (an image); in a pair, $s_1$ is the preferred one |
+# | $\phi(s)$ | the learned aesthetic score of $s$ (the model's output; no fixed scale) |
+# | $t_i$, $w_i$ | the rater's term $i$ (a number in $[0, 1]$) and its weight |
+# | $a$, $b$ | the rater's offset and gain: $q = a + b \times$ the weighted mean of the terms |
+# | $p_\text{near}$, $p_\text{expo}$ | the rater's two penalties, for a wall close-up and for bad exposure |
+# | ranking margin | the hinge margin of $\ell_\text{rank}$: 1, in units of $\phi$ |
+# | vote gap | how far apart the mean votes (or crop scores) of a pair must be: 0.5 (Table I's row says "margin 0.5") |
+# | tie band | how close the panel's two noisy judgements must be for a "tie" |
+# | $\ell_\text{rank}$, $\ell_\text{sim}$, $\ell_\text{expo}$ | the ranking, similarity and exposure losses |
+# | $\lambda$, $\lambda_\text{sim}$, $\lambda_\text{expo}$ | the loss weights: 0.6, 0.875, 0.125 |
+# | $\tau$ | the success threshold of notebook 03 (mean + std of the scores around a start) |
+#
+# "Margin" has several meanings in this field; here each has its own name (ranking margin, vote
+# gap, tie band), and Table I's hardest test uses *close pairs*, pairs whose noiseless scores
+# differ by only 0.3-1.0.
 
 # %%
 import json
@@ -42,11 +67,27 @@ print("quick mode:", QUICK)
 # $$q = a + b\,\frac{\sum_i w_i t_i}{\sum_i w_i},\qquad
 #   \text{score} = 1 + 9\,\mathrm{clip}\big(q \cdot (1 - p_\text{near}) (1 - p_\text{expo}),\,0,\,1\big)$$
 #
-# where the multiplicative factors punish the egregious faults: a wall close-up, a badly
-# exposed frame. Here are the best and the worst of a scene's random views:
+# with, in the rater's own names (`RaterWeights` in `autophoto.aesthetics.rater`):
+#
+# * $a$ = `offset` and $b$ = `gain`: they map the weighted mean of the terms, a number in
+#   $[0, 1]$, onto $q \in [a, a + b]$, so that a view with every term at 0 still scores above 1
+#   (only the penalties bring a score near the bottom) and, with $a + b < 1$, a view with every
+#   term at 1 stays below 10;
+# * $p_\text{near} = c_\text{near}\,\mathrm{smoothstep}(0.25, 0.8, n)$, where $n$ is the share of
+#   pixels nearer than 0.8 m and $c_\text{near}$ = `near_penalty`: nothing while a quarter of
+#   the frame or less is that near, the whole penalty once 80 % is (a wall close-up);
+# * $p_\text{expo} = c_\text{expo}\,(1 - t_\text{exposure})$ with $c_\text{expo}$ =
+#   `exposure_penalty`: a fully failed exposure term costs that share of the score.
+#
+# The multiplicative factors punish the egregious faults: whatever else a wall close-up or a
+# badly exposed frame shows, it loses most of its score. The next cell prints the values.
+# Here are the best and the worst of a scene's random views:
 
 # %%
 rater = Rater()
+w = rater.weights
+print(f"a = {w.offset}, b = {w.gain}, c_near = {w.near_penalty}, c_expo = {w.exposure_penalty}; "
+      f"term weights {w.term_weights()}")
 scene = make_scene("apartments", 5)
 samples = [v for _, _, _, v in sample_views([scene], 40 if QUICK else 200, size=128, seed=0)]
 scores = np.array([rater.score(v) for v in samples])
@@ -122,8 +163,8 @@ plt.show()
 # of one genre "because it is difficult to meaningfully rank images from different genres"
 # (Sec. 5). With the content roughly fixed, what is left to rank is closer to composition,
 # which is all the agent can change: from one start, all its views are of one home. Here a
-# genre is a room type, and both images of an AVA-like pair come from one genre, at least a
-# margin apart in mean vote.
+# genre is a room type, and both images of an AVA-like pair come from one genre, their mean
+# votes at least the vote gap (0.5) apart.
 #
 # **AVA and CPC together.** They supervise different comparisons. AVA ranks *different
 # photographs* (other viewpoints, other content): what the agent faces when a step or a large
@@ -135,11 +176,23 @@ plt.show()
 
 # %% [markdown]
 # ## 3. The losses (Sec. 5)
-# Ranking, with $s_1$ preferred: $\ell_\text{rank}(s_1, s_2) = \max(0, \phi(s_2) - \phi(s_1) + 1)$.
-# Robustness: a minimal crop (1-5 px off each side) should not change the score,
-# $\ell_\text{sim}(s) = \tfrac12(\phi(s) - \phi(s_\text{min crop}))^2$, and a badly exposed copy
-# ($\times 4$ or $\times 0.5$) should rank below the original, $\ell_\text{expo}(s) = \ell_\text{rank}(s, s_\text{poorly exposed})$.
-# In total $\mathcal{L} = 0.6\,\ell_\text{rank} + 0.4\,(0.875\,\ell_\text{sim} + 0.125\,\ell_\text{expo})$ with $s$
+# Ranking, with $s_1$ preferred, and a ranking margin of 1:
+#
+# $$\ell_\text{rank}(s_1, s_2) = \max\big(0,\ \phi(s_2) - \phi(s_1) + 1\big).$$
+#
+# Robustness: a minimal crop (1-5 px off each side) should not change the score, and a badly
+# exposed copy ($\times 4$ or $\times 0.5$) should rank below the original:
+#
+# $$\ell_\text{sim}(s) = \tfrac12\big(\phi(s) - \phi(s_\text{min crop})\big)^2,\qquad
+#   \ell_\text{expo}(s) = \ell_\text{rank}(s,\ s_\text{poorly exposed}).$$
+#
+# In total
+#
+# $$\mathcal{L} = \lambda\,\ell_\text{rank} + (1 - \lambda)\big(\lambda_\text{sim}\,\ell_\text{sim}
+#   + \lambda_\text{expo}\,\ell_\text{expo}\big),\qquad \lambda = 0.6,\ \lambda_\text{sim} = 0.875,\
+#   \lambda_\text{expo} = 0.125,$$
+#
+# with $s$
 # drawn uniformly from the pair, and each batch from CPC or AVA with equal probability.
 
 # %%
@@ -155,15 +208,16 @@ plt.figure(figsize=(4, 2.5))
 plt.plot(d, np.maximum(0, 1 - d))
 plt.xlabel(r"$\phi(s_1) - \phi(s_2)$")
 plt.ylabel(r"$\ell_{rank}$")
-plt.title("hinge with margin 1", fontsize=9)
+plt.title("hinge with ranking margin 1", fontsize=9)
 plt.show()
 
 # %% [markdown]
 # ### What each term buys
 #
-# * $\ell_\text{rank}$ gives the order. Its margin of 1 also fixes the *units* of $\phi$: a
-#   model that ranks correctly can be rescaled until its pairs are a margin apart, so the model's
-#   scores (and the threshold $\tau$ of notebook 03) are in units of this margin, not of votes.
+# * $\ell_\text{rank}$ gives the order. Its ranking margin of 1 also fixes the *units* of $\phi$: a
+#   model that ranks correctly can be rescaled until its pairs are a ranking margin apart, so the
+#   model's scores (and the threshold $\tau$ of notebook 03) are in units of this margin, not of
+#   votes.
 # * $\ell_\text{sim}$ buys stability under tiny shifts. A 1-5 px crop, resized back, is what a
 #   camera jitter of a few pixels would give. The agent is paid $\phi(s_{t+1}) - \phi(s_t)$ for
 #   a move, so any change of $\phi$ that does not come from a real change of composition is
@@ -172,18 +226,21 @@ plt.show()
 # * $\ell_\text{expo}$ buys exposure judgements. AVA and CPC hold only well-exposed photographs
 #   (Sec. 5), so the paper's ranking data never say how a washed-out or dark frame compares with
 #   a good one; walking through a home, the camera meets windows and dark corners. Our sets say
-#   more than the paper's: the CPC-like crops include dark and washed-out framings, and in the
-#   Table I of section 5 (full mode, the shipped weights) the VEN-like model, trained with the
-#   ranking loss only, ranks exposure nearly as well as ours. What the term adds is measured by
-#   the loss ablation (next cell): a model trained on the ranking loss alone already prefers a
-#   view to its dark $\times 0.5$ copy, and the whole gain of $\ell_\text{expo}$ is on the
-#   washed-out $\times 4$ copy, which can look brighter and "airier" than the original.
+#   a little more than the paper's: the CPC-like crops include some dark and washed-out framings,
+#   so a model trained on the ranking loss alone does see bad exposures. How much the term adds
+#   is therefore measured, not assumed: by the loss ablation (next cell), which trains the same
+#   model with and without it, and by Table I (section 5), whose VEN-like model is trained with
+#   the ranking loss alone. The ablation's exposure column and its $\times 4$ column (the
+#   over-exposed half of the exposure test on its own) say where the gain lies: the gain on the
+#   $\times 4$ copies is about twice that on the whole test, so nearly all of it is on the
+#   washed-out copy, which can look brighter and "airier" than the original, and almost none on
+#   the dark $\times 0.5$ copy, which the ranking loss alone already ranks below its original.
 #
 # The weights say what matters most: $\lambda = 0.6$ for ranking, then
 # $(1-\lambda)\lambda_\text{sim} = 0.35$ for similarity and $(1-\lambda)\lambda_\text{expo} = 0.05$
 # for exposure. Ranking is the task; the other two are regularisers. A $\times 4$ or
 # $\times 0.5$ copy is far from its original, so that ranking is easy to learn and a small weight
-# is enough: the exposure row of Table I is near 100 % in the paper (99.7 %) and here.
+# is enough: the exposure row of Table I is near 100 % in the paper (99.7 %); section 5 prints ours.
 #
 # What each term buys is measured, not only argued, in notebook 06, section 5 (the loss
 # ablation, `autophoto aesthetics ablate-loss`): rank only, rank + sim, rank + expo, the full
@@ -253,7 +310,37 @@ from autophoto.aesthetics.evaluate import format_table
 from autophoto.aesthetics.recipe import evaluate_weights
 
 table = evaluate_weights({"VEN-like": ven_w, "ours": ours_w}, DATA, quick=QUICK, progress=False)
-print(format_table(table))
+display(Markdown(format_table(table)))
+
+# %% [markdown]
+# ### Reading Table I
+#
+# The pixel-statistics control can tie the VEN-like model on cross-view pairs and have a lower
+# minimal-crop error than ours. Neither makes it a better aesthetic model, and the next cell
+# says, from the numbers above, where it stands:
+#
+# * **Cross-view pairs** are two different photographs of one genre, and what separates a
+#   well-voted view from a poorly voted one is often global: furniture in view or a bare wall,
+#   daylight or a dim corner. Global statistics (brightness, contrast, colourfulness, edge
+#   density) see exactly that. The VEN-like model was trained on crops of one image only, where
+#   those global differences never occur, so it never learnt to use them: a control and a
+#   crop-trained model can meet at the same accuracy for different reasons.
+# * **The minimal-crop error** is small for any scorer whose scores barely move, and a 1-5 px crop
+#   leaves global statistics nearly unchanged: a constant score would have an error of zero.
+#   That is stability, not judgement. Dividing the error by the variance of each scorer's own
+#   scores (the z-scored row) asks how much a crop moves the score *relative to how much the
+#   scorer tells views apart*, which is the comparison that matters for a reward.
+# * **The furnished views and the close pairs** are where global statistics stop explaining the
+#   score: with furniture in every view, what is left is composition. That is the test a learned
+#   model must pass against the control.
+
+# %%
+from autophoto.aesthetics.evaluate import table1_reading
+
+display(Markdown(table1_reading(table)))
+ex = {n: 100 * table[n]["exposure"] for n in ("VEN-like", "ours")}
+print(f"exposure ranking: VEN-like {ex['VEN-like']:.1f} %, ours {ex['ours']:.1f} % "
+      f"({ex['ours'] - ex['VEN-like']:+.1f} points for the exposure loss and the AVA-like pairs)")
 
 # %% [markdown]
 # ## 6. Scores along a walk
@@ -353,17 +440,17 @@ print({k: round(float(v[1]), 3) for k, v in curves.items()}, "(mean |change| at 
 # compared with the noise of one judgement. `best[0]` and `best[1]` are the two best views of
 # the same scene, close in noiseless score, so the judgement noise and the differences between
 # the raters' weights decide: expect a mix of `'a'`, `'b'` and `'tie'`. A pair that close is
-# mostly noise as a training signal. That is why training pairs are drawn at least a margin
-# apart in mean vote, and why the hardest test in Table I is the within-scene pairs only
-# 0.3-1.0 apart, where real differences are of the same order as the raters' disagreement.
+# mostly noise as a training signal. That is why training pairs are drawn at least the vote gap
+# apart in mean vote, and why the hardest test in Table I is the close pairs, within-scene pairs
+# only 0.3-1.0 apart, where real differences are of the same order as the raters' disagreement.
 # Note also that `compare` asks one rater about both views, so that rater's bias cancels; a
 # mean vote (`panel.votes`) keeps the biases of whoever voted.
 #
 # </details>
 
 # %% [markdown]
-# **Question 2.** Draw the hinge of the hinge cell with a margin of 0.5, `np.maximum(0, 0.5 - d)`,
-# beside the margin of 1. If the whole training used margin 0.5 instead of 1, would the model
+# **Question 2.** Draw the hinge of the hinge cell with a ranking margin of 0.5, `np.maximum(0, 0.5 - d)`,
+# beside the ranking margin of 1. If the whole training used ranking margin 0.5 instead of 1, would the model
 # rank views differently? What would change for the agent?
 #
 # <details><summary>Answer</summary>
@@ -384,10 +471,10 @@ print({k: round(float(v[1]), 3) for k, v in curves.items()}, "(mean |change| at 
 # ```
 #
 # The orders it can represent are the same: multiply every score of a margin-1 model by 0.5 and
-# each hinge term becomes exactly half of what it was, with the same ranking. The margin sets the
+# each hinge term becomes exactly half of what it was, with the same ranking. The ranking margin sets the
 # units of $\phi$. The terms do not all scale alike, though: $\ell_\text{sim}$ is a squared
 # difference, so halving the scores divides it by four while the hinge terms only halve. At
-# margin 0.5 the similarity term therefore weighs relatively less against ranking than the
+# ranking margin 0.5 the similarity term therefore weighs relatively less against ranking than the
 # paper's weights suggest. For the agent, the reward adds score differences to fixed constants
 # (the exploration bonus 0.1, the time penalty $0.005\,t$, the $\pm 1$ of CAPTURE; notebook
 # 03). Halving the units of $\phi$ halves the score-difference term against those constants,

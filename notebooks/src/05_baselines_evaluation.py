@@ -7,7 +7,28 @@
 # get 16 steps, the learned agent's median episode length in the paper, because "an unlimited
 # number of steps would trivially achieve high accuracy" (Sec. 7.2): Greedy and Key Frame would
 # eventually find a good view by brute force. We keep the paper's 16 for comparability, although
-# our agent's own median differs (7 actions in both families, in Table II below):
+# our agent's own median differs (section 2 prints it).
+#
+# **What you will learn:**
+#
+# 1. the five baselines, and how each one behaves from one shared start;
+# 2. why every method gets the same seeded starts (a paired comparison);
+# 3. Table II: the success rate, its binomial standard error, and why Greedy has two rows;
+# 4. the preference study, simulated and on a web page for real participants.
+#
+# Set `AUTOPHOTO_QUICK=1` for a fast run (what `make test` does): a small evaluation whose
+# numbers show the mechanics only; full mode reads the shipped Table II.
+#
+# | symbol | meaning |
+# |:---|:---|
+# | $s_0$, $s_T$ | the view at the start and the captured view |
+# | $\phi(s)$ | the aesthetic score of a view (notebook 01) |
+# | $\tau$ | the success threshold of a start: mean + std of the bank views around it (notebook 03) |
+# | $p$, $\hat p$, $N$ | a method's true and observed success rate, over $N$ episodes |
+# | 16 moves, 16 actions | the baselines' two budget rules: probes free, or each probe and its undo counted |
+# | sentinel | a pair of two identical views; its only honest answer is "tie" |
+#
+# The baselines:
 #
 # * **Random**: uniform random moves, then capture.
 # * **Rule of Thirds**: find the salient object (the paper used BASNet; offline we use the
@@ -20,10 +41,10 @@
 # Greedy's probes and undos count against the budget. The paper limits "the total number of
 # steps to 16" and says of Greedy that "due to the large number of actions that the policy needs
 # for a single effective step, this policy is very inefficient" (Sec. 7.2), and the authors'
-# public code spends two of the 16 actions on each probe (the move and its undo). That rule is
-# our **16 actions**. Under it our Greedy cannot finish one round of its eight probes before the
-# budget is spent, so it captures at its start and scores like Random, far below the paper's
-# 56.6 %. To show what Greedy's search is worth when looking is free, we also run **16 moves**
+# public code spends two of the 16 actions on each probe (the move and its undo). That rule, the
+# authors' rule as the results page `docs/results/table2.md` records it, is our **16 actions**.
+# Under it our Greedy cannot finish one round of its eight probes before the budget is spent,
+# so it captures at its start and scores about as Random does, far below the paper's 56.6 %. To show what Greedy's search is worth when looking is free, we also run **16 moves**
 # (probes free, an oracle that sees every neighbouring view before it moves).
 #
 # The homes range from bright daylight to night-lit concrete, and the shipped chain (the
@@ -33,7 +54,6 @@
 # %%
 import json
 import os
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 from IPython.display import Markdown, display
@@ -199,9 +219,8 @@ plt.show()
 # Each episode is a success or not, so with a true success rate $p$ the number of successes in
 # $N$ independent episodes is binomial, and the observed rate $\hat p$ has variance $p(1-p)/N$.
 # The $\pm$ is its estimate, $\sqrt{\hat p(1-\hat p)/N}$, as in the paper. It is largest at
-# $p = 0.5$ and shrinks only as $1/\sqrt N$: four times the episodes halve it. For example, the
-# shipped AutoPhoto row in apartments, 87.0 % over $N = 2000$, gives
-# $\sqrt{0.870 \cdot 0.130 / 2000} \approx 0.0075$, the $\pm 0.8$ shown. It treats episodes as
+# $p = 0.5$ and shrinks only as $1/\sqrt N$: four times the episodes halve it. The cell below
+# works it out for the AutoPhoto row of the table above. It treats episodes as
 # independent; episodes in the same scene share that scene, so it somewhat understates how much
 # a rate would move on other homes.
 #
@@ -209,13 +228,17 @@ plt.show()
 # "the total number of steps" to 16, and the authors' code counts each probe and its undo).
 # Under **16 actions**, each probe costs the
 # move and its undo, so one round of eight probes takes all 16 actions before Greedy has moved
-# once: it captures at its start, and its rate is Random's (README). Under **16 moves**, probes
-# are free: Greedy looks at about 29 neighbouring views an episode without paying for them, and
-# climbs the very score the success test uses, so a local maximum of one-move neighbours nearly
-# always beats mean + std (95.5 / 93.8 % in the shipped table). The paper's 56.6 % lies between
+# once: it captures at its start, and its rate is about Random's. Under **16 moves**, probes
+# are free: Greedy looks at some thirty neighbouring views an episode without paying for them,
+# and climbs the very score the success test uses, so a local maximum of one-move neighbours
+# nearly always beats mean + std. The cell below prints both rows' numbers (in quick mode, of the
+# small evaluation, whose $\pm$ are large). The paper's 56.6 % lies between
 # the two, and ours reproduces neither: under the authors' own rule our Greedy cannot move at all,
 # so their Greedy must have differed from ours in a way the paper does not describe. Both rows are
 # shown rather than one chosen.
+
+# %%
+display(Markdown(P.table2_reading(results)))
 
 # %% [markdown]
 # ## 3. Initial view vs captured photo
@@ -271,37 +294,22 @@ print(json.dumps({k: study[k] for k in ("n_kept", "n_dropped", "answers") if k i
 #
 # `autophoto study simulate` sends the simulated participants above through the same HTTP
 # endpoints, and `autophoto study analyze --db study.sqlite` computes the same statistics from the
-# database, so the simulated and the real study share one path. Here: a small study of the
-# learned agent's episodes (quick mode: small photos and 8 participants) served by a child of
-# this kernel (it dies with it), then filled by the simulated participants through a second
-# server that `simulate` starts in this process (only that one admits simulated participants).
+# database, so the simulated and the real study share one path. Here that whole path is one call,
+# `simulated_web_study`: it saves the results, makes a study database with the learned agent's
+# pairs (quick mode: small photos and 8 participants), sends the simulated participants through a
+# server it starts in this process (only that one admits simulated participants), and analyses
+# the database. The commands, the page and the database are described on the docs page of the
+# command line (`docs/cli.md`, `autophoto study`).
 
 # %%
-import tempfile
+from autophoto.evaluation.studyweb import format_analysis, simulated_web_study
 
-from autophoto.evaluation.studyweb import analyze, format_analysis, prepare_study, simulate, spawn_server
-from autophoto.evaluation.studyweb.simulation import http_json
-
-work = Path(tempfile.mkdtemp(prefix="autophoto-nb05-study-"))
-P.save_results(results, work / "T2.json")
-db = work / "study.sqlite"
-n_photos = min(64, len(results["episodes"]["autophoto"]))
-meta = prepare_study(db, results, work / "T2.json", photos=n_photos, photo_size=96 if QUICK else 384)
-proc, url = spawn_server(["--db", str(db), "--port", "0", "--quiet"])
-print("the study is served on", url, "- open it in a browser on this machine")
-print(http_json("GET", url + "api/info")[1])
-
-# %%
-n_people = 8 if QUICK else 46
-people = simulate(db, n_people)
-web = analyze(db)
+n_people, n_photos = (8 if QUICK else 46), min(64, len(results["episodes"]["autophoto"]))
+web = simulated_web_study(results, n_people, photos=n_photos, photo_size=96 if QUICK else 384, seed=0)
 print(format_analysis(web))
 same = preference_study(pairs_from_records(results["episodes"]["autophoto"], n=n_photos, seed=0),
                         n_participants=n_people, seed=0)
-print("autophoto study, same pairs and participants:", format_study(same))
-if QUICK:
-    proc.terminate()  # otherwise it serves until this kernel stops (or proc.terminate())
-    proc.wait()
+print("section 4's study, same pairs and participants:", format_study(same))
 
 # %% [markdown]
 # The two agree up to their standard errors, not exactly: the participants (raters, careless

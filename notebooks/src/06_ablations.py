@@ -54,8 +54,9 @@
 # autophoto ablate --preset cpu --out runs/ablate [--resume]
 # ```
 #
-# In quick mode (`AUTOPHOTO_QUICK=1`) this notebook trains tiny variants for a few thousand
-# steps, so the mechanics run in minutes; their numbers say nothing about the variants.
+# In quick mode (`AUTOPHOTO_QUICK=1`) this notebook trains tiny variants for a few hundred
+# steps, so the whole notebook runs in a few minutes; their numbers say nothing about the
+# variants.
 
 # %%
 import os
@@ -84,7 +85,13 @@ display(Markdown("| variant | what it removes | paper: Gibson / Replica (%) |\n|
 # trains a tiny grid in its place (the full model and the w/o-LSTM variant, a few hundred steps
 # each on two training homes, evaluated from two starts of one apartment and one loft). The
 # cell is one call; which grid it reads, and how to run the whole grid, two points at a time
-# or split over machines, is on the docs page `docs/ablation-grid.md`.
+# or split over machines, is on the docs page `docs/ablation-grid.md`. In quick mode the view banks
+# of the tiny grid's homes are built first, in a cell of their own (cached in `runs/banks`, so a
+# second run finds them).
+
+# %%
+if QUICK:
+    print("view banks ready:", ", ".join(f"{f}/{s}" for f, s in A.build_banks(A.quick_grid())))
 
 # %%
 nb = A.notebook_table3(quick=QUICK)
