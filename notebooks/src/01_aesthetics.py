@@ -315,8 +315,8 @@ display(Markdown(format_table(table)))
 # %% [markdown]
 # ### Reading Table I
 #
-# The pixel-statistics control can tie the VEN-like model on cross-view pairs and have a lower
-# minimal-crop error than ours. Neither makes it a better aesthetic model, and the next cell
+# The pixel-statistics control can match or beat the VEN-like model on cross-view pairs and have
+# a lower minimal-crop error than ours. Neither makes it a better aesthetic model, and the next cell
 # says, from the numbers above, where it stands:
 #
 # * **Cross-view pairs** are two different photographs of one genre, and what separates a
@@ -324,7 +324,7 @@ display(Markdown(format_table(table)))
 #   daylight or a dim corner. Global statistics (brightness, contrast, colourfulness, edge
 #   density) see exactly that. The VEN-like model was trained on crops of one image only, where
 #   those global differences never occur, so it never learnt to use them: a control and a
-#   crop-trained model can meet at the same accuracy for different reasons.
+#   crop-trained model can reach similar accuracies for different reasons.
 # * **The minimal-crop error** is small for any scorer whose scores barely move, and a 1-5 px crop
 #   leaves global statistics nearly unchanged: a constant score would have an error of zero.
 #   That is stability, not judgement. Dividing the error by the variance of each scorer's own
