@@ -69,6 +69,9 @@ CHECKS = {
     },
     "04_ppo_lstm_training": {
         0: lambda ns: ns["n_multi"] - ns["n_last"] == (480 - 256) * 512,
+        3: lambda ns: (set(ns["runs"]) == {"as in section 2", "ent_coef 0.1", "clip_range 0.05"}
+                       and all(d["iterations"] > 0 and {"entropy", "approx_kl", "clip_fraction"} <= set(d)
+                               for d in ns["runs"].values())),
     },
     "05_baselines_evaluation": {
         0: lambda ns: _close(ns["se"][6], 0.20, 0.005) and _close(ns["se"][24], 0.10, 0.005),

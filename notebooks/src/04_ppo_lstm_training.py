@@ -18,9 +18,32 @@
 #                \text{FC }128 \to V(h_t) & \text{(value)}\end{cases}$$
 #
 # trained with PPO (clipped surrogate, GAE), 8 environments, the library defaults of the
-# authors' time. This notebook builds the policy, trains it briefly (in quick mode; the full
-# `cpu` recipe is `autophoto train --preset cpu`), shows the learning curves of the shipped
-# agent, and replays its episodes on unseen scenes, in pictures and in meshcat.
+# authors' time. Set `AUTOPHOTO_QUICK=1` for a fast run (what `make test` does).
+#
+# **What you will learn:**
+#
+# 1. how the policy network is built, and why it needs memory;
+# 2. PPO's clipped objective and generalised advantage estimation (GAE), as formulas and as
+#    plots of a short training run (its KL, clip fraction and entropy);
+# 3. how to train, checkpoint and resume a run;
+# 4. what the shipped agent does on unseen homes, step by step and in meshcat;
+# 5. GAE computed by hand on one of its episodes and checked against SB3's own code, and why
+#    the critic's value at a start is far above the $\pm 1$ of CAPTURE;
+# 6. why the agent mostly turns on the spot.
+#
+# | symbol | meaning |
+# |:---|:---|
+# | $h_t$ | the LSTM's state after the views up to step $t$ (what the policy knows) |
+# | $a_t$, $r_t$ | the action taken at step $t$ and the reward it earned |
+# | $\pi_\theta(a \mid h_t)$ | the policy: the probability of action $a$, with parameters $\theta$ |
+# | $V(h_t)$ | the critic: its estimate of the discounted return still to come |
+# | $\rho_t(\theta)$ | the probability ratio $\pi_\theta(a_t \mid h_t) / \pi_{\theta_\text{old}}(a_t \mid h_t)$ |
+# | $\epsilon$ | PPO's clip range (`clip_range`, 0.2) |
+# | $\delta_t$, $\hat A_t$, $\hat R_t$ | the TD error, the GAE advantage and the return target |
+# | $\gamma$, $\lambda$ | the discount (0.99) and GAE's bias-variance trade-off (0.95) |
+# | $c_v$, $c_e$ | the weights of the value loss (`vf_coef`) and of the entropy bonus (`ent_coef`) |
+# | $H(\pi)$ | the entropy of the policy's nine-way distribution, in nats ($\ln 9 \approx 2.2$ at most) |
+# | $\phi(s)$, $\tau$ | the aesthetic score of a view and the success threshold (notebooks 01 and 03) |
 
 # %%
 import json
@@ -132,8 +155,8 @@ from dataclasses import replace  # configs are frozen dataclasses: derive the sh
 out = "runs/nb04_quick" if QUICK else "runs/nb04_short"
 shutil.rmtree(out, ignore_errors=True)
 
-m1, s1 = ppo.train(replace(small, total_steps=small.total_steps // 2), out, scorer=scorer, progress=not QUICK)
-m2, s2 = ppo.train(small, out, resume=True, scorer=scorer, progress=not QUICK)
+m1, s1 = ppo.train(replace(small, total_steps=small.total_steps // 2), out, scorer=scorer, progress=False)
+m2, s2 = ppo.train(small, out, resume=True, scorer=scorer, progress=False)  # (`autophoto train` shows a progress bar)
 print(f"first run stopped at {s1['num_timesteps']} steps, the resumed run reached {s2['num_timesteps']} "
       f"(zeta {s1['zeta']} -> {s2['zeta']}), {s2['wall_s']:.0f} s in all")
 rows = ppo.read_progress(out)
@@ -271,20 +294,28 @@ adv, ret = gae(rewards, values, gamma=gamma, lam=lam)
 adv_sb3, ret_sb3 = sb3_gae(rewards, values, gamma=gamma, lam=lam)
 gap = float(np.max(np.abs(adv - adv_sb3)))
 print(f"gamma {gamma}, lambda {lam}: {len(rewards)} decisions; largest |A by hand - A by SB3| = {gap:.1e}")
-rows = ["| t | action | r_t | V(h_t) | delta_t | A_t (by hand) | A_t (SB3) | R_t |", "|---:|:---|---:|---:|---:|---:|---:|---:|"]
+lines = ["| t | action | r_t | V(h_t) | delta_t | A_t (by hand) | A_t (SB3) | R_t |", "|---:|:---|---:|---:|---:|---:|---:|---:|"]
 for t in range(len(rewards)):
     a = rec["steps"][t + 1]["action"]
-    rows.append(f"| {t} | {ACTION_NAMES[a]} | {rewards[t]:+.3f} | {values[t]:.3f} | {delta[t]:+.3f} | "
-                f"{adv[t]:+.3f} | {adv_sb3[t]:+.3f} | {ret[t]:.3f} |")
-display(Markdown("\n".join(rows)))
+    lines.append(f"| {t} | {ACTION_NAMES[a]} | {rewards[t]:+.3f} | {values[t]:.3f} | {delta[t]:+.3f} | "
+                 f"{adv[t]:+.3f} | {adv_sb3[t]:+.3f} | {ret[t]:.3f} |")
+display(Markdown("\n".join(lines)))
 
 # %% [markdown]
-# Why the critic expects so much at the start when CAPTURE pays only $\pm 1$: the moves'
-# score differences telescope. Undiscounted, the rewards of an episode sum to
-# $[\varphi(s_T) - \varphi(s_0)]$ plus the exploration bonuses, less the time penalties, plus
-# the CAPTURE reward, so a value at the start is an estimate of how much the score will still
-# rise, plus what the capture will pay. The next cell splits this episode's return that way and
-# sets it beside $V(h_0)$.
+# What the critic's value at the start stands for. CAPTURE pays only $\pm 1$, yet $V(h_0)$ can
+# be well above 1, because it estimates the whole return of the episode, and the moves' score
+# differences telescope. For an episode of $T$ moves and a CAPTURE, with $t$ counting moves,
+#
+# $$\sum_{t=0}^{T-1} \big[\phi(s_{t+1}) - \phi(s_t)\big] = \phi(s_T) - \phi(s_0),
+#   \qquad
+#   \sum_t r_t = \underbrace{\phi(s_T) - \phi(s_0)}_{\text{score gain}}
+#   + \sum_{t=0}^{T-1}\big(0.1 \cdot 0.9999^{\zeta_t} - 0.005\,t\big) \pm 1 ,$$
+#
+# so a value at the start is an estimate of how much the score will still rise, plus the
+# exploration bonuses the moves will collect, less their time penalties, plus what the capture
+# will pay; $\gamma = 0.99$ shrinks that little over an episode of a few tens of steps. The next
+# cell splits this episode's return that way and sets it beside $V(h_0)$. One episode is one
+# draw of what $V(h_0)$ averages over, so the two agree only roughly.
 
 # %%
 gain = rec["steps"][-1]["score"] - rec["steps"][0]["score"]  # CAPTURE does not move: its view is the last move's
@@ -350,7 +381,7 @@ inline
 # The same picture explains why the training homes span every light, from daylight to night:
 # an agent trained in bright apartments only learnt to expect their score level, and in
 # night-lit lofts, where no heading reaches it, it was forced to capture at the 100-action cap
-# in most episodes (`docs/worlds.md`). Section 6's exercise runs the shipped agent in one.
+# in most episodes (`docs/worlds.md`). Question 2 below runs the shipped agent in one.
 #
 # The actions themselves, counted over episodes of the shipped agent in validation homes
 # (`apartments/val`: in no training set and no test split). The agent's actions do not depend
@@ -486,5 +517,42 @@ print(", ".join(f"{kind} {100 * sum(n in names for n in named) / len(named):.1f}
 # are a small sample, so your shares will differ. The reasons are those of section 6: $\tau$ is
 # local, turning is the cheapest way to new views near the start, the telescoping score
 # differences pay nothing for the path, and the time penalty grows with every move.
+#
+# </details>
+
+# %% [markdown]
+# **Question 4.** Train section 2's short run again twice, once with `ent_coef=0.1` (ten times
+# the entropy bonus) and once with `clip_range=0.05` (a quarter of the clip range), each from
+# scratch. Which of SB3's diagnostics move, and which way?
+#
+# <details><summary>Answer</summary>
+#
+# The code trains the quick mode's run (512 steps, about a minute each on a 2-core CPU); in
+# full mode `small` is 8192 steps, about ten minutes each.
+#
+# ```python
+# from autophoto.agents.advantages import update_diagnostics
+#
+# runs = {"as in section 2": update_diagnostics(ppo.read_progress(out))}
+# for label, change in (("ent_coef 0.1", {"ent_coef": 0.1}), ("clip_range 0.05", {"clip_range": 0.05})):
+#     folder = f"{out}_q4_{next(iter(change))}"
+#     ppo.train(replace(small, **change), folder, overwrite=True, scorer=scorer, progress=False)
+#     runs[label] = update_diagnostics(ppo.read_progress(folder))
+# for label, d in runs.items():
+#     print(f"{label:>16}: entropy {d['entropy']:.4f} nats, approx KL {d['approx_kl']:.1e}, "
+#           f"clip fraction {d['clip_fraction']:.4f} (mean of {d['iterations']} updates)")
+# ```
+#
+# A larger `ent_coef` pays the policy for staying uncertain, so its entropy stays nearer its
+# maximum of $\ln 9 \approx 2.20$ nats: the policy turns less decisively towards the actions that
+# paid. A smaller `clip_range` narrows the band $[1 - \epsilon, 1 + \epsilon]$, so more samples
+# fall outside it (the clip fraction rises) while each update moves the policy less: the
+# approximate KL falls, and learning slows. Quick mode's 512 steps are a handful of updates
+# from a freshly initialised policy: it has hardly moved (an approximate KL of the order of
+# $10^{-4}$, and few or no samples clipped), so the three rows barely differ, and they differ by
+# noise as much as by the change. The effects need a run long enough for the policy to grow sure
+# of some actions: full mode's 8192 steps begin to show them, and over the 400k steps of the
+# `cpu` recipe the entropy bonus decides how long the agent keeps trying other actions than
+# right turns.
 #
 # </details>
