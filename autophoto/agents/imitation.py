@@ -841,9 +841,9 @@ def imitation_recipe(out, preset: str = "cpu", scorer=None, bank_cache=BANK_CACH
     if preset not in IMITATION_PRESETS:
         raise InputError(f"unknown imitation preset {preset!r}; known presets: {', '.join(IMITATION_PRESETS)}")
     env_changes = overrides.pop("env", None)
-    from .ppo import _check_overrides
+    from .ppo import check_overrides
 
-    _check_overrides(ImitationConfig, overrides)
+    check_overrides(ImitationConfig, overrides)
     cfg = replace(IMITATION_PRESETS[preset], **overrides)
     if env_changes:
         cfg = cfg.with_env(env_changes)

@@ -220,12 +220,14 @@ def preset(name: str, env=None, **overrides) -> AgentConfig:
     ``{key: value}`` environment settings applied to the preset's env: see :meth:`AgentConfig.with_env`)."""
     if name not in PRESETS:
         raise InputError(f"unknown agent preset {name!r}; known presets: {', '.join(PRESETS)}")
-    _check_overrides(AgentConfig, overrides)
+    check_overrides(AgentConfig, overrides)
     cfg = replace(PRESETS[name], **overrides)
     return cfg.with_env(env) if env is not None else cfg
 
 
-def _check_overrides(cls, overrides) -> None:
+def check_overrides(cls, overrides) -> None:
+    """Refuse ``overrides`` that are not fields of the config class ``cls`` (a preset's keyword
+    arguments), naming those that belong to its env instead."""
     names = {f.name for f in fields(cls)}
     bad = sorted(set(overrides) - names)
     if bad:
