@@ -55,3 +55,12 @@ def test_blur_pooling_table_is_the_measured_json():
     for name, curve in data["curves"].items():
         cells = " | ".join(f"{curve[px]:.3f}" for px in (1, 4, 8))
         assert f"| {name} | {cells} |" in text, name
+
+
+@pytest.mark.slow
+def test_table2_page_holds_how_the_episodes_went():
+    from autophoto.evaluation import breakdown as B
+
+    rows = B.behaviour(T2, by="family", methods=["autophoto", "keyframe", "imitation", "greedy", "random"])
+    assert B.behaviour_markdown(rows, by="family") in page("table2.md")
+    assert "autophoto breakdown --results runs/eval-fix/table2.json --by family --behaviour" in page("table2.md")
