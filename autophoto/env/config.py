@@ -133,10 +133,10 @@ RUNTIME = {"mode": "set when the env is built (training runs in 'train', evaluat
 #: EvalConfig): 1 was the flat form of earlier versions (the environment's knobs copied into the
 #: config's own fields, the others in a mapping of settings), read by :func:`migrate_flat`
 SCHEMA = 2
-#: where a flat (schema 1) config held an environment setting: its key -> the setting key
 #: the key under which a flat (schema 1) config held its other environment settings (``{key: value}``);
 #: read only by the migrations
 FLAT_SETTINGS = "env_settings"
+#: where a flat (schema 1) config held a reward switch in a field of its own: its key -> the setting key
 FLAT_REWARD = {"score_diff": "reward.score_diff", "exploration": "reward.exploration",
                "time_penalty": "reward.time_penalty"}
 
