@@ -452,7 +452,7 @@ if "rank" in la["variants"]:
 # `A.AblationConfig(variants=("no-time-penalty",))`.
 #
 # ```python
-# A.VARIANTS["no-time-penalty"] = A.Variant("no-time-penalty", "w/o time penalty", (("time_penalty", False),),
+# A.VARIANTS["no-time-penalty"] = A.Variant("no-time-penalty", "w/o time penalty", (("reward.time_penalty", False),),
 #                                           "the per-step time penalty")
 # mine = A.quick_grid(variants=("no-time-penalty",), steps=768)
 # mine_out = Path("runs/nb06_no_time_penalty")
