@@ -155,7 +155,7 @@ def _table2_config(root: str, env_kwargs: Mapping | None = None) -> dict:
 
 
 def _ablate_config(root: str) -> dict:
-    """The ``ablate.json`` that ``autophoto ablate --preset cpu --weights ROOT/...`` writes."""
+    """The ``ablate.json`` that ``autophoto ablate --agent.preset cpu --weights ROOT/...`` writes."""
     from .evaluation.ablate import AblationConfig
 
     return AblationConfig(weights=AESTHETIC.format(root=root)).to_json()  # the cpu preset's grid
@@ -297,7 +297,7 @@ STAGES: tuple[Stage, ...] = (
           source="the second part's measured rate (200,704 steps in 2173 s, its run state) x 400k steps; the "
                  "shipped first part took longer, over three sessions on a CPU shared at times"),
     Stage("agent-ft", ("train", "--preset", "cpu", "--out", "{root}/agent-ft", "--weights", AESTHETIC,
-                       "--init-from", "{root}/agent/final.pt", "--steps", "200000", "--bank-cache", BANKS),
+                       "--init-from", "{root}/agent/final.pt", "--total-steps", "200000", "--bank-cache", BANKS),
           ("agent-ft/final.pt",), what="the AutoPhoto agent: 200k more steps from the first part (600k in all, "
                                        "the budget chosen on apartments/val)",
           partial=("agent-ft/checkpoints/latest.pt", "agent-ft/config.json"), config_files=("agent-ft/config.json",),
@@ -332,7 +332,7 @@ STAGES: tuple[Stage, ...] = (
           config_files=("eval/study.json",),
           config={"method": "autophoto", "n_pairs": 64, "n_participants": 46, "seed": 0, "careless_rate": 0.4},
           depends=("table2",), duration_s=20, source="measured: 20 s for the shipped agent's study"),
-    Stage("table3", ("ablate", "--preset", "cpu", "--out", "{root}/ablate", "--weights", AESTHETIC,
+    Stage("table3", ("ablate", "--agent.preset", "cpu", "--out", "{root}/ablate", "--weights", AESTHETIC,
                      "--bank-cache", BANKS, "--workers", "2"),
           ("ablate/table3.json",) + tuple(f"ablate/eval/{p}.json" for p in ABLATION_POINTS),
           what="Table III: 7 ablation variants (+ a second seed of two), 150k steps each, evaluated at 20 "

@@ -464,42 +464,18 @@ def site_path(src: Path, out: Path, repo: Path = ROOT) -> Path:
 
 
 def cli_help_markdown(columns: int = CLI_HELP_COLUMNS) -> str:
-    """The reference of the command line: ``autophoto --help`` and the help of every subcommand
-    (nested ones too), each under its own heading, as argparse prints them at ``columns``
-    characters. An alias (``demo`` for ``capture``) is named beside its command."""
-    import argparse
+    """The reference of the command line: ``autophoto --help`` and the help of every command, each
+    under its own heading, as it prints them at ``columns`` characters. An alias (``demo`` for
+    ``capture``) is named beside its command."""
+    from autophoto import cli
 
-    from autophoto.cli import build_parser
-
-    old = os.environ.get("COLUMNS")
-    os.environ["COLUMNS"] = str(columns)
-    try:
-        seen: dict[int, list[str]] = {}
-        found: list[tuple[str, argparse.ArgumentParser]] = []
-
-        def walk(parser: argparse.ArgumentParser, path: str) -> None:
-            if id(parser) in seen:
-                seen[id(parser)].append(path)
-                return
-            seen[id(parser)] = []
-            found.append((path, parser))
-            for action in parser._actions:  # noqa: SLF001 - argparse keeps its subcommands here
-                if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
-                    for name, sub in action.choices.items():
-                        walk(sub, f"{path} {name}")
-
-        walk(build_parser(), "autophoto")
-        parts = []
-        for path, parser in found:
-            alias = seen[id(parser)]
-            also = f" (also: {', '.join(f'`{a}`' for a in alias)})" if alias else ""
-            parts.append(f"### `{path}`{also}\n\n```text\n{parser.format_help().rstrip()}\n```\n")
-        return "\n".join(parts)
-    finally:
-        if old is None:
-            os.environ.pop("COLUMNS", None)
-        else:
-            os.environ["COLUMNS"] = old
+    parts = [f"### `autophoto`\n\n```text\n{cli.help_text((), columns).rstrip()}\n```\n"]
+    for words in cli.COMMANDS:
+        alias = [a for a, w in cli.ALIASES.items() if (w,) == words]
+        also = f" (also: {', '.join(f'`autophoto {a}`' for a in alias)})" if alias else ""
+        parts.append(f"### `autophoto {' '.join(words)}`{also}\n\n```text\n{cli.help_text(words, columns).rstrip()}"
+                     "\n```\n")
+    return "\n".join(parts)
 
 
 def _slug(text: str, used: set) -> str:

@@ -8,9 +8,9 @@ The public names load on first use: ``from autophoto.agents import load_agent, G
 from .._lazy import exports
 
 __getattr__, __dir__, __all__ = exports(__name__, globals(), {
-    "AgentConfig": ".ppo", "PPOAgent": ".ppo", "load_agent": ".ppo", "preset": ".ppo", "make_env": ".ppo",
+    "AgentConfig": ".config", "PPOAgent": ".ppo", "load_agent": ".ppo", "preset": ".config", "make_env": ".ppo",
     "RandomAgent": ".baselines", "RuleOfThirds": ".baselines", "Greedy": ".baselines", "KeyFrame": ".baselines",
     "make_baseline": ".baselines",
     "Budget": ".common",
-    "ImitationAgent": ".imitation", "ImitationConfig": ".imitation", "load_policy": ".imitation",
+    "ImitationAgent": ".imitation", "ImitationConfig": ".config", "load_policy": ".imitation",
 })

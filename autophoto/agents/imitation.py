@@ -45,7 +45,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +57,6 @@ from .._io import atomic_write as _atomic_write
 from .._io import verify_artifact, write_card
 from ..constants import (
     CAPTURE_ACTION,
-    IMITATION_DEMOS_PAPER,
     IMITATION_EPOCHS,
     IMITATION_LR,
     IMITATION_LR_DECAY,
@@ -79,9 +78,10 @@ from .ppo import CheckpointError, PPOAgent
 DEMOS_FORMAT = "autophoto-demos-v1"
 POLICY_FORMAT = "autophoto-bc-policy-v1"
 TRAIN_FORMAT = "autophoto-bc-train-v1"
-DEFAULT_MAX_MOVES = 40  # Greedy rarely needs more than ~15 moves to reach its local maximum
 MAX_ATTEMPTS_FACTOR = 20  # give up after 20 x the demonstrations asked for (per scene)
 CHECKPOINT_EVERY = 250  # demonstrations between partial saves of a generation
+from .config import DEFAULT_MAX_MOVES, IMITATION_PRESETS, ImitationConfig  # noqa: E402,F401 - re-exported
+
 BC_CHECKPOINT = "bc_checkpoint.pt"  # behaviour cloning's checkpoint in its out folder
 
 
@@ -734,85 +734,6 @@ class ImitationAgent(PPOAgent):
 
 
 # --- the recipe -----------------------------------------------------------------------------
-def _demo_env():
-    return EnvConfig(scenes=tuple(("apartments", s) for s in range(32)))  # the cpu agent's 32 training scenes
-
-
-@dataclass(frozen=True)
-class ImitationConfig:
-    """Everything that defines an imitation run (stored in the card): the demonstrations, the
-    behaviour cloning, and ``env``, the :class:`~autophoto.env.config.EnvConfig` the
-    demonstrations are recorded in (its runtime fields, mode 'eval' among them, are set when it
-    is built: :meth:`env_config`)."""
-
-    preset: str = "cpu"
-    n_demos: int = 2000
-    env: EnvConfig = field(default_factory=_demo_env)
-    seed: int = 0
-    max_moves: int = DEFAULT_MAX_MOVES
-    epochs: int = IMITATION_EPOCHS
-    lr: float = IMITATION_LR
-    decay: float = IMITATION_LR_DECAY
-    batch_size: int = 64
-    val_fraction: float = 0.1
-
-    #: the keys of the flat form (schema 1) that held environment settings (see :meth:`from_json`)
-    FLAT_ENV_KEYS = ("scenes", "features", "bank_size", "size")
-    #: why the recipe refuses a setting of the env's runtime fields (:data:`~autophoto.env.config.RUNTIME`)
-    RUNTIME_WHY = {"mode": "demonstrations are recorded in mode 'eval'",
-                   "bank_cache": "give the view-bank folder with --bank-cache",
-                   "progress": "the recipe shows progress itself"}
-
-    def __post_init__(self):
-        from ..env.config import check_stored
-
-        check_stored(self.env, "ImitationConfig")
-
-    def scene_keys(self) -> list[tuple[str, int]]:
-        return self.env.scene_keys()
-
-    def env_config(self, bank_cache=BANK_CACHE, progress: bool = True):
-        """``env`` as the demonstrations' env is built: mode 'eval', the bank cache, progress."""
-        return replace(self.env, mode="eval", bank_cache=bank_cache, progress=progress)
-
-    def with_env(self, changes) -> ImitationConfig:
-        """A copy whose ``env`` has ``changes`` (an EnvConfig or ``{key: value}`` settings; see
-        :meth:`autophoto.agents.ppo.AgentConfig.with_env`)."""
-        from .ppo import apply_env
-
-        return replace(self, env=apply_env(self.env, changes, self.RUNTIME_WHY))
-
-    def to_json(self) -> dict:
-        from ..env.config import SCHEMA, env_to_json
-
-        d = {"schema": SCHEMA}
-        for f in fields(self):
-            v = getattr(self, f.name)
-            d[f.name] = env_to_json(v) if f.name == "env" else v
-        return _json_clean(d, "config")
-
-    @classmethod
-    def migrate(cls, d: dict) -> dict:
-        """A stored config (``to_json``'s, or the flat form of earlier versions) in today's nested
-        form (:func:`autophoto.env.config.migrate_flat`; the flat form's default scenes were the
-        32 of the cpu preset, an empty list the whole apartments/train split)."""
-        from ..env.config import migrate_flat
-
-        return migrate_flat(d, cls.FLAT_ENV_KEYS, base_env=_demo_env(), where="the imitation run's configuration")
-
-    @classmethod
-    def from_json(cls, d: dict) -> ImitationConfig:
-        """The config of :meth:`to_json` (a flat one of earlier versions migrated: :meth:`migrate`;
-        unknown keys are left out, missing ones take their defaults)."""
-        from ..env.config import env_from_json
-
-        d = cls.migrate(d)
-        d = {k: v for k, v in d.items() if k in cls.__dataclass_fields__}
-        if "env" in d:
-            d["env"] = env_from_json(d["env"], "the imitation run's configuration")
-        return cls(**d)
-
-
 def _stored_config(d: dict) -> dict:
     """A run's stored config read as this version reads it (:meth:`ImitationConfig.from_json`),
     as JSON; one it cannot read is returned as it is (and then differs)."""
@@ -822,31 +743,28 @@ def _stored_config(d: dict) -> dict:
         return d
 
 
-IMITATION_PRESETS = {
-    # the paper: 17K demonstrations of the training scenes (our whole apartments/train split)
-    "paper": ImitationConfig(preset="paper", n_demos=IMITATION_DEMOS_PAPER, env=_demo_env().replace(scenes=None)),
-    # our 2-core CPU: measured 0.31 s per kept demonstration with the shipped scorer at 128 px on
-    # one thread (scene load included; Greedy's paths are short, ~4 moves), so 2000 fit in ~10
-    # minutes, plus the view banks of scenes not yet cached (~17 s each; the same 32 scenes as
-    # the cpu agent, whose banks are shared when the scorer is the same); 50 epochs of BC on
-    # ~10K steps take a minute or two
-    "cpu": ImitationConfig(preset="cpu"),
-}
-
-
 def imitation_recipe(out, preset: str = "cpu", scorer=None, bank_cache=BANK_CACHE, progress: bool = True,
-                     command: str | None = None, **overrides) -> Path:
+                     command: str | None = None, config: ImitationConfig | None = None, **overrides) -> Path:
     """Generate demonstrations (``out/demos.npz``, resumable), train (``out/bc_checkpoint.pt``,
-    resumed when there) and write ``out/imitation.pt`` with its card ``out/imitation.json``."""
-    if preset not in IMITATION_PRESETS:
-        raise InputError(f"unknown imitation preset {preset!r}; known presets: {', '.join(IMITATION_PRESETS)}")
-    env_changes = overrides.pop("env", None)
-    from .ppo import check_overrides
+    resumed when there) and write ``out/imitation.pt`` with its card ``out/imitation.json``.
+    The run's configuration: ``config``, or the preset ``preset`` with ``overrides`` (its fields;
+    ``env``: an EnvConfig or ``{key: value}`` settings of its env)."""
+    if config is not None:
+        if overrides:
+            raise InputTypeError("give a config or a preset's overrides, not both")
+        if not isinstance(config, ImitationConfig):
+            raise InputTypeError(f"config must be an ImitationConfig, got {type(config).__name__}")
+        cfg = config
+    else:
+        if preset not in IMITATION_PRESETS:
+            raise InputError(f"unknown imitation preset {preset!r}; known presets: {', '.join(IMITATION_PRESETS)}")
+        env_changes = overrides.pop("env", None)
+        from .config import check_overrides
 
-    check_overrides(ImitationConfig, overrides)
-    cfg = replace(IMITATION_PRESETS[preset], **overrides)
-    if env_changes:
-        cfg = cfg.with_env(env_changes)
+        check_overrides(ImitationConfig, overrides)
+        cfg = replace(IMITATION_PRESETS[preset], **overrides)
+        if env_changes:
+            cfg = cfg.with_env(env_changes)
     out = Path(out)
     # one run: config.json (less the epochs, which may grow) must agree to go on; the demonstrations
     # and the behaviour cloning check their own files too

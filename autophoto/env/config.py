@@ -61,7 +61,7 @@ class EnvConfig:
     """
 
     split: str | None = "apartments/train"
-    scenes: tuple | None = None
+    scenes: tuple[tuple[str, int], ...] | None = None
     mode: str = "train"
     features: str = "multi"
     n_actions: int = N_ACTIONS

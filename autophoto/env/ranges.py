@@ -51,3 +51,17 @@ def _num(v) -> str:
 
 
 __all__ = ["Range"]
+
+
+def check_workers(n_envs, workers) -> tuple[int, int]:
+    """``(n_envs, workers)`` when the environments split evenly over the workers, else a
+    ValueError that names the problem and the fix."""
+    for name, v in (("n_envs", n_envs), ("env_workers", workers)):
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
+            raise InputError(f"{name} must be an integer >= 1, got {v!r}")
+    n_envs, workers = int(n_envs), int(workers)
+    if workers > n_envs or n_envs % workers:
+        ok = ", ".join(str(w) for w in range(1, n_envs + 1) if n_envs % w == 0)
+        raise InputError(f"{n_envs} environments do not split evenly over {workers} env workers: give "
+                         f"--env-workers one of {ok} (a divisor of n_envs)")
+    return n_envs, workers

@@ -179,3 +179,22 @@ def beat_rate(bank: ViewBank, rule: str = "knn", k: int = TAU_K, r: float = TAU_
     policy that captures at once would score (paper: about 13 %)."""
     wins = [bank.scores[i] > threshold(bank, bank.poses[i], rule, k, r, fallback="knn") for i in range(len(bank))]
     return float(np.mean(wins))
+
+
+def bank_rows(split: str, weights, n: int = VIEW_BANK_SIZE, cache_dir=None, max_scenes: int | None = None,
+              progress: bool = True):
+    """Build (or reuse from ``cache_dir``) the view bank of every scene of ``split`` (the first
+    ``max_scenes``) with the aesthetic model ``weights``; yields, per scene, its name, views, the
+    scene-wide mean and std and the share of its views that beat tau under each rule."""
+    from ..aesthetics.model import Scorer, load_weights
+    from ..world.scenes import make_scene, split_seeds
+
+    family, seeds = split_seeds(split)
+    seeds = seeds[:max_scenes] if max_scenes else seeds
+    scorer = Scorer(load_weights(weights))
+    for seed in seeds:
+        bank = build_bank(make_scene(family, seed), scorer.score, scorer.hash, n=n, cache_dir=cache_dir,
+                          progress=progress)
+        k = min(TAU_K, len(bank))  # a bank smaller than the paper's K uses all its samples
+        yield {"scene": bank.scene, "views": len(bank), "scene_mean": bank.scene_mean, "scene_std": bank.scene_std,
+               "beat_knn": beat_rate(bank, k=k), "beat_radius": beat_rate(bank, rule="radius", k=k)}

@@ -46,6 +46,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from ..constants import CAPTURE_ACTION
 from ..errors import EnvClosedError, EnvWorkerError, InputError
 from .photo_env import Counter
+from .ranges import check_workers  # noqa: F401 - re-exported
 from .vector import check_actions, stack_views
 
 RAY_EXTRA = "pip install 'autophoto[ray]'"
@@ -61,20 +62,6 @@ def machine_cores() -> int:
         return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
         return os.cpu_count() or 1
-
-
-def check_workers(n_envs, workers) -> tuple[int, int]:
-    """``(n_envs, workers)`` when the environments split evenly over the workers, else a
-    ValueError that names the problem and the fix."""
-    for name, v in (("n_envs", n_envs), ("env_workers", workers)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise InputError(f"{name} must be an integer >= 1, got {v!r}")
-    n_envs, workers = int(n_envs), int(workers)
-    if workers > n_envs or n_envs % workers:
-        ok = ", ".join(str(w) for w in range(1, n_envs + 1) if n_envs % w == 0)
-        raise InputError(f"{n_envs} environments do not split evenly over {workers} env workers: give "
-                         f"--env-workers one of {ok} (a divisor of n_envs)")
-    return n_envs, workers
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..agents.ppo import CPU, AgentConfig
+from ..agents.config import CPU, AgentConfig
 from ..env.config import FLAT_SETTINGS
 from ..errors import AutoPhotoError, InputError, MissingFileError, OperationError
 from ..paths import BANK_CACHE, WEIGHTS_DIR
@@ -88,10 +88,10 @@ class AblationConfig:
     agent: AgentConfig = field(default_factory=_grid_agent)
     spread_seed: int | None = 1  # second training seed of SPREAD_VARIANTS (None: none)
     weights: str | None = None  # aesthetic model (None: the shipped one)
-    splits: tuple = ("apartments/test", "lofts/test")
+    splits: tuple[str, ...] = ("apartments/test", "lofts/test")
     episodes_per_scene: int = 20
     eval_seed: int = 0
-    variants: tuple = field(default_factory=lambda: tuple(VARIANTS))
+    variants: tuple[str, ...] = field(default_factory=lambda: tuple(VARIANTS))
 
     #: the fields of the flat form (schema 1) that went into ``agent`` (see :meth:`migrate`)
     FLAT_AGENT_KEYS = ("preset", "steps", "seed", FLAT_SETTINGS, "agent_overrides", "bank_size", "size")

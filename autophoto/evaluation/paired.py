@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 
@@ -98,3 +99,25 @@ def compare_markdown(rows: list[dict]) -> str:
                    f"| {r['median_steps']:.0f} / {r['mean_steps']:.1f} | {gap} "
                    f"| {100 * r['forced_capture_rate']:.1f} |")
     return "\n".join(out)
+
+
+def read_runs(files, names=None, method: str = "autophoto") -> tuple[dict, str]:
+    """``({name: results}, method)``: the ``autophoto evaluate --json`` files to compare (the first
+    the base), each holding ``method`` (canonical name returned), named by ``names`` (default: the
+    files' stems). A file given twice, or names that do not match the files one to one, are refused."""
+    from .names import canonical_method
+    from .results import read_results
+
+    seen: dict = {}
+    for f in files:  # the same file twice compares a run with itself
+        key = Path(f).resolve()
+        if key in seen:
+            raise InputError(f"{f} is given twice (also as {seen[key]}): compare pairs different runs of one "
+                             "protocol, the first the base; give each results file once")
+        seen[key] = f
+    names = list(names) if names else [Path(f).stem for f in files]
+    if len(names) != len(files) or len(set(names)) != len(names):
+        raise InputError(f"--names gives {len(names)} distinct name(s) for {len(files)} results file(s); give "
+                         "one name a file, comma-separated and all different")
+    method = canonical_method(method)
+    return {n: read_results(f, [method]) for n, f in zip(names, files)}, method

@@ -909,3 +909,32 @@ __all__ = ["MOVE_KINDS", "move_counts", "env_config", "protocol_env", "PerViewSc
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
            "FAMILY_ORDER", "FAMILY_LABELS", "MATCH_KEYS", "PROTOCOL", "CHECKPOINT_FORMAT"]
+
+
+def evaluate_named(names: Sequence[str], scenes, env_kwargs: Mapping | None = None, budget: str = "both",
+                   agent=None, imitation=None, deterministic: bool = False, bank_cache=BANK_CACHE,
+                   checkpoint=None, scorer=None, progress=print, **fields_) -> dict:
+    """Table II of the methods ``names`` (:func:`~autophoto.evaluation.methods.make_method`:
+    ``agent`` and ``imitation`` are the learned methods' files, None the shipped ones) on
+    ``scenes``, under the baselines' budget rule ``budget`` ('moves', 'actions' or 'both': each
+    probing method run under both, :func:`combine_budget_rules`). ``checkpoint``: a path prefix,
+    the partial results of each rule in ``PREFIX.<rule>.json``; ``fields_``: the
+    :class:`EvalConfig`'s other fields (episodes_per_scene, seed, budget_limit, n_envs)."""
+    from .methods import PROBING, make_method
+
+    rules = ["moves", "actions"] if budget == "both" else [budget]
+    by_rule = {}
+    for k, rule in enumerate(rules):
+        # the rule only changes what probes cost: Random, Rule of Thirds and Key Frame never
+        # probe (the same episodes under both rules) and the learned agents have no budget
+        run_names = [m for m in names if k == 0 or m in PROBING]
+        if not run_names:
+            continue
+        methods = {m: make_method(m, agent=agent, imitation=imitation, deterministic=deterministic) for m in run_names}
+        config = eval_config(scenes, env_kwargs, budget_rule=rule, **fields_)
+        if progress:
+            progress(f"budget rule {rule!r}: {', '.join(run_names)} on {len(config.env.scenes)} scenes x "
+                     f"{config.episodes_per_scene} episodes")
+        ck = Path(f"{checkpoint}.{rule}.json") if checkpoint else None
+        by_rule[rule] = evaluate(methods, config=config, bank_cache=bank_cache, checkpoint=ck, scorer=scorer)
+    return combine_budget_rules(by_rule) if len(by_rule) > 1 else next(iter(by_rule.values()))

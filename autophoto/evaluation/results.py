@@ -285,3 +285,11 @@ def check_poses_in_scenes(results: Mapping, methods: Sequence[str], name: str = 
 
 __all__ = ["Results", "ResultsConfig", "EpisodeRecord", "check_results", "read_results", "check_poses_in_scenes",
            "read_as_one_world", "ONE_WORLD_SINCE"]
+
+
+def read_episodes(path, methods) -> dict:
+    """An ``evaluate --json`` file checked to hold the episodes of ``methods``, every pose inside
+    its scene (:func:`read_results`, :func:`check_poses_in_scenes`): before any photograph is rendered."""
+    res = read_results(path, methods)
+    check_poses_in_scenes(res, methods, str(path))
+    return res

@@ -495,3 +495,16 @@ def table3_learning_curves(t3: Mapping, key: str = "success_rate", title: str | 
                  fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def save_table2_figures(results: Mapping, folder):
+    """Table II's bar chart (``table2.png``) and the episode lengths (``episode_lengths.png``) of
+    ``results`` into ``folder``; returns the folder."""
+    from pathlib import Path
+
+    from .figures import save_figure
+
+    out = Path(folder)
+    save_figure(table2_bars(results), out / "table2.png")
+    save_figure(episode_length_hist(results), out / "episode_lengths.png")
+    return out

@@ -80,3 +80,43 @@ def scene_html(scene, path, walk_steps: int = 40, seed: int = 0, view_size: int 
         mv.animate_trajectory(session.vis, poses, fps=fps, views=views)
         out = mv.save_html(session.vis, path)
     return out, poses, views
+
+
+def tour(family: str, seed: int, out, steps: int = 23) -> dict:
+    """A scene's random tour into the folder ``out``: a filmstrip of the walk's views, the walk on
+    the top-down map, a gallery of this scene and the next two, and a meshcat HTML replay.
+    Returns ``{"scene": scene, "files": {label: path}}``."""
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    from ..constants import ACTION_NAMES
+    from ..world.navigation import Navigator
+    from ..world.render import Renderer
+    from ..world.scenes import make_scene
+    from .figures import filmstrip, save_figure, scene_gallery, topdown_map
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    scene = make_scene(family, seed)
+    nav = Navigator(scene)
+    rng = np.random.default_rng(seed)
+    poses, actions, hits = random_walk(nav, nav.sample_pose(rng), steps, rng)
+    with Renderer(scene, 192, 192) as r:
+        views = [r.render_rgb(p) for p in poses]
+    caps = ["start"] + [f"{k + 1}: {ACTION_NAMES[a]}{' (blocked)' if h else ''}"
+                        for k, (a, h) in enumerate(zip(actions, hits))]
+    strip = save_figure(filmstrip(views, caps, ncols=8, title=f"A random tour of {scene.name}"),
+                        out / "tour_filmstrip.png")
+    fig, ax = plt.subplots(figsize=(6, 6))
+    topdown_map(scene, nav, path=poses, ax=ax, legend=True)
+    topmap = save_figure(fig, out / "tour_map.png")
+    gallery = save_figure(scene_gallery([make_scene(family, s) for s in range(seed, seed + 3)], n_views=4, size=160),
+                          out / "gallery.png")
+    with mv.open_visualizer() as session:
+        show_scene(session.vis, scene)
+        mv.show_trajectory(session.vis, poses, views=[views[-1]])
+        mv.animate_trajectory(session.vis, poses, views=views, fps=3)
+        html = mv.save_html(session.vis, out / "tour.html")
+    return {"scene": scene, "files": {"gallery": gallery, "tour filmstrip": strip, "tour map": topmap,
+                                      "meshcat HTML": html}}

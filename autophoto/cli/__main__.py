@@ -1,0 +1,7 @@
+"""``python -m autophoto.cli``: the ``autophoto`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

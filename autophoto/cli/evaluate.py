@@ -1,0 +1,238 @@
+"""``autophoto evaluate`` (Table II), ``breakdown`` (per mood, palette...) and ``compare`` (paired runs)."""
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import ClassVar, Literal
+
+import tyro
+
+from ..constants import MAX_EPISODE_ACTIONS
+from ..env.config import EnvConfig
+from ..errors import InputError, MissingFileError
+from ..paths import BANK_CACHE
+from ._base import Command, Family, Int, Many, NEnvs, Seed, Seeds, Split, names, scorer_of, seeds
+
+MAX_START_STATES = 10_000  # protocol.MAX_START_STATES (importing it loads numpy; a test checks they agree)
+RECORDING = ("--record-cards", "--record-card", "--into-package", "--record-nonstandard")
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalOptions(Command):
+    """What evaluate and study share: the scenes, the seeded starts, the methods' files, the env."""
+
+    split: Many[tuple[Split, ...]] = ()
+    """scene split (repeatable; default apartments/test); or --family and --seeds"""
+    family: Family | None = None
+    seeds: Seeds | None = None
+    """e.g. 1000-1004"""
+    episodes_per_scene: Int(1, MAX_START_STATES) = 100
+    seed: Seed = 0
+    """seed of the start states"""
+    budget_limit: Int(0, MAX_EPISODE_ACTIONS) = 16
+    """baselines' budget (paper: 16)"""
+    agent: str | None = None
+    """PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent)"""
+    imitation: str | None = None
+    """imitation policy (default: the shipped one)"""
+    deterministic: bool = False
+    """learned agents act greedily (default: sample)"""
+    bank_cache: str = BANK_CACHE
+    weights: str | None = None
+    """aesthetic model every method scores with (default: the shipped one; a learned agent trained on another is refused)"""
+    n_envs: NEnvs = 8
+    checkpoint: str | None = None
+    """resumable partial results (PATH.<rule>.json)"""
+    json: str | None = None
+    into_package: bool = False
+    """let the recording flag write into a card shipped inside the package"""
+    record_nonstandard: bool = False
+    """record a protocol other than the card's (both test splits, its episodes and seed)"""
+    env: EnvConfig = EnvConfig()
+    """the environment every method runs in (the protocol's scenes, in mode eval)"""
+
+    OUTPUTS: ClassVar[dict] = {"bank_cache": "dir", "checkpoint": "prefix", "json": "file"}
+    NOT_RECORDED: ClassVar[tuple] = RECORDING
+
+    def settings(self) -> dict:
+        """The env's settings that differ from EnvConfig's defaults (checked by the protocol)."""
+        from ..env.settings import changes
+
+        return changes(self.env)
+
+    def check_env(self) -> None:
+        """A bad setting fails now, before any agent is loaded or episode run."""
+        from ..evaluation.protocol import protocol_env
+
+        protocol_env(self.bank_cache, env_kwargs=self.settings())
+
+    def scenes(self) -> list:
+        from ..evaluation.protocol import scene_keys
+
+        self.check_env()
+        if self.family is not None or self.seeds is not None:
+            if self.family is None or self.seeds is None:
+                raise InputError("give --family and --seeds together (or --split)")
+            return [(self.family, s) for s in seeds(self.seeds)]
+        return scene_keys(list(self.split or ["apartments/test"]))
+
+    def protocol(self, scenes) -> dict:
+        """The protocol a card's record is checked against."""
+        from ..evaluation.protocol import protocol_env
+
+        return {"scenes": [list(k) for k in scenes], "episodes_per_scene": self.episodes_per_scene, "seed": self.seed,
+                "env_kwargs": protocol_env(self.bank_cache, env_kwargs=self.settings())[1]}
+
+    def card_of(self, method: str) -> Path:
+        """The JSON card beside the artifact a learned method is loaded from."""
+        from ..paths import shipped
+
+        mine = self.agent if method == "autophoto" else self.imitation
+        path = Path(mine or shipped("agent" if method == "autophoto" else "imitation"))
+        card = path.with_suffix(".json")
+        if not card.exists():
+            raise MissingFileError(f"{card}: no card beside {path} to record the metrics in; write one first or drop "
+                                   "the recording flag")
+        return card
+
+    def record_targets(self, methods, config) -> dict:
+        """``{method: card}`` of the learned ``methods``, each checked (before any work) to accept the protocol."""
+        from .._io import load_card
+        from ..evaluation.methods import is_learned
+        from ..evaluation.protocol import check_card_record
+
+        cards = {m: self.card_of(m) for m in methods if is_learned(m)}
+        for card in cards.values():
+            if not isinstance(load_card(card).get("metrics", {}), dict):
+                raise InputError(f"{card}: its 'metrics' must be an object (name -> value); fix or delete that "
+                                 "entry, or drop the recording flag")
+            check_card_record(card, config, into_package=self.into_package, nonstandard=self.record_nonstandard)
+        return cards
+
+    def evaluate(self, methods, scenes, budget: str) -> dict:
+        from ..evaluation.protocol import evaluate_named
+
+        return evaluate_named(methods, scenes, self.settings(), budget=budget, agent=self.agent,
+                              imitation=self.imitation, deterministic=self.deterministic, bank_cache=self.bank_cache,
+                              checkpoint=self.checkpoint, scorer=scorer_of(self.weights),
+                              progress=lambda s: print(s, flush=True), episodes_per_scene=self.episodes_per_scene,
+                              seed=self.seed, budget_limit=self.budget_limit, n_envs=self.n_envs)
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluate(EvalOptions):
+    """Table II: every method from the same seeded starts"""
+
+    methods: str = "autophoto,random,rule-of-thirds,greedy,keyframe,imitation"
+    """comma-separated methods"""
+    budget: Literal["moves", "actions", "both"] = "both"
+    """baselines' budget rule: 16 effective moves (probes free) or 16 actions in all"""
+    figures: str | None = None
+    """folder for the Table II bar chart and episode lengths"""
+    record_cards: bool = False
+    """write each learned method's Table II into the card beside its artifact (the card's standard protocol only,
+    never a shipped card: see --record-nonstandard, --into-package)"""
+
+    OUTPUTS: ClassVar[dict] = {**EvalOptions.OUTPUTS, "figures": "dir"}
+
+    def run(self) -> int:
+        from ..evaluation import protocol as P
+        from ..evaluation.methods import known_methods
+
+        methods = names(self.methods)
+        bad = [m for m in methods if P.canonical_method(m) not in known_methods()]
+        if bad:
+            raise InputError(f"unknown method(s) {', '.join(bad)}; known methods: {', '.join(known_methods())}")
+        methods = [P.canonical_method(m) for m in methods]
+        scenes = self.scenes()
+        cards = self.record_targets(methods, self.protocol(scenes)) if self.record_cards else {}
+        res = self.evaluate(methods, scenes, self.budget)
+        if self.json:
+            P.save_results(res, self.json)
+        print(P.table2_markdown(res))
+        print("Where the captures are (distance from the start; success against the scene-wide threshold, mean + "
+              "std of the whole home's bank):\n")
+        print(P.table2_places_markdown(res))
+        if self.figures:
+            from ..viz.evaluation import save_table2_figures
+
+            print(f"figures in {save_table2_figures(res, self.figures).resolve()}")
+        if self.json:
+            print(f"results: {Path(self.json).resolve()}")
+        if cards:
+            from ..agents.ppo import record_metrics
+
+            for m, card in cards.items():
+                record_metrics(card, {"table2": P.card_table2(res, m, self.invocation())})
+                print(f"recorded {m}'s Table II in {card}")
+        return 0
+
+
+def _write(path, obj, label: str) -> None:
+    from ..runs import write_text
+
+    write_text(Path(path), json.dumps(obj, indent=1))
+    print(f"{label}: {Path(path).resolve()}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Breakdown(Command):
+    """Table II of an evaluate --json file per family, lighting mood, palette..."""
+
+    results: str
+    """an `autophoto evaluate --json` file"""
+    by: str = "family,mood"
+    """comma-separated keys to group by (family, mood, palette, sparse..., scene)"""
+    methods: str | None = None
+    """comma-separated methods (default: every method in the file)"""
+    behaviour: bool = False
+    """how the episodes went instead: distance from the start, captures from the start spot, room changes,
+    unchanged headings, share of turns"""
+    json: str | None = None
+    """write the rows as JSON here"""
+
+    OUTPUTS: ClassVar[dict] = {"json": "file"}
+
+    def run(self) -> int:
+        from ..evaluation import breakdown as B
+        from ..evaluation.protocol import canonical_method
+        from ..evaluation.results import read_results
+
+        methods = [canonical_method(m) for m in names(self.methods)] if self.methods else None
+        res = read_results(self.results, methods)
+        if self.behaviour:
+            rows = B.behaviour(res, by=self.by, methods=methods)
+            print(B.behaviour_markdown(rows, by=self.by))
+        else:
+            rows = B.breakdown(res, by=self.by, methods=methods)
+            print(B.breakdown_markdown(rows, by=self.by))
+        if self.json:
+            _write(self.json, {"by": self.by, "results": str(self.results), "rows": rows}, "breakdown")
+        return 0
+
+
+@dataclasses.dataclass(frozen=True)
+class Compare(Command):
+    """paired comparison of evaluate --json files from the same starts (which lever matters)"""
+
+    results: tyro.conf.Positional[tuple[str, ...]]
+    """`autophoto evaluate --json` files of the same protocol; the first is the base"""
+    names: str | None = None
+    """comma-separated row names (default: the files' stems)"""
+    method: str = "autophoto"
+    """the method compared"""
+    json: str | None = None
+    """write the rows as JSON here"""
+
+    OUTPUTS: ClassVar[dict] = {"json": "file"}
+
+    def run(self) -> int:
+        from ..evaluation.paired import compare, compare_markdown, read_runs
+
+        runs, method = read_runs(self.results, names(self.names), self.method)
+        rows = compare(runs, method=method)
+        print(compare_markdown(rows))
+        if self.json:
+            _write(self.json, {"method": self.method, "results": dict(zip(runs, self.results)), "rows": rows},
+                   "comparison")
+        return 0
