@@ -42,23 +42,40 @@ class AgentConfig:
     are set when the environments are built (:meth:`env_config`)."""
 
     preset: str = "cpu"
+    """the preset these defaults come from (cpu, paper-cpu, paper)"""
     total_steps: int = 300_000
+    """environment steps of the run"""
     n_envs: int = PPO_N_ENVS
+    """environments stepped together"""
     n_steps: int = PPO_N_STEPS
+    """rollout steps per environment between updates"""
     n_minibatches: int = PPO_N_MINIBATCHES
+    """minibatches an update's batch is split into"""
     n_epochs: int = PPO_N_EPOCHS
+    """passes over a batch per update"""
     learning_rate: float = PPO_LEARNING_RATE
+    """Adam's learning rate"""
     gamma: float = PPO_GAMMA
+    """the discount"""
     gae_lambda: float = PPO_GAE_LAMBDA
+    """GAE's lambda"""
     ent_coef: float = PPO_ENT_COEF
+    """the entropy bonus's weight"""
     clip_range: float = PPO_CLIP_RANGE
+    """PPO's clip range"""
     vf_coef: float = PPO_VF_COEF
+    """the value loss's weight"""
     max_grad_norm: float = PPO_MAX_GRAD_NORM
+    """gradient norm clip"""
     env: EnvConfig = field(default_factory=EnvConfig)
+    """the training environments"""
     lstm: bool = True  # False: the "w/o LSTM" ablation (an MLP policy of the same widths)
     seed: int = 0
+    """the run's seed"""
     checkpoint_minutes: float = 5.0
+    """minutes between training checkpoints (checkpoints/latest.pt)"""
     milestones: tuple[int, ...] = PPO_MILESTONES
+    """steps at which a checkpoint is kept (checkpoints/step_N.pt, never overwritten)"""
     # a fine-tune: the training checkpoint (latest.pt, step_N.pt, final.pt of another run) whose
     # policy weights, optimiser state and exploration counter zeta start this run; None: from scratch
     init_from: str | None = None
@@ -151,7 +168,7 @@ def apply_env(env, changes, why=None):
     changes = dict(changes or {})
     for k in changes:
         if k in RUNTIME:
-            raise settings.SettingError(f"--set {k}: {(why or RUNTIME)[k]}")
+            raise settings.SettingError(f"env.{k}: {(why or RUNTIME)[k]}")
     if "split" in changes and "scenes" not in changes:
         changes["scenes"] = None  # the whole split
     if "scenes" in changes and not changes["scenes"]:
@@ -222,15 +239,25 @@ class ImitationConfig:
     is built: :meth:`env_config`)."""
 
     preset: str = "cpu"
+    """the preset these defaults come from (cpu, paper)"""
     n_demos: int = 2000
+    """Greedy demonstrations that beat tau to record"""
     env: EnvConfig = field(default_factory=_demo_env)
+    """the environment the demonstrations are recorded in"""
     seed: int = 0
+    """the seed of the demonstrations' starts and of the training"""
     max_moves: int = DEFAULT_MAX_MOVES
+    """moves a demonstration may take"""
     epochs: int = IMITATION_EPOCHS
+    """behaviour cloning's epochs"""
     lr: float = IMITATION_LR
+    """behaviour cloning's learning rate"""
     decay: float = IMITATION_LR_DECAY
+    """its learning rate's decay per epoch"""
     batch_size: int = 64
+    """behaviour cloning's minibatch size"""
     val_fraction: float = 0.1
+    """share of the demonstrations held out for validation"""
 
     #: the keys of the flat form (schema 1) that held environment settings (see :meth:`from_json`)
     FLAT_ENV_KEYS = ("scenes", "features", "bank_size", "size")

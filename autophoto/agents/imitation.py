@@ -817,7 +817,7 @@ def ship(src, dest, notes: str | None = None, choices_made_on: str | None = None
     t2 = (card.get("metrics") or {}).get("table2")
     if not t2 or "imitation" not in t2:
         raise InputError(f"{src}'s card has no Table II: record it first with autophoto evaluate --methods imitation "
-                         f"--imitation {src} --record-cards (and the same --set options it was trained with)")
+                         f"--imitation {src} --record-cards (and the same --env.* options it was trained with)")
     card.pop("sha256", None)
     if notes is not None:
         card["notes"] = str(notes)

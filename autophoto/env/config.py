@@ -34,7 +34,7 @@ MODES = ("train", "eval")
 FEATURES = ("multi", "last")
 TAU_RULES = ("knn", "radius")
 RENDER_MODES = ("rgb_array",)
-#: field -> the values it takes (for ``--set`` and its messages; checked in ``__post_init__``)
+#: field -> the values it takes (checked in ``__post_init__``)
 CHOICES = {"mode": MODES, "features": FEATURES, "n_actions": (N_ACTIONS, N_ACTIONS_REDUCED), "tau_rule": TAU_RULES,
            "render_mode": RENDER_MODES}
 #: settings of earlier versions that are gone, each with the one value a stored file (a checkpoint,
@@ -42,7 +42,7 @@ CHOICES = {"mode": MODES, "features": FEATURES, "n_actions": (N_ACTIONS, N_ACTIO
 #: (docs/worlds.md), and the one kept is the only one there is now
 RETIRED = {"world": 2}
 #: field -> its range, for every numeric field (``reward.<field>``: RewardConfig's); checked in
-#: ``__post_init__``, and by ``--set`` as it parses a value (:mod:`autophoto.env.settings`)
+#: ``__post_init__``
 RANGES = {"bank_size": Range(2, 100_000, integer=True), "tau_k": Range(1, 100_000, integer=True),
           "tau_radius": Range(0, 100, open_lo=True), "size": Range(8, 4096, integer=True),
           "scene_switch": Range(1, 10**9, integer=True), "max_actions": Range(1, 10_000, integer=True),
@@ -61,21 +61,37 @@ class EnvConfig:
     """
 
     split: str | None = "apartments/train"
+    """a split name (apartments/train) whose every scene is used when scenes is None"""
     scenes: tuple[tuple[str, int], ...] | None = None
+    """(family, seed) pairs: the scenes themselves (None: every scene of split)"""
     mode: str = "train"
+    """train (re-sampled low starts, truncation at max_actions) or eval (forced CAPTURE at max_actions); set when the env is built"""
     features: str = "multi"
+    """multi: the aesthetic model's multi-layer features (paper); last: the last layer only (ablation)"""
     n_actions: int = N_ACTIONS
+    """9 (paper) or 5 (the w/o 10/90 rotations ablation)"""
     reward: RewardConfig = field(default_factory=RewardConfig)
+    """the reward's terms and constants"""
     bank_size: int = VIEW_BANK_SIZE
+    """views per scene in the view bank tau is computed from (paper: 2000)"""
     bank_cache: str | Path | None = None
+    """the view banks' folder; set when the env is built"""
     tau_rule: str = "knn"
+    """knn: tau from the tau_k nearest views (paper); radius: from the views within tau_radius m (authors' code)"""
     tau_k: int = TAU_K
+    """K of the knn rule (paper: 100)"""
     tau_radius: float = TAU_RADIUS_M
+    """metres of the radius rule (authors' code: 2)"""
     size: int = 128
+    """rendered view side in pixels"""
     scene_switch: int = SCENE_SWITCH_EPISODES
+    """episodes between scene switches in training (authors' code: 250)"""
     max_actions: int = MAX_EPISODE_ACTIONS
+    """an episode's action cap (authors' code: 100)"""
     render_mode: str = "rgb_array"
+    """gymnasium's render mode"""
     progress: bool = False
+    """show progress while the view banks are built; set when the env is built"""
 
     def __post_init__(self):
         if self.mode not in MODES:

@@ -1,8 +1,8 @@
 """The range of a numeric configuration field, said once and checked the same way everywhere.
 
 :data:`autophoto.env.config.RANGES` holds one :class:`Range` per numeric field of EnvConfig (and
-``reward.<field>`` of its RewardConfig): the dataclasses check their values against it, and
-``--set KEY=VALUE`` (:mod:`autophoto.env.settings`) refuses a value outside it as it parses it.
+``reward.<field>`` of its RewardConfig): the dataclasses check their values against it, so the
+Python API and the command line (``--env.tau-k 0``) refuse a value outside it the same way.
 
     >>> Range(1, 10_000, integer=True).describe()
     'an integer in [1, 10000]'

@@ -23,8 +23,7 @@ from ..constants import (
 from ..errors import InputError
 from .ranges import Range
 
-#: field -> its range (checked in ``__post_init__``; ``--set reward.<field>`` reads it through
-#: :data:`autophoto.env.config.RANGES`)
+#: field -> its range (checked in ``__post_init__``; part of :data:`autophoto.env.config.RANGES`)
 REWARD_RANGES = {"exploration_scale": Range(0, 100), "exploration_decay": Range(0, 1, open_lo=True),
                  "time_penalty_coef": Range(0, 100), "success": Range(-100, 100), "failure": Range(-100, 100),
                  "truncation": Range(-100, 100)}
@@ -36,14 +35,23 @@ class RewardConfig:
     ``exploration=False`` ("w/o exploration"), both ("w/o score diff and exploration")."""
 
     score_diff: bool = True
+    """the score-difference term of a move's reward (off: the w/o score diff. ablation)"""
     exploration: bool = True
+    """the exploration bonus, decaying with the moves taken so far (off: the w/o exploration ablation)"""
     time_penalty: bool = True
+    """the per-step time penalty"""
     exploration_scale: float = EXPLORATION_SCALE
+    """the exploration bonus's scale"""
     exploration_decay: float = EXPLORATION_DECAY
+    """the bonus's decay per move counted"""
     time_penalty_coef: float = TIME_PENALTY
+    """the time penalty per step"""
     success: float = CAPTURE_SUCCESS_REWARD
+    """the reward of a CAPTURE that beats tau"""
     failure: float = CAPTURE_FAILURE_REWARD
+    """the reward of a CAPTURE that does not"""
     truncation: float = TRUNCATION_REWARD
+    """the reward when an episode reaches max_actions"""
 
     def __post_init__(self):
         for name, r in REWARD_RANGES.items():

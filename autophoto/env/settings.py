@@ -1,19 +1,17 @@
-"""Environment settings as flat ``key=value`` pairs, derived from :class:`~autophoto.env.config.EnvConfig`.
+"""Environment settings as flat ``{key: value}`` mappings, derived from :class:`~autophoto.env.config.EnvConfig`.
 
-What ``autophoto ... --set KEY=VALUE`` parses (into an agent's or an imitation run's ``env``),
-and what an evaluation's ``env_kwargs`` hold. A key is an EnvConfig field name, or
-``reward.<field>`` for a field of its :class:`~autophoto.env.rewards.RewardConfig`; a value is
-parsed by the field's annotated type (bool, int, float, str, a path, ``none`` for an optional
-field, a JSON list for a tuple, a JSON object for a dataclass such as ``reward``), and checked
-against the field's choices (:func:`choices`: ``mode`` from ``MODES``, ``features`` from
-``FEATURES``...), a number against the field's range (:func:`ranges`, EnvConfig's own table
-:data:`~autophoto.env.config.RANGES`) and by EnvConfig itself. Nothing here names a field: a field added to EnvConfig
-(or RewardConfig) is a setting at once.
+What the Python API takes where a config's environment is changed (``cfg.with_env({...})``,
+``ppo.preset(name, env={...})``, an evaluation's ``env_kwargs``) and what results record (the
+changes from EnvConfig's defaults). A key is an EnvConfig field name, or ``reward.<field>`` for a
+field of its :class:`~autophoto.env.rewards.RewardConfig`; a value is checked against the field's
+choices and by EnvConfig itself. Nothing here names a field: a field added to EnvConfig (or
+RewardConfig) is a setting at once. (The command line spells the same knobs ``--env.tau-k 50``,
+``--env.reward.no-time-penalty``: its options are generated from the dataclasses.)
 
-    >>> parse_assignment("reward.time_penalty=0")
-    ('reward.time_penalty', False)
     >>> apply(EnvConfig(), {"tau_k": 50, "reward.time_penalty": False}).reward.time_penalty
     False
+    >>> changes(apply(EnvConfig(), {"tau_k": 50}))
+    {'tau_k': 50}
 """
 
 from __future__ import annotations
@@ -21,17 +19,11 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
-import math
-import types
 import typing
 from collections.abc import Iterable, Mapping
-from pathlib import Path
 
-from ..errors import InputError, SettingError  # noqa: F401 - SettingError re-exported
+from ..errors import SettingError  # noqa: F401 - SettingError re-exported
 from .config import CHOICES, RANGES, RETIRED, RETIRED_AT, TAU_RULES, EnvConfig  # noqa: F401 - TAU_RULES re-exported
-
-EXAMPLE = "--set reward.time_penalty=0"
-_TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
 
 
 def choices() -> dict[str, tuple]:
@@ -72,172 +64,12 @@ def field_names() -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(EnvConfig))
 
 
-def describe_keys() -> str:
-    """The keys with their types and choices, for ``--help`` and error messages."""
-    ch = choices()
-    parts = []
-    for k, tp in _field_types().items():
-        if _is_dataclass_type(tp):
-            parts.append(f"{k} (a JSON object of {tp.__name__}'s fields)")
-            continue
-        parts.append(f"{k} ({'|'.join(map(str, ch[k])) if k in ch else _type_name(tp)})")
-    return ", ".join(parts)
-
-
-def _type_name(tp) -> str:
-    args = [a for a in typing.get_args(tp) if a is not type(None)] if _is_union(tp) else [tp]
-    names = [getattr(a, "__name__", str(a)) for a in args]
-    return " or ".join(dict.fromkeys(names)) + (" or none" if _is_union(tp) and type(None) in typing.get_args(tp)
-                                                else "")
-
-
-def _is_union(tp) -> bool:
-    return isinstance(tp, types.UnionType) or typing.get_origin(tp) is typing.Union
-
-
 def _unknown(key: str) -> SettingError:
     if key in RETIRED:
         return SettingError(f"{key!r} is no longer a setting: every scene is built in the one world there is "
-                            f"(docs/worlds.md); drop --set {key}=...")
-    return SettingError(f"unknown environment setting {key!r}; the keys are EnvConfig's fields: {describe_keys()} "
-                        f"(write KEY=VALUE, e.g. {EXAMPLE})")
-
-
-# -- parsing ------------------------------------------------------------------------------------
-def parse_value(key: str, text: str):
-    """``text`` as the value of setting ``key`` (see the module docstring); SettingError if not."""
-    types_ = _field_types()
-    if key not in types_:
-        raise _unknown(key)
-    try:
-        value = _parse(text, types_[key])
-    except (ValueError, TypeError) as e:
-        raise SettingError(f"{key}={text}: {e} (e.g. {_example(key)})") from None
-    ch = choices().get(key)
-    if ch is not None and value not in ch:
-        raise SettingError(f"{key}={text}: must be one of {', '.join(map(str, ch))}")
-    r = RANGES.get(key)
-    if r is not None and value is not None and not r.contains(value):
-        raise SettingError(f"{key}={text}: out of range; {key} must be {r.describe()} (e.g. {_example(key)})")
-    return value
-
-
-def _example(key: str) -> str:
-    ch = choices().get(key)
-    if ch:
-        return f"--set {key}={ch[0]}"
-    default = _defaults().get(key)
-    if isinstance(default, bool):
-        default = int(default)
-    elif isinstance(default, tuple | list) or dataclasses.is_dataclass(default):
-        default = json.dumps(_plain(default))
-    return f"--set {key}={default}" if default is not None else f"--set {key}=none"
-
-
-@functools.cache
-def _defaults() -> dict:
-    return changes_from(None, EnvConfig(), all_fields=True)
-
-
-def _parse(text: str, tp):
-    if _is_union(tp):
-        args = typing.get_args(tp)
-        if type(None) in args and text.strip().lower() in ("none", "null", ""):
-            return None
-        errors = []
-        for a in args:
-            if a is type(None):
-                continue
-            try:
-                return _parse(text, a)
-            except (ValueError, TypeError) as e:
-                errors.append(str(e))
-        raise InputError(" or ".join(dict.fromkeys(errors)) or f"not a value of {tp}")
-    if tp is bool:
-        t = text.strip().lower()
-        if t in _TRUE or t in _FALSE:
-            return t in _TRUE
-        raise InputError(f"must be a boolean (1/0, true/false, yes/no, on/off), got {text!r}")
-    if tp is int:
-        try:
-            return int(text.strip())
-        except ValueError:
-            raise InputError(f"must be an integer, got {text!r}") from None
-    if tp is float:
-        try:
-            v = float(text.strip())
-        except ValueError:
-            v = math.nan
-        if not math.isfinite(v):
-            raise InputError(f"must be a finite number, got {text!r}")
-        return v
-    if tp is str:
-        return text
-    if tp is Path:
-        return str(Path(text))  # kept as text, so that configs stay JSON
-    origin = typing.get_origin(tp) or tp
-    if origin in (tuple, list):
-        try:
-            v = json.loads(text)
-        except json.JSONDecodeError:
-            raise InputError(f"must be a JSON list, got {text!r}") from None
-        if not isinstance(v, list):
-            raise InputError(f"must be a JSON list, got {text!r}")
-        return _tuples(v)
-    if _is_dataclass_type(tp):
-        try:
-            v = json.loads(text)
-        except json.JSONDecodeError:
-            v = None
-        if not isinstance(v, dict):
-            raise InputError(f"must be a JSON object of {tp.__name__}'s fields, got {text!r}")
-        names = {g.name for g in dataclasses.fields(tp)}
-        bad = sorted(set(v) - names)
-        if bad:
-            raise InputError(f"{tp.__name__} has no field(s) {', '.join(bad)}; its fields are {', '.join(sorted(names))}")
-        return dataclasses.replace(tp(), **v)
-    raise TypeError(f"settings of type {tp} are not supported")
-
-
-def _tuples(v):
-    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
-
-
-def parse_assignment(text: str) -> tuple[str, object]:
-    """``"KEY=VALUE"`` -> ``(key, value)``, the value parsed and checked (see :func:`parse_value`)
-    and the result accepted by EnvConfig; SettingError naming the key otherwise."""
-    key, sep, value = str(text).partition("=")
-    key = key.strip()
-    if not sep or not key:
-        raise SettingError(f"{text!r}: write KEY=VALUE with KEY one of EnvConfig's fields: {describe_keys()} "
-                           f"(e.g. {EXAMPLE})")
-    v = parse_value(key, value)
-    apply(EnvConfig(), {key: v})  # EnvConfig's own checks (ranges, combinations), now
-    return key, v
-
-
-def format_assignment(key: str, value) -> str:
-    """``"KEY=VALUE"`` that :func:`parse_assignment` reads back as ``(key, value)``."""
-    if isinstance(value, bool):
-        text = "1" if value else "0"
-    elif value is None:
-        text = "none"
-    elif isinstance(value, str | Path):
-        text = str(value)
-    elif isinstance(value, int | float):
-        text = repr(value)
-    else:
-        text = json.dumps(_plain(value), separators=(",", ":"))
-    return f"{key}={text}"
-
-
-def parse_settings(texts: Iterable[str] | None) -> dict:
-    """``{key: value}`` of ``KEY=VALUE`` texts (a later one wins)."""
-    out: dict = {}
-    for t in texts or ():
-        k, v = t if isinstance(t, tuple) else parse_assignment(t)
-        out[k] = v
-    return out
+                            f"(docs/worlds.md); drop {key}")
+    return SettingError(f"unknown environment setting {key!r}; the keys are EnvConfig's fields and reward.<field> "
+                        f"of its RewardConfig: {', '.join(keys())}")
 
 
 # -- applying and recording ---------------------------------------------------------------------
@@ -306,25 +138,6 @@ def _plain(v):
     return json.loads(json.dumps(v, default=str))
 
 
-def route(settings: Mapping | None, own: Mapping[str, str], refused: Mapping[str, str] | None = None
-          ) -> tuple[dict, dict]:
-    """Split ``settings`` for a config that holds some environment knobs itself: ``({own field:
-    value}, {the other settings})`` where ``own`` maps a setting key to the config's field.
-    A key in ``refused`` raises SettingError with the reason given there (e.g. the command fixes
-    ``mode``)."""
-    mine, rest = {}, {}
-    for k, v in (settings or {}).items():
-        if k not in _field_types():
-            raise _unknown(k)
-        if refused and k in refused:
-            raise SettingError(f"--set {k}: {refused[k]}")
-        if k in own:
-            mine[own[k]] = v
-        else:
-            rest[k] = v
-    return mine, rest
-
-
 def stored(settings: Mapping | None, where: str = "a stored configuration") -> dict:
     """``settings`` read from a file (a checkpoint's, a card's or a results file's): a retired key
     (:data:`~autophoto.env.config.RETIRED`) holding the one value it may still hold is dropped;
@@ -339,11 +152,5 @@ def stored(settings: Mapping | None, where: str = "a stored configuration") -> d
     return out
 
 
-def as_pairs(settings: Mapping | None) -> tuple:
-    """Settings as a sorted tuple of ``(key, value)`` pairs (for a frozen, hashable config)."""
-    return tuple(sorted((str(k), _tuples(_plain(v))) for k, v in (settings or {}).items()))
-
-
-__all__ = ["SettingError", "choices", "ranges", "keys", "field_names", "describe_keys", "parse_value", "parse_assignment",
-           "format_assignment",
-           "parse_settings", "apply", "changes", "changes_from", "route", "as_pairs", "stored", "TAU_RULES"]
+__all__ = ["SettingError", "choices", "ranges", "keys", "field_names", "apply", "changes", "changes_from",
+           "stored", "TAU_RULES"]

@@ -86,12 +86,19 @@ class AblationConfig:
     second training seed, the aesthetic model, and the Table II protocol of the evaluation."""
 
     agent: AgentConfig = field(default_factory=_grid_agent)
-    spread_seed: int | None = 1  # second training seed of SPREAD_VARIANTS (None: none)
-    weights: str | None = None  # aesthetic model (None: the shipped one)
+    """the agent every point starts from: its preset, step budget, main seed and env"""
+    spread_seed: int | None = 1
+    """the second training seed of the full and no-lstm variants (None: none)"""
+    weights: str | None = None
+    """aesthetic model (None: the shipped one)"""
     splits: tuple[str, ...] = ("apartments/test", "lofts/test")
+    """the evaluation's splits"""
     episodes_per_scene: int = 20
+    """the evaluation's seeded starts per scene"""
     eval_seed: int = 0
+    """the seed of the evaluation's starts"""
     variants: tuple[str, ...] = field(default_factory=lambda: tuple(VARIANTS))
+    """the grid's variants"""
 
     #: the fields of the flat form (schema 1) that went into ``agent`` (see :meth:`migrate`)
     FLAT_AGENT_KEYS = ("preset", "steps", "seed", FLAT_SETTINGS, "agent_overrides", "bank_size", "size")

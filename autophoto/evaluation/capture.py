@@ -154,7 +154,7 @@ def env_config(family: str, seed: int, bank_cache=BANK_CACHE, size: int = 128, b
     kw = dict(env_kwargs or {})
     for k in kw:
         if k in CAPTURE_ENV_OWN:
-            raise settings.SettingError(f"--set {k}: {CAPTURE_ENV_OWN[k]}")
+            raise settings.SettingError(f"env.{k}: {CAPTURE_ENV_OWN[k]}")
     base = EnvConfig(scenes=((family, int(seed)),), mode="eval", bank_cache=bank_cache, size=int(size),
                      bank_size=int(bank_size), progress=True)
     return settings.apply(base, kw)

@@ -114,7 +114,7 @@ def protocol_env(bank_cache=BANK_CACHE, bank_size: int = VIEW_BANK_SIZE, size: i
     env_kwargs = dict(env_kwargs or {})
     fixed = sorted(set(env_kwargs) & set(PROTOCOL_ENV_REFUSED))
     if fixed:
-        raise InputError(f"the environment setting(s) {', '.join(fixed)} are the protocol's own (--set, env_kwargs): "
+        raise InputError(f"the environment setting(s) {', '.join(fixed)} are the protocol's own (--env.*, env_kwargs): "
                          "it runs every method in mode 'eval' on its scenes; give those with --split or --family "
                          "and --seeds (scenes=...)")
     base = EnvConfig(mode="eval", bank_cache=bank_cache, bank_size=int(bank_size), size=int(size))
@@ -341,7 +341,7 @@ def card_table2(results: Mapping, method: str, command: str) -> dict:
     cfg = results.get("config", {})
     out = {"command": command, "episodes_per_scene": cfg.get("episodes_per_scene"), "seed": cfg.get("seed"),
            "scorer_hash": cfg.get("scorer_hash"), method: block}
-    if cfg.get("env_kwargs"):  # not the paper's environment (e.g. --set tau_k=50): the numbers hold there only
+    if cfg.get("env_kwargs"):  # not the paper's environment (e.g. --env.tau-k 50): the numbers hold there only
         out["env_kwargs"] = dict(cfg["env_kwargs"])
     return out
 
@@ -375,7 +375,7 @@ def _protocol_diff(got: Mapping, want: Mapping) -> list[str]:
     for k in ("episodes_per_scene", "seed"):
         if got.get(k) != want[k]:
             out.append(f"{k} {got.get(k)!r} instead of {want[k]!r}")
-    if dict(got.get("env_kwargs") or {}) != dict(want.get("env_kwargs") or {}):  # --set: not the paper's environment
+    if dict(got.get("env_kwargs") or {}) != dict(want.get("env_kwargs") or {}):  # --env.*: not the paper's environment
         out.append(f"environment settings {json.dumps(got.get('env_kwargs') or {}, default=str)} instead of "
                    "the paper's")
     return out
