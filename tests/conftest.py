@@ -301,13 +301,8 @@ def docs():
 
 
 def usage_error(argv, capsys) -> str:
-    """argparse's error for ``argv`` (exit 2), as printed."""
-    from autophoto import cli
-
-    with pytest.raises(SystemExit) as e:
-        cli.main(argv)
-    assert e.value.code == 2
-    return capsys.readouterr().err
+    """The error of a command line the parser refuses (exit 2, one ``autophoto: error: ...`` line)."""
+    return cli_error(argv, capsys, one_line=True)
 
 
 def cli_error(argv, capsys, one_line: bool = False) -> str:

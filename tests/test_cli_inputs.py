@@ -50,13 +50,12 @@ def a_file(tmp_path):
     (["aesthetics", "train", "--out", "x", "--threads", "0"], "--threads", "[1, 1024]"),
     (["data", "cpc-like", "--out", "x", "--n", "2", "--hfov", "nan"], "--hfov", "[30, 150]"),
     (["data", "cpc-like", "--out", "x", "--n", "2", "--crops", "1"], "--crops", "[2, 1000]"),
-    (["train", "--out", "x", "--steps", "-5"], "--steps", "[1, 10000000000]"),
     (["bench", "render", "--min-time", "0"], "--min-time", "[0.01, 3600]"),
     (["tour", "--steps", "abc"], "--steps", "integer"),
 ])
 def test_out_of_range_numbers_name_the_flag_and_its_limit(argv, flag, limit, capsys):
     err = _usage_error(argv, capsys)
-    assert f"argument {flag}: must be" in err and limit in err
+    assert f"error: {flag}: must be" in err and limit in err
 
 
 def test_bank_n_error_names_n_not_k(capsys):
@@ -83,15 +82,17 @@ def test_start_states_are_bounded_before_any_scene_is_built():
         start_states(("lofts", 2003), 1_000_000_001)
 
 
+def test_a_config_field_out_of_range_is_refused_by_the_config(capsys):
+    err = _usage_error(["train", "--out", "x", "--total-steps", "-5"], capsys)
+    assert "total_steps must be >= 1" in err
+
+
 # ------------------------------------------------------------------------------ --pose with negatives
-def test_pose_takes_negative_coordinates_with_or_without_equals(capsys):
-    for argv in (["capture", "--pose", "-1,-1,0"], ["capture", "--pose=-1,-1,0"]):
-        assert cli.build_parser().parse_args(cli._join_pose(argv)).pose == "-1,-1,0"
-    # through main: argparse accepts it, and the pose check (not "expected one argument") reports the 2 values
-    err = _error(["capture", "--pose", "-1,-1", "--out", "x"], capsys)
-    assert "x,y,yaw" in err
-    assert "finite" in _error(["capture", "--pose", "nan,1,0"], capsys)
-    assert cli._parse_pose("-1.5,-2,90") == (-1.5, -2.0, 90.0)
+def test_pose_takes_negative_coordinates(capsys):
+    assert cli.parse_command(["capture", "--pose", "-1", "-1.5", "0"]).pose == (-1.0, -1.5, 0.0)
+    err = _usage_error(["capture", "--out", "x", "--pose", "-1", "-1"], capsys)  # two values of three
+    assert "--pose" in err
+    assert "finite" in _error(["capture", "--pose", "nan", "1", "0"], capsys)
 
 
 # ------------------------------------------------------------------------------ output paths, checked first
@@ -126,15 +127,19 @@ def test_output_path_reasons(tmp_path, capsys, monkeypatch):
     err = _error(["capture", "--out", str(tmp_path / ("n" * 300))], capsys)
     assert "error: --out " in err and "too long" in err  # ENAMETOOLONG, said before any work
     assert "/etc/passwd is a file" in _error(["capture", "--out", "/etc/passwd/x"], capsys)  # fails for root too
-    monkeypatch.setattr(cli.os, "access", lambda *a, **k: False)  # a read-only folder (root can write anywhere)
+    from autophoto.cli import _base
+
+    monkeypatch.setattr(_base.os, "access", lambda *a, **k: False)  # a read-only folder (root can write anywhere)
     assert f"no write permission in {tmp_path}" in _error(["capture", "--out", str(tmp_path / "new")], capsys)
 
 
 def test_an_oserror_during_a_command_is_one_line(monkeypatch, capsys):
-    def full(args):
+    from autophoto.cli import scenes
+
+    def full(self):
         raise OSError(28, "No space left on device", "/data/out.json")
 
-    monkeypatch.setattr(cli, "cmd_info", full)
+    monkeypatch.setattr(scenes.Info, "run", full)
     err = _error(["scenes", "info"], capsys)
     assert "autophoto: error: /data/out.json: No space left on device" in err
 
@@ -207,20 +212,18 @@ def test_study_record_card_on_a_baseline_fails_before_the_study(tmp_path, capsys
 
 def test_no_command_takes_a_world_and_heldout_split_options(capsys):
     from autophoto.aesthetics.recipe import HELDOUT_SPLITS
-    from autophoto.cli import HELDOUT_CHOICES, build_parser
+    from autophoto.cli.aesthetics import HELDOUT_CHOICES
 
     assert set(HELDOUT_CHOICES) == set(HELDOUT_SPLITS)
-    p = build_parser()
     for argv in (["scenes", "info"], ["scenes", "gallery"], ["scenes", "show"], ["aesthetics", "evaluate"],
                  ["aesthetics", "train", "--out", "x"], ["data", "ava-like", "--out", "x", "--n", "3"],
-                 ["data", "cpc-like", "--out", "x", "--n", "3"], ["bank", "build"], ["bank", "levels", "--split", "a"]):
-        assert not hasattr(p.parse_args(argv), "world")
-        with pytest.raises(SystemExit):
-            p.parse_args(argv + ["--world", "2"])
-        assert "unrecognized arguments: --world 2" in capsys.readouterr().err
-    assert p.parse_args(["aesthetics", "evaluate", "--split", "lofts"]).split == "lofts"
-    with pytest.raises(SystemExit):
-        p.parse_args(["aesthetics", "evaluate", "--split", "bogus"])
+                 ["data", "cpc-like", "--out", "x", "--n", "3"], ["bank", "build"],
+                 ["bank", "levels", "--split", "apartments/val"]):
+        assert not hasattr(cli.parse_command(argv), "world")
+        err = _usage_error(argv + ["--world", "2"], capsys)
+        assert "Unrecognized options: --world" in err
+    assert cli.parse_command(["aesthetics", "evaluate", "--split", "lofts"]).split == "lofts"
+    assert "bogus" in _usage_error(["aesthetics", "evaluate", "--split", "bogus"], capsys)
 
 
 def test_scenes_info_is_the_scene_make_scene_builds(capsys):

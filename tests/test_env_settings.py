@@ -1,5 +1,5 @@
 """EnvConfig as flat settings (autophoto.env.settings), nested in the agent, imitation and evaluation
-configs, and the CLI's generic ``--set KEY=VALUE`` generated from the dataclass."""
+configs, and the ``--env.*`` options the CLI generates from the dataclasses."""
 
 from __future__ import annotations
 
@@ -16,52 +16,40 @@ from autophoto.env.rewards import RewardConfig
 KEY = ("apartments", 1000)
 
 
-def _example(name: str) -> str:
-    """A valid VALUE text for EnvConfig field ``name``: its default, written as --set reads it."""
-    return S.format_assignment(name, getattr(EnvConfig(), name)).partition("=")[2]
-
-
-# --- parsing and applying ---------------------------------------------------------------------------
-def test_every_field_is_a_setting_parsed_by_its_type():
+# --- applying -------------------------------------------------------------------------------------
+def test_every_field_is_a_setting_applied_by_the_config():
     names = [f.name for f in dataclasses.fields(EnvConfig)]
     assert set(names) <= set(S.keys())
     assert {f"reward.{f.name}" for f in dataclasses.fields(RewardConfig)} <= set(S.keys())
-    for name in names:  # the default of every field reads back as itself
-        assert S.parse_assignment(f"{name}={_example(name)}") == (name, getattr(EnvConfig(), name)), name
-    assert S.parse_assignment("reward.time_penalty=0") == ("reward.time_penalty", False)
-    assert S.parse_assignment("tau_k=50") == ("tau_k", 50)
-    assert S.parse_assignment("tau_radius=1.5") == ("tau_radius", 1.5)
-    assert S.parse_assignment("bank_cache=none") == ("bank_cache", None)
-    assert S.parse_assignment('scenes=[["apartments", 3]]') == ("scenes", (("apartments", 3),))
-    assert S.parse_assignment('reward={"time_penalty": false}')[1] == RewardConfig(time_penalty=False)
+    for name in names:  # the default of every field applies as itself
+        assert S.apply(EnvConfig(), {name: getattr(EnvConfig(), name)}) == EnvConfig(), name
+    assert S.apply(EnvConfig(), {"reward.time_penalty": False}).reward.time_penalty is False
+    assert S.apply(EnvConfig(), {"scenes": [["apartments", 3]]}).scenes == (("apartments", 3),)
     assert S.choices()["mode"] == ("train", "eval") and S.choices()["features"] == ("multi", "last")
 
 
-@pytest.mark.parametrize("text, words", [
-    ("foo=1", ["'foo'", "tau_k", "reward.time_penalty", "KEY=VALUE"]),
-    ("tau_k=abc", ["tau_k", "integer", "--set tau_k="]),
-    ("mode=test", ["mode", "train, eval"]),
-    ("features=best", ["features", "multi, last"]),
-    ("n_actions=7", ["n_actions", "9, 5"]),
-    ("reward.exploration_decay=2", ["reward.exploration_decay", "(0, 1]"]),
-    ("reward.time_penalty=maybe", ["reward.time_penalty", "boolean"]),
-    ("tau_k", ["KEY=VALUE", "tau_k"]),
+@pytest.mark.parametrize("setting, words", [
+    ({"foo": 1}, ["'foo'", "tau_k", "reward.time_penalty"]),
+    ({"mode": "test"}, ["mode", "train, eval"]),
+    ({"features": "best"}, ["features", "multi, last"]),
+    ({"n_actions": 7}, ["n_actions", "9, 5"]),
+    ({"reward.exploration_decay": 2}, ["reward.exploration_decay", "(0, 1]"]),
+    ({"tau_k": 0}, ["tau_k", "[1, 100000]"]),
 ])
-def test_bad_settings_name_the_key_the_keys_and_the_fix(text, words):
+def test_bad_settings_name_the_key_and_the_fix(setting, words):
     with pytest.raises(S.SettingError) as e:
-        S.parse_assignment(text)
+        S.apply(EnvConfig(), setting)
     for w in words:
         assert w in str(e.value), (w, str(e.value))
 
 
-def test_apply_changes_and_format_round_trip():
+def test_apply_and_changes_round_trip():
     cfg = S.apply(EnvConfig(), {"tau_k": 50, "reward.time_penalty": False, "reward.success": 2.0})
     assert cfg == dataclasses.replace(EnvConfig(), tau_k=50, reward=RewardConfig(time_penalty=False, success=2.0))
     assert S.changes(cfg) == {"reward.time_penalty": False, "reward.success": 2.0, "tau_k": 50}
     assert S.changes(EnvConfig()) == {}
+    assert S.apply(EnvConfig(), S.changes(cfg)) == cfg
     assert S.apply(EnvConfig(), {"reward": {"exploration": False}}).reward == RewardConfig(exploration=False)
-    for k, v in S.changes(cfg).items():
-        assert S.parse_assignment(S.format_assignment(k, v)) == (k, v)
     with pytest.raises(S.SettingError, match="unknown environment setting 'bank_sise'"):
         S.apply(EnvConfig(), {"bank_sise": 3})
 
@@ -86,7 +74,7 @@ def test_agent_config_nests_the_env():
     assert AgentConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
     whole = cpu.with_env({"split": "apartments/train"})
     assert whole.env.scenes is None and whole.env_config().scene_keys() == [("apartments", s) for s in range(61)]
-    with pytest.raises(S.SettingError, match="--set mode: training runs in mode 'train'"):
+    with pytest.raises(S.SettingError, match="env.mode: training runs in mode 'train'"):
         cpu.with_env({"mode": "eval"})
     with pytest.raises(ValueError, match="tau_rule"):
         cpu.with_env({"tau_rule": "nearest"})
@@ -155,36 +143,56 @@ ENV_COMMANDS = (["train", "--out", "x"], ["evaluate"], ["study"], ["imitation", 
                 ["capture"])
 
 
-def test_every_env_config_field_is_accepted_by_set():
-    """A new EnvConfig field needs no CLI code: --set takes every field, on every env command."""
-    from autophoto.cli import build_parser
+def _env_of(cmd):
+    """The EnvConfig a parsed env command holds."""
+    for path in ("agent.env", "imitation.env", "env"):
+        obj = cmd
+        try:
+            for part in path.split("."):
+                obj = getattr(obj, part)
+        except AttributeError:
+            continue
+        return obj
+    raise AssertionError(f"{cmd} holds no env")
 
-    parser = build_parser()
+
+def _flag(name: str, default) -> str:
+    flag = name.replace("_", "-")
+    if isinstance(default, bool):
+        return flag if not default else "no-" + flag
+    return flag
+
+
+def test_every_env_config_field_is_an_option_of_every_env_command():
+    """A new EnvConfig (or RewardConfig) field needs no CLI code: it is an --env.* option of every
+    command that builds environments, in its help, and parsed into the command's env."""
+    from autophoto import cli
+
     for cmd in ENV_COMMANDS:
+        words = tuple(w for w in cmd if not w.startswith("-") and w != "x")
+        help_text = cli.help_text(words, columns=400)
         for f in dataclasses.fields(EnvConfig):
-            args = parser.parse_args([*cmd, "--set", f"{f.name}={_example(f.name)}"])
-            assert args.settings == [(f.name, getattr(EnvConfig(), f.name))], (cmd, f.name)
-        args = parser.parse_args([*cmd, "--set", "reward.time_penalty=0", "--set", "tau_k=50"])
-        assert dict(args.settings) == {"reward.time_penalty": False, "tau_k": 50}
+            if f.name != "reward":
+                assert f"--env.{_flag(f.name, getattr(EnvConfig(), f.name))}" in help_text, (cmd, f.name)
+        for f in dataclasses.fields(RewardConfig):
+            assert f"--env.reward.{_flag(f.name, getattr(RewardConfig(), f.name))}" in help_text, (cmd, f.name)
+        env = _env_of(cli.parse_command([*cmd, "--env.tau-k", "50", "--env.reward.no-time-penalty",
+                                         "--env.reward.success", "2"]))
+        assert (env.tau_k, env.reward.time_penalty, env.reward.success) == (50, False, 2.0), cmd
 
 
-def test_set_errors_at_parse_time_name_the_key_and_the_keys(capsys):
-    from autophoto.cli import build_parser
+def test_option_errors_are_one_line_naming_the_option(capsys):
+    from conftest import usage_error
 
-    with pytest.raises(SystemExit) as e:
-        build_parser().parse_args(["train", "--out", "x", "--set", "time_penalty=0"])
-    assert e.value.code == 2
-    err = capsys.readouterr().err
-    assert "argument --set" in err and "'time_penalty'" in err and "reward.time_penalty" in err
-    assert "e.g. --set reward.time_penalty=0" in err
-    for cmd in ENV_COMMANDS:
-        with pytest.raises(SystemExit):
-            build_parser().parse_args([*cmd[:2 if cmd[0] == "imitation" else 1], "--help"])
-        help_text = " ".join(capsys.readouterr().out.split())
-        assert "--set KEY=VALUE" in help_text and "e.g. --set" in help_text and "tau_k (int)" in help_text, cmd
+    err = usage_error(["train", "--out", "x", "--env.tau-k", "abc"], capsys)
+    assert "--env.tau-k" in err and "abc" in err
+    err = usage_error(["train", "--out", "x", "--env.tau-k", "0"], capsys)
+    assert "tau_k must be an integer in [1, 100000], got 0" in err  # the config's own check
+    err = usage_error(["evaluate", "--env.time-penalty", "0"], capsys)
+    assert "Unrecognized options: --env.time-penalty" in err
 
 
-def test_train_set_reaches_the_agent_config(monkeypatch, tmp_path):
+def test_train_options_reach_the_agent_config(monkeypatch, tmp_path):
     from autophoto import cli
     from autophoto.agents import ppo
 
@@ -196,10 +204,13 @@ def test_train_set_reaches_the_agent_config(monkeypatch, tmp_path):
 
     monkeypatch.setattr(ppo, "train", fake_train)
     out = str(tmp_path / "run")
-    assert cli.main(["train", "--out", out, "--set", "reward.time_penalty=0", "--set", "tau_k=50"]) == 130
+    assert cli.main(["train", "--out", out, "--env.reward.no-time-penalty", "--env.tau-k", "50",
+                     "--total-steps", "1000", "--preset", "paper-cpu"]) == 130
     cfg = seen["cfg"]
     assert cfg.env.reward.time_penalty is False and cfg.env.tau_k == 50 and not seen["overwrite"]
+    assert cfg.total_steps == 1000 and cfg.preset == "paper-cpu" and cfg.milestones == ppo.PAPER_CPU.milestones
     assert cli.main(["train", "--out", out, "--overwrite"]) == 130 and seen["overwrite"]
+    assert seen["cfg"] == ppo.CPU
 
 
 def test_fixed_settings_are_refused_before_any_work(monkeypatch, tmp_path, capsys):
@@ -214,11 +225,11 @@ def test_fixed_settings_are_refused_before_any_work(monkeypatch, tmp_path, capsy
     for mod, name in ((ppo, "train"), (P, "evaluate"), (imitation, "generate_demos"), (viz_capture, "capture")):
         monkeypatch.setattr(mod, name, no_work)
     out = str(tmp_path / "o")
-    for argv, word in ((["train", "--out", out, "--set", "mode=eval"], "mode"),
-                       (["evaluate", "--set", "scenes=[]"], "scenes"),
-                       (["study", "--set", "mode=train"], "mode"),
-                       (["imitation", "train", "--out", out, "--set", "bank_cache=x"], "--bank-cache"),
-                       (["capture", "--out", out, "--set", "split=lofts/test"], "--family")):
+    for argv, word in ((["train", "--out", out, "--env.mode", "eval"], "mode"),
+                       (["evaluate", "--env.scenes", "apartments", "1"], "scenes"),
+                       (["study", "--env.mode", "eval"], "mode"),
+                       (["imitation", "train", "--out", out, "--env.bank-cache", "x"], "--bank-cache"),
+                       (["capture", "--out", out, "--env.split", "lofts/test"], "--family")):
         assert cli.main(argv) == 2, argv
         assert word in capsys.readouterr().err, argv
     assert not (tmp_path / "o").exists()
@@ -243,43 +254,40 @@ def test_evaluate_capture_and_imitation_pass_the_settings_on(monkeypatch, tmp_pa
     monkeypatch.setattr(imitation, "imitation_recipe", stop("imitation"))
     monkeypatch.setattr(ppo, "load_agent", lambda *a, **k: object())
     monkeypatch.setattr("autophoto.evaluation.methods.make_method", lambda *a, **k: object())
-    assert cli.main(["evaluate", "--methods", "random", "--set", "max_actions=40"]) == 130
+    assert cli.main(["evaluate", "--methods", "random", "--env.max-actions", "40"]) == 130
     assert seen["evaluate"]["config"].env.max_actions == 40
-    assert cli.main(["capture", "--out", str(tmp_path / "c"), "--set", "tau_k=9"]) == 130
+    assert cli.main(["capture", "--out", str(tmp_path / "c"), "--env.tau-k", "9"]) == 130
     assert seen["capture"]["env_kwargs"] == {"tau_k": 9}
-    assert cli.main(["imitation", "train", "--out", str(tmp_path / "i"), "--set", "reward.time_penalty=0"]) == 130
-    assert seen["imitation"]["env"] == {"reward.time_penalty": False}
-    assert "--set reward.time_penalty=0" in seen["imitation"]["command"]
+    assert cli.main(["imitation", "train", "--out", str(tmp_path / "i"), "--env.reward.no-time-penalty"]) == 130
+    assert seen["imitation"]["config"].env.reward.time_penalty is False
+    assert "--env.reward.no-time-penalty" in seen["imitation"]["command"]
 
 
-def test_the_command_line_page_shows_set():
+def test_the_command_line_page_shows_the_config_options():
     from pathlib import Path
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "cli.md").read_text(encoding="utf-8")
-    cli_section = text[text.index("## Settings: `--set KEY=VALUE`"):text.index("\n## ", text.index("## Settings") + 1)]
-    assert "--set reward.time_penalty=0" in cli_section
-    # and the reference the site generates from --help lists the keys (autophoto.env.settings)
-    from autophoto.cli import build_parser
-
-    sub = next(a for a in build_parser()._actions if a.dest == "command")  # noqa: SLF001 - argparse's own list
-    assert "reward.time_penalty" in sub.choices["train"].format_help()
+    start = text.index("## Options from the configs")
+    section = text[start:text.index("\n## ", start + 1)]
+    assert "--env.reward.no-time-penalty" in section and "--env.tau-k" in section
 
 
 def test_record_cards_refuses_an_evaluation_with_settings(tmp_path, monkeypatch, capsys):
-    """A card keeps the paper's environment: --set makes the evaluation nonstandard."""
+    """A card keeps the paper's environment: an --env.* setting makes the evaluation nonstandard."""
     import shutil
 
     from autophoto import cli
+    from autophoto.cli.evaluate import EvalOptions
     from autophoto.evaluation.methods import SHIPPED_IMITATION
 
     for src in (SHIPPED_IMITATION, SHIPPED_IMITATION.with_suffix(".json")):
         shutil.copyfile(src, tmp_path / src.name)
     card = (tmp_path / SHIPPED_IMITATION.name).with_suffix(".json")
     before = card.read_bytes()
-    monkeypatch.setattr(cli, "_run_evaluation", lambda *a, **k: pytest.fail("evaluated before the refusal"))
+    monkeypatch.setattr(EvalOptions, "evaluate", lambda *a, **k: pytest.fail("evaluated before the refusal"))
     argv = ["evaluate", "--methods", "imitation", "--imitation", str(tmp_path / SHIPPED_IMITATION.name),
             "--record-cards", "--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene", "20",
-            "--set", "tau_k=50"]
+            "--env.tau-k", "50"]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
     assert 'environment settings {"tau_k": 50}' in err and "--record-nonstandard" in err

@@ -25,9 +25,10 @@ CONFIG = (tyro.conf.FlagCreatePairsOff,)
 _COMMAND: list[list[str]] = [[]]  # the running command's words and options, as a card records them
 
 
-def ranged(kind, lo=None, hi=None) -> PrimitiveConstructorSpec:
+def ranged(kind, lo=None, hi=None, none: bool = False) -> PrimitiveConstructorSpec:
     """How an option of type ``kind`` (int or float) in [lo, hi] is parsed; its range shows in the
-    help (``INT[1..64]``) and in the error ('must be an integer in [1, 64], got '0'')."""
+    help (``INT[1..64]``) and in the error ('must be an integer in [1, 64], got '0''); ``none``: the
+    text None is None (an optional value)."""
     noun = "an integer" if kind is int else "a number"
     bound = (f" in [{lo}, {hi}]" if lo is not None and hi is not None else f" >= {lo}" if lo is not None
              else f" <= {hi}" if hi is not None else "")
@@ -35,6 +36,8 @@ def ranged(kind, lo=None, hi=None) -> PrimitiveConstructorSpec:
 
     def parse(args: list[str]):
         text = args[0]
+        if none and text == "None":
+            return None
         try:
             v = kind(text)
         except ValueError:
@@ -43,17 +46,20 @@ def ranged(kind, lo=None, hi=None) -> PrimitiveConstructorSpec:
             raise ValueError(f"must be {noun}{bound}, got {text!r}")
         return v
 
-    return PrimitiveConstructorSpec(nargs=1, metavar=("INT" if kind is int else "FLOAT") + shown,
-                                    instance_from_str=parse, str_from_instance=lambda v: [str(v)],
-                                    is_instance=lambda v: isinstance(v, kind) and not isinstance(v, bool))
+    return PrimitiveConstructorSpec(nargs=1, metavar=("{None}|" if none else "") + ("INT" if kind is int else "FLOAT")
+                                    + shown, instance_from_str=parse, str_from_instance=lambda v: [str(v)],
+                                    is_instance=lambda v: (none and v is None) or (isinstance(v, kind)
+                                                                                  and not isinstance(v, bool)))
 
 
-def Int(lo=None, hi=None):  # noqa: N802 - a type
-    return Annotated[int, ranged(int, lo, hi)]
+def Int(lo=None, hi=None, none: bool = False):  # noqa: N802 - a type
+    """An integer option in [lo, hi] (``none``: or None, its default)."""
+    return Annotated[int | None if none else int, ranged(int, lo, hi, none)]
 
 
-def Float(lo=None, hi=None):  # noqa: N802 - a type
-    return Annotated[float, ranged(float, lo, hi)]
+def Float(lo=None, hi=None, none: bool = False):  # noqa: N802 - a type
+    """A number option in [lo, hi] (``none``: or None)."""
+    return Annotated[float | None if none else float, ranged(float, lo, hi, none)]
 
 
 Seed = Int(0, MAX_SEED)  # every seed of the project is an integer in [0, MAX_SEED]
@@ -63,12 +69,14 @@ NEnvs = Int(1, 256)
 Many = tyro.conf.UseAppendAction
 
 
-def _checked(check, metavar: str) -> PrimitiveConstructorSpec:
+def _checked(check, metavar: str, none: bool = False) -> PrimitiveConstructorSpec:
+    """A text option checked by ``check`` (its ValueError is the error); ``none``: the text None is None."""
     def parse(args: list[str]):
-        return check(args[0])
+        return None if none and args[0] == "None" else check(args[0])
 
-    return PrimitiveConstructorSpec(nargs=1, metavar=metavar, instance_from_str=parse,
-                                    str_from_instance=lambda v: [str(v)], is_instance=lambda v: isinstance(v, str))
+    return PrimitiveConstructorSpec(nargs=1, metavar=("{None}|" if none else "") + metavar, instance_from_str=parse,
+                                    str_from_instance=lambda v: [str(v)],
+                                    is_instance=lambda v: isinstance(v, str) or (none and v is None))
 
 
 def _family(text: str) -> str:
@@ -97,6 +105,10 @@ Family = Annotated[str, _checked(_family, "FAMILY")]
 Split = Annotated[str, _checked(_split, "SPLIT")]
 #: seeds as written (``0-7``, ``1,3,5``); :func:`seeds` lists them
 Seeds = Annotated[str, _checked(_seeds, "SEEDS")]
+#: the same, optional (None when not given)
+MaybeFamily = Annotated[str | None, _checked(_family, "FAMILY", none=True)]
+MaybeSeeds = Annotated[str | None, _checked(_seeds, "SEEDS", none=True)]
+MaybeSeed = Int(0, MAX_SEED, none=True)
 
 
 def seeds(text: str) -> list[int]:

@@ -20,13 +20,13 @@ class Train(Command):
     data: str | None = None
     """where the synthetic sets live (default OUT/data)"""
     mode: Literal["both", "full", "ven"] = "both"
-    iterations: Int(1, 10**8) | None = None
+    iterations: Int(1, 10**8, none=True) = None
     """override the recipe's iteration count"""
-    threads: Int(1, 1024) | None = None
+    threads: Int(1, 1024, none=True) = None
     """torch CPU threads"""
-    lr: Float(0.0, 1.0) | None = None
+    lr: Float(0.0, 1.0, none=True) = None
     """override the recipe's peak learning rate"""
-    warmup: Int(0, 10**8) | None = None
+    warmup: Int(0, 10**8, none=True) = None
     """override the recipe's warm-up iterations"""
     init: str | None = None
     """start from this saved model's weights (fine-tuning), e.g. autophoto/weights/aesthetic-cpu.pt"""

@@ -17,7 +17,7 @@ class Build(Command):
     cache: str = BANK_CACHE
     weights: str | None = None
     """aesthetic model (default: the shipped model)"""
-    max_scenes: Int(1) | None = None
+    max_scenes: Int(1, none=True) = None
     quiet: bool = False
 
     OUTPUTS: ClassVar[dict] = {"cache": "dir"}
@@ -45,7 +45,7 @@ class Levels(Command):
     cache: str = BANK_CACHE
     weights: str | None = None
     """aesthetic model (default: the shipped model)"""
-    max_scenes: Int(1) | None = None
+    max_scenes: Int(1, none=True) = None
     by: Many[tuple[str, ...]] = ("split", "split+mood")
     """group by a row key or keys joined by + (repeatable)"""
     json: str | None = None

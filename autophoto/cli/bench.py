@@ -97,7 +97,7 @@ class Train(Command):
     """instead: steps/s of the learner alone"""
     steps: Int(2048, 10**7) = 6144
     """training steps per worker"""
-    threads: Int(1, 256) | None = None
+    threads: Int(1, 256, none=True) = None
     """threads in all (default: the cores)"""
     n_scenes: Int(1, 1000) = 4
     """first training apartments to use"""

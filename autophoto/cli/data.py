@@ -16,7 +16,7 @@ class _Set(Command):
     split: str = "apartments/train"
     """scene split; held-out sets: apartments/test"""
     seed: Seed = 0
-    max_scenes: Int(1) | None = None
+    max_scenes: Int(1, none=True) = None
     """use only this many scenes of the split"""
     overwrite: bool = False
     """replace an existing, different set at --out"""

@@ -11,7 +11,7 @@ from ..constants import MAX_EPISODE_ACTIONS
 from ..env.config import EnvConfig
 from ..errors import InputError, MissingFileError
 from ..paths import BANK_CACHE
-from ._base import Command, Family, Int, Many, NEnvs, Seed, Seeds, Split, names, scorer_of, seeds
+from ._base import Command, Int, Many, MaybeFamily, MaybeSeeds, NEnvs, Seed, Split, names, scorer_of, seeds
 
 MAX_START_STATES = 10_000  # protocol.MAX_START_STATES (importing it loads numpy; a test checks they agree)
 RECORDING = ("--record-cards", "--record-card", "--into-package", "--record-nonstandard")
@@ -23,8 +23,8 @@ class EvalOptions(Command):
 
     split: Many[tuple[Split, ...]] = ()
     """scene split (repeatable; default apartments/test); or --family and --seeds"""
-    family: Family | None = None
-    seeds: Seeds | None = None
+    family: MaybeFamily = None
+    seeds: MaybeSeeds = None
     """e.g. 1000-1004"""
     episodes_per_scene: Int(1, MAX_START_STATES) = 100
     seed: Seed = 0
@@ -103,9 +103,10 @@ class EvalOptions(Command):
 
         cards = {m: self.card_of(m) for m in methods if is_learned(m)}
         for card in cards.values():
-            if not isinstance(load_card(card).get("metrics", {}), dict):
-                raise InputError(f"{card}: its 'metrics' must be an object (name -> value); fix or delete that "
-                                 "entry, or drop the recording flag")
+            metrics = load_card(card).get("metrics", {})
+            if not isinstance(metrics, dict):
+                raise InputError(f"{card}: its 'metrics' must be an object (name -> value), got a "
+                                 f"{type(metrics).__name__}; fix or delete that entry, or drop the recording flag")
             check_card_record(card, config, into_package=self.into_package, nonstandard=self.record_nonstandard)
         return cards
 

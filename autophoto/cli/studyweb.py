@@ -6,11 +6,9 @@ import sys
 from pathlib import Path
 from typing import ClassVar
 
-import tyro
-
 from ..errors import InputError, MissingFileError
 from ..evaluation.studyweb.store import MAX_PHOTO_SIZE, MAX_PHOTOS, MIN_PHOTO_SIZE
-from ._base import Command, Float, Int, Seed, names
+from ._base import Command, Float, Int, MaybeSeed, names
 
 
 @dataclasses.dataclass(frozen=True)
@@ -25,11 +23,11 @@ class _Inputs(Command):
     this file)"""
     methods: str | None = None
     """comma-separated methods whose episodes are shown (default autophoto; several: one pair set each)"""
-    photos: Int(1, MAX_PHOTOS) | None = None
+    photos: Int(1, MAX_PHOTOS, none=True) = None
     """pairs per method, chosen as `autophoto study` chooses them (default 64, the paper's)"""
-    photo_size: Int(MIN_PHOTO_SIZE, MAX_PHOTO_SIZE) | None = None
+    photo_size: Int(MIN_PHOTO_SIZE, MAX_PHOTO_SIZE, none=True) = None
     """side of the photographs in pixels, rendered once (default 512)"""
-    seed: Seed | None = None
+    seed: MaybeSeed = None
     """seed of the pair choice and the participants (default 0)"""
 
     OUTPUTS: ClassVar[dict] = {"db": "file"}
@@ -88,7 +86,7 @@ class Serve(_Inputs):
     network, with a warning)"""
     quiet: bool = False
     """no request log"""
-    parent_pid: Int(1) | None = None
+    parent_pid: Int(1, none=True) = None
     """stop serving when this process ends (what a launcher that owns the server passes)"""
 
     def run(self) -> int:

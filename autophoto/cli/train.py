@@ -38,7 +38,7 @@ class Train(Command):
     """the env workers as Ray actors (pip install 'autophoto[ray]'): local, a Ray instance started
     here with this machine's cores (ports on 127.0.0.1, stopped at the end); or the address of a
     running cluster (auto, HOST:PORT, ray://HOST:PORT)"""
-    worker_cpus: Int(1, 1024) | None = None
+    worker_cpus: Int(1, 1024, none=True) = None
     """threads of each env worker, the CPUs each Ray actor declares (default: the cores / W)"""
     worker_gpus: Float(0, 64) = 0.0
     """GPUs each Ray actor declares; its aesthetic model runs there (with --ray)"""
