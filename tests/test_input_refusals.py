@@ -20,31 +20,41 @@ def _error(argv, capsys) -> str:
     return cli_error(argv, capsys, one_line=True)
 
 
+#: what each command needs besides the option under test
+REQUIRED = {("train",): ["--out", "x"], ("imitation", "train"): ["--out", "x"], ("ablate",): ["--out", "x"],
+            ("aesthetics", "train"): ["--out", "x"], ("aesthetics", "ablate-loss"): ["--out", "x"],
+            ("data", "ava-like"): ["--out", "x", "--n", "2"], ("data", "cpc-like"): ["--out", "x", "--n", "2"],
+            ("bank", "levels"): ["--split", "apartments/val"], ("agent", "export"): ["--out", "x.zip"],
+            ("agent", "import"): ["--zip", "a.zip", "--out", "x.pt"], ("compare",): ["a.json"],
+            ("breakdown",): ["--results", "a.json"], ("study", "serve"): ["--db", "s.sqlite"],
+            ("study", "simulate"): ["--db", "s.sqlite"], ("study", "analyze"): ["--db", "s.sqlite"]}
+
+
 @pytest.fixture()
 def no_work(monkeypatch, tmp_path):
     """Every command's work replaced by a failure: an input that is not refused at parse time fails
     the test at once, instead of starting the work. Runs in ``tmp_path``."""
     monkeypatch.chdir(tmp_path)
-    for name in dir(cli):
-        if name.startswith("cmd_"):
-            monkeypatch.setattr(cli, name, lambda args, name=name: pytest.fail(f"{name} started"))
+    for words in cli.COMMANDS:
+        monkeypatch.setattr(cli.command_class(words), "run", lambda self, w=words: pytest.fail(f"{w} started"))
 
 
-# ------------------------------------------------------------------------------ --set ranges
+# ------------------------------------------------------------------------------ config ranges
 @pytest.mark.parametrize("command", [["train", "--out", "x"], ["evaluate"], ["capture"], ["study"],
                                      ["imitation", "train", "--out", "x"], ["ablate", "--out", "x"]])
-@pytest.mark.parametrize("setting, words", [
-    ("max_actions=-5", "max_actions must be an integer in [1, 10000]"),
-    ("bank_size=1000000000", "bank_size must be an integer in [2, 100000]"),
-    ("tau_radius=0", "tau_radius must be a number in (0, 100]"),
-    ("reward.success=1e9", "reward.success must be a number in [-100, 100]"),
+@pytest.mark.parametrize("option, value, words", [
+    ("max-actions", "-5", "max_actions must be an integer in [1, 10000], got -5"),
+    ("bank-size", "1000000000", "bank_size must be an integer in [2, 100000]"),
+    ("tau-radius", "0", "tau_radius must be a number in (0, 100], got 0.0"),
+    ("reward.success", "1e9", "success must be a number in [-100, 100]"),
 ])
-def test_set_values_out_of_their_range_are_refused_at_parse_time(command, setting, words, no_work, capsys):
-    err = _usage_error([*command, "--set", setting], capsys)
-    assert "argument --set" in err and words in err and "out of range" in err
+def test_env_values_out_of_their_range_are_refused_at_parse_time(command, option, value, words, no_work, capsys):
+    prefix = "--agent.env." if command[0] == "ablate" else "--env."
+    err = _usage_error([*command, prefix + option, value], capsys)
+    assert words in err
 
 
-def test_the_ranges_are_envconfigs_own_and_the_parser_reads_them():
+def test_the_ranges_are_envconfigs_own():
     from autophoto.env import settings as S
     from autophoto.env.config import RANGES, EnvConfig
     from autophoto.env.rewards import RewardConfig
@@ -54,8 +64,8 @@ def test_the_ranges_are_envconfigs_own_and_the_parser_reads_them():
         head, _, sub = key.rpartition(".")
         default = getattr(RewardConfig() if head else EnvConfig(), sub)
         assert r.contains(default), key  # the defaults lie in range
-        with pytest.raises(S.SettingError, match=rf"{key} must be {r.describe()[:10]}"):
-            S.parse_assignment(f"{key}={r.hi * 10 + 1}")
+        with pytest.raises(S.SettingError, match=rf"{sub} must be {r.describe()[:10]}"):
+            S.apply(EnvConfig(), {key: r.hi * 10 + 1})
     # Python users get the same refusal from the dataclasses themselves
     with pytest.raises(ValueError, match=r"max_actions must be an integer in \[1, 10000\], got -5"):
         EnvConfig(max_actions=-5)
@@ -63,57 +73,42 @@ def test_the_ranges_are_envconfigs_own_and_the_parser_reads_them():
         EnvConfig(bank_size=True)
     with pytest.raises(ValueError, match=r"success must be a number in \[-100, 100\], got inf"):
         RewardConfig(success=float("inf"))
-    assert S.parse_assignment("max_actions=50") == ("max_actions", 50)
 
 
 # ------------------------------------------------------------------------------ seeds: one bound
 HUGE = "99999999999999999999"
 
 
-def _options(parser, path=()):
-    """``(command path, action)`` of every option of ``parser`` and its subcommands."""
-    import argparse
+def _seed_options():
+    """``(command words, option)`` of every option of every command whose name holds 'seed'."""
+    import re
 
-    for a in parser._actions:
-        if isinstance(a, argparse._SubParsersAction):
-            for name, sub in a.choices.items():
-                yield from _options(sub, path + (name,))
-        elif a.option_strings:
-            yield path, a
+    for words in cli.COMMANDS:
+        for flag in sorted(set(re.findall(r"--[\w.-]*seed[\w.-]*", cli.help_text(words, columns=400)))):
+            yield words, flag
 
 
-def test_every_seed_option_has_the_one_bound():
+def test_every_seed_option_has_the_one_bound(no_work, capsys):
     from autophoto.constants import MAX_SEED
 
-    seeds = [(p, a) for p, a in _options(cli.build_parser()) if any("seed" in o for o in a.option_strings)]
-    assert len(seeds) > 20
-    for path, a in seeds:
-        if a.option_strings == ["--seeds"]:
-            continue
-        assert a.type is cli.SEED, (path, a.option_strings)
-    assert cli.SEED(str(MAX_SEED)) == MAX_SEED
+    found = list(_seed_options())
+    assert len(found) > 20
+    for words, flag in found:
+        value = f"0-{HUGE}" if flag == "--seeds" else HUGE
+        err = _usage_error([*words, *REQUIRED.get(words, []), flag, value], capsys)
+        assert f"[0, {MAX_SEED}]" in err, (words, flag, err)
 
 
-@pytest.mark.parametrize("argv, flag", [
-    (["capture", "--seed", HUGE], "--seed"),
-    (["capture", "--start-seed", HUGE], "--start-seed"),
-    (["scenes", "show", "--walk-seed", HUGE], "--walk-seed"),
-    (["scenes", "gallery", "--view-seed", HUGE], "--view-seed"),
-    (["train", "--out", "x", "--seed", HUGE], "--seed"),
-    (["aesthetics", "ablate-loss", "--out", "x", "--seed", HUGE], "--seed"),
-    (["evaluate", "--seed", "2147483648"], "--seed"),
-    (["tour", "--seed", HUGE], "--seed"),
-    (["study", "serve", "--db", "s.sqlite", "--seed", HUGE], "--seed"),
-    (["evaluate", "--family", "lofts", "--seeds", f"0-{HUGE}"], "--seeds"),
-    (["scenes", "gallery", "--seeds", "2147483648"], "--seeds"),
-    (["evaluate", "--split", f"lofts/{HUGE}"], "--split"),
-    (["ablate", "--out", "x", "--split", "lofts/2000,2147483648"], "--split"),
+@pytest.mark.parametrize("argv", [
+    ["capture", "--seed", HUGE], ["scenes", "gallery", "--view-seed", HUGE], ["train", "--out", "x", "--seed", HUGE],
+    ["evaluate", "--seed", "2147483648"], ["study", "serve", "--db", "s.sqlite", "--seed", HUGE],
+    ["evaluate", "--family", "lofts", "--seeds", f"0-{HUGE}"], ["scenes", "gallery", "--seeds", "2147483648"],
+    ["evaluate", "--split", f"lofts/{HUGE}"], ["ablate", "--out", "x", "--splits", "lofts/2000,2147483648"],
 ])
-def test_a_seed_past_the_bound_is_refused_at_parse_time(argv, flag, no_work, capsys):
+def test_a_seed_past_the_bound_is_refused_at_parse_time(argv, no_work, capsys):
     from autophoto.constants import MAX_SEED
 
-    err = _usage_error(argv, capsys)
-    assert f"argument {flag}: " in err and f"[0, {MAX_SEED}]" in err
+    assert f"[0, {MAX_SEED}]" in _usage_error(argv, capsys)
 
 
 def test_the_library_keeps_the_same_seed_bound():
@@ -129,11 +124,11 @@ def test_the_library_keeps_the_same_seed_bound():
 
 # ------------------------------------------------------------------------------ splits
 @pytest.mark.parametrize("argv", [["evaluate", "--split", "apartments/nosuch"], ["study", "--split", "apartments/nosuch"],
-                                  ["ablate", "--out", "x", "--split", "apartments/nosuch"],
+                                  ["ablate", "--out", "x", "--splits", "apartments/nosuch"],
                                   ["evaluate", "--split", "castles/3"]])
 def test_an_unknown_split_is_named_with_the_known_ones(argv, no_work, capsys):
     err = _usage_error(argv, capsys)
-    assert f"argument --split: unknown split {argv[-1]!r}; known: apartments/train" in err and "lofts/test" in err
+    assert f"unknown split {argv[-1]!r}; known: apartments/train" in err and "lofts/test" in err
     assert "bad seed list" not in err
     from autophoto.evaluation.protocol import scene_keys
 
@@ -276,7 +271,7 @@ def no_bank(monkeypatch):
 @pytest.mark.parametrize("pose", ["1000,1000,0", "-3,-3,90"])
 def test_capture_from_a_pose_outside_the_scene_is_refused_before_the_bank(pose, tmp_path, no_bank, capsys):
     out, banks = tmp_path / "out", tmp_path / "banks"
-    err = _error(["capture", "--family", "lofts", "--seed", "2003", "--pose", pose, "--out", str(out),
+    err = _error(["capture", "--family", "lofts", "--seed", "2003", "--pose", *pose.split(","), "--out", str(out),
                   "--bank-cache", str(banks)], capsys)
     x, y, yaw = pose.split(",")
     assert f"start pose {x},{y},{yaw} is not navigable in lofts/2003 (its floor spans x 0 to" in err
@@ -344,8 +339,10 @@ def no_results_work(monkeypatch):
     rendering a study's photographs) fails the test."""
     from autophoto.evaluation import breakdown, paired, study
 
+    from autophoto.cli import studyweb
+
     for mod, name in ((paired, "compare"), (breakdown, "breakdown"), (study, "preference_study"),
-                      (cli, "_prepare_web_study")):
+                      (studyweb.StudyInputs, "prepare")):
         monkeypatch.setattr(mod, name, lambda *a, name=name, **k: pytest.fail(f"{name} ran on a bad file"))
 
 
@@ -407,7 +404,7 @@ def test_valid_results_files_validate(tmp_path, capsys):
     read_results(Path(__file__).parent / "fixtures" / "table2_regression.json", ["autophoto", "random"])
     out = tmp_path / "ev.json"
     assert cli.main(["evaluate", "--methods", "random,greedy", "--family", "lofts", "--seeds", "2000",
-                     "--episodes-per-scene", "2", "--set", "bank_size=20", "--bank-cache", str(tmp_path / "banks"),
+                     "--episodes-per-scene", "2", "--env.bank-size", "20", "--bank-cache", str(tmp_path / "banks"),
                      "--n-envs", "1", "--json", str(out)]) == 0
     written = read_results(out, ["random", "greedy", "greedy@actions"])
     assert written == json.loads(out.read_text())

@@ -29,6 +29,7 @@ from ..constants import (
     PPO_VF_COEF,
 )
 from ..env.config import EnvConfig
+from ..env.ranges import SEED
 from ..errors import InputError, InputTypeError
 from ..paths import BANK_CACHE
 
@@ -95,6 +96,7 @@ class AgentConfig:
         from ..env.config import check_stored
 
         check_stored(self.env, "AgentConfig")
+        SEED.check("seed", self.seed)
         object.__setattr__(self, "milestones", tuple(self.milestones))
         if self.n_envs < 1 or self.n_steps < 1 or self.total_steps < 1:
             raise InputError("n_envs, n_steps and total_steps must be >= 1")
@@ -270,6 +272,7 @@ class ImitationConfig:
         from ..env.config import check_stored
 
         check_stored(self.env, "ImitationConfig")
+        SEED.check("seed", self.seed)
 
     def scene_keys(self) -> list[tuple[str, int]]:
         return self.env.scene_keys()

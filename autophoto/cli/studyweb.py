@@ -12,7 +12,7 @@ from ._base import Command, Float, Int, MaybeSeed, names
 
 
 @dataclasses.dataclass(frozen=True)
-class _Inputs(Command):
+class StudyInputs(Command):
     """What a study database is made from (serve and simulate): checked against a database that exists."""
 
     db: str
@@ -65,7 +65,7 @@ class _Inputs(Command):
 
 
 @dataclasses.dataclass(frozen=True)
-class Serve(_Inputs):
+class Serve(StudyInputs):
     """serve the study as a local web page; judgements go to a SQLite database
 
     Start the server once; it prints the study's address and a "new participant" link
@@ -124,7 +124,7 @@ class Serve(_Inputs):
 
 
 @dataclasses.dataclass(frozen=True)
-class Simulate(_Inputs):
+class Simulate(StudyInputs):
     """simulated panel participants take the study through its HTTP endpoints"""
 
     participants: Int(1, 10_000) = 46

@@ -16,6 +16,7 @@ import math
 import numbers
 from dataclasses import dataclass
 
+from ..constants import MAX_SEED
 from ..errors import InputError
 
 
@@ -50,7 +51,10 @@ def _num(v) -> str:
     return str(int(v)) if float(v).is_integer() else f"{v:g}"
 
 
-__all__ = ["Range"]
+#: every seed of the project (a scene's, a start state's, a training run's)
+SEED = Range(0, MAX_SEED, integer=True)
+
+__all__ = ["Range", "SEED", "check_workers"]
 
 
 def check_workers(n_envs, workers) -> tuple[int, int]:

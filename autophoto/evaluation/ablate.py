@@ -27,8 +27,10 @@ import numpy as np
 
 from ..agents.config import CPU, AgentConfig
 from ..env.config import FLAT_SETTINGS
+from ..env.ranges import SEED
 from ..errors import AutoPhotoError, InputError, MissingFileError, OperationError
 from ..paths import BANK_CACHE, WEIGHTS_DIR
+from ..world.scenes import split_scenes
 from .names import PAPER_TABLE_III
 
 #: the step budget of every ablation run (the shipped agent's training success passes 0.88 near
@@ -114,6 +116,11 @@ class AblationConfig:
         for name, v, lo in (("episodes_per_scene", self.episodes_per_scene, 1), ("eval_seed", self.eval_seed, 0)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
                 raise InputError(f"{name} must be an integer >= {lo}, got {v!r}")
+        SEED.check("eval_seed", self.eval_seed)
+        if self.spread_seed is not None:
+            SEED.check("spread_seed", self.spread_seed)
+        for split in self.splits:
+            split_scenes(split)  # an unknown split or a seed past the bound: now
 
     def points(self) -> list[tuple[str, int]]:
         """Every ``(variant, seed)`` of the grid, in :data:`VARIANTS` order."""

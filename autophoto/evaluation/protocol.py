@@ -52,6 +52,7 @@ from ..constants import (
     VIEW_BANK_SIZE,
 )
 from ..env.config import EnvConfig
+from ..env.ranges import SEED
 from ..errors import InputError, InputTypeError
 from ..paths import BANK_CACHE, PACKAGE_DIR
 from ..runs import check_config, config_diff, write_text
@@ -627,6 +628,7 @@ class EvalConfig:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
                 raise InputError(f"{n} must be an integer >= {lo}, got {v!r}")
         check_stored(self.env, "EvalConfig")
+        SEED.check("seed", self.seed)
         object.__setattr__(self, "env", self.env.replace(scenes=tuple(self.env.scene_keys())))  # a split's, listed
         if self.protocol != PROTOCOL:
             raise InputError(f"protocol {self.protocol!r}: this version runs {PROTOCOL!r}")
