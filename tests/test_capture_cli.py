@@ -59,7 +59,7 @@ def test_cli_reports_bad_input(capsys):
     err = capsys.readouterr().err
     assert "magic" in err and "known methods" in err
     assert main(["capture", "--pose", "1,2", "--out", "/tmp/x"]) == 2
-    assert "x,y,yaw" in capsys.readouterr().err
+    assert "X,Y,YAW" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["capture", "--family", "castles"])
     assert main(["evaluate", "--methods", "random", "--family", "apartments"]) == 2

@@ -88,11 +88,12 @@ def test_a_config_field_out_of_range_is_refused_by_the_config(capsys):
 
 
 # ------------------------------------------------------------------------------ --pose with negatives
-def test_pose_takes_negative_coordinates(capsys):
-    assert cli.parse_command(["capture", "--pose", "-1", "-1.5", "0"]).pose == (-1.0, -1.5, 0.0)
-    err = _usage_error(["capture", "--out", "x", "--pose", "-1", "-1"], capsys)  # two values of three
-    assert "--pose" in err
-    assert "finite" in _error(["capture", "--pose", "nan", "1", "0"], capsys)
+def test_pose_takes_negative_coordinates_with_or_without_equals(capsys):
+    for argv in (["capture", "--pose", "-1,-1.5,0"], ["capture", "--pose=-1,-1.5,0"]):
+        assert cli.parse_command(argv).pose == (-1.0, -1.5, 0.0)
+    err = _usage_error(["capture", "--pose", "-1,-1", "--out", "x"], capsys)  # two values of three
+    assert "--pose: must be X,Y,YAW" in err
+    assert "finite" in _error(["capture", "--pose", "nan,1,0"], capsys)
 
 
 # ------------------------------------------------------------------------------ output paths, checked first

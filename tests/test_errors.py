@@ -133,21 +133,18 @@ def test_an_internal_runtime_error_is_a_bug_too(monkeypatch, capsys):
 
 def test_a_bad_setting_the_library_refuses_is_one_line(capsys):
     """A setting the library refuses (the protocol runs in mode 'eval'): one line, exit 2."""
-    assert cli.main([*TINY_EVALUATE, "--set", "mode=train"]) == 2
+    assert cli.main([*TINY_EVALUATE, "--env.mode", "eval"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("autophoto: error: ") and "mode" in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
 def test_a_bad_tau_k_is_a_usage_error_without_traceback(capsys):
-    """``--set tau_k=-1`` is refused while the arguments are parsed: argparse's usage and one error line."""
-    with pytest.raises(SystemExit) as e:
-        cli.main([*TINY_EVALUATE, "--set", "tau_k=-1"])
-    assert e.value.code == 2
+    """``--env.tau-k -1`` is refused while the options are parsed, by EnvConfig's own check: one line, exit 2."""
+    assert cli.main([*TINY_EVALUATE, "--env.tau-k", "-1"]) == 2
     err = capsys.readouterr().err
-    assert "Traceback" not in err
-    (line,) = [ln for ln in err.splitlines() if "error:" in ln]
-    assert "tau_k" in line and "out of range" in line
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert err.startswith("autophoto: error: ") and "tau_k must be an integer in [1, 100000], got -1" in err
 
 
 def test_a_user_error_raised_anywhere_is_one_line(monkeypatch, capsys):

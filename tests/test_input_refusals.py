@@ -271,7 +271,7 @@ def no_bank(monkeypatch):
 @pytest.mark.parametrize("pose", ["1000,1000,0", "-3,-3,90"])
 def test_capture_from_a_pose_outside_the_scene_is_refused_before_the_bank(pose, tmp_path, no_bank, capsys):
     out, banks = tmp_path / "out", tmp_path / "banks"
-    err = _error(["capture", "--family", "lofts", "--seed", "2003", "--pose", *pose.split(","), "--out", str(out),
+    err = _error(["capture", "--family", "lofts", "--seed", "2003", "--pose", pose, "--out", str(out),
                   "--bank-cache", str(banks)], capsys)
     x, y, yaw = pose.split(",")
     assert f"start pose {x},{y},{yaw} is not navigable in lofts/2003 (its floor spans x 0 to" in err
@@ -337,9 +337,8 @@ HOSTILE = {
 def no_results_work(monkeypatch):
     """What the results commands do once their file is read (pairing, grouping, simulating,
     rendering a study's photographs) fails the test."""
-    from autophoto.evaluation import breakdown, paired, study
-
     from autophoto.cli import studyweb
+    from autophoto.evaluation import breakdown, paired, study
 
     for mod, name in ((paired, "compare"), (breakdown, "breakdown"), (study, "preference_study"),
                       (studyweb.StudyInputs, "prepare")):

@@ -111,6 +111,27 @@ MaybeSeeds = Annotated[str | None, _checked(_seeds, "SEEDS", none=True)]
 MaybeSeed = Int(0, MAX_SEED, none=True)
 
 
+def _pose(args: list[str]):
+    import math
+
+    text = args[0]
+    if text == "None":
+        return None
+    try:
+        pose = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        pose = ()
+    if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
+        raise ValueError(f"must be X,Y,YAW (metres, metres, degrees; finite numbers), got {text!r}")
+    return pose
+
+
+#: a pose ``X,Y,YAW`` (metres, metres, degrees), optional
+Pose = Annotated[tuple[float, float, float] | None, PrimitiveConstructorSpec(
+    nargs=1, metavar="X,Y,YAW", instance_from_str=_pose, is_instance=lambda v: v is None or isinstance(v, tuple),
+    str_from_instance=lambda v: ["None"] if v is None else [",".join(map(str, v))])]
+
+
 def seeds(text: str) -> list[int]:
     from ..world.scenes import parse_seeds
 

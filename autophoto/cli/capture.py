@@ -1,15 +1,13 @@
 """``autophoto capture`` (``autophoto demo``): the main job, the agent photographs a scene."""
 
 import dataclasses
-import math
 from pathlib import Path
 from typing import ClassVar, Literal
 
 from ..constants import DEMO_FAMILY, DEMO_SEED, DEMO_START
 from ..env.config import EnvConfig
-from ..errors import InputError
 from ..paths import BANK_CACHE
-from ._base import Command, Family, ImageSide, Int, Seed
+from ._base import Command, Family, ImageSide, Int, Pose, Seed
 from .evaluate import MAX_START_STATES
 
 
@@ -25,8 +23,8 @@ class Capture(Command):
     usual episode in an unseen loft)"""
     start_seed: Seed = 0
     """seed of the start states (as in evaluate)"""
-    pose: tuple[float, float, float] | None = None
-    """explicit start pose X Y YAW (metres, metres, degrees) instead of --start"""
+    pose: Pose = None
+    """explicit start pose instead of --start"""
     method: Literal["autophoto", "imitation"] = "autophoto"
     agent: str | None = None
     """PPO agent file (default: the shipped agent)"""
@@ -55,8 +53,6 @@ class Capture(Command):
         settings = changes(self.env)
         env_config(self.family, self.seed, bank_cache=self.bank_cache, env_kwargs=settings)  # a bad setting: now
         if self.pose is not None:  # a pose outside the scene: now, before the agent is loaded
-            if not all(math.isfinite(v) for v in self.pose):
-                raise InputError(f"--pose must be X Y YAW, finite numbers, got {' '.join(map(str, self.pose))}")
             check_start_pose(self.family, self.seed, self.pose)
         if self.method == "autophoto":
             agent = load_agent(self.agent, deterministic=self.deterministic)
