@@ -60,8 +60,8 @@ def test_cli_reports_bad_input(capsys):
     assert "magic" in err and "known methods" in err
     assert main(["capture", "--pose", "1,2", "--out", "/tmp/x"]) == 2
     assert "X,Y,YAW" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["capture", "--family", "castles"])
+    assert main(["capture", "--family", "castles"]) == 2
+    assert "unknown scene family 'castles'" in capsys.readouterr().err
     assert main(["evaluate", "--methods", "random", "--family", "apartments"]) == 2
     assert "--seeds" in capsys.readouterr().err
 
