@@ -116,19 +116,16 @@ def test_cli_checks_its_input_before_any_work(tmp_path, capsys):
     from autophoto.cli import main
 
     out = tmp_path / "g"
-    with pytest.raises(SystemExit):  # a misspelt setting: refused by the parser
-        main(["ablate", "--out", str(out), "--set", "bank_sise=60"])
-    assert "bank_sise" in capsys.readouterr().err and not out.exists()
-    with pytest.raises(SystemExit):  # a bad value of a real key
-        main(["ablate", "--out", str(out), "--set", "tau_rule=nearest"])
-    assert "must be one of knn, radius" in capsys.readouterr().err and not out.exists()
-    assert main(["ablate", "--out", str(out), "--set", "mode=train"]) == 2  # the protocol's own setting
+    assert main(["ablate", "--out", str(out), "--agent.env.bank-sise", "60"]) == 2  # a misspelt option
+    assert "--agent.env.bank-sise" in capsys.readouterr().err and not out.exists()
+    assert main(["ablate", "--out", str(out), "--agent.env.tau-rule", "nearest"]) == 2  # a bad value of a real key
+    assert "tau_rule must be 'knn'" in capsys.readouterr().err and not out.exists()
+    assert main(["ablate", "--out", str(out), "--agent.env.mode", "eval"]) == 2  # the protocol's own setting
     assert not out.exists()
     assert main(["ablate", "--out", str(out), "--weights", str(tmp_path / "none.pt")]) == 2
     assert not out.exists()
-    with pytest.raises(SystemExit):
-        main(["ablate", "--out", str(out), "--only", "no-memory"])
-    assert "invalid choice: 'no-memory'" in capsys.readouterr().err
+    assert main(["ablate", "--out", str(out), "--only", "no-memory"]) == 2
+    assert "invalid choice 'no-memory'" in capsys.readouterr().err
 
 
 _GRID_SCRIPT = """

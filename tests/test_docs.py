@@ -173,26 +173,18 @@ def test_pages_only_builds_every_docs_page_offline(docs, pages_site):
 
 
 def test_the_command_line_page_holds_every_commands_help(pages_site):
-    import argparse
-
-    from autophoto.cli import build_parser
+    from autophoto import cli
 
     text = html.unescape((pages_site / "docs" / "cli.html").read_text(encoding="utf-8"))
     assert "autophoto-docs: cli-help" not in text  # the mark was replaced
-
-    def walk(parser, path):
-        yield path, parser
-        for a in parser._actions:  # noqa: SLF001 - argparse keeps its subcommands here
-            if isinstance(a, argparse._SubParsersAction):  # noqa: SLF001
-                for name, sub in a.choices.items():
-                    yield from walk(sub, f"{path} {name}")
-
-    paths = list(walk(build_parser(), "autophoto"))
-    assert len(paths) > 30
-    for path, parser in paths:
-        assert f"<code>{path}</code>" in text or f"(also: <code>{path.split()[-1]}</code>)" in text, path
-        usage = parser.format_usage().split()[1:4]  # the start of its usage line, as argparse prints it
-        assert " ".join(usage) in " ".join(text.split()), path
+    assert len(cli.COMMANDS) > 25
+    flat = " ".join(text.split())
+    for words in cli.COMMANDS:
+        path = "autophoto " + " ".join(words)
+        assert f"<code>{path}</code>" in text, path
+        assert f"usage: {path} [-h]" in flat, path
+        for flag in ("--env.tau-k", "--total-steps") if words == ("train",) else ():
+            assert flag in flat  # the config's options are in the reference
 
 
 TINY = """\

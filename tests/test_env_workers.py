@@ -154,7 +154,7 @@ def test_ray_not_installed_says_how_to_install_it(monkeypatch, capsys, tmp_path)
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a))
     with pytest.raises(EnvWorkerError, match=r"Ray is not installed: pip install 'autophoto\[ray\]'"):
         Placement(ray="local").check()
-    err = cli_error(["train", "--out", str(tmp_path / "run"), "--ray"], capsys, one_line=True)
+    err = cli_error(["train", "--out", str(tmp_path / "run"), "--ray", "local"], capsys, one_line=True)
     assert "pip install 'autophoto[ray]'" in err
     assert not (tmp_path / "run").exists()  # refused before the run folder was made
 
@@ -169,7 +169,7 @@ def test_the_cli_passes_env_workers_and_placement(monkeypatch, capsys, tmp_path)
         raise SystemExit(0)
 
     monkeypatch.setattr(ppo, "train", fake_train)
-    for argv in ([], ["--env-workers", "1"], ["--env-workers", "2"], ["--env-workers", "4", "--ray"],
+    for argv in ([], ["--env-workers", "1"], ["--env-workers", "2"], ["--env-workers", "4", "--ray", "local"],
                  ["--env-workers", "2", "--ray", "10.0.0.5:6379", "--worker-cpus", "3", "--worker-gpus", "0.5"]):
         with pytest.raises(SystemExit):
             cli.main(["train", "--out", str(tmp_path / "run"), *argv])

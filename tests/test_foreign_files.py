@@ -91,14 +91,14 @@ def test_no_command_deletes_the_users_files_and_each_reclaims_its_own(tmp_path):
            home / "ck" / stale_temp_name("tmp", "ck.moves.json")]
     own[-1].write_text("half a checkpoint")
     reused = stale_temp_dir(home / "t", "staging", "photos", reused=True)  # its pid is another process's now
-    small = ("--set", "bank_size=20")
+    small = ("--env.bank-size", "20")
 
     r = _run(home, "capture", "--family", "lofts", "--seed", "2003", "--out", "t/photos", "--photo-size", "48",
-             "--no-html", "--no-video", *small, "--set", "max_actions=3")
+             "--no-html", "--no-video", *small, "--env.max-actions", "3")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (home / "t" / "photos" / MARK_FILE).is_file()
     r = _run(home, "capture", "--family", "lofts", "--seed", "2003", "--out", "photos", "--photo-size", "48",
-             "--no-html", "--no-video", *small, "--set", "max_actions=3")  # cd ~ && autophoto capture --out photos
+             "--no-html", "--no-video", *small, "--env.max-actions", "3")  # cd ~ && autophoto capture --out photos
     assert r.returncode == 0, r.stderr[-2000:]
     r = _run(home, "data", "ava-like", "--out", "t2/set", "--n", "3", "--max-scenes", "1", "--size", "32", "--quiet")
     assert r.returncode == 0, r.stderr[-2000:]
@@ -107,7 +107,7 @@ def test_no_command_deletes_the_users_files_and_each_reclaims_its_own(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     _run_until(home, home / "t" / "run" / "config.json", "train", "--preset", "cpu", "--out", "t/run", *small)
     _run_until(home, home / "t" / "grid" / "ablate.json", "ablate", "--out", "t/grid", "--only", "full",
-               "--no-spread", *small)
+               "--spread-seed", "None", "--agent.env.bank-size", "20")
 
     for k, f in folders.items():
         assert snapshot_theirs(f) == before[k], f"a file of the user's in {f} changed or went"
@@ -157,7 +157,7 @@ def test_an_evaluation_checkpoint_of_the_users_is_not_touched(tmp_path, capsys):
     (tmp_path / "ck.moves.json").write_text('{"mine": true}')  # --checkpoint ck writes ck.<budget rule>.json
     (tmp_path / ".x.old-20240101").write_text("mine")
     assert main(["evaluate", "--methods", "random", "--family", "apartments", "--seeds", "1000",
-                 "--episodes-per-scene", "1", "--checkpoint", str(tmp_path / "ck"), "--set", "bank_size=20"]) == 2
+                 "--episodes-per-scene", "1", "--checkpoint", str(tmp_path / "ck"), "--env.bank-size", "20"]) == 2
     err = capsys.readouterr().err
     assert "is not an evaluation checkpoint" in err and "not touched" in err and "delete" not in err
     assert (tmp_path / "ck.moves.json").read_text() == '{"mine": true}' and (tmp_path / ".x.old-20240101").exists()

@@ -242,10 +242,10 @@ def test_capture_refuses_a_folder_with_other_files(scorer, tmp_path):
 def test_ctrl_c_prints_one_line_and_exits_130(monkeypatch, capsys):
     from autophoto import cli
 
-    def interrupted(args):
+    def interrupted(self):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "cmd_info", interrupted)
+    monkeypatch.setattr(cli.command_class(("scenes", "info")), "run", interrupted)
     try:
         rc = main(["scenes", "info"])
     except KeyboardInterrupt:
@@ -262,7 +262,7 @@ def test_a_ctrl_c_an_extension_turns_into_an_error_is_still_an_interrupt(monkeyp
     from autophoto import cli
     from autophoto.errors import GLBackendError  # what autophoto.world._mujoco.import_mujoco raises
 
-    def extension_import(args):
+    def extension_import(self):
         try:
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(1)  # the handler runs here
@@ -270,7 +270,7 @@ def test_a_ctrl_c_an_extension_turns_into_an_error_is_still_an_interrupt(monkeyp
             raise GLBackendError("MuJoCo could not set up OpenGL ... (ImportError: initialization failed)") from None
         pytest.fail("SIGINT did not reach the command")
 
-    monkeypatch.setattr(cli, "cmd_info", extension_import)
+    monkeypatch.setattr(cli.command_class(("scenes", "info")), "run", extension_import)
     # as from a terminal: pytest started as a background job has SIGINT ignored, and main rightly
     # leaves an ignored SIGINT alone (the conftest fixture puts the original back afterwards)
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -281,10 +281,10 @@ def test_a_ctrl_c_an_extension_turns_into_an_error_is_still_an_interrupt(monkeyp
     err = capsys.readouterr().err
     assert rc == 130 and [line for line in err.splitlines() if line.strip()] == ["autophoto: interrupted"]
 
-    def plain_error(args):  # without a SIGINT the same error is reported as itself
+    def plain_error(self):  # without a SIGINT the same error is reported as itself
         raise GLBackendError("MuJoCo could not set up OpenGL")
 
-    monkeypatch.setattr(cli, "cmd_info", plain_error)
+    monkeypatch.setattr(cli.command_class(("scenes", "info")), "run", plain_error)
     assert main(["scenes", "info"]) == 2 and "could not set up OpenGL" in capsys.readouterr().err
 
 

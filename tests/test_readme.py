@@ -43,10 +43,9 @@ def test_python_block_runs(i, tmp_path):
 
 
 def test_every_autophoto_command_in_the_readme_and_the_pages_exists():
-    from autophoto.cli import build_parser
+    from autophoto.cli import ALIASES, COMMANDS
 
-    sub = next(a for a in build_parser()._actions if a.dest == "command")  # noqa: SLF001 - argparse's own list
-    names = set(sub.choices)
+    names = {w[0] for w in COMMANDS} | set(ALIASES)
     for path, text in TEXTS.items():
         code = "\n".join(re.findall(r"^```[a-z]*\n(.*?)^```", text, flags=re.S | re.M))
         used = set(re.findall(r"`autophoto ([a-z][a-z-]*)", text)) | set(re.findall(r"^autophoto ([a-z][a-z-]*)", code,

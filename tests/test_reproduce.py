@@ -1,7 +1,7 @@
 """`make reproduce` / `autophoto reproduce` (autophoto.reproduce): the plan of an empty root, done
 stages skipped, partial ones resumed with their command's flag, a changed configuration refused
 naming the field, a failing stage stopping the chain by name, and every real stage's command
-parsed by autophoto's own parser (a renamed flag fails here), its configuration the code's."""
+parsed by autophoto's own parser (a renamed option fails here), its configuration the code's."""
 
 from __future__ import annotations
 
@@ -218,7 +218,7 @@ def test_the_real_executor_runs_autophoto_and_its_failure_stops_the_chain(tmp_pa
     after = R.Stage("after", ("never",), ("y",), depends=("bad",), duration_s=1, source="test")
     with pytest.raises(R.StageError, match=r"stage bad failed \(exit status 2\)"):
         R.run(tmp_path, stages=(bad, after), echo=lambda s: None)
-    assert "invalid choice: 'no-such-command'" in capfd.readouterr().err  # autophoto's own parser said so
+    assert "unknown command 'no-such-command'" in capfd.readouterr().err  # autophoto's own parser said so
 
 
 def test_only_runs_the_named_stages_whose_other_dependencies_must_be_done(tmp_path):
@@ -255,9 +255,8 @@ def test_a_stage_not_built_yet_says_so_and_is_skipped(tmp_path):
 # ------------------------------------------------------------------------------ the real stages
 def test_every_real_stage_command_parses_with_autophotos_parser_and_stays_in_its_root():
     from autophoto.aesthetics import datagen
-    from autophoto.cli import build_parser
+    from autophoto.cli import parse_command
 
-    parser = build_parser()
     root = "runs/reproduce-test"
     for s in BUILT:
         for argv in (s.command(root), s.command(root) + list(s.resume_args)):
@@ -265,12 +264,12 @@ def test_every_real_stage_command_parses_with_autophotos_parser_and_stays_in_its
                 args = datagen.build_parser().parse_args(argv[2:])
                 assert args.world == 1, s.name  # the frozen first looks, nowhere else
             else:
-                args = parser.parse_args(argv)  # a renamed or removed flag fails here
-                assert callable(args.fn), s.name
+                args = parse_command(argv)  # a renamed or removed option fails here
+                assert callable(args.run), s.name
             for dest in ("out", "json", "cache", "bank_cache", "checkpoint", "figures", "data", "weights", "ven",
                          "agent", "imitation", "results"):
                 value = getattr(args, dest, None)
-                if value is not None:  # every output, and every model it reads, is the root's
+                if isinstance(value, str):  # every output, and every model it reads, is the root's
                     assert str(value).startswith(root + "/"), (s.name, dest, value)
         assert set(s.depends) <= {t.name for t in R.STAGES[:R.STAGES.index(s)]}, s.name  # chain order
     assert BUILT == list(R.STAGES)  # every stage's command exists
@@ -355,7 +354,7 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
     from autophoto.aesthetics.recipe import recipe
     from autophoto.agents import ppo
     from autophoto.agents.imitation import IMITATION_PRESETS
-    from autophoto.cli import build_parser
+    from autophoto.cli import parse_command
     from autophoto.evaluation.ablate import AblationConfig, point_name
     from autophoto.evaluation.protocol import scene_keys
     from autophoto.world.scenes import split_seeds
@@ -365,11 +364,10 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
 
     st = {s.name: s for s in R.STAGES}
     root = "runs/r"
-    parser = build_parser()
     # the agent in two parts (400k, then 200k from its final.pt), the imitation policy
     assert norm(ppo.preset("cpu").to_json()) == st["agent"].expected_config(root)
-    ft = parser.parse_args(st["agent-ft"].command(root))
-    assert (ft.init_from, ft.steps) == (f"{root}/agent/final.pt", 200_000)
+    ft = parse_command(st["agent-ft"].command(root))
+    assert (ft.agent.init_from, ft.agent.total_steps) == (f"{root}/agent/final.pt", 200_000)
     want_ft = ppo.preset("cpu", total_steps=200_000, init_from=f"{root}/agent/final.pt")
     assert norm(want_ft.to_json()) == st["agent-ft"].expected_config(root)
     assert norm(IMITATION_PRESETS["cpu"].to_json()) == st["imitation"].expected_config(root)
@@ -380,7 +378,7 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
         want = st[name].expected_config(root)
         assert {k: train.get(k) for k in want} == want, name
     for name, mode, init in (("aesthetic", "full", R.PRE_AESTHETIC), ("ven", "ven", R.PRE_VEN)):
-        a = parser.parse_args(st[name].command(root))
+        a = parse_command(st[name].command(root))
         assert (a.iterations, a.lr, a.warmup, a.init) == (1500, 3e-4, 50, init.format(root=root)), name
         train = norm(dataclasses.asdict(dataclasses.replace(cpu["train"], mode=mode, iterations=1500, lr=3e-4,
                                                             warmup=50, init=init.format(root=root))))
@@ -391,13 +389,13 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
     data = cpu["data"]
     for stage, world in (("data-ava-pretrain", 1), ("data-ava", None)):
         argv = st[stage].command(root)
-        ava = datagen.build_parser().parse_args(argv[2:]) if world else parser.parse_args(argv)
+        ava = datagen.build_parser().parse_args(argv[2:]) if world else parse_command(argv)
         assert (ava.n, ava.size, ava.seed, ava.split) == (data["ava_n"], data["size"], 0, "apartments/train")
     for stage, world in (("data-cpc-pretrain", 1), ("data-cpc", None)):
         argv = st[stage].command(root)
-        cpc = datagen.build_parser().parse_args(argv[2:]) if world else parser.parse_args(argv)
+        cpc = datagen.build_parser().parse_args(argv[2:]) if world else parse_command(argv)
         assert (cpc.n, [cpc.width, cpc.height]) == (data["cpc_n"], list(data["cpc_size"]))
-    cpc = parser.parse_args(st["data-cpc"].command(root))
+    cpc = parse_command(st["data-cpc"].command(root))
     defaults = inspect.signature(make_cpc_like).parameters  # what aesthetics train's ensure_sets passes
     assert (cpc.hfov, cpc.crops, cpc.annotators) == tuple(
         defaults[k].default for k in ("hfov_deg", "n_crops", "n_annotators"))
@@ -408,11 +406,11 @@ def test_the_stages_ask_for_what_the_code_makes(tmp_path, monkeypatch):
     assert st["data-cpc"].expected_config(root)["size"] == list(data["cpc_size"])
     assert [s for _, s in ppo.preset("cpu").env.scenes] == list(R.TRAIN_SCENES) == list(split_seeds("apartments/train")[1][:32])
     assert R.TEST_APARTMENTS == split_seeds("apartments/test")[1] and R.TEST_LOFTS == split_seeds("lofts/test")[1]
-    t2 = parser.parse_args(st["table2"].command(root))
+    t2 = parse_command(st["table2"].command(root))
     assert st["table2"].expected_config(root)["scenes"] == [list(k) for k in scene_keys(t2.split)]
     assert st["table2"].expected_config(root)["episodes_per_scene"] == t2.episodes_per_scene == 100
     assert st["table2"].expected_config(root)["env_kwargs"] == {}
-    study = parser.parse_args(st["study"].command(root))
+    study = parse_command(st["study"].command(root))
     want = st["study"].expected_config(root)
     assert (want["n_pairs"], want["n_participants"], want["method"]) == (study.photos, study.participants, study.method)
     assert list(R.ABLATION_POINTS) == [point_name(v, s) for v, s in AblationConfig().points()]
@@ -440,8 +438,8 @@ def test_the_cli_plans_and_refuses_quick_mode(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("AUTOPHOTO_QUICK", "1")
     assert main(["reproduce", "--root", str(tmp_path / "r")]) == 2
     assert "AUTOPHOTO_QUICK=1 shrinks every recipe" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["reproduce", "--plan", "--only", "no-such-stage"])
+    assert main(["reproduce", "--plan", "--only", "no-such-stage"]) == 2
+    assert "no-such-stage" in capsys.readouterr().err
 
 
 @pytest.mark.slow

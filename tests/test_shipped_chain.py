@@ -5,7 +5,6 @@ otherwise."""
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import pytest
@@ -67,11 +66,12 @@ def test_a_card_records_the_papers_environment_as_its_standard_protocol(tmp_path
 
 def test_cli_defaults_are_the_shipped_chain():
     from autophoto import cli
+    from autophoto.cli._base import weights_of
 
-    assert cli._weights_of(argparse.Namespace(weights=None)) == str(shipped("aesthetic"))
-    assert cli._weights_of(argparse.Namespace(weights="mine.pt")) == "mine.pt"
-    card = cli._artifact_card("imitation", argparse.Namespace(agent=None, imitation=None, settings=[]))
-    assert card == shipped("imitation").with_suffix(".json")
+    assert weights_of(None) == str(shipped("aesthetic")) and weights_of("mine.pt") == "mine.pt"
+    cmd = cli.parse_command(["evaluate"])
+    assert cmd.card_of("imitation") == shipped("imitation").with_suffix(".json")
+    assert cmd.card_of("autophoto") == shipped("agent").with_suffix(".json")
 
 
 # ------------------------------------------------------------------------------ the retired looks

@@ -726,17 +726,18 @@ def _error(argv, capsys) -> str:
 
 
 def test_cli_both_forms_of_study_parse(tmp_path):
-    from autophoto.cli import build_parser
+    from autophoto.cli import parse_command
+    from autophoto.cli.study import Study
+    from autophoto.cli.studyweb import Analyze, Serve, Simulate
 
-    p = build_parser()
-    a = p.parse_args(["study", "--results", "r.json", "--photos", "3"])
-    assert a.study_command is None and a.photos == 3 and a.fn.__name__ == "cmd_study"
-    a = p.parse_args(["study", "serve", "--results", "r.json", "--db", "s.sqlite", "--photos", "3"])
-    assert a.study_command == "serve" and a.photos == 3 and a.host == "127.0.0.1" and a.fn.__name__ == "cmd_study_serve"
-    a = p.parse_args(["study", "analyze", "--db", "s.sqlite"])
-    assert a.fn.__name__ == "cmd_study_analyze" and a.min_median_s == 1.0
-    a = p.parse_args(["study", "simulate", "--db", "s.sqlite", "--participants", "5"])
-    assert a.fn.__name__ == "cmd_study_simulate" and a.participants == 5 and a.careless_rate == 0.4
+    a = parse_command(["study", "--results", "r.json", "--photos", "3"])
+    assert type(a) is Study and a.photos == 3
+    a = parse_command(["study", "serve", "--results", "r.json", "--db", "s.sqlite", "--photos", "3"])
+    assert type(a) is Serve and a.photos == 3 and a.host == "127.0.0.1"
+    a = parse_command(["study", "analyze", "--db", "s.sqlite"])
+    assert type(a) is Analyze and a.min_median_s == 1.0
+    a = parse_command(["study", "simulate", "--db", "s.sqlite", "--participants", "5"])
+    assert type(a) is Simulate and a.participants == 5 and a.careless_rate == 0.4
 
 
 @pytest.mark.parametrize("argv, flag", [
@@ -749,9 +750,7 @@ def test_cli_both_forms_of_study_parse(tmp_path):
     (["study", "analyze", "--db", "x.sqlite", "--min-median-s", "-1"], "--min-median-s"),
 ])
 def test_cli_ranges(argv, flag, capsys):
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    assert e.value.code == 2 and flag in capsys.readouterr().err
+    assert main(argv) == 2 and f"{flag}: must be" in capsys.readouterr().err
 
 
 def test_cli_refuses_bad_inputs_before_any_work(tmp_path, capsys, study_copy):
