@@ -85,7 +85,7 @@ def test_the_scan_sees_function_level_and_relative_imports():
     imports = package_imports()
     assert len(imports) > 150
     # a function-level relative import (cli's commands import their layers inside the function)
-    assert any(a == "autophoto.cli" and b == "autophoto.evaluation.protocol" for a, b, _ in imports)
+    assert any(a == "autophoto.cli.evaluate" and b == "autophoto.evaluation.protocol" for a, b, _ in imports)
     assert ("autophoto.viz.evaluation", "autophoto.evaluation.names") in {(a, b) for a, b, _ in imports}
 
 

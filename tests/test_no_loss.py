@@ -114,7 +114,7 @@ STANDARD = ["--split", "apartments/test", "--split", "lofts/test", "--episodes-p
 
 
 def test_record_cards_refuses_the_installed_package(tmp_path, monkeypatch, capsys):
-    from autophoto import cli
+    from autophoto.cli.evaluate import EvalOptions
     from autophoto.evaluation import protocol as P
 
     pkg = tmp_path / "site-packages" / "autophoto"
@@ -126,7 +126,7 @@ def test_record_cards_refuses_the_installed_package(tmp_path, monkeypatch, capsy
     def no_run(*a, **k):
         raise AssertionError("the evaluation ran before the refusal")
 
-    monkeypatch.setattr(cli, "_run_evaluation", no_run)
+    monkeypatch.setattr(EvalOptions, "evaluate", no_run)
     argv = ["evaluate", "--methods", "imitation", "--imitation", str(policy), "--record-cards", *STANDARD]
     assert main(argv) == 2
     err = capsys.readouterr().err
@@ -134,14 +134,14 @@ def test_record_cards_refuses_the_installed_package(tmp_path, monkeypatch, capsy
     assert card.read_bytes() == before
     # asked explicitly, the standard protocol is recorded into the shipped card
     scenes = P.scene_keys(["apartments/test", "lofts/test"])
-    monkeypatch.setattr(cli, "_run_evaluation", lambda *a, **k: _results("imitation", scenes, 100))
+    monkeypatch.setattr(EvalOptions, "evaluate", lambda *a, **k: _results("imitation", scenes, 100))
     assert main(argv + ["--into-package"]) == 0
     t2 = json.loads(card.read_text())["metrics"]["table2"]
     assert t2["imitation"]["all"]["n"] == 100 * len(scenes) and "--into-package" not in t2["command"]
 
 
 def test_record_cards_refuses_another_protocol(tmp_path, monkeypatch, capsys):
-    from autophoto import cli
+    from autophoto.cli.evaluate import EvalOptions
     from autophoto.evaluation import protocol as P
 
     policy = _card_copy(tmp_path / "mine")
@@ -149,7 +149,7 @@ def test_record_cards_refuses_another_protocol(tmp_path, monkeypatch, capsys):
     before = card.read_bytes()
     assert P.standard_protocol(json.loads(before))["episodes_per_scene"] == 100  # the card's table2
     called = []
-    monkeypatch.setattr(cli, "_run_evaluation", lambda *a, **k: called.append(1) or _results("imitation", [KEY], 1))
+    monkeypatch.setattr(EvalOptions, "evaluate", lambda *a, **k: called.append(1) or _results("imitation", [KEY], 1))
     base = ["evaluate", "--methods", "imitation", "--imitation", str(policy), "--record-cards"]
     for extra, why in ((["--family", "apartments", "--seeds", "1000", "--episodes-per-scene", "1"], "1 scenes"),
                        (["--split", "apartments/test", "--split", "lofts/test", "--episodes-per-scene", "20"],

@@ -79,7 +79,7 @@ def test_the_retired_setting_is_no_setting():
     (key, kept), = RETIRED.items()
     assert key not in EnvConfig.field_names() and key not in settings.keys()
     with pytest.raises(settings.SettingError, match=f"'{key}' is no longer a setting.*docs/worlds.md"):
-        settings.parse_assignment(f"{key}={kept}")
+        settings.apply(EnvConfig(), {key: kept})
     with pytest.raises(TypeError, match="unknown environment option"):
         EnvConfig().replace(**{key: kept})
 

@@ -92,7 +92,13 @@ def resolve(argv: list[str]) -> tuple[tuple, list[str]]:
     argv = [ALIASES.get(argv[0], argv[0])] + argv[1:] if argv else argv
     for n in (2, 1):
         if tuple(argv[:n]) in COMMANDS:
-            return tuple(argv[:n]), argv[n:]
+            words = tuple(argv[:n])
+            if n == 1:  # `autophoto study --db X analyze`: the word of a command of the group, misplaced
+                late = [a for a in argv[1:] if (words[0], a) in COMMANDS]
+                if late:
+                    raise InputError(f"put `{late[0]}` right after `{words[0]}`: autophoto {words[0]} {late[0]} "
+                                     f"[options] (the options before it are `autophoto {words[0]}`'s)")
+            return words, argv[n:]
     prefix = tuple(a for a in argv[:1] if not a.startswith("-"))
     known = sorted({w[0] for w in COMMANDS} | set(ALIASES))
     if prefix and prefix[0] in GROUPS:
@@ -104,10 +110,10 @@ def resolve(argv: list[str]) -> tuple[tuple, list[str]]:
 
 def parse_command(argv: list[str]):
     """The command object of a command line (options parsed and checked; not run)."""
-    from ._base import _COMMAND, parse
+    from ._base import parse, set_command_line
 
     words, rest = resolve(argv)
-    _COMMAND[0] = list(argv)
+    set_command_line(argv)
     cls = command_class(words)
     # a command whose defaults come from a preset (train --preset paper) picks them first
     default = cls.default_for(rest) if hasattr(cls, "default_for") else None

@@ -25,6 +25,11 @@ CONFIG = (tyro.conf.FlagCreatePairsOff,)
 _COMMAND: list[list[str]] = [[]]  # the running command's words and options, as a card records them
 
 
+def set_command_line(argv: list[str]) -> None:
+    """Remember the running command line (what :meth:`Command.invocation` records)."""
+    _COMMAND[0] = list(argv)
+
+
 def ranged(kind, lo=None, hi=None, none: bool = False) -> PrimitiveConstructorSpec:
     """How an option of type ``kind`` (int or float) in [lo, hi] is parsed; its range shows in the
     help (``INT[1..64]``) and in the error ('must be an integer in [1, 64], got '0''); ``none``: the
