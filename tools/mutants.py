@@ -236,7 +236,7 @@ MUTANTS: tuple[Mutant, ...] = (
       "a chunked body is limited per chunk, not in total"),
     M("ppo-gae-lambda-ignored", "autophoto/agents/ppo.py", "gae_lambda=cfg.gae_lambda,", "gae_lambda=0.95,",
       (REACH_T + "test_agent_config_field_reaches_the_built_model",), "cfg.gae_lambda never reaches PPO"),
-    M("agent-env-ignored", "autophoto/agents/ppo.py",
+    M("agent-env-ignored", "autophoto/agents/config.py",
       "        return replace(self.env, mode=mode, bank_cache=bank_cache, progress=progress)",
       "        return EnvConfig(mode=mode, bank_cache=bank_cache, progress=progress)",
       (REACH_T + "test_agent_config_field_reaches_the_built_model", REACH_T + "test_agent_env_field_reaches_the_built_model"),
