@@ -73,7 +73,9 @@ def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
 
 def test_the_results_page_gives_the_table_the_command_and_the_figure():
     section = (ROOT / "docs" / "results" / "table3.md").read_text(encoding="utf-8")
-    assert read_card(A.SHIPPED_TABLE3)["command"] in section
+    from autophoto.cli.spelling import current_spelling
+
+    assert current_spelling(read_card(A.SHIPPED_TABLE3)["command"]) in section  # as it runs today
     assert A.table3_markdown(T3) in section and A.table3_drops_markdown(T3) in section
     assert A.table3_seeds_markdown(T3) in section
     for png in ("table3.png", "table3_moves.png", "table3_headings.png"):
