@@ -410,12 +410,12 @@ print(", ".join(f"{kind} {100 * sum(n in names for n in named) / len(named):.1f}
       f"of the {len(named)} actions")
 
 # %% [markdown]
-# What would make it walk: a scene-wide threshold (`--set tau_k=2000`, the bank's size, gives
+# What would make it walk: a scene-wide threshold (`--env.tau-k 2000`, the bank's size, gives
 # the scene mean + std), so that a start in a dull corner can only succeed by going somewhere
 # better; a reward for distance or novelty (new code: nothing in the current reward pays for
 # ground covered, and the fading exploration bonus pays turns and steps alike); and longer
-# episodes or a gentler time penalty (`--set reward.time_penalty_coef=...`,
-# `--set max_actions=...`), since reaching another room takes tens of moves, which the growing
+# episodes or a gentler time penalty (`--env.reward.time-penalty-coef ...`,
+# `--env.max-actions ...`), since reaching another room takes tens of moves, which the growing
 # penalty makes expensive. The ablations are where each change is to be measured, beside the
 # paper's Table III.
 

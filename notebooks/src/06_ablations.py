@@ -51,7 +51,7 @@
 # continues; `docs/ablation-grid.md` describes its options and the grid this notebook reads):
 #
 # ```
-# autophoto ablate --preset cpu --out runs/ablate [--resume]
+# autophoto ablate --agent.preset cpu --out runs/ablate [--resume]
 # ```
 #
 # In quick mode (`AUTOPHOTO_QUICK=1`) this notebook trains tiny variants for a few hundred
@@ -153,7 +153,7 @@ display(Markdown(A.table3_drops_markdown(t3)))
 #   (81.2 and 84.2 %) but not in the unseen family (66.9 and 84.2 %). A lofts drop smaller than
 #   about 15-20 points cannot be told from the luck of one training run; the apartments column
 #   can rank the variants. To say more about lofts, train the grid again at other seeds
-#   (`autophoto ablate ... --seed 2 --out runs/ablate-s2`, one folder a seed) and compare rows
+#   (`autophoto ablate ... --agent.seed 2 --out runs/ablate-s2`, one folder a seed) and compare rows
 #   seed by seed.
 # * **Where we disagree with the paper.** The 5-action agent loses more than the paper's
 #   (-13.2 / -19.7 against -8.0 / -5.0): our agents turn on the spot (section 4), so the turn
@@ -485,13 +485,13 @@ if "rank" in la["variants"]:
 #
 # When the task is easy for every variant (a local threshold that a few turns on the spot
 # beat, notebook 04), every row sits near the ceiling and differences shrink: a ceiling effect.
-# Re-run the grid with the scene-wide threshold (`--set tau_k=2000`, the bank's size), which
+# Re-run the grid with the scene-wide threshold (`--agent.env.tau-k 2000`, the bank's size), which
 # only a walk to a better place can beat; the distance column shows whether the variants then
 # differ. That grid takes as long as Table III's, hours (about 4.4 h on our 2-core CPU,
 # `docs/ablation-grid.md`):
 #
 # ```
-# autophoto ablate --preset cpu --out runs/ablate-scene-tau --set tau_k=2000 --workers 2
+# autophoto ablate --agent.preset cpu --out runs/ablate-scene-tau --agent.env.tau-k 2000 --workers 2
 # ```
 #
 # Its quick variant trains quick mode's tiny grid with the threshold of its whole 300-view bank,
