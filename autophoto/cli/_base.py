@@ -11,14 +11,28 @@ import contextlib
 import io
 import os
 import re
-from pathlib import Path
-from typing import Annotated, ClassVar
+from typing import ClassVar
 
 import tyro
-from tyro.constructors import PrimitiveConstructorSpec
 
-from ..constants import MAX_SEED
 from ..errors import InputError
+from ._paths import check_out, check_outputs, refuse_existing  # noqa: F401 - the commands' toolkit
+from ._types import (  # noqa: F401 - the commands' toolkit
+    Family,
+    Float,
+    ImageSide,
+    Int,
+    Many,
+    MaybeFamily,
+    MaybeSeed,
+    MaybeSeeds,
+    NEnvs,
+    Pose,
+    Seed,
+    Seeds,
+    Split,
+    seeds,
+)
 
 #: every command's parsing: a switch is one flag (``--resume``; ``--no-lstm`` where it is on by default)
 CONFIG = (tyro.conf.FlagCreatePairsOff,)
@@ -28,119 +42,6 @@ _COMMAND: list[list[str]] = [[]]  # the running command's words and options, as 
 def set_command_line(argv: list[str]) -> None:
     """Remember the running command line (what :meth:`Command.invocation` records)."""
     _COMMAND[0] = list(argv)
-
-
-def ranged(kind, lo=None, hi=None, none: bool = False) -> PrimitiveConstructorSpec:
-    """How an option of type ``kind`` (int or float) in [lo, hi] is parsed; its range shows in the
-    help (``INT[1..64]``) and in the error ('must be an integer in [1, 64], got '0''); ``none``: the
-    text None is None (an optional value)."""
-    noun = "an integer" if kind is int else "a number"
-    bound = (f" in [{lo}, {hi}]" if lo is not None and hi is not None else f" >= {lo}" if lo is not None
-             else f" <= {hi}" if hi is not None else "")
-    shown = f"[{'' if lo is None else lo}..{'' if hi is None else hi}]" if (lo, hi) != (None, None) else ""
-
-    def parse(args: list[str]):
-        text = args[0]
-        if none and text == "None":
-            return None
-        try:
-            v = kind(text)
-        except ValueError:
-            v = None
-        if v is None or v != v or (lo is not None and v < lo) or (hi is not None and v > hi):
-            raise ValueError(f"must be {noun}{bound}, got {text!r}")
-        return v
-
-    return PrimitiveConstructorSpec(nargs=1, metavar=("{None}|" if none else "") + ("INT" if kind is int else "FLOAT")
-                                    + shown, instance_from_str=parse, str_from_instance=lambda v: [str(v)],
-                                    is_instance=lambda v: (none and v is None) or (isinstance(v, kind)
-                                                                                  and not isinstance(v, bool)))
-
-
-def Int(lo=None, hi=None, none: bool = False):  # noqa: N802 - a type
-    """An integer option in [lo, hi] (``none``: or None, its default)."""
-    return Annotated[int | None if none else int, ranged(int, lo, hi, none)]
-
-
-def Float(lo=None, hi=None, none: bool = False):  # noqa: N802 - a type
-    """A number option in [lo, hi] (``none``: or None)."""
-    return Annotated[float | None if none else float, ranged(float, lo, hi, none)]
-
-
-Seed = Int(0, MAX_SEED)  # every seed of the project is an integer in [0, MAX_SEED]
-ImageSide = Int(8, 4096)  # what the renderer accepts (pixels a side)
-NEnvs = Int(1, 256)
-#: a repeatable option (``--split A --split B``)
-Many = tyro.conf.UseAppendAction
-
-
-def _checked(check, metavar: str, none: bool = False) -> PrimitiveConstructorSpec:
-    """A text option checked by ``check`` (its ValueError is the error); ``none``: the text None is None."""
-    def parse(args: list[str]):
-        return None if none and args[0] == "None" else check(args[0])
-
-    return PrimitiveConstructorSpec(nargs=1, metavar=("{None}|" if none else "") + metavar, instance_from_str=parse,
-                                    str_from_instance=lambda v: [str(v)],
-                                    is_instance=lambda v: isinstance(v, str) or (none and v is None))
-
-
-def _family(text: str) -> str:
-    from ..world.scenes import FAMILIES
-
-    if text not in FAMILIES:
-        raise ValueError(f"unknown scene family {text!r}; choose from {', '.join(FAMILIES)}")
-    return text
-
-
-def _split(text: str) -> str:
-    from ..world.scenes import split_scenes
-
-    split_scenes(text)  # raises ValueError naming the splits and the form
-    return text
-
-
-def _seeds(text: str) -> str:
-    from ..world.scenes import parse_seeds
-
-    parse_seeds(text)
-    return text
-
-
-Family = Annotated[str, _checked(_family, "FAMILY")]
-Split = Annotated[str, _checked(_split, "SPLIT")]
-#: seeds as written (``0-7``, ``1,3,5``); :func:`seeds` lists them
-Seeds = Annotated[str, _checked(_seeds, "SEEDS")]
-#: the same, optional (None when not given)
-MaybeFamily = Annotated[str | None, _checked(_family, "FAMILY", none=True)]
-MaybeSeeds = Annotated[str | None, _checked(_seeds, "SEEDS", none=True)]
-MaybeSeed = Int(0, MAX_SEED, none=True)
-
-
-def _pose(args: list[str]):
-    import math
-
-    text = args[0]
-    if text == "None":
-        return None
-    try:
-        pose = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        pose = ()
-    if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
-        raise ValueError(f"must be X,Y,YAW (metres, metres, degrees; finite numbers), got {text!r}")
-    return pose
-
-
-#: a pose ``X,Y,YAW`` (metres, metres, degrees), optional
-Pose = Annotated[tuple[float, float, float] | None, PrimitiveConstructorSpec(
-    nargs=1, metavar="X,Y,YAW", instance_from_str=_pose, is_instance=lambda v: v is None or isinstance(v, tuple),
-    str_from_instance=lambda v: ["None"] if v is None else [",".join(map(str, v))])]
-
-
-def seeds(text: str) -> list[int]:
-    from ..world.scenes import parse_seeds
-
-    return parse_seeds(text)
 
 
 def preset_of(argv: list[str], presets, default: str = "cpu") -> str:
@@ -214,62 +115,6 @@ def parse(cls, argv: list[str], prog: str, default=None):
             os.environ.pop("COLUMNS", None)
         else:
             os.environ["COLUMNS"] = cols
-
-
-# ------------------------------------------------------------------------------ paths, checked first
-def _nearest_existing(path: Path) -> Path:
-    while not path.exists() and path != path.parent:
-        path = path.parent
-    return path
-
-
-def _why_not_writable(path: Path, kind: str) -> str | None:
-    """Why ``path`` cannot be written as a ``kind`` ('file' or 'dir'), or None when it can (nothing is created)."""
-    if path.is_dir() and kind == "file":
-        return "is a folder; give a file name"
-    if path.exists() and not path.is_dir() and kind == "dir":
-        return "is a file, not a folder"
-    if path.exists():
-        return None if os.access(path, os.W_OK) else "no write permission"
-    base = _nearest_existing(path)
-    if not base.is_dir():
-        return f"cannot be created: {base} is a file, not a folder"
-    if not os.access(base, os.W_OK | os.X_OK):
-        return f"cannot be created: no write permission in {base}"
-    return None
-
-
-def check_out(value, flag: str, kind: str) -> None:
-    """Raise InputError('--out PATH: why') when an output path cannot be written."""
-    path = Path(value).expanduser()
-    if kind == "image":
-        from matplotlib.backend_bases import FigureCanvasBase
-
-        if not path.is_dir() and path.suffix.lstrip(".").lower() not in FigureCanvasBase.get_supported_filetypes():
-            what = f"unknown image type {path.suffix!r}" if path.suffix else "no image extension"
-            raise InputError(f"{flag} {value}: {what}; end the name in .png, .pdf, .svg or .jpg")
-        kind = "file"
-    elif kind == "prefix":  # --checkpoint PATH writes PATH.<rule>.json
-        path, kind = Path(f"{path}.moves.json"), "file"
-    try:
-        why = _why_not_writable(path, kind)
-    except OSError as e:  # a name too long, a loop of links...
-        why = e.strerror or str(e)
-    if why:
-        raise InputError(f"{flag} {value}: {why}")
-
-
-def check_outputs(cmd) -> None:
-    """Check every output path a command declared before it does any work."""
-    for name, kind in cmd.OUTPUTS.items():
-        value = getattr(cmd, name, None)
-        if value:
-            check_out(value, "--" + name.replace("_", "-"), kind)
-
-
-def refuse_existing(path, flag: str = "--out") -> None:
-    if Path(path).exists():
-        raise InputError(f"{flag} {path} exists; choose another path or delete it first (nothing is overwritten)")
 
 
 def weights_of(path) -> str:
