@@ -42,7 +42,7 @@ def summary(words: tuple) -> str:
     with open(spec.origin, encoding="utf-8") as f:
         tree = ast.parse(f.read())
     node = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == cls)
-    return (ast.get_docstring(node) or "").strip().splitlines()[0]
+    return (ast.get_docstring(node) or "").strip().splitlines()[0].rstrip(".")
 
 
 def command_class(words: tuple):

@@ -22,11 +22,11 @@ def grid_default(argv: list[str]) -> AblationConfig:
 
 @dataclasses.dataclass(frozen=True)
 class Ablate(Command):
-    """Table III: train and evaluate the ablation variants (resumable grid)
+    """Table III: train and evaluate the ablation variants (resumable grid).
 
-    The options after the grid's own are the fields of its AblationConfig: ``--agent.*``, the
-    AgentConfig every point starts from (``--agent.preset`` picks its defaults, at the grid's step
-    budget; ``--agent.env.*`` the environment every point trains and is evaluated in), the second
+    The options after the grid's own are the fields of its AblationConfig: `--agent.*`, the
+    AgentConfig every point starts from (`--agent.preset` picks its defaults, at the grid's step
+    budget; `--agent.env.*` the environment every point trains and is evaluated in), the second
     training seed, the aesthetic model and the evaluation's protocol.
     """
 
@@ -42,8 +42,7 @@ class Ablate(Command):
     bank_cache: str = BANK_CACHE
     device: str = "cpu"
     workers: Int(1, 64) = 1
-    """points run at once, a process each, the cores shared out (2 on a 2-core CPU: 1.6x the steps a second,
-    `autophoto bench train`)"""
+    """points run at once, a process each, the cores shared out (2 on a 2-core CPU: 1.6x the steps a second, `autophoto bench train`)"""
 
     OUTPUTS: ClassVar[dict] = {"out": "dir", "bank_cache": "dir"}
 

@@ -18,7 +18,7 @@ class Train(Command):
     out: str
     preset: Literal["cpu", "paper"] = "cpu"
     data: str | None = None
-    """where the synthetic sets live (default OUT/data)"""
+    """where the synthetic sets live; unset: OUT/data"""
     mode: Literal["both", "full", "ven"] = "both"
     iterations: Int(1, 10**8, none=True) = None
     """override the recipe's iteration count"""
@@ -58,7 +58,7 @@ class AblateLoss(Command):
     out: str
     preset: Literal["cpu", "paper"] = "cpu"
     data: str | None = None
-    """where the synthetic sets live (default OUT/data)"""
+    """where the synthetic sets live; unset: OUT/data"""
     iterations: Int(1, 10**8) = LOSS_ABLATION_ITERS
     """every variant's budget"""
     seed: Seed = 0
@@ -86,7 +86,7 @@ class Evaluate(Command):
     """Table I on held-out sets (apartments/val, apartments/test or lofts/test)"""
 
     weights: str | None = None
-    """our model (default: the shipped model)"""
+    """our model; unset: the shipped model"""
     ven: str | None = None
     """VEN-like baseline weights to compare against"""
     data: str = "runs/data"

@@ -16,7 +16,7 @@ class Build(Command):
     """views per scene (paper: 2000)"""
     cache: str = BANK_CACHE
     weights: str | None = None
-    """aesthetic model (default: the shipped model)"""
+    """aesthetic model; unset: the shipped model"""
     max_scenes: Int(1, none=True) = None
     quiet: bool = False
 
@@ -44,7 +44,7 @@ class Levels(Command):
     """views per scene (tau's K scales with it: 25 of 500 as 100 of 2000)"""
     cache: str = BANK_CACHE
     weights: str | None = None
-    """aesthetic model (default: the shipped model)"""
+    """aesthetic model; unset: the shipped model"""
     max_scenes: Int(1, none=True) = None
     by: Many[tuple[str, ...]] = ("split", "split+mood")
     """group by a row key or keys joined by + (repeatable)"""

@@ -81,11 +81,11 @@ class Decide(Command):
 
 @dataclasses.dataclass(frozen=True)
 class Train(Command):
-    """training steps/s of the cpu recipe: one process with every thread vs W concurrent processes
+    """training steps/s of the cpu recipe: one process with every thread vs W concurrent processes.
 
-    ``--layouts 1 2`` compares worker counts (how to run a grid's points), the first the
-    baseline; ``--env-workers 1 2`` instead runs ONE run per count E, its environments over E env
-    worker processes (``autophoto train --env-workers``); ``--learner-only`` measures the learner
+    `--layouts 1 2` compares worker counts (how to run a grid's points), the first the
+    baseline; `--env-workers 1 2` instead runs ONE run per count E, its environments over E env
+    worker processes (`autophoto train --env-workers`); `--learner-only` measures the learner
     alone (environments that cost nothing), what env workers can at most bring a run to.
     """
 
@@ -98,13 +98,13 @@ class Train(Command):
     steps: Int(2048, 10**7) = 6144
     """training steps per worker"""
     threads: Int(1, 256, none=True) = None
-    """threads in all (default: the cores)"""
+    """threads in all; unset: the cores"""
     n_scenes: Int(1, 1000) = 4
     """first training apartments to use"""
     bank_size: Int(2, 100_000) = 2000
     bank_cache: str = BANK_CACHE
     weights: str | None = None
-    """aesthetic model (default: the shipped model)"""
+    """aesthetic model; unset: the shipped model"""
     quiet: bool = False
 
     OUTPUTS: ClassVar[dict] = {"bank_cache": "dir"}

@@ -19,19 +19,18 @@ class Capture(Command):
     seed: Seed = DEMO_SEED
     out: str = "out/capture"
     start: Int(0, MAX_START_STATES - 1) = DEMO_START
-    """index into the scene's seeded start states (the default scene and start: the demo's, the shipped agent's
-    usual episode in an unseen loft)"""
+    """index into the scene's seeded start states (the default scene and start: the demo's, the shipped agent's usual episode in an unseen loft)"""
     start_seed: Seed = 0
     """seed of the start states (as in evaluate)"""
     pose: Pose = None
     """explicit start pose instead of --start"""
     method: Literal["autophoto", "imitation"] = "autophoto"
     agent: str | None = None
-    """PPO agent file (default: the shipped agent)"""
+    """PPO agent file; unset: the shipped agent"""
     imitation: str | None = None
-    """imitation policy (default: the shipped one)"""
+    """imitation policy; unset: the shipped one"""
     deterministic: bool = False
-    """the agent acts greedily (default: sample)"""
+    """the agent acts greedily (off: it samples its actions)"""
     bank_cache: str = BANK_CACHE
     photo_size: ImageSide = 512
     no_html: bool = False

@@ -31,12 +31,12 @@ class EvalOptions(Command):
     agent: str | None = None
     """PPO agent file (.pt; an SB3 zip is read through its policy.pth only; default: the shipped agent)"""
     imitation: str | None = None
-    """imitation policy (default: the shipped one)"""
+    """imitation policy; unset: the shipped one"""
     deterministic: bool = False
-    """learned agents act greedily (default: sample)"""
+    """learned agents act greedily (off: they sample their actions)"""
     bank_cache: str = BANK_CACHE
     weights: str | None = None
-    """aesthetic model every method scores with (default: the shipped one; a learned agent trained on another is refused)"""
+    """aesthetic model every method scores with; unset: the shipped one; a learned agent trained on another is refused"""
     n_envs: NEnvs = 8
     checkpoint: str | None = None
     """resumable partial results (PATH.<rule>.json)"""
@@ -128,8 +128,7 @@ class Evaluate(EvalOptions):
     figures: str | None = None
     """folder for the Table II bar chart and episode lengths"""
     record_cards: bool = False
-    """write each learned method's Table II into the card beside its artifact (the card's standard protocol only,
-    never a shipped card: see --record-nonstandard, --into-package)"""
+    """write each learned method's Table II into the card beside its artifact (the card's standard protocol only, never a shipped card: see --record-nonstandard, --into-package)"""
 
     OUTPUTS: ClassVar[dict] = {**EvalOptions.OUTPUTS, "figures": "dir"}
 

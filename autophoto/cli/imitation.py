@@ -13,18 +13,18 @@ from ._base import Command, preset_of, scorer_of
 
 @dataclasses.dataclass(frozen=True)
 class Train(Command):
-    """Greedy demonstrations that beat tau, then behaviour cloning (resumable)
+    """Greedy demonstrations that beat tau, then behaviour cloning (resumable).
 
-    The options after the run's own are the fields of the preset's ImitationConfig (``--preset``
+    The options after the run's own are the fields of the preset's ImitationConfig (`--preset`
     picks their defaults: cpu, 2000 demonstrations of the cpu agent's 32 training homes; paper, the
-    paper's 17K of every training home), ``--env.*`` those of the env the demonstrations are recorded in.
+    paper's 17K of every training home), `--env.*` those of the env the demonstrations are recorded in.
     """
 
     out: str
     """the run's folder (demonstrations, checkpoint, imitation.pt and its card)"""
     imitation: Annotated[ImitationConfig, tyro.conf.arg(name="")] = IMITATION_PRESETS["cpu"]
     weights: str | None = None
-    """aesthetic model (default: the shipped model)"""
+    """aesthetic model; unset: the shipped model"""
     bank_cache: str = BANK_CACHE
 
     OUTPUTS: ClassVar[dict] = {"out": "dir", "bank_cache": "dir"}

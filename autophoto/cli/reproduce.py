@@ -12,7 +12,7 @@ from ._base import Command, check_out
 
 @dataclasses.dataclass(frozen=True)
 class Reproduce(Command):
-    """the whole chain from nothing (data, models, agent, Tables I-III, study) into one folder, resumable
+    """the whole chain from nothing (data, models, agent, Tables I-III, study) into one folder, resumable.
 
     Every stage skips what is done and resumes what is partial.
     """

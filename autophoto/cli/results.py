@@ -27,10 +27,9 @@ class Breakdown(Command):
     by: str = "family,mood"
     """comma-separated keys to group by (family, mood, palette, sparse..., scene)"""
     methods: str | None = None
-    """comma-separated methods (default: every method in the file)"""
+    """comma-separated methods; unset: every method in the file"""
     behaviour: bool = False
-    """how the episodes went instead: distance from the start, captures from the start spot, room changes,
-    unchanged headings, share of turns"""
+    """how the episodes went instead: distance from the start, captures from the start spot, room changes, unchanged headings, share of turns"""
     json: str | None = None
     """write the rows as JSON here"""
 
@@ -61,7 +60,7 @@ class Compare(Command):
     results: tyro.conf.Positional[Annotated[tuple[str, ...], tyro.conf.arg(metavar="RESULTS.json")]]
     """`autophoto evaluate --json` files of the same protocol; the first is the base"""
     names: str | None = None
-    """comma-separated row names (default: the files' stems)"""
+    """comma-separated row names; unset: the files' stems"""
     method: str = "autophoto"
     """the method compared"""
     json: str | None = None

@@ -15,11 +15,11 @@ from .evaluate import MAX_START_STATES, EvalOptions
 
 @dataclasses.dataclass(frozen=True)
 class Study(EvalOptions):
-    """simulated preference study: initial view vs captured photo
+    """simulated preference study: initial view vs captured photo.
 
-    The study with people: ``autophoto study serve --results T2.json --db study.sqlite`` (a local web
-    page), ``autophoto study simulate --db study.sqlite --participants N`` (simulated participants
-    through the same HTTP endpoints), ``autophoto study analyze --db study.sqlite``.
+    The study with people: `autophoto study serve --results T2.json --db study.sqlite` (a local web
+    page), `autophoto study simulate --db study.sqlite --participants N` (simulated participants
+    through the same HTTP endpoints), `autophoto study analyze --db study.sqlite`.
     """
 
     episodes_per_scene: Int(1, MAX_START_STATES) = 4

@@ -16,19 +16,17 @@ class StudyInputs(Command):
     """What a study database is made from (serve and simulate): checked against a database that exists."""
 
     db: str
-    """the study's SQLite database (made here from --results when it does not exist; its photographs go to
-    DB-STEM.images/ beside it)"""
+    """the study's SQLite database (made here from --results when it does not exist; its photographs go to DB-STEM.images/ beside it)"""
     results: str | None = None
-    """an `autophoto evaluate --json` file (needed to make the database; an existing one must have been made from
-    this file)"""
+    """an `autophoto evaluate --json` file (needed to make the database; an existing one must have been made from this file)"""
     methods: str | None = None
-    """comma-separated methods whose episodes are shown (default autophoto; several: one pair set each)"""
+    """comma-separated methods whose episodes are shown; unset: autophoto; several: one pair set each"""
     photos: Int(1, MAX_PHOTOS, none=True) = None
-    """pairs per method, chosen as `autophoto study` chooses them (default 64, the paper's)"""
+    """pairs per method, chosen as `autophoto study` chooses them; unset: 64, the paper's"""
     photo_size: Int(MIN_PHOTO_SIZE, MAX_PHOTO_SIZE, none=True) = None
-    """side of the photographs in pixels, rendered once (default 512)"""
+    """side of the photographs in pixels, rendered once; unset: 512"""
     seed: MaybeSeed = None
-    """seed of the pair choice and the participants (default 0)"""
+    """seed of the pair choice and the participants; unset: 0"""
 
     OUTPUTS: ClassVar[dict] = {"db": "file"}
 
@@ -66,7 +64,7 @@ class StudyInputs(Command):
 
 @dataclasses.dataclass(frozen=True)
 class Serve(StudyInputs):
-    """serve the study as a local web page; judgements go to a SQLite database
+    """serve the study as a local web page; judgements go to a SQLite database.
 
     Start the server once; it prints the study's address and a "new participant" link
     (http://127.0.0.1:PORT/new). Each person reads the consent page, answers every pair and ends on a
@@ -82,8 +80,7 @@ class Serve(StudyInputs):
     port: Int(0, 65535) = 8765
     """TCP port (0: a free one)"""
     host: str = "127.0.0.1"
-    """address to listen on (127.0.0.1: this machine only; a LAN address or 0.0.0.0 opens the study to the
-    network, with a warning)"""
+    """address to listen on (127.0.0.1: this machine only; a LAN address or 0.0.0.0 opens the study to the network, with a warning)"""
     quiet: bool = False
     """no request log"""
     parent_pid: Int(1, none=True) = None

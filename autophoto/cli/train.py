@@ -13,12 +13,12 @@ from ._base import Command, Float, Int, preset_of, refuse_existing, scorer_of
 
 @dataclasses.dataclass(frozen=True)
 class Train(Command):
-    """train the AutoPhoto agent (RecurrentPPO on the batched env)
+    """train the AutoPhoto agent (RecurrentPPO on the batched env).
 
-    The options after the run's own are the fields of the preset's AgentConfig (``--preset``
+    The options after the run's own are the fields of the preset's AgentConfig (`--preset`
     picks their defaults: cpu, 32 training homes and 400k steps; paper-cpu, every training home
     and the paper's 1.5 M steps with the cpu update, a checkpoint kept every 100k; paper, the
-    paper's run, for a GPU), ``--env.*`` those of its EnvConfig.
+    paper's run, for a GPU), `--env.*` those of its EnvConfig.
     """
 
     out: str
@@ -29,17 +29,15 @@ class Train(Command):
     overwrite: bool = False
     """delete the run already in OUT and train afresh"""
     weights: str | None = None
-    """aesthetic model (default: the shipped model)"""
+    """aesthetic model; unset: the shipped model"""
     bank_cache: str = BANK_CACHE
     """the view banks' folder"""
     device: str = "auto"
     """where the learner runs (auto, cpu, cuda)"""
     ray: str | None = None
-    """the env workers as Ray actors (pip install 'autophoto[ray]'): local, a Ray instance started
-    here with this machine's cores (ports on 127.0.0.1, stopped at the end); or the address of a
-    running cluster (auto, HOST:PORT, ray://HOST:PORT)"""
+    """the env workers as Ray actors (pip install 'autophoto[ray]'): local, a Ray instance started here with this machine's cores (ports on 127.0.0.1, stopped at the end); or the address of a running cluster (auto, HOST:PORT, ray://HOST:PORT)"""
     worker_cpus: Int(1, 1024, none=True) = None
-    """threads of each env worker, the CPUs each Ray actor declares (default: the cores / W)"""
+    """threads of each env worker, the CPUs each Ray actor declares; unset: the cores / W"""
     worker_gpus: Float(0, 64) = 0.0
     """GPUs each Ray actor declares; its aesthetic model runs there (with --ray)"""
 
@@ -74,7 +72,7 @@ class Export(Command):
     out: str
     """the .zip to write"""
     agent: str | None = None
-    """agent file (default: the shipped agent)"""
+    """agent file; unset: the shipped agent"""
 
     OUTPUTS: ClassVar[dict] = {"out": "file"}
 
