@@ -11,12 +11,13 @@ import time
 from pathlib import Path
 
 from .errors import ArtifactError, InputError, MissingFileError  # noqa: F401 - re-exported
-from .paths import WEIGHTS_DIR
 
 
-def atomic_write(path, write) -> Path:
+def atomic_write(path, write, before_replace=None) -> Path:
     """``write(binary file object)`` into a temporary file beside ``path``, fsync, then
-    ``os.replace``: a reader sees the old file or the new one, never half of one."""
+    ``os.replace``: a reader sees the old file or the new one, never half of one.
+    ``before_replace(temporary path)``: called once the file is complete, before the rename (a
+    card written from the new file's checksum, see :func:`autophoto.cards.ship`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = temp_file(path)
@@ -28,6 +29,8 @@ def atomic_write(path, write) -> Path:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
+        if before_replace is not None:
+            before_replace(tmp)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -46,11 +49,6 @@ def sha256_file(path, chunk: int = 1 << 20) -> str:
         while block := f.read(chunk):
             h.update(block)
     return h.hexdigest()
-
-
-def card_path(path) -> Path:
-    """The JSON card beside an artifact (``agent-cpu.pt`` -> ``agent-cpu.json``)."""
-    return Path(path).with_suffix(".json")
 
 
 def read_json(path, what: str = "JSON file"):
@@ -73,60 +71,12 @@ def read_json(path, what: str = "JSON file"):
 
 
 def load_card(card) -> dict:
-    """A JSON card (the file itself): a JSON object, or a ValueError naming the file."""
+    """The JSON object in card file ``card``, untyped (:func:`autophoto.cards.read_card` reads it
+    typed and in the current schema); :class:`InputError` naming the file otherwise."""
     obj = read_json(card, "JSON card")
     if not isinstance(obj, dict):
         raise InputError(f"{card}: a card must be a JSON object, got {type(obj).__name__}")
     return obj
-
-
-def read_card(path) -> dict | None:
-    """The card of artifact ``path`` (see :func:`card_path`) as a dict, None when it has none."""
-    card = card_path(path)
-    return load_card(card) if card.is_file() else None
-
-
-#: the folder of the artifacts shipped inside the package (autophoto/weights)
-SHIPPED_DIR = WEIGHTS_DIR
-
-
-def is_shipped(path) -> bool:
-    """Whether ``path`` is one of the package's shipped artifacts (a file in :data:`SHIPPED_DIR`)."""
-    return Path(path).resolve().parent == SHIPPED_DIR
-
-
-def verify_artifact(path, required: bool | None = None) -> dict | None:
-    """Check ``path`` against the ``sha256`` of its card (see :func:`read_card`) and return the
-    card. An artifact without a card, or whose card records no checksum, passes unless
-    ``required`` (default: when it is shipped, see :func:`is_shipped`; their cards always hold
-    one). A mismatch raises :class:`ArtifactError` naming the file and the command that
-    regenerates it."""
-    path = Path(path)
-    required = is_shipped(path) if required is None else required
-    card = read_card(path)
-    want = None if card is None else card.get("sha256")
-    if want is None:
-        if required:
-            raise ArtifactError(f"{path}: its card {card_path(path)} records no sha256, so the file cannot be "
-                                "verified; restore both from git or regenerate them")
-        return card
-    got = sha256_file(path)
-    if got != want:
-        how = card.get("command") or "the recipe that made it"
-        raise ArtifactError(
-            f"{path} does not match its card {card_path(path).name}: SHA-256 {got[:16]}... instead of "
-            f"{str(want)[:16]}... (corrupt, truncated or edited). Regenerate it with `{how}` (then ship it "
-            f"again), or restore the shipped file with `git checkout -- {path}`")
-    return card
-
-
-def write_card(path, card: dict) -> Path:
-    """Write the JSON card of artifact ``path`` atomically, with the artifact's ``sha256`` (so
-    that :func:`verify_artifact` can check the file whenever it is loaded)."""
-    import json
-
-    card = {**card, "sha256": sha256_file(path)}
-    return atomic_write(card_path(path), lambda f: f.write((json.dumps(card, indent=1, default=str) + "\n").encode()))
 
 
 # -- gzipped JSON results (shipped tables) --------------------------------------------------------
@@ -134,11 +84,16 @@ def write_card(path, card: dict) -> Path:
 MAX_JSON_GZ_BYTES = 256 * 2**20
 
 
-def write_json_gz(path, text: str) -> Path:
-    """Write JSON ``text`` gzipped to ``path`` atomically, with reproducible bytes (no mtime)."""
+def gzip_text(text: str) -> bytes:
+    """``text`` (UTF-8) gzipped with reproducible bytes (no mtime)."""
     import gzip
 
-    data = gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0)
+    return gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0)
+
+
+def write_json_gz(path, text: str) -> Path:
+    """Write JSON ``text`` gzipped to ``path`` atomically, with reproducible bytes (no mtime)."""
+    data = gzip_text(text)
     return atomic_write(path, lambda f: f.write(data))
 
 
@@ -163,45 +118,6 @@ def read_json_gz(path, max_bytes: int | None = None):
             raise MissingFileError(f"{path}: no such results file") from None
         why = f"corrupt compressed data: {e}" if isinstance(e, zlib.error) else f"{type(e).__name__}: {e}"
         raise InputError(f"{path} is not a readable results file ({why})") from None
-
-
-def ship_results(text: str, dest, card: dict) -> Path:
-    """Ship a results table: JSON ``text`` gzipped into ``dest`` (``weights/NAME.gz``) and its
-    card ``NAME.json`` (``card``: command, config, seed, data, metrics, versions; the SHA-256 is
-    added), both atomically. :func:`load_shipped_results` reads it back, verified."""
-    dest = Path(dest)
-    if dest.suffix != ".gz":
-        raise InputError(f"{dest}: a shipped results file ends in .gz (its card is {dest.stem}.json)")
-    write_json_gz(dest, text)
-    write_card(dest, {"artifact": dest.name, **card})
-    return dest
-
-
-def load_results_file(path=None, shipped=None):
-    """``(results, path)``: those of shipped file ``shipped`` (checked against its card first)
-    when ``path`` is None, else those at ``path`` (gzipped when it ends in ``.gz``, else JSON);
-    ``(None, path)`` where the file is not there."""
-    if path is None:
-        return load_shipped_results(shipped), Path(shipped)
-    path = Path(path)
-    if not path.is_file():
-        return None, path
-    return (read_json_gz(path) if path.suffix == ".gz" else read_json(path, "results file")), path
-
-
-def load_shipped_results(path, kind: str | None = None):
-    """The results of shipped file ``path`` (see :func:`ship_results`), checked against its
-    card's SHA-256 first; None where the file is not there. ``kind``: the ``kind`` field the
-    results must hold (a different file is refused, naming what it is)."""
-    path = Path(path)
-    if not path.is_file():
-        return None
-    verify_artifact(path, required=True)
-    res = read_json_gz(path)
-    if kind is not None and (not isinstance(res, dict) or res.get("kind") != kind):
-        got = res.get("kind") if isinstance(res, dict) else type(res).__name__
-        raise InputError(f"{path} holds {got!r} results, not {kind!r}")
-    return res
 
 
 # -- what autophoto owns: marked temporaries and marked folders --------------------------------

@@ -3,7 +3,7 @@ every import of an autophoto module, at module level or inside a function, goes 
 
     cli > reproduce > bench > viz > evaluation > runtime > agents > env > aesthetics > world > leaves
 
-(a module may import its own layer; the leaves, ``_io``, ``constants``, ``versions``, ``paths`` and
+(a module may import its own layer; the leaves, ``_io``, ``cards``, ``constants``, ``versions``, ``paths`` and
 ``errors``, ``runs``, and the package root are usable by all). The same order is the import-linter contract
 in pyproject.toml, which ``make lint`` runs.
 """
@@ -22,7 +22,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "autophoto"
 LAYERS = ("cli", "reproduce", "bench", "viz", "evaluation", "runtime", "agents", "env", "aesthetics", "world")
-LEAVES = ("_io", "_lazy", "_proc", "_progress", "constants", "versions", "paths", "errors", "runs")
+LEAVES = ("_io", "cards", "_lazy", "_proc", "_progress", "constants", "versions", "paths", "errors", "runs")
 
 
 def _module_name(path: Path) -> str:
