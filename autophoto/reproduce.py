@@ -40,6 +40,7 @@ from pathlib import Path
 
 from ._io import mark_folder
 from .aesthetics.loss_ablation import LOSS_ABLATION_ITERS, LOSS_VARIANTS, LossAblationConfig
+from .cards import read_card
 from .errors import InputError, StageError  # noqa: F401 - StageError re-exported
 from .paths import RETIRED_AT, WEIGHTS_DIR
 from .runs import check_own_folder, config_diff
@@ -140,7 +141,7 @@ def _card_config(name: str, read_config: Callable[[Mapping], Mapping] | None = N
     migrated); ``paths``: config fields that name a file, set to the root's file instead (a
     fine-tune starts from the root's model, not from the shipped one)."""
     def read(root: str) -> dict:
-        cfg = dict(json.loads((WEIGHTS_DIR / name).read_text(encoding="utf-8"))["config"])
+        cfg = dict(read_card(WEIGHTS_DIR / name).config)
         cfg = dict(read_config(cfg)) if read_config is not None else cfg
         cfg.update({k: v.format(root=root) for k, v in paths.items()})
         return cfg

@@ -431,7 +431,7 @@ def test_shipped_agents_of_a_grid_are_used_for_exactly_their_point(tmp_path, mon
     import importlib.util
     from pathlib import Path
 
-    from autophoto._io import read_card
+    from autophoto.cards import read_card
 
     spec = importlib.util.spec_from_file_location("ship_ablations",
                                                   Path(__file__).resolve().parents[1] / "tools" / "ship_ablations.py")
@@ -447,8 +447,8 @@ def test_shipped_agents_of_a_grid_are_used_for_exactly_their_point(tmp_path, mon
     assert not A.shipped_agent_path("full").exists()  # not in this grid: not shipped
     path = A.shipped_agent_path("five-actions")
     card = read_card(path)
-    assert card["metrics"]["table3"]["point"] == "five-actions-s0" and card["policy"]["n_actions"] == 5
-    assert card["command"] == "autophoto ablate --out grid --only five-actions" and "5 actions" in card["what"]
+    assert card.metrics["table3"]["point"] == "five-actions-s0" and card.policy["n_actions"] == 5
+    assert card.command == "autophoto ablate --out grid --only five-actions" and "5 actions" in card.what
     # an empty grid of the same configuration uses the shipped agent, set up for a 5-action env
     agent = A.point_agent(cfg, "five-actions", 0, tmp_path / "empty", train=False)
     assert agent.env_kwargs == {"n_actions": 5} and not (tmp_path / "empty").exists()

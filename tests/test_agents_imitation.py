@@ -283,7 +283,7 @@ def test_recipe_writes_a_policy_the_evaluation_loads(scorer, banks, tmp_path):
 
 
 def test_ship_needs_a_recorded_table2_and_keeps_it(tmp_path):
-    from autophoto._io import read_card, write_card
+    from autophoto.cards import read_card, write_card
 
     torch.manual_seed(0)
     src = IM.save_policy(BCPolicy(6), tmp_path / "run" / "imitation.pt", {"command": "train it"})
@@ -291,14 +291,14 @@ def test_ship_needs_a_recorded_table2_and_keeps_it(tmp_path):
         IM.ship(src, tmp_path / "shipped.pt")  # no Table II yet: nothing written
     assert not (tmp_path / "shipped.pt").exists()
     card = read_card(src)
-    card["metrics"] = {"table2": {"episodes_per_scene": 100, "imitation": {"apartments": {"success_rate": 0.35}}}}
-    write_card(src, card)  # what `autophoto evaluate --record-cards` does: the JSON card only
+    t2 = {"episodes_per_scene": 100, "imitation": {"apartments": {"success_rate": 0.35}}}
+    write_card(src, card.replace(metrics={"table2": t2}))  # what `autophoto evaluate --record-cards` does: the JSON card only
     out = IM.ship(src, tmp_path / "shipped.pt", notes="why", choices_made_on="apartments/val")
     back = IM.load_policy(out)  # verified against the new card's checksum
     shipped = read_card(out)
-    assert shipped["metrics"]["table2"]["episodes_per_scene"] == 100 and back.card["metrics"] == shipped["metrics"]
-    assert shipped["notes"] == "why" and shipped["choices_made_on"] == "apartments/val"
-    assert shipped["command"] == "train it"
+    assert shipped.metrics["table2"]["episodes_per_scene"] == 100 and back.card["metrics"] == shipped.metrics
+    assert shipped.notes == "why" and shipped.choices_made_on == "apartments/val"
+    assert shipped.command == "train it" and shipped.kind == "imitation" and shipped.artifact == "shipped.pt"
     for a, b in zip(IM.load_policy(src).state_dict().values(), back.state_dict().values()):
         assert torch.equal(a, b)
     with pytest.raises(ValueError, match="already"):

@@ -19,11 +19,12 @@ import pytest
 import torch
 
 import autophoto  # noqa: F401
-from autophoto._io import SHIPPED_DIR, ArtifactError, sha256_file, verify_artifact
+from autophoto._io import ArtifactError, sha256_file
 from autophoto.aesthetics.model import load_weights
 from autophoto.agents import network, ppo
 from autophoto.agents.imitation import load_policy
 from autophoto.agents.ppo import CheckpointError
+from autophoto.cards import SHIPPED_DIR, read_card, verify_artifact
 
 SHIPPED = sorted(p for p in SHIPPED_DIR.iterdir() if p.suffix == ".pt")
 LOADERS = {"aesthetic-cpu.pt": load_weights, "aesthetic-cpu-ven.pt": load_weights, "agent-cpu.pt": ppo.load_agent,
@@ -117,7 +118,7 @@ def test_every_shipped_artifact_has_a_card_with_its_sha256(path):
     card = json.loads(path.with_suffix(".json").read_text())
     assert card["sha256"] == sha256_file(path)
     assert card["command"].startswith("autophoto ")  # what regenerates it
-    assert verify_artifact(path) == card
+    assert verify_artifact(path) == read_card(path) and read_card(path).sha256 == card["sha256"]
 
 
 def test_every_shipped_artifact_has_a_loader_here():
@@ -142,9 +143,9 @@ def test_a_corrupt_copy_of_a_shipped_artifact_is_refused(path, tmp_path):
 
 
 def test_a_shipped_artifact_whose_card_lost_its_checksum_is_refused(tmp_path, monkeypatch):
-    import autophoto._io as io_mod
+    import autophoto.cards as cards_mod
 
-    monkeypatch.setattr(io_mod, "SHIPPED_DIR", tmp_path)
+    monkeypatch.setattr(cards_mod, "SHIPPED_DIR", tmp_path)
     copy = tmp_path / "aesthetic-cpu.pt"
     shutil.copyfile(SHIPPED_DIR / copy.name, copy)
     card = json.loads((SHIPPED_DIR / "aesthetic-cpu.json").read_text())

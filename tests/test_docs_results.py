@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from autophoto._io import read_card
+from autophoto.cards import read_card
 from autophoto.evaluation import protocol as P
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -27,7 +27,7 @@ def test_table2_page_holds_the_shipped_table_its_places_and_its_commands():
     text = page("table2.md")
     assert P.table2_markdown(T2) in text
     assert P.table2_places_markdown(T2) in text
-    for command in read_card(P.shipped_table2_path())["command"].split(" && "):
+    for command in read_card(P.shipped_table2_path()).command.split(" && "):
         assert command in text, command
     assert "](../table2.png)" in text and (ROOT / "docs" / "table2.png").read_bytes()[:4] == b"\x89PNG"
 
@@ -41,7 +41,7 @@ def test_table2_page_holds_the_per_mood_breakdown_of_the_shipped_table():
 
 
 def test_study_page_states_the_agents_study_from_its_card():
-    s = read_card(ROOT / "autophoto" / "weights" / "agent-cpu.json")["metrics"]["preference_study"]
+    s = read_card(ROOT / "autophoto" / "weights" / "agent-cpu.json").metrics["preference_study"]
     row = f"**{s['mean']:.3f} ± {s['se']:.3f}** | {s['n_judgements']} | {s['n_kept']} | {s['t']:.1f} |"
     text = page("study.md")
     assert row in text, row

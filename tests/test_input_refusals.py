@@ -396,7 +396,8 @@ def test_valid_results_files_validate(tmp_path, capsys):
     import json
     from pathlib import Path
 
-    from autophoto._io import load_results_file, read_json_gz
+    from autophoto._io import read_json_gz
+    from autophoto.cards import load_results_file
     from autophoto.evaluation.protocol import shipped_table2_path
     from autophoto.evaluation.results import check_poses_in_scenes, check_results, read_results
 

@@ -81,7 +81,7 @@ def test_the_readme_links_every_docs_page_and_its_links_hold():
 
 
 def test_the_results_table_is_the_shipped_table_and_its_page_holds_every_number():
-    from autophoto._io import read_card
+    from autophoto.cards import read_card
     from autophoto.evaluation import protocol as P
 
     results = section(README, "## Results")
@@ -97,7 +97,7 @@ def test_the_results_table_is_the_shipped_table_and_its_page_holds_every_number(
     assert numbers and [n for n in numbers if n not in page] == []
     # the command beside the table is the one the card records for the AutoPhoto row, and the page
     # gives them all (three evaluations, then the same three for the homes run again)
-    commands = read_card(P.shipped_table2_path())["command"].split(" && ")
+    commands = read_card(P.shipped_table2_path()).command.split(" && ")
     ours = [c for c in commands if "--methods autophoto" in c]
     assert len(commands) == 6 and len(ours) == 2 and ours[0] in results
     assert all(c in page for c in commands)

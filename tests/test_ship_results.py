@@ -1,4 +1,4 @@
-"""Shipping a results table (autophoto._io.ship_results / load_shipped_results and
+"""Shipping a results table (autophoto.cards.ship_results / load_shipped_results and
 tools/ship_ablations.py): gzipped JSON with a card that holds its checksum, read back only after
 the check, refused when corrupt, of another kind, unfinished or made in quick mode."""
 
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from autophoto import _io
+from autophoto import _io, cards
 from autophoto._io import ArtifactError
 from autophoto.aesthetics import loss_ablation as L
 from autophoto.evaluation import ablate as A
@@ -29,21 +29,22 @@ def _tool():
 def test_a_shipped_results_file_round_trips_verified_and_refuses_corruption_and_other_kinds(tmp_path):
     dest = tmp_path / "t.gz"
     res = {"kind": "demo", "rows": [1, 2, 3]}
-    _io.ship_results(json.dumps(res), dest, {"command": "make it", "config": {}})
+    cards.ship_results(json.dumps(res), dest, {"command": "make it", "config": {}}, "table3")
     card = json.loads((tmp_path / "t.json").read_text())
     assert card["artifact"] == "t.gz" and card["sha256"] == _io.sha256_file(dest) and card["command"] == "make it"
+    assert card["kind"] == "table3" and card["schema"] == cards.SCHEMA
     assert dest.read_bytes()[:2] == b"\x1f\x8b"
-    assert _io.load_shipped_results(dest, kind="demo") == res
+    assert cards.load_shipped_results(dest, kind="demo") == res
     with pytest.raises(ValueError, match="holds 'demo' results, not 'table3'"):
-        _io.load_shipped_results(dest, kind="table3")
-    assert _io.load_shipped_results(tmp_path / "none.gz") is None
+        cards.load_shipped_results(dest, kind="table3")
+    assert cards.load_shipped_results(tmp_path / "none.gz") is None
     data = bytearray(dest.read_bytes())
     data[-10] ^= 0xFF
     dest.write_bytes(bytes(data))
     with pytest.raises(ArtifactError, match="does not match its card"):
-        _io.load_shipped_results(dest)
+        cards.load_shipped_results(dest)
     with pytest.raises(ValueError, match="ends in .gz"):
-        _io.ship_results("{}", tmp_path / "t2.json", {})
+        cards.ship_results("{}", tmp_path / "t2.json", {}, "table2")
 
 
 def test_gzipped_json_is_bounded_when_inflated(tmp_path):

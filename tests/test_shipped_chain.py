@@ -11,9 +11,9 @@ import json
 import pytest
 
 import autophoto  # noqa: F401
-from autophoto._io import read_card
 from autophoto.aesthetics.model import Scorer, load_weights
 from autophoto.agents.ppo import AgentConfig, load_agent
+from autophoto.cards import read_card
 from autophoto.env import settings
 from autophoto.env.config import RETIRED, EnvConfig
 from autophoto.env.photo_env import default_scorer, scorer_for
@@ -28,7 +28,7 @@ def test_the_chain_is_complete_and_carded():
         assert path.parent == WEIGHTS_DIR and path.is_file() and path.with_suffix(".json").is_file(), kind
         assert shipped(kind) == path
         card = read_card(path)
-        assert card["made_in_world"] == 2 and RETIRED_AT in card["history"], kind
+        assert card.made_in_world == 2 and RETIRED_AT in card.history, kind
     assert len(set(SHIPPED_CHAIN.values())) == 4
     with pytest.raises(ValueError, match="unknown shipped artifact 'policy'.*aesthetic"):
         shipped("policy")
@@ -47,7 +47,7 @@ def test_the_chain_is_bound_together():
     from autophoto.agents.imitation import ImitationConfig
 
     for kind, cls in (("agent", AgentConfig), ("imitation", ImitationConfig)):  # the paper's env
-        env = cls.from_json(read_card(shipped(kind))["config"]).env
+        env = cls.from_json(read_card(shipped(kind)).config).env
         assert env == EnvConfig(scenes=tuple(("apartments", s) for s in range(32))), kind
 
 

@@ -11,8 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from autophoto._io import ArtifactError, read_card, verify_artifact
+from autophoto._io import ArtifactError
 from autophoto.aesthetics import loss_ablation as L
+from autophoto.cards import read_card, verify_artifact
 
 ROOT = Path(__file__).resolve().parents[1]
 RES = L.load_loss_ablation()
@@ -41,13 +42,14 @@ def test_it_is_the_grid_the_code_defines():
 
 def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
     card = read_card(L.SHIPPED_LOSS_ABLATION)
-    assert card["command"].startswith("autophoto aesthetics ablate-loss") and "world" not in card["command"]
-    assert card["data"]["missing"] == [] and card["seed"] == 0
+    assert card.kind == "loss-ablation"
+    assert card.command.startswith("autophoto aesthetics ablate-loss") and "world" not in card.command
+    assert card.data["missing"] == [] and card.seed == 0
     for name, row in RES["variants"].items():
-        assert card["metrics"]["table1"][name] == row["table1"], name
+        assert card.metrics["table1"][name] == row["table1"], name
     for sp in L.LOSS_ABLATION_SPLITS:
-        assert card["metrics"]["markdown"][sp] == L.loss_ablation_markdown(RES, sp)
-    assert card["metrics"]["effects_markdown"] == L.loss_ablation_effects(RES)
+        assert card.metrics["markdown"][sp] == L.loss_ablation_markdown(RES, sp)
+    assert card.metrics["effects_markdown"] == L.loss_ablation_effects(RES)
     from conftest import corrupted_copy
 
     copy = corrupted_copy(L.SHIPPED_LOSS_ABLATION, tmp_path)
@@ -57,7 +59,7 @@ def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
 
 def test_the_results_page_gives_the_files_tables_the_command_and_the_figure():
     section = (ROOT / "docs" / "results" / "loss-ablation.md").read_text(encoding="utf-8")
-    assert read_card(L.SHIPPED_LOSS_ABLATION)["command"] in section
+    assert read_card(L.SHIPPED_LOSS_ABLATION).command in section
     for sp in L.LOSS_ABLATION_SPLITS:
         assert L.loss_ablation_markdown(RES, sp) in section, sp
     assert L.loss_ablation_effects(RES) in section

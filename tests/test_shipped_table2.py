@@ -9,7 +9,8 @@ import json
 
 import pytest
 
-from autophoto._io import ArtifactError, read_card, verify_artifact
+from autophoto._io import ArtifactError
+from autophoto.cards import read_card, verify_artifact
 from autophoto.evaluation import protocol as P
 from autophoto.paths import shipped
 
@@ -46,19 +47,19 @@ def test_it_agrees_with_the_cards_of_what_it_measured():
 
     assert T2["config"]["scorer_hash"] == default_scorer().hash
     for kind, method in (("agent", "autophoto"), ("imitation", "imitation")):
-        card = read_card(shipped(kind))["metrics"]["table2"][method]
+        card = read_card(shipped(kind)).metrics["table2"][method]
         for fam in ("apartments", "lofts"):
             assert T2["methods"][method]["families"][fam]["success_rate"] == pytest.approx(
                 card[fam]["success_rate"]), (kind, fam)
     own = read_card(P.shipped_table2_path())
-    assert own["metrics"]["table2"]["autophoto"]["lofts"]["n"] == 1800 and own["command"].count("autophoto evaluate") == 6
+    assert own.metrics["table2"]["autophoto"]["lofts"]["n"] == 1800 and own.command.count("autophoto evaluate") == 6
 
 
 def test_a_corrupt_copy_is_refused_before_it_is_read(tmp_path):
     src = P.shipped_table2_path()
     from conftest import corrupted_copy
 
-    assert verify_artifact(src, required=True)["artifact"] == src.name
+    assert verify_artifact(src, required=True).artifact == src.name
     copy = corrupted_copy(src, tmp_path)
     with pytest.raises(ArtifactError, match="does not match its card"):
         verify_artifact(copy, required=True)
@@ -90,7 +91,7 @@ def test_every_record_says_whether_its_capture_beats_the_whole_homes_threshold()
     for m, v in T2["methods"].items():
         for fam, s in v["families"].items():
             assert 0.0 <= s["success_scene_rate"] <= 1.0 and s["mean_distance_m"] >= 0.0, (m, fam)
-    assert "above scene-wide tau" in read_card(P.shipped_table2_path())["metrics"]["places_markdown"]
+    assert "above scene-wide tau" in read_card(P.shipped_table2_path()).metrics["places_markdown"]
 
 
 @pytest.mark.slow

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autophoto._io import ArtifactError, read_card, verify_artifact
+from autophoto._io import ArtifactError
+from autophoto.cards import read_card, verify_artifact
 from autophoto.evaluation import ablate as A
 from autophoto.evaluation.protocol import scene_keys
 from autophoto.paths import SHIPPED_AESTHETIC
@@ -58,12 +59,12 @@ def test_it_is_the_grid_the_code_defines():
 
 def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
     card = read_card(A.SHIPPED_TABLE3)
-    assert card["command"].startswith("autophoto ablate --preset cpu") and "world" not in card["command"]
-    assert card["data"]["missing"] == [] and card["seed"] == {"train": 0, "spread": 1, "eval": 0}
-    assert card["metrics"]["markdown"] == A.table3_markdown(T3)
+    assert card.command.startswith("autophoto ablate --preset cpu") and "world" not in card.command
+    assert card.data["missing"] == [] and card.seed == {"train": 0, "spread": 1, "eval": 0}
+    assert card.metrics["markdown"] == A.table3_markdown(T3)
     for name, row in T3["variants"].items():
         for fam, f in row["families"].items():
-            assert card["metrics"]["table3"][name][fam]["success_rate"] == f["success_rate"], (name, fam)
+            assert card.metrics["table3"][name][fam]["success_rate"] == f["success_rate"], (name, fam)
     from conftest import corrupted_copy
 
     copy = corrupted_copy(A.SHIPPED_TABLE3, tmp_path)
@@ -73,7 +74,7 @@ def test_the_card_is_checked_first_and_holds_the_files_numbers(tmp_path):
 
 def test_the_results_page_gives_the_table_the_command_and_the_figure():
     section = (ROOT / "docs" / "results" / "table3.md").read_text(encoding="utf-8")
-    assert read_card(A.SHIPPED_TABLE3)["command"] in section
+    assert read_card(A.SHIPPED_TABLE3).command in section
     assert A.table3_markdown(T3) in section and A.table3_drops_markdown(T3) in section
     assert A.table3_seeds_markdown(T3) in section
     for png in ("table3.png", "table3_moves.png", "table3_headings.png"):
@@ -90,10 +91,10 @@ def test_the_shipped_agents_are_the_tables_points():
         path = A.shipped_agent_path(v)
         card = read_card(path)
         # the card's config (the flat form it was shipped with) migrated: the grid's point
-        assert AgentConfig.from_json(card["config"]) == A.agent_config(CFG, v, 0), v
-        assert card["steps"] >= CFG.agent.total_steps and card["aesthetic_hash"] == h == load_agent(path).scorer_hash, v
-        assert card["metrics"]["table3"]["families"] == T3["variants"][v]["seeds"]["0"]["families"], v
-        assert card["command"] == f"{read_card(A.SHIPPED_TABLE3)['command']} --only {v}", v
+        assert AgentConfig.from_json(card.config) == A.agent_config(CFG, v, 0), v
+        assert card.steps >= CFG.agent.total_steps and card.aesthetic_hash == h == load_agent(path).scorer_hash, v
+        assert card.metrics["table3"]["families"] == T3["variants"][v]["seeds"]["0"]["families"], v
+        assert card.command == f"{read_card(A.SHIPPED_TABLE3).command} --only {v}", v
         assert A.point_agent(CFG, v, 0, ROOT / "runs" / "no-such-grid", train=False).scorer_hash == h
 
 

@@ -38,7 +38,7 @@ def _figure(draw, path) -> None:
 
 
 def _table3(a) -> int:
-    from autophoto._io import ship_results
+    from autophoto.cards import ship_results
     from autophoto.evaluation import ablate as A
     from autophoto.runs import plain
     from autophoto.versions import versions
@@ -67,7 +67,7 @@ def _table3(a) -> int:
     if unknown:
         raise SystemExit(f"--agents {', '.join(unknown)}: not finished in {grid}; finished: "
                          f"{', '.join(t3['variants']) or 'none'}")
-    ship_results(json.dumps(t3, indent=1, allow_nan=False), dest, card)
+    ship_results(json.dumps(t3, indent=1, allow_nan=False), dest, card, "table3")
     for v in agents:
         _ship_agent(a, cfg, grid, v, t3["variants"][v])
     if a.figure:  # the README's figures: the bars, and beside them the move mix (<figure>_moves.png) and
@@ -107,8 +107,8 @@ def _ship_agent(a, cfg, grid, variant, row) -> None:
 
 
 def _loss(a) -> int:
-    from autophoto._io import ship_results
     from autophoto.aesthetics import loss_ablation as L
+    from autophoto.cards import ship_results
     from autophoto.versions import versions
 
     path = Path(a.grid)
@@ -133,7 +133,7 @@ def _loss(a) -> int:
                         "markdown": {sp: L.loss_ablation_markdown(res, sp) for sp in cfg["splits"]},
                         "effects_markdown": L.loss_ablation_effects(res) if "rank" in res["variants"] else ""},
             "versions": versions(), "notes": a.notes}
-    ship_results(json.dumps(res, indent=1, allow_nan=False), dest, card)
+    ship_results(json.dumps(res, indent=1, allow_nan=False), dest, card, "loss-ablation")
     if a.figure:
         from autophoto.viz.aesthetics import loss_ablation_bars
 

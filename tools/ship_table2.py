@@ -29,7 +29,8 @@ def main(argv=None) -> int:
     ap.add_argument("--bank-cache", default=None, help="the evaluation's view banks (default: the package's cache)")
     a = ap.parse_args(argv)
 
-    from autophoto._io import read_card, sha256_file, write_card
+    from autophoto._io import gzip_text, sha256_file
+    from autophoto.cards import read_card, ship
     from autophoto.env.photo_env import default_scorer
     from autophoto.evaluation import protocol as P
     from autophoto.paths import BANK_CACHE
@@ -42,8 +43,8 @@ def main(argv=None) -> int:
         if merged is None:
             raise SystemExit("no shipped Table II to ship again")
         old = read_card(P.shipped_table2_path())
-        commands, parts = old["command"].split(" && "), old["data"]["parts"]
-        notes = old.get("notes", "") if a.notes is None else a.notes
+        commands, parts = old.command.split(" && "), old.data["parts"]
+        notes = (old.notes or "") if a.notes is None else a.notes
     else:
         if not a.results or len(a.command) != len(a.results):
             raise SystemExit(f"give one --command per results file ({len(a.results)} files, {len(a.command)} commands)")
@@ -58,12 +59,10 @@ def main(argv=None) -> int:
         for r in recs:
             r.pop("trajectory", None)  # the paths are the bulk of the file; the records keep start and final poses
     dest = P.shipped_table2_path()
-    P.save_results(merged, dest)
     metrics = {m: {f: {k: s[k] for k in ("n", "success_rate", "success_se", "median_steps", "forced_capture_rate",
                                          "mean_distance_m", "success_scene_rate", "success_scene_se")}
                    for f, s in v["families"].items()} for m, v in merged["methods"].items()}
-    card = {"artifact": dest.name,
-            "what": "Table II of the shipped chain: every method from the same seeded starts, "
+    card = {"what": "Table II of the shipped chain: every method from the same seeded starts, "
                     "gzipped results JSON (autophoto.evaluation.protocol.load_results reads it; "
                     "load_shipped_table2 checks it against this card first); episode records without trajectories",
             "command": " && ".join(commands),
@@ -73,7 +72,7 @@ def main(argv=None) -> int:
             "metrics": {"table2": metrics, "markdown": P.table2_markdown(merged),
                         "places_markdown": P.table2_places_markdown(merged)},
             "versions": versions(), "notes": notes}
-    write_card(dest, card)
+    ship("table2", gzip_text(P.dumps_results(merged)), dest, card)  # the bytes P.save_results writes
     print(P.table2_markdown(merged))
     print(P.table2_places_markdown(merged))
     print(f"{dest} ({dest.stat().st_size / 1e6:.2f} MB) and its card {dest.with_suffix('.json').name}")

@@ -200,7 +200,7 @@ def load_loss_ablation(path=None) -> dict | None:
     """The shipped loss-ablation results (:data:`SHIPPED_LOSS_ABLATION`, checked against its card
     first), or those at ``path`` (a grid's ``loss_ablation.json``, or a shipped-style ``.gz``);
     None where there are none."""
-    from .._io import load_results_file
+    from ..cards import load_results_file
 
     d, path = load_results_file(path, SHIPPED_LOSS_ABLATION)
     if d is None:

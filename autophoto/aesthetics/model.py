@@ -31,7 +31,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .._io import verify_artifact
+from ..cards import plain_json, verify_artifact
 from ..constants import IMAGENET_MEAN, IMAGENET_STD, PAPER_IMAGE_SIZE
 from ..errors import InputError, InputTypeError, MissingFileError, load_error
 
@@ -375,24 +375,6 @@ def preprocess(images, preset: str | ModelPreset, device=None) -> torch.Tensor:
 
 
 # --- Checkpoints -----------------------------------------------------------------------------
-def _check_card(obj, path="card"):
-    # exact types: subclasses such as torch's TorchVersion (a str) are refused by weights_only loading
-    if obj is None or type(obj) in (bool, int, float, str):
-        return
-    if isinstance(obj, (list, tuple)):
-        for i, v in enumerate(obj):
-            _check_card(v, f"{path}[{i}]")
-        return
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            if not isinstance(k, str):
-                raise InputTypeError(f"{path}: keys must be str, got {k!r}")
-            _check_card(v, f"{path}[{k!r}]")
-        return
-    raise InputTypeError(f"{path}: only None/bool/int/float/str/list/dict values can be stored "
-                         f"(loadable with weights_only=True), got {type(obj).__name__}")
-
-
 def _model_preset(model: AestheticNet) -> ModelPreset | None:
     p = getattr(model, "preset", None)
     if p is None and model.preset_name in PRESETS:
@@ -400,20 +382,13 @@ def _model_preset(model: AestheticNet) -> ModelPreset | None:
     return p
 
 
-def save_weights(model: AestheticNet, path, card: dict | None = None, fp16: bool = True) -> Path:
-    """Write ``model`` to ``path`` atomically (temp file in the same folder + ``os.replace``).
-
-    The file is a plain dict ``{"format", "preset", "preset_spec", "width", "state_dict",
-    "card"}`` that ``torch.load(..., weights_only=True)`` reads. With ``fp16`` the floating
-    tensors (BN buffers included) are stored as float16, integer buffers
-    (``num_batches_tracked``) unchanged. ``card`` (a model card: data, steps, metrics) may hold
-    only None/bool/int/float/str/list/dict values.
-    """
+def weights_payload(model: AestheticNet, card: dict | None = None, fp16: bool = True) -> dict:
+    """What a weights file of ``model`` holds (see :func:`save_weights`); ``torch.save`` it."""
     if not isinstance(model, AestheticNet):
         raise InputTypeError(f"expected an AestheticNet, got {type(model).__name__}")
     if card is not None and not isinstance(card, dict):
         raise InputTypeError(f"card must be a dict or None, got {type(card).__name__}")
-    _check_card(card)
+    card = None if card is None else plain_json(card, "card")  # what weights_only loading reads back
     sd = {}
     for k, v in model.state_dict().items():
         v = v.detach().to("cpu")
@@ -429,8 +404,21 @@ def save_weights(model: AestheticNet, path, card: dict | None = None, fp16: bool
         "state_dict": sd,
         "card": card,
     }
+    return payload
+
+
+def save_weights(model: AestheticNet, path, card: dict | None = None, fp16: bool = True) -> Path:
+    """Write ``model`` to ``path`` atomically (temp file in the same folder + ``os.replace``).
+
+    The file is a plain dict ``{"format", "preset", "preset_spec", "width", "state_dict",
+    "card"}`` that ``torch.load(..., weights_only=True)`` reads. With ``fp16`` the floating
+    tensors (BN buffers included) are stored as float16, integer buffers
+    (``num_batches_tracked``) unchanged. ``card`` (a model card: data, steps, metrics) may hold
+    only JSON values (None/bool/int/float/str/list/dict; a tuple is stored as a list).
+    """
     from .._io import atomic_write
 
+    payload = weights_payload(model, card, fp16)
     return atomic_write(path, lambda f: torch.save(payload, f))
 
 

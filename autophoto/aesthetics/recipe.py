@@ -163,12 +163,14 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
     (default ``run_dir/ven``; False: ours only). ``notes``: ``{"ours": text, "VEN-like": text}``
     added to the cards as ``notes`` (how the run went, e.g. a wall time measured on a shared
     CPU). ``name``: the shipped file's stem for ours (default ``aesthetic-{preset}``). ``splits``: held-out splits for
-    Table I ('val', 'test', 'lofts'); the card's ``table1`` is that of 'test'."""
-    import shutil
+    Table I ('val', 'test', 'lofts'); the card's ``table1`` is that of 'test'. Each file is
+    written by :func:`autophoto.cards.ship` (never over a file autophoto did not ship)."""
+    import torch
 
-    from .._io import write_card
+    from .._io import atomic_write
+    from ..cards import ship as ship_artifact
     from .evaluate import format_table
-    from .model import load_weights, save_weights
+    from .model import load_weights, weights_payload
 
     run_dir = Path(run_dir)
     data_root = Path(data_root) if data_root else run_dir / "data"
@@ -208,8 +210,9 @@ def ship(run_dir, data_root=None, dest=None, preset: str = "cpu", progress: bool
         card["heldout"] = {"ava": str(data_root / "ava-test"), "cpc": str(data_root / "cpc-test"),
                            "split": TEST_SPLIT, "sizes": HELDOUT,
                            "splits": {sp: HELDOUT_SPLITS[sp][0] for sp in splits}}
-        out = dest / f"{names[key]}.pt"
-        save_weights(model, out, card=card)
-        write_card(out, card)  # the JSON card, with the file's SHA-256
-    shutil.copyfile(run_dir / "ours" / "train_log.csv", dest / f"{names['ours']}-train_log.csv")
+        # the card inside the file is the JSON card less its SHA-256 (which it cannot hold)
+        ship_artifact("aesthetic", lambda f, embedded, m=model: torch.save(weights_payload(m, embedded), f),
+                      dest / f"{names[key]}.pt", card)
+    log = (run_dir / "ours" / "train_log.csv").read_bytes()
+    atomic_write(dest / f"{names['ours']}-train_log.csv", lambda f: f.write(log))
     return res

@@ -27,7 +27,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -37,6 +36,8 @@ import numpy as np
 import torch
 
 from .._io import atomic_write
+from ..cards import SCHEMA as CARD_SCHEMA
+from ..cards import plain_json, write_card
 from ..constants import AES_BATCH_SIZE, AES_LAMBDA, AES_LAMBDA_EXPO, AES_LAMBDA_SIM, AES_TRAIN_ITERS
 from ..errors import InputError, MissingFileError, RunExistsError, load_error  # noqa: F401 - re-exported
 from ..runs import CONFIG_FILE, VERSIONS_FILE, RunDir, write_text
@@ -310,15 +311,16 @@ def train(cfg: TrainConfig, cpc, ava=None, out: str | Path = "runs/aesthetic", r
     _write_log(out / "train_log.csv", log)
     done = end >= cfg.iterations
     if done:
-        card = {"kind": "aesthetic-model", "mode": cfg.mode, "config": dataclasses.asdict(cfg), "iterations": end,
+        card = {"schema": CARD_SCHEMA, "kind": "aesthetic", "mode": cfg.mode, "config": dataclasses.asdict(cfg), "iterations": end,
                 **({"init": init_card} if init_card else {}),
                 "train_wall_s": round(wall, 1), "device": str(device), "versions": versions(),
                 "data": {"cpc": getattr(cpc, "describe", lambda: str(cpc))(),
                          "ava": getattr(ava, "describe", lambda: str(ava))() if ava is not None else None},
                 "final_loss": log[-1] if log else None,
                 "learning_curve": log[:: max(1, len(log) // 200)], **(card_extra or {})}
+        card = plain_json(card, "card", allow_nan=True)  # what the file and its card both hold
         save_weights(model.cpu(), weights, card=card)
-        write_text(out / (weights.stem + ".json"), json.dumps(card, indent=1, default=str))
+        write_card(weights, card)
     return TrainResult(out, weights, end, wall, log)
 
 

@@ -54,7 +54,8 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from .._io import atomic_write as _atomic_write
-from .._io import verify_artifact, write_card
+from ..cards import plain_json, read_card, verify_artifact
+from ..cards import ship as ship_artifact
 from ..constants import (
     CAPTURE_ACTION,
     IMITATION_DEMOS_PAPER,
@@ -87,11 +88,8 @@ BC_CHECKPOINT = "bc_checkpoint.pt"  # behaviour cloning's checkpoint in its out 
 
 # --- small helpers --------------------------------------------------------------------------
 def _json_clean(obj, what: str = "card"):
-    """``obj`` as plain JSON values (tuples become lists); TypeError when not serialisable."""
-    try:
-        return json.loads(json.dumps(obj, allow_nan=False))
-    except (TypeError, ValueError) as e:
-        raise InputTypeError(f"the {what} must hold only JSON values (None/bool/int/float/str/list/dict): {e}") from e
+    """``obj`` as plain JSON values (tuples become lists; no NaN); TypeError when not serialisable."""
+    return plain_json(obj, what, allow_nan=False)
 
 
 def _scene_keys(scenes) -> list[tuple[str, int]]:
@@ -646,8 +644,9 @@ def train_bc(demos: Demos, epochs: int = IMITATION_EPOCHS, lr: float = IMITATION
 # --- saving and loading ---------------------------------------------------------------------
 def save_policy(policy: BCPolicy, path, card: dict | None = None) -> Path:
     """Write ``policy`` atomically to ``path`` (fp16 state dict, obs_dim, n_actions and the card;
-    ``torch.load(weights_only=True)`` reads it) and its card as JSON beside it (``.json``). The
-    card (command, config, seed, data, metrics ...) gets the package versions if it lacks them."""
+    ``torch.load(weights_only=True)`` reads it) and its card as JSON beside it (``.json``), through
+    :func:`autophoto.cards.ship` (never over a file autophoto did not ship). The card (command,
+    config, seed, data, metrics ...) gets the package versions if it lacks them."""
     if not isinstance(policy, BCPolicy):
         raise InputTypeError(f"expected a BCPolicy, got {type(policy).__name__}")
     if card is not None and not isinstance(card, dict):
@@ -658,12 +657,12 @@ def save_policy(policy: BCPolicy, path, card: dict | None = None) -> Path:
     card = _json_clean(card)
     sd = {k: (v.detach().cpu().half() if v.is_floating_point() else v.detach().cpu()).clone().contiguous()
           for k, v in policy.state_dict().items()}
-    payload = {"format": POLICY_FORMAT, "obs_dim": policy.obs_dim, "n_actions": policy.n_actions,
-               "state_dict": sd, "card": card}
-    path = Path(path)
-    _atomic_write(path, lambda f: torch.save(payload, f))
-    write_card(path, card)  # the JSON card beside it, with the file's SHA-256
-    return path
+
+    def write(f, embedded: dict) -> None:  # the card inside the file: the JSON card less its SHA-256
+        torch.save({"format": POLICY_FORMAT, "obs_dim": policy.obs_dim, "n_actions": policy.n_actions,
+                    "state_dict": sd, "card": embedded}, f)
+
+    return ship_artifact("imitation", write, Path(path), card)
 
 
 def load_policy(path, map_location="cpu") -> BCPolicy:
@@ -892,10 +891,9 @@ def ship(src, dest, notes: str | None = None, choices_made_on: str | None = None
     src, dest = Path(src), Path(dest)
     if src.resolve() == dest.resolve():
         raise InputError(f"{src} is already at {dest}: ship a run's imitation.pt into another path")
-    from .._io import read_card
-
     policy = load_policy(src)
-    card = {**(policy.card or {}), **(read_card(src) or {})}  # the JSON card holds what evaluate recorded
+    recorded = read_card(src, required=False)  # the JSON card holds what evaluate recorded
+    card = {**(policy.card or {}), **(recorded.to_json() if recorded is not None else {})}
     t2 = (card.get("metrics") or {}).get("table2")
     if not t2 or "imitation" not in t2:
         raise InputError(f"{src}'s card has no Table II: record it first with autophoto evaluate --methods imitation "

@@ -28,7 +28,8 @@ import torch
 import torch.nn as nn
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from .._io import MAX_JSON_GZ_BYTES, atomic_write, temp_name, verify_artifact
+from .._io import MAX_JSON_GZ_BYTES, atomic_write, temp_name
+from ..cards import verify_artifact
 from ..constants import N_ACTIONS, N_ACTIONS_REDUCED, POLICY_HEAD, POLICY_LSTM, POLICY_PRE_LSTM, POLICY_TRUNK
 from ..errors import CheckpointError, load_error  # noqa: F401 - re-exported
 
@@ -183,12 +184,18 @@ def _save_torch(path, payload: dict) -> Path:
     return atomic_write(path, lambda f: torch.save(payload, f))
 
 
-def save_agent_file(policy, path, scorer_hash: str | None = None, fp16: bool = True) -> Path:
-    """Write ``policy`` as an agent file (:data:`AGENT_FORMAT`), atomically."""
+def agent_file_payload(policy, scorer_hash: str | None = None, fp16: bool = True) -> dict:
+    """What an agent file (:data:`AGENT_FORMAT`) of ``policy`` holds: its spec, the aesthetic
+    model's hash and its weights (fp16 with ``fp16``); ``torch.save`` it."""
     sd = {k: (v.detach().cpu().half() if fp16 and v.is_floating_point() else v.detach().cpu()).clone()
           for k, v in policy.state_dict().items()}
-    return _save_torch(path, {"format": AGENT_FORMAT, "spec": spec_of(policy).to_json(),
-                              "scorer_hash": None if scorer_hash is None else str(scorer_hash), "state_dict": sd})
+    return {"format": AGENT_FORMAT, "spec": spec_of(policy).to_json(),
+            "scorer_hash": None if scorer_hash is None else str(scorer_hash), "state_dict": sd}
+
+
+def save_agent_file(policy, path, scorer_hash: str | None = None, fp16: bool = True) -> Path:
+    """Write ``policy`` as an agent file (:data:`AGENT_FORMAT`), atomically."""
+    return _save_torch(path, agent_file_payload(policy, scorer_hash, fp16))
 
 
 def _np_rng_state() -> dict:

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from ..cards import record_metrics  # noqa: F401 - re-exported (autophoto.cards holds it)
 from ..constants import (
     PPO_CLIP_RANGE,
     PPO_ENT_COEF,
@@ -676,7 +677,7 @@ def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name
     checkpoint (``latest.pt``, ``final.pt``) or an SB3 zip, which is read through its
     ``policy.pth`` tensors only. Nothing is unpickled; a file with a card is first checked
     against the card's SHA-256. Clear errors for a missing, corrupt or foreign file."""
-    from .._io import read_card
+    from ..cards import read_card
 
     if path is None:
         path = shipped("agent")
@@ -686,8 +687,8 @@ def load_agent(path=None, device: str = "cpu", deterministic: bool = False, name
                                "or pass --agent PATH")
     policy, scorer_hash = network.read_agent_file(path)
     if scorer_hash is None:
-        card = read_card(path)
-        scorer_hash = card.get("aesthetic_hash") if card else _run_scorer_hash(path)
+        card = read_card(path, required=False)
+        scorer_hash = getattr(card, "aesthetic_hash", None) if card else _run_scorer_hash(path)
     return PPOAgent(policy.to(device), name=name, deterministic=deterministic, scorer_hash=scorer_hash)
 
 
@@ -740,8 +741,13 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
 
     Re-shipping the same run (same command, steps and aesthetic model) keeps the metrics and
     notes already recorded in ``dest``'s card; a new run starts with ``metrics`` (default none:
-    record its Table II with ``autophoto evaluate --record-cards``) and ``notes``."""
-    from .._io import read_card, read_json, write_card
+    record its Table II with ``autophoto evaluate --record-cards``) and ``notes``. Written by
+    :func:`autophoto.cards.ship` (never over a file autophoto did not ship)."""
+    import torch
+
+    from .._io import read_json
+    from ..cards import read_card
+    from ..cards import ship as ship_artifact
 
     run_dir, dest = Path(run_dir), Path(dest)
     cfg = AgentConfig.from_json(read_json(run_dir / "config.json", "configuration of a training run"))
@@ -764,13 +770,11 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
     elif source_run is not None:
         raise InputError(f"source_run is for a fine-tune, but {run_dir} was trained from scratch")
     step = max(1, len(curve) // 150)
-    old = read_card(dest) or {}
+    old = read_card(dest, required=False)
     command = command or f"autophoto train --preset {cfg.preset} --out {run_dir}"
-    same_run = (old.get("command"), old.get("steps"), old.get("aesthetic_hash")) == (
+    same_run = old is not None and (old.command, getattr(old, "steps", None), getattr(old, "aesthetic_hash", None)) == (
         command, steps, state.get("scorer_hash"))
-    if not same_run:
-        old = {}
-    network.save_agent_file(policy, dest, scorer_hash=state.get("scorer_hash"))
+    old_metrics, old_notes = (old.metrics, old.notes) if same_run else ({}, None)
     card = {
         "artifact": dest.name,
         "what": _agent_what(network.spec_of(policy)),
@@ -785,7 +789,7 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
         "aesthetic_model": str(aesthetic_model),
         "aesthetic_hash": state.get("scorer_hash"),
         "learning_curve": curve[::step] + ([curve[-1]] if curve and (len(curve) - 1) % step else []),
-        "metrics": metrics if metrics is not None else old.get("metrics", {}),
+        "metrics": metrics if metrics is not None else old_metrics,
         "versions": package_versions(),
     }
     if choices_made_on:
@@ -794,20 +798,10 @@ def ship(run_dir, dest=SHIPPED_AGENT, metrics: dict | None = None, command: str 
         card["init_from"] = {k: init[k] for k in ("path", "sha256", "num_timesteps") if k in init}
         if source_run is not None:
             card["init_from"]["run"] = str(source_run)
-    if notes or old.get("notes"):
-        card["notes"] = str(notes or old["notes"])
-    write_card(dest, card)
-    return dest
-
-
-def record_metrics(card_path, metrics: dict) -> None:
-    """Merge ``metrics`` (e.g. ``{'table2': ...}`` from ``autophoto evaluate``) into a card, atomically."""
-    from .._io import load_card
-
-    card_path = Path(card_path)
-    card = load_card(card_path)
-    card.setdefault("metrics", {}).update(metrics)
-    write_json(card_path, card)
+    if notes or old_notes:
+        card["notes"] = str(notes or old_notes)
+    payload = network.agent_file_payload(policy, scorer_hash=state.get("scorer_hash"))
+    return ship_artifact("agent", lambda f, _card: torch.save(payload, f), dest, card)
 
 
 __all__ = ["record_metrics", "AgentConfig", "PRESETS", "preset", "policy_kwargs", "make_env", "make_model", "train", "PPOAgent",

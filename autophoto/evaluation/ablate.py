@@ -301,20 +301,20 @@ def _shipped_point(cfg: AblationConfig, variant: str, seed: int) -> Path | None:
     point (the same agent config, trained to the budget, on the grid's aesthetic model)."""
     import json
 
-    from .._io import read_card
+    from ..cards import read_card
 
     path = shipped_agent_path(variant)
-    card = read_card(path) if path.is_file() else None
-    if not card:
+    card = read_card(path, required=False) if path.is_file() else None
+    if card is None:
         return None
     want = json.loads(json.dumps(agent_config(cfg, variant, seed).to_json()))
     try:  # a card of an earlier version holds the flat form: read by migrating it
-        got = AgentConfig.from_json(card.get("config") or {}).to_json()
+        got = AgentConfig.from_json(card.config).to_json()
     except (TypeError, ValueError):
         got = None
-    ok = got == want and int(card.get("steps", 0)) >= int(cfg.agent.total_steps)
+    ok = got == want and int(getattr(card, "steps", None) or 0) >= int(cfg.agent.total_steps)
     if ok and cfg.weights:
-        ok = Path(str(card.get("aesthetic_model", ""))).name == Path(cfg.weights).name
+        ok = Path(str(getattr(card, "aesthetic_model", None) or "")).name == Path(cfg.weights).name
     return path if ok else None
 
 
@@ -747,7 +747,7 @@ def load_shipped_table3(path=None) -> dict | None:
     Table III at ``path`` (an ``autophoto ablate`` folder's ``table3.json``, or a shipped-style
     ``.gz``), as :func:`table3` returns it; None where there is none. JSON only; a file that is
     not a Table III is refused."""
-    from .._io import load_results_file
+    from ..cards import load_results_file
 
     t3, path = load_results_file(path, SHIPPED_TABLE3)
     if t3 is None:

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import load_card
+from .. import cards
 from ..agents.common import check_scorer
 from ..constants import (
     ACTION_NAMES,
@@ -52,8 +52,8 @@ from ..constants import (
     VIEW_BANK_SIZE,
 )
 from ..env.config import EnvConfig
-from ..errors import InputError, InputTypeError
-from ..paths import BANK_CACHE, PACKAGE_DIR
+from ..errors import InputError, InputTypeError, MissingFileError
+from ..paths import BANK_CACHE, PACKAGE_DIR, shipped
 from ..runs import check_config, config_diff, write_text
 from ..versions import versions
 from .names import (  # noqa: F401  (re-exported: the names' old home)
@@ -351,10 +351,10 @@ def card_table2(results: Mapping, method: str, command: str) -> dict:
 STANDARD_SPLITS = ("apartments/test", "lofts/test")
 
 
-def standard_protocol(card: Mapping, path="card") -> dict:
-    """``{"scenes", "episodes_per_scene", "seed", "env_kwargs"}`` of the protocol whose numbers ``card`` keeps
-    (see :data:`STANDARD_SPLITS`)."""
-    metrics = card.get("metrics")
+def standard_protocol(card: cards.Card | Mapping, path="card") -> dict:
+    """``{"scenes", "episodes_per_scene", "seed", "env_kwargs"}`` of the protocol whose numbers ``card``
+    (a :class:`~autophoto.cards.Card`, or its JSON object) keeps (see :data:`STANDARD_SPLITS`)."""
+    metrics = card.metrics if isinstance(card, cards.Card) else card.get("metrics")
     t2 = metrics.get("table2") if isinstance(metrics, Mapping) else None
     t2 = t2 if isinstance(t2, Mapping) else {}
     eps, seed = t2.get("episodes_per_scene", EVAL_EPISODES_PER_SCENE), t2.get("seed", 0)
@@ -393,7 +393,7 @@ def check_card_record(card_path, config: Mapping, into_package: bool = False,
                          "and recording would replace its published numbers; record into the card of your own "
                          "run (--agent / --imitation PATH, its card beside it), or pass --into-package to "
                          "update the shipped card")
-    want = standard_protocol(load_card(card_path), card_path)
+    want = standard_protocol(cards.read_card(card_path), card_path)
     diff = _protocol_diff(config, want)
     if diff and not nonstandard:
         raise InputError(f"{card_path} keeps the numbers of the standard protocol "
@@ -401,6 +401,37 @@ def check_card_record(card_path, config: Mapping, into_package: bool = False,
                          f"seed {want['seed']}), but this "
                          f"evaluation has {'; '.join(diff)}; run the standard protocol, or pass "
                          "--record-nonstandard to record it anyway")
+
+
+def artifact_card(method: str, agent=None, imitation=None) -> Path:
+    """The card beside the artifact learned ``method`` is loaded from (``agent`` for
+    ``'autophoto'``, ``imitation`` for ``'imitation'``; default: the shipped one), which must exist."""
+    mine = agent if canonical_method(method) == "autophoto" else imitation
+    path = Path(mine or shipped("agent" if canonical_method(method) == "autophoto" else "imitation"))
+    card = cards.card_path(path)
+    if not card.exists():
+        raise MissingFileError(f"{card}: no card beside {path} to record the metrics in; write one first or drop "
+                               "--record-cards")
+    return card
+
+
+def record_targets(methods: Sequence[str], config: Mapping, agent=None, imitation=None,
+                   into_package: bool = False, nonstandard: bool = False) -> dict[str, Path]:
+    """``{method: card}`` of the learned ``methods`` (see :func:`artifact_card`), each read (a
+    broken card is said now, naming the file) and checked by :func:`check_card_record` to accept
+    the protocol ``config``: before any evaluation runs."""
+    from .methods import is_learned
+
+    targets = {m: artifact_card(m, agent, imitation) for m in methods if is_learned(m)}
+    for card in targets.values():
+        check_card_record(card, config, into_package=into_package, nonstandard=nonstandard)
+    return targets
+
+
+def record_table2(card, results: Mapping, method: str, command: str) -> cards.Card:
+    """Record ``method``'s Table II of ``results`` (:func:`card_table2`) into ``card``:
+    :func:`autophoto.cards.record_metrics`; returns the card written."""
+    return cards.record_metrics(card, {"table2": card_table2(results, method, command)})
 
 
 def _assemble(config: dict, vers: dict, blocks: Mapping, method_names: Sequence[str],
@@ -479,12 +510,10 @@ def shipped_table2_path() -> Path:
 def load_shipped_table2() -> dict | None:
     """The shipped Table II results (its per-episode records without the trajectories), checked
     against its card's SHA-256; None where none is shipped."""
-    from .._io import verify_artifact
-
     path = shipped_table2_path()
     if not path.is_file():
         return None
-    verify_artifact(path, required=True)
+    cards.verify_artifact(path, required=True)
     from .results import read_results
 
     return read_results(path)
@@ -905,6 +934,7 @@ def table2_reading(results: Mapping) -> str:
 
 
 __all__ = ["MOVE_KINDS", "move_counts", "env_config", "protocol_env", "PerViewScorer", "check_card_record", "standard_protocol", "STANDARD_SPLITS",
+           "artifact_card", "record_targets", "record_table2",
            "card_table2", "table2_reading", "CARD_KEYS", "add_scene_wide", "scene_taus", "table2_places_markdown", "load_shipped_table2", "shipped_table2_path", "MAX_RESULTS_BYTES", "combine_budget_rules", "split_rule", "method_label", "evaluate", "start_states", "summarize", "episode_record", "table2_markdown", "merge_results",
            "save_results", "load_results", "dumps_results", "versions", "scene_keys", "scene_name",
            "canonical_method", "method_sort_key", "PAPER_TABLE_II", "METHOD_ORDER", "METHOD_LABELS",
