@@ -103,7 +103,7 @@ class Card(BaseModel):
 
     def replace(self, **changes) -> Card:
         """A copy with ``changes`` (field names as the card writes them), checked again."""
-        return card_from_json({**self.to_json(), **changes}, f"the {self.kind or ''} card".replace("  ", " "))
+        return card_from_json({**self.to_json(), **changes}, f"the card of {self.artifact or 'an artifact'}")
 
 
 class AgentCard(Card):
