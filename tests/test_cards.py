@@ -189,3 +189,18 @@ def test_ship_is_atomic_when_it_fails(tmp_path, monkeypatch):
     cards.ship("imitation", b"new", dest, {"command": "c"})
     assert cards.verify_artifact(dest).sha256 == sha256_file(dest) and dest.read_bytes() == b"new"
     assert sorted(_files(tmp_path)) == ["imitation.json", "imitation.pt"]
+
+
+def test_a_results_file_of_another_schema_is_refused_naming_it(tmp_path):
+    from autophoto.evaluation import protocol as P
+    from autophoto.evaluation.results import PROTOCOL, read_results
+
+    rec = dict(scene="lofts/2000", family="lofts", scene_seed=2000, episode=0, start_pose=[1.0, 1.0, 0.0],
+               final_pose=[1.0, 1.0, 90.0], start_score=1.0, final_score=2.0, tau=1.5, success=True,
+               better_than_init=True, steps=2, probes=0, collisions=0, forced_capture=False)
+    res = {"config": {"protocol": PROTOCOL, "scenes": [["lofts", 2000]]}, "episodes": {"random": [rec]}}
+    path = P.save_results(res, tmp_path / "r.json")
+    assert P.PROTOCOL == PROTOCOL and read_results(path)["config"]["protocol"] == PROTOCOL
+    P.save_results({**res, "config": {**res["config"], "protocol": "autophoto-eval-v9"}}, path)
+    with pytest.raises(InputError, match=f"r.json: config.protocol: must be '{PROTOCOL}'"):
+        read_results(path)

@@ -69,8 +69,8 @@ from .names import (  # noqa: F401  (re-exported: the names' old home)
     method_sort_key,
     split_rule,
 )
+from .results import PROTOCOL  # the results schema (evaluation.results holds the results' model)
 
-PROTOCOL = "autophoto-eval-v1"
 CHECKPOINT_FORMAT = "autophoto-eval-checkpoint-v1"
 MAX_START_STATES = 10_000  # most seeded starts per scene (capture --start, --episodes-per-scene; paper: 100)
 

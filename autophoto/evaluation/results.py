@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -40,6 +40,9 @@ from pydantic import (
 from ..constants import MAX_SEED
 from ..errors import InputError, MissingFileError
 
+#: the schema of a results file, which it records as its ``config.protocol`` (what
+#: :func:`~autophoto.evaluation.protocol.evaluate` writes); a file of another is refused
+PROTOCOL = "autophoto-eval-v1"
 HINT = "give a file written by `autophoto evaluate --json`"
 WHAT = "results file (autophoto evaluate --json)"
 
@@ -89,6 +92,7 @@ class ResultsConfig(_Schema):
     """The protocol a results file was made with (what :func:`~autophoto.evaluation.protocol.evaluate`
     records); the scenes and the environment settings are what the readers use."""
 
+    protocol: Literal["autophoto-eval-v1"] | None = None  # PROTOCOL (None: a file made by hand)
     scenes: Annotated[list[tuple[StrictStr, Seed]], Field(min_length=1)]
     episodes_per_scene: Count | None = None
     seed: Seed | None = None
@@ -169,6 +173,8 @@ def _says(loc: tuple, kind: str, msg: str, ctx: Mapping) -> str:
     if loc[-1:] in _POSES or (len(loc) >= 2 and loc[-2] == "trajectory"):
         if kind in ("list_type", "too_short", "too_long"):
             return "must be a list [x, y, yaw] of three numbers"
+    if loc == ("config", "protocol"):
+        return f"must be {PROTOCOL!r} (the results schema this autophoto reads)"
     if kind == "model_type" and loc[:1] == ("episodes",) and len(loc) == 3:
         return "must be an episode record (an object)"
     if kind == "too_short":
@@ -283,5 +289,5 @@ def check_poses_in_scenes(results: Mapping, methods: Sequence[str], name: str = 
                                      f"{r['scene']} (x {x0:g} to {x1:g} m, y {y0:g} to {y1:g} m); {HINT}")
 
 
-__all__ = ["Results", "ResultsConfig", "EpisodeRecord", "check_results", "read_results", "check_poses_in_scenes",
+__all__ = ["PROTOCOL", "Results", "ResultsConfig", "EpisodeRecord", "check_results", "read_results", "check_poses_in_scenes",
            "read_as_one_world", "ONE_WORLD_SINCE"]
