@@ -71,7 +71,7 @@ class Card(BaseModel):
     what: StrictStr | None = None
     command: StrictStr | None = None
     config: dict[StrictStr, Any] = {}
-    seed: StrictInt | dict[StrictStr, StrictInt] | None = None
+    seed: StrictInt | dict[StrictStr, StrictInt | None] | None = None  # a grid: {"train", "spread", "eval"}
     data: dict[StrictStr, Any] | None = None
     metrics: dict[StrictStr, Any] = {}
     versions: dict[StrictStr, StrictStr | None] = {}
