@@ -6,7 +6,7 @@ from typing import ClassVar, Literal
 
 from ..constants import MAX_EPISODE_ACTIONS
 from ..env.config import EnvConfig
-from ..errors import InputError, MissingFileError
+from ..errors import InputError
 from ..paths import BANK_CACHE
 from ._base import Command, Int, Many, MaybeFamily, MaybeSeeds, NEnvs, Seed, Split, names, scorer_of, seeds
 
@@ -82,30 +82,16 @@ class EvalOptions(Command):
 
     def card_of(self, method: str) -> Path:
         """The JSON card beside the artifact a learned method is loaded from."""
-        from ..paths import shipped
+        from ..evaluation.protocol import artifact_card
 
-        mine = self.agent if method == "autophoto" else self.imitation
-        path = Path(mine or shipped("agent" if method == "autophoto" else "imitation"))
-        card = path.with_suffix(".json")
-        if not card.exists():
-            raise MissingFileError(f"{card}: no card beside {path} to record the metrics in; write one first or drop "
-                                   "the recording flag")
-        return card
+        return artifact_card(method, agent=self.agent, imitation=self.imitation)
 
     def record_targets(self, methods, config) -> dict:
         """``{method: card}`` of the learned ``methods``, each checked (before any work) to accept the protocol."""
-        from .._io import load_card
-        from ..evaluation.methods import is_learned
-        from ..evaluation.protocol import check_card_record
+        from ..evaluation.protocol import record_targets
 
-        cards = {m: self.card_of(m) for m in methods if is_learned(m)}
-        for card in cards.values():
-            metrics = load_card(card).get("metrics", {})
-            if not isinstance(metrics, dict):
-                raise InputError(f"{card}: its 'metrics' must be an object (name -> value), got a "
-                                 f"{type(metrics).__name__}; fix or delete that entry, or drop the recording flag")
-            check_card_record(card, config, into_package=self.into_package, nonstandard=self.record_nonstandard)
-        return cards
+        return record_targets(methods, config, agent=self.agent, imitation=self.imitation,
+                              into_package=self.into_package, nonstandard=self.record_nonstandard)
 
     def evaluate(self, methods, scenes, budget: str) -> dict:
         from ..evaluation.protocol import evaluate_named
@@ -156,10 +142,7 @@ class Evaluate(EvalOptions):
             print(f"figures in {save_table2_figures(res, self.figures).resolve()}")
         if self.json:
             print(f"results: {Path(self.json).resolve()}")
-        if cards:
-            from ..agents.ppo import record_metrics
-
-            for m, card in cards.items():
-                record_metrics(card, {"table2": P.card_table2(res, m, self.invocation())})
-                print(f"recorded {m}'s Table II in {card}")
+        for m, card in cards.items():
+            P.record_table2(card, res, m, self.invocation())
+            print(f"recorded {m}'s Table II in {card}")
         return 0

@@ -61,7 +61,7 @@ class Study(EvalOptions):
             write_text(Path(self.json), json.dumps(out, indent=1, default=str))
             print(f"results: {Path(self.json).resolve()}")
         if card is not None:
-            from ..agents.ppo import record_metrics
+            from ..cards import record_metrics
 
             keep = ("mean", "se", "n_judgements", "n_kept", "t", "p")
             record_metrics(card, {"preference_study": {**{k: out.get(k) for k in keep}, "command": self.invocation()}})
