@@ -49,7 +49,7 @@ test-fast: install
 # JupyterLab on 127.0.0.1 only, opened on notebooks/ (also as root, as in a container);
 # LAB_ARGS adds options, e.g. make lab LAB_ARGS="--port=8899 --no-browser".
 LAB_ARGS ?=
-# Headless chromium for the real-browser tests (tests/test_replay_browser.py): installed with apt
+# Headless chromium for the real-browser tests (tests/viz/test_replay_browser.py): installed with apt
 # where it is missing and apt can run (as root); otherwise those tests say why they skip.
 browser:
 	@command -v chromium >/dev/null 2>&1 || { \

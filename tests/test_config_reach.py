@@ -318,7 +318,7 @@ AGENT_CHECKS = {
     "checkpoint_minutes": None,  # the checkpoint count, in test_agent_config_field_reaches_the_built_model
     "milestones": lambda m, s, c, r: (r / "checkpoints" / "step_4.pt").is_file() and s["milestones_saved"] == [4],
     "init_from": None,  # test_agent_init_from_is_read_before_any_work
-    "env_workers": None,  # tests/test_env_workers.py: the workers' processes and actors, their pids and steps
+    "env_workers": None,  # tests/env/test_env_workers.py: the workers' processes and actors, their pids and steps
 }
 #: the agent's env: what its fields set on the training envs and the model (every other EnvConfig
 #: field's reach is checked on AutoPhotoEnv above)

@@ -29,15 +29,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-NET = "tests/test_mutation_net.py::"
-ENV_PHOTO = "tests/test_env_photo.py::"
-REWARDS = "tests/test_env_threshold_rewards.py::"
-LOSSES = "tests/test_aesthetics_losses.py::"
-NAV = "tests/test_world_navigation.py::"
-PPO_T = "tests/test_agents_ppo.py::"
-TERMS_T = "tests/test_rater_terms.py::"
-FAST_T = "tests/test_fast_tier.py::"
-PHOTO_T = "tests/test_photographers.py::"
+NET = "tests/agents/test_mutation_net.py::"
+ENV_PHOTO = "tests/env/test_env_photo.py::"
+REWARDS = "tests/env/test_env_threshold_rewards.py::"
+LOSSES = "tests/aesthetics/test_aesthetics_losses.py::"
+NAV = "tests/world/test_world_navigation.py::"
+PPO_T = "tests/agents/test_agents_ppo.py::"
+TERMS_T = "tests/aesthetics/test_rater_terms.py::"
+FAST_T = "tests/runtime/test_fast_tier.py::"
+PHOTO_T = "tests/runtime/test_photographers.py::"
 REACH_T = "tests/test_config_reach.py::"
 
 
@@ -158,11 +158,11 @@ MUTANTS: tuple[Mutant, ...] = (
       "robust = self.lam_expo * sim + self.lam_sim * expo", (LOSSES + "test_combined_weights",),
       "lambda_sim and lambda_expo swapped"),
     M("success-se", "autophoto/evaluation/protocol.py", "math.sqrt(p * (1.0 - p) / n)", "math.sqrt(p * (1.0 - p) / (n - 1))",
-      ("tests/test_evaluation.py::test_summarize_maths",), "the binomial standard error divides by N - 1"),
+      ("tests/evaluation/test_evaluation.py::test_summarize_maths",), "the binomial standard error divides by N - 1"),
     M("study-se", "autophoto/evaluation/study.py", "float(x.std(ddof=1) / math.sqrt(n))", "float(x.std() / math.sqrt(n))",
-      ("tests/test_evaluation.py::test_study_real_panel_smoke",), "the study's standard error uses ddof = 0"),
+      ("tests/evaluation/test_evaluation.py::test_study_real_panel_smoke",), "the study's standard error uses ddof = 0"),
     M("greedy-moves-downhill", "autophoto/agents/baselines.py", "if not best_s > env.phi:", "if best_s > env.phi:",
-      ("tests/test_agents_baselines.py::test_greedy_climbs_to_the_argmax_of_a_bowl",),
+      ("tests/agents/test_agents_baselines.py::test_greedy_climbs_to_the_argmax_of_a_bowl",),
       "Greedy stops when a neighbour is better"),
     M("lstm-state-dropped", "autophoto/agents/ppo.py", "self.model.predict(obs, state=state,",
       "self.model.predict(obs, state=None,", (PPO_T + "test_run_episode_passes_state_and_episode_start",),
@@ -176,10 +176,10 @@ MUTANTS: tuple[Mutant, ...] = (
       "--init-from builds a fresh policy instead of loading the start's weights"),
     # --- the tests issue 12 found weak ------------------------------------------------------------
     M("gallery-picks-worst", "autophoto/viz/figures.py", "key=lambda i: -_showcase_score(views[i])",
-      "key=lambda i: _showcase_score(views[i])", ("tests/test_cli_and_viz.py::test_gallery_pick_furnished_prefers_furniture",),
+      "key=lambda i: _showcase_score(views[i])", ("tests/cli/test_cli_and_viz.py::test_gallery_pick_furnished_prefers_furniture",),
       "the furnished gallery shows the least furnished views"),
     M("study-median", "autophoto/evaluation/study.py", '"mean": float(x.mean()) if n else None',
-      '"mean": float(np.median(x)) if n else None', ("tests/test_evaluation.py::test_study_real_panel_smoke",),
+      '"mean": float(np.median(x)) if n else None', ("tests/evaluation/test_evaluation.py::test_study_real_panel_smoke",),
       "the study reports the median judgement as its mean"),
     # --- the fast tier's hand-computed nets (rater terms, config reach, photographers, env rules) ---
     M("rater-bottom-cut-full", "autophoto/aesthetics/rater/terms.py", "BOTTOM_CUT_WEIGHT = 0.5", "BOTTOM_CUT_WEIGHT = 1.0",

@@ -27,7 +27,7 @@ from autophoto.evaluation.studyweb.server import InProcessServer, spawn_server
 from autophoto.evaluation.studyweb.simulation import Client, simulate
 from autophoto.evaluation.studyweb.store import Study, images_dir, prepare_study, read_meta, study_pairs
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # (scene, start pose, final pose): navigable seeded starts of two scenes, the final the better
 # view of two by the panel's mean rater most of the time (a preference above 0.5)
 PAIRS = [("apartments/1000", [4.6, 5.55, 260], [3.05, 1.7, 300]), ("apartments/1000", [0.45, 5.1, 110], [1.4, 3.8, 80]),

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import pytest
 
-FIXTURES = Path(__file__).resolve().parent / "fixtures"
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
 FIXTURE = FIXTURES / "table2_regression.json"
 MACHINE = FIXTURES / "table2_regression.env.json"
 ARGS = ["evaluate", "--split", "apartments/1000-1001", "--split", "lofts/2000", "--episodes-per-scene", "5"]

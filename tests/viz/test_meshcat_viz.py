@@ -21,7 +21,7 @@ mujoco = pytest.importorskip("mujoco")
 pytest.importorskip("meshcat")
 cv2 = pytest.importorskip("cv2")
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 XML = """
 <mujoco model="viz_test">

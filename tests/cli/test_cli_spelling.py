@@ -13,7 +13,7 @@ import pytest
 from autophoto import cli
 from autophoto.cli.spelling import current_spelling
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _recorded(obj):

@@ -14,7 +14,7 @@ import pytest
 from autophoto.cards import read_card
 from autophoto.evaluation import protocol as P
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "docs" / "results"
 T2 = P.load_shipped_table2()
 

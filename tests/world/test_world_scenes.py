@@ -22,7 +22,7 @@ from autophoto.world import (
 )
 from autophoto.world.geometry import FURNITURE_CATEGORIES
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 DETERMINISM_KEYS = (("apartments", 0), ("apartments", 1003), ("lofts", 2001))
 APARTMENT_KINDS = {"living", "bedroom", "kitchen", "office", "hallway"}
 LOFT_KINDS = {"living_zone", "kitchen_zone", "dining_zone", "sleeping_zone", "work_zone"}

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PUBLISHED = ROOT / "docs" / "notebooks"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 # offline: no proxy answers and no name resolves, so any request for a remote file fails

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from autophoto import cli
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _flag(f: dataclasses.Field) -> str:

@@ -19,7 +19,7 @@ from autophoto.evaluation import ablate as A
 from autophoto.evaluation.protocol import scene_keys
 from autophoto.paths import SHIPPED_AESTHETIC
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 T3 = A.load_shipped_table3()
 CFG = A.AblationConfig.from_json(T3["config"]) if T3 else None
 # fresh starts: seed 777 (the table's evaluation used seed 0), one apartment and one loft of the test

@@ -16,7 +16,7 @@ from autophoto._io import ArtifactError
 from autophoto.aesthetics import loss_ablation as L
 from autophoto.evaluation import ablate as A
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _tool():

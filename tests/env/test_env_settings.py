@@ -266,7 +266,7 @@ def test_evaluate_capture_and_imitation_pass_the_settings_on(monkeypatch, tmp_pa
 def test_the_command_line_page_shows_the_config_options():
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "cli.md").read_text(encoding="utf-8")
+    text = (Path(__file__).resolve().parents[2] / "docs" / "cli.md").read_text(encoding="utf-8")
     start = text.index("## Options from the configs")
     section = text[start:text.index("\n## ", start + 1)]
     assert "--env.reward.no-time-penalty" in section and "--env.tau-k" in section

@@ -401,7 +401,7 @@ def test_valid_results_files_validate(tmp_path, capsys):
     res, _ = load_results_file(shipped)
     assert check_results(res, str(shipped)) is res and read_results(shipped) == read_json_gz(shipped)
     check_poses_in_scenes(res, list(res["episodes"]), str(shipped))
-    read_results(Path(__file__).parent / "fixtures" / "table2_regression.json", ["autophoto", "random"])
+    read_results(Path(__file__).resolve().parents[1] / "fixtures" / "table2_regression.json", ["autophoto", "random"])
     out = tmp_path / "ev.json"
     assert cli.main(["evaluate", "--methods", "random,greedy", "--family", "lofts", "--seeds", "2000",
                      "--episodes-per-scene", "2", "--env.bank-size", "20", "--bank-cache", str(tmp_path / "banks"),

@@ -24,7 +24,7 @@ from autophoto.viz import meshcat_viz as mv
 pytest.importorskip("meshcat")
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc; Linux death signal")
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 #: Seconds within which the server must be gone after its parent is killed.
 DEATH_DEADLINE_S = 5.0
 

@@ -431,7 +431,7 @@ def test_shipped_agents_of_a_grid_are_used_for_exactly_their_point(tmp_path, mon
     from autophoto.cards import read_card
 
     spec = importlib.util.spec_from_file_location("ship_ablations",
-                                                  Path(__file__).resolve().parents[1] / "tools" / "ship_ablations.py")
+                                                  Path(__file__).resolve().parents[2] / "tools" / "ship_ablations.py")
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
     weights = tmp_path / "weights"

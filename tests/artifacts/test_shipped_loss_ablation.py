@@ -15,7 +15,7 @@ from autophoto._io import ArtifactError
 from autophoto.aesthetics import loss_ablation as L
 from autophoto.cards import read_card, verify_artifact
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RES = L.load_loss_ablation()
 TABLE1_KEYS = {"cpc_crop_ranking", "ava_cross_view", "exposure", "exposure_over", "exposure_under", "min_crop_mse",
                "min_crop_mse_z", "spearman", "furnished_spearman", "furnished_small_margin_acc"}

@@ -23,7 +23,7 @@ from autophoto.world.render import Renderer, RenderError, View, fovy_for, mp_con
 APARTMENT_KEYS = (("apartments", 3), ("apartments", 1000))
 LOFT_KEY = ("lofts", 2000)
 WORLD_KEYS = APARTMENT_KEYS + (LOFT_KEY,)
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SIZES = ((64, 48), (96, 96))
 CHILD_TIMEOUT_S = 240
 

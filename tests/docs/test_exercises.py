@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SOURCES = sorted((ROOT / "notebooks" / "src").glob("*.py"))
 
 ANSWER = re.compile(r"<details><summary>Answer</summary>(.*?)</details>", re.S)
@@ -129,7 +129,7 @@ def test_answers_run(src):
     assert f"answers ran: {src.stem}" in r.stdout
 
 
-if __name__ == "__main__":  # one notebook and its answers: python tests/test_exercises.py NN_name
+if __name__ == "__main__":  # one notebook and its answers: python tests/docs/test_exercises.py NN_name
     stem = sys.argv[1]
     blocks = run_notebook_then_answers(next(s for s in SOURCES if s.stem == stem))
     assert blocks, f"{stem}: no answers"

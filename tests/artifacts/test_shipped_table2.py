@@ -112,7 +112,7 @@ def test_the_demo_photographs_the_agents_usual_episode_in_an_unseen_loft():
     from autophoto.evaluation.capture import representative_start
 
     assert DEMO_FAMILY == "lofts" and representative_start(T2) == (DEMO_SEED, DEMO_START)
-    makefile = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
+    makefile = (Path(__file__).resolve().parents[2] / "Makefile").read_text()
     assert f"capture --family {DEMO_FAMILY} --seed {DEMO_SEED} --start {DEMO_START} " in makefile
 
 
