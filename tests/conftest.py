@@ -7,6 +7,7 @@ takes ~0.1 s to generate, a renderer ~0.5 s to compile and set up GL.
 from __future__ import annotations
 
 import math
+import shutil
 import signal
 
 import pytest
@@ -315,3 +316,36 @@ def cli_error(argv, capsys, one_line: bool = False) -> str:
     if one_line:
         assert len(err.strip().splitlines()) == 1, err
     return err
+
+
+# ------------------------------------------------------------------------------ helpers tests of several folders share
+#: the scene of the capture tests (viz, cli)
+CAPTURE_KEY = ("apartments", 1000)
+#: headless chromium, for the real-browser tests (None: not installed)
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+class ScriptedAgent:
+    """Turns left 10 twice, moves forward, then captures (the PPOAgent ``act`` API)."""
+
+    name = "scripted"
+
+    def act(self, obs, state, episode_start):
+        import numpy as np
+
+        k = 0 if episode_start[0] else state + 1
+        return np.array([[5, 5, 0, 3][min(k, 3)]]), k
+
+
+def screenshot(html, png, size=(1000, 700)):
+    """``html`` rendered by headless chromium (WebGL through SwiftShader) as an RGB array."""
+    import subprocess
+
+    import cv2
+
+    cmd = [CHROMIUM, "--headless=new", "--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
+           f"--window-size={size[0]},{size[1]}", "--virtual-time-budget=15000", f"--screenshot={png}",
+           f"file://{html}"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    assert png.exists(), f"chromium wrote no screenshot (rc {out.returncode}):\n{out.stderr[-2000:]}"
+    return cv2.imread(str(png))[:, :, ::-1]

@@ -100,3 +100,7 @@ def main(argv=None) -> int:
     finally:
         if signal.getsignal(signal.SIGINT) is _note_sigint:
             signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+__all__ = ["main", "parse_command", "help_text", "overview", "command_class", "resolve", "summary", "COMMANDS",
+           "ALIASES", "GROUPS", "internal_error_line"]

@@ -5,23 +5,14 @@ from __future__ import annotations
 import json
 import os
 
-import numpy as np
 import pytest
+from conftest import CAPTURE_KEY, ScriptedAgent
 
 import autophoto  # noqa: F401
 from autophoto.cli import main
 
-KEY = ("apartments", 1000)
-
-
-class _ScriptedAgent:
-    """Turns left 10 twice, moves forward, then captures (the PPOAgent ``act`` API)."""
-
-    name = "scripted"
-
-    def act(self, obs, state, episode_start):
-        k = 0 if episode_start[0] else state + 1
-        return np.array([[5, 5, 0, 3][min(k, 3)]]), k
+KEY = CAPTURE_KEY
+_ScriptedAgent = ScriptedAgent
 
 
 @pytest.mark.slow

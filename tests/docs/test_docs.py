@@ -326,7 +326,7 @@ def test_a_full_page_is_published_with_one_shared_viewer_and_the_repos_images(do
                                              "it where apt is available) to open a published page in a browser")
 def test_a_published_meshcat_snapshot_loads_its_shared_viewer_in_a_browser(docs, tmp_path):
     import numpy as np
-    from test_replay_browser import screenshot
+    from conftest import screenshot
 
     from autophoto.viz import meshcat_viz as mv
     from autophoto.viz.scene3d import show_episode

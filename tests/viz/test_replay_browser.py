@@ -5,37 +5,21 @@ elsewhere this test says why it skips."""
 
 from __future__ import annotations
 
-import shutil
-import subprocess
-
 import numpy as np
 import pytest
+from conftest import CAPTURE_KEY, CHROMIUM, ScriptedAgent, screenshot
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 PATH_RGB = (0xFF, 0x33, 0x66)  # meshcat_viz.show_trajectory's default path colour
-
-
-def screenshot(html, png, size=(1000, 700)) -> np.ndarray:
-    """``html`` rendered by headless chromium (WebGL through SwiftShader) as an RGB array."""
-    import cv2
-
-    cmd = [CHROMIUM, "--headless=new", "--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
-           f"--window-size={size[0]},{size[1]}", "--virtual-time-budget=15000", f"--screenshot={png}",
-           f"file://{html}"]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
-    assert png.exists(), f"chromium wrote no screenshot (rc {out.returncode}):\n{out.stderr[-2000:]}"
-    return cv2.imread(str(png))[:, :, ::-1]
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(CHROMIUM is None, reason="no chromium on PATH: `apt-get install chromium` (make test installs "
                                              "it where apt is available) to render replay.html in a real browser")
 def test_replay_opens_above_the_path_with_the_path_in_view(scorer, tmp_path):
-    from test_capture_cli import KEY, _ScriptedAgent
 
     from autophoto.viz.capture import capture
 
-    capture(*KEY, out=tmp_path / "cap", agent=_ScriptedAgent(), scorer=scorer, bank_cache=tmp_path / "banks",
+    capture(*CAPTURE_KEY, out=tmp_path / "cap", agent=ScriptedAgent(), scorer=scorer, bank_cache=tmp_path / "banks",
             bank_size=60, size=64, photo_size=64, html=True, video=False)
     img = screenshot(tmp_path / "cap" / "replay.html", tmp_path / "shot.png").astype(int)
     assert img.shape == (700, 1000, 3)

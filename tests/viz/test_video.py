@@ -75,7 +75,8 @@ def test_bad_video_arguments_are_refused(tmp_path):
 
 @pytest.mark.slow
 def test_capture_writes_the_episode_video(scorer, tmp_path):
-    from test_capture_cli import KEY, _ScriptedAgent
+    from conftest import CAPTURE_KEY as KEY
+    from conftest import ScriptedAgent as _ScriptedAgent
 
     from autophoto.viz.capture import capture
 
