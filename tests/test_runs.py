@@ -4,6 +4,7 @@ atomic state, used by aesthetic training, PPO, behaviour cloning and the evaluat
 from __future__ import annotations
 
 import ast
+import dataclasses
 import json
 from pathlib import Path
 
@@ -187,10 +188,10 @@ def test_ppo_writes_its_config_and_versions_and_overwrite_starts_over(scorer, tm
     with pytest.raises(RunExistsError, match="--overwrite"):
         ppo.train(cfg, out, scorer=scorer, bank_cache=tmp_path, device="cpu", progress=False)
     with pytest.raises(RunConfigError, match=r"another config \(n_epochs: 1 stored, 2 now\)"):
-        ppo.train(ppo.replace(cfg, n_epochs=2), out, resume=True, scorer=scorer, bank_cache=tmp_path,
+        ppo.train(dataclasses.replace(cfg, n_epochs=2), out, resume=True, scorer=scorer, bank_cache=tmp_path,
                   device="cpu", progress=False)
     (out / "progress.part1.csv").write_text("an older part")
-    model, state = ppo.train(ppo.replace(cfg, n_epochs=2), out, overwrite=True, scorer=scorer, bank_cache=tmp_path,
+    model, state = ppo.train(dataclasses.replace(cfg, n_epochs=2), out, overwrite=True, scorer=scorer, bank_cache=tmp_path,
                              device="cpu", progress=False)
     assert model.num_timesteps == 32 and state["config"]["n_epochs"] == 2
     assert not (out / "progress.part1.csv").exists()  # the old run's learning curve went with it
