@@ -7,6 +7,7 @@ from typing import Annotated, ClassVar
 import tyro
 
 from ..agents.config import CPU, PRESETS, AgentConfig
+from ..errors import InputError
 from ..paths import BANK_CACHE
 from ._base import Command, Float, Int, preset_of, refuse_existing, scorer_of
 
@@ -45,6 +46,10 @@ class Train(Command):
 
     @classmethod
     def default_for(cls, argv: list[str]):
+        for i, a in enumerate(argv):
+            if a == "--ray" and (i + 1 == len(argv) or argv[i + 1].startswith("-")):
+                raise InputError("--ray takes where the Ray actors run: `--ray local` (a Ray instance started here, "
+                                 "stopped at the end) or a running cluster's address (auto, HOST:PORT, ray://HOST:PORT)")
         return Train(out=tyro.MISSING, agent=PRESETS[preset_of(argv, PRESETS)])
 
     def placement(self):

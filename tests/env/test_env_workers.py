@@ -157,6 +157,8 @@ def test_ray_not_installed_says_how_to_install_it(monkeypatch, capsys, tmp_path)
     err = cli_error(["train", "--out", str(tmp_path / "run"), "--ray", "local"], capsys, one_line=True)
     assert "pip install 'autophoto[ray]'" in err
     assert not (tmp_path / "run").exists()  # refused before the run folder was made
+    err = cli_error(["train", "--out", str(tmp_path / "run"), "--ray"], capsys, one_line=True)
+    assert "`--ray local`" in err and "address" in err
 
 
 def test_the_cli_passes_env_workers_and_placement(monkeypatch, capsys, tmp_path):
